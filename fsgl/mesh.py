@@ -1,0 +1,116 @@
+"""Triangle meshes: loading through trimesh, vertex normals, transforms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from fsgl.errors import FsglError
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """An indexed triangle mesh: float32 positions and unit normals, int32 faces."""
+
+    vertices: np.ndarray  # (V, 3) float32
+    normals: np.ndarray   # (V, 3) float32, unit length
+    faces: np.ndarray     # (F, 3) int32
+
+    @staticmethod
+    def create(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray | None = None,
+               source: str = "mesh") -> "Mesh":
+        """Validate arrays; compute smooth area-weighted normals where none are given."""
+        vertices = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
+        faces = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
+        if len(faces) == 0 or len(vertices) == 0:
+            raise FsglError(f"{source}: the mesh has no triangles")
+        if faces.min() < 0 or faces.max() >= len(vertices):
+            raise FsglError(f"{source}: a face refers to a vertex that does not exist")
+        if not np.isfinite(vertices).all():
+            raise FsglError(f"{source}: vertex positions contain NaN or Inf")
+        if normals is not None:
+            normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+            if normals.shape != vertices.shape:
+                normals = None
+        smooth = area_weighted_normals(vertices, faces)
+        if normals is None:
+            normals = smooth
+        else:
+            length = np.linalg.norm(normals, axis=1, keepdims=True)
+            usable = np.isfinite(length) & (length > 1e-12)
+            normals = np.where(usable, normals / np.where(usable, length, 1.0), smooth)
+        return Mesh(vertices.astype(np.float32), normals.astype(np.float32), faces.astype(np.int32))
+
+    def transformed(self, matrix: np.ndarray) -> "Mesh":
+        """This mesh under a 4×4 object-to-world matrix (normals by the inverse transpose)."""
+        m = np.asarray(matrix, dtype=np.float64)
+        v = self.vertices.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+        normal_matrix = np.linalg.inv(m[:3, :3]).T
+        n = self.normals.astype(np.float64) @ normal_matrix.T
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+        faces = self.faces if np.linalg.det(m[:3, :3]) > 0 else self.faces[:, ::-1]
+        return Mesh(v.astype(np.float32), n.astype(np.float32), np.ascontiguousarray(faces))
+
+    @property
+    def bounds(self) -> np.ndarray:
+        return np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+
+def area_weighted_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Smooth vertex normals: the sum of adjacent face normals weighted by face area."""
+    tri = vertices[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # |cross| = 2 * area
+    acc = np.zeros_like(vertices, dtype=np.float64)
+    for corner in range(3):
+        np.add.at(acc, faces[:, corner], cross)
+    length = np.linalg.norm(acc, axis=1, keepdims=True)
+    fallback = np.array([0.0, 1.0, 0.0])  # isolated or fully degenerate vertices
+    return np.where(length > 1e-30, acc / np.maximum(length, 1e-30), fallback)
+
+
+def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
+    # trimesh keeps normals read from the file in its cache; reading the
+    # `vertex_normals` property would silently compute angle-weighted ones instead.
+    if "vertex_normals" in mesh._cache:
+        return np.asarray(mesh._cache["vertex_normals"])
+    return None
+
+
+def from_trimesh_geometry(geometry: trimesh.Trimesh | trimesh.Scene, source: str = "mesh") -> Mesh:
+    """One Mesh from a trimesh Trimesh or Scene (scene nodes flattened with their transforms)."""
+    if isinstance(geometry, trimesh.Trimesh):
+        return Mesh.create(geometry.vertices, geometry.faces, _file_normals(geometry), source)
+    if isinstance(geometry, trimesh.Scene):
+        parts = []
+        for node in geometry.graph.nodes_geometry:
+            transform, name = geometry.graph[node]
+            part = geometry.geometry[name]
+            if isinstance(part, trimesh.Trimesh) and len(part.faces):
+                mesh = Mesh.create(part.vertices, part.faces, _file_normals(part), source)
+                parts.append(mesh.transformed(transform))
+        if not parts:
+            raise FsglError(f"{source}: the file holds no triangle meshes")
+        return concatenate(parts)
+    raise FsglError(f"{source}: the file holds no triangles ({type(geometry).__name__})")
+
+
+def concatenate(parts: list[Mesh]) -> Mesh:
+    offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
+    return Mesh(np.concatenate([p.vertices for p in parts]),
+                np.concatenate([p.normals for p in parts]),
+                np.concatenate([p.faces + o for p, o in zip(parts, offsets)]).astype(np.int32))
+
+
+def load_mesh(path: Path) -> Mesh:
+    """Load any format trimesh reads; the file's own vertex normals are kept."""
+    if not path.is_file():
+        raise FsglError(f"mesh file not found: {path}")
+    try:
+        geometry = trimesh.load(str(path), process=False)
+    except Exception as exc:  # trimesh raises many types for corrupt files
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise FsglError(f"cannot read mesh {path}: {reason}") from None
+    return from_trimesh_geometry(geometry, source=str(path))

@@ -1,0 +1,298 @@
+"""Scene as data: Camera, Environment, objects; the TOML loader and trimesh/pyrender interop.
+
+Conventions are those of shared/design.md: +Y up, right-handed; an object's matrix is
+M = T(translate) · Rz · Ry · Rx · S(scale); the camera is a pinhole with vertical fov.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from fsgl.errors import FsglError
+from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+MAX_IMAGE_SIDE = 16384
+
+
+@dataclass(frozen=True)
+class Camera:
+    eye: tuple[float, float, float] = (0.0, 1.6, 3.6)
+    target: tuple[float, float, float] = (0.0, 0.35, 0.0)
+    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    fov_y: float = 38.0
+    width: int = 512
+    height: int = 384
+
+    def __post_init__(self) -> None:
+        for name in ("eye", "target", "up"):
+            value = np.asarray(getattr(self, name), dtype=np.float64)
+            if value.shape != (3,) or not np.isfinite(value).all():
+                raise FsglError(f"camera.{name} must be three finite numbers")
+        forward = np.subtract(self.target, self.eye)
+        if np.linalg.norm(forward) < 1e-9:
+            raise FsglError("camera.eye equals camera.target: the view direction is undefined")
+        if np.linalg.norm(np.cross(forward / np.linalg.norm(forward), self.up)) < 1e-6:
+            raise FsglError("camera.up is parallel to the view direction (or zero)")
+        if not (0.01 < self.fov_y < 179.0):
+            raise FsglError(f"camera.fov_y must be between 0.01 and 179 degrees, got {self.fov_y}")
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if not (1 <= value <= MAX_IMAGE_SIDE):
+                raise FsglError(f"image {name} must be 1 to {MAX_IMAGE_SIDE} pixels, got {value}")
+
+    @property
+    def aspect(self) -> float:
+        return self.width / self.height
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Unit (right, up, forward) vectors in world space."""
+        forward = np.subtract(self.target, self.eye).astype(np.float64)
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, self.up)
+        right /= np.linalg.norm(right)
+        return right, np.cross(right, forward), forward
+
+    def view_matrix(self) -> np.ndarray:
+        right, up, forward = self.basis()
+        view = np.eye(4)
+        view[0, :3], view[1, :3], view[2, :3] = right, up, -forward
+        view[:3, 3] = -view[:3, :3] @ np.asarray(self.eye, dtype=np.float64)
+        return view
+
+    def projection_matrix(self, near: float, far: float) -> np.ndarray:
+        f = 1.0 / math.tan(math.radians(self.fov_y) / 2.0)
+        proj = np.zeros((4, 4))
+        proj[0, 0], proj[1, 1] = f / self.aspect, f
+        proj[2, 2] = (far + near) / (near - far)
+        proj[2, 3] = 2.0 * far * near / (near - far)
+        proj[3, 2] = -1.0
+        return proj
+
+    def ray_directions(self) -> np.ndarray:
+        """(H, W, 3) unit world directions through pixel centres (row 0 = top)."""
+        right, up, forward = self.basis()
+        t = math.tan(math.radians(self.fov_y) / 2.0)
+        x = ((np.arange(self.width) + 0.5) / self.width * 2.0 - 1.0) * t * self.aspect
+        y = (1.0 - (np.arange(self.height) + 0.5) / self.height * 2.0) * t
+        d = forward + x[None, :, None] * right + y[:, None, None] * up
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class Environment:
+    """An equirect HDR map (``path``) or, for tests and furnaces, a constant radiance."""
+
+    path: Path | None = None
+    constant: tuple[float, float, float] | None = None
+    rotation_deg: float = 0.0
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if (self.path is None) == (self.constant is None):
+            raise FsglError("environment needs exactly one of 'path' or 'constant'")
+        if not math.isfinite(self.rotation_deg) or not math.isfinite(self.scale) or self.scale < 0:
+            raise FsglError("environment.rotation_deg must be finite and scale finite and >= 0")
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    mesh: Mesh
+    matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+    albedo: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    name: str = "object"
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.albedo, dtype=np.float64)
+        if a.shape != (3,) or not np.isfinite(a).all() or (a < 0).any() or (a > 1).any():
+            raise FsglError(f"{self.name}: albedo must be three numbers in [0, 1]")
+
+    def world_mesh(self) -> Mesh:
+        return self.mesh.transformed(self.matrix)
+
+
+@dataclass(frozen=True)
+class Scene:
+    camera: Camera
+    environment: Environment
+    objects: tuple[SceneObject, ...] = ()
+
+    def with_overrides(self, *, width: int | None = None, height: int | None = None,
+                       environment: Environment | None = None) -> "Scene":
+        camera = replace(self.camera, width=width or self.camera.width,
+                         height=height or self.camera.height)
+        return replace(self, camera=camera, environment=environment or self.environment)
+
+    def bounds(self) -> np.ndarray:
+        """(2, 3) world-space bounds of all objects; a unit box around the origin if none."""
+        if not self.objects:
+            return np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+        b = np.stack([o.world_mesh().bounds for o in self.objects])
+        return np.stack([b[:, 0].min(axis=0), b[:, 1].max(axis=0)])
+
+    # -- interop --------------------------------------------------------------------------
+    @staticmethod
+    def from_trimesh(geometry: Any, environment: Environment, camera: Camera | None = None,
+                     albedo: Sequence[float] = (0.8, 0.8, 0.8)) -> "Scene":
+        """A Scene from a trimesh.Trimesh or trimesh.Scene, lit by ``environment``."""
+        mesh = from_trimesh_geometry(geometry, source="trimesh geometry")
+        obj = SceneObject(mesh=mesh, albedo=tuple(float(a) for a in albedo), name="trimesh")
+        return Scene(camera or framing_camera(mesh.bounds), environment, (obj,))
+
+    @staticmethod
+    def from_pyrender(scene: Any, environment: Environment, width: int = 512,
+                      height: int = 384) -> "Scene":
+        """A Scene from a pyrender.Scene: its meshes (base colour as albedo) and main camera."""
+        objects = []
+        for node in scene.mesh_nodes:
+            pose = scene.get_pose(node)
+            for k, prim in enumerate(node.mesh.primitives):
+                if prim.indices is None or prim.mode not in (None, 4):
+                    continue  # only indexed triangle lists carry surfaces
+                mesh = Mesh.create(prim.positions, prim.indices, prim.normals,
+                                   source=f"pyrender mesh {node.name or k}")
+                color = getattr(prim.material, "baseColorFactor", None)
+                albedo = tuple(float(c) for c in (color[:3] if color is not None else (0.8,) * 3))
+                objects.append(SceneObject(mesh, np.asarray(pose, dtype=np.float64), albedo,
+                                           name=node.name or f"pyrender{k}"))
+        if not objects:
+            raise FsglError("pyrender scene has no triangle meshes")
+        if scene.main_camera_node is not None:
+            pose = scene.get_pose(scene.main_camera_node)
+            eye = pose[:3, 3]
+            camera = Camera(tuple(eye), tuple(eye - pose[:3, 2]), tuple(pose[:3, 1]),
+                            math.degrees(scene.main_camera_node.camera.yfov), width, height)
+        else:
+            b = np.stack([o.world_mesh().bounds for o in objects])
+            camera = framing_camera(np.stack([b[:, 0].min(0), b[:, 1].max(0)]), width, height)
+        return Scene(camera, environment, tuple(objects))
+
+
+def framing_camera(bounds: np.ndarray, width: int = 512, height: int = 384) -> Camera:
+    """A camera looking at ``bounds`` from the front and a little above."""
+    center = bounds.mean(axis=0)
+    radius = max(float(np.linalg.norm(bounds[1] - bounds[0])) / 2.0, 1e-3)
+    fov = 38.0
+    distance = radius / math.sin(math.radians(fov) / 2.0) * 1.1
+    direction = np.array([0.0, 0.35, 1.0]) / np.linalg.norm([0.0, 0.35, 1.0])
+    return Camera(tuple(center + direction * distance), tuple(center), (0.0, 1.0, 0.0), fov,
+                  width, height)
+
+
+def object_matrix(translate: Sequence[float], rotate_deg: Sequence[float],
+                  scale: float | Sequence[float]) -> np.ndarray:
+    """M = T · Rz · Ry · Rx · S (column vectors: scale first)."""
+    ax, ay, az = (math.radians(a) for a in rotate_deg)
+    rx = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)], [0, math.sin(ax), math.cos(ax)]])
+    ry = np.array([[math.cos(ay), 0, math.sin(ay)], [0, 1, 0], [-math.sin(ay), 0, math.cos(ay)]])
+    rz = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0], [0, 0, 1]])
+    s = np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,))
+    m = np.eye(4)
+    m[:3, :3] = rz @ ry @ rx @ np.diag(s)
+    m[:3, 3] = translate
+    return m
+
+
+# -- TOML ------------------------------------------------------------------------------------
+_SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
+    "camera": {"eye": list, "target": list, "up": list, "fov_y": (int, float),
+               "width": int, "height": int},
+    "environment": {"path": str, "constant": list, "rotation_deg": (int, float),
+                    "scale": (int, float)},
+    "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
+               "albedo": list, "name": str},
+}
+
+
+def _check_table(table: Any, section: str) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise FsglError(f"[{section}] must be a table")
+    schema = _SCHEMA[section]
+    unknown = sorted(set(table) - set(schema))
+    if unknown:
+        raise FsglError(f"[{section}]: unknown key{'s' if len(unknown) > 1 else ''} "
+                        f"{', '.join(unknown)} (known: {', '.join(schema)})")
+    for key, value in table.items():
+        expected = schema[key]
+        if isinstance(value, bool) or not isinstance(value, expected):
+            names = "/".join(t.__name__ for t in (expected if isinstance(expected, tuple) else (expected,)))
+            raise FsglError(f"[{section}] {key}: expected {names}, got {type(value).__name__}")
+    return table
+
+
+def _vec3(table: dict[str, Any], key: str, section: str, default: Sequence[float]) -> tuple[float, float, float]:
+    value = table.get(key, default)
+    if (not isinstance(value, (list, tuple)) or len(value) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise FsglError(f"[{section}] {key}: expected three numbers, got {value!r}")
+    return (float(value[0]), float(value[1]), float(value[2]))
+
+
+def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None) -> Scene:
+    """Load a scene from a TOML file or from the same structure as a dict.
+
+    Relative paths resolve against the scene file's folder (or ``base_dir`` for a dict).
+    """
+    if isinstance(source, Mapping):
+        data, base = dict(source), Path(base_dir or Path.cwd())
+        where = "scene"
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise FsglError(f"scene file not found: {path}")
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise FsglError(f"{path}: TOML syntax error: {exc}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise FsglError(f"cannot read scene file {path}: {exc}") from None
+        base, where = path.resolve().parent, str(path)
+    unknown = sorted(set(data) - set(_SCHEMA))
+    if unknown:
+        raise FsglError(f"{where}: unknown section{'s' if len(unknown) > 1 else ''} "
+                        f"{', '.join(unknown)} (known: camera, environment, object)")
+
+    cam = _check_table(data.get("camera", {}), "camera")
+    defaults = Camera()
+    camera = Camera(_vec3(cam, "eye", "camera", defaults.eye),
+                    _vec3(cam, "target", "camera", defaults.target),
+                    _vec3(cam, "up", "camera", defaults.up),
+                    float(cam.get("fov_y", defaults.fov_y)),
+                    int(cam.get("width", defaults.width)), int(cam.get("height", defaults.height)))
+
+    env = _check_table(data.get("environment", {}), "environment")
+    if "path" not in env and "constant" not in env:
+        raise FsglError(f"{where}: [environment] needs 'path' (an .exr/.hdr map) or 'constant'")
+    environment = Environment(
+        path=(base / env["path"]) if "path" in env else None,
+        constant=_vec3(env, "constant", "environment", (1, 1, 1)) if "constant" in env else None,
+        rotation_deg=float(env.get("rotation_deg", 0.0)), scale=float(env.get("scale", 1.0)))
+
+    tables = data.get("object", [])
+    if not isinstance(tables, list):
+        raise FsglError(f"{where}: objects are written [[object]] (an array of tables)")
+    objects = []
+    for i, table in enumerate(tables):
+        table = _check_table(table, "object")
+        if "mesh" not in table:
+            raise FsglError(f"{where}: object {i + 1} has no 'mesh'")
+        scale = table.get("scale", 1.0)
+        scale = _vec3(table, "scale", "object", (1, 1, 1)) if isinstance(scale, list) else float(scale)
+        if np.any(np.asarray(scale) == 0) or not np.isfinite(scale).all():
+            raise FsglError(f"{where}: object {i + 1}: scale must be finite and non-zero")
+        matrix = object_matrix(_vec3(table, "translate", "object", (0, 0, 0)),
+                               _vec3(table, "rotate_deg", "object", (0, 0, 0)), scale)
+        objects.append(SceneObject(load_mesh(base / table["mesh"]), matrix,
+                                   _vec3(table, "albedo", "object", (0.8, 0.8, 0.8)),
+                                   name=table.get("name", Path(table["mesh"]).stem)))
+    return Scene(camera, environment, tuple(objects))
