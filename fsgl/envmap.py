@@ -128,3 +128,35 @@ def validate_radiance(pixels: np.ndarray, source: str) -> np.ndarray:
                       f"clamped to 0 (most negative {float(rgb.min()):.3g})", stacklevel=3)
         rgb[negative] = 0.0
     return rgb
+
+
+@dataclass(frozen=True)
+class SamplingTables:
+    """Piecewise-constant (u, v) distribution of an environment map, float32 as on the GPU.
+
+    ``marginal_cdf`` (H+1) over rows, ``conditional_cdf`` (H, W+1) per row, both running
+    from 0 to 1; ``cell_pdf`` (H, W) is the density in (u, v) (integrates to 1 over the
+    unit square). A direction's solid-angle pdf is cell_pdf / (2π² sin θ).
+    """
+
+    marginal_cdf: np.ndarray
+    conditional_cdf: np.ndarray
+    cell_pdf: np.ndarray
+
+    @staticmethod
+    def build(weights: np.ndarray) -> "SamplingTables":
+        h, w = weights.shape
+        weights = np.asarray(weights, dtype=np.float64)
+        row_sums = weights.sum(axis=1)
+        total = row_sums.sum()
+        if total <= 0:  # black map: uniform tables, and it contributes nothing anyway
+            weights, row_sums, total = np.ones((h, w)), np.full(h, float(w)), float(h * w)
+        conditional = np.zeros((h, w + 1))
+        conditional[:, 1:] = np.cumsum(weights, axis=1) / np.maximum(row_sums, 1e-300)[:, None]
+        conditional[row_sums <= 0, 1:] = np.arange(1, w + 1) / w  # unreachable rows
+        conditional[:, -1] = 1.0
+        marginal = np.concatenate([[0.0], np.cumsum(row_sums) / total])
+        marginal[-1] = 1.0
+        cell_pdf = weights / total * (h * w)
+        return SamplingTables(marginal.astype(np.float32), conditional.astype(np.float32),
+                              cell_pdf.astype(np.float32))

@@ -1,0 +1,5 @@
+import sys
+
+from fsgl.cli import main
+
+sys.exit(main())

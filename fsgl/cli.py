@@ -1,0 +1,166 @@
+"""`fsgl render | export`: a thin layer over the Python API."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Sequence
+
+from fsgl.errors import FsglError
+from fsgl.resources import DEFAULT_SCENE
+from fsgl.samplers import DEFAULT_GRID, SAMPLERS
+
+DEFAULT_OUTPUT = Path("fsgl.png")
+
+
+def parse_grid(text: str) -> tuple[int, int]:
+    parts = text.lower().split("x")
+    try:
+        r1, r2 = (int(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected R1xR2 such as 16x64, got {text!r}") from None
+    if r1 < 1 or r2 < 1 or r1 * r2 < 2:
+        raise argparse.ArgumentTypeError(f"a grid needs at least 2 cells, got {text!r}")
+    return r1, r2
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="fsgl", description=__doc__)
+    commands = parser.add_subparsers(dest="command")
+
+    render = commands.add_parser("render", help="render a scene offscreen to EXR and/or PNG")
+    render.add_argument("scene", nargs="?", type=Path, default=None,
+                        help="scene TOML (default: the embedded default scene)")
+    render.add_argument("--out", type=Path, action="append",
+                        help="output .exr (linear) or .png (tonemapped); repeatable (default fsgl.png)")
+    render.add_argument("--sampler", default="brdf", choices=list(SAMPLERS),
+                        help="sampler (default brdf)")
+    render.add_argument("--spp", type=_positive_int, default=None,
+                        help="M, visibility-tested samples per pixel (default 32; reference 1024)")
+    render.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")
+    render.add_argument("--seed", type=int, default=0)
+    render.add_argument("--width", type=_positive_int)
+    render.add_argument("--height", type=_positive_int)
+    render.add_argument("--exposure", type=_finite_float, default=0.0, help="PNG exposure in stops")
+    render.add_argument("--env", type=Path, help="environment map, overrides the scene's")
+    render.add_argument("--env-rotation", type=_finite_float, help="rotation_deg, overrides the scene's")
+    render.add_argument("--env-scale", type=_finite_float, help="scale, overrides the scene's")
+    render.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    export = commands.add_parser("export", help="write the scene for another renderer")
+    export.add_argument("format", choices=["mitsuba"])
+    export.add_argument("scene", type=Path)
+    export.add_argument("out", type=Path, help="output .xml (meshes are written beside it)")
+    export.add_argument("--spp", type=_positive_int, default=1024)
+    return parser
+
+
+class ProgressBar:
+    def __init__(self, label: str, enabled: bool) -> None:
+        self.label, self.enabled, self.start = label, enabled, time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or total <= 1:
+            return
+        width = 30
+        filled = round(width * done / total)
+        elapsed = time.perf_counter() - self.start
+        end = "\n" if done == total else ""
+        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] "
+                         f"{done}/{total} passes {elapsed:6.1f}s{end}")
+        sys.stderr.flush()
+
+
+def _load(scene_path: Path | None, args: argparse.Namespace):
+    from dataclasses import replace
+
+    from fsgl.scene import load_scene
+
+    scene = load_scene(scene_path or DEFAULT_SCENE)
+    env = scene.environment
+    if getattr(args, "env", None) is not None:
+        env = replace(env, path=args.env, constant=None)
+    if getattr(args, "env_rotation", None) is not None:
+        env = replace(env, rotation_deg=args.env_rotation)
+    if getattr(args, "env_scale", None) is not None:
+        env = replace(env, scale=args.env_scale)
+    return scene.with_overrides(width=getattr(args, "width", None), height=getattr(args, "height", None),
+                                environment=env)
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from fsgl.image_io import write_image
+    from fsgl.renderer import Renderer
+
+    outputs = args.out or [DEFAULT_OUTPUT]
+    for out in outputs:  # fail before rendering, not after
+        if out.suffix.lower() not in (".exr", ".png", ".hdr"):
+            raise FsglError(f"{out}: unknown output format; use .exr or .png")
+        if not (out.parent if str(out.parent) else Path(".")).is_dir():
+            raise FsglError(f"cannot write {out}: folder {out.parent} does not exist")
+    scene = _load(args.scene, args)
+    start = time.perf_counter()
+    renderer = Renderer(scene)
+    image = renderer.render(args.sampler, args.spp, args.grid, args.seed,
+                            progress=ProgressBar(args.sampler, not args.quiet))
+    seconds = time.perf_counter() - start
+    for out in outputs:
+        write_image(out, image, args.exposure)
+        print(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {args.sampler}, {seconds:.2f} s)")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from fsgl.export.mitsuba import export_mitsuba
+    from fsgl.scene import load_scene
+
+    export_mitsuba(load_scene(args.scene), args.out, spp=args.spp)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    sys.stderr.write(f"fsgl: warning: {message}\n")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:  # `fsgl` alone renders the default scene
+        args = parser.parse_args(["render", *(argv or [])])
+    warnings.showwarning = _one_line_warning
+    try:
+        return {"render": cmd_render, "export": cmd_export}[args.command](args)
+    except FsglError as exc:
+        print(f"fsgl: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("fsgl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""The whole scene flattened into world-space arrays for the GPU passes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fsgl.mesh import Mesh, concatenate
+from fsgl.scene import Scene
+
+SHADOW_OFFSET_RELATIVE = 1e-4  # shadow-ray origin offset, as a fraction of the scene diagonal
+
+
+@dataclass(frozen=True)
+class SceneGeometry:
+    mesh: Mesh                # all objects, world space
+    albedo: np.ndarray        # (V, 3) float32, per vertex
+    face_normals: np.ndarray  # (F, 3) float32 unit geometric normals (0 for degenerate faces)
+
+    @staticmethod
+    def from_scene(scene: Scene) -> "SceneGeometry":
+        meshes = [o.world_mesh() for o in scene.objects]
+        if not meshes:
+            empty = Mesh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+                         np.zeros((0, 3), np.int32))
+            return SceneGeometry(empty, np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32))
+        albedo = np.concatenate([np.broadcast_to(np.asarray(o.albedo, np.float32), (len(m.vertices), 3))
+                                 for o, m in zip(scene.objects, meshes)])
+        mesh = concatenate(meshes)
+        tri = mesh.vertices[mesh.faces].astype(np.float64)
+        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        length = np.linalg.norm(cross, axis=1, keepdims=True)
+        face_normals = np.where(length > 0, cross / np.maximum(length, 1e-300), 0.0)
+        return SceneGeometry(mesh, albedo.astype(np.float32), face_normals.astype(np.float32))
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(F, 3, 3) float32 vertex positions, the BVH's input."""
+        return self.mesh.vertices[self.mesh.faces]
+
+    @property
+    def is_empty(self) -> bool:
+        return len(self.mesh.faces) == 0
+
+    def bounds(self) -> np.ndarray:
+        if self.is_empty:
+            return np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
+        return self.mesh.bounds.astype(np.float64)
+
+    def shadow_offset(self) -> float:
+        return SHADOW_OFFSET_RELATIVE * max(float(np.linalg.norm(np.ptp(self.bounds(), axis=0))), 1e-3)

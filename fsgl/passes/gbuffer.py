@@ -1,0 +1,96 @@
+"""G-buffer pass: world position, shading normal (+ view depth), albedo, geometric normal."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from fsgl.geometry import SceneGeometry
+from fsgl.gl import ShaderLoader
+from fsgl.scene import Camera
+
+FACE_NORMAL_BINDING = 5  # glsl/gbuffer/gbuffer.frag
+TARGETS = ("position", "normal", "albedo", "geometric")
+
+
+@dataclass
+class GBuffer:
+    textures: dict[str, moderngl.Texture]
+    depth: moderngl.Texture
+    framebuffer: moderngl.Framebuffer
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.depth.size
+
+    def read(self, name: str) -> np.ndarray:
+        """(H, W, 4) float32 of one target, row 0 at the image top."""
+        texture = self.textures[name]
+        w, h = texture.size
+        data = np.frombuffer(texture.read(), dtype=np.float32).reshape(h, w, 4)
+        return data[::-1].copy()
+
+    def release(self) -> None:
+        for obj in (*self.textures.values(), self.depth, self.framebuffer):
+            obj.release()
+
+
+def near_far(camera: Camera, bounds: np.ndarray) -> tuple[float, float]:
+    """Clip planes that enclose the scene's bounding box as seen from the eye."""
+    corners = np.array([[bounds[i][0], bounds[j][1], bounds[k][2]]
+                        for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    eye = np.asarray(camera.eye, dtype=np.float64)
+    far = float(np.linalg.norm(corners - eye, axis=1).max()) * 1.01 + 1e-3
+    # A near plane as far out as the box allows keeps the 24-bit depth test precise.
+    outside = float(np.linalg.norm(eye - np.clip(eye, bounds[0], bounds[1])))
+    return max(0.5 * outside, far * 1e-5), far
+
+
+class GBufferPass:
+    def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> None:
+        self.ctx = ctx
+        self.geometry = geometry
+        self.program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")
+        self.vao: moderngl.VertexArray | None = None
+        self._buffers: list[moderngl.Buffer] = []
+        if not geometry.is_empty:
+            mesh = geometry.mesh
+            vertices = np.hstack([mesh.vertices, mesh.normals, geometry.albedo]).astype(np.float32)
+            vbo = ctx.buffer(vertices.tobytes())
+            ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
+            normals = np.zeros((len(geometry.face_normals), 4), np.float32)
+            normals[:, :3] = geometry.face_normals
+            self.face_normals = ctx.buffer(normals.tobytes())
+            self._buffers = [vbo, ibo, self.face_normals]
+            self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 3f", "in_position", "in_normal",
+                                                        "in_albedo")], index_buffer=ibo)
+
+    def render(self, camera: Camera) -> GBuffer:
+        size = (camera.width, camera.height)
+        textures = {name: self.ctx.texture(size, 4, dtype="f4") for name in TARGETS}
+        for texture in textures.values():
+            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        depth = self.ctx.depth_texture(size)
+        framebuffer = self.ctx.framebuffer([textures[n] for n in TARGETS], depth)
+        framebuffer.use()
+        framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        if self.vao is not None:
+            near, far = near_far(camera, self.geometry.bounds())
+            view = camera.view_matrix()
+            view_projection = camera.projection_matrix(near, far) @ view
+            self.program["view_projection"].write(view_projection.T.astype("f4").tobytes())
+            self.program["view"].write(view.T.astype("f4").tobytes())
+            self.program["eye"].value = tuple(float(x) for x in camera.eye)
+            self.face_normals.bind_to_storage_buffer(FACE_NORMAL_BINDING)
+            self.ctx.enable(moderngl.DEPTH_TEST)
+            self.ctx.disable(moderngl.CULL_FACE)  # surfaces are two-sided
+            self.vao.render(moderngl.TRIANGLES)
+            self.ctx.disable(moderngl.DEPTH_TEST)
+        return GBuffer(textures, depth, framebuffer)
+
+    def release(self) -> None:
+        for obj in (*self._buffers, self.vao, self.program):
+            if obj is not None:
+                obj.release()

@@ -1,0 +1,96 @@
+"""Lighting pass: per pixel, the selected sampler's estimate of direct environment light."""
+
+from __future__ import annotations
+
+import math
+
+import moderngl
+import numpy as np
+
+from fsgl.envmap import EnvironmentMap, SamplingTables
+from fsgl.gl import ShaderLoader
+from fsgl.passes.gbuffer import TARGETS, GBuffer
+from fsgl.samplers import SamplerSpec
+from fsgl.scene import Camera
+
+ENV_MARGINAL_BINDING, ENV_CONDITIONAL_BINDING, ENV_CELL_PDF_BINDING = 2, 3, 4  # env_sampling.glsl
+
+
+class EnvironmentTextures:
+    """The map as an RGBA32F texture plus its importance-sampling tables as storage buffers."""
+
+    def __init__(self, ctx: moderngl.Context, envmap: EnvironmentMap) -> None:
+        rgba = np.concatenate([envmap.radiance, np.ones(envmap.radiance.shape[:2] + (1,), np.float32)], axis=2)
+        self.texture = ctx.texture((envmap.width, envmap.height), 4, rgba.astype(np.float32).tobytes(), dtype="f4")
+        self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        tables = SamplingTables.build(envmap.sampling_weights())
+        self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
+                        for binding, array in ((ENV_MARGINAL_BINDING, tables.marginal_cdf),
+                                               (ENV_CONDITIONAL_BINDING, tables.conditional_cdf),
+                                               (ENV_CELL_PDF_BINDING, tables.cell_pdf))}
+        a = math.radians(-envmap.rotation_deg)
+        # R_y(-rotation) as a column-major mat3 for GLSL.
+        rotation = np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
+        self.world_to_local = rotation.T.astype("f4").tobytes()
+
+    def bind(self, program: moderngl.Program, texture_unit: int) -> None:
+        self.texture.use(texture_unit)
+        _set(program, "env_texels", texture_unit)
+        if "env_world_to_local" in program:
+            program["env_world_to_local"].write(self.world_to_local)
+        for binding, buffer in self.buffers.items():
+            buffer.bind_to_storage_buffer(binding)
+
+    def release(self) -> None:
+        self.texture.release()
+        for buffer in self.buffers.values():
+            buffer.release()
+
+
+class LightingPass:
+    def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, environment: EnvironmentTextures,
+                 shadow_offset: float) -> None:
+        self.ctx = ctx
+        self.loader = loader
+        self.environment = environment
+        self.shadow_offset = shadow_offset
+        self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
+
+    def _program(self, sampler: SamplerSpec, spp: int, grid: tuple[int, int]) -> tuple[moderngl.Program, moderngl.VertexArray]:
+        key = (sampler.name, spp, grid)
+        if key not in self._programs:
+            defines = {"ESTIMATE": sampler.estimate, "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1]}
+            program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
+            self._programs[key] = (program, self.ctx.vertex_array(program, []))
+        return self._programs[key]
+
+    def render(self, gbuffer: GBuffer, camera: Camera, sampler: SamplerSpec, spp: int,
+               grid: tuple[int, int], seed: int, pass_index: int, target: moderngl.Framebuffer) -> None:
+        program, vao = self._program(sampler, spp, grid)
+        for unit, name in enumerate(TARGETS):
+            gbuffer.textures[name].use(unit)
+            _set(program, f"gbuffer_{name}", unit)
+        self.environment.bind(program, len(TARGETS))
+        right, up, forward = camera.basis()
+        t = math.tan(math.radians(camera.fov_y) / 2.0)
+        for name, value in (("camera_right", right), ("camera_up", up), ("camera_forward", forward)):
+            _set(program, name, tuple(float(x) for x in value))
+        _set(program, "camera_tan", (t * camera.aspect, t))
+        _set(program, "image_size", (camera.width, camera.height))
+        _set(program, "seed", seed & 0xFFFFFFFF)
+        _set(program, "pass_index", pass_index)
+        _set(program, "shadow_offset", self.shadow_offset)
+        target.use()
+        vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def release(self) -> None:
+        for program, vao in self._programs.values():
+            vao.release()
+            program.release()
+        self._programs.clear()
+
+
+def _set(program: moderngl.Program, name: str, value: object) -> None:
+    # Uniforms the compiler optimised away are absent; that is fine for a given estimator.
+    if name in program:
+        program[name].value = value

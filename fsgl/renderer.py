@@ -1,0 +1,108 @@
+"""Renderer: runs the passes for a Scene and returns a linear HDR image.
+
+    renderer = Renderer(scene)               # uploads geometry, BVH and environment once
+    image = renderer.render(sampler="fs", spp=32)   # (H, W, 3) float32, row 0 = top
+
+``fsgl.render(scene, ...)`` is the one-call form.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import moderngl
+import numpy as np
+
+from fsgl.envmap import EnvironmentMap
+from fsgl.errors import FsglError
+from fsgl.geometry import SceneGeometry
+from fsgl.gl import ShaderLoader, create_headless_context
+from fsgl.passes.bvh import build_bvh
+from fsgl.passes.gbuffer import GBuffer, GBufferPass
+from fsgl.passes.lighting import EnvironmentTextures, LightingPass
+from fsgl.samplers import (DEFAULT_GRID, REFERENCE_PASS_SPP, check_grid, check_spp,
+                           get_sampler)
+from fsgl.scene import Camera, Scene
+
+ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    sampler: str = "brdf"
+    spp: int | None = None             # M; None: the sampler's default
+    grid: tuple[int, int] = DEFAULT_GRID
+    seed: int = 0
+
+    def resolved_spp(self) -> int:
+        return check_spp(self.spp if self.spp is not None else get_sampler(self.sampler).default_spp)
+
+
+class Renderer:
+    def __init__(self, scene: Scene, ctx: moderngl.Context | None = None) -> None:
+        self.scene = scene
+        self.ctx = ctx or create_headless_context()
+        self.loader = ShaderLoader(self.ctx)
+        self.geometry = SceneGeometry.from_scene(scene)
+        self.envmap = EnvironmentMap.load(scene.environment)
+        self.bvh = build_bvh(self.geometry.triangles).upload(self.ctx)
+        self.environment = EnvironmentTextures(self.ctx, self.envmap)
+        self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
+        self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset())
+
+    def gbuffer(self, camera: Camera | None = None) -> GBuffer:
+        return self.gbuffer_pass.render(camera or self.scene.camera)
+
+    def render(self, sampler: str = "brdf", spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
+               seed: int = 0, camera: Camera | None = None,
+               progress: ProgressCallback | None = None) -> np.ndarray:
+        """The image as (H, W, 3) float32 linear radiance."""
+        settings = RenderSettings(sampler, spp, check_grid(tuple(grid)), seed)
+        spec = get_sampler(settings.sampler)
+        total_spp = settings.resolved_spp()
+        camera = camera or self.scene.camera
+        # A progressive sampler splits M into equal passes; others take M in one pass.
+        pass_spp = min(total_spp, REFERENCE_PASS_SPP) if spec.progressive else total_spp
+        passes = math.ceil(total_spp / pass_spp)
+        gbuffer = self.gbuffer(camera)
+        target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
+        target = self.ctx.framebuffer([target_texture])
+        accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
+        try:
+            self.bvh.bind()
+            for index in range(passes):
+                self.lighting.render(gbuffer, camera, spec, pass_spp, settings.grid, settings.seed,
+                                     index, target)
+                pixels = np.frombuffer(target_texture.read(), np.float32).reshape(camera.height, camera.width, 4)
+                accumulated += pixels[::-1, :, :3]
+                if progress is not None:
+                    progress(index + 1, passes)
+        finally:
+            target.release()
+            target_texture.release()
+            gbuffer.release()
+        image = (accumulated / passes).astype(np.float32)
+        bad = ~np.isfinite(image)
+        if bad.any():  # a renderer bug, never a silent NaN image
+            raise FsglError(f"internal error: {int(bad.any(axis=2).sum())} pixels are not finite "
+                            f"with sampler {spec.name}")
+        return image
+
+    def release(self) -> None:
+        self.lighting.release()
+        self.gbuffer_pass.release()
+        self.environment.release()
+        self.bvh.release()
+
+
+def render(scene: Scene, sampler: str = "brdf", spp: int | None = None,
+           grid: tuple[int, int] = DEFAULT_GRID, seed: int = 0,
+           ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None) -> np.ndarray:
+    """Render ``scene`` once: (H, W, 3) float32 linear radiance."""
+    renderer = Renderer(scene, ctx)
+    try:
+        return renderer.render(sampler, spp, grid, seed, progress=progress)
+    finally:
+        renderer.release()

@@ -1,0 +1,54 @@
+"""The sampler registry: one name per sampler, the same in the API, the CLI and the GLSL.
+
+Each entry says which GLSL estimator the lighting pass runs (glsl/lighting/) and how
+many visibility-tested samples per pixel (M, ``--spp``) it takes by default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fsgl.errors import FsglError
+
+DEFAULT_GRID = (16, 64)
+DEFAULT_SPP = 32
+REFERENCE_SPP = 1024      # reference's default M: converged enough for the checks of tests/
+REFERENCE_PASS_SPP = 64   # reference renders progressively in passes of this many samples
+
+
+@dataclass(frozen=True)
+class SamplerSpec:
+    name: str
+    estimate: str          # GLSL expression returning the pixel's radiance
+    default_spp: int
+    progressive: bool      # split M over several passes (with a progress bar)
+    uses_grid: bool
+    summary: str
+
+
+SAMPLERS: dict[str, SamplerSpec] = {spec.name: spec for spec in [
+    SamplerSpec("brdf", "estimate_brdf(s, rng)", DEFAULT_SPP, False, False,
+                "cosine-weighted hemisphere sampling, per-pixel random numbers"),
+    SamplerSpec("reference", "estimate_reference(s, rng, pass_index)", REFERENCE_SPP, True, False,
+                "converged ground truth: environment + cosine sampling, balance heuristic, "
+                "shifted R2 sequence, progressive"),
+]}
+
+
+def get_sampler(name: str) -> SamplerSpec:
+    try:
+        return SAMPLERS[name]
+    except KeyError:
+        raise FsglError(f"unknown sampler {name!r}; choose one of {', '.join(SAMPLERS)}") from None
+
+
+def check_spp(spp: int) -> int:
+    if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
+        raise FsglError(f"--spp must be a positive whole number, got {spp!r}")
+    return spp
+
+
+def check_grid(grid: tuple[int, int]) -> tuple[int, int]:
+    if len(grid) != 2 or any(not isinstance(r, int) or r < 1 for r in grid) or grid[0] * grid[1] < 2:
+        raise FsglError(f"--grid must be R1xR2 with at least 2 cells, got {grid!r}")
+    return (int(grid[0]), int(grid[1]))

@@ -1,0 +1,36 @@
+// Environment lookup; the twin of fsgl/envmap.py (EnvironmentMap.lookup).
+// Direction -> (u, v) as Mitsuba 3's envmap (design.md section 3); texels interpolated
+// bilinearly by hand with texelFetch, x = u*W - 0.5 (wrapping), y = v*(H-1), because
+// hardware filtering on llvmpipe quantises the weights and would not match numpy.
+uniform sampler2D env_texels;     // RGBA32F radiance, already scaled
+uniform mat3 env_world_to_local;  // R_y(-rotation_deg)
+
+vec2 env_direction_to_uv(vec3 d_local) {
+    float u = (d_local.x == 0.0 && d_local.z == 0.0) ? 0.0 : atan(d_local.x, -d_local.z) / TWO_PI;
+    u = u < 0.0 ? u + 1.0 : u;
+    float v = acos(clamp(d_local.y, -1.0, 1.0)) / PI;
+    return vec2(u, v);
+}
+
+vec3 env_uv_to_direction(vec2 uv) {
+    float phi = TWO_PI * uv.x, theta = PI * uv.y;
+    return vec3(sin(phi) * sin(theta), cos(theta), -cos(phi) * sin(theta));
+}
+
+vec3 env_lookup_uv(vec2 uv) {
+    ivec2 size = textureSize(env_texels, 0);
+    float x = uv.x * float(size.x) - 0.5;
+    float y = clamp(uv.y * float(size.y - 1), 0.0, float(size.y - 1));
+    float x0 = floor(x), y0 = floor(y);
+    float fx = x - x0, fy = y - y0;
+    int c0 = int(x0) - size.x * int(floor(x0 / float(size.x)));  // wrap into [0, W)
+    int c1 = c0 + 1 == size.x ? 0 : c0 + 1;
+    int r0 = int(y0), r1 = min(r0 + 1, size.y - 1);
+    vec3 top = mix(texelFetch(env_texels, ivec2(c0, r0), 0).rgb, texelFetch(env_texels, ivec2(c1, r0), 0).rgb, fx);
+    vec3 bottom = mix(texelFetch(env_texels, ivec2(c0, r1), 0).rgb, texelFetch(env_texels, ivec2(c1, r1), 0).rgb, fx);
+    return mix(top, bottom, fy);
+}
+
+vec3 env_radiance(vec3 dir_world) {
+    return env_lookup_uv(env_direction_to_uv(normalize(env_world_to_local * dir_world)));
+}

@@ -1,0 +1,29 @@
+#version 430
+// Float render targets; w of the position target marks covered pixels.
+// Surfaces are two-sided: both normals are flipped toward the viewer (design.md 5).
+uniform vec3 eye;
+
+// One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx).
+layout(std430, binding = 5) readonly buffer FaceNormals { vec4 face_normals[]; };
+
+in vec3 v_position;
+in vec3 v_normal;
+in vec3 v_albedo;
+in float v_view_depth;
+
+layout(location = 0) out vec4 out_position;        // xyz world position, w = 1
+layout(location = 1) out vec4 out_normal;          // xyz shading normal, w = view depth
+layout(location = 2) out vec4 out_albedo;          // rgb albedo
+layout(location = 3) out vec4 out_geometric;       // xyz geometric normal
+
+void main() {
+    vec3 to_eye = eye - v_position;
+    vec3 ng = face_normals[gl_PrimitiveID].xyz;
+    if (dot(ng, to_eye) < 0.0) ng = -ng;
+    vec3 ns = normalize(v_normal);
+    if (dot(ns, to_eye) < 0.0) ns = -ns;
+    out_position = vec4(v_position, 1.0);
+    out_normal = vec4(ns, v_view_depth);
+    out_albedo = vec4(v_albedo, 1.0);
+    out_geometric = vec4(ng, 0.0);
+}

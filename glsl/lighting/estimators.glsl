@@ -1,0 +1,56 @@
+// Per-pixel (non-grid) estimators of L(x) = ∫ Lenv ρ/π max(0, n·w) v dw (design.md 6).
+// Each returns the radiance estimate from SPP visibility-tested samples.
+// Needs surface.glsl, env_sampling.glsl, frame.glsl, random.glsl.
+
+// One cosine-weighted direction from primary sample u; J * cos / pi = 1.
+vec3 brdf_direction(Surface s, vec2 u) {
+    return to_world(cosine_warp(u), s.tangent, s.bitangent, s.normal);
+}
+
+// `brdf`: cosine-weighted hemisphere sampling; each sample's weight is ρ exactly.
+vec3 estimate_brdf(Surface s, inout uint rng) {
+    vec3 sum = vec3(0.0);
+    for (int k = 0; k < SPP; ++k) {
+        vec2 u = vec2(rand01(rng), rand01(rng));
+        vec3 w = brdf_direction(s, u);
+        sum += env_radiance(w) * visibility(s, w);
+    }
+    return s.albedo * sum / float(SPP);
+}
+
+// Balance-heuristic pair: one cosine sample and one environment sample, each divided
+// by the sum of both strategies' densities (Veach's one-sample-per-technique form).
+vec3 mis_pair(Surface s, vec2 u_brdf, vec2 u_env) {
+    vec3 sum = vec3(0.0);
+    vec3 wb = brdf_direction(s, u_brdf);
+    float cos_b = max(0.0, dot(s.normal, wb));
+    float pb = cos_b * INV_PI;
+    if (pb > 0.0) sum += env_radiance(wb) * visibility(s, wb) * (cos_b * INV_PI) / (pb + env_pdf(wb));
+    float pe;
+    vec3 we = env_sample(u_env, pe);
+    float cos_e = dot(s.normal, we);
+    if (cos_e > 0.0 && pe > 0.0)
+        sum += env_radiance(we) * visibility(s, we) * (cos_e * INV_PI) / (cos_e * INV_PI + pe);
+    return s.albedo * sum;
+}
+
+// R2 low-discrepancy sequence (Roberts 2018) in 0.32 fixed point, so that index k is
+// exact for any k; a per-pixel random shift (Cranley-Patterson) keeps it unbiased.
+vec2 r2_point(uint k, uvec2 shift) {
+    uvec2 x = shift + k * uvec2(3242174889u, 2447445413u);
+    return vec2(x >> 8u) * (1.0 / 16777216.0);
+}
+
+// `reference`: the balance-heuristic pair on a shifted R2 sequence; pass `pass_index`
+// covers samples [pass_index * SPP, (pass_index + 1) * SPP), SPP/2 pairs.
+vec3 estimate_reference(Surface s, inout uint rng, uint pass_index) {
+    uvec2 shift_brdf = uvec2(pcg_next(rng), pcg_next(rng));
+    uvec2 shift_env = uvec2(pcg_next(rng), pcg_next(rng));
+    const int pairs = max(1, SPP / 2);
+    vec3 sum = vec3(0.0);
+    for (int k = 0; k < pairs; ++k) {
+        uint index = pass_index * uint(pairs) + uint(k);
+        sum += mis_pair(s, r2_point(index, shift_brdf), r2_point(index, shift_env));
+    }
+    return sum / float(pairs);
+}

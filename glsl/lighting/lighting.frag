@@ -1,0 +1,34 @@
+#version 430
+// Lighting pass: one estimator per pixel, chosen by the ESTIMATE define; pixels
+// without geometry show the environment along the camera ray.
+#include "../common/constants.glsl"
+#include "../common/random.glsl"
+#include "../common/envmap.glsl"
+#include "../common/frame.glsl"
+#include "../visibility/bvh.glsl"
+#include "env_sampling.glsl"
+#include "surface.glsl"
+#include "estimators.glsl"
+
+uniform vec3 camera_right, camera_up, camera_forward;
+uniform vec2 camera_tan;   // (tan(fov_y/2) * aspect, tan(fov_y/2))
+uniform ivec2 image_size;
+uniform uint seed;
+uniform uint pass_index;
+
+out vec4 color;
+
+void main() {
+    ivec2 texel = ivec2(gl_FragCoord.xy);
+    // Image coordinates: i to the right, j down from the top row (design.md 4).
+    uvec2 pixel = uvec2(texel.x, image_size.y - 1 - texel.y);
+    Surface s;
+    if (!read_surface(texel, s)) {
+        vec2 ndc = (vec2(texel) + 0.5) / vec2(image_size) * 2.0 - 1.0;
+        vec3 d = camera_forward + ndc.x * camera_tan.x * camera_right + ndc.y * camera_tan.y * camera_up;
+        color = vec4(env_radiance(normalize(d)), 1.0);
+        return;
+    }
+    uint rng = seed_for(pixel, seed, pass_index);
+    color = vec4(ESTIMATE, 1.0);
+}
