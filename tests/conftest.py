@@ -1,0 +1,20 @@
+"""Shared fixtures: one headless GL context for the whole run, small scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fsgl.gl import create_headless_context
+
+
+@pytest.fixture(scope="session")
+def gl_ctx():
+    ctx = create_headless_context()
+    yield ctx
+    ctx.release()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(1234)
