@@ -1,0 +1,282 @@
+"""Export a Scene to Mitsuba 3: an XML scene file, or a dict for ``mitsuba.load_dict``.
+
+The exported scene computes what fsgl computes (design.md section 6): direct lighting from
+the environment on two-sided Lambertian surfaces, with the `direct` integrator (Mitsuba's
+defaults: one emitter and one BSDF sample per camera sample, combined by MIS). Both forms
+come from one description (``_describe``) and differ only in how meshes and the map travel:
+
+- ``export_mitsuba`` writes OUT.xml (format version 3.0.0) and a folder OUT_files/ beside
+  it with one binary PLY per object (world-space positions and normals, the object matrix
+  applied) and environment.exr, the radiance fsgl renders with (validated: NaN, Inf and
+  negative texels zeroed, alpha dropped; a constant environment becomes a small uniform
+  map). ``scale`` and ``rotation_deg`` stay parameters of the emitter.
+- ``mitsuba_scene_dict`` passes the meshes as ``mi.Mesh`` and the map as ``mi.Bitmap``.
+
+Conventions, verified empirically with mitsuba 3.9 (scalar_rgb) by
+tests/test_mitsuba_export.py:
+
+(a) Image orientation: the film's row 0 is the top of the image and its column 0 the
+    viewer's left, as in design.md section 4. An object put to the right of and above the
+    target appears where fsgl's view and projection matrices put it: right half, upper half.
+(b) Background: with no objects, Mitsuba's pixels equal
+    ``EnvironmentMap.load(env).lookup(camera.ray_directions())`` up to the averaging over
+    the pixel footprint (Mitsuba jitters samples inside the pixel; the box filter averages
+    them), for rotation_deg 0 and 90: the perspective sensor with fov_axis="y" and
+    to_world = look_at(eye, target, up) is fsgl's camera, and the envmap's u, v and
+    bilinear lookup are fsgl.envmap's.
+(c) Rotation: to_world = rotate(axis=[0, 1, 0], angle=rotation_deg) is fsgl's rotation_deg:
+    a positive angle turns the map counter-clockwise seen from above (right-hand rule about
+    +Y), so what the unrotated map shows towards −Z appears towards −X after +90°. The
+    opposite sign fails check (b).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Union
+
+import numpy as np
+import trimesh
+
+from fsgl.envmap import EnvironmentMap
+from fsgl.errors import FsglError
+from fsgl.image_io import write_image
+from fsgl.mesh import Mesh
+from fsgl.scene import Scene
+
+XML_VERSION = "3.0.0"
+DEFAULT_SPP = 1024
+
+
+# -- a neutral description of the scene, shared by the XML and the dict forms --------------
+@dataclass(frozen=True)
+class _Rgb:
+    value: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class _LookAt:
+    origin: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class _RotateY:
+    angle_deg: float
+
+
+@dataclass(frozen=True)
+class _Radiance:
+    """An environment map's pixels: a file in the XML form, a Bitmap in the dict form."""
+
+    pixels: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Plugin:
+    category: str  # the XML tag: integrator, sensor, film, emitter, shape, bsdf, ...
+    type: str
+    props: dict[str, "_Value"] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """A world-space triangle mesh: a PLY file in the XML form, an mi.Mesh in the dict."""
+
+    mesh: Mesh
+    bsdf: _Plugin
+
+
+_Value = Union[bool, int, float, str, _Rgb, _LookAt, _RotateY, _Radiance, _Plugin]
+
+
+def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
+    if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
+        raise FsglError(f"samples per pixel must be a positive integer, got {spp!r}")
+    cam, env = scene.camera, scene.environment
+    # The file holds unscaled radiance; scale and rotation stay emitter parameters.
+    radiance = EnvironmentMap.load(replace(env, scale=1.0)).radiance
+    film = _Plugin("film", "hdrfilm", {
+        "width": cam.width, "height": cam.height, "pixel_format": "rgb",
+        "component_format": "float32",  # half floats would clip the sun
+        "rfilter": _Plugin("rfilter", "box")})
+    tree: dict[str, _Plugin | _Geometry] = {
+        "integrator": _Plugin("integrator", "direct"),
+        "sensor": _Plugin("sensor", "perspective", {
+            "fov_axis": "y", "fov": float(cam.fov_y),
+            "to_world": _LookAt(cam.eye, cam.target, cam.up),
+            "film": film,
+            "sampler": _Plugin("sampler", "independent", {"sample_count": spp})}),
+        "environment": _Plugin("emitter", "envmap", {
+            "radiance": _Radiance(radiance), "scale": float(env.scale),
+            "to_world": _RotateY(float(env.rotation_deg))}),
+    }
+    for i, obj in enumerate(scene.objects):
+        diffuse = _Plugin("bsdf", "diffuse", {"reflectance": _Rgb(tuple(map(float, obj.albedo)))})
+        # Two-sided, as fsgl's surfaces are (design.md section 5).
+        bsdf = _Plugin("bsdf", "twosided", {"material": diffuse})
+        slug = re.sub(r"[^A-Za-z0-9_-]+", "_", obj.name).strip("_") or "object"
+        tree[f"object{i:02d}_{slug}"] = _Geometry(obj.world_mesh(), bsdf)
+    return tree
+
+
+# -- the XML form ---------------------------------------------------------------------------
+def export_mitsuba(scene: Scene, out_xml: Path | str, spp: int = DEFAULT_SPP) -> None:
+    """Write ``out_xml`` (Mitsuba 3 scene) and its meshes and map into ``<stem>_files/``."""
+    out_xml = Path(out_xml)
+    folder = out_xml.parent if str(out_xml.parent) else Path(".")
+    if out_xml.suffix.lower() != ".xml":
+        raise FsglError(f"{out_xml}: a Mitsuba scene file ends in .xml")
+    if not folder.is_dir():
+        raise FsglError(f"cannot write {out_xml}: folder {folder} does not exist")
+    if out_xml.is_dir():
+        raise FsglError(f"cannot write {out_xml}: it is a folder")
+    if not os.access(folder, os.W_OK):
+        raise FsglError(f"cannot write {out_xml}: no permission to write in {folder}")
+    tree = _describe(scene, spp)
+    files = folder / f"{out_xml.stem}_files"
+    try:
+        files.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise FsglError(f"cannot create {files}: {exc.strerror or exc}") from None
+    root = ET.Element("scene", version=XML_VERSION)
+    for key, node in tree.items():
+        if isinstance(node, _Geometry):
+            ply = files / f"{key}.ply"
+            _write_ply(ply, node.mesh)
+            shape = ET.SubElement(root, "shape", type="ply", id=key)
+            _xml_property(shape, "filename", ply.relative_to(folder).as_posix(), files)
+            _xml_plugin(shape, node.bsdf, files)
+        else:
+            _xml_plugin(root, node, files, id=key)
+    ET.indent(root)
+    _write_text_atomic(out_xml, ET.tostring(root, encoding="unicode") + "\n")
+
+
+def _xml_plugin(parent: ET.Element, plugin: _Plugin, files: Path, id: str | None = None) -> None:
+    element = ET.SubElement(parent, plugin.category, type=plugin.type)
+    if id is not None:
+        element.set("id", id)
+    for name, value in plugin.props.items():
+        _xml_property(element, name, value, files)
+
+
+def _xml_property(parent: ET.Element, name: str, value: _Value, files: Path) -> None:
+    def vec(v: tuple[float, ...]) -> str:
+        return ", ".join(repr(float(x)) for x in v)
+
+    if isinstance(value, _Plugin):
+        _xml_plugin(parent, value, files)
+    elif isinstance(value, bool):  # before int: bool is an int
+        ET.SubElement(parent, "boolean", name=name, value=str(value).lower())
+    elif isinstance(value, int):
+        ET.SubElement(parent, "integer", name=name, value=str(value))
+    elif isinstance(value, float):
+        ET.SubElement(parent, "float", name=name, value=repr(value))
+    elif isinstance(value, str):
+        ET.SubElement(parent, "string", name=name, value=value)
+    elif isinstance(value, _Rgb):
+        ET.SubElement(parent, "rgb", name=name, value=vec(value.value))
+    elif isinstance(value, _LookAt):
+        transform = ET.SubElement(parent, "transform", name=name)
+        ET.SubElement(transform, "lookat", origin=vec(value.origin), target=vec(value.target),
+                      up=vec(value.up))
+    elif isinstance(value, _RotateY):
+        transform = ET.SubElement(parent, "transform", name=name)
+        ET.SubElement(transform, "rotate", y="1", angle=repr(value.angle_deg))
+    elif isinstance(value, _Radiance):
+        exr = files / "environment.exr"
+        write_image(exr, value.pixels)  # float32, lossless
+        ET.SubElement(parent, "string", name="filename",
+                      value=exr.relative_to(files.parent).as_posix())
+    else:  # pragma: no cover - _describe builds only the types above
+        raise TypeError(f"cannot write {type(value).__name__} to Mitsuba XML")
+
+
+def _write_ply(path: Path, mesh: Mesh) -> None:
+    tm = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, vertex_normals=mesh.normals,
+                         process=False)
+    try:
+        path.write_bytes(tm.export(file_type="ply", encoding="binary", vertex_normal=True))
+    except OSError as exc:
+        raise FsglError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise FsglError(f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+# -- the dict form --------------------------------------------------------------------------
+def mitsuba_scene_dict(scene: Scene, spp: int = DEFAULT_SPP) -> dict[str, Any]:
+    """The scene as a dict for ``mi.load_dict``, meshes and map held in memory.
+
+    Uses the active Mitsuba variant; selects ``scalar_rgb`` if none is set.
+    """
+    mi = _mitsuba()
+    result: dict[str, Any] = {"type": "scene"}
+    for key, node in _describe(scene, spp).items():
+        result[key] = _mi_mesh(mi, key, node) if isinstance(node, _Geometry) else _dict_plugin(mi, node)
+    return result
+
+
+def _mitsuba() -> Any:
+    try:
+        import mitsuba as mi
+    except ImportError:
+        raise FsglError("Mitsuba 3 is not installed (pip install mitsuba)") from None
+    if not mi.variant():
+        mi.set_variant("scalar_rgb")
+    return mi
+
+
+def _dict_plugin(mi: Any, plugin: _Plugin) -> dict[str, Any]:
+    result: dict[str, Any] = {"type": plugin.type}
+    for name, value in plugin.props.items():
+        if isinstance(value, _Radiance):
+            result["bitmap"] = mi.Bitmap(np.ascontiguousarray(value.pixels, dtype=np.float32))
+        else:
+            result[name] = _dict_value(mi, value)
+    return result
+
+
+def _dict_value(mi: Any, value: _Value) -> Any:
+    if isinstance(value, _Plugin):
+        return _dict_plugin(mi, value)
+    if isinstance(value, _Rgb):
+        return {"type": "rgb", "value": list(value.value)}
+    if isinstance(value, _LookAt):
+        return mi.ScalarTransform4f().look_at(origin=list(value.origin),
+                                              target=list(value.target), up=list(value.up))
+    if isinstance(value, _RotateY):
+        return mi.ScalarTransform4f().rotate(axis=[0, 1, 0], angle=value.angle_deg)
+    return value
+
+
+def _mi_mesh(mi: Any, name: str, geometry: _Geometry) -> Any:
+    mesh = geometry.mesh
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(_dict_plugin(mi, geometry.bsdf))
+    shape = mi.Mesh(name, len(mesh.vertices), len(mesh.faces), props=props,
+                    has_vertex_normals=True)
+    params = mi.traverse(shape)
+    # The buffer types depend on the variant (a dynamic array in scalar modes).
+    for key, data in (("vertex_positions", mesh.vertices), ("vertex_normals", mesh.normals),
+                      ("faces", mesh.faces.astype(np.uint32))):
+        params[key] = type(params[key])(np.ascontiguousarray(data).ravel())
+    params.update()
+    return shape
