@@ -41,6 +41,7 @@ from fsgl.scene import Environment  # noqa: E402
 
 WIDTH, HEIGHT = 1024, 512
 HALF_MAX = 65504.0
+FIXED_DATE_TIME = "2024:01:01 00:00:00"
 
 # Overcast sky
 OVERCAST_ZENITH = 1.2            # zenith luminance; the horizon is a third of it
@@ -61,6 +62,7 @@ SUN_EDGE_DEG = 0.15              # half-width of the linear fall-off at the edge
 SUN_RGB = (1.0, 0.93, 0.82)      # warm white (scaled to the sun luminance below)
 SUN_TO_SKY = 6.0                 # sun normal irradiance / sky horizontal irradiance
 SUN_SUPERSAMPLE = 8              # per texel side, for texels near the sun
+MIN_CLEAR_SKY_RANGE = 1e4        # sun / darkest texel: the map must be a hard case
 
 
 def texel_directions(width: int = WIDTH, height: int = HEIGHT) -> np.ndarray:
@@ -182,17 +184,20 @@ def write_exr(path: Path, rgb: np.ndarray) -> None:
         raise SystemExit(f"{path}: values do not fit half floats ({rgb.min()}..{rgb.max()})")
     spec = oiio.ImageSpec(rgb.shape[1], rgb.shape[0], 3, oiio.HALF)
     spec.attribute("compression", "zip")
+    spec.attribute("DateTime", FIXED_DATE_TIME)  # else OIIO stamps the time: files would differ
     out = oiio.ImageOutput.create(str(path))
     if out is None or not out.open(str(path), spec) or not out.write_image(rgb.astype(np.float32)):
         raise SystemExit(f"cannot write {path}: {oiio.geterror()}")
     out.close()
 
 
-def report(path: Path) -> None:
-    """Print the dynamic range as fsgl sees the written file."""
+def report(path: Path) -> float:
+    """Print and return the dynamic range as fsgl sees the written file."""
     lum = luminance(EnvironmentMap.load(Environment(path=path)).radiance)
+    dynamic_range = float(lum.max() / lum.min())
     print(f"{path}: {WIDTH}x{HEIGHT}, luminance {lum.min():.4g} .. {lum.max():.4g}, "
-          f"dynamic range {lum.max() / lum.min():.3g}")
+          f"dynamic range {dynamic_range:.3g}")
+    return dynamic_range
 
 
 MAPS: dict[str, Callable[[], np.ndarray]] = {
@@ -208,7 +213,9 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     for name, make in MAPS.items():
         write_exr(args.out / name, make().astype(np.float32))
-        report(args.out / name)
+        dynamic_range = report(args.out / name)
+        if name == "clear_sky.exr" and dynamic_range < MIN_CLEAR_SKY_RANGE:
+            raise SystemExit(f"{name}: dynamic range {dynamic_range:.3g} < {MIN_CLEAR_SKY_RANGE:g}")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
 The exported scene computes what fsgl computes (design.md section 6): direct lighting from
 the environment on two-sided Lambertian surfaces, with the `direct` integrator (Mitsuba's
-defaults: one emitter and one BSDF sample per camera sample, combined by MIS). Both forms
+defaults: one emitter and one BSDF sample per camera sample, combined by MIS with the power
+heuristic; fsgl's `mis` sampler is a different estimator of the same integral). Both forms
 come from one description (``_describe``) and differ only in how meshes and the map travel:
 
 - ``export_mitsuba`` writes OUT.xml (format version 3.0.0) and a folder OUT_files/ beside
@@ -11,19 +12,22 @@ come from one description (``_describe``) and differ only in how meshes and the 
   negative texels zeroed, alpha dropped; a constant environment becomes a small uniform
   map). ``scale`` and ``rotation_deg`` stay parameters of the emitter.
 - ``mitsuba_scene_dict`` passes the meshes as ``mi.Mesh`` and the map as ``mi.Bitmap``.
+  Rendered with the same seed, the two forms agree to ~5e-6 (float rounding).
 
 Conventions, verified empirically with mitsuba 3.9 (scalar_rgb) by
 tests/test_mitsuba_export.py:
 
 (a) Image orientation: the film's row 0 is the top of the image and its column 0 the
     viewer's left, as in design.md section 4. An object put to the right of and above the
-    target appears where fsgl's view and projection matrices put it: right half, upper half.
+    target appears where fsgl's view and projection matrices put it: right half, upper half,
+    its centroid within 0.05 px of the projected centre.
 (b) Background: with no objects, Mitsuba's pixels equal
     ``EnvironmentMap.load(env).lookup(camera.ray_directions())`` up to the averaging over
     the pixel footprint (Mitsuba jitters samples inside the pixel; the box filter averages
     them), for rotation_deg 0 and 90: the perspective sensor with fov_axis="y" and
     to_world = look_at(eye, target, up) is fsgl's camera, and the envmap's u, v and
-    bilinear lookup are fsgl.envmap's.
+    bilinear lookup are fsgl.envmap's (on a smooth 64×32 test map of values 0.1–0.9 the
+    largest difference at 16 spp is 0.0033; half a texel of offset would give 0.022).
 (c) Rotation: to_world = rotate(axis=[0, 1, 0], angle=rotation_deg) is fsgl's rotation_deg:
     a positive angle turns the map counter-clockwise seen from above (right-hand rule about
     +Y), so what the unrotated map shows towards −Z appears towards −X after +90°. The
@@ -145,6 +149,10 @@ def export_mitsuba(scene: Scene, out_xml: Path | str, spp: int = DEFAULT_SPP) ->
         files.mkdir(exist_ok=True)
     except OSError as exc:
         raise FsglError(f"cannot create {files}: {exc.strerror or exc}") from None
+    meshes = {f"{key}.ply" for key, node in tree.items() if isinstance(node, _Geometry)}
+    for stale in files.glob("object*.ply"):  # left by an earlier export of more objects
+        if stale.name not in meshes:
+            stale.unlink()
     root = ET.Element("scene", version=XML_VERSION)
     for key, node in tree.items():
         if isinstance(node, _Geometry):
@@ -154,15 +162,16 @@ def export_mitsuba(scene: Scene, out_xml: Path | str, spp: int = DEFAULT_SPP) ->
             _xml_property(shape, "filename", ply.relative_to(folder).as_posix(), files)
             _xml_plugin(shape, node.bsdf, files)
         else:
-            _xml_plugin(root, node, files, id=key)
+            _xml_plugin(root, node, files, plugin_id=key)
     ET.indent(root)
     _write_text_atomic(out_xml, ET.tostring(root, encoding="unicode") + "\n")
 
 
-def _xml_plugin(parent: ET.Element, plugin: _Plugin, files: Path, id: str | None = None) -> None:
+def _xml_plugin(parent: ET.Element, plugin: _Plugin, files: Path,
+                plugin_id: str | None = None) -> None:
     element = ET.SubElement(parent, plugin.category, type=plugin.type)
-    if id is not None:
-        element.set("id", id)
+    if plugin_id is not None:
+        element.set("id", plugin_id)
     for name, value in plugin.props.items():
         _xml_property(element, name, value, files)
 
@@ -214,11 +223,18 @@ def _write_text_atomic(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; a plain file is not
         os.replace(tmp, path)
     except OSError as exc:
         raise FsglError(f"cannot write {path}: {exc.strerror or exc}") from None
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 # -- the dict form --------------------------------------------------------------------------
