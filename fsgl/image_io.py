@@ -71,9 +71,16 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
         out.close()
         if not ok:
             raise FsglError(f"cannot write {path}: {_oiio_error(out)}")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes files private; outputs are not
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _oiio_error(obj: object | None = None) -> str:

@@ -27,9 +27,9 @@ class SamplerSpec:
 
 
 SAMPLERS: dict[str, SamplerSpec] = {spec.name: spec for spec in [
-    SamplerSpec("brdf", "estimate_brdf(s, rng)", DEFAULT_SPP, False, False,
+    SamplerSpec("brdf", "estimate_brdf(s, pixel)", DEFAULT_SPP, False, False,
                 "cosine-weighted hemisphere sampling, per-pixel random numbers"),
-    SamplerSpec("reference", "estimate_reference(s, rng, pass_index)", REFERENCE_SPP, True, False,
+    SamplerSpec("reference", "estimate_reference(s, pixel)", REFERENCE_SPP, True, False,
                 "converged ground truth: environment + cosine sampling, balance heuristic, "
                 "shifted R2 sequence, progressive"),
 ]}

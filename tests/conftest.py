@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+
+# pyrender (PyOpenGL) picks its platform at first import: headless EGL, like fsgl.
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
 import numpy as np
 import pytest
 
@@ -18,3 +23,10 @@ def gl_ctx():
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
+
+
+def flat_shaded(mesh):
+    """A copy with one vertex per face corner, so the vertex normals are the face normals."""
+    mesh = mesh.copy()
+    mesh.unmerge_vertices()
+    return mesh

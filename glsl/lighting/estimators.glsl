@@ -1,6 +1,15 @@
 // Per-pixel (non-grid) estimators of L(x) = ∫ Lenv ρ/π max(0, n·w) v dw (design.md 6).
-// Each returns the radiance estimate from SPP visibility-tested samples.
+// Each returns the radiance estimate from SPP visibility-tested samples for one pass;
+// `seed` and `pass_index` are the lighting pass's uniforms.
 // Needs surface.glsl, env_sampling.glsl, frame.glsl, random.glsl.
+
+const uint STREAM_REFERENCE = 16u;  // beside random.glsl's STREAM_* numbers
+const uint GOLDEN_RATIO_32 = 0x9E3779B9u;
+
+// Per-pixel random stream for `stream`; a new one in every pass.
+uint pass_rng(uvec2 pixel, uint stream) {
+    return seed_for(pixel, seed + pass_index * GOLDEN_RATIO_32, stream);
+}
 
 // One cosine-weighted direction from primary sample u; J * cos / pi = 1.
 vec3 brdf_direction(Surface s, vec2 u) {
@@ -8,7 +17,8 @@ vec3 brdf_direction(Surface s, vec2 u) {
 }
 
 // `brdf`: cosine-weighted hemisphere sampling; each sample's weight is ρ exactly.
-vec3 estimate_brdf(Surface s, inout uint rng) {
+vec3 estimate_brdf(Surface s, uvec2 pixel) {
+    uint rng = pass_rng(pixel, STREAM_BRDF);
     vec3 sum = vec3(0.0);
     for (int k = 0; k < SPP; ++k) {
         vec2 u = vec2(rand01(rng), rand01(rng));
@@ -42,8 +52,10 @@ vec2 r2_point(uint k, uvec2 shift) {
 }
 
 // `reference`: the balance-heuristic pair on a shifted R2 sequence; pass `pass_index`
-// covers samples [pass_index * SPP, (pass_index + 1) * SPP), SPP/2 pairs.
-vec3 estimate_reference(Surface s, inout uint rng, uint pass_index) {
+// covers pairs [pass_index * SPP/2, (pass_index + 1) * SPP/2). The shift is the same in
+// every pass, so that the passes together walk one low-discrepancy sequence.
+vec3 estimate_reference(Surface s, uvec2 pixel) {
+    uint rng = seed_for(pixel, seed, STREAM_REFERENCE);
     uvec2 shift_brdf = uvec2(pcg_next(rng), pcg_next(rng));
     uvec2 shift_env = uvec2(pcg_next(rng), pcg_next(rng));
     const int pairs = max(1, SPP / 2);

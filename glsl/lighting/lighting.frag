@@ -8,13 +8,14 @@
 #include "../visibility/bvh.glsl"
 #include "env_sampling.glsl"
 #include "surface.glsl"
-#include "estimators.glsl"
 
 uniform vec3 camera_right, camera_up, camera_forward;
 uniform vec2 camera_tan;   // (tan(fov_y/2) * aspect, tan(fov_y/2))
 uniform ivec2 image_size;
 uniform uint seed;
-uniform uint pass_index;
+uniform uint pass_index;   // progressive passes (reference) and accumulated frames
+
+#include "estimators.glsl"
 
 out vec4 color;
 
@@ -29,6 +30,5 @@ void main() {
         color = vec4(env_radiance(normalize(d)), 1.0);
         return;
     }
-    uint rng = seed_for(pixel, seed, pass_index);
     color = vec4(ESTIMATE, 1.0);
 }
