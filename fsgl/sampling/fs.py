@@ -87,4 +87,6 @@ def fs(importance: ArrayLike, spp: int) -> Selection:
 
 def fs_serpentine(importance: ArrayLike, spp: int) -> Selection:
     """The serpentine GPU variant on one 2D grid (see module doc)."""
+    if np.ndim(importance) != 2:
+        raise ValueError(f"the serpentine scan is defined for 2D grids, not {np.ndim(importance)}D")
     return fs_serpentine_many(np.asarray(importance)[None], spp)[0]

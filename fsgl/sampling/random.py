@@ -73,19 +73,20 @@ def pcg4d(v: ArrayLike) -> NDArray[np.uint32]:
     return np.stack([x, y, z, w], axis=-1).reshape(np.shape(v))
 
 
-def seed_for(pixel: ArrayLike, seed: int, stream: int) -> NDArray[np.uint32]:
+def seed_for(pixel: ArrayLike, seed: ArrayLike, stream: ArrayLike) -> NDArray[np.uint32]:
     """The initial stream state of ``pixel`` (last axis (x, y)) for a frame ``seed``.
 
     GLSL: ``uint seed_for(uvec2 pixel, uint seed, uint stream)``. Different streams (see
     the ``STREAM_*`` constants) give independent numbers for the same pixel and seed.
+    ``seed`` and ``stream`` broadcast against the pixels' leading axes.
     """
     p = np.array(pixel, dtype=np.uint32, ndmin=1)
     if p.shape[-1] != 2:
         raise ValueError(f"pixel wants a last axis of length 2, got shape {p.shape}")
     words = np.empty(p.shape[:-1] + (4,), dtype=np.uint32)
     words[..., :2] = p
-    words[..., 2] = U32(seed)
-    words[..., 3] = U32(stream)
+    words[..., 2] = np.asarray(seed, dtype=np.uint32)
+    words[..., 3] = np.asarray(stream, dtype=np.uint32)
     return pcg4d(words)[..., 0].reshape(np.shape(pixel)[:-1])
 
 

@@ -1,8 +1,9 @@
 #version 430
 // Test harness for the grid samplers (tests/test_sampling_glsl.py): one invocation runs
-// sampler SAMPLER (0 fs, 1 fs-serpentine, 2 dither, 3 resample) on one grid and records
-// every grid_take(cell, weight) call, the call count and the final rng state.
-// Defines: GRID_R1, GRID_R2, SPP, SAMPLER, CAPACITY (records kept per grid).
+// the sampler chosen by the uniform `sampler_id` (0 fs, 1 fs-serpentine, 2 dither,
+// 3 resample; a uniform, so one compile serves all four) on one grid and records every
+// grid_take(cell, weight) call, the call count and the final rng state.
+// Defines: GRID_R1, GRID_R2, SPP, CAPACITY (records kept per grid).
 
 layout(local_size_x = 16) in;
 
@@ -13,6 +14,7 @@ layout(std430, binding = 3) writeonly buffer Weights { float out_weights[]; };
 layout(std430, binding = 4) writeonly buffer Counts { int out_counts[]; };
 
 uniform int grid_count;
+uniform int sampler_id;
 
 int g_base;
 int g_taken;
@@ -41,15 +43,15 @@ void main() {
     g_base = g * CAPACITY;
     g_taken = 0;
     uint rng = rng_states[g];
-#if SAMPLER == 0
-    sample_fs();
-#elif SAMPLER == 1
-    sample_fs_serpentine();
-#elif SAMPLER == 2
-    sample_dither(rng);
-#else
-    sample_resample(rng);
-#endif
+    if (sampler_id == 0) {
+        sample_fs();
+    } else if (sampler_id == 1) {
+        sample_fs_serpentine();
+    } else if (sampler_id == 2) {
+        sample_dither(rng);
+    } else {
+        sample_resample(rng);
+    }
     rng_states[g] = rng;
     out_counts[g] = g_taken;
 }
