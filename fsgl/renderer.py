@@ -27,6 +27,18 @@ from fsgl.samplers import (DEFAULT_GRID, REFERENCE_PASS_SPP, check_grid, check_s
 from fsgl.scene import Camera, Scene
 
 ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
+PIXEL_FILTERS = ("center", "box")
+_R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
+
+
+def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
+    """Sub-pixel sample offset of a pass: 0 for `center` (design.md 4); for `box`, a
+    stratified R2 sequence over the pixel, so that the passes together integrate the
+    pixel footprint as a box reconstruction filter does (Mitsuba's `box`)."""
+    if pixel_filter == "center":
+        return (0.0, 0.0)
+    k = pass_index + 1
+    return ((0.5 + k * _R2[0]) % 1.0 - 0.5, (0.5 + k * _R2[1]) % 1.0 - 0.5)
 
 
 @dataclass(frozen=True)
@@ -57,8 +69,14 @@ class Renderer:
 
     def render(self, sampler: str = "brdf", spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
                seed: int = 0, camera: Camera | None = None,
-               progress: ProgressCallback | None = None) -> np.ndarray:
-        """The image as (H, W, 3) float32 linear radiance."""
+               progress: ProgressCallback | None = None, pixel_filter: str = "center") -> np.ndarray:
+        """The image as (H, W, 3) float32 linear radiance.
+
+        ``pixel_filter="box"`` jitters each pass's sample point over the pixel (for a
+        progressive sampler, a box-filtered image like Mitsuba's); the default shades
+        pixel centres."""
+        if pixel_filter not in PIXEL_FILTERS:
+            raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
         settings = RenderSettings(sampler, spp, check_grid(tuple(grid)), seed)
         spec = get_sampler(settings.sampler)
         total_spp = settings.resolved_spp()
@@ -66,15 +84,20 @@ class Renderer:
         # A progressive sampler splits M into equal passes; others take M in one pass.
         pass_spp = min(total_spp, REFERENCE_PASS_SPP) if spec.progressive else total_spp
         passes = math.ceil(total_spp / pass_spp)
-        gbuffer = self.gbuffer(camera)
         target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
         target = self.ctx.framebuffer([target_texture])
         accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
+        gbuffer: GBuffer | None = None
         try:
             self.bvh.bind()
             for index in range(passes):
+                jitter = pass_jitter(pixel_filter, index)
+                if gbuffer is None or jitter != (0.0, 0.0):
+                    if gbuffer is not None:
+                        gbuffer.release()
+                    gbuffer = self.gbuffer_pass.render(camera, jitter)
                 self.lighting.render(gbuffer, camera, spec, pass_spp, settings.grid, settings.seed,
-                                     index, target)
+                                     index, target, jitter)
                 pixels = np.frombuffer(target_texture.read(), np.float32).reshape(camera.height, camera.width, 4)
                 accumulated += pixels[::-1, :, :3]
                 if progress is not None:
@@ -82,7 +105,8 @@ class Renderer:
         finally:
             target.release()
             target_texture.release()
-            gbuffer.release()
+            if gbuffer is not None:
+                gbuffer.release()
         image = (accumulated / passes).astype(np.float32)
         bad = ~np.isfinite(image)
         if bad.any():  # a renderer bug, never a silent NaN image
@@ -99,10 +123,11 @@ class Renderer:
 
 def render(scene: Scene, sampler: str = "brdf", spp: int | None = None,
            grid: tuple[int, int] = DEFAULT_GRID, seed: int = 0,
-           ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None) -> np.ndarray:
+           ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None,
+           pixel_filter: str = "center") -> np.ndarray:
     """Render ``scene`` once: (H, W, 3) float32 linear radiance."""
     renderer = Renderer(scene, ctx)
     try:
-        return renderer.render(sampler, spp, grid, seed, progress=progress)
+        return renderer.render(sampler, spp, grid, seed, progress=progress, pixel_filter=pixel_filter)
     finally:
         renderer.release()

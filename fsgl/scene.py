@@ -70,21 +70,27 @@ class Camera:
         view[:3, 3] = -view[:3, :3] @ np.asarray(self.eye, dtype=np.float64)
         return view
 
-    def projection_matrix(self, near: float, far: float) -> np.ndarray:
+    def projection_matrix(self, near: float, far: float,
+                          jitter: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """OpenGL projection; ``jitter`` moves each pixel's sample point by (dx right, dy
+        down) pixels, so the rasteriser samples the image plane off the pixel centres."""
         f = 1.0 / math.tan(math.radians(self.fov_y) / 2.0)
         proj = np.zeros((4, 4))
         proj[0, 0], proj[1, 1] = f / self.aspect, f
+        proj[0, 2] = 2.0 * jitter[0] / self.width
+        proj[1, 2] = -2.0 * jitter[1] / self.height
         proj[2, 2] = (far + near) / (near - far)
         proj[2, 3] = 2.0 * far * near / (near - far)
         proj[3, 2] = -1.0
         return proj
 
-    def ray_directions(self) -> np.ndarray:
-        """(H, W, 3) unit world directions through pixel centres (row 0 = top)."""
+    def ray_directions(self, jitter: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """(H, W, 3) unit world directions through pixel centres (row 0 = top), or through
+        the centres moved by ``jitter`` = (dx right, dy down) pixels."""
         right, up, forward = self.basis()
         t = math.tan(math.radians(self.fov_y) / 2.0)
-        x = ((np.arange(self.width) + 0.5) / self.width * 2.0 - 1.0) * t * self.aspect
-        y = (1.0 - (np.arange(self.height) + 0.5) / self.height * 2.0) * t
+        x = ((np.arange(self.width) + 0.5 + jitter[0]) / self.width * 2.0 - 1.0) * t * self.aspect
+        y = (1.0 - (np.arange(self.height) + 0.5 + jitter[1]) / self.height * 2.0) * t
         d = forward + x[None, :, None] * right + y[:, None, None] * up
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 

@@ -115,3 +115,30 @@ def test_black_environment_gives_black_not_nan(gl_ctx):
         image = renderer.render(sampler, spp=64)
         assert np.isfinite(image).all() and image.max() == 0.0
     renderer.release()
+
+
+def test_jittered_gbuffer_samples_the_jittered_rays(gl_ctx):
+    scene = load_scene(DEFAULT_SCENE).with_overrides(width=80, height=60)
+    renderer = Renderer(scene, gl_ctx)
+    camera = scene.camera
+    for jitter in [(0.0, 0.0), (0.37, -0.21), (-0.5, 0.45)]:
+        gbuffer = renderer.gbuffer_pass.render(camera, jitter)
+        position = gbuffer.read("position")
+        gbuffer.release()
+        covered = position[..., 3] > 0
+        to_surface = position[..., :3] - np.asarray(camera.eye)
+        to_surface /= np.linalg.norm(to_surface, axis=-1, keepdims=True)
+        cos = (to_surface * camera.ray_directions(jitter)).sum(-1)[covered]
+        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 1e-3
+    renderer.release()
+
+
+def test_box_filter_reference_converges_to_the_same_mean(gl_ctx):
+    scene = furnace_scene(trimesh.creation.icosphere(subdivisions=3))
+    renderer = Renderer(scene, gl_ctx)
+    centre = renderer.render("reference", spp=256)
+    box = renderer.render("reference", spp=256, pixel_filter="box")
+    renderer.release()
+    # Same total light over the image; only edge pixels differ (antialiased silhouettes).
+    assert box.mean() == pytest.approx(centre.mean(), rel=5e-3)
+    assert np.abs(box - centre).max() > 0.01

@@ -67,7 +67,7 @@ class GBufferPass:
             self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 3f", "in_position", "in_normal",
                                                         "in_albedo")], index_buffer=ibo)
 
-    def render(self, camera: Camera) -> GBuffer:
+    def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0)) -> GBuffer:
         size = (camera.width, camera.height)
         textures = {name: self.ctx.texture(size, 4, dtype="f4") for name in TARGETS}
         for texture in textures.values():
@@ -79,7 +79,7 @@ class GBufferPass:
         if self.vao is not None:
             near, far = near_far(camera, self.geometry.bounds())
             view = camera.view_matrix()
-            view_projection = camera.projection_matrix(near, far) @ view
+            view_projection = camera.projection_matrix(near, far, jitter) @ view
             self.program["view_projection"].write(view_projection.T.astype("f4").tobytes())
             self.program["view"].write(view.T.astype("f4").tobytes())
             self.program["eye"].value = tuple(float(x) for x in camera.eye)

@@ -65,7 +65,8 @@ class LightingPass:
         return self._programs[key]
 
     def render(self, gbuffer: GBuffer, camera: Camera, sampler: SamplerSpec, spp: int,
-               grid: tuple[int, int], seed: int, pass_index: int, target: moderngl.Framebuffer) -> None:
+               grid: tuple[int, int], seed: int, pass_index: int, target: moderngl.Framebuffer,
+               jitter: tuple[float, float] = (0.0, 0.0)) -> None:
         program, vao = self._program(sampler, spp, grid)
         for unit, name in enumerate(TARGETS):
             gbuffer.textures[name].use(unit)
@@ -77,6 +78,7 @@ class LightingPass:
             _set(program, name, tuple(float(x) for x in value))
         _set(program, "camera_tan", (t * camera.aspect, t))
         _set(program, "image_size", (camera.width, camera.height))
+        _set(program, "pixel_jitter", (jitter[0], -jitter[1]))  # GL window y points up
         _set(program, "seed", seed & 0xFFFFFFFF)
         _set(program, "pass_index", pass_index)
         _set(program, "shadow_offset", self.shadow_offset)

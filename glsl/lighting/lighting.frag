@@ -12,6 +12,7 @@
 uniform vec3 camera_right, camera_up, camera_forward;
 uniform vec2 camera_tan;   // (tan(fov_y/2) * aspect, tan(fov_y/2))
 uniform ivec2 image_size;
+uniform vec2 pixel_jitter; // sample offset from the pixel centre, GL window pixels (y up)
 uniform uint seed;
 uniform uint pass_index;   // progressive passes (reference) and accumulated frames
 
@@ -25,7 +26,7 @@ void main() {
     uvec2 pixel = uvec2(texel.x, image_size.y - 1 - texel.y);
     Surface s;
     if (!read_surface(texel, s)) {
-        vec2 ndc = (vec2(texel) + 0.5) / vec2(image_size) * 2.0 - 1.0;
+        vec2 ndc = (vec2(texel) + 0.5 + pixel_jitter) / vec2(image_size) * 2.0 - 1.0;
         vec3 d = camera_forward + ndc.x * camera_tan.x * camera_right + ndc.y * camera_tan.y * camera_up;
         color = vec4(env_radiance(normalize(d)), 1.0);
         return;

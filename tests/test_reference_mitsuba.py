@@ -1,0 +1,44 @@
+"""`reference` agrees with an independent renderer, Mitsuba 3 (scalar_rgb, `direct`).
+
+Mitsuba's box filter integrates each pixel's footprint; fsgl shades pixel centres by
+design, so the comparison renders fsgl's reference with ``pixel_filter="box"`` (passes
+jittered over the pixel), the same quantity. Interior pixels only (away from silhouettes).
+Measured with tools/compare_mitsuba.py at 128x96, 1024 spp: relMSE 6.0e-4 (clear sky),
+2.3e-4 (overcast), 1.0e-3 (interior), 2.1e-4 (night); mean ratios within 0.1%.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from fsgl.metrics import interior_mask, mean_ratio, relative_mse
+from fsgl.renderer import Renderer
+from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
+from fsgl.scene import load_scene
+
+mitsuba_reference = pytest.importorskip("mitsuba_reference")
+
+MAX_RELATIVE_MSE = 2e-3   # issue 2's agreement target
+MAX_BIAS = 0.01           # mean ratio within 1%
+
+
+@pytest.mark.parametrize("env_name", ["clear_sky", "overcast"])
+def test_reference_agrees_with_mitsuba_on_interior_pixels(gl_ctx, env_name):
+    base = load_scene(DEFAULT_SCENE)
+    scene = base.with_overrides(width=128, height=96, environment=replace(
+        base.environment, path=ASSETS_DIR / "env" / f"{env_name}.exr"))
+    renderer = Renderer(scene, gl_ctx)
+    gbuffer = renderer.gbuffer()
+    normal = gbuffer.read("normal")
+    mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
+    gbuffer.release()
+    ours = renderer.render("reference", spp=1024, pixel_filter="box")
+    renderer.release()
+    theirs = mitsuba_reference.render_mitsuba(scene, spp=1024)
+    error, ratio = relative_mse(ours, theirs, mask), mean_ratio(ours, theirs, mask)
+    summary = f"{env_name}: relMSE {error:.3e}, mean ratio {ratio:.4f} over {int(mask.sum())} pixels"
+    assert mask.sum() > 4000, summary
+    assert error <= MAX_RELATIVE_MSE, summary
+    assert abs(ratio - 1.0) <= MAX_BIAS, summary
