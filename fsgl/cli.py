@@ -47,9 +47,16 @@ def _finite_float(text: str) -> float:
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with fsgl's one-line errors instead of a usage dump."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"fsgl: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fsgl", description=__doc__)
-    commands = parser.add_subparsers(dest="command")
+    parser = _Parser(prog="fsgl", description=__doc__)
+    commands = parser.add_subparsers(dest="command", parser_class=_Parser)
 
     render = commands.add_parser("render", help="render a scene offscreen to EXR and/or PNG")
     render.add_argument("scene", nargs="?", type=Path, default=None,
@@ -147,10 +154,10 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:  # `fsgl` alone renders the default scene
-        args = parser.parse_args(["render", *(argv or [])])
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help")):
+        argv = ["render", *argv]  # `fsgl` alone renders the default scene
+    args = build_parser().parse_args(argv)
     warnings.showwarning = _one_line_warning
     try:
         return {"render": cmd_render, "export": cmd_export}[args.command](args)

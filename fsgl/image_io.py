@@ -56,7 +56,7 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
     if suffix in LDR_SUFFIXES:
         pixels, fmt = tonemap(pixels, exposure), oiio.UINT8
     else:
-        fmt = oiio.FLOAT if suffix == ".exr" else oiio.FLOAT
+        fmt = oiio.FLOAT
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=folder)
     os.close(fd)
     tmp = Path(tmp_name)
@@ -65,6 +65,8 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
         if out is None:
             raise FsglError(f"cannot write {path}: {_oiio_error()}")
         spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], 3, fmt)
+        spec.attribute("DateTime", "")  # no time stamp: the same render gives the same bytes
+        spec.attribute("Software", "fsgl")
         if suffix == ".exr":
             spec.attribute("compression", "zip")
         ok = out.open(str(tmp), spec) and out.write_image(pixels)

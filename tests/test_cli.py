@@ -1,0 +1,86 @@
+"""`fsgl render` and `fsgl export` as a user runs them: outputs, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fsgl.cli import main
+from fsgl.image_io import read_image
+
+SMALL = ["--width", "40", "--height", "30", "--quiet"]
+
+
+def run_cli(*args: str, env: dict[str, str] | None = None, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "fsgl", *args], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})}, cwd=cwd, timeout=300)
+
+
+def test_render_writes_exr_and_png(tmp_path, capsys):
+    exr, png = tmp_path / "x.exr", tmp_path / "x.png"
+    assert main(["render", *SMALL, "--spp", "4", "--out", str(exr), "--out", str(png)]) == 0
+    hdr, ldr = read_image(exr), read_image(png)
+    assert hdr.shape == (30, 40, 3) and ldr.shape == (30, 40, 3)
+    assert np.isfinite(hdr).all() and hdr.max() > 0
+    # PNG = sRGB(exposure 0) of the EXR, 8 bit.
+    from fsgl.image_io import tonemap
+    np.testing.assert_allclose(ldr * 255.0, tonemap(hdr), atol=0.51)
+    assert list(tmp_path.iterdir()) == sorted(tmp_path.iterdir()) and len(list(tmp_path.iterdir())) == 2
+
+
+def test_render_without_arguments_writes_fsgl_png(tmp_path):
+    result = run_cli("--width", "32", "--height", "24", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "fsgl.png").is_file()
+
+
+def test_same_seed_same_bits(tmp_path):
+    for name in ("a", "b"):
+        assert main(["render", *SMALL, "--spp", "3", "--seed", "7", "--out", str(tmp_path / f"{name}.exr"),
+                     "--out", str(tmp_path / f"{name}.png")]) == 0
+    assert (tmp_path / "a.exr").read_bytes() == (tmp_path / "b.exr").read_bytes()
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["render", "--sampler", "nope"], "invalid choice: 'nope'"),
+    (["render", "--spp", "0"], "must be at least 1"),
+    (["render", "--grid", "16by64"], "expected R1xR2"),
+    (["render", "--grid", "1x1"], "at least 2 cells"),
+    (["render", "--exposure", "abc"], "expected a number"),
+    (["render", "--out", "/no/such/folder/x.png"], "does not exist"),
+    (["render", "--out", "x.tiff"], "unknown output format"),
+    (["render", "/no/such/scene.toml"], "scene file not found"),
+    (["render", "--env", "/no/such/map.exr"], "image file not found"),
+])
+def test_bad_options_give_one_line_and_nonzero_exit(tmp_path, args, message):
+    result = run_cli(*args, *SMALL, cwd=tmp_path)
+    assert result.returncode != 0
+    assert message in result.stderr
+    assert result.stderr.count("\n") == 1 and result.stderr.startswith("fsgl: ")
+    assert "Traceback" not in result.stderr
+    assert list(tmp_path.iterdir()) == []  # nothing half-written
+
+
+def test_no_gl_driver_names_the_debian_packages(tmp_path):
+    # glvnd finds no EGL vendor library: the same as a machine without Mesa's EGL.
+    result = run_cli("render", *SMALL, env={"__EGL_VENDOR_LIBRARY_FILENAMES": str(tmp_path / "none.json")},
+                     cwd=tmp_path)
+    assert result.returncode == 1
+    assert "no usable OpenGL" in result.stderr and "libegl-mesa0" in result.stderr
+    assert result.stderr.count("\n") == 1
+
+
+def test_export_mitsuba_writes_a_loadable_scene(tmp_path):
+    from fsgl.resources import DEFAULT_SCENE
+    out = tmp_path / "scene.xml"
+    assert main(["export", "mitsuba", str(DEFAULT_SCENE), str(out), "--spp", "4"]) == 0
+    mi = pytest.importorskip("mitsuba")
+    mi.set_variant("scalar_rgb")
+    loaded = mi.load_file(str(out))
+    assert len(loaded.shapes()) == 4
