@@ -3,8 +3,8 @@
 Mitsuba's box filter integrates each pixel's footprint; fsgl shades pixel centres by
 design, so the comparison renders fsgl's reference with ``pixel_filter="box"`` (passes
 jittered over the pixel), the same quantity. Interior pixels only (away from silhouettes).
-Measured with tools/compare_mitsuba.py at 128x96, 1024 spp: relMSE 6.0e-4 (clear sky),
-2.3e-4 (overcast), 1.0e-3 (interior), 2.1e-4 (night); mean ratios within 0.1%.
+Measured with tools/compare_mitsuba.py at 128x96, 1024 spp: relMSE 7.5e-4 (clear sky),
+1.4e-4 (overcast), 9.2e-4 (interior), 3.3e-5 (night); mean ratios within 0.12%.
 """
 
 from __future__ import annotations
