@@ -29,6 +29,18 @@ class SamplerSpec:
 SAMPLERS: dict[str, SamplerSpec] = {spec.name: spec for spec in [
     SamplerSpec("brdf", "estimate_brdf(s, pixel)", DEFAULT_SPP, False, False,
                 "cosine-weighted hemisphere sampling, per-pixel random numbers"),
+    SamplerSpec("resample", "estimate_resample(s, pixel)", DEFAULT_SPP, False, True,
+                "importance resampling over the grid: M draws with replacement, probability ∝ I"),
+    SamplerSpec("dither", "estimate_dither(s, pixel)", DEFAULT_SPP, False, True,
+                "random dithering: each grid point taken with probability min(1, I/I_T)"),
+    SamplerSpec("fs", "estimate_fs(s)", DEFAULT_SPP, False, True,
+                "the paper's Floyd-Steinberg sampler: row-major scan, threshold I_T"),
+    SamplerSpec("fs-serpentine", "estimate_fs_serpentine(s)", DEFAULT_SPP, False, True,
+                "the authors' GPU variant: serpentine scan, threshold I_T/2"),
+    SamplerSpec("env", "estimate_env(s, pixel)", DEFAULT_SPP, False, False,
+                "environment importance sampling over the whole map, as pbrt-v4 and Mitsuba 3"),
+    SamplerSpec("mis", "estimate_mis(s, pixel)", DEFAULT_SPP, False, False,
+                "env and brdf, M/2 each, balance heuristic"),
     SamplerSpec("reference", "estimate_reference(s, pixel)", REFERENCE_SPP, True, False,
                 "converged ground truth: environment + cosine sampling, balance heuristic, "
                 "shifted R2 sequence, progressive"),

@@ -59,7 +59,8 @@ class LightingPass:
     def _program(self, sampler: SamplerSpec, spp: int, grid: tuple[int, int]) -> tuple[moderngl.Program, moderngl.VertexArray]:
         key = (sampler.name, spp, grid)
         if key not in self._programs:
-            defines = {"ESTIMATE": sampler.estimate, "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1]}
+            defines = {"ESTIMATE": sampler.estimate, "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
+                       "GRID_SAMPLER": sampler.uses_grid}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._programs[key]

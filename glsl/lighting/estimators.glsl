@@ -28,19 +28,49 @@ vec3 estimate_brdf(Surface s, uvec2 pixel) {
     return s.albedo * sum / float(SPP);
 }
 
-// Balance-heuristic pair: one cosine sample and one environment sample, each divided
-// by the sum of both strategies' densities (Veach's one-sample-per-technique form).
-vec3 mis_pair(Surface s, vec2 u_brdf, vec2 u_env) {
+const uint STREAM_ENV = 17u;
+
+// `env`: environment importance sampling over the whole map (luminance x sin(theta)).
+vec3 estimate_env(Surface s, uvec2 pixel) {
+    uint rng = pass_rng(pixel, STREAM_ENV);
     vec3 sum = vec3(0.0);
-    vec3 wb = brdf_direction(s, u_brdf);
-    float cos_b = max(0.0, dot(s.normal, wb));
-    float pb = cos_b * INV_PI;
-    if (pb > 0.0) sum += env_radiance(wb) * visibility(s, wb) * (cos_b * INV_PI) / (pb + env_pdf(wb));
+    for (int k = 0; k < SPP; ++k) {
+        vec2 u = vec2(rand01(rng), rand01(rng));
+        float pe;
+        vec3 w = env_sample(u, pe);
+        float cos_w = dot(s.normal, w);
+        if (cos_w > 0.0 && pe > 0.0) sum += env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / pe);
+    }
+    return s.albedo * sum / float(SPP);
+}
+
+// Balance heuristic over nb cosine and ne environment samples (Veach 1997): every
+// sample, whichever strategy drew it, contributes f / (nb * pb + ne * pe), without ρ.
+vec3 mis_brdf_term(Surface s, vec2 u, float nb, float ne) {
+    vec3 w = brdf_direction(s, u);
+    float pb = max(0.0, dot(s.normal, w)) * INV_PI;
+    if (pb <= 0.0) return vec3(0.0);
+    return env_radiance(w) * visibility(s, w) * (pb / (nb * pb + ne * env_pdf(w)));
+}
+
+vec3 mis_env_term(Surface s, vec2 u, float nb, float ne) {
     float pe;
-    vec3 we = env_sample(u_env, pe);
-    float cos_e = dot(s.normal, we);
-    if (cos_e > 0.0 && pe > 0.0)
-        sum += env_radiance(we) * visibility(s, we) * (cos_e * INV_PI) / (cos_e * INV_PI + pe);
+    vec3 w = env_sample(u, pe);
+    float pb = max(0.0, dot(s.normal, w)) * INV_PI;
+    if (pb <= 0.0 || pe <= 0.0) return vec3(0.0);
+    return env_radiance(w) * visibility(s, w) * (pb / (nb * pb + ne * pe));
+}
+
+const uint STREAM_MIS_BRDF = 18u;
+const uint STREAM_MIS_ENV = 19u;
+
+// `mis`: ceil(M/2) cosine and floor(M/2) environment samples, balance heuristic.
+vec3 estimate_mis(Surface s, uvec2 pixel) {
+    const int nb = (SPP + 1) / 2, ne = SPP / 2;
+    uint rng_b = pass_rng(pixel, STREAM_MIS_BRDF), rng_e = pass_rng(pixel, STREAM_MIS_ENV);
+    vec3 sum = vec3(0.0);
+    for (int k = 0; k < nb; ++k) sum += mis_brdf_term(s, vec2(rand01(rng_b), rand01(rng_b)), float(nb), float(ne));
+    for (int k = 0; k < ne; ++k) sum += mis_env_term(s, vec2(rand01(rng_e), rand01(rng_e)), float(nb), float(ne));
     return s.albedo * sum;
 }
 
@@ -62,7 +92,8 @@ vec3 estimate_reference(Surface s, uvec2 pixel) {
     vec3 sum = vec3(0.0);
     for (int k = 0; k < pairs; ++k) {
         uint index = pass_index * uint(pairs) + uint(k);
-        sum += mis_pair(s, r2_point(index, shift_brdf), r2_point(index, shift_env));
+        sum += mis_brdf_term(s, r2_point(index, shift_brdf), float(pairs), float(pairs));
+        sum += mis_env_term(s, r2_point(index, shift_env), float(pairs), float(pairs));
     }
-    return sum / float(pairs);
+    return s.albedo * sum;
 }

@@ -17,6 +17,13 @@ uniform uint seed;
 uniform uint pass_index;   // progressive passes (reference) and accumulated frames
 
 #include "estimators.glsl"
+#if GRID_SAMPLER  // the grid samplers' per-invocation arrays only where they are used
+#include "../sampling/fs.glsl"
+#include "../sampling/fs_serpentine.glsl"
+#include "../sampling/dither.glsl"
+#include "../sampling/resample.glsl"
+#include "grid_estimators.glsl"
+#endif
 
 out vec4 color;
 

@@ -1,0 +1,40 @@
+// Grid samplers in the lighting pass (design.md 6, the paper's section 3): each pixel's
+// R1 x R2 grid in the primary sample space of the cosine-weighted BRDF holds
+// I(u) = L(Lenv(w(u)) * albedo); a sampler of glsl/sampling/ chooses cells, and only
+// those get a visibility test. Needs estimators.glsl (brdf_direction) and sampling/.
+
+Surface grid_surface;   // the pixel being shaded, for grid_take()
+vec3 grid_sum;          // sum of weight * Lenv * v over the chosen cells
+
+vec3 grid_direction(int cell) {
+    int i1 = cell / GRID_R2, i2 = cell - i1 * GRID_R2;
+    vec2 u = vec2((float(i1) + 0.5) / float(GRID_R1), (float(i2) + 0.5) / float(GRID_R2));
+    return brdf_direction(grid_surface, u);
+}
+
+void grid_take(int cell, float weight) {
+    vec3 w = grid_direction(cell);
+    grid_sum += weight * env_radiance(w) * visibility(grid_surface, w);
+}
+
+void grid_begin(Surface s) {
+    grid_surface = s;
+    grid_sum = vec3(0.0);
+    for (int cell = 0; cell < GRID_N; ++cell)
+        grid_importance[cell] = luminance(env_radiance(grid_direction(cell)) * s.albedo);
+}
+
+// With J cos / pi = 1, F(u) = albedo * Lenv * v, and sum weight * F estimates its integral.
+vec3 estimate_fs(Surface s) { grid_begin(s); sample_fs(); return s.albedo * grid_sum; }
+vec3 estimate_fs_serpentine(Surface s) { grid_begin(s); sample_fs_serpentine(); return s.albedo * grid_sum; }
+
+
+vec3 estimate_dither(Surface s, uvec2 pixel) {
+    uint rng = pass_rng(pixel, STREAM_DITHER);
+    grid_begin(s); sample_dither(rng); return s.albedo * grid_sum;
+}
+
+vec3 estimate_resample(Surface s, uvec2 pixel) {
+    uint rng = pass_rng(pixel, STREAM_RESAMPLE);
+    grid_begin(s); sample_resample(rng); return s.albedo * grid_sum;
+}
