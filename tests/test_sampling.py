@@ -378,3 +378,14 @@ def test_resample_draws_m_times_with_weights_b_over_m_i(rng):
     assert sel.count == 17
     np.testing.assert_allclose(sel.weights, grid.sum() / (128 * 17 * grid.reshape(-1)[sel.cells]),
                                rtol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["fs", "fs-serpentine"])
+def test_m_of_one_still_takes_a_sample_and_stays_exact(name):
+    """With M = 1 the accumulator reaches I_T at best, so the paper's "greater than" never
+    fires; the scan then takes its fullest cell (fs.py), and F ∝ I stays exact."""
+    grids = adversarial_grids((8, 16))
+    batch = sample_many(name, grids, 1)
+    assert np.all(batch.counts == 1)
+    values = 3.0 * grids.astype(np.float64)
+    np.testing.assert_allclose(batch.estimate(values), values.mean(axis=(1, 2)), rtol=2e-6)

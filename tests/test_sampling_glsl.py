@@ -18,7 +18,7 @@ from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
 from fsgl.sampling import GRID_SAMPLERS, RANDOM_SAMPLERS, pcg_hash, rand01_many, sample_many, seed_for
 
-SIZES = [(16, 64, 32), (8, 8, 5), (4, 32, 17)]  # R1, R2, M
+SIZES = [(16, 64, 32), (8, 8, 5), (4, 32, 17), (16, 64, 1), (3, 5, 2)]  # R1, R2, M
 
 
 @dataclass

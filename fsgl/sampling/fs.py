@@ -48,13 +48,25 @@ def diffusion_scan(grids: NDArray[np.float32], totals: NDArray[np.float32], shap
     acc = (np.float32(spp) * grids).T.copy()
     allowed = (grids > 0).T
     chosen = np.zeros_like(allowed)
+    # The fullest cell seen, for a scan that would otherwise end with no sample at all.
+    best_value = np.full(grids.shape[0], -np.inf, np.float32)
+    best_cell = np.zeros(grids.shape[0], np.int64)
     for step in schedule(shape, serpentine):
         rem = acc[step.cell]
+        fuller = allowed[step.cell] & (rem > best_value)
+        best_value = np.where(fuller, rem, best_value)
+        best_cell = np.where(fuller, step.cell, best_cell)
         take = allowed[step.cell] & (rem > take_at)
         rem = np.where(take, rem - totals, rem)
         chosen[step.cell] = take
         for target, weight in zip(step.targets, step.weights):
             acc[target] += rem * weight  # product rounded, then the sum: no FMA
+    # With M = 1 the accumulator can at best reach I_T, never exceed it: the paper's rule
+    # takes nothing and the pixel would be black. Take the fullest cell instead, so the
+    # estimate stays exact (F ∝ I) for any M; with M >= 2 this never triggers on grids
+    # whose importance does not all sit in the last cells.
+    empty = ~chosen.any(axis=0) & (totals > 0)
+    chosen[best_cell[empty], np.flatnonzero(empty)] = True
     return chosen.T
 
 

@@ -63,6 +63,8 @@ void grid_error_diffusion(bool serpentine, float level_fraction) {
         grid_chosen[w] = 0u;
     }
     int count = 0;
+    float best_value = -1.0 / 0.0;  // the fullest cell seen (numpy: diffusion_scan)
+    int best_cell = 0;
     for (int i1 = 0; i1 < GRID_R1; ++i1) {
         bool backwards = serpentine && (i1 & 1) == 1;
         int ahead = backwards ? -1 : 1;
@@ -70,6 +72,10 @@ void grid_error_diffusion(bool serpentine, float level_fraction) {
             int i2 = backwards ? GRID_R2 - 1 - j : j;
             int cell = i1 * GRID_R2 + i2;
             precise float rem = grid_scratch[cell];
+            if (grid_importance[cell] > 0.0 && rem > best_value) {
+                best_value = rem;
+                best_cell = cell;
+            }
             if (grid_importance[cell] > 0.0 && rem > level) {
                 rem = rem - total;
                 grid_chosen[cell >> 5] |= 1u << uint(cell & 31);
@@ -77,6 +83,12 @@ void grid_error_diffusion(bool serpentine, float level_fraction) {
             }
             grid_diffuse(cell, i1, i2, ahead, rem);
         }
+    }
+    // A scan that took nothing (M = 1: the accumulator reaches I_T at best) takes its
+    // fullest cell, so that the estimate stays exact for F proportional to I.
+    if (count == 0 && total > 0.0) {
+        grid_chosen[best_cell >> 5] |= 1u << uint(best_cell & 31);
+        count = 1;
     }
     grid_emit_chosen(total, count);
 }
