@@ -1,44 +1,44 @@
 """Exact visibility: a bounding volume hierarchy built on the CPU, traversed in GLSL.
 
-Build (``build_bvh``) is a linear BVH (Karras 2012 / Lauterbach 2009), fully vectorised:
-Morton codes of the triangles' box centres (21 bits per axis), one sort, then a top-down
-split of the sorted array level by level, every node of a level at once: a node's range is
-cut where its codes' highest differing bit flips (``np.searchsorted``), at the middle when
-all its codes are equal. Ranges of at most ``LEAF_SIZE`` triangles become leaves. Boxes
-are computed bottom-up, level by level. (Binned-SAH splits along the Morton order were
-tried: ~100x slower to build and no better for shadow rays on soups and meshes.)
+Build (``build_bvh``): a linear BVH (Lauterbach et al. 2009, Karras 2012), vectorised with
+numpy, with Python loops over tree levels only. Morton codes of the triangles' box centres
+(21 bits per axis) are sorted once; then every node of a level is split at once: a node's
+range of the sorted triangles is cut where the highest bit in which its codes differ flips
+(``np.searchsorted``), in the middle if all its codes are equal. Ranges of at most
+``LEAF_SIZE`` triangles become leaves. Boxes are computed bottom-up, level by level, and
+the nodes are stored in depth-first order. (SAH-optimal cuts along the Morton order were
+tried: ~100x slower to build and no lower SAH cost on random soups.)
 
-Depth bound: a child at depth ``d + 1`` holds at most ``LEAF_SIZE * 2**(STACK - d)``
-triangles (the split is clamped to that), which a balanced split can always honour, so
-no interior node is deeper than ``BVH_STACK_SIZE`` (root = depth 0) and the traversal's
-fixed stack of ``BVH_STACK_SIZE`` entries never overflows: it holds at most one pushed
-sibling per level below the root.
+Depth bound: a child at depth ``d + 1`` may hold at most ``LEAF_SIZE * 2**(MAX_DEPTH - d)``
+triangles (splits are clamped to that), which balanced splits can always honour below it;
+so no interior node is deeper than ``MAX_DEPTH`` (root = 0). The traversal pushes at most
+one sibling per level, so its stack of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never
+overflows (the shader writes one slot past the top unconditionally).
 
-GPU layout (two std430 ``vec4`` arrays; ints are stored with ``intBitsToFloat``):
+GPU layout: two std430 storage buffers of float32 words; integers are stored bit for bit
+(``intBitsToFloat``).
 
-``nodes``: 4 vec4 per interior node; node 0 is the root. A node stores both children's
-boxes so that one fetch tests two boxes::
+``nodes`` (binding ``BVH_NODE_BINDING``): 16 words per interior node, node 0 the root. A node
+holds both children's boxes, so that one fetch serves two box tests::
 
-    [4i+0] = (child0.lo.xyz, ref0)     [4i+2] = (child1.lo.xyz, ref1)
-    [4i+1] = (child0.hi.xyz, count0)   [4i+3] = (child1.hi.xyz, count1)
+    [16i + 0:4]  = child0.lo.xyz, ref0       [16i + 8:12]  = child1.lo.xyz, ref1
+    [16i + 4:8]  = child0.hi.xyz, 0          [16i + 12:16] = child1.hi.xyz, 0
 
-``ref >= 0`` is an interior node index (count unused, 0); ``ref < 0`` is a leaf of
-``count`` triangles starting at triangle ``~ref`` (= -ref - 1). An empty leaf has
-``count = 0``: a scene with at most ``LEAF_SIZE`` triangles is a root with one
-leaf and one empty leaf, the empty scene a root with two empty leaves (so there is always
-one node and traversal needs no special case).
+``ref >= 0`` is an interior node; ``ref < 0`` is a leaf: ``~ref = first << LEAF_COUNT_BITS |
+(count - 1)``, triangles ``first .. first + count - 1``. Every node has two children: a
+one-triangle scene has that triangle's leaf twice; the empty scene is that of one dummy
+triangle with three equal vertices (moderngl refuses zero-sized buffers), which no ray hits.
 
-``triangles``: 3 vec4 per triangle, in leaf order, for Möller–Trumbore::
+``triangles`` (binding ``BVH_TRIANGLE_BINDING``): 12 words per triangle, in leaf order, ready
+for Möller–Trumbore::
 
-    [3j+0] = (v0.xyz, original triangle index)   [3j+1] = (v1 - v0, 0)   [3j+2] = (v2 - v0, 0)
+    [12j + 0:4] = v0.xyz, original index     [12j + 4:8] = v1 - v0, 0     [12j + 8:12] = v2 - v0, 0
 
-Degenerate (zero-area) triangles get zero edges: their determinant is exactly 0 for every
-ray, so they are never hit. The empty scene stores one such dummy triangle, because
-moderngl refuses zero-sized buffers.
+Degenerate triangles (``degenerate_triangles``) get zero edges: their determinant is then
+exactly 0 for every ray, and the shader rejects them.
 
-GLSL side: ``glsl/visibility/bvh.glsl`` (bindings ``BVH_NODE_BINDING``,
-``BVH_TRIANGLE_BINDING`` and ``BVH_STACK_SIZE`` there must equal the constants here; a test
-checks them).
+GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_NODE_BINDING``, ``BVH_TRIANGLE_BINDING``,
+``BVH_STACK_SIZE`` and ``BVH_LEAF_COUNT_BITS`` must equal the constants here (a test checks).
 """
 
 from __future__ import annotations
@@ -48,12 +48,17 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from fsgl.errors import FsglError
+
 BVH_NODE_BINDING = 0      # glsl/visibility/bvh.glsl: binding of the node buffer
 BVH_TRIANGLE_BINDING = 1  # glsl/visibility/bvh.glsl: binding of the triangle buffer
 BVH_STACK_SIZE = 32       # glsl/visibility/bvh.glsl: entries of the traversal stack
-MAX_DEPTH = BVH_STACK_SIZE - 1  # of an interior node (root = 0); the shader needs one spare slot
-LEAF_SIZE = 4             # measured with tools/bench_bvh.py: 4 beats 2 and 8 on llvmpipe
 LEAF_COUNT_BITS = 3       # glsl/visibility/bvh.glsl: a leaf reference packs count - 1 in 3 bits
+MAX_DEPTH = BVH_STACK_SIZE - 1  # of an interior node (root = 0)
+# Measured on llvmpipe (soups and spheres of 10k to 1M triangles): leaves of 2, 4 and 8
+# trace within the ~10% noise of each other, 1 is up to 25% slower on meshes.
+LEAF_SIZE = 4
+MAX_TRIANGLES = 1 << (31 - LEAF_COUNT_BITS)  # a leaf reference must fit in an int32
 assert LEAF_SIZE <= 1 << LEAF_COUNT_BITS
 
 MORTON_BITS = 21          # per axis: 63-bit codes in a uint64
@@ -63,7 +68,7 @@ MORTON_BITS = 21          # per axis: 63-bit codes in a uint64
 DEGENERATE_SINE = 1e-7
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BvhBuffers:
     """The BVH's storage buffers on one GL context."""
 
@@ -80,14 +85,14 @@ class BvhBuffers:
         self.triangles.release()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Bvh:
     """GPU-ready arrays (layout in the module docstring) and a few statistics."""
 
     nodes: np.ndarray      # (max(1, I), 4, 4) float32, I interior nodes
     triangles: np.ndarray  # (max(1, F), 3, 4) float32, in leaf order
     triangle_count: int    # F; 0 for the empty scene (whose buffer holds a dummy)
-    depth: int             # deepest interior node (root = 0), <= BVH_STACK_SIZE
+    depth: int             # of the deepest interior node (root = 0), <= MAX_DEPTH
 
     @property
     def node_count(self) -> int:
@@ -113,6 +118,13 @@ class Bvh:
         return self.triangles[:, 0, 3].view(np.int32)
 
     def upload(self, ctx: moderngl.Context) -> BvhBuffers:
+        """Copy both arrays into storage buffers on ``ctx``; bind them with ``bind()``."""
+        limit = ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE")
+        for name, array in (("node", self.nodes), ("triangle", self.triangles)):
+            if limit and array.nbytes > limit:
+                raise FsglError(
+                    f"the scene's BVH {name} buffer needs {array.nbytes / 2**20:.0f} MiB, more than the "
+                    f"{limit / 2**20:.0f} MiB storage block this OpenGL driver allows; use fewer triangles")
         return BvhBuffers(ctx.buffer(self.nodes.tobytes()), ctx.buffer(self.triangles.tobytes()))
 
 
@@ -124,8 +136,10 @@ def build_bvh(triangles: np.ndarray) -> Bvh:
     if not np.isfinite(tris).all():
         raise ValueError("triangle vertices contain NaN or Inf")
     count = len(tris)
+    if count > MAX_TRIANGLES:
+        raise FsglError(f"the scene has {count} triangles; the BVH holds at most {MAX_TRIANGLES}")
     if count == 0:
-        tris = np.zeros((1, 3, 3), np.float32)  # one degenerate dummy: never hit
+        tris = np.zeros((1, 3, 3), np.float32)  # a degenerate dummy (see the module docstring)
 
     # Axis-wise min/max over the three vertices (np.minimum of slices: 10x faster than
     # .min(axis=1) on a length-3 axis).
@@ -210,8 +224,8 @@ def _child_slots(levels: list[_Level], lo: np.ndarray, hi: np.ndarray) -> tuple[
         child_lo[rows][inner] = np.minimum(child_lo[ids, 0], child_lo[ids, 1])
         child_hi[rows][inner] = np.maximum(child_hi[ids, 0], child_hi[ids, 1])
 
-    # Store the nodes depth first (near child right after its parent, both one cache line)
-    # rather than level by level: +X% rays/s on 1M triangles from fewer cache misses.
+    # Store the nodes depth first, the left child (one 64-byte line) right after its
+    # parent: fewer cache misses than level order, a few percent on 1M triangles.
     position = _depth_first_positions(levels, refs, interior)
     order = np.argsort(position)
     refs[interior] = position[refs[interior]]
@@ -220,17 +234,18 @@ def _child_slots(levels: list[_Level], lo: np.ndarray, hi: np.ndarray) -> tuple[
 
 def _depth_first_positions(levels: list[_Level], refs: np.ndarray, interior: np.ndarray) -> np.ndarray:
     """Pre-order position of every interior node (numbered level by level) in the tree."""
+    child = np.where(interior, refs, 0)  # leaves point at node 0 here, and are masked out
     size = np.ones(len(refs), np.int64)  # interior nodes in each subtree, itself included
     for level in reversed(levels):
         rows = slice(level.first_id, level.first_id + len(level.child_start))
-        size[rows] += np.where(interior[rows], size[refs[rows] * interior[rows]], 0).sum(axis=1)
+        size[rows] += (size[child[rows]] * interior[rows]).sum(axis=1)
     position = np.zeros(len(refs), np.int64)
     for level in levels:
         rows = slice(level.first_id, level.first_id + len(level.child_start))
         inner = interior[rows]
-        left_size = np.where(inner[:, 0], size[refs[rows][:, 0] * inner[:, 0]], 0)
+        left_size = size[child[rows, 0]] * inner[:, 0]
         offset = np.stack([np.ones_like(left_size), 1 + left_size], axis=1)
-        position[refs[rows][inner]] = (position[rows][:, None] + offset)[inner]
+        position[child[rows][inner]] = (position[rows, None] + offset)[inner]
     return position
 
 
@@ -274,13 +289,19 @@ def _pack_nodes(refs: np.ndarray, child_lo: np.ndarray, child_hi: np.ndarray) ->
 def _pack_triangles(tris: np.ndarray, ids: np.ndarray) -> np.ndarray:
     out = np.zeros((len(tris), 3, 4), np.float32)
     v0 = tris[:, 0]
-    e1, e2 = tris[:, 1] - v0, tris[:, 2] - v0
-    # Degeneracy is judged in float64 so that float32 overflow cannot hide it.
-    a, b = e1.astype(np.float64), e2.astype(np.float64)
-    area2 = np.linalg.norm(np.cross(a, b), axis=1)
-    degenerate = area2 <= DEGENERATE_SINE * np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+    edges = tris[:, 1:] - v0[:, None]
+    edges[degenerate_triangles(tris)] = 0.0
     out[:, 0, :3] = v0
-    out[:, 1, :3] = np.where(degenerate[:, None], 0.0, e1)
-    out[:, 2, :3] = np.where(degenerate[:, None], 0.0, e2)
+    out[:, 1:, :3] = edges
     out.view(np.int32)[:, 0, 3] = ids
     return out
+
+
+def degenerate_triangles(triangles: np.ndarray) -> np.ndarray:
+    """(F,) bool: the triangles that ``bvh_occluded`` and ``bvh_closest_hit`` never hit."""
+    # float64: the squared lengths of float32 edges neither overflow nor underflow here.
+    a = (triangles[:, 1] - triangles[:, 0]).astype(np.float64).T
+    b = (triangles[:, 2] - triangles[:, 0]).astype(np.float64).T
+    cross2 = ((a[1] * b[2] - a[2] * b[1]) ** 2 + (a[2] * b[0] - a[0] * b[2]) ** 2
+              + (a[0] * b[1] - a[1] * b[0]) ** 2)
+    return cross2 <= DEGENERATE_SINE ** 2 * (a * a).sum(axis=0) * (b * b).sum(axis=0)

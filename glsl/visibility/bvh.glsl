@@ -1,0 +1,142 @@
+// Exact ray queries against the BVH that fsgl/passes/bvh.py builds; the buffer layout
+// is documented in that module's docstring. Include once per stage (the loader does).
+//
+//   bool  bvh_occluded(origin, dir, tmax)           any hit with 0 < t < tmax
+//   float bvh_closest_hit(origin, dir, tmax)        nearest t in (0, tmax), or -1.0
+//   float bvh_closest_hit(origin, dir, tmax, out int triangle)   and its original index
+//
+// The ray is origin + t * dir; dir need not be unit length (t is measured in units of
+// |dir|), tmax may be huge (1e30 = to infinity), and a zero dir hits nothing. No offset
+// is applied: the caller moves shadow-ray origins off the surface.
+
+// Keep these four in sync with fsgl/passes/bvh.py (tests/test_bvh.py checks them).
+#define BVH_NODE_BINDING 0
+#define BVH_TRIANGLE_BINDING 1
+#define BVH_STACK_SIZE 32
+#define BVH_LEAF_COUNT_BITS 3
+#define BVH_LEAF_COUNT_MASK ((1 << BVH_LEAF_COUNT_BITS) - 1)
+
+const int BVH_DONE = 0x7fffffff;  // "node" after the last pop: the traversal is over
+
+// Nodes are read as dvec4 pairs (never used as doubles: the bits go straight through
+// unpackDouble2x32). llvmpipe fetches storage buffers lane by lane, per load instruction,
+// and a dvec4 moves 32 bytes at once: half the instructions of vec4, ~15% faster overall.
+layout(std430, binding = BVH_NODE_BINDING) readonly buffer BvhNodes { dvec4 bvh_nodes[]; };
+layout(std430, binding = BVH_TRIANGLE_BINDING) readonly buffer BvhTriangles { vec4 bvh_triangles[]; };
+
+// Slab distances are rounded three times; widening the far end by 2*gamma(3) keeps a box
+// that the ray touches from being missed (pbrt-v4, "Robust ray-bounds intersection").
+const float BVH_FAR_SCALE = 1.0 + 2.0 * 3.6e-7;
+// |dir| components below this are replaced by it (with their sign): 1/dir stays finite
+// and (lo - origin) * inv_dir is never 0 * inf = NaN.
+const float BVH_MIN_DIR = 1e-20;
+
+// Two vec4 from the 32 bytes of one dvec4 (the first float is the low word of d.x).
+void bvh_unpack(dvec4 d, out vec4 a, out vec4 b) {
+    a = uintBitsToFloat(uvec4(unpackDouble2x32(d.x), unpackDouble2x32(d.y)));
+    b = uintBitsToFloat(uvec4(unpackDouble2x32(d.z), unpackDouble2x32(d.w)));
+}
+
+// Entry distance of the ray into box [lo, hi] if it overlaps [0, tmax], else -1.
+float bvh_box_entry(vec3 lo, vec3 hi, vec3 origin, vec3 inv_dir, float tmax) {
+    vec3 t0 = (lo - origin) * inv_dir;
+    vec3 t1 = (hi - origin) * inv_dir;
+    vec3 tn = min(t0, t1), tf = max(t0, t1);
+    float t_near = max(max(tn.x, tn.y), max(tn.z, 0.0));
+    float t_far = min(min(tf.x, tf.y), min(tf.z, tmax)) * BVH_FAR_SCALE;
+    return t_near <= t_far ? t_near : -1.0;
+}
+
+// Möller–Trumbore against stored triangle j (v0, e1, e2): t, or -1 for a miss. Branch-
+// free because llvmpipe runs 8 rays in SIMD lanes anyway. Degenerate triangles have zero
+// edges, so det == 0 and they are rejected explicitly (not through NaN comparisons).
+float bvh_triangle_t(int j, vec3 origin, vec3 dir) {
+    vec3 v0 = bvh_triangles[3 * j].xyz;
+    vec3 e1 = bvh_triangles[3 * j + 1].xyz;
+    vec3 e2 = bvh_triangles[3 * j + 2].xyz;
+    vec3 p = cross(dir, e2);
+    float det = dot(e1, p);
+    float inv_det = 1.0 / det;
+    vec3 s = origin - v0;
+    vec3 q = cross(s, e1);
+    float u = dot(s, p) * inv_det;
+    float v = dot(dir, q) * inv_det;
+    bool inside = det != 0.0 && u >= 0.0 && v >= 0.0 && u + v <= 1.0;
+    return inside ? dot(e2, q) * inv_det : -1.0;
+}
+
+// The one traversal behind both queries. Callers pass a constant any_hit, so after
+// inlining the compiler drops the branches of the other mode. Returns the stored index
+// of the hit triangle (or -1); t_hit is its distance (tmax when nothing was hit).
+//
+// Written for llvmpipe, which runs 8 rays in SIMD lanes and executes both sides of every
+// if for all lanes (masked); only loops are left early, once no lane remains in them.
+// Hence (Aila & Laine 2009, "while-while") an inner loop walks interior nodes until the
+// ray reaches a leaf, and only then are triangles tested, so the lanes enter the leaf
+// loop together instead of each paying for the others' leaves at every node; and each
+// inner step writes the stack once, unconditionally, instead of in a branch.
+int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) {
+    vec3 safe_dir = mix(dir, mix(vec3(BVH_MIN_DIR), vec3(-BVH_MIN_DIR), lessThan(dir, vec3(0.0))),
+                        lessThan(abs(dir), vec3(BVH_MIN_DIR)));
+    vec3 inv_dir = 1.0 / safe_dir;
+    float best = tmax;
+    int hit = -1;
+    // Postponed siblings: at an interior node of depth d at most d wait here, and the
+    // builder keeps d <= BVH_STACK_SIZE - 1, so even the unconditional write is in bounds.
+    int stack[BVH_STACK_SIZE];
+    int sp = 0;
+    int node = 0;  // interior: 0 <= node < BVH_DONE; a leaf: node < 0
+    while (true) {
+        while (uint(node) < uint(BVH_DONE)) {
+            vec4 lo0, hi0, lo1, hi1;
+            bvh_unpack(bvh_nodes[2 * node], lo0, hi0);
+            bvh_unpack(bvh_nodes[2 * node + 1], lo1, hi1);
+            float near0 = bvh_box_entry(lo0.xyz, hi0.xyz, origin, inv_dir, best);
+            float near1 = bvh_box_entry(lo1.xyz, hi1.xyz, origin, inv_dir, best);
+            int ref0 = floatBitsToInt(lo0.w), ref1 = floatBitsToInt(lo1.w);
+            // Nearer child first (for closest hits it shrinks best sooner), the other later.
+            bool both = near0 >= 0.0 && near1 >= 0.0;
+            bool swap = near1 < near0;
+            stack[sp] = swap ? ref0 : ref1;  // kept only if both were hit
+            sp += both ? 1 : 0;
+            if (near0 < 0.0 && near1 < 0.0) {
+                node = sp > 0 ? stack[--sp] : BVH_DONE;
+            } else {
+                node = both ? (swap ? ref1 : ref0) : (near0 >= 0.0 ? ref0 : ref1);
+            }
+        }
+        if (node == BVH_DONE) break;
+        int code = ~node;
+        int first = code >> BVH_LEAF_COUNT_BITS;
+        int end = first + (code & BVH_LEAF_COUNT_MASK) + 1;
+        for (int j = first; j < end; ++j) {
+            float t = bvh_triangle_t(j, origin, dir);
+            if (t > 0.0 && t < best) {
+                best = t;
+                hit = j;
+                if (any_hit) break;
+            }
+        }
+        if (any_hit && hit >= 0) break;
+        node = sp > 0 ? stack[--sp] : BVH_DONE;
+    }
+    t_hit = best;
+    return hit;
+}
+
+bool bvh_occluded(vec3 origin, vec3 dir, float tmax) {
+    float t;
+    return bvh_trace(origin, dir, tmax, true, t) >= 0;
+}
+
+float bvh_closest_hit(vec3 origin, vec3 dir, float tmax, out int triangle) {
+    float t;
+    int j = bvh_trace(origin, dir, tmax, false, t);
+    triangle = j >= 0 ? floatBitsToInt(bvh_triangles[3 * j].w) : -1;
+    return j >= 0 ? t : -1.0;
+}
+
+float bvh_closest_hit(vec3 origin, vec3 dir, float tmax) {
+    int triangle;
+    return bvh_closest_hit(origin, dir, tmax, triangle);
+}

@@ -1,0 +1,373 @@
+"""The BVH (fsgl/passes/bvh.py + glsl/visibility/bvh.glsl) against brute force.
+
+A test kernel (glsl/tests/bvh_rays.comp) traces one ray per invocation through
+``bvh_occluded`` and ``bvh_closest_hit``; numpy intersects the same float32 rays with every
+triangle (Möller–Trumbore in float64). Hit or miss must agree exactly, except on rays that
+float32 may decide either way: rays passing within a rounding-error margin of a triangle's
+edge, grazing its plane, or hitting it at t ~ 0 or t ~ tmax. Those are left out of the
+comparison, and counted so that they stay few.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Callable
+
+import moderngl
+import numpy as np
+import pytest
+import trimesh
+
+from fsgl.gl import ShaderLoader
+from fsgl.passes import bvh as bvh_module
+from fsgl.passes.bvh import (BVH_NODE_BINDING, BVH_STACK_SIZE, BVH_TRIANGLE_BINDING, LEAF_COUNT_BITS,
+                             LEAF_SIZE, MAX_DEPTH, Bvh, build_bvh, degenerate_triangles)
+from fsgl.resources import GLSL_DIR
+
+RAY_BINDING, RESULT_BINDING = 2, 3  # glsl/tests/bvh_rays.comp
+RAYS = 3000
+
+
+# -- scenes ---------------------------------------------------------------------------------
+def soup(rng: np.random.Generator, count: int = 2000) -> np.ndarray:
+    centres = rng.random((count, 1, 3))
+    return (centres + (rng.random((count, 3, 3)) - 0.5) * 0.15).astype(np.float32)
+
+
+def mesh_triangles(mesh: trimesh.Trimesh) -> np.ndarray:
+    return mesh.vertices[mesh.faces].astype(np.float32)
+
+
+def icosphere(rng: np.random.Generator) -> np.ndarray:
+    return mesh_triangles(trimesh.creation.icosphere(subdivisions=3, radius=2.0))
+
+
+def torus(rng: np.random.Generator) -> np.ndarray:
+    return mesh_triangles(trimesh.creation.torus(major_radius=1.0, minor_radius=0.35))
+
+
+def big_and_small(rng: np.random.Generator) -> np.ndarray:
+    """A 200-unit ground quad, 600 tiny triangles (1e-3) in a 0.1 box, 600 medium ones."""
+    ground = np.array([[[-100, 0, -100], [100, 0, -100], [100, 0, 100]],
+                       [[-100, 0, -100], [100, 0, 100], [-100, 0, 100]]], np.float64)
+    tiny = rng.random((600, 1, 3)) * 0.1 + [0.0, 0.5, 0.0] + (rng.random((600, 3, 3)) - 0.5) * 1e-3
+    medium = (rng.random((600, 1, 3)) - 0.5) * [6, 2, 6] + [0, 1.2, 0] + (rng.random((600, 3, 3)) - 0.5) * 0.3
+    return np.concatenate([ground, tiny, medium]).astype(np.float32)
+
+
+def axis_aligned(rng: np.random.Generator) -> np.ndarray:
+    """Boxes: every box of the tree is flat along some axis (a face's plane)."""
+    boxes = [trimesh.creation.box(extents=rng.random(3) + 0.2).apply_translation(rng.random(3) * 4)
+             for _ in range(30)]
+    return mesh_triangles(trimesh.util.concatenate(boxes))
+
+
+def skewed(rng: np.random.Generator) -> np.ndarray:
+    """Clusters whose Morton codes are 1, 2, 4, ..., 2**62: an unclamped split peels off one
+    cluster per level (depth ~ 63), so the depth bound has to kick in."""
+    grid = 2 ** bvh_module.MORTON_BITS - 1
+    centres = np.zeros((64, 3))
+    for bit in range(63):  # code bit 3k + 2 - axis is bit k of the grid coordinate on axis
+        axis, level = 2 - bit % 3, bit // 3
+        centres[bit, axis] = 2.0 ** level
+    centres = (centres + 0.5) / grid  # cell middles: float rounding cannot move a centre
+    centres[63] = 1.0  # sets the bounds: the grid spans [0, 1]
+    # Triangles whose boxes are centred on their cluster's centre, of sizes 0.05 to 0.3.
+    # Their planes miss the centre, so that scaled copies are parallel, not coplanar.
+    shapes = np.array([[[-1, -1, -1], [1, 1, -1], [1, -1, 1]], [[1, -1, -1], [-1, 1, -1], [-1, -1, 1]],
+                       [[-1, 1, 1], [1, -1, 1], [1, 1, -1]]], np.float64)
+    per_cluster = 3 * LEAF_SIZE
+    size = rng.uniform(0.05, 0.3, size=(64, per_cluster, 1, 1))
+    tris = centres[:, None, None] + size * shapes[np.arange(per_cluster) % 3]
+    return tris.reshape(-1, 3, 3).astype(np.float32)
+
+
+def identical(rng: np.random.Generator) -> np.ndarray:
+    """One triangle, 100 times: all Morton codes are equal."""
+    return np.repeat(soup(rng, 1), 100, axis=0)
+
+
+SCENES: dict[str, Callable[[np.random.Generator], np.ndarray]] = {
+    "soup": soup, "icosphere": icosphere, "torus": torus, "big_and_small": big_and_small,
+    "axis_aligned": axis_aligned, "skewed": skewed, "identical": identical,
+}
+
+
+# -- rays -----------------------------------------------------------------------------------
+@dataclass
+class Rays:
+    origins: np.ndarray  # (N, 3) float32
+    dirs: np.ndarray     # (N, 3) float32, not unit length
+    tmax: np.ndarray     # (N,) float32
+
+
+def random_rays(rng: np.random.Generator, triangles: np.ndarray, count: int = RAYS,
+                axis_aligned: bool = False) -> Rays:
+    """Random directions of random length (0.1 to 10), from anywhere in the scene's box
+    (grown by 20%) for half the rays, from near a random triangle (like shadow rays, and
+    so that small triangles are hit too) for the other half. Half the rays go to infinity
+    (tmax = 1e30), half stop somewhere inside the scene."""
+    lo, hi = triangles.reshape(-1, 3).min(0), triangles.reshape(-1, 3).max(0)
+    size = hi - lo
+    origins = lo - 0.1 * size + rng.random((count, 3)) * 1.2 * size
+    local = np.arange(count) % 4 >= 2
+    picked = triangles[rng.integers(len(triangles), size=local.sum())].astype(np.float64)
+    u, v = rng.random((2, len(picked), 1))
+    u, v = np.where(u + v > 1, 1 - u, u), np.where(u + v > 1, 1 - v, v)
+    scale = np.linalg.norm(picked[:, 1] - picked[:, 0], axis=1, keepdims=True)
+    origins[local] = (picked[:, 0] + u * (picked[:, 1] - picked[:, 0]) + v * (picked[:, 2] - picked[:, 0])
+                      + rng.normal(size=(len(picked), 3)) * scale)
+    dirs = rng.normal(size=(count, 3))
+    if axis_aligned:  # zero components: a third along one axis, a third in a coordinate plane
+        zero = rng.integers(0, 3, size=count)
+        dirs[np.arange(count), zero] = 0.0
+        along = np.arange(count) % 3 == 0
+        dirs[along, (zero[along] + 1) % 3] = 0.0
+    dirs *= (10.0 ** rng.uniform(-1, 1, size=(count, 1))) / np.linalg.norm(dirs, axis=1, keepdims=True)
+    reach = np.linalg.norm(size) / np.linalg.norm(dirs, axis=1)
+    tmax = np.where(np.arange(count) % 2 == 0, 1e30, rng.random(count) * reach)
+    return Rays(origins.astype(np.float32), dirs.astype(np.float32), tmax.astype(np.float32))
+
+
+# -- GPU ------------------------------------------------------------------------------------
+@dataclass
+class Hits:
+    occluded: np.ndarray  # (N,) bool
+    t: np.ndarray         # (N,) float: the nearest hit, negative for a miss
+    triangle: np.ndarray  # (N,) int: its original index, -1 for a miss
+
+
+@pytest.fixture(scope="module")
+def kernel(gl_ctx: moderngl.Context) -> moderngl.ComputeShader:
+    program = ShaderLoader(gl_ctx).compute("tests/bvh_rays.comp")
+    yield program
+    program.release()
+
+
+def trace_gpu(ctx: moderngl.Context, kernel: moderngl.ComputeShader, bvh: Bvh, rays: Rays) -> Hits:
+    packed = np.zeros((len(rays.tmax), 2, 4), np.float32)
+    packed[:, 0, :3], packed[:, 0, 3], packed[:, 1, :3] = rays.origins, rays.tmax, rays.dirs
+    buffers = bvh.upload(ctx)
+    ray_buffer = ctx.buffer(packed.tobytes())
+    results = ctx.buffer(reserve=len(packed) * 16)
+    try:
+        buffers.bind()
+        ray_buffer.bind_to_storage_buffer(RAY_BINDING)
+        results.bind_to_storage_buffer(RESULT_BINDING)
+        kernel["ray_count"] = len(packed)
+        kernel.run((len(packed) + 63) // 64)
+        out = np.frombuffer(results.read(), np.float32).reshape(-1, 4)
+    finally:
+        for resource in (buffers, ray_buffer, results):
+            resource.release()
+    return Hits(out[:, 0] > 0.5, out[:, 1].astype(np.float64), out[:, 2].astype(np.int64))
+
+
+# -- numpy reference ------------------------------------------------------------------------
+@dataclass
+class Reference:
+    t: np.ndarray          # (N,) nearest hit t in (0, tmax), inf for a miss
+    t_error: np.ndarray    # (N,) float32's absolute rounding error in that t (roughly)
+    triangle: np.ndarray   # (N,) its index, -1 for a miss
+    ambiguous: np.ndarray  # (N,) float32 may decide some triangle either way
+
+
+def trace_numpy(triangles: np.ndarray, rays: Rays, chunk: int = 128) -> Reference:
+    """Möller–Trumbore in float64 of every ray against every triangle."""
+    tris = triangles.astype(np.float64)
+    v0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    valid = ~degenerate_triangles(triangles)
+    area = np.linalg.norm(np.cross(e1, e2), axis=1)
+    count = len(rays.tmax)
+    best_t, best_j, t_error = np.full(count, np.inf), np.full(count, -1), np.zeros(count)
+    ambiguous = np.zeros(count, bool)
+    for start in range(0, count, chunk):
+        rows = slice(start, start + chunk)
+        o = rays.origins[rows, None].astype(np.float64)
+        d = rays.dirs[rows, None].astype(np.float64)
+        tmax = rays.tmax[rows, None].astype(np.float64)
+        p = np.cross(d, e2)
+        det = (e1 * p).sum(-1)
+        s = o - v0
+        q = np.cross(s, e1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u, v, t = (s * p).sum(-1) / det, (d * q).sum(-1) / det, (e2 * q).sum(-1) / det
+            # float32 rounding of u and v grows with |s| |p| / |det| (far or grazing rays).
+            tol = 1e-5 * (1.0 + (np.linalg.norm(s, axis=-1) * np.linalg.norm(p, axis=-1)
+                                 + np.linalg.norm(d, axis=-1) * np.linalg.norm(q, axis=-1)) / np.abs(det))
+            edge = np.minimum(np.minimum(u, v), 1.0 - u - v)
+            grazing = np.abs(det) < 1e-3 * area * np.linalg.norm(d, axis=-1)
+        usable = valid & (det != 0.0)
+        hit = usable & (edge >= 0.0) & (t > 0.0) & (t < tmax)
+        # t is a difference of terms of size |s| / |d| (float32 origin minus vertex).
+        t_tol = 1e-5 * (np.linalg.norm(s, axis=-1) / np.linalg.norm(d, axis=-1) + np.abs(t))
+        near = valid & (edge > -tol) & (t > -t_tol) & (t < tmax + t_tol)
+        close = grazing | (np.abs(edge) < tol) | (np.abs(t) < t_tol) | (np.abs(t - tmax) < t_tol)
+        ambiguous[rows] = (near & close).any(axis=1)
+        t_hit = np.where(hit, t, np.inf)
+        best_j[rows] = np.where(hit.any(axis=1), t_hit.argmin(axis=1), -1)
+        best_t[rows] = t_hit.min(axis=1)
+        t_error[rows] = np.take_along_axis(t_tol, np.maximum(best_j[rows], 0)[:, None], axis=1)[:, 0]
+        # Two hits at almost the same distance: either may be reported as the nearest.
+        second = np.partition(t_hit, 1, axis=1)[:, 1] if t_hit.shape[1] > 1 else np.full(len(o), np.inf)
+        ambiguous[rows] |= np.isfinite(second) & (second < best_t[rows] * (1 + 1e-4))
+    return Reference(best_t, t_error, best_j, ambiguous)
+
+
+def assert_agree(hits: Hits, ref: Reference, max_ambiguous: float = 0.03) -> None:
+    keep = ~ref.ambiguous
+    assert keep.mean() >= 1 - max_ambiguous, f"{ref.ambiguous.sum()} rays were ambiguous"
+    hit = np.isfinite(ref.t)
+    assert 0.05 < hit[keep].mean() < 0.95, "the rays should both hit and miss"
+    np.testing.assert_array_equal(hits.occluded[keep], hit[keep], "bvh_occluded")
+    np.testing.assert_array_equal(hits.t[keep] >= 0, hit[keep], "bvh_closest_hit: hit or miss")
+    both = keep & hit
+    error = np.abs(hits.t[both] - ref.t[both])
+    assert (error <= 1e-4 * ref.t[both] + ref.t_error[both]).all(), f"bvh_closest_hit: t off by {error.max()}"
+    np.testing.assert_array_equal(hits.triangle[both], ref.triangle[both], "closest triangle")
+    assert (hits.triangle[keep & ~hit] == -1).all()
+
+
+# -- tree invariants ------------------------------------------------------------------------
+def check_invariants(bvh: Bvh, triangles: np.ndarray) -> None:
+    refs = bvh.refs.astype(np.int64)
+    lo, hi = bvh.child_boxes
+    assert np.isfinite(bvh.nodes[..., :3]).all() and np.isfinite(bvh.triangles[..., :3]).all()  # w: int bits
+    assert (lo <= hi).all()
+    interior = refs >= 0
+    # A tree: every node but the root is the child of exactly one node.
+    assert np.array_equal(np.sort(refs[interior]), np.arange(1, bvh.node_count))
+    # Depth first: a left interior child comes right after its parent.
+    parents = np.arange(bvh.node_count)
+    assert (refs[interior[:, 0], 0] == parents[interior[:, 0]] + 1).all()
+
+    # Every triangle in exactly one leaf; the leaves tile the stored triangles.
+    code = ~refs[~interior]
+    first, count = code >> LEAF_COUNT_BITS, (code & ((1 << LEAF_COUNT_BITS) - 1)) + 1
+    assert (count <= LEAF_SIZE).all()
+    stored = np.sort(np.concatenate([np.arange(f, f + c) for f, c in zip(first, count)]))
+    if len(triangles) > 1:
+        np.testing.assert_array_equal(stored, np.arange(len(triangles)))
+    ids = bvh.triangle_ids
+    np.testing.assert_array_equal(np.sort(ids), np.arange(max(1, len(triangles))))
+    if len(triangles):
+        np.testing.assert_array_equal(bvh.triangles[:, 0, :3], triangles[ids, 0])
+
+    # Leaf boxes are exactly their triangles' bounds; interior child boxes exactly the union
+    # of that child's own two boxes (so each child lies inside its parent).
+    for (row, slot), f, c in zip(np.argwhere(~interior), first, count):
+        corners = triangles[ids[f:f + c]].reshape(-1, 3) if len(triangles) else np.zeros((1, 3))
+        np.testing.assert_array_equal(lo[row, slot], corners.min(0))
+        np.testing.assert_array_equal(hi[row, slot], corners.max(0))
+    child = refs[interior]
+    np.testing.assert_array_equal(lo[interior], lo[child].min(axis=1))
+    np.testing.assert_array_equal(hi[interior], hi[child].max(axis=1))
+
+    # Depth, level by level from the root.
+    depth, level = 0, np.array([0])
+    while True:
+        below = refs[level][interior[level]]
+        if not len(below):
+            break
+        depth, level = depth + 1, below
+    assert depth == bvh.depth <= MAX_DEPTH < BVH_STACK_SIZE
+
+
+# -- tests ----------------------------------------------------------------------------------
+def test_glsl_constants_match_python() -> None:
+    text = (GLSL_DIR / "visibility" / "bvh.glsl").read_text()
+    defines = dict(re.findall(r"^#define (BVH_\w+) (\d+)$", text, flags=re.MULTILINE))
+    assert defines == {"BVH_NODE_BINDING": str(BVH_NODE_BINDING),
+                       "BVH_TRIANGLE_BINDING": str(BVH_TRIANGLE_BINDING),
+                       "BVH_STACK_SIZE": str(BVH_STACK_SIZE),
+                       "BVH_LEAF_COUNT_BITS": str(LEAF_COUNT_BITS)}
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_tree_invariants(scene: str, rng: np.random.Generator) -> None:
+    triangles = SCENES[scene](rng)
+    check_invariants(build_bvh(triangles), triangles)
+
+
+def test_depth_bound_is_enforced(rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    triangles = skewed(rng)
+    assert build_bvh(triangles).depth <= MAX_DEPTH
+    monkeypatch.setattr(bvh_module, "MAX_DEPTH", 100)  # without the bound the tree is deeper
+    assert build_bvh(triangles).depth > MAX_DEPTH
+
+
+@pytest.mark.parametrize("scene", ["soup", "icosphere", "torus", "big_and_small", "axis_aligned", "skewed"])
+def test_rays_match_brute_force(scene: str, gl_ctx: moderngl.Context, kernel: moderngl.ComputeShader,
+                                rng: np.random.Generator) -> None:
+    triangles = SCENES[scene](rng)
+    rays = random_rays(rng, triangles, axis_aligned=scene == "axis_aligned")
+    assert_agree(trace_gpu(gl_ctx, kernel, build_bvh(triangles), rays), trace_numpy(triangles, rays))
+
+
+def test_empty_scene(gl_ctx: moderngl.Context, kernel: moderngl.ComputeShader, rng: np.random.Generator) -> None:
+    bvh = build_bvh(np.zeros((0, 3, 3), np.float32))
+    assert bvh.is_empty and bvh.node_count == 1 and len(bvh.triangles) == 1
+    check_invariants(bvh, np.zeros((0, 3, 3), np.float32))
+    rays = random_rays(rng, np.array([[[-1, -1, -1], [1, 1, 1], [0, 0, 0]]], np.float32), 256)
+    rays.origins[:8] = 0.0  # through the dummy triangle's position
+    hits = trace_gpu(gl_ctx, kernel, bvh, rays)
+    assert not hits.occluded.any() and (hits.t < 0).all() and (hits.triangle == -1).all()
+
+
+def test_single_triangle(gl_ctx: moderngl.Context, kernel: moderngl.ComputeShader) -> None:
+    triangle = np.array([[[-1, -1, 5], [1, -1, 5], [0, 1, 5]]], np.float32)
+    bvh = build_bvh(triangle)
+    check_invariants(bvh, triangle)
+    rays = Rays(np.zeros((2, 3), np.float32), np.array([[0, 0, 1], [0, 0, -1]], np.float32),
+                np.full(2, 1e30, np.float32))
+    hits = trace_gpu(gl_ctx, kernel, bvh, rays)
+    assert hits.occluded.tolist() == [True, False]
+    assert hits.triangle.tolist() == [0, -1]
+
+
+def test_tmax_and_direction_length(gl_ctx: moderngl.Context, kernel: moderngl.ComputeShader,
+                                   rng: np.random.Generator) -> None:
+    """A wall at distance 5 behind a few distant triangles; t is in units of |dir|."""
+    wall = np.array([[[-10, -10, 5], [10, -10, 5], [0, 10, 5]]], np.float32)
+    triangles = np.concatenate([wall, soup(rng, 50) + np.float32(20.0)])
+    rays = Rays(np.zeros((5, 3), np.float32),
+                np.array([[0, 0, 1], [0, 0, 1], [0, 0, 2], [0, 0, 2], [0, 0, 0]], np.float32),
+                np.array([4.0, 6.0, 2.4, 2.6, 1e30], np.float32))
+    hits = trace_gpu(gl_ctx, kernel, build_bvh(triangles), rays)
+    assert hits.occluded.tolist() == [False, True, False, True, False]
+    np.testing.assert_allclose(hits.t, [-1.0, 5.0, -1.0, 2.5, -1.0], rtol=1e-6)
+    assert hits.triangle.tolist() == [-1, 0, -1, 0, -1]
+
+
+def test_degenerate_triangles_are_never_hit(gl_ctx: moderngl.Context, kernel: moderngl.ComputeShader,
+                                            rng: np.random.Generator) -> None:
+    point = np.array([[0.5, 0.5, 0.5]] * 3)
+    repeated = np.array([[0.2, 0.2, 0.2], [0.2, 0.2, 0.2], [0.9, 0.1, 0.4]])
+    collinear = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [0.25, 0.25, 0.25]])
+    flat = np.array([[0.0, 0.7, 0.0], [1.0, 0.7, 0.0], [0.3, 0.7, 0.0]])  # collinear along x
+    degenerate = np.stack([point, repeated, collinear, flat]).astype(np.float32)
+    triangles = np.concatenate([degenerate, soup(rng, 200)])
+    assert degenerate_triangles(triangles).tolist() == [True] * 4 + [False] * 200
+    bvh = build_bvh(triangles)
+    check_invariants(bvh, triangles)
+    # Rays straight at the degenerate triangles' points and segments, from all around.
+    targets = np.concatenate([degenerate.reshape(-1, 3), (degenerate[:, 0] + degenerate[:, 1]) / 2])
+    targets = np.repeat(targets, 40, axis=0)
+    dirs = rng.normal(size=targets.shape)
+    rays = Rays((targets - dirs).astype(np.float32), dirs.astype(np.float32),
+                np.full(len(targets), 1e30, np.float32))
+    hits = trace_gpu(gl_ctx, kernel, bvh, rays)
+    assert not np.isin(hits.triangle, np.arange(4)).any()
+    # The regular triangles are hit as usual; a scene of degenerate ones hides nothing.
+    others = random_rays(rng, triangles)
+    assert_agree(trace_gpu(gl_ctx, kernel, bvh, others), trace_numpy(triangles, others))
+    hits = trace_gpu(gl_ctx, kernel, build_bvh(degenerate), rays)
+    assert not hits.occluded.any() and (hits.triangle == -1).all()
+
+
+def test_rejects_bad_input() -> None:
+    with pytest.raises(ValueError, match="shape"):
+        build_bvh(np.zeros((4, 3), np.float32))
+    with pytest.raises(ValueError, match="NaN"):
+        build_bvh(np.full((1, 3, 3), np.nan, np.float32))

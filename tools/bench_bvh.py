@@ -1,0 +1,138 @@
+"""Benchmark the BVH: build time, depth and node count, and shadow rays per second.
+
+    python tools/bench_bvh.py                 # 10k, 100k and 1M triangles, 256x256 rays
+    python tools/bench_bvh.py --sizes 100000 --rays 128
+    LP_NUM_THREADS=1 python tools/bench_bvh.py   # llvmpipe on one core (steadier numbers)
+
+(fsgl must be importable: installed by tools/setup.sh, or PYTHONPATH=. from the checkout.)
+
+Scenes: a random soup (small triangles scattered in the unit cube) and a UV sphere.
+Shadow rays: from random points of the soup's cube / from just above random points of
+the sphere's surface, in uniformly random directions, tmax = 1e30 (as the renderer
+traces them), through ``bvh_occluded`` alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from fsgl.gl import ShaderLoader, create_headless_context
+from fsgl.passes.bvh import Bvh, build_bvh
+
+RAY_BINDING, RESULT_BINDING = 2, 3  # glsl/tests/bvh_rays.comp
+
+
+def random_soup(count: int, rng: np.random.Generator) -> np.ndarray:
+    """Triangles of edge ~ 1/cbrt(count) around random centres in the unit cube."""
+    size = 2.0 / np.cbrt(count)
+    centres = rng.random((count, 1, 3))
+    return (centres + (rng.random((count, 3, 3)) - 0.5) * size).astype(np.float32)
+
+
+def uv_sphere(count: int, rng: np.random.Generator) -> np.ndarray:
+    """A unit UV sphere of about ``count`` triangles (the pole rows are degenerate; ``rng``
+    is unused: the sphere is deterministic)."""
+    rings = max(2, int(np.sqrt(count / 4)))
+    segments = 2 * rings
+    theta = np.linspace(0.0, np.pi, rings + 1)[:, None]
+    phi = np.linspace(0.0, 2 * np.pi, segments + 1)[None, :]
+    grid = np.stack(np.broadcast_arrays(np.sin(theta) * np.cos(phi), np.cos(theta),
+                                        np.sin(theta) * np.sin(phi)), axis=-1)
+    a, b = grid[:-1, :-1], grid[:-1, 1:]
+    c, d = grid[1:, :-1], grid[1:, 1:]
+    quads = np.concatenate([np.stack([a, c, b], -2), np.stack([b, c, d], -2)])
+    return quads.reshape(-1, 3, 3).astype(np.float32)
+
+
+SCENES: dict[str, Callable[[int, np.random.Generator], np.ndarray]] = {
+    "soup": random_soup, "sphere": uv_sphere}
+
+
+def shadow_rays(scene: str, triangles: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """(count, 2, 4) float32 rays in the layout of glsl/tests/bvh_rays.comp."""
+    directions = rng.normal(size=(count, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    if scene == "soup":
+        origins = rng.random((count, 3))
+    else:
+        picked = triangles[rng.integers(len(triangles), size=count)].astype(np.float64)
+        u, v = rng.random((2, count, 1))
+        flip = u + v > 1
+        u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
+        points = picked[:, 0] + u * (picked[:, 1] - picked[:, 0]) + v * (picked[:, 2] - picked[:, 0])
+        origins = points * (1 + 1e-4)  # off the unit sphere's surface, as the renderer offsets
+    rays = np.zeros((count, 2, 4), np.float32)
+    rays[:, 0, :3], rays[:, 0, 3], rays[:, 1, :3] = origins, 1e30, directions
+    return rays
+
+
+@dataclass
+class TraceRate:
+    per_second: float      # shadow rays per wall-clock second
+    per_cpu_second: float  # per second of this process's CPU time (llvmpipe's threads included)
+    occluded: float        # fraction of the rays that hit something
+
+
+def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -> TraceRate:
+    """How fast ``bvh_occluded`` traces ``rays`` on the loader's GL context.
+
+    On a shared machine the CPU-time rate is the steadier one: it does not count the time
+    other processes held the cores."""
+    ctx = loader.ctx
+    program = loader.compute("tests/bvh_rays.comp", defines={"CLOSEST_HIT": 0})
+    buffers = bvh.upload(ctx)
+    ray_buffer = ctx.buffer(rays.tobytes())
+    results = ctx.buffer(reserve=len(rays) * 16)
+    try:
+        buffers.bind()
+        ray_buffer.bind_to_storage_buffer(RAY_BINDING)
+        results.bind_to_storage_buffer(RESULT_BINDING)
+        program["ray_count"] = len(rays)
+        groups = (len(rays) + 63) // 64
+        program.run(groups)  # llvmpipe compiles the kernel on the first dispatch
+        ctx.finish()
+        start, cpu_start = time.perf_counter(), time.process_time()
+        for _ in range(repeats):
+            program.run(groups)
+        ctx.finish()
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+        occluded = np.frombuffer(results.read(), np.float32).reshape(-1, 4)[:, 0].mean()
+    finally:
+        for resource in (buffers, ray_buffer, results, program):
+            resource.release()
+    traced = repeats * len(rays)
+    return TraceRate(traced / elapsed, traced / cpu, float(occluded))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 1_000_000])
+    parser.add_argument("--rays", type=int, default=256, help="trace RAYS x RAYS shadow rays (0: skip)")
+    parser.add_argument("--trace-all", action="store_true", help="trace for every size, not only the largest")
+    parser.add_argument("--repeats", type=int, default=2)
+    args = parser.parse_args()
+
+    rng = np.random.default_rng(0)
+    loader = ShaderLoader(create_headless_context()) if args.rays else None
+    print(f"{'scene':8} {'triangles':>10} {'build s':>8} {'depth':>6} {'nodes':>9} "
+          f"{'Mrays/s':>8} {'Mrays/cpu-s':>11} {'occluded':>9}")
+    for scene, make in SCENES.items():
+        for size in args.sizes:
+            triangles = make(size, rng)
+            start = time.perf_counter()
+            bvh = build_bvh(triangles)
+            build_s = time.perf_counter() - start
+            row = f"{scene:8} {len(triangles):10d} {build_s:8.3f} {bvh.depth:6d} {bvh.node_count:9d}"
+            if loader is not None and (args.trace_all or size == max(args.sizes)):
+                rate = trace_rate(loader, bvh, shadow_rays(scene, triangles, args.rays ** 2, rng), args.repeats)
+                row += f" {rate.per_second / 1e6:8.3f} {rate.per_cpu_second / 1e6:11.3f} {rate.occluded:9.2f}"
+            print(row, flush=True)
+
+
+if __name__ == "__main__":
+    main()
