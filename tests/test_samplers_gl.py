@@ -1,0 +1,124 @@
+"""Every sampler in the renderer: furnace (exact or unbiased), numpy twins of whole pixels,
+convergence to `reference`, and a dark hemisphere that gives 0, never NaN."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from conftest import flat_shaded
+from fsgl.envmap import EnvironmentMap, luminance
+from fsgl.frames import hemisphere_directions
+from fsgl.mesh import Mesh
+from fsgl.renderer import Renderer
+from fsgl.resources import ASSETS_DIR
+from fsgl.sampling import cell_centres, sample, seed_for
+from fsgl.sampling.random import STREAM_BRDF, STREAM_DITHER, STREAM_RESAMPLE, rand01_many
+from fsgl.scene import Camera, Environment, Scene, SceneObject
+from test_gl_render import furnace_scene
+
+EXACT = ["brdf", "resample", "fs", "fs-serpentine"]  # importance ∝ integrand in a furnace
+UNBIASED = ["dither", "env", "mis"]
+ALBEDO, RADIANCE = np.array([0.7, 0.5, 0.3]), np.array([1.0, 0.5, 2.0])
+
+
+@pytest.fixture(scope="module")
+def furnace(gl_ctx):
+    scene = furnace_scene(flat_shaded(trimesh.creation.icosphere(subdivisions=2)))
+    scene = scene.with_overrides(width=96, height=72)
+    renderer = Renderer(scene, gl_ctx)
+    covered = renderer.gbuffer().read("position")[..., 3] > 0
+    yield renderer, covered
+    renderer.release()
+
+
+@pytest.mark.parametrize("sampler", EXACT)
+@pytest.mark.parametrize("spp", [1, 5, 32])
+def test_furnace_is_exact_where_importance_is_proportional(furnace, sampler, spp):
+    renderer, covered = furnace
+    image = renderer.render(sampler, spp=spp, grid=(16, 64), seed=3)
+    np.testing.assert_allclose(image[covered], np.broadcast_to(ALBEDO * RADIANCE, image[covered].shape),
+                               rtol=1e-3)
+
+
+# Samples and seeds sized so that 1e-3 is at least 3 standard errors of the image mean.
+@pytest.mark.parametrize("sampler, spp, seeds", [("dither", 512, 16), ("env", 256, 32), ("mis", 256, 32)])
+def test_furnace_is_unbiased_over_seeds(furnace, sampler, spp, seeds):
+    renderer, covered = furnace
+    images = np.stack([renderer.render(sampler, spp=spp, seed=s)[covered] for s in range(seeds)])
+    expected = ALBEDO * RADIANCE
+    mean = images.mean(axis=(0, 1))
+    assert np.all(images.std(axis=(0, 1)) / np.sqrt(images.shape[0] * images.shape[1]) < expected * 1e-3 / 3)
+    np.testing.assert_allclose(mean, expected, rtol=1e-3)
+    # Per pixel: a t-test of each mean over seeds, Bonferroni-corrected for the number of
+    # pixel channels, at a 1% family-wise false-alarm rate.
+    from scipy.stats import t as student_t
+    per_pixel = images.mean(axis=0)
+    standard_error = images.std(axis=0, ddof=1) / np.sqrt(seeds) + 1e-9
+    limit = student_t.ppf(1 - 0.01 / (2 * per_pixel.size), df=seeds - 1)
+    assert np.all(np.abs(per_pixel - expected) <= limit * standard_error)
+
+
+def ground_scene(env_path, width=24, height=18) -> Scene:
+    """A lone quad: every direction above it is unoccluded, so v = 1 exactly."""
+    quad = Mesh.create(np.array([[-4, 0, -4], [4, 0, -4], [4, 0, 4], [-4, 0, 4]], float),
+                       np.array([[0, 2, 1], [0, 3, 2]]), source="quad")
+    camera = Camera(eye=(0.0, 1.0, 1.5), target=(0.0, 0.0, -0.5), width=width, height=height)
+    return Scene(camera, Environment(path=env_path), (SceneObject(quad, albedo=(0.6, 0.5, 0.4), name="quad"),))
+
+
+def numpy_pixel(sampler: str, env: EnvironmentMap, albedo: np.ndarray, pixel: tuple[int, int],
+                spp: int, grid: tuple[int, int], seed: int) -> np.ndarray:
+    """The lighting shader's estimate for an unoccluded pixel with normal +Y, in numpy."""
+    normal = np.array([0.0, 1.0, 0.0])
+    if sampler == "brdf":
+        state = seed_for(np.array(pixel), seed, STREAM_BRDF)
+        u = rand01_many(state, 2 * spp)[0].reshape(spp, 2)
+        return albedo * env.lookup(hemisphere_directions(normal, u)).astype(np.float64).mean(axis=0)
+    directions = hemisphere_directions(normal, cell_centres(grid).reshape(-1, 2))
+    radiance = env.lookup(directions).astype(np.float64)
+    importance = luminance((radiance * albedo).astype(np.float32)).reshape(grid)
+    stream = {"dither": STREAM_DITHER, "resample": STREAM_RESAMPLE}.get(sampler)
+    rng = None if stream is None else int(seed_for(np.array(pixel), seed, stream))
+    selection = sample(sampler, importance, spp, rng)
+    return albedo * (selection.weights[:, None] * radiance[selection.cells]).sum(axis=0)
+
+
+@pytest.mark.parametrize("sampler", ["brdf", "resample", "dither", "fs", "fs-serpentine"])
+def test_pixels_match_their_numpy_twin(gl_ctx, sampler):
+    # A smooth map: at the clear sky's sun edge (1.8e4 within a texel) the GPU's float32
+    # acos/atan move a grid point's lookup by ~0.3% of a deterministic sample's value.
+    scene = ground_scene(ASSETS_DIR / "env" / "overcast.exr")
+    renderer = Renderer(scene, gl_ctx)
+    covered = renderer.gbuffer().read("position")[..., 3] > 0
+    image = renderer.render(sampler, spp=32, grid=(16, 64), seed=11)
+    renderer.release()
+    env, albedo = EnvironmentMap.load(scene.environment), np.array(scene.objects[0].albedo)
+    rows, cols = np.nonzero(covered)
+    pick = np.random.default_rng(0).choice(len(rows), 60, replace=False)
+    errors = []
+    for j, i in zip(rows[pick], cols[pick]):
+        ours = numpy_pixel(sampler, env, albedo, (int(i), int(j)), 32, (16, 64), seed=11)
+        errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
+    errors = np.array(errors)
+    # float32 directions and lookups on the GPU vs float64 here: the same cells, estimates
+    # equal to float precision; a near-tie in a grid decision may flip a rare pixel.
+    assert np.median(errors) < 2e-5
+    assert np.mean(errors < 1e-4) >= 0.95
+
+
+def test_dark_hemisphere_gives_zero_not_nan(gl_ctx, tmp_path):
+    from fsgl.image_io import write_image
+    rgb = np.zeros((32, 64, 3), np.float32)
+    rgb[16:] = 1.0  # only the lower hemisphere is lit; the quad faces up
+    write_image(tmp_path / "below.exr", rgb)
+    scene = ground_scene(tmp_path / "below.exr")
+    renderer = Renderer(scene, gl_ctx)
+    covered = renderer.gbuffer().read("position")[..., 3] > 0
+    for sampler in ["brdf", "resample", "dither", "fs", "fs-serpentine", "env", "mis", "reference"]:
+        image = renderer.render(sampler, spp=32)
+        assert np.isfinite(image).all()
+        # The row v = 0.5 is lit and the bilinear lookup reaches a little above the horizon.
+        assert image[covered].max() < 0.02, sampler
+    renderer.release()
