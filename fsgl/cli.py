@@ -1,4 +1,4 @@
-"""`fsgl render | export`: a thin layer over the Python API."""
+"""`fsgl render | export | compare`: a thin layer over the Python API."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import warnings
 from pathlib import Path
 from typing import Sequence
 
+from fsgl.compare import add_compare_parser, cmd_compare
 from fsgl.errors import FsglError
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.samplers import DEFAULT_GRID, SAMPLERS
@@ -82,6 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("scene", type=Path)
     export.add_argument("out", type=Path, help="output .xml (meshes are written beside it)")
     export.add_argument("--spp", type=_positive_int, default=1024)
+
+    add_compare_parser(commands)
     return parser
 
 
@@ -160,7 +163,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     warnings.showwarning = _one_line_warning
     try:
-        return {"render": cmd_render, "export": cmd_export}[args.command](args)
+        return {"render": cmd_render, "export": cmd_export, "compare": cmd_compare}[args.command](args)
     except FsglError as exc:
         print(f"fsgl: {exc}", file=sys.stderr)
         return 1

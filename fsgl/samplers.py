@@ -14,6 +14,9 @@ DEFAULT_GRID = (16, 64)
 DEFAULT_SPP = 32
 REFERENCE_SPP = 1024      # reference's default M: converged enough for the checks of tests/
 REFERENCE_PASS_SPP = 64   # reference renders progressively in passes of this many samples
+# Each shading invocation holds about two float arrays of the grid's size; beyond this
+# llvmpipe (Mesa 22.3) silently returns zeros for the fs samplers (measured at 16384).
+MAX_GRID_CELLS = 8192
 
 
 @dataclass(frozen=True)
@@ -63,4 +66,7 @@ def check_spp(spp: int) -> int:
 def check_grid(grid: tuple[int, int]) -> tuple[int, int]:
     if len(grid) != 2 or any(not isinstance(r, int) or r < 1 for r in grid) or grid[0] * grid[1] < 2:
         raise FsglError(f"--grid must be R1xR2 with at least 2 cells, got {grid!r}")
+    if grid[0] * grid[1] > MAX_GRID_CELLS:
+        raise FsglError(f"--grid {grid[0]}x{grid[1]} has {grid[0] * grid[1]} cells; "
+                        f"at most {MAX_GRID_CELLS} are supported")
     return (int(grid[0]), int(grid[1]))

@@ -52,6 +52,7 @@ def test_same_seed_same_bits(tmp_path):
     (["render", "--spp", "0"], "must be at least 1"),
     (["render", "--grid", "16by64"], "expected R1xR2"),
     (["render", "--grid", "1x1"], "at least 2 cells"),
+    (["render", "--grid", "128x128"], "at most 8192"),
     (["render", "--exposure", "abc"], "expected a number"),
     (["render", "--out", "/no/such/folder/x.png"], "does not exist"),
     (["render", "--out", "x.tiff"], "unknown output format"),
