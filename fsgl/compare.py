@@ -19,9 +19,7 @@ import argparse
 import importlib
 import json
 import math
-import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -35,7 +33,7 @@ import fsgl
 from fsgl.envmap import luminance
 from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
-from fsgl.image_io import _umask
+from fsgl.atomic import write_atomically
 from fsgl.metrics import RELATIVE_MSE_EPSILON, relative_mse, rmse
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
@@ -448,29 +446,10 @@ def _json_number(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _write_atomically(path: Path, write: Callable[[Path], object]) -> None:
-    """``write(tmp)`` then rename onto ``path``: an output is there whole or not at all."""
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FsglError(f"cannot write {path}: folder {folder} does not exist")
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
-    except OSError as exc:
-        raise FsglError(f"cannot write {path}: {exc.strerror}") from None
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes files private; outputs are not
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def write_json(result: ComparisonResult | ConvergenceResult, path: Path) -> None:
     """Settings and every Measurement (no images) as indented JSON."""
     text = json.dumps(result.to_dict(), indent=2, allow_nan=False) + "\n"
-    _write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def write_figure(result: ComparisonResult, path: Path, exposure: float = 0.0,
@@ -482,7 +461,7 @@ def write_figure(result: ComparisonResult, path: Path, exposure: float = 0.0,
     from fsgl.plots import comparison_figure
 
     figure = comparison_figure(result, exposure, error)
-    _write_atomically(path, lambda tmp: figure.savefig(tmp, format="png"))
+    write_atomically(path, lambda tmp: figure.savefig(tmp, format="png"))
 
 
 def plot_convergence(result: ConvergenceResult, path: Path) -> None:
@@ -491,7 +470,7 @@ def plot_convergence(result: ConvergenceResult, path: Path) -> None:
     from fsgl.plots import convergence_figure
 
     figure = convergence_figure(result)
-    _write_atomically(path, lambda tmp: figure.savefig(tmp, format="png"))
+    write_atomically(path, lambda tmp: figure.savefig(tmp, format="png"))
 
 
 def _number(value: float, spec: str) -> str:

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 
+from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
 
 LDR_SUFFIXES = {".png", ".jpg", ".jpeg"}
@@ -47,20 +46,14 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
     suffix = path.suffix.lower()
     if suffix not in LDR_SUFFIXES | HDR_SUFFIXES:
         raise FsglError(f"{path}: unknown output format {suffix or '(none)'}; use .exr or .png")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FsglError(f"cannot write {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise FsglError(f"cannot write {path}: no permission to write in {folder}")
+    check_writable_folder(path)
     pixels = np.ascontiguousarray(hdr[..., :3], dtype=np.float32)
     if suffix in LDR_SUFFIXES:
         pixels, fmt = tonemap(pixels, exposure), oiio.UINT8
     else:
         fmt = oiio.FLOAT
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=folder)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
+
+    def write(tmp: Path) -> None:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
             raise FsglError(f"cannot write {path}: {_oiio_error()}")
@@ -73,16 +66,8 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
         out.close()
         if not ok:
             raise FsglError(f"cannot write {path}: {_oiio_error(out)}")
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes files private; outputs are not
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+    write_atomically(path, write)
 
 
 def _oiio_error(obj: object | None = None) -> str:

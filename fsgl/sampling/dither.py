@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 
 from fsgl.sampling.grid import (Selection, SelectionBatch, batch_grid_ndim, check_spp, grid_totals,
                                 prepare_grids, ragged)
-from fsgl.sampling.random import rand01_many
+from fsgl.sampling.random import rand01_many, stream_states
 
 
 def dither_many(importances: ArrayLike, spp: int, rng: ArrayLike,
@@ -28,9 +28,7 @@ def dither_many(importances: ArrayLike, spp: int, rng: ArrayLike,
     """Dithering on a batch (grid axes as in ``fs_many``); ``rng``: one stream state per grid."""
     check_spp(spp)
     grids, shape = prepare_grids(importances, batch_grid_ndim(importances, grid_ndim))
-    states = np.asarray(rng, dtype=np.uint32).reshape(-1)
-    if states.size != grids.shape[0]:
-        raise ValueError(f"{states.size} rng states for {grids.shape[0]} grids")
+    states = stream_states(rng, grids.shape[0])
     n = grids.shape[1]
     totals = grid_totals(grids)[:, None]
     u, states = rand01_many(states, n)

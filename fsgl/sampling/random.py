@@ -132,3 +132,11 @@ def rand01_many(state: ArrayLike, count: int) -> tuple[NDArray[np.float32], NDAr
     states = s * a + c
     values = to_unit_float(pcg_output(states))
     return values.reshape(np.shape(state) + (count,)), states[..., -1].reshape(np.shape(state))
+
+
+def stream_states(rng: ArrayLike, grid_count: int) -> NDArray[np.uint32]:
+    """One uint32 stream state per grid, flattened; a ValueError if the counts differ."""
+    states = np.asarray(rng, dtype=np.uint32).reshape(-1)
+    if states.size != grid_count:
+        raise ValueError(f"{states.size} rng states for {grid_count} grids")
+    return states

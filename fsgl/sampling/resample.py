@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from fsgl.sampling.grid import (Selection, SelectionBatch, batch_grid_ndim, check_spp, grid_cdf,
                                 prepare_grids)
-from fsgl.sampling.random import rand01_many
+from fsgl.sampling.random import rand01_many, stream_states
 
 
 def first_above(cdf: NDArray[np.float32], x: NDArray[np.float32]) -> NDArray[np.int64]:
@@ -43,9 +43,7 @@ def resample_many(importances: ArrayLike, spp: int, rng: ArrayLike,
     """Resampling on a batch (grid axes as in ``fs_many``); ``rng``: one stream state per grid."""
     check_spp(spp)
     grids, shape = prepare_grids(importances, batch_grid_ndim(importances, grid_ndim))
-    states = np.asarray(rng, dtype=np.uint32).reshape(-1)
-    if states.size != grids.shape[0]:
-        raise ValueError(f"{states.size} rng states for {grids.shape[0]} grids")
+    states = stream_states(rng, grids.shape[0])
     b, n = grids.shape
     cdf = grid_cdf(grids)
     totals = cdf[:, -1].copy()

@@ -1,0 +1,48 @@
+"""Atomic file output: every file fsgl writes is there whole or not at all."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+from fsgl.errors import FsglError
+
+
+def check_writable_folder(path: Path) -> Path:
+    """The folder ``path`` will be written in; a one-line FsglError if that cannot work."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise FsglError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise FsglError(f"cannot write {path}: no permission to write in {folder}")
+    return folder
+
+
+def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(tmp)`` into a temporary file beside ``path``, then rename it onto ``path``.
+
+    An interrupted or failing write (Ctrl-C, kill, a full disk) leaves no partial file.
+    """
+    folder = check_writable_folder(path)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+    except OSError as exc:
+        raise FsglError(f"cannot write {path}: {exc.strerror}") from None
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes files private; outputs are not
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise FsglError(f"cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
