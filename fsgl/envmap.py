@@ -56,19 +56,22 @@ class EnvironmentMap:
                               env.rotation_deg)
 
     # -- lookup (numpy twin of the GLSL) ---------------------------------------------------------
+    def world_to_local(self) -> np.ndarray:
+        """R_y(−rotation_deg) (design.md 3)."""
+        a = math.radians(-self.rotation_deg)
+        return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
+
     def to_local(self, directions: np.ndarray) -> np.ndarray:
         """World directions to map space: d_local = R_y(−rotation) · d_world."""
-        a = math.radians(-self.rotation_deg)
-        r = np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
-        return np.asarray(directions, dtype=np.float64) @ r.T
+        return np.asarray(directions, dtype=np.float64) @ self.world_to_local().T
+
+    def to_world(self, directions: np.ndarray) -> np.ndarray:
+        return np.asarray(directions, dtype=np.float64) @ self.world_to_local()
 
     def lookup(self, directions: np.ndarray) -> np.ndarray:
         """Bilinear radiance in world directions (..., 3) -> (..., 3) float32."""
-        d = self.to_local(directions)
-        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-        u = np.mod(np.arctan2(d[..., 0], -d[..., 2]) / (2 * math.pi), 1.0)
-        v = np.arccos(np.clip(d[..., 1], -1.0, 1.0)) / math.pi
-        return self.lookup_uv(u, v)
+        uv = direction_to_uv(self.to_local(directions))
+        return self.lookup_uv(uv[..., 0], uv[..., 1])
 
     def lookup_uv(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         h, w = self.height, self.width
@@ -160,3 +163,47 @@ class SamplingTables:
         cell_pdf = weights / total * (h * w)
         return SamplingTables(marginal.astype(np.float32), conditional.astype(np.float32),
                               cell_pdf.astype(np.float32))
+
+    # -- numpy twin of glsl/lighting/env_sampling.glsl ------------------------------------------
+    def sample_uv(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Primary samples xi (..., 2) -> map (u, v) (..., 2) and the (u, v) density."""
+        xi = np.asarray(xi, dtype=np.float32)
+        h, w = self.cell_pdf.shape
+        # Largest row with cdf[row] <= xi (the GLSL binary search).
+        row = np.clip(np.searchsorted(self.marginal_cdf[1:h], xi[..., 1], side="right"), 0, h - 1)
+        cond = self.conditional_cdf[row]
+        col = np.clip((cond[..., 1:w] <= xi[..., :1]).sum(axis=-1), 0, w - 1)
+        r0, r1 = self.marginal_cdf[row], self.marginal_cdf[row + 1]
+        c0 = np.take_along_axis(cond, col[..., None], -1)[..., 0]
+        c1 = np.take_along_axis(cond, col[..., None] + 1, -1)[..., 0]
+        below_one = np.float32(0.99999994)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dv = np.where(r1 > r0, np.clip((xi[..., 1] - r0) / (r1 - r0), 0, below_one), 0.5)
+            du = np.where(c1 > c0, np.clip((xi[..., 0] - c0) / (c1 - c0), 0, below_one), 0.5)
+        uv = np.stack([(col + du) / w, (row + dv) / h], axis=-1)
+        return uv, self.cell_pdf[row, col]
+
+    def pdf_uv(self, uv: np.ndarray) -> np.ndarray:
+        h, w = self.cell_pdf.shape
+        col = np.minimum((uv[..., 0] * w).astype(np.int64), w - 1)
+        row = np.minimum((uv[..., 1] * h).astype(np.int64), h - 1)
+        return self.cell_pdf[row, col]
+
+
+def uv_to_direction(uv: np.ndarray) -> np.ndarray:
+    """Map (u, v) -> map-space unit directions (design.md 3)."""
+    phi, theta = 2 * math.pi * uv[..., 0], math.pi * uv[..., 1]
+    return np.stack([np.sin(phi) * np.sin(theta), np.cos(theta), -np.cos(phi) * np.sin(theta)], axis=-1)
+
+
+def direction_to_uv(d_local: np.ndarray) -> np.ndarray:
+    d = d_local / np.linalg.norm(d_local, axis=-1, keepdims=True)
+    u = np.mod(np.arctan2(d[..., 0], -d[..., 2]) / (2 * math.pi), 1.0)
+    return np.stack([u, np.arccos(np.clip(d[..., 1], -1.0, 1.0)) / math.pi], axis=-1)
+
+
+def solid_angle_pdf(pdf_uv: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(u, v) density -> solid-angle density: dω = 2π² sin θ du dv."""
+    sin_theta = np.sin(math.pi * np.asarray(v))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(sin_theta > 0, pdf_uv / (2 * math.pi ** 2 * sin_theta), 0.0)

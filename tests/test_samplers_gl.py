@@ -8,13 +8,11 @@ import pytest
 import trimesh
 
 from conftest import flat_shaded
-from fsgl.envmap import EnvironmentMap, luminance
-from fsgl.frames import hemisphere_directions
+from fsgl.envmap import EnvironmentMap
 from fsgl.mesh import Mesh
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR
-from fsgl.sampling import cell_centres, sample, seed_for
-from fsgl.sampling.random import STREAM_BRDF, STREAM_DITHER, STREAM_RESAMPLE, rand01_many
+from fsgl.sampling.pixel import PixelEstimator, ShadingPoint
 from fsgl.scene import Camera, Environment, Scene, SceneObject
 from test_gl_render import furnace_scene
 
@@ -68,24 +66,8 @@ def ground_scene(env_path, width=24, height=18) -> Scene:
     return Scene(camera, Environment(path=env_path), (SceneObject(quad, albedo=(0.6, 0.5, 0.4), name="quad"),))
 
 
-def numpy_pixel(sampler: str, env: EnvironmentMap, albedo: np.ndarray, pixel: tuple[int, int],
-                spp: int, grid: tuple[int, int], seed: int) -> np.ndarray:
-    """The lighting shader's estimate for an unoccluded pixel with normal +Y, in numpy."""
-    normal = np.array([0.0, 1.0, 0.0])
-    if sampler == "brdf":
-        state = seed_for(np.array(pixel), seed, STREAM_BRDF)
-        u = rand01_many(state, 2 * spp)[0].reshape(spp, 2)
-        return albedo * env.lookup(hemisphere_directions(normal, u)).astype(np.float64).mean(axis=0)
-    directions = hemisphere_directions(normal, cell_centres(grid).reshape(-1, 2))
-    radiance = env.lookup(directions).astype(np.float64)
-    importance = luminance((radiance * albedo).astype(np.float32)).reshape(grid)
-    stream = {"dither": STREAM_DITHER, "resample": STREAM_RESAMPLE}.get(sampler)
-    rng = None if stream is None else int(seed_for(np.array(pixel), seed, stream))
-    selection = sample(sampler, importance, spp, rng)
-    return albedo * (selection.weights[:, None] * radiance[selection.cells]).sum(axis=0)
-
-
-@pytest.mark.parametrize("sampler", ["brdf", "resample", "dither", "fs", "fs-serpentine"])
+@pytest.mark.parametrize("sampler", ["brdf", "resample", "dither", "fs", "fs-serpentine", "env", "mis",
+                                     "reference"])
 def test_pixels_match_their_numpy_twin(gl_ctx, sampler):
     # A smooth map: at the clear sky's sun edge (1.8e4 within a texel) the GPU's float32
     # acos/atan move a grid point's lookup by ~0.3% of a deterministic sample's value.
@@ -94,12 +76,14 @@ def test_pixels_match_their_numpy_twin(gl_ctx, sampler):
     covered = renderer.gbuffer().read("position")[..., 3] > 0
     image = renderer.render(sampler, spp=32, grid=(16, 64), seed=11)
     renderer.release()
-    env, albedo = EnvironmentMap.load(scene.environment), np.array(scene.objects[0].albedo)
+    twin = PixelEstimator(EnvironmentMap.load(scene.environment))
+    albedo = np.array(scene.objects[0].albedo)
     rows, cols = np.nonzero(covered)
     pick = np.random.default_rng(0).choice(len(rows), 60, replace=False)
     errors = []
     for j, i in zip(rows[pick], cols[pick]):
-        ours = numpy_pixel(sampler, env, albedo, (int(i), int(j)), 32, (16, 64), seed=11)
+        point = ShadingPoint(np.array([0.0, 1.0, 0.0]), albedo, (int(i), int(j)))
+        ours = twin.estimate(sampler, point, 32, (16, 64), seed=11)
         errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
     errors = np.array(errors)
     # float32 directions and lookups on the GPU vs float64 here: the same cells, estimates

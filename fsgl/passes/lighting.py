@@ -28,10 +28,8 @@ class EnvironmentTextures:
                         for binding, array in ((ENV_MARGINAL_BINDING, tables.marginal_cdf),
                                                (ENV_CONDITIONAL_BINDING, tables.conditional_cdf),
                                                (ENV_CELL_PDF_BINDING, tables.cell_pdf))}
-        a = math.radians(-envmap.rotation_deg)
-        # R_y(-rotation) as a column-major mat3 for GLSL.
-        rotation = np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
-        self.world_to_local = rotation.T.astype("f4").tobytes()
+        # Column-major for GLSL: the transpose of the row-major numpy matrix.
+        self.world_to_local = envmap.world_to_local().T.astype("f4").tobytes()
 
     def bind(self, program: moderngl.Program, texture_unit: int) -> None:
         self.texture.use(texture_unit)

@@ -33,6 +33,10 @@ _INV_2_24 = np.float32(1.0 / 16777216.0)  # 2^-24, exact
 STREAM_BRDF = 0
 STREAM_DITHER = 1
 STREAM_RESAMPLE = 2
+STREAM_ENV = 3
+STREAM_MIS_BRDF = 4
+STREAM_MIS_ENV = 5
+STREAM_REFERENCE = 6
 
 
 def _u32(x: ArrayLike) -> NDArray[np.uint32]:

@@ -9,6 +9,10 @@ const uint PCG_INCREMENT = 2891336453u;
 const uint STREAM_BRDF = 0u;
 const uint STREAM_DITHER = 1u;
 const uint STREAM_RESAMPLE = 2u;
+const uint STREAM_ENV = 3u;
+const uint STREAM_MIS_BRDF = 4u;
+const uint STREAM_MIS_ENV = 5u;
+const uint STREAM_REFERENCE = 6u;
 
 // PCG's RXS-M-XS output permutation.
 uint pcg_output(uint s) {

@@ -3,7 +3,6 @@
 // `seed` and `pass_index` are the lighting pass's uniforms.
 // Needs surface.glsl, env_sampling.glsl, frame.glsl, random.glsl.
 
-const uint STREAM_REFERENCE = 16u;  // beside random.glsl's STREAM_* numbers
 const uint GOLDEN_RATIO_32 = 0x9E3779B9u;
 
 // Per-pixel random stream for `stream`; a new one in every pass.
@@ -27,8 +26,6 @@ vec3 estimate_brdf(Surface s, uvec2 pixel) {
     }
     return s.albedo * sum / float(SPP);
 }
-
-const uint STREAM_ENV = 17u;
 
 // `env`: environment importance sampling over the whole map (luminance x sin(theta)).
 vec3 estimate_env(Surface s, uvec2 pixel) {
@@ -60,9 +57,6 @@ vec3 mis_env_term(Surface s, vec2 u, float nb, float ne) {
     if (pb <= 0.0 || pe <= 0.0) return vec3(0.0);
     return env_radiance(w) * visibility(s, w) * (pb / (nb * pb + ne * pe));
 }
-
-const uint STREAM_MIS_BRDF = 18u;
-const uint STREAM_MIS_ENV = 19u;
 
 // `mis`: ceil(M/2) cosine and floor(M/2) environment samples, balance heuristic.
 vec3 estimate_mis(Surface s, uvec2 pixel) {
