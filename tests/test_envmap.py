@@ -94,3 +94,10 @@ def test_sampling_tables_are_a_density():
     radiance = env.lookup_uv(u, v).sum(axis=-1)
     pdf = tables.cell_pdf[(v * 16).astype(int), (u * 32).astype(int)]
     assert np.all(pdf[radiance > 0] > 0)
+
+
+def test_hdr_files_load_like_exr(tmp_path):
+    rgb = (np.random.default_rng(4).random((8, 16, 3)) * 50).astype(np.float32)
+    write_image(tmp_path / "m.hdr", rgb)
+    loaded = EnvironmentMap.load(Environment(path=tmp_path / "m.hdr")).radiance
+    np.testing.assert_allclose(loaded, rgb, rtol=1e-2)  # RGBE keeps 8 bits of mantissa
