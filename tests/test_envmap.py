@@ -100,4 +100,5 @@ def test_hdr_files_load_like_exr(tmp_path):
     rgb = (np.random.default_rng(4).random((8, 16, 3)) * 50).astype(np.float32)
     write_image(tmp_path / "m.hdr", rgb)
     loaded = EnvironmentMap.load(Environment(path=tmp_path / "m.hdr")).radiance
-    np.testing.assert_allclose(loaded, rgb, rtol=1e-2)  # RGBE keeps 8 bits of mantissa
+    # RGBE: 8-bit mantissas sharing the largest channel's exponent.
+    assert np.all(np.abs(loaded - rgb) <= rgb.max(axis=-1, keepdims=True) / 128)
