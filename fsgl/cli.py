@@ -12,7 +12,7 @@ from typing import Sequence
 from fsgl.compare import add_compare_parser, cmd_compare
 from fsgl.errors import FsglError
 from fsgl.resources import DEFAULT_SCENE
-from fsgl.samplers import DEFAULT_GRID, SAMPLERS
+from fsgl.samplers import DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS
 
 DEFAULT_OUTPUT = Path("fsgl.png")
 
@@ -64,8 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="scene TOML (default: the embedded default scene)")
     render.add_argument("--out", type=Path, action="append",
                         help="output .exr (linear) or .png (tonemapped); repeatable (default fsgl.png)")
-    render.add_argument("--sampler", default="brdf", choices=list(SAMPLERS),
-                        help="sampler (default brdf)")
+    render.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=list(SAMPLERS),
+                        help=f"sampler (default {DEFAULT_SAMPLER})")
     render.add_argument("--spp", type=_positive_int, default=None,
                         help="M, visibility-tested samples per pixel (default 32; reference 1024)")
     render.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")

@@ -22,8 +22,8 @@ from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes.bvh import build_bvh
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
-from fsgl.samplers import (DEFAULT_GRID, REFERENCE_PASS_SPP, check_grid, check_spp,
-                           get_sampler)
+from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, REFERENCE_PASS_SPP, check_grid,
+                           check_spp, get_sampler)
 from fsgl.scene import Camera, Scene
 
 ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
@@ -43,7 +43,7 @@ def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class RenderSettings:
-    sampler: str = "brdf"
+    sampler: str = DEFAULT_SAMPLER
     spp: int | None = None             # M; None: the sampler's default
     grid: tuple[int, int] = DEFAULT_GRID
     seed: int = 0
@@ -67,7 +67,7 @@ class Renderer:
     def gbuffer(self, camera: Camera | None = None) -> GBuffer:
         return self.gbuffer_pass.render(camera or self.scene.camera)
 
-    def render(self, sampler: str = "brdf", spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
+    def render(self, sampler: str = DEFAULT_SAMPLER, spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
                seed: int = 0, camera: Camera | None = None,
                progress: ProgressCallback | None = None, pixel_filter: str = "center") -> np.ndarray:
         """The image as (H, W, 3) float32 linear radiance.
@@ -121,7 +121,7 @@ class Renderer:
         self.bvh.release()
 
 
-def render(scene: Scene, sampler: str = "brdf", spp: int | None = None,
+def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
            grid: tuple[int, int] = DEFAULT_GRID, seed: int = 0,
            ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None,
            pixel_filter: str = "center") -> np.ndarray:

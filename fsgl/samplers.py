@@ -11,6 +11,10 @@ from dataclasses import dataclass
 from fsgl.errors import FsglError
 
 DEFAULT_GRID = (16, 64)
+# The default of `fsgl render` and the API: the lowest error at M = 32 on the default
+# scene and map (clear sky with a sun), where the grid samplers are biased and brdf has
+# fireflies (README, "Samplers compared"; on the smooth overcast map resample is best).
+DEFAULT_SAMPLER = "mis"
 DEFAULT_SPP = 32
 REFERENCE_SPP = 1024      # reference's default M: converged enough for the checks of tests/
 REFERENCE_PASS_SPP = 64   # reference renders progressively in passes of this many samples
