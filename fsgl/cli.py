@@ -3,18 +3,27 @@
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Callable, Sequence, TypeVar
 
+from fsgl.atomic import check_writable_folder
 from fsgl.compare import add_compare_parser, cmd_compare
 from fsgl.errors import FsglError
 from fsgl.resources import DEFAULT_SCENE
-from fsgl.samplers import DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS
+from fsgl.samplers import DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS, check_spp_for_grid, get_sampler
 
 DEFAULT_OUTPUT = Path("fsgl.png")
+OUTPUT_SUFFIXES = (".exr", ".png", ".hdr")
+# How long an interrupted render may take to finish its pass and release the GL context
+# before the process ends without it (a single long draw call cannot be interrupted).
+INTERRUPT_GRACE_S = 1.0
+T = TypeVar("T")
 
 
 def parse_grid(text: str) -> tuple[int, int]:
@@ -91,6 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
 class ProgressBar:
     def __init__(self, label: str, enabled: bool) -> None:
         self.label, self.enabled, self.start = label, enabled, time.perf_counter()
+        self.open_line = False  # a bar is drawn without its newline
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled or total <= 1:
@@ -102,6 +112,12 @@ class ProgressBar:
         sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] "
                          f"{done}/{total} passes {elapsed:6.1f}s{end}")
         sys.stderr.flush()
+        self.open_line = done != total
+
+    def end_line(self) -> None:
+        if self.open_line:
+            sys.stderr.write("\n")
+            self.open_line = False
 
 
 def _load(scene_path: Path | None, args: argparse.Namespace):
@@ -122,25 +138,96 @@ def _load(scene_path: Path | None, args: argparse.Namespace):
 
 
 def cmd_render(args: argparse.Namespace) -> int:
+    from fsgl.gl import create_headless_context
     from fsgl.image_io import write_image
-    from fsgl.renderer import Renderer
+    from fsgl.renderer import Renderer, RenderSettings
 
     outputs = args.out or [DEFAULT_OUTPUT]
     for out in outputs:  # fail before rendering, not after
-        if out.suffix.lower() not in (".exr", ".png", ".hdr"):
+        if out.suffix.lower() not in OUTPUT_SUFFIXES:
             raise FsglError(f"{out}: unknown output format; use .exr or .png")
-        if not (out.parent if str(out.parent) else Path(".")).is_dir():
-            raise FsglError(f"cannot write {out}: folder {out.parent} does not exist")
-    scene = _load(args.scene, args)
+        check_writable_folder(out)
+    settings = RenderSettings(args.sampler, args.spp, args.grid, args.seed)
+    check_spp_for_grid(get_sampler(args.sampler), settings.resolved_spp(), args.grid)
+    bar = ProgressBar(args.sampler, not args.quiet)
+
+    def load_and_render(stop: threading.Event) -> tuple[Any, Any]:
+        def progress(done: int, total: int) -> None:
+            bar(done, total)
+            if stop.is_set():  # interrupted: end after this pass, releasing the context
+                raise KeyboardInterrupt
+        scene = _load(args.scene, args)
+        ctx = create_headless_context()
+        try:
+            renderer = Renderer(scene, ctx)
+            try:
+                return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=progress)
+            finally:
+                renderer.release()
+        finally:
+            ctx.release()
+            bar.end_line()
+
     start = time.perf_counter()
-    renderer = Renderer(scene)
-    image = renderer.render(args.sampler, args.spp, args.grid, args.seed,
-                            progress=ProgressBar(args.sampler, not args.quiet))
+    scene, image = _in_worker(load_and_render)
     seconds = time.perf_counter() - start
+    # Written here, in the main thread: an interrupt during a write still removes the
+    # temporary file (fsgl.atomic), so an output is whole or absent.
     for out in outputs:
         write_image(out, image, args.exposure)
         print(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {args.sampler}, {seconds:.2f} s)")
     return 0
+
+
+def _in_worker(work: Callable[[threading.Event], T]) -> T:
+    """``work(stop)`` in a thread while the main thread waits, so that Ctrl-C is prompt.
+
+    Python runs signal handlers in the main thread between bytecodes, so an interrupt
+    that arrives during a long OpenGL call would wait for it. Here the main thread only
+    waits and sees the interrupt at once; it sets ``stop`` (the work ends after its pass)
+    and, if the work has not ended within INTERRUPT_GRACE_S, ends the process without
+    it. Nothing is being written then: outputs are written after the work returns.
+    """
+    stop, done = threading.Event(), threading.Event()
+    outcome: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            outcome["value"] = work(stop)
+        except BaseException as exc:  # re-raised in the main thread below
+            outcome["error"] = exc
+        finally:
+            done.set()
+
+    # Waiting on an Event, not Thread.join: a join interrupted by a signal can mark a
+    # running thread as stopped (CPython 3.11, the bpo-45274 fix).
+    threading.Thread(target=run, name="fsgl-render", daemon=True).start()
+    try:
+        while not done.wait(0.05):
+            pass
+    except KeyboardInterrupt as interrupt:
+        stop.set()
+        if not done.wait(INTERRUPT_GRACE_S):
+            print("\nfsgl: interrupted", file=sys.stderr, flush=True)
+            os._exit(_exit_code(interrupt))
+        raise
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["value"]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so that the same clean-up runs; exit status 128 + 15."""
+
+    signum = signal.SIGTERM
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def _exit_code(interrupt: KeyboardInterrupt) -> int:
+    return 128 + int(getattr(interrupt, "signum", signal.SIGINT))
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -162,14 +249,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv = ["render", *argv]  # `fsgl` alone renders the default scene
     args = build_parser().parse_args(argv)
     warnings.showwarning = _one_line_warning
+    # Signal handlers can be set only in the main thread; restored for in-process callers.
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return {"render": cmd_render, "export": cmd_export, "compare": cmd_compare}[args.command](args)
     except FsglError as exc:
         print(f"fsgl: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as interrupt:
         print("fsgl: interrupted", file=sys.stderr)
-        return 130
+        return _exit_code(interrupt)
+    finally:
+        if in_main_thread:  # None: a handler not set from Python, i.e. the default
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
 
 
 if __name__ == "__main__":

@@ -13,15 +13,20 @@ import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.image_io import read_image
+from fsgl.image_io import ImageReader
 from fsgl.scene import Environment
 
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 CONSTANT_MAP_SIZE = (8, 16)  # a constant environment is a small uniform map
+# Brighter texels are refused (a corrupt file, or a wrong scale): the sun is ~1e9 in
+# these units, and below 1e18 sums over a grid and their squares stay finite in float32.
+MAX_RADIANCE = 1e18
+BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (48 MiB RGB)
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
@@ -45,15 +50,15 @@ class EnvironmentMap:
 
     # -- construction -------------------------------------------------------------------------
     @staticmethod
-    def load(env: Environment) -> "EnvironmentMap":
+    def load(env: Environment, limits: "MapLimits | None" = None) -> "EnvironmentMap":
+        """The validated map of ``env`` times its scale; a map file too big for ``limits``
+        (a GL context's, see ``MapLimits.of``) is averaged down to fit, with a warning."""
         if env.constant is not None:
-            rgb = np.broadcast_to(np.asarray(env.constant, np.float32) * np.float32(env.scale),
-                                  CONSTANT_MAP_SIZE + (3,))
-            return EnvironmentMap(np.ascontiguousarray(rgb), env.rotation_deg)
+            rgb = np.broadcast_to(np.asarray(env.constant, np.float32), CONSTANT_MAP_SIZE + (3,))
+            return EnvironmentMap(_scaled(rgb, env.scale, "environment.constant"), env.rotation_deg)
         assert env.path is not None
-        pixels = read_image(Path(env.path))
-        return EnvironmentMap(validate_radiance(pixels, str(env.path)) * np.float32(env.scale),
-                              env.rotation_deg)
+        path = Path(env.path)
+        return EnvironmentMap(_scaled(read_radiance(path, limits), env.scale, str(path)), env.rotation_deg)
 
     # -- lookup (numpy twin of the GLSL) ---------------------------------------------------------
     def world_to_local(self) -> np.ndarray:
@@ -107,30 +112,160 @@ class EnvironmentMap:
         return neighbourhood * np.sin(theta)[:, None]
 
 
-def validate_radiance(pixels: np.ndarray, source: str) -> np.ndarray:
-    """Checks and repairs of a radiance map; repairs are announced with a warning."""
-    if pixels.ndim != 3 or pixels.shape[0] < 2 or pixels.shape[1] < 2:
-        raise FsglError(f"{source}: an environment map needs at least 2x2 texels")
-    h, w, channels = pixels.shape
-    if w != 2 * h:
-        raise FsglError(f"{source}: an equirect map is twice as wide as high, got {w}x{h}")
-    if channels == 1 or channels == 2:  # gray (+ alpha)
-        rgb = np.repeat(pixels[..., :1], 3, axis=2)
-    else:
-        rgb = pixels[..., :3]  # alpha, if any, is not radiance
-    rgb = np.array(rgb, dtype=np.float32)
-    bad = ~np.isfinite(rgb)
-    if bad.any():
-        warnings.warn(f"{source}: {int(bad.any(axis=2).sum())} texels are NaN or Inf; set to 0",
+@dataclass(frozen=True)
+class MapLimits:
+    """The largest environment map a GL context takes.
+
+    The map is an RGBA32F texture (at most ``max_width`` texels wide), and its conditional
+    CDF, H × (W + 1) float32, one storage block (fsgl/passes/lighting.py). Beyond either,
+    drivers fail or read zeros (llvmpipe: 16384 wide, 128 MiB, so at most 4096 × 2048
+    after halving: 8192 × 4096 misses the block by 16 KiB).
+    """
+
+    max_width: int
+    max_block_bytes: int
+
+    @staticmethod
+    def of(ctx: Any) -> "MapLimits":
+        return MapLimits(int(ctx.info["GL_MAX_TEXTURE_SIZE"]), int(ctx.info["GL_MAX_SHADER_STORAGE_BLOCK_SIZE"]))
+
+    def fits(self, height: int) -> bool:
+        return 2 * height <= self.max_width and height * (2 * height + 1) * 4 <= self.max_block_bytes
+
+    def fitting_height(self, height: int) -> int:
+        """``height`` halved (rounding up) until a map of that height fits."""
+        while height > 2 and not self.fits(height):
+            height = (height + 1) // 2
+        return height
+
+
+def read_radiance(path: Path, limits: MapLimits | None = None) -> np.ndarray:
+    """Validated (H, W, 3) float32 radiance of an equirect map file, read in bands.
+
+    A map too big for ``limits`` is averaged down (box filter over blocks of texels, which
+    keeps the mean radiance) to the first halving that fits, with a warning; the full-size
+    map is never held in memory.
+    """
+    with ImageReader(path) as image:
+        if not image.is_float:
+            raise FsglError(f"{path}: {image.format_name} with {image.pixel_type} pixels holds display "
+                            f"values, not radiance; use an .exr or .hdr map")
+        _check_shape(image.height, image.width, str(path))
+        height = limits.fitting_height(image.height) if limits is not None else image.height
+        row_edges = np.arange(height + 1) * image.height // height
+        col_edges = np.arange(2 * height + 1) * image.width // (2 * height)
+        rows_per_band = max(1, BAND_TEXELS // (image.width * (row_edges[1] - row_edges[0])))
+        repair = _Repair()
+        radiance = np.empty((height, 2 * height, 3), np.float32)
+        for first in range(0, height, rows_per_band):
+            last = min(height, first + rows_per_band)
+            band = repair(image.rows(int(row_edges[first]), int(row_edges[last]), channels=3), in_place=True)
+            if height != image.height:
+                band = _box_average(band, row_edges[first:last + 1] - row_edges[first], col_edges)
+            radiance[first:last] = band
+    repair.warn(str(path))
+    if height != image.height:
+        assert limits is not None
+        warnings.warn(f"{path}: a {image.width}x{image.height} map exceeds this OpenGL driver's limits "
+                      f"(textures {limits.max_width} wide, storage blocks of "
+                      f"{limits.max_block_bytes / 2**20:.0f} MiB); averaged down to {2 * height}x{height}",
                       stacklevel=3)
-        rgb[bad] = 0.0
-    negative = rgb < 0
-    if negative.any():
-        # Lossy EXR compression (DWA, B44) leaves small negative values in real HDRIs.
-        warnings.warn(f"{source}: {int(negative.any(axis=2).sum())} texels are negative; "
-                      f"clamped to 0 (most negative {float(rgb.min()):.3g})", stacklevel=3)
-        rgb[negative] = 0.0
-    return rgb
+    return radiance
+
+
+def validate_radiance(pixels: np.ndarray, source: str, scale: float = 1.0) -> np.ndarray:
+    """Checks and repairs of a radiance map (H, W, C), times ``scale``: (H, W, 3) float32,
+    finite, >= 0 and at most MAX_RADIANCE, or FsglError. Repairs come with a warning."""
+    pixels = np.asarray(pixels)
+    if pixels.dtype == np.bool_ or not np.issubdtype(pixels.dtype, np.number) \
+            or np.issubdtype(pixels.dtype, np.complexfloating):
+        raise FsglError(f"{source}: texels must be real numbers, not {pixels.dtype}")
+    if pixels.ndim != 3 or pixels.shape[2] < 1:
+        raise FsglError(f"{source}: an environment map is (height, width, channels), got shape {pixels.shape}")
+    _check_shape(pixels.shape[0], pixels.shape[1], source)
+    repair = _Repair()
+    rgb = repair(pixels)
+    repair.warn(source)
+    return _scaled(rgb, scale, source)
+
+
+def _check_shape(height: int, width: int, source: str) -> None:
+    if height < 2 or width < 2:
+        raise FsglError(f"{source}: an environment map needs at least 2x2 texels, got {width}x{height}")
+    if width != 2 * height:
+        raise FsglError(f"{source}: an equirect map is twice as wide as high, got {width}x{height}")
+
+
+class _Repair:
+    """Texel repairs, counted over all bands of one map so that each gets one warning."""
+
+    def __init__(self) -> None:
+        self.non_finite = 0
+        self.negative = 0
+        self.most_negative = 0.0
+
+    def __call__(self, pixels: np.ndarray, in_place: bool = False) -> np.ndarray:
+        """(..., C) texels -> (..., 3) float32 with the repairs applied: a new array, or
+        ``pixels`` itself where ``in_place`` and it is already float32 RGB."""
+        with np.errstate(over="ignore", invalid="ignore"):  # beyond float32: Inf, repaired below
+            if pixels.shape[-1] <= 2:  # gray (+ alpha): repeated to RGB
+                rgb = np.repeat(pixels[..., :1].astype(np.float32), 3, axis=-1)
+            else:  # alpha and further channels are not radiance
+                rgb = np.array(pixels[..., :3], dtype=np.float32, copy=None if in_place else True)
+        bad = ~np.isfinite(rgb)
+        if bad.any():
+            self.non_finite += int(bad.any(axis=-1).sum())
+            rgb[bad] = 0.0
+        negative = rgb < 0
+        if negative.any():
+            self.negative += int(negative.any(axis=-1).sum())
+            self.most_negative = min(self.most_negative, float(rgb.min()))
+            rgb[negative] = 0.0
+        return rgb
+
+    def warn(self, source: str) -> None:
+        if self.non_finite:
+            warnings.warn(f"{source}: {self.non_finite} texels are NaN or Inf; set to 0", stacklevel=3)
+        if self.negative:
+            # Lossy EXR compression (DWA, B44) leaves small negative values in real HDRIs.
+            warnings.warn(f"{source}: {self.negative} texels are negative; clamped to 0 "
+                          f"(most negative {self.most_negative:.3g})", stacklevel=3)
+
+
+def _box_average(band: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray) -> np.ndarray:
+    """Means of the blocks of ``band`` between consecutive row and column edges."""
+    rows = _bin_sums(band, row_edges, axis=0) / np.diff(row_edges).astype(np.float32)[:, None, None]
+    return _bin_sums(rows, col_edges, axis=1) / np.diff(col_edges).astype(np.float32)[None, :, None]
+
+
+def _bin_sums(a: np.ndarray, edges: np.ndarray, axis: int) -> np.ndarray:
+    sizes = np.diff(edges)
+    if (sizes == sizes[0]).all():  # equal bins: strided slices add ~20x faster than reduceat
+        step = int(sizes[0])
+        index = [slice(None)] * a.ndim
+        shape = list(a.shape)
+        shape[axis] = len(sizes)
+        total = np.zeros(shape, a.dtype)
+        for k in range(step):
+            index[axis] = slice(int(edges[0]) + k, int(edges[-1]), step)
+            total += a[tuple(index)]
+        return total
+    return np.add.reduceat(a, edges[:-1], axis=axis)
+
+
+def _scaled(rgb: np.ndarray, scale: float, source: str) -> np.ndarray:
+    """``rgb`` times ``scale``, refused beyond MAX_RADIANCE; a black result is announced."""
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is what the check below reports
+        radiance = np.ascontiguousarray(rgb * np.float32(scale), dtype=np.float32)
+    peak = float(radiance.max())
+    if not peak <= MAX_RADIANCE:
+        scaled = f" after scale {scale:g}" if scale != 1 else ""
+        raise FsglError(f"{source}: radiance reaches {peak:.3g}{scaled}, more than the {MAX_RADIANCE:.0e} "
+                        f"fsgl takes (a corrupt file, or a wrong scale?)")
+    if peak == 0:
+        warnings.warn(f"{source}: the environment is black{' (scale 0)' if scale == 0 else ''}; "
+                      f"the image will be black", stacklevel=3)
+    return radiance
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,20 +15,59 @@ LDR_SUFFIXES = {".png", ".jpg", ".jpeg"}
 HDR_SUFFIXES = {".exr", ".hdr"}
 
 
+class ImageReader:
+    """An image file opened for reading, in bands of rows: a huge environment map need not
+    be held whole as float32 (``with ImageReader(path) as image: image.rows(0, 16)``).
+
+    Every read checks OpenImageIO's error state: a truncated or corrupt file can return
+    partial pixels without failing, and reports it only there.
+    """
+
+    def __init__(self, path: Path) -> None:
+        if not os.path.isfile(path):  # also False for names the OS cannot take
+            raise FsglError(f"image file not found: {path}")
+        inp = oiio.ImageInput.open(str(path))
+        if inp is None:
+            raise FsglError(f"cannot read image {path}: {_oiio_error()}")
+        self.path, self._input = path, inp
+        spec = inp.spec()
+        self.width, self.height, self.channels = int(spec.width), int(spec.height), int(spec.nchannels)
+        self.format_name: str = inp.format_name()
+        self.pixel_type = str(spec.format)
+        self.is_float = spec.format.basetype in (oiio.HALF, oiio.FLOAT, oiio.DOUBLE)
+        self._origin = (int(spec.x), int(spec.y))
+        self._tile_height = int(spec.tile_height) if spec.tile_width else 0
+
+    def __enter__(self) -> "ImageReader":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._input.close()
+
+    def rows(self, begin: int, end: int, channels: int | None = None) -> np.ndarray:
+        """(end - begin, W, C) float32 of rows ``begin .. end - 1`` (0 = top), the first
+        ``channels`` channels (default all)."""
+        channels = self.channels if channels is None else min(channels, self.channels)
+        x, y = self._origin
+        if self._tile_height:  # tiled files are read in whole tile rows
+            first = begin - begin % self._tile_height
+            last = min(self.height, -(-end // self._tile_height) * self._tile_height)
+            pixels = self._input.read_tiles(0, 0, x, x + self.width, y + first, y + last, 0, 1,
+                                            0, channels, "float")
+            if pixels is not None:
+                pixels = np.asarray(pixels).reshape(last - first, self.width, channels)[begin - first:end - first]
+        else:
+            pixels = self._input.read_scanlines(0, 0, y + begin, y + end, 0, 0, channels, "float")
+        if pixels is None or self._input.has_error:
+            raise FsglError(f"cannot read image {self.path}: {_oiio_error(self._input)} "
+                            f"(truncated or corrupt file?)")
+        return np.asarray(pixels, dtype=np.float32).reshape(end - begin, self.width, channels)
+
+
 def read_image(path: Path) -> np.ndarray:
     """(H, W, C) float32 pixels of any file OpenImageIO reads."""
-    if not path.is_file():
-        raise FsglError(f"image file not found: {path}")
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise FsglError(f"cannot read image {path}: {_oiio_error()}")
-    try:
-        pixels = inp.read_image(0, 0, 0, inp.spec().nchannels, "float")
-        if pixels is None or inp.has_error:
-            raise FsglError(f"cannot read image {path}: {_oiio_error(inp)}")
-        return np.asarray(pixels, dtype=np.float32).reshape(inp.spec().height, inp.spec().width, -1)
-    finally:
-        inp.close()
+    with ImageReader(path) as image:
+        return image.rows(0, image.height)
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +24,12 @@ class Mesh:
     @staticmethod
     def create(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray | None = None,
                source: str = "mesh") -> "Mesh":
-        """Validate arrays; compute smooth area-weighted normals where none are given."""
+        """Validate arrays; compute smooth area-weighted normals where none are given.
+
+        Degenerate (zero-area) triangles are kept: they cover no pixel and shadow rays
+        never hit them (fsgl/passes/bvh.py). Unusable normals (zero, NaN, Inf, or not one
+        per vertex) are replaced by smooth ones, with a warning.
+        """
         vertices = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
         faces = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
         if len(faces) == 0 or len(vertices) == 0:
@@ -31,17 +38,29 @@ class Mesh:
             raise FsglError(f"{source}: a face refers to a vertex that does not exist")
         if not np.isfinite(vertices).all():
             raise FsglError(f"{source}: vertex positions contain NaN or Inf")
+        if np.abs(vertices).max() > np.finfo(np.float32).max:
+            raise FsglError(f"{source}: vertex positions exceed the float32 range")
         if normals is not None:
-            normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-            if normals.shape != vertices.shape:
+            normals = np.asarray(normals, dtype=np.float64)
+            if normals.size != vertices.size:
+                warnings.warn(f"{source}: {normals.size // 3} normals for {len(vertices)} vertices; "
+                              f"computing smooth ones instead", stacklevel=2)
                 normals = None
-        smooth = area_weighted_normals(vertices, faces)
+            else:
+                normals = normals.reshape(-1, 3)
         if normals is None:
-            normals = smooth
+            normals = area_weighted_normals(vertices, faces)
         else:
-            length = np.linalg.norm(normals, axis=1, keepdims=True)
+            with np.errstate(over="ignore", invalid="ignore"):
+                length = np.linalg.norm(normals, axis=1, keepdims=True)
             usable = np.isfinite(length) & (length > 1e-12)
-            normals = np.where(usable, normals / np.where(usable, length, 1.0), smooth)
+            if not usable.all():
+                warnings.warn(f"{source}: {int((~usable).sum())} vertex normals are zero, NaN or Inf; "
+                              f"replaced by smooth area-weighted ones", stacklevel=2)
+                smooth = area_weighted_normals(vertices, faces)
+                normals = np.where(usable, normals / np.where(usable, length, 1.0), smooth)
+            else:
+                normals = normals / length
         return Mesh(vertices.astype(np.float32), normals.astype(np.float32), faces.astype(np.int32))
 
     def transformed(self, matrix: np.ndarray) -> "Mesh":
@@ -63,9 +82,10 @@ def area_weighted_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray
     """Smooth vertex normals: the sum of adjacent face normals weighted by face area."""
     tri = vertices[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # |cross| = 2 * area
-    acc = np.zeros_like(vertices, dtype=np.float64)
-    for corner in range(3):
-        np.add.at(acc, faces[:, corner], cross)
+    # Per-axis bincount over the three corners: ~10x faster than np.add.at on big meshes.
+    corners = faces.ravel()
+    acc = np.stack([np.bincount(corners, np.repeat(cross[:, axis], 3), minlength=len(vertices))
+                    for axis in range(3)], axis=1)
     length = np.linalg.norm(acc, axis=1, keepdims=True)
     fallback = np.array([0.0, 1.0, 0.0])  # isolated or fully degenerate vertices
     return np.where(length > 1e-30, acc / np.maximum(length, 1e-30), fallback)
@@ -94,7 +114,8 @@ def from_trimesh_geometry(geometry: trimesh.Trimesh | trimesh.Scene, source: str
         if not parts:
             raise FsglError(f"{source}: the file holds no triangle meshes")
         return concatenate(parts)
-    raise FsglError(f"{source}: the file holds no triangles ({type(geometry).__name__})")
+    kind = "only points" if isinstance(geometry, trimesh.PointCloud) else type(geometry).__name__
+    raise FsglError(f"{source}: the file holds no triangles ({kind})")
 
 
 def concatenate(parts: list[Mesh]) -> Mesh:
@@ -106,10 +127,15 @@ def concatenate(parts: list[Mesh]) -> Mesh:
 
 def load_mesh(path: Path) -> Mesh:
     """Load any format trimesh reads; the file's own vertex normals are kept."""
-    if not path.is_file():
+    if not os.path.isfile(path):  # also False for names the OS cannot take
         raise FsglError(f"mesh file not found: {path}")
+    if os.path.getsize(path) == 0:
+        raise FsglError(f"cannot read mesh {path}: the file is empty")
     try:
         geometry = trimesh.load(str(path), process=False)
+    except ImportError as exc:  # trimesh guesses the text encoding of non-UTF-8 files with it
+        raise FsglError(f"cannot read mesh {path}: not UTF-8 text, and reading it needs the "
+                        f"package {exc.name}") from None
     except Exception as exc:  # trimesh raises many types for corrupt files
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise FsglError(f"cannot read mesh {path}: {reason}") from None

@@ -9,13 +9,14 @@
 from __future__ import annotations
 
 import math
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterator
 
 import moderngl
 import numpy as np
 
-from fsgl.envmap import EnvironmentMap
+from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
@@ -23,12 +24,21 @@ from fsgl.passes.bvh import build_bvh
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
 from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, REFERENCE_PASS_SPP, check_grid,
-                           check_spp, get_sampler)
+                           check_spp, check_spp_for_grid, get_sampler)
 from fsgl.scene import Camera, Scene
 
 ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
 PIXEL_FILTERS = ("center", "box")
 _R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
+
+# Size checks before allocating (see Renderer._check_image_size). Estimates per pixel:
+# the host holds the float64 accumulator, a float32 RGBA read-back and the float32 image
+# (plus a float64 temporary); the passes hold 4 RGBA32F G-buffer targets, a depth
+# buffer and the RGBA32F lighting target, in system memory on a software renderer.
+HOST_BYTES_PER_PIXEL = 24 + 16 + 12 + 24
+DEVICE_BYTES_PER_PIXEL = 4 * 16 + 4 + 16
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
+BVH_TRIANGLE_BYTES = 48  # fsgl/passes/bvh.py stores 12 float32 words per triangle (tested)
 
 
 def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
@@ -58,7 +68,8 @@ class Renderer:
         self.ctx = ctx or create_headless_context()
         self.loader = ShaderLoader(self.ctx)
         self.geometry = SceneGeometry.from_scene(scene)
-        self.envmap = EnvironmentMap.load(scene.environment)
+        self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
+        self._check_triangle_count(len(self.geometry.mesh.faces))  # before the BVH is built
         self.bvh = build_bvh(self.geometry.triangles).upload(self.ctx)
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
@@ -80,33 +91,36 @@ class Renderer:
         settings = RenderSettings(sampler, spp, check_grid(tuple(grid)), seed)
         spec = get_sampler(settings.sampler)
         total_spp = settings.resolved_spp()
+        check_spp_for_grid(spec, total_spp, settings.grid)
         camera = camera or self.scene.camera
+        self._check_image_size(camera)
         # A progressive sampler splits M into equal passes; others take M in one pass.
         pass_spp = min(total_spp, REFERENCE_PASS_SPP) if spec.progressive else total_spp
         passes = math.ceil(total_spp / pass_spp)
-        target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
-        target = self.ctx.framebuffer([target_texture])
-        accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
-        gbuffer: GBuffer | None = None
-        try:
-            self.bvh.bind()
-            for index in range(passes):
-                jitter = pass_jitter(pixel_filter, index)
-                if gbuffer is None or jitter != (0.0, 0.0):
-                    if gbuffer is not None:
-                        gbuffer.release()
-                    gbuffer = self.gbuffer_pass.render(camera, jitter)
-                self.lighting.render(gbuffer, camera, spec, pass_spp, settings.grid, settings.seed,
-                                     index, target, jitter)
-                pixels = np.frombuffer(target_texture.read(), np.float32).reshape(camera.height, camera.width, 4)
-                accumulated += pixels[::-1, :, :3]
-                if progress is not None:
-                    progress(index + 1, passes)
-        finally:
-            target.release()
-            target_texture.release()
-            if gbuffer is not None:
-                gbuffer.release()
+        with _out_of_memory_as_error(self.ctx, camera), ExitStack() as owned:
+            target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
+            owned.callback(target_texture.release)
+            target = self.ctx.framebuffer([target_texture])
+            owned.callback(target.release)
+            accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
+            gbuffer: GBuffer | None = None
+            try:
+                self.bvh.bind()
+                for index in range(passes):
+                    jitter = pass_jitter(pixel_filter, index)
+                    if gbuffer is None or jitter != (0.0, 0.0):
+                        if gbuffer is not None:
+                            gbuffer.release()
+                        gbuffer = self.gbuffer_pass.render(camera, jitter)
+                    self.lighting.render(gbuffer, camera, spec, pass_spp, settings.grid, settings.seed,
+                                         index, target, jitter)
+                    pixels = np.frombuffer(target_texture.read(), np.float32).reshape(camera.height, camera.width, 4)
+                    accumulated += pixels[::-1, :, :3]
+                    if progress is not None:
+                        progress(index + 1, passes)
+            finally:
+                if gbuffer is not None:
+                    gbuffer.release()
         image = (accumulated / passes).astype(np.float32)
         bad = ~np.isfinite(image)
         if bad.any():  # a renderer bug, never a silent NaN image
@@ -114,11 +128,67 @@ class Renderer:
                             f"with sampler {spec.name}")
         return image
 
+    def _check_triangle_count(self, count: int) -> None:
+        """Refuse a scene whose BVH triangle buffer exceeds the driver's storage block,
+        before spending the time and memory to build it (llvmpipe: 128 MiB, 2.8M triangles)."""
+        limit = int(self.ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0)
+        if limit and count * BVH_TRIANGLE_BYTES > limit:
+            raise FsglError(f"the scene has {count} triangles; this OpenGL driver's {limit / 2**20:.0f} MiB "
+                            f"storage blocks hold the BVH of at most {limit // BVH_TRIANGLE_BYTES}; "
+                            f"use fewer triangles (or a GPU driver)")
+
+    def _check_image_size(self, camera: Camera) -> None:
+        """Refuse an image the driver cannot render, or that would not fit in memory."""
+        w, h = camera.width, camera.height
+        info = self.ctx.info
+        side = min(int(info["GL_MAX_TEXTURE_SIZE"]), *(int(d) for d in info["GL_MAX_VIEWPORT_DIMS"]))
+        if max(w, h) > side:
+            raise FsglError(f"a {w}x{h} image is larger than this OpenGL driver renders "
+                            f"({side} pixels a side); use a smaller --width/--height")
+        software = any(name in str(info.get("GL_RENDERER", "")).lower() for name in SOFTWARE_RENDERERS)
+        need = w * h * (HOST_BYTES_PER_PIXEL + (DEVICE_BYTES_PER_PIXEL if software else 0))
+        available = available_memory()
+        if available is not None and need > available:
+            raise FsglError(f"a {w}x{h} image needs about {need / 2**30:.1f} GiB of memory and "
+                            f"{available / 2**30:.1f} GiB are available; use a smaller --width/--height")
+
     def release(self) -> None:
         self.lighting.release()
         self.gbuffer_pass.release()
         self.environment.release()
         self.bvh.release()
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to new allocations (Linux: MemAvailable), or None."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+@contextmanager
+def _out_of_memory_as_error(ctx: moderngl.Context, camera: Camera) -> Iterator[None]:
+    """The driver running out of memory for the image's buffers as a one-line FsglError.
+
+    Drivers report it only in the GL error flag (llvmpipe refuses textures of 2 GiB and
+    more), and moderngl then fails later, e.g. on an incomplete framebuffer.
+    """
+    _ = ctx.error  # reading clears a stale flag, so only this render's errors count
+    message = (f"out of graphics memory for a {camera.width}x{camera.height} image; "
+               f"use a smaller --width/--height")
+    try:
+        yield
+    except moderngl.Error:
+        if ctx.error != "GL_OUT_OF_MEMORY":
+            raise
+        raise FsglError(message) from None
+    if ctx.error == "GL_OUT_OF_MEMORY":
+        raise FsglError(message)
 
 
 def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,

@@ -21,6 +21,8 @@ REFERENCE_PASS_SPP = 64   # reference renders progressively in passes of this ma
 # Each shading invocation holds about two float arrays of the grid's size; beyond this
 # llvmpipe (Mesa 22.3) silently returns zeros for the fs samplers (measured at 16384).
 MAX_GRID_CELLS = 8192
+MAX_SPP = 2**31 - 1  # the shaders count samples (and M·R1·R2) in 32-bit ints
+AT_MOST_ONCE_PER_CELL = ("dither", "fs", "fs-serpentine")  # see check_spp_for_grid
 
 
 @dataclass(frozen=True)
@@ -62,8 +64,8 @@ def get_sampler(name: str) -> SamplerSpec:
 
 
 def check_spp(spp: int) -> int:
-    if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
-        raise FsglError(f"--spp must be a positive whole number, got {spp!r}")
+    if isinstance(spp, bool) or not isinstance(spp, int) or not 1 <= spp <= MAX_SPP:
+        raise FsglError(f"--spp must be a whole number from 1 to {MAX_SPP}, got {spp!r}")
     return spp
 
 
@@ -74,3 +76,23 @@ def check_grid(grid: tuple[int, int]) -> tuple[int, int]:
         raise FsglError(f"--grid {grid[0]}x{grid[1]} has {grid[0] * grid[1]} cells; "
                         f"at most {MAX_GRID_CELLS} are supported")
     return (int(grid[0]), int(grid[1]))
+
+
+def check_spp_for_grid(spec: SamplerSpec, spp: int, grid: tuple[int, int]) -> None:
+    """M against the grid of a grid sampler (samplers without a grid take any M).
+
+    ``dither``, ``fs`` and ``fs-serpentine`` take each grid point at most once, so they
+    cannot take more samples than the grid has cells: asking for more is an error rather
+    than a render with fewer samples than asked. ``resample`` draws with replacement and
+    takes any M up to the shaders' 32-bit limit on M·R1·R2.
+    """
+    if not spec.uses_grid:
+        return
+    cells = grid[0] * grid[1]
+    if spec.name in AT_MOST_ONCE_PER_CELL and spp > cells:
+        raise FsglError(f"--spp {spp} is more than the {cells} cells of the {grid[0]}x{grid[1]} grid, "
+                        f"and {spec.name} takes each cell at most once; use --spp {cells} or less, "
+                        f"or a larger --grid")
+    if spp * cells > MAX_SPP:
+        raise FsglError(f"--spp {spp} with a {grid[0]}x{grid[1]} grid: M·R1·R2 = {spp * cells} exceeds "
+                        f"{MAX_SPP}, the shaders' integer range; use fewer samples or a smaller grid")

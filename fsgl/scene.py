@@ -23,6 +23,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 MAX_IMAGE_SIDE = 16384
+# Positions (camera, world-space vertices) beyond this lose float32 precision entirely, and
+# ray-triangle products of them (~coordinate³) would overflow float32 in the shaders.
+MAX_COORDINATE = 1e9
 
 
 @dataclass(frozen=True)
@@ -39,11 +42,16 @@ class Camera:
             value = np.asarray(getattr(self, name), dtype=np.float64)
             if value.shape != (3,) or not np.isfinite(value).all():
                 raise FsglError(f"camera.{name} must be three finite numbers")
+            if np.abs(value).max() > MAX_COORDINATE:
+                raise FsglError(f"camera.{name} must lie within ±{MAX_COORDINATE:g}, got {list(value)}")
         forward = np.subtract(self.target, self.eye)
         if np.linalg.norm(forward) < 1e-9:
             raise FsglError("camera.eye equals camera.target: the view direction is undefined")
-        if np.linalg.norm(np.cross(forward / np.linalg.norm(forward), self.up)) < 1e-6:
-            raise FsglError("camera.up is parallel to the view direction (or zero)")
+        up_length = float(np.linalg.norm(self.up))
+        if up_length < 1e-9:
+            raise FsglError("camera.up is zero: give the direction that is up in the image")
+        if np.linalg.norm(np.cross(forward / np.linalg.norm(forward), np.divide(self.up, up_length))) < 1e-6:
+            raise FsglError("camera.up is parallel to the view direction: give one across it, e.g. [0, 1, 0]")
         if not (0.01 < self.fov_y < 179.0):
             raise FsglError(f"camera.fov_y must be between 0.01 and 179 degrees, got {self.fov_y}")
         for name in ("width", "height"):
@@ -109,6 +117,10 @@ class Environment:
             raise FsglError("environment needs exactly one of 'path' or 'constant'")
         if not math.isfinite(self.rotation_deg) or not math.isfinite(self.scale) or self.scale < 0:
             raise FsglError("environment.rotation_deg must be finite and scale finite and >= 0")
+        if self.constant is not None:
+            c = np.asarray(self.constant, dtype=np.float64)
+            if c.shape != (3,) or not np.isfinite(c).all() or (c < 0).any():
+                raise FsglError(f"environment.constant must be three finite numbers >= 0, got {self.constant}")
 
 
 @dataclass(frozen=True)
@@ -122,6 +134,16 @@ class SceneObject:
         a = np.asarray(self.albedo, dtype=np.float64)
         if a.shape != (3,) or not np.isfinite(a).all() or (a < 0).any() or (a > 1).any():
             raise FsglError(f"{self.name}: albedo must be three numbers in [0, 1]")
+        m = np.asarray(self.matrix, dtype=np.float64)
+        if m.shape != (4, 4) or not np.isfinite(m).all() or abs(np.linalg.det(m[:3, :3])) < 1e-300:
+            raise FsglError(f"{self.name}: the object matrix must be a finite, invertible 4x4 matrix")
+        # The world-space box of the mesh bounds every world-space vertex (affine map).
+        lo, hi = self.mesh.bounds.astype(np.float64)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        reach = float(np.abs(corners @ m[:3, :3].T + m[:3, 3]).max())
+        if reach > MAX_COORDINATE:
+            raise FsglError(f"{self.name}: placed, the mesh reaches {reach:.3g}, beyond ±{MAX_COORDINATE:g}; "
+                            f"scale or translate it less")
 
     def world_mesh(self) -> Mesh:
         return self.mesh.transformed(self.matrix)
@@ -224,7 +246,7 @@ def _check_table(table: Any, section: str) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise FsglError(f"[{section}] must be a table")
     schema = _SCHEMA[section]
-    unknown = sorted(set(table) - set(schema))
+    unknown = sorted(str(k) for k in set(table) - set(schema))
     if unknown:
         raise FsglError(f"[{section}]: unknown key{'s' if len(unknown) > 1 else ''} "
                         f"{', '.join(unknown)} (known: {', '.join(schema)})")
@@ -236,12 +258,31 @@ def _check_table(table: Any, section: str) -> dict[str, Any]:
     return table
 
 
+def _float(value: Any, key: str, section: str) -> float:
+    """A TOML number as a finite float (a dict may hold ints too large for a float)."""
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise FsglError(f"[{section}] {key}: expected a finite number, got {value!r}")
+    return number
+
+
 def _vec3(table: dict[str, Any], key: str, section: str, default: Sequence[float]) -> tuple[float, float, float]:
     value = table.get(key, default)
     if (not isinstance(value, (list, tuple)) or len(value) != 3
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
         raise FsglError(f"[{section}] {key}: expected three numbers, got {value!r}")
-    return (float(value[0]), float(value[1]), float(value[2]))
+    x, y, z = (_float(v, key, section) for v in value)
+    return (x, y, z)
+
+
+def _scene_path(base: Path, text: str, key: str, section: str) -> Path:
+    """A file named in the scene, relative to the scene file's folder."""
+    if not text.strip() or any(ord(c) < 32 for c in text):
+        raise FsglError(f"[{section}] {key}: {text!r} is not a file name")
+    return base / text
 
 
 def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None) -> Scene:
@@ -263,7 +304,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         except (OSError, UnicodeDecodeError) as exc:
             raise FsglError(f"cannot read scene file {path}: {exc}") from None
         base, where = path.resolve().parent, str(path)
-    unknown = sorted(set(data) - set(_SCHEMA))
+    unknown = sorted(str(k) for k in set(data) - set(_SCHEMA))
     if unknown:
         raise FsglError(f"{where}: unknown section{'s' if len(unknown) > 1 else ''} "
                         f"{', '.join(unknown)} (known: camera, environment, object)")
@@ -273,16 +314,17 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
     camera = Camera(_vec3(cam, "eye", "camera", defaults.eye),
                     _vec3(cam, "target", "camera", defaults.target),
                     _vec3(cam, "up", "camera", defaults.up),
-                    float(cam.get("fov_y", defaults.fov_y)),
+                    _float(cam.get("fov_y", defaults.fov_y), "fov_y", "camera"),
                     int(cam.get("width", defaults.width)), int(cam.get("height", defaults.height)))
 
     env = _check_table(data.get("environment", {}), "environment")
     if "path" not in env and "constant" not in env:
         raise FsglError(f"{where}: [environment] needs 'path' (an .exr/.hdr map) or 'constant'")
     environment = Environment(
-        path=(base / env["path"]) if "path" in env else None,
+        path=_scene_path(base, env["path"], "path", "environment") if "path" in env else None,
         constant=_vec3(env, "constant", "environment", (1, 1, 1)) if "constant" in env else None,
-        rotation_deg=float(env.get("rotation_deg", 0.0)), scale=float(env.get("scale", 1.0)))
+        rotation_deg=_float(env.get("rotation_deg", 0.0), "rotation_deg", "environment"),
+        scale=_float(env.get("scale", 1.0), "scale", "environment"))
 
     tables = data.get("object", [])
     if not isinstance(tables, list):
@@ -293,12 +335,14 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         if "mesh" not in table:
             raise FsglError(f"{where}: object {i + 1} has no 'mesh'")
         scale = table.get("scale", 1.0)
-        scale = _vec3(table, "scale", "object", (1, 1, 1)) if isinstance(scale, list) else float(scale)
-        if np.any(np.asarray(scale) == 0) or not np.isfinite(scale).all():
-            raise FsglError(f"{where}: object {i + 1}: scale must be finite and non-zero")
+        scale = (_vec3(table, "scale", "object", (1, 1, 1)) if isinstance(scale, list)
+                 else _float(scale, "scale", "object"))
+        if np.any(np.asarray(scale) == 0):
+            raise FsglError(f"{where}: object {i + 1}: scale must be non-zero")
         matrix = object_matrix(_vec3(table, "translate", "object", (0, 0, 0)),
                                _vec3(table, "rotate_deg", "object", (0, 0, 0)), scale)
-        objects.append(SceneObject(load_mesh(base / table["mesh"]), matrix,
+        mesh_path = _scene_path(base, table["mesh"], "mesh", "object")
+        objects.append(SceneObject(load_mesh(mesh_path), matrix,
                                    _vec3(table, "albedo", "object", (0.8, 0.8, 0.8)),
-                                   name=table.get("name", Path(table["mesh"]).stem)))
+                                   name=table.get("name", mesh_path.stem)))
     return Scene(camera, environment, tuple(objects))
