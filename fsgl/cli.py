@@ -10,13 +10,19 @@ import threading
 import time
 import warnings
 from pathlib import Path
-from typing import Any, Callable, Sequence, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Sequence, TypeVar
 
 from fsgl.atomic import check_writable_folder
 from fsgl.compare import add_compare_parser, cmd_compare
 from fsgl.errors import FsglError
 from fsgl.resources import DEFAULT_SCENE
-from fsgl.samplers import DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS, check_spp_for_grid, get_sampler
+from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS, check_grid, check_spp_for_grid,
+                           get_sampler)
+
+if TYPE_CHECKING:  # imported where used: `fsgl --help` stays quick
+    import numpy as np
+
+    from fsgl.scene import Scene
 
 DEFAULT_OUTPUT = Path("fsgl.png")
 OUTPUT_SUFFIXES = (".exr", ".png", ".hdr")
@@ -147,11 +153,11 @@ def cmd_render(args: argparse.Namespace) -> int:
         if out.suffix.lower() not in OUTPUT_SUFFIXES:
             raise FsglError(f"{out}: unknown output format; use .exr or .png")
         check_writable_folder(out)
-    settings = RenderSettings(args.sampler, args.spp, args.grid, args.seed)
-    check_spp_for_grid(get_sampler(args.sampler), settings.resolved_spp(), args.grid)
+    settings = RenderSettings(args.sampler, args.spp, check_grid(args.grid), args.seed)
+    check_spp_for_grid(get_sampler(args.sampler), settings.resolved_spp(), settings.grid)
     bar = ProgressBar(args.sampler, not args.quiet)
 
-    def load_and_render(stop: threading.Event) -> tuple[Any, Any]:
+    def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray]:
         def progress(done: int, total: int) -> None:
             bar(done, total)
             if stop.is_set():  # interrupted: end after this pass, releasing the context

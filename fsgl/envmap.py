@@ -212,6 +212,9 @@ class _Repair:
                 rgb = np.repeat(pixels[..., :1].astype(np.float32), 3, axis=-1)
             else:  # alpha and further channels are not radiance
                 rgb = np.array(pixels[..., :3], dtype=np.float32, copy=None if in_place else True)
+        low, high = float(rgb.min()), float(rgb.max())  # NaN propagates: one pass, no masks
+        if low >= 0 and math.isfinite(high):
+            return rgb
         bad = ~np.isfinite(rgb)
         if bad.any():
             self.non_finite += int(bad.any(axis=-1).sum())

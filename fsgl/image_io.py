@@ -111,6 +111,9 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
 
 
 def _oiio_error(obj: object | None = None) -> str:
-    message = obj.geterror() if obj is not None and hasattr(obj, "geterror") else ""
-    message = message or oiio.geterror()
+    try:
+        message = obj.geterror() if obj is not None and hasattr(obj, "geterror") else ""
+        message = message or oiio.geterror()
+    except UnicodeDecodeError:  # the message quotes damaged bytes of the file
+        return "damaged file (the reader's message is not text)"
     return " ".join(message.split()) or "unknown error"

@@ -133,17 +133,17 @@ class SceneObject:
     def __post_init__(self) -> None:
         a = np.asarray(self.albedo, dtype=np.float64)
         if a.shape != (3,) or not np.isfinite(a).all() or (a < 0).any() or (a > 1).any():
-            raise FsglError(f"{self.name}: albedo must be three numbers in [0, 1]")
+            raise FsglError(f"{_quoted(self.name)}: albedo must be three numbers in [0, 1]")
         m = np.asarray(self.matrix, dtype=np.float64)
         if m.shape != (4, 4) or not np.isfinite(m).all() or abs(np.linalg.det(m[:3, :3])) < 1e-300:
-            raise FsglError(f"{self.name}: the object matrix must be a finite, invertible 4x4 matrix")
+            raise FsglError(f"{_quoted(self.name)}: the object matrix must be finite and invertible (4x4)")
         # The world-space box of the mesh bounds every world-space vertex (affine map).
         lo, hi = self.mesh.bounds.astype(np.float64)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         reach = float(np.abs(corners @ m[:3, :3].T + m[:3, 3]).max())
         if reach > MAX_COORDINATE:
-            raise FsglError(f"{self.name}: placed, the mesh reaches {reach:.3g}, beyond ±{MAX_COORDINATE:g}; "
-                            f"scale or translate it less")
+            raise FsglError(f"{_quoted(self.name)}: placed, the mesh reaches {reach:.3g}, beyond "
+                            f"±{MAX_COORDINATE:g}; scale or translate it less")
 
     def world_mesh(self) -> Mesh:
         return self.mesh.transformed(self.matrix)
@@ -242,11 +242,17 @@ _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
 }
 
 
+def _quoted(name: Any) -> str:
+    """A key or name for a one-line message: as it is if plainly printable, else repr."""
+    plain = isinstance(name, str) and name != "" and name.isprintable() and name.strip() == name
+    return name if plain else repr(name)
+
+
 def _check_table(table: Any, section: str) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise FsglError(f"[{section}] must be a table")
     schema = _SCHEMA[section]
-    unknown = sorted(str(k) for k in set(table) - set(schema))
+    unknown = sorted(_quoted(k) for k in set(table) - set(schema))
     if unknown:
         raise FsglError(f"[{section}]: unknown key{'s' if len(unknown) > 1 else ''} "
                         f"{', '.join(unknown)} (known: {', '.join(schema)})")
@@ -280,7 +286,7 @@ def _vec3(table: dict[str, Any], key: str, section: str, default: Sequence[float
 
 def _scene_path(base: Path, text: str, key: str, section: str) -> Path:
     """A file named in the scene, relative to the scene file's folder."""
-    if not text.strip() or any(ord(c) < 32 for c in text):
+    if not text.strip() or not text.isprintable():
         raise FsglError(f"[{section}] {key}: {text!r} is not a file name")
     return base / text
 
@@ -304,7 +310,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         except (OSError, UnicodeDecodeError) as exc:
             raise FsglError(f"cannot read scene file {path}: {exc}") from None
         base, where = path.resolve().parent, str(path)
-    unknown = sorted(str(k) for k in set(data) - set(_SCHEMA))
+    unknown = sorted(_quoted(k) for k in set(data) - set(_SCHEMA))
     if unknown:
         raise FsglError(f"{where}: unknown section{'s' if len(unknown) > 1 else ''} "
                         f"{', '.join(unknown)} (known: camera, environment, object)")

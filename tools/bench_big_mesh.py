@@ -1,17 +1,18 @@
 """Memory and time of a big mesh through fsgl: load, scene geometry, BVH build, upload.
 
     python tools/bench_big_mesh.py                      # 5M triangles
-    python tools/bench_big_mesh.py --triangles 2000000 --render
+    python tools/bench_big_mesh.py --triangles 2000000  # fits llvmpipe: also renders
 
 (fsgl must be importable: installed by tools/setup.sh, or PYTHONPATH=. from the checkout.)
 
 The mesh is a procedural height field (a smooth wavy grid), written as binary PLY into a
 temporary folder and read back through ``fsgl.mesh.load_mesh`` as a scene file would.
 Each stage prints its wall time and the process's resident memory after it and at its
-peak (VmRSS / VmHWM of /proc/self/status; Linux only). Uploading the BVH fails with
-fsgl's one-line error where the driver's storage-block limit is too small for it
-(llvmpipe: 128 MiB, i.e. about 2.8M triangles at 48 bytes each); the script reports
-that as the result of the stage.
+peak (VmRSS / VmHWM of /proc/self/status; Linux only). Where the driver's storage-block
+limit is too small for the BVH (llvmpipe: 128 MiB, i.e. 2.8M triangles at 48 bytes
+each), uploading it fails with fsgl's one-line error, and the Renderer refuses the scene
+before building the BVH; the script reports both as the result of their stage. Then it
+renders 32x24 with brdf, M = 4.
 """
 
 from __future__ import annotations
@@ -68,14 +69,13 @@ def stage(name: str, work: Callable[[], T]) -> T | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--triangles", type=int, default=5_000_000)
-    parser.add_argument("--render", action="store_true", help="also render 32x24 with brdf, M = 4")
     args = parser.parse_args()
 
     from fsgl.geometry import SceneGeometry
     from fsgl.gl import create_headless_context
     from fsgl.mesh import load_mesh
     from fsgl.passes.bvh import build_bvh
-    from fsgl.scene import Environment, Scene
+    from fsgl.scene import Environment, Scene, SceneObject, framing_camera
 
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "big.ply"
@@ -87,9 +87,8 @@ def main() -> None:
         stage("start", lambda: None)
         loaded = stage("load_mesh", lambda: load_mesh(path))
         assert loaded is not None
-        scene = Scene.from_trimesh(trimesh.Trimesh(loaded.vertices, loaded.faces, process=False),
-                                   Environment(constant=(1.0, 1.0, 1.0)), albedo=(0.5, 0.5, 0.5))
-        scene = scene.with_overrides(width=32, height=24)
+        scene = Scene(framing_camera(loaded.bounds.astype(np.float64), 32, 24),
+                      Environment(constant=(1.0, 1.0, 1.0)), (SceneObject(loaded, albedo=(0.5, 0.5, 0.5)),))
         geometry = stage("SceneGeometry", lambda: SceneGeometry.from_scene(scene))
         assert geometry is not None
         bvh = stage("build_bvh", lambda: build_bvh(geometry.triangles))
@@ -102,16 +101,18 @@ def main() -> None:
         buffers = stage("BVH upload", lambda: bvh.upload(ctx))
         if buffers is not None:
             buffers.release()
-        if args.render:
-            from fsgl.renderer import Renderer
+        bvh = geometry = None  # freed before the Renderer stage
 
-            def render() -> np.ndarray:
-                renderer = Renderer(scene, ctx)
-                try:
-                    return renderer.render("brdf", 4)
-                finally:
-                    renderer.release()
-            stage("Renderer + render", render)
+        from fsgl.renderer import Renderer
+
+        def render() -> np.ndarray:
+            # Refused before the BVH is built where the driver's storage blocks are too small.
+            renderer = Renderer(scene, ctx)
+            try:
+                return renderer.render("brdf", 4)
+            finally:
+                renderer.release()
+        stage("Renderer + render", render)
         ctx.release()
 
 
