@@ -232,10 +232,11 @@ def test_map_too_big_for_the_driver_is_averaged_down(tmp_path):
         np.testing.assert_allclose(read_radiance(odd, MapLimits(10, 1 << 30)), 1.0)
 
 
-def test_16k_by_8k_map_loads_within_the_drivers_limits(request, gl_ctx):
+def test_16k_by_8k_map_loads_within_the_drivers_limits(tmp_path_factory, gl_ctx):
     """A 16384x8192 .hdr, written and read in bands (~100 MiB of memory, not 1.5 GiB)."""
     h, w, band = 8192, 16384, 512
-    path = request.config.cache.mkdir("fsgl-robustness") / "16k-v1.hdr"  # 8 MB, written once
+    # tmp_path_factory, not config.cache: CI runs pytest with -p no:cacheprovider.
+    path = tmp_path_factory.mktemp("fsgl-robustness") / "16k-v1.hdr"  # 8 MB
     if not path.is_file():
         out = oiio.ImageOutput.create(str(path) + ".tmp.hdr")
         assert out.open(str(path) + ".tmp.hdr", oiio.ImageSpec(w, h, 3, "float"))
