@@ -52,13 +52,16 @@ class LightingPass:
         self.loader = loader
         self.environment = environment
         self.shadow_offset = shadow_offset
+        # Extra #defines for every program, e.g. the regression suite's planted faults
+        # (FSGL_PLANT_*); part of the program cache key, so a change recompiles.
+        self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
     def _program(self, sampler: SamplerSpec, spp: int, grid: tuple[int, int]) -> tuple[moderngl.Program, moderngl.VertexArray]:
-        key = (sampler.name, spp, grid)
+        key = (sampler.name, spp, grid, tuple(sorted(self.extra_defines.items())))
         if key not in self._programs:
             defines = {"ESTIMATE": sampler.estimate, "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
-                       "GRID_SAMPLER": sampler.uses_grid}
+                       "GRID_SAMPLER": sampler.uses_grid, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._programs[key]

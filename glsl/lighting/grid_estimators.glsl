@@ -22,6 +22,12 @@ void grid_begin(Surface s) {
     grid_sum = vec3(0.0);
     for (int cell = 0; cell < GRID_N; ++cell)
         grid_importance[cell] = luminance(env_radiance(grid_direction(cell)) * s.albedo);
+#ifdef FSGL_PLANT_DROP_GRID_ROW
+    // Exists only for the regression suite's self-test (tests/test_regression.py): a
+    // planted fault that drops grid row FSGL_PLANT_DROP_GRID_ROW (cells i1 = that row).
+    for (int i2 = 0; i2 < GRID_R2; ++i2)
+        grid_importance[FSGL_PLANT_DROP_GRID_ROW * GRID_R2 + i2] = 0.0;
+#endif
 }
 
 // With J cos / pi = 1, F(u) = albedo * Lenv * v, and sum weight * F estimates its integral.
