@@ -110,7 +110,8 @@ def test_empty_scene_shows_only_the_environment(gl_ctx):
 
 def test_black_environment_gives_black_not_nan(gl_ctx):
     scene = furnace_scene(trimesh.creation.icosphere(subdivisions=2), radiance=(0.0, 0.0, 0.0))
-    renderer = Renderer(scene, gl_ctx)
+    with pytest.warns(UserWarning, match="black"):
+        renderer = Renderer(scene, gl_ctx)
     for sampler in ("brdf", "reference"):
         image = renderer.render(sampler, spp=64)
         assert np.isfinite(image).all() and image.max() == 0.0
