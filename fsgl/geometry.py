@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -43,10 +44,12 @@ class SceneGeometry:
     def is_empty(self) -> bool:
         return len(self.mesh.faces) == 0
 
+    @cached_property
     def bounds(self) -> np.ndarray:
+        """(2, 3) world bounds (a unit box if empty); computed once, every G-buffer pass uses it."""
         if self.is_empty:
             return np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
         return self.mesh.bounds.astype(np.float64)
 
     def shadow_offset(self) -> float:
-        return SHADOW_OFFSET_RELATIVE * max(float(np.linalg.norm(np.ptp(self.bounds(), axis=0))), 1e-3)
+        return SHADOW_OFFSET_RELATIVE * max(float(np.linalg.norm(np.ptp(self.bounds, axis=0))), 1e-3)

@@ -161,13 +161,6 @@ class Scene:
                          height=height or self.camera.height)
         return replace(self, camera=camera, environment=environment or self.environment)
 
-    def bounds(self) -> np.ndarray:
-        """(2, 3) world-space bounds of all objects; a unit box around the origin if none."""
-        if not self.objects:
-            return np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
-        b = np.stack([o.world_mesh().bounds for o in self.objects])
-        return np.stack([b[:, 0].min(axis=0), b[:, 1].max(axis=0)])
-
     # -- interop --------------------------------------------------------------------------
     @staticmethod
     def from_trimesh(geometry: Any, environment: Environment, camera: Camera | None = None,

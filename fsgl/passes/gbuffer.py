@@ -77,7 +77,7 @@ class GBufferPass:
         framebuffer.use()
         framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         if self.vao is not None:
-            near, far = near_far(camera, self.geometry.bounds())
+            near, far = near_far(camera, self.geometry.bounds)
             view = camera.view_matrix()
             view_projection = camera.projection_matrix(near, far, jitter) @ view
             self.program["view_projection"].write(view_projection.T.astype("f4").tobytes())
