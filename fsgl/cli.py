@@ -16,6 +16,7 @@ from fsgl.atomic import check_writable_folder
 from fsgl.compare import add_compare_parser, cmd_compare
 from fsgl.errors import FsglError
 from fsgl.resources import DEFAULT_SCENE
+from fsgl.visibility import DEFAULT_VISIBILITY, VISIBILITY_MODES
 from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS, check_grid, check_spp_for_grid,
                            get_sampler)
 
@@ -84,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--spp", type=_positive_int, default=None,
                         help="M, visibility-tested samples per pixel (default 32; reference 1024)")
     render.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")
+    render.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(VISIBILITY_MODES),
+                        help=f"shadow test: exact BVH, voxel march or cube distance map (default {DEFAULT_VISIBILITY})")
     render.add_argument("--seed", type=int, default=0)
     render.add_argument("--width", type=_positive_int)
     render.add_argument("--height", type=_positive_int)
@@ -153,7 +156,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         if out.suffix.lower() not in OUTPUT_SUFFIXES:
             raise FsglError(f"{out}: unknown output format; use .exr or .png")
         check_writable_folder(out)
-    settings = RenderSettings(args.sampler, args.spp, check_grid(args.grid), args.seed)
+    settings = RenderSettings(args.sampler, args.spp, check_grid(args.grid), args.seed, args.visibility)
     check_spp_for_grid(get_sampler(args.sampler), settings.resolved_spp(), settings.grid)
     bar = ProgressBar(args.sampler, not args.quiet)
 
@@ -167,7 +170,8 @@ def cmd_render(args: argparse.Namespace) -> int:
         try:
             renderer = Renderer(scene, ctx)
             try:
-                return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=progress)
+                return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=progress,
+                                              visibility=args.visibility)
             finally:
                 renderer.release()
         finally:
@@ -181,7 +185,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     # temporary file (fsgl.atomic), so an output is whole or absent.
     for out in outputs:
         write_image(out, image, args.exposure)
-        print(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {args.sampler}, {seconds:.2f} s)")
+        print(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {args.sampler}, "
+              f"{args.visibility} visibility, {seconds:.2f} s)")
     return 0
 
 

@@ -43,9 +43,9 @@ from fsgl.samplers import SAMPLERS
 from fsgl.scene import Scene, load_scene
 
 # -- the cases -----------------------------------------------------------------------------------
-# Visibility mode -> keyword arguments of Renderer that select it. Only `exact` (the GLSL
-# BVH) exists today; a new mode is one line here, e.g. "voxel": {"visibility": "voxel"}.
-VISIBILITY_MODES: dict[str, dict[str, Any]] = {"exact": {}}
+# The visibility modes (fsgl.visibility) with goldens; a new one is a name here and a
+# `python tools/update_goldens.py`.
+VISIBILITY_MODES = ("exact",)
 MAPS = ("overcast", "clear_sky")   # assets/env/<name>.exr under the default scene's scale
 WIDTH, HEIGHT = 64, 48             # small: the suite runs in about a minute on llvmpipe
 REFERENCE_SPP = 256                # `reference` (4 progressive passes); others their default M
@@ -159,7 +159,7 @@ class RendererPool:
     def get(self, case: Case, plant: Plant | None = None) -> Renderer:
         key = (case.environment, case.visibility, plant.name if plant is not None else "")
         if key not in self._renderers:
-            renderer = Renderer(case_scene(case, plant), self.ctx, **VISIBILITY_MODES[case.visibility])
+            renderer = Renderer(case_scene(case, plant), self.ctx)
             if plant is not None and plant.change_renderer is not None:
                 plant.change_renderer(renderer)
             self._renderers[key] = renderer
@@ -172,7 +172,7 @@ class RendererPool:
 
 
 def render_case(renderer: Renderer, case: Case, seed: int) -> np.ndarray:
-    return renderer.render(case.sampler, case.spp, seed=seed)
+    return renderer.render(case.sampler, case.spp, seed=seed, visibility=case.visibility)
 
 
 @dataclass(frozen=True)

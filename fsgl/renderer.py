@@ -21,11 +21,14 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes.bvh import build_bvh
+from fsgl.passes.cube import DistanceCube
+from fsgl.passes.voxels import VoxelGrid
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
-from fsgl.passes.lighting import EnvironmentTextures, LightingPass
+from fsgl.passes.lighting import EnvironmentTextures, LightingPass, VisibilityStructure
 from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, REFERENCE_PASS_SPP, check_grid,
                            check_spp, check_spp_for_grid, get_sampler)
 from fsgl.scene import Camera, Scene
+from fsgl.visibility import DEFAULT_VISIBILITY, check_visibility
 
 ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
 PIXEL_FILTERS = ("center", "box")
@@ -41,14 +44,29 @@ SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
 BVH_TRIANGLE_BYTES = 48  # fsgl/passes/bvh.py stores 12 float32 words per triangle (tested)
 
 
+def r2_offset(k: int) -> tuple[float, float]:
+    """Point k of Roberts' R2 sequence, centred: in [-1/2, 1/2)^2, (0, 0) at k = 0."""
+    return ((0.5 + k * _R2[0]) % 1.0 - 0.5, (0.5 + k * _R2[1]) % 1.0 - 0.5)
+
+
 def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
     """Sub-pixel sample offset of a pass: 0 for `center` (design.md 4); for `box`, a
     stratified R2 sequence over the pixel, so that the passes together integrate the
     pixel footprint as a box reconstruction filter does (Mitsuba's `box`)."""
-    if pixel_filter == "center":
-        return (0.0, 0.0)
-    k = pass_index + 1
-    return ((0.5 + k * _R2[0]) % 1.0 - 0.5, (0.5 + k * _R2[1]) % 1.0 - 0.5)
+    return (0.0, 0.0) if pixel_filter == "center" else r2_offset(pass_index + 1)
+
+
+def grid_shift(frame: int) -> tuple[float, float]:
+    """Where frame ``frame`` puts the grid samplers' grid points inside their cells, in
+    cell units from the centre: (0, 0) in frame 0 (design.md 6), then the R2 sequence.
+
+    A deterministic sampler (fs, fs-serpentine) renders the same image for the same grid,
+    so an accumulation of frames (``fsgl view``) would never improve; with the grid
+    points moving through their cells on a low-discrepancy sequence, the average over
+    frames is a stratified estimate of the integral rather than of one grid quadrature,
+    and approaches ``reference``. A point stays inside its own cell: u in [i/R, (i+1)/R).
+    """
+    return r2_offset(frame)
 
 
 @dataclass(frozen=True)
@@ -57,6 +75,7 @@ class RenderSettings:
     spp: int | None = None             # M; None: the sampler's default
     grid: tuple[int, int] = DEFAULT_GRID
     seed: int = 0
+    visibility: str = DEFAULT_VISIBILITY
 
     def resolved_spp(self) -> int:
         return check_spp(self.spp if self.spp is not None else get_sampler(self.sampler).default_spp)
@@ -71,6 +90,8 @@ class Renderer:
         self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
         self._check_triangle_count(len(self.geometry.mesh.faces))  # before the BVH is built
         self.bvh = build_bvh(self.geometry.triangles).upload(self.ctx)
+        # Visibility structures by mode, built on first use; `exact` is the BVH.
+        self._visibility: dict[str, VisibilityStructure] = {"exact": self.bvh}
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset())
@@ -78,17 +99,32 @@ class Renderer:
     def gbuffer(self, camera: Camera | None = None) -> GBuffer:
         return self.gbuffer_pass.render(camera or self.scene.camera)
 
+    def visibility_structure(self, mode: str) -> VisibilityStructure:
+        """The structure that answers mode ``mode``'s shadow queries, built on first use."""
+        if mode not in self._visibility:
+            builder = {"voxel": VoxelGrid.build, "cube": DistanceCube.build}[check_visibility(mode)]
+            self._visibility[mode] = builder(self.ctx, self.loader, self.geometry)
+        return self._visibility[mode]
+
     def render(self, sampler: str = DEFAULT_SAMPLER, spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
                seed: int = 0, camera: Camera | None = None,
-               progress: ProgressCallback | None = None, pixel_filter: str = "center") -> np.ndarray:
+               progress: ProgressCallback | None = None, pixel_filter: str = "center",
+               visibility: str = DEFAULT_VISIBILITY, frame: int = 0) -> np.ndarray:
         """The image as (H, W, 3) float32 linear radiance.
 
         ``pixel_filter="box"`` jitters each pass's sample point over the pixel (for a
         progressive sampler, a box-filtered image like Mitsuba's); the default shades
-        pixel centres."""
+        pixel centres. ``visibility`` picks the shadow test (fsgl.visibility).
+
+        ``frame`` numbers renders that are to be averaged (``fsgl view`` accumulates
+        frames 0, 1, 2, ...): frame k continues the random streams and the reference's
+        sequence after the passes of frames 0..k-1, and moves the grid points by
+        ``grid_shift(k)``. Frame 0 is the plain render."""
         if pixel_filter not in PIXEL_FILTERS:
             raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
-        settings = RenderSettings(sampler, spp, check_grid(tuple(grid)), seed)
+        if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
+            raise FsglError(f"frame must be a whole number >= 0, got {frame!r}")
+        settings = RenderSettings(sampler, spp, check_grid(tuple(grid)), seed, check_visibility(visibility))
         spec = get_sampler(settings.sampler)
         total_spp = settings.resolved_spp()
         check_spp_for_grid(spec, total_spp, settings.grid)
@@ -104,20 +140,20 @@ class Renderer:
             owned.callback(target.release)
             accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
             gbuffer: GBuffer | None = None
+            structure = self.visibility_structure(settings.visibility)
             try:
-                self.bvh.bind()
-                for index in range(passes):
+                for index in range(frame * passes, (frame + 1) * passes):
                     jitter = pass_jitter(pixel_filter, index)
                     if gbuffer is None or jitter != (0.0, 0.0):
                         if gbuffer is not None:
                             gbuffer.release()
                         gbuffer = self.gbuffer_pass.render(camera, jitter)
-                    self.lighting.render(gbuffer, camera, spec, pass_spp, settings.grid, settings.seed,
-                                         index, target, jitter)
+                    self.lighting.render(gbuffer, camera, spec, pass_spp, settings, structure,
+                                         index, target, jitter, grid_shift(frame))
                     pixels = np.frombuffer(target_texture.read(), np.float32).reshape(camera.height, camera.width, 4)
                     accumulated += pixels[::-1, :, :3]
                     if progress is not None:
-                        progress(index + 1, passes)
+                        progress(index + 1 - frame * passes, passes)
             finally:
                 if gbuffer is not None:
                     gbuffer.release()
@@ -156,7 +192,9 @@ class Renderer:
         self.lighting.release()
         self.gbuffer_pass.release()
         self.environment.release()
-        self.bvh.release()
+        for structure in self._visibility.values():
+            structure.release()
+        self._visibility.clear()
 
 
 def available_memory() -> int | None:
@@ -194,10 +232,11 @@ def _out_of_memory_as_error(ctx: moderngl.Context, camera: Camera) -> Iterator[N
 def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
            grid: tuple[int, int] = DEFAULT_GRID, seed: int = 0,
            ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None,
-           pixel_filter: str = "center") -> np.ndarray:
+           pixel_filter: str = "center", visibility: str = DEFAULT_VISIBILITY) -> np.ndarray:
     """Render ``scene`` once: (H, W, 3) float32 linear radiance."""
     renderer = Renderer(scene, ctx)
     try:
-        return renderer.render(sampler, spp, grid, seed, progress=progress, pixel_filter=pixel_filter)
+        return renderer.render(sampler, spp, grid, seed, progress=progress, pixel_filter=pixel_filter,
+                               visibility=visibility)
     finally:
         renderer.release()

@@ -75,8 +75,9 @@ class BvhBuffers:
     nodes: moderngl.Buffer
     triangles: moderngl.Buffer
 
-    def bind(self) -> None:
-        """Bind at the fixed binding points that glsl/visibility/bvh.glsl declares."""
+    def bind(self, program: moderngl.Program | None = None) -> None:
+        """Bind at the fixed binding points that glsl/visibility/bvh.glsl declares
+        (for any program: the BVH has no uniforms)."""
         self.nodes.bind_to_storage_buffer(BVH_NODE_BINDING)
         self.triangles.bind_to_storage_buffer(BVH_TRIANGLE_BINDING)
 

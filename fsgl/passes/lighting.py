@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Protocol
 
 import moderngl
 import numpy as np
@@ -12,6 +13,10 @@ from fsgl.gl import ShaderLoader
 from fsgl.passes.gbuffer import TARGETS, GBuffer
 from fsgl.samplers import SamplerSpec
 from fsgl.scene import Camera
+from fsgl.visibility import VISIBILITY_MODES
+
+if TYPE_CHECKING:
+    from fsgl.renderer import RenderSettings
 
 ENV_MARGINAL_BINDING, ENV_CONDITIONAL_BINDING, ENV_CELL_PDF_BINDING = 2, 3, 4  # env_sampling.glsl
 
@@ -33,7 +38,7 @@ class EnvironmentTextures:
 
     def bind(self, program: moderngl.Program, texture_unit: int) -> None:
         self.texture.use(texture_unit)
-        _set(program, "env_texels", texture_unit)
+        set_uniform(program, "env_texels", texture_unit)
         if "env_world_to_local" in program:
             program["env_world_to_local"].write(self.world_to_local)
         for binding, buffer in self.buffers.items():
@@ -43,6 +48,13 @@ class EnvironmentTextures:
         self.texture.release()
         for buffer in self.buffers.values():
             buffer.release()
+
+
+class VisibilityStructure(Protocol):
+    """What a visibility mode uploads (fsgl.visibility): bound before each lighting pass."""
+
+    def bind(self, program: moderngl.Program) -> None: ...
+    def release(self) -> None: ...
 
 
 class LightingPass:
@@ -57,33 +69,38 @@ class LightingPass:
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
-    def _program(self, sampler: SamplerSpec, spp: int, grid: tuple[int, int]) -> tuple[moderngl.Program, moderngl.VertexArray]:
-        key = (sampler.name, spp, grid, tuple(sorted(self.extra_defines.items())))
+    def _program(self, sampler: SamplerSpec, spp: int, settings: "RenderSettings") -> tuple[moderngl.Program, moderngl.VertexArray]:
+        grid = settings.grid
+        key = (sampler.name, spp, grid, settings.visibility, tuple(sorted(self.extra_defines.items())))
         if key not in self._programs:
             defines = {"ESTIMATE": sampler.estimate, "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
-                       "GRID_SAMPLER": sampler.uses_grid, **self.extra_defines}
+                       "GRID_SAMPLER": sampler.uses_grid, "VISIBILITY": VISIBILITY_MODES[settings.visibility],
+                       **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._programs[key]
 
     def render(self, gbuffer: GBuffer, camera: Camera, sampler: SamplerSpec, spp: int,
-               grid: tuple[int, int], seed: int, pass_index: int, target: moderngl.Framebuffer,
-               jitter: tuple[float, float] = (0.0, 0.0)) -> None:
-        program, vao = self._program(sampler, spp, grid)
+               settings: "RenderSettings", visibility: VisibilityStructure, pass_index: int,
+               target: moderngl.Framebuffer, jitter: tuple[float, float] = (0.0, 0.0),
+               grid_shift: tuple[float, float] = (0.0, 0.0)) -> None:
+        program, vao = self._program(sampler, spp, settings)
         for unit, name in enumerate(TARGETS):
             gbuffer.textures[name].use(unit)
-            _set(program, f"gbuffer_{name}", unit)
+            set_uniform(program, f"gbuffer_{name}", unit)
         self.environment.bind(program, len(TARGETS))
+        visibility.bind(program)
         right, up, forward = camera.basis()
         t = math.tan(math.radians(camera.fov_y) / 2.0)
         for name, value in (("camera_right", right), ("camera_up", up), ("camera_forward", forward)):
-            _set(program, name, tuple(float(x) for x in value))
-        _set(program, "camera_tan", (t * camera.aspect, t))
-        _set(program, "image_size", (camera.width, camera.height))
-        _set(program, "pixel_jitter", (jitter[0], -jitter[1]))  # GL window y points up
-        _set(program, "seed", seed & 0xFFFFFFFF)
-        _set(program, "pass_index", pass_index)
-        _set(program, "shadow_offset", self.shadow_offset)
+            set_uniform(program, name, tuple(float(x) for x in value))
+        set_uniform(program, "camera_tan", (t * camera.aspect, t))
+        set_uniform(program, "image_size", (camera.width, camera.height))
+        set_uniform(program, "pixel_jitter", (jitter[0], -jitter[1]))  # GL window y points up
+        set_uniform(program, "seed", settings.seed & 0xFFFFFFFF)
+        set_uniform(program, "pass_index", pass_index)
+        set_uniform(program, "grid_shift", grid_shift)
+        set_uniform(program, "shadow_offset", self.shadow_offset)
         target.use()
         vao.render(moderngl.TRIANGLES, vertices=3)
 
@@ -94,7 +111,7 @@ class LightingPass:
         self._programs.clear()
 
 
-def _set(program: moderngl.Program, name: str, value: object) -> None:
+def set_uniform(program: moderngl.Program, name: str, value: object) -> None:
     # Uniforms the compiler optimised away are absent; that is fine for a given estimator.
     if name in program:
         program[name].value = value

@@ -3,12 +3,14 @@
 // I(u) = L(Lenv(w(u)) * albedo); a sampler of glsl/sampling/ chooses cells, and only
 // those get a visibility test. Needs estimators.glsl (brdf_direction) and sampling/.
 
+uniform vec2 grid_shift;  // grid points' offset from their cell centres, in cells (renderer.grid_shift)
+
 Surface grid_surface;   // the pixel being shaded, for grid_take()
 vec3 grid_sum;          // sum of weight * Lenv * v over the chosen cells
 
 vec3 grid_direction(int cell) {
     int i1 = cell / GRID_R2, i2 = cell - i1 * GRID_R2;
-    vec2 u = vec2((float(i1) + 0.5) / float(GRID_R1), (float(i2) + 0.5) / float(GRID_R2));
+    vec2 u = vec2((float(i1) + 0.5 + grid_shift.x) / float(GRID_R1), (float(i2) + 0.5 + grid_shift.y) / float(GRID_R2));
     return brdf_direction(grid_surface, u);
 }
 

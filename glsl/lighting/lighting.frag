@@ -5,7 +5,7 @@
 #include "../common/random.glsl"
 #include "../common/envmap.glsl"
 #include "../common/frame.glsl"
-#include "../visibility/bvh.glsl"
+#include "../visibility/visibility.glsl"
 #include "env_sampling.glsl"
 #include "surface.glsl"
 

@@ -1,5 +1,5 @@
 // The shading point read from the G-buffer, and its visibility query.
-// Needs visibility/bvh.glsl (bvh_occluded).
+// Needs visibility/visibility.glsl (occluded).
 uniform sampler2D gbuffer_position;   // xyz, w = 1 where covered
 uniform sampler2D gbuffer_normal;     // xyz shading normal, w = view depth
 uniform sampler2D gbuffer_albedo;
@@ -30,5 +30,5 @@ bool read_surface(ivec2 texel, out Surface s) {
 // below the geometric surface are blocked by the surface itself.
 float visibility(Surface s, vec3 w) {
     if (dot(s.geometric, w) <= 0.0) return 0.0;
-    return bvh_occluded(s.position + s.geometric * shadow_offset, w, 1e30) ? 0.0 : 1.0;
+    return occluded(s.position + s.geometric * shadow_offset, w) ? 0.0 : 1.0;
 }

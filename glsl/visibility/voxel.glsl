@@ -1,0 +1,1 @@
+bool voxel_occluded(vec3 origin, vec3 w) { return false; }  // WIP
