@@ -18,6 +18,8 @@ class SceneGeometry:
     mesh: Mesh                # all objects, world space
     albedo: np.ndarray        # (V, 3) float32, per vertex
     face_normals: np.ndarray  # (F, 3) float32 unit geometric normals (0 for degenerate faces)
+    # Each scene object's faces: mesh.faces[start:stop], in the order of scene.objects.
+    object_faces: tuple[slice, ...] = ()
 
     @staticmethod
     def from_scene(scene: Scene) -> "SceneGeometry":
@@ -33,7 +35,9 @@ class SceneGeometry:
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         length = np.linalg.norm(cross, axis=1, keepdims=True)
         face_normals = np.where(length > 0, cross / np.maximum(length, 1e-300), 0.0)
-        return SceneGeometry(mesh, albedo.astype(np.float32), face_normals.astype(np.float32))
+        stops = np.cumsum([len(m.faces) for m in meshes])
+        object_faces = tuple(slice(int(stop - len(m.faces)), int(stop)) for m, stop in zip(meshes, stops))
+        return SceneGeometry(mesh, albedo.astype(np.float32), face_normals.astype(np.float32), object_faces)
 
     @property
     def triangles(self) -> np.ndarray:
