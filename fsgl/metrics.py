@@ -23,6 +23,16 @@ def mean_ratio(image: np.ndarray, reference: np.ndarray, mask: np.ndarray | None
     return float(x.sum() / r.sum())
 
 
+def changed_fraction(image: np.ndarray, reference: np.ndarray, threshold: float = 0.05) -> float:
+    """The fraction of pixels whose luminance differs from the reference's by more than
+    ``threshold`` of it (a shadow that moved or changed depth). Pixels darker than 1% of
+    the mean count against 1% of the mean, so black stays black without 0/0."""
+    weights = np.array([0.2126, 0.7152, 0.0722])
+    x, r = np.asarray(image, np.float64) @ weights, np.asarray(reference, np.float64) @ weights
+    floor = 0.01 * max(float(r.mean()), 1e-30)
+    return float(np.mean(np.abs(x - r) > threshold * np.maximum(r, floor)))
+
+
 def rmse(image: np.ndarray, reference: np.ndarray, mask: np.ndarray | None = None) -> float:
     err = (np.asarray(image, np.float64) - np.asarray(reference, np.float64)) ** 2
     return float(np.sqrt(err[mask].mean() if mask is not None else err.mean()))

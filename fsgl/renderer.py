@@ -22,7 +22,7 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes.bvh import build_bvh
 from fsgl.passes.cube import DistanceCube
-from fsgl.passes.voxels import VoxelGrid
+from fsgl.passes.voxels import DEFAULT_RESOLUTION as DEFAULT_VOXEL_RESOLUTION, VoxelGrid
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass, VisibilityStructure
 from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, REFERENCE_PASS_SPP, check_grid,
@@ -82,8 +82,10 @@ class RenderSettings:
 
 
 class Renderer:
-    def __init__(self, scene: Scene, ctx: moderngl.Context | None = None) -> None:
+    def __init__(self, scene: Scene, ctx: moderngl.Context | None = None,
+                 voxel_resolution: int = DEFAULT_VOXEL_RESOLUTION) -> None:
         self.scene = scene
+        self.voxel_resolution = voxel_resolution
         self.ctx = ctx or create_headless_context()
         self.loader = ShaderLoader(self.ctx)
         self.geometry = SceneGeometry.from_scene(scene)
@@ -102,8 +104,11 @@ class Renderer:
     def visibility_structure(self, mode: str) -> VisibilityStructure:
         """The structure that answers mode ``mode``'s shadow queries, built on first use."""
         if mode not in self._visibility:
-            builder = {"voxel": VoxelGrid.build, "cube": DistanceCube.build}[check_visibility(mode)]
-            self._visibility[mode] = builder(self.ctx, self.loader, self.geometry)
+            if check_visibility(mode) == "voxel":
+                structure = VoxelGrid.build(self.ctx, self.loader, self.geometry, self.voxel_resolution)
+            else:
+                structure = DistanceCube.build(self.ctx, self.loader, self.geometry)
+            self._visibility[mode] = structure
         return self._visibility[mode]
 
     def render(self, sampler: str = DEFAULT_SAMPLER, spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,

@@ -1,11 +1,194 @@
-"""Work in progress (issue 4)."""
+"""`voxel` visibility: the scene voxelised on the GPU into an occupancy pyramid.
+
+Building (once per scene, compute shaders in glsl/voxel/):
+
+- level 0 is a grid of cubic voxels over the scene's bounds, padded by one voxel,
+  ``resolution`` voxels along the longest side; one bit per voxel;
+- voxelize.comp marks every voxel a triangle touches (conservative: a triangle/box
+  separating-axis test), so a wall of any thinness, even a single quad, leaves a layer
+  of voxels without gaps;
+- downsample.comp builds levels 1, 2, ... up to one cell: a cell is occupied when any
+  of its eight children is (a max pyramid of occupancy).
+
+Marching (glsl/visibility/voxel.glsl) skips empty space at the coarsest empty level
+and visits every level-0 voxel on the ray's path, so no occupied voxel is jumped over.
+Self-shadowing acne is avoided by starting the ray ``NORMAL_OFFSET_VOXELS`` voxels out
+along the geometric normal: the voxels that the point's own (locally flat) surface
+marks all lie within one voxel diagonal of the point. That offset is what the mode
+gets wrong: occluders nearer than it to a surface (contact shadows) shrink or vanish,
+and an occluder thinner than it, floating within it above a surface, is passed over.
+"""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
 from fsgl.errors import FsglError
+from fsgl.geometry import SceneGeometry
+from fsgl.gl import ShaderLoader
+from fsgl.passes.lighting import set_uniform
+
+VOXEL_BINDING = 6        # glsl/visibility/voxel_grid.glsl
+MAX_LEVELS = 16          # glsl/visibility/voxel_grid.glsl: VOXEL_MAX_LEVELS
+TRIANGLE_BINDING, JOB_BINDING = 0, 1  # glsl/voxel/voxelize.comp (a compute program of its own)
+JOB_SIZE = 4096          # glsl/voxel/voxelize.comp: VOXEL_JOB_SIZE voxels per invocation
+VOXEL_SLACK = 1e-3       # glsl/voxel/voxelize.comp: boxes grow by this, in voxels
+LOCAL_SIZE = 64          # both compute shaders' local_size_x
+# Voxels along the scene's longest side (fewer where MAX_VOXELS says so). See tools/bench_visibility.py for the measured
+# trade-off; the default scene's 48-unit ground makes a voxel 48/DEFAULT_RESOLUTION wide.
+DEFAULT_RESOLUTION = 2048
+# At most this many level-0 voxels (16 MiB of bits): a flat scene like the default one
+# (48 x 1 x 48) gets DEFAULT_RESOLUTION along its long sides, a cubic one 512^3.
+MAX_VOXELS = 2**27
+NORMAL_OFFSET_VOXELS = 1.75  # one voxel diagonal (sqrt 3) and the voxeliser's slack: see the module docstring
+
+
+@dataclass(frozen=True)
+class VoxelLayout:
+    """Where the voxels are and where each pyramid level's bits start."""
+
+    origin: tuple[float, float, float]  # world position of the grid's corner
+    size: float                         # world edge of a level-0 voxel
+    dims: tuple[int, int, int]          # level-0 voxels along x, y, z
+    level_offsets: tuple[int, ...]      # first bit of each level, 32-bit aligned
+    words: int                          # uint32 words of the whole pyramid
+
+    @staticmethod
+    def for_bounds(bounds: np.ndarray, resolution: int) -> "VoxelLayout":
+        if isinstance(resolution, bool) or not isinstance(resolution, int) or not 1 <= resolution <= 4096:
+            raise FsglError(f"the voxel resolution must be a whole number from 1 to 4096, got {resolution!r}")
+        lo, hi = np.asarray(bounds, np.float64)
+        extent = hi - lo
+        size = max(float(extent.max()), 1e-6) / resolution
+        while True:  # coarser until the grid fits the budget (a cubic scene: 512^3)
+            dims = tuple(int(math.ceil(e / size - 1e-9)) + 2 for e in extent)  # + a voxel of padding per side
+            if math.prod(dims) <= MAX_VOXELS:
+                break
+            size *= max(1.01, (math.prod(dims) / MAX_VOXELS) ** (1 / 3))
+        origin = tuple(float(x) for x in lo - size)
+        levels = min(MAX_LEVELS, 1 + max(0, math.ceil(math.log2(max(dims)))))
+        offsets, bit = [], 0
+        for level in range(levels):
+            offsets.append(bit)
+            cells = math.prod(level_dims(dims, level))
+            bit += (cells + 31) // 32 * 32
+        return VoxelLayout(origin, size, dims, tuple(offsets), bit // 32)  # type: ignore[arg-type]
+
+    @property
+    def levels(self) -> int:
+        return len(self.level_offsets)
+
+
+def level_dims(dims: tuple[int, int, int], level: int) -> tuple[int, int, int]:
+    """Cells per axis of pyramid level ``level`` (rounded up, as voxel_grid.glsl does)."""
+    step = 1 << level
+    return tuple((d + step - 1) // step for d in dims)  # type: ignore[return-value]
 
 
 class VoxelGrid:
+    """The occupancy pyramid in one storage buffer; bind() serves voxel.glsl."""
+
+    def __init__(self, layout: VoxelLayout, bits: moderngl.Buffer) -> None:
+        self.layout = layout
+        self.bits = bits
+
     @staticmethod
-    def build(ctx, loader, geometry) -> "VoxelGrid":
-        raise FsglError("visibility mode voxels is not implemented yet")
+    def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
+              resolution: int = DEFAULT_RESOLUTION) -> "VoxelGrid":
+        layout = VoxelLayout.for_bounds(geometry.bounds, resolution)
+        limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0)
+        if limit and layout.words * 4 > limit:
+            raise FsglError(f"{'x'.join(map(str, layout.dims))} voxels need {layout.words * 4 / 2**20:.0f} MiB, "
+                            f"more than this OpenGL driver's {limit / 2**20:.0f} MiB storage blocks; "
+                            f"use a lower voxel resolution")
+        bits = ctx.buffer(reserve=layout.words * 4)
+        bits.clear()
+        grid = VoxelGrid(layout, bits)
+        grid._voxelize(ctx, loader, geometry)
+        grid._build_pyramid(ctx, loader)
+        return grid
+
+    def _voxelize(self, ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> None:
+        if geometry.is_empty:
+            return
+        triangles = np.zeros((len(geometry.mesh.faces), 3, 4), np.float32)
+        triangles[:, :, :3] = geometry.triangles
+        jobs = self._jobs(triangles[:, :, :3])
+        buffers = [ctx.buffer(triangles.tobytes()), ctx.buffer(jobs.tobytes())]
+        program = loader.compute("voxel/voxelize.comp")
+        try:
+            self.bind(program)
+            buffers[0].bind_to_storage_buffer(TRIANGLE_BINDING)
+            buffers[1].bind_to_storage_buffer(JOB_BINDING)
+            _dispatch(ctx, program, len(jobs), "first_job", "job_count")
+        finally:
+            program.release()
+            for buffer in buffers:
+                buffer.release()
+
+    def _jobs(self, triangles: np.ndarray) -> np.ndarray:
+        """(J, 2) uint32 jobs (triangle, k) for voxelize.comp: as many per triangle as
+        JOB_SIZE-voxel parts its bounding box has (over-counted by a voxel per axis, so
+        float rounding on the GPU never leaves a part without a job)."""
+        local = (triangles.astype(np.float64) - np.asarray(self.layout.origin)) / self.layout.size
+        dims = np.asarray(self.layout.dims)
+        lo = np.clip(np.floor(local.min(axis=1) - VOXEL_SLACK) - 1, 0, dims - 1)
+        hi = np.clip(np.floor(local.max(axis=1) + VOXEL_SLACK) + 1, 0, dims - 1)
+        parts = np.ceil(np.prod(hi - lo + 1, axis=1) / JOB_SIZE).astype(np.int64)
+        triangle = np.repeat(np.arange(len(parts), dtype=np.int64), parts)
+        k = np.arange(len(triangle)) - np.repeat(np.cumsum(parts) - parts, parts)
+        return np.stack([triangle, k], axis=1).astype(np.uint32)
+
+    def _build_pyramid(self, ctx: moderngl.Context, loader: ShaderLoader) -> None:
+        program = loader.compute("voxel/downsample.comp")
+        try:
+            self.bind(program)
+            for level in range(1, self.layout.levels):
+                program["level"].value = level
+                _dispatch(ctx, program, math.prod(level_dims(self.layout.dims, level)), "first_cell", "cell_count")
+        finally:
+            program.release()
+
+    def bind(self, program: moderngl.Program | moderngl.ComputeShader) -> None:
+        layout = self.layout
+        self.bits.bind_to_storage_buffer(VOXEL_BINDING)
+        set_uniform(program, "voxel_origin", layout.origin)
+        set_uniform(program, "voxel_size", layout.size)
+        set_uniform(program, "voxel_dims", layout.dims)
+        set_uniform(program, "voxel_levels", layout.levels)
+        set_uniform(program, "voxel_normal_offset", NORMAL_OFFSET_VOXELS)
+        if "voxel_level_offset" in program:
+            offsets = np.zeros(MAX_LEVELS, np.uint32)
+            offsets[:layout.levels] = layout.level_offsets
+            uniform = program["voxel_level_offset"]  # the compiler may trim the array to what is read
+            program["voxel_level_offset"].write(offsets[:uniform.array_length].tobytes())
+
+    def occupancy(self, level: int = 0) -> np.ndarray:
+        """Pyramid level ``level`` as a bool array indexed [x, y, z] (for tests and tools)."""
+        dims = level_dims(self.layout.dims, level)
+        words = np.frombuffer(self.bits.read(), np.uint32)
+        bits = np.unpackbits(words.view(np.uint8), bitorder="little")
+        start = self.layout.level_offsets[level]
+        cells = bits[start:start + math.prod(dims)].astype(bool)
+        return cells.reshape(dims[2], dims[1], dims[0]).transpose(2, 1, 0)
+
+    def release(self) -> None:
+        self.bits.release()
+
+
+def _dispatch(ctx: moderngl.Context, program: moderngl.ComputeShader, count: int,
+              first_name: str, count_name: str) -> None:
+    """Run ``program`` once per item in chunks the driver's work-group limit allows,
+    each chunk told its first item and size through two uniforms."""
+    max_groups = 65535  # the least GL_MAX_COMPUTE_WORK_GROUP_COUNT[0] that GL 4.3 allows
+    chunk = max_groups * LOCAL_SIZE
+    for first in range(0, count, chunk):
+        size = min(chunk, count - first)
+        program[first_name].value = first
+        program[count_name].value = size
+        program.run(group_x=(size + LOCAL_SIZE - 1) // LOCAL_SIZE)
+        ctx.memory_barrier()

@@ -4,7 +4,6 @@ uniform sampler2D gbuffer_position;   // xyz, w = 1 where covered
 uniform sampler2D gbuffer_normal;     // xyz shading normal, w = view depth
 uniform sampler2D gbuffer_albedo;
 uniform sampler2D gbuffer_geometric;  // xyz geometric normal
-uniform float shadow_offset;          // along the geometric normal, relative to scene size
 
 struct Surface {
     vec3 position;
@@ -30,5 +29,5 @@ bool read_surface(ivec2 texel, out Surface s) {
 // below the geometric surface are blocked by the surface itself.
 float visibility(Surface s, vec3 w) {
     if (dot(s.geometric, w) <= 0.0) return 0.0;
-    return occluded(s.position + s.geometric * shadow_offset, w) ? 0.0 : 1.0;
+    return occluded(s.position, s.geometric, w) ? 0.0 : 1.0;
 }

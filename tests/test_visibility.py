@@ -1,0 +1,159 @@
+"""The visibility modes (fsgl.visibility): exact answers where they exist, and the fast
+modes' agreement with `exact` on the default scene within the measured error
+(tools/bench_visibility.py; README "Visibility modes")."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import trimesh
+
+from fsgl.errors import FsglError
+from fsgl.gl import ShaderLoader
+from fsgl.mesh import Mesh, from_trimesh_geometry
+from fsgl.metrics import changed_fraction, relative_mse
+from fsgl.renderer import Renderer
+from fsgl.resources import DEFAULT_SCENE
+from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene
+from fsgl.visibility import VISIBILITY_MODES
+
+from conftest import flat_shaded
+
+MODES = list(VISIBILITY_MODES)
+FAST_MODES = [mode for mode in MODES if mode != "exact"]
+RAY_BINDING, RESULT_BINDING = 8, 9  # glsl/tests/visibility_rays.comp
+
+
+def shadow_queries(renderer: Renderer, mode: str, positions: np.ndarray, normals: np.ndarray,
+                   directions: np.ndarray) -> np.ndarray:
+    """occluded(position, normal, direction) of glsl/visibility/visibility.glsl, per ray."""
+    ctx = renderer.ctx
+    structure = renderer.visibility_structure(mode)
+    program = ShaderLoader(ctx).compute("tests/visibility_rays.comp", {"VISIBILITY": VISIBILITY_MODES[mode]})
+    rays = np.zeros((len(positions), 3, 4), np.float32)
+    rays[:, 0, :3], rays[:, 1, :3], rays[:, 2, :3] = positions, normals, directions
+    ray_buffer, result_buffer = ctx.buffer(rays.tobytes()), ctx.buffer(reserve=4 * len(positions))
+    try:
+        structure.bind(program)
+        if "shadow_offset" in program:
+            program["shadow_offset"].value = renderer.geometry.shadow_offset()
+        ray_buffer.bind_to_storage_buffer(RAY_BINDING)
+        result_buffer.bind_to_storage_buffer(RESULT_BINDING)
+        program["ray_count"].value = len(positions)
+        program.run(group_x=(len(positions) + 63) // 64)
+        return np.frombuffer(result_buffer.read(), np.uint32).astype(bool)
+    finally:
+        for obj in (program, ray_buffer, result_buffer):
+            obj.release()
+
+
+def quad(corners: list[list[float]]) -> Mesh:
+    return Mesh.create(np.array(corners, float), np.array([[0, 1, 2], [0, 2, 3]]), source="quad")
+
+
+GROUND = quad([[-4, 0, -4], [-4, 0, 4], [4, 0, 4], [4, 0, -4]])
+
+
+# -- exact answers ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("shape", ["box", "icosphere"])
+def test_an_unoccluded_point_sees_everything(gl_ctx, mode, shape):
+    """White furnace: a lone convex object under a constant sky is lit by its whole
+    hemisphere, so every pixel is albedo x L exactly, whatever the samples."""
+    mesh = trimesh.creation.box() if shape == "box" else trimesh.creation.icosphere(subdivisions=2)
+    camera = Camera(eye=(0.3, 1.0, 3.0), target=(0, 0, 0), fov_y=45.0, width=48, height=36)
+    obj = SceneObject(from_trimesh_geometry(flat_shaded(mesh)), albedo=(0.7, 0.5, 0.3), name=shape)
+    renderer = Renderer(Scene(camera, Environment(constant=(1.0, 0.5, 2.0)), (obj,)), gl_ctx)
+    try:
+        covered = renderer.gbuffer().read("position")[..., 3] > 0
+        image = renderer.render("brdf", spp=32, visibility=mode)
+    finally:
+        renderer.release()
+    assert covered.sum() > 200
+    np.testing.assert_allclose(image[covered], np.broadcast_to([0.7, 0.25, 0.6], image[covered].shape), rtol=1e-3)
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_point_under_a_closed_box_sees_nothing(gl_ctx, mode):
+    """The camera inside a closed box on the ground: every point it sees is enclosed."""
+    box = trimesh.creation.box(extents=(2.0, 1.0, 2.0))
+    box.apply_translation((0.0, 0.45, 0.0))  # from y = -0.05 (below the ground) to 0.95
+    camera = Camera(eye=(0.0, 0.7, 0.6), target=(0.0, 0.0, -0.4), fov_y=60.0, width=48, height=36)
+    objects = (SceneObject(GROUND, name="ground"), SceneObject(from_trimesh_geometry(box), name="box"))
+    renderer = Renderer(Scene(camera, Environment(constant=(1.0, 1.0, 1.0)), objects), gl_ctx)
+    try:
+        assert (renderer.gbuffer().read("position")[..., 3] > 0).all()
+        image = renderer.render("brdf", spp=32, visibility=mode)
+    finally:
+        renderer.release()
+    assert image.max() == 0.0
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("tilt", [0.0, 23.0])
+def test_a_thin_wall_casts_a_shadow(gl_ctx, mode, tilt):
+    """A wall of zero thickness (one quad, thinner than any voxel), turned off the grid
+    axes: every ray from the ground through it is blocked, every ray over it is not."""
+    rng = np.random.default_rng(7)
+    angle = np.radians(31.0)  # the wall's direction in the ground plane
+    along = np.array([np.cos(angle), 0.0, np.sin(angle)])
+    across = np.array([-np.sin(angle), 0.0, np.cos(angle)])
+    up = np.cos(np.radians(tilt)) * np.array([0.0, 1.0, 0.0]) + np.sin(np.radians(tilt)) * across
+    height = 1.0
+    corners = [c * along * 1.5 + h * up * height for c, h in ((-1, 0), (1, 0), (1, 1), (-1, 1))]
+    camera = Camera(eye=(0.0, 2.0, 4.0), target=(0.0, 0.0, 0.0), width=16, height=12)
+    objects = (SceneObject(GROUND, name="ground"), SceneObject(quad(corners), name="wall"))
+    renderer = Renderer(Scene(camera, Environment(constant=(1.0, 1.0, 1.0)), objects), gl_ctx)
+    try:
+        n = 2000
+        # Ground points 0.3 to 2 units in front of the wall, away from its ends.
+        origins = (rng.uniform(-1.0, 1.0, n)[:, None] * along
+                   + rng.uniform(0.3, 2.0, n)[:, None] * across)
+        # Through the wall: toward points of its inside, away from its edges.
+        targets = (rng.uniform(-1.2, 1.2, n)[:, None] * along + rng.uniform(0.1, 0.9, n)[:, None] * up * height)
+        # Over the wall: toward points well above its top edge.
+        above = (rng.uniform(-1.2, 1.2, n)[:, None] * along + rng.uniform(1.15, 1.6, n)[:, None] * up * height)
+        normals = np.broadcast_to([0.0, 1.0, 0.0], (n, 3))
+        through = shadow_queries(renderer, mode, origins, normals, targets - origins)
+        over = shadow_queries(renderer, mode, origins, normals, above - origins)
+    finally:
+        renderer.release()
+    assert through.all(), f"{(~through).sum()} of {n} rays leaked through the wall"
+    assert not over.any(), f"{over.sum()} of {n} rays over the wall were blocked"
+
+
+def test_voxel_resolution_is_checked(gl_ctx):
+    camera = Camera(width=8, height=6)
+    renderer = Renderer(Scene(camera, Environment(constant=(1.0, 1.0, 1.0)), (SceneObject(GROUND),)), gl_ctx,
+                        voxel_resolution=0)
+    try:
+        with pytest.raises(FsglError, match="voxel resolution must be a whole number"):
+            renderer.render("brdf", spp=1, visibility="voxel")
+    finally:
+        renderer.release()
+
+
+# -- agreement with exact ------------------------------------------------------------------------
+# Measured at 96x72 with mis, M = 32, seed 0 (the same samples in both, so the
+# difference is visibility alone); see README "Visibility modes". Limits: measured x 1.5.
+AGREEMENT = {"voxel": {"relative_mse": 0.02, "changed": 0.10},
+             "cube": {"relative_mse": 0.05, "changed": 0.15}}
+
+
+@pytest.fixture(scope="module")
+def default_scene_exact(gl_ctx):
+    scene = load_scene(DEFAULT_SCENE)
+    scene = replace(scene, camera=replace(scene.camera, width=96, height=72))
+    renderer = Renderer(scene, gl_ctx)
+    yield renderer, renderer.render("mis", 32)
+    renderer.release()
+
+
+@pytest.mark.parametrize("mode", FAST_MODES)
+def test_fast_modes_agree_with_exact_on_the_default_scene(default_scene_exact, mode):
+    renderer, exact = default_scene_exact
+    image = renderer.render("mis", 32, visibility=mode)
+    assert relative_mse(image, exact) < AGREEMENT[mode]["relative_mse"]
+    assert changed_fraction(image, exact) < AGREEMENT[mode]["changed"]
