@@ -157,3 +157,38 @@ def test_fast_modes_agree_with_exact_on_the_default_scene(default_scene_exact, m
     image = renderer.render("mis", 32, visibility=mode)
     assert relative_mse(image, exact) < AGREEMENT[mode]["relative_mse"]
     assert changed_fraction(image, exact) < AGREEMENT[mode]["changed"]
+
+
+# -- the voxel pyramid -----------------------------------------------------------------------------
+def test_voxels_cover_every_surface_point_and_the_pyramid_is_their_or(gl_ctx):
+    """Conservative voxelisation: the voxel around any point of any triangle is marked;
+    each pyramid level is the OR of its eight children (checked against numpy)."""
+    rng = np.random.default_rng(3)
+    knot = load_scene(DEFAULT_SCENE).objects[1]
+    tilted = trimesh.creation.box(extents=(0.02, 0.6, 0.5))  # thinner than a voxel at 64
+    tilted.apply_transform(trimesh.transformations.euler_matrix(0.3, 0.7, 0.2))
+    objects = (knot, SceneObject(from_trimesh_geometry(tilted)))
+    renderer = Renderer(Scene(Camera(width=8, height=6), Environment(constant=(1.0, 1.0, 1.0)), objects),
+                        gl_ctx, voxel_resolution=64)
+    try:
+        grid = renderer.visibility_structure("voxel")
+        layout, level0 = grid.layout, grid.occupancy(0)
+        triangles = renderer.geometry.triangles.astype(np.float64)
+        a, b = rng.random((2, len(triangles), 8))
+        flip = a + b > 1
+        a, b = np.where(flip, 1 - a, a), np.where(flip, 1 - b, b)
+        points = (triangles[:, None, 0] + a[..., None] * (triangles[:, None, 1] - triangles[:, None, 0])
+                  + b[..., None] * (triangles[:, None, 2] - triangles[:, None, 0])).reshape(-1, 3)
+        cells = np.floor((points - np.asarray(layout.origin)) / layout.size).astype(int)
+        assert level0[cells[:, 0], cells[:, 1], cells[:, 2]].all()
+        assert level0.mean() < 0.2  # and not everything is marked
+        below = level0
+        for level in range(1, layout.levels):
+            dims = grid.occupancy(level).shape
+            padded = np.zeros([2 * d for d in dims], bool)
+            padded[:below.shape[0], :below.shape[1], :below.shape[2]] = below
+            below = padded.reshape(dims[0], 2, dims[1], 2, dims[2], 2).any(axis=(1, 3, 5))
+            assert (grid.occupancy(level) == below).all(), f"level {level}"
+        assert below.shape == (1, 1, 1) and below.all()
+    finally:
+        renderer.release()

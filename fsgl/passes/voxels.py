@@ -35,7 +35,7 @@ from fsgl.passes.lighting import set_uniform
 VOXEL_BINDING = 6        # glsl/visibility/voxel_grid.glsl
 MAX_LEVELS = 16          # glsl/visibility/voxel_grid.glsl: VOXEL_MAX_LEVELS
 TRIANGLE_BINDING, JOB_BINDING = 0, 1  # glsl/voxel/voxelize.comp (a compute program of its own)
-JOB_SIZE = 4096          # glsl/voxel/voxelize.comp: VOXEL_JOB_SIZE voxels per invocation
+JOB_COLUMNS = 1024       # glsl/voxel/voxelize.comp: VOXEL_JOB_COLUMNS columns per invocation
 VOXEL_SLACK = 1e-3       # glsl/voxel/voxelize.comp: boxes grow by this, in voxels
 LOCAL_SIZE = 64          # both compute shaders' local_size_x
 # Voxels along the scene's longest side (fewer where MAX_VOXELS says so). See tools/bench_visibility.py for the measured
@@ -71,12 +71,11 @@ class VoxelLayout:
             size *= max(1.01, (math.prod(dims) / MAX_VOXELS) ** (1 / 3))
         origin = tuple(float(x) for x in lo - size)
         levels = min(MAX_LEVELS, 1 + max(0, math.ceil(math.log2(max(dims)))))
-        offsets, bit = [], 0
+        offsets, word = [], 0
         for level in range(levels):
-            offsets.append(bit)
-            cells = math.prod(level_dims(dims, level))
-            bit += (cells + 31) // 32 * 32
-        return VoxelLayout(origin, size, dims, tuple(offsets), bit // 32)  # type: ignore[arg-type]
+            offsets.append(32 * word)
+            word += level_words(dims, level)
+        return VoxelLayout(origin, size, dims, tuple(offsets), word)  # type: ignore[arg-type]
 
     @property
     def levels(self) -> int:
@@ -87,6 +86,12 @@ def level_dims(dims: tuple[int, int, int], level: int) -> tuple[int, int, int]:
     """Cells per axis of pyramid level ``level`` (rounded up, as voxel_grid.glsl does)."""
     step = 1 << level
     return tuple((d + step - 1) // step for d in dims)  # type: ignore[return-value]
+
+
+def level_words(dims: tuple[int, int, int], level: int) -> int:
+    """uint32 words of one level: every row (fixed y, z) starts a word (voxel_grid.glsl)."""
+    x, y, z = level_dims(dims, level)
+    return (x + 31) // 32 * y * z
 
 
 class VoxelGrid:
@@ -132,13 +137,16 @@ class VoxelGrid:
 
     def _jobs(self, triangles: np.ndarray) -> np.ndarray:
         """(J, 2) uint32 jobs (triangle, k) for voxelize.comp: as many per triangle as
-        JOB_SIZE-voxel parts its bounding box has (over-counted by a voxel per axis, so
-        float rounding on the GPU never leaves a part without a job)."""
+        JOB_COLUMNS-column parts its bounding box has along its plane's dominant axis
+        (over-counted: the largest face of the box, a voxel more per axis, so that float
+        rounding on the GPU never leaves a part without a job)."""
         local = (triangles.astype(np.float64) - np.asarray(self.layout.origin)) / self.layout.size
         dims = np.asarray(self.layout.dims)
         lo = np.clip(np.floor(local.min(axis=1) - VOXEL_SLACK) - 1, 0, dims - 1)
         hi = np.clip(np.floor(local.max(axis=1) + VOXEL_SLACK) + 1, 0, dims - 1)
-        parts = np.ceil(np.prod(hi - lo + 1, axis=1) / JOB_SIZE).astype(np.int64)
+        size = hi - lo + 1
+        faces = np.max([size[:, 0] * size[:, 1], size[:, 1] * size[:, 2], size[:, 0] * size[:, 2]], axis=0)
+        parts = np.ceil(faces / JOB_COLUMNS).astype(np.int64)
         triangle = np.repeat(np.arange(len(parts), dtype=np.int64), parts)
         k = np.arange(len(triangle)) - np.repeat(np.cumsum(parts) - parts, parts)
         return np.stack([triangle, k], axis=1).astype(np.uint32)
@@ -149,7 +157,7 @@ class VoxelGrid:
             self.bind(program)
             for level in range(1, self.layout.levels):
                 program["level"].value = level
-                _dispatch(ctx, program, math.prod(level_dims(self.layout.dims, level)), "first_cell", "cell_count")
+                _dispatch(ctx, program, level_words(self.layout.dims, level), "first_word", "word_count")
         finally:
             program.release()
 
@@ -169,12 +177,11 @@ class VoxelGrid:
 
     def occupancy(self, level: int = 0) -> np.ndarray:
         """Pyramid level ``level`` as a bool array indexed [x, y, z] (for tests and tools)."""
-        dims = level_dims(self.layout.dims, level)
-        words = np.frombuffer(self.bits.read(), np.uint32)
-        bits = np.unpackbits(words.view(np.uint8), bitorder="little")
-        start = self.layout.level_offsets[level]
-        cells = bits[start:start + math.prod(dims)].astype(bool)
-        return cells.reshape(dims[2], dims[1], dims[0]).transpose(2, 1, 0)
+        x, y, z = level_dims(self.layout.dims, level)
+        start = self.layout.level_offsets[level] // 32
+        words = np.frombuffer(self.bits.read(), np.uint32)[start:start + level_words(self.layout.dims, level)]
+        bits = np.unpackbits(words.view(np.uint8), bitorder="little").reshape(z, y, -1)[:, :, :x]
+        return bits.astype(bool).transpose(2, 1, 0)
 
     def release(self) -> None:
         self.bits.release()

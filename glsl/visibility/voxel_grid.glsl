@@ -1,7 +1,8 @@
 // The voxel occupancy pyramid that fsgl/passes/voxels.py builds: one bit per voxel, in
 // one storage buffer, level after level. Level 0 has voxel_dims cells of voxel_size
 // world units from voxel_origin; a cell of level l covers 2^l level-0 cells per axis
-// and is occupied when any of them is. Bits are in x-fastest order within a level.
+// and is occupied when any of them is. Within a level, bits run x fastest, and every
+// row (fixed y, z) starts a new 32-bit word, so that downsample.comp works word-wise.
 
 #define VOXEL_BINDING 6     // keep in sync with fsgl/passes/voxels.py
 #define VOXEL_MAX_LEVELS 16
@@ -18,9 +19,18 @@ ivec3 voxel_level_dims(int level) {
     return (voxel_dims + (1 << level) - 1) >> level;
 }
 
+uint voxel_row_words(int level) {
+    return (uint(voxel_level_dims(level).x) + 31u) >> 5u;
+}
+
+// The first word of row (y, z) of `level`.
+uint voxel_row_start(int level, int y, int z) {
+    uint row = uint(y) + uint(voxel_level_dims(level).y) * uint(z);
+    return (voxel_level_offset[level] >> 5u) + row * voxel_row_words(level);
+}
+
 uint voxel_bit_index(int level, ivec3 cell) {
-    ivec3 dims = voxel_level_dims(level);
-    return voxel_level_offset[level] + uint(cell.x) + uint(dims.x) * (uint(cell.y) + uint(dims.y) * uint(cell.z));
+    return (voxel_row_start(level, cell.y, cell.z) << 5u) + uint(cell.x);
 }
 
 bool voxel_occupied(int level, ivec3 cell) {
