@@ -10,7 +10,7 @@ import trimesh
 from conftest import flat_shaded
 from fsgl.envmap import EnvironmentMap
 from fsgl.mesh import Mesh
-from fsgl.renderer import Renderer
+from fsgl.renderer import Renderer, grid_shift
 from fsgl.resources import ASSETS_DIR
 from fsgl.sampling.pixel import PixelEstimator, ShadingPoint
 from fsgl.scene import Camera, Environment, Scene, SceneObject
@@ -68,13 +68,15 @@ def ground_scene(env_path, width=24, height=18) -> Scene:
 
 @pytest.mark.parametrize("sampler", ["brdf", "resample", "dither", "fs", "fs-serpentine", "env", "mis",
                                      "reference"])
-def test_pixels_match_their_numpy_twin(gl_ctx, sampler):
+@pytest.mark.parametrize("frame", [0, 3])
+def test_pixels_match_their_numpy_twin(gl_ctx, sampler, frame):
     # A smooth map: at the clear sky's sun edge (1.8e4 within a texel) the GPU's float32
     # acos/atan move a grid point's lookup by ~0.3% of a deterministic sample's value.
+    # Frame 3 (as `fsgl view` accumulates): later random streams, a shifted grid.
     scene = ground_scene(ASSETS_DIR / "env" / "overcast.exr")
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    image = renderer.render(sampler, spp=32, grid=(16, 64), seed=11)
+    image = renderer.render(sampler, spp=32, grid=(16, 64), seed=11, frame=frame)
     renderer.release()
     twin = PixelEstimator(EnvironmentMap.load(scene.environment))
     albedo = np.array(scene.objects[0].albedo)
@@ -83,7 +85,7 @@ def test_pixels_match_their_numpy_twin(gl_ctx, sampler):
     errors = []
     for j, i in zip(rows[pick], cols[pick]):
         point = ShadingPoint(np.array([0.0, 1.0, 0.0]), albedo, (int(i), int(j)))
-        ours = twin.estimate(sampler, point, 32, (16, 64), seed=11)
+        ours = twin.estimate(sampler, point, 32, (16, 64), seed=11, pass_index=frame, grid_shift=grid_shift(frame))
         errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
     errors = np.array(errors)
     # float32 directions and lookups on the GPU vs float64 here: the same cells, estimates

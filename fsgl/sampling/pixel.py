@@ -61,8 +61,10 @@ class PixelEstimator:
 
     # -- the estimators ----------------------------------------------------------------------------
     def estimate(self, sampler: str, point: ShadingPoint, spp: int, grid: tuple[int, int] = (16, 64),
-                 seed: int = 0, pass_index: int = 0, visibility: Visibility | None = None) -> np.ndarray:
-        """The shader's estimate for one pixel and pass; (3,) float64."""
+                 seed: int = 0, pass_index: int = 0, visibility: Visibility | None = None,
+                 grid_shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """The shader's estimate for one pixel and pass; (3,) float64. ``grid_shift`` moves
+        the grid points from their cell centres, in cells (fsgl.renderer.grid_shift)."""
         vis = visibility or point.visibility_of_surface
         pass_seed = (seed + pass_index * GOLDEN_RATIO_32) & 0xFFFFFFFF
         streams = lambda stream: seed_for(np.array(point.pixel), pass_seed, stream)  # noqa: E731
@@ -91,7 +93,7 @@ class PixelEstimator:
             u_b, u_e = _r2(k, shifts[0:2]), _r2(k, shifts[2:4])
             return albedo * (self._mis_brdf(point, u_b, pairs, pairs, vis)
                              + self._mis_env(point, u_e, pairs, pairs, vis))
-        return self._grid(sampler, point, spp, grid, streams, vis)
+        return self._grid(sampler, point, spp, grid, streams, vis, grid_shift)
 
     def _mis_brdf(self, point: ShadingPoint, u: np.ndarray, nb: int, ne: int, vis: Visibility) -> np.ndarray:
         w = hemisphere_directions(point.normal, u)
@@ -108,9 +110,11 @@ class PixelEstimator:
         return (self.env.lookup(w) * (vis(w) * pb / (nb * pb + ne * pe))[:, None]).sum(axis=0)
 
     def _grid(self, sampler: str, point: ShadingPoint, spp: int, grid: tuple[int, int],
-              streams: Callable[[int], np.ndarray], vis: Visibility) -> np.ndarray:
+              streams: Callable[[int], np.ndarray], vis: Visibility,
+              grid_shift: tuple[float, float]) -> np.ndarray:
         albedo = np.asarray(point.albedo, np.float64)
-        w = hemisphere_directions(point.normal, cell_centres(grid).reshape(-1, 2))
+        u = cell_centres(grid) + np.asarray(grid_shift, np.float64) / np.asarray(grid, np.float64)
+        w = hemisphere_directions(point.normal, u.reshape(-1, 2))
         radiance = self.env.lookup(w).astype(np.float64)
         importance = luminance((radiance * albedo).astype(np.float32)).reshape(grid)
         stream = {"dither": STREAM_DITHER, "resample": STREAM_RESAMPLE}.get(sampler)
