@@ -1,4 +1,4 @@
-"""`fsgl render | export | compare`: a thin layer over the Python API."""
+"""`fsgl render | view | export | compare`: a thin layer over the Python API."""
 
 from __future__ import annotations
 
@@ -95,6 +95,37 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--env-rotation", type=_finite_float, help="rotation_deg, overrides the scene's")
     render.add_argument("--env-scale", type=_finite_float, help="scale, overrides the scene's")
     render.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    view = commands.add_parser("view", help="interactive window: samplers one key apart, split view, accumulation")
+    view.add_argument("scene", nargs="?", type=Path, default=None,
+                      help="scene TOML (default: the embedded default scene)")
+    view.add_argument("--sampler", default="fs", choices=list(SAMPLERS),
+                      help="sampler shown (the left one in split view; default fs)")
+    view.add_argument("--split-sampler", default="brdf", choices=list(SAMPLERS),
+                      help="right-hand sampler of the split view (default brdf)")
+    view.add_argument("--split", action="store_true", help="start in split view")
+    view.add_argument("--spp", type=_positive_int, default=32,
+                      help="M per frame, the same for every sampler, reference included (default 32)")
+    view.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")
+    view.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(VISIBILITY_MODES),
+                      help=f"shadow test (default {DEFAULT_VISIBILITY})")
+    view.add_argument("--seed", type=int, default=0)
+    view.add_argument("--width", type=_positive_int, help="window width (default: the scene camera's)")
+    view.add_argument("--height", type=_positive_int, help="window height (default: the scene camera's)")
+    view.add_argument("--scale", type=_finite_float, default=None,
+                      help="render size / window size (default 0.5 on llvmpipe and other software "
+                           "renderers, else 1)")
+    view.add_argument("--exposure", type=_finite_float, default=0.0, help="exposure in stops")
+    view.add_argument("--env", type=Path, help="environment map, overrides the scene's")
+    view.add_argument("--env-rotation", type=_finite_float, help="rotation_deg, overrides the scene's")
+    view.add_argument("--env-scale", type=_finite_float, help="scale, overrides the scene's")
+    view.add_argument("--max-frames", type=_positive_int, default=1024,
+                      help="stop accumulating after this many frames (default 1024)")
+    view.add_argument("--screenshot-dir", type=Path, default=Path("."),
+                      help="folder for screenshots (default: the working directory)")
+    view.add_argument("--script", type=Path, help="input commands to run (see README, fsgl view)")
+    view.add_argument("--inline", action="store_true",
+                      help="render on the window's context between events instead of in a worker process")
 
     export = commands.add_parser("export", help="write the scene for another renderer")
     export.add_argument("format", choices=["mitsuba"])
@@ -241,6 +272,27 @@ def _exit_code(interrupt: KeyboardInterrupt) -> int:
     return 128 + int(getattr(interrupt, "signum", signal.SIGINT))
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    from fsgl.gl.window import display_problem
+
+    problem = display_problem()  # before loading anything
+    if problem:
+        raise FsglError(problem)
+    from fsgl.viewer import Viewer, ViewerOptions
+    from fsgl.viewer.script import load_script
+
+    script = load_script(args.script) if args.script is not None else None
+    check_grid(args.grid)
+    for name in (args.sampler, args.split_sampler):
+        check_spp_for_grid(get_sampler(name), args.spp, args.grid)
+    options = ViewerOptions(_load(args.scene, args), sampler=args.sampler, split_sampler=args.split_sampler,
+                            split=args.split, spp=args.spp, grid=args.grid, seed=args.seed,
+                            visibility=args.visibility, exposure=args.exposure, scale=args.scale,
+                            max_frames=args.max_frames, script=script, screenshot_dir=args.screenshot_dir,
+                            inline=args.inline)
+    return Viewer(options).run()
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     from fsgl.export.mitsuba import export_mitsuba
     from fsgl.scene import load_scene
@@ -264,7 +316,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
-        return {"render": cmd_render, "export": cmd_export, "compare": cmd_compare}[args.command](args)
+        return {"render": cmd_render, "view": cmd_view, "export": cmd_export,
+                "compare": cmd_compare}[args.command](args)
     except FsglError as exc:
         print(f"fsgl: {exc}", file=sys.stderr)
         return 1

@@ -1,0 +1,193 @@
+"""Where the viewer's frames are rendered: ``fsgl.renderer.Renderer``, the renderer of
+``fsgl render``, either in a worker process (the default) or inline on the window's
+context between events (``--inline``).
+
+Why a process: moderngl holds Python's GIL during GL calls, and on llvmpipe a frame's
+read-back waits for the whole frame (an fs frame at 512x384 takes ~10 s), so a render
+thread would freeze the window just as an inline render does (measured: a 1.3 s gap in
+the event loop for one 256x192 fs frame in a thread). The worker process renders on a
+headless EGL context exactly as ``fsgl render`` does and sends each frame back as a
+float32 array; the window stays responsive while it works. Inline rendering has no
+second process and no copies, which suits a GPU where frames take milliseconds; the
+window then reacts between frames only.
+
+Both take one job at a time; a job is one frame of each of its samplers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import sys
+import time
+import traceback
+import warnings
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from typing import Any
+
+import moderngl
+import numpy as np
+
+from fsgl.errors import FsglError
+from fsgl.scene import Camera, Scene
+
+WORKER_EXIT_WAIT_S = 2.0  # on close, how long the worker may finish its frame before it is ended
+
+
+@dataclass(frozen=True)
+class FrameJob:
+    job_id: int
+    samplers: tuple[str, ...]
+    spp: int
+    grid: tuple[int, int]
+    seed: int
+    visibility: str
+    camera: Camera
+    frame: int
+
+
+@dataclass
+class FrameResult:
+    job_id: int
+    images: dict[str, np.ndarray]
+    seconds: dict[str, float]     # render time per sampler
+    error: str | None = None      # an FsglError's message: the job's settings cannot render
+
+
+def render_job(renderer: Any, job: FrameJob) -> FrameResult:
+    images: dict[str, np.ndarray] = {}
+    seconds: dict[str, float] = {}
+    try:
+        for sampler in job.samplers:
+            start = time.perf_counter()
+            images[sampler] = renderer.render(sampler, job.spp, job.grid, job.seed, camera=job.camera,
+                                              visibility=job.visibility, frame=job.frame)
+            seconds[sampler] = time.perf_counter() - start
+    except FsglError as exc:
+        return FrameResult(job.job_id, {}, seconds, str(exc))
+    return FrameResult(job.job_id, images, seconds)
+
+
+class InlineBackend:
+    """Renders on the caller's context, synchronously, when polled."""
+
+    def __init__(self, scene: Scene, ctx: moderngl.Context) -> None:
+        from fsgl.renderer import Renderer
+
+        self.renderer = Renderer(scene, ctx)
+        self.gl_renderer = str(ctx.info.get("GL_RENDERER", ""))
+        self._job: FrameJob | None = None
+
+    @property
+    def busy(self) -> bool:
+        return self._job is not None
+
+    def submit(self, job: FrameJob) -> None:
+        assert self._job is None, "one job at a time"
+        self._job = job
+
+    def poll(self, timeout: float = 0.0) -> FrameResult | None:
+        job, self._job = self._job, None
+        return render_job(self.renderer, job) if job is not None else None
+
+    def close(self) -> None:
+        self.renderer.release()
+
+
+class ProcessBackend:
+    """Renders in a worker process (spawned: no GL or glfw state is inherited)."""
+
+    def __init__(self, scene: Scene) -> None:
+        context = multiprocessing.get_context("spawn")
+        self._conn, child = context.Pipe()
+        self._process = context.Process(target=_worker, args=(child, scene), name="fsgl-view-render",
+                                        daemon=True)
+        self._process.start()
+        child.close()
+        self._busy = False
+        self.gl_renderer = ""
+        self._ready = False
+
+    def wait_ready(self) -> None:
+        """Block until the worker has built its Renderer; its FsglError as ours."""
+        while not self._ready:
+            self._receive(None)
+
+    @property
+    def busy(self) -> bool:
+        return self._busy
+
+    def submit(self, job: FrameJob) -> None:
+        assert not self._busy, "one job at a time"
+        self._conn.send(job)
+        self._busy = True
+
+    def poll(self, timeout: float = 0.0) -> FrameResult | None:
+        return self._receive(timeout)
+
+    def _receive(self, timeout: float | None) -> FrameResult | None:
+        try:
+            if not self._conn.poll(timeout):
+                return None
+            kind, payload = self._conn.recv()
+        except (EOFError, OSError):
+            raise FsglError(f"the render process ended unexpectedly (exit status {self._process.exitcode})") from None
+        if kind == "ready":
+            self._ready, self.gl_renderer = True, payload
+            return None
+        if kind == "fsgl-error":  # building the Renderer failed: the scene cannot render
+            raise FsglError(payload)
+        if kind == "crash":
+            raise RuntimeError(f"the render process failed:\n{payload}")
+        self._busy = False
+        return payload
+
+    def close(self) -> None:
+        if self._process.is_alive():
+            try:
+                self._conn.send(None)
+            except OSError:
+                pass
+            self._process.join(WORKER_EXIT_WAIT_S)
+        if self._process.is_alive():  # still in a long frame: nothing is written, end it
+            self._process.terminate()
+            self._process.join()
+        self._conn.close()
+
+
+def _worker(conn: Connection, scene: Scene) -> None:
+    """The render process: a headless context and a Renderer, then jobs until None."""
+    warnings.showwarning = _one_line_warning
+    try:
+        from fsgl.gl import create_headless_context
+        from fsgl.renderer import Renderer
+
+        try:
+            ctx = create_headless_context()
+            renderer = Renderer(scene, ctx)
+        except FsglError as exc:
+            conn.send(("fsgl-error", str(exc)))
+            return
+        conn.send(("ready", str(ctx.info.get("GL_RENDERER", ""))))
+        try:
+            while True:
+                job = conn.recv()
+                if job is None:
+                    break
+                conn.send(("result", render_job(renderer, job)))
+        finally:
+            renderer.release()
+            ctx.release()
+    except (KeyboardInterrupt, EOFError, BrokenPipeError):
+        pass  # Ctrl-C reaches the whole process group; the viewer reports it
+    except Exception:
+        try:
+            conn.send(("crash", traceback.format_exc()))
+        except OSError:
+            pass
+    finally:
+        conn.close()
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    sys.stderr.write(f"fsgl: warning: {message}\n")
