@@ -87,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")
     render.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(VISIBILITY_MODES),
                         help=f"shadow test: exact BVH, voxel march or cube distance map (default {DEFAULT_VISIBILITY})")
+    render.add_argument("--voxel-resolution", type=_positive_int, default=None,
+                        help="voxels along the scene's longest side for --visibility voxel (default 2048, "
+                             "fewer where the grid would exceed 2^27 voxels)")
     render.add_argument("--seed", type=int, default=0)
     render.add_argument("--width", type=_positive_int)
     render.add_argument("--height", type=_positive_int)
@@ -199,7 +202,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         scene = _load(args.scene, args)
         ctx = create_headless_context()
         try:
-            renderer = Renderer(scene, ctx)
+            renderer = Renderer(scene, ctx, **_voxel_options(args))
             try:
                 return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=progress,
                                               visibility=args.visibility)
@@ -219,6 +222,10 @@ def cmd_render(args: argparse.Namespace) -> int:
         print(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {args.sampler}, "
               f"{args.visibility} visibility, {seconds:.2f} s)")
     return 0
+
+
+def _voxel_options(args: argparse.Namespace) -> dict[str, int]:
+    return {} if args.voxel_resolution is None else {"voxel_resolution": args.voxel_resolution}
 
 
 def _in_worker(work: Callable[[threading.Event], T]) -> T:

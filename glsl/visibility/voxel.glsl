@@ -35,11 +35,13 @@ bool voxel_occluded(vec3 position, vec3 normal, vec3 w) {
             --level;               // look closer at the same point
             continue;
         }
-        // Leave the empty cell through its exit face, then try the coarser level.
+        // Leave the empty cell through its exit face. Where that also leaves its parent
+        // (which was occupied, or we would not be here), try the coarser level.
         vec3 exit_plane = (vec3(cell) + step(vec3(0.0), d)) * size;
         vec3 t_exit = (exit_plane - p) * inv;
         t = max(t, min(t_exit.x, min(t_exit.y, t_exit.z))) + VOXEL_NUDGE;
-        level = min(level + 1, voxel_levels - 1);
+        ivec3 next = ivec3(floor((p + t * d) / size));
+        if (level + 1 < voxel_levels && any(notEqual(next >> 1, cell >> 1))) ++level;
     }
     return true;
 }
