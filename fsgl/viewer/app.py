@@ -15,6 +15,7 @@ window changes the render size and restarts the accumulation.
 
 from __future__ import annotations
 
+import json
 import sys
 import textwrap
 import time
@@ -25,7 +26,7 @@ import glfw
 import moderngl
 import numpy as np
 
-from fsgl.atomic import check_writable_folder
+from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
 from fsgl.gl.window import Window
@@ -77,6 +78,17 @@ class Screenshot:
     frames: int
     exposure: float
 
+    def settings(self) -> dict:
+        """What reproduces the image: the mean over frames 0..frames-1 of
+        ``Renderer(scene).render(sampler, spp, grid, seed, camera=Camera(**camera),
+        visibility=visibility, frame=k)``. Floats are exact (JSON keeps float64)."""
+        k, c = self.key, self.key.camera
+        return {"sampler": self.sampler, "spp": k.spp, "grid": list(k.grid), "seed": k.seed,
+                "visibility": k.visibility, "frames": self.frames, "exposure": self.exposure,
+                "camera": {"eye": list(c.eye), "target": list(c.target), "up": list(c.up), "fov_y": c.fov_y,
+                           "width": c.width, "height": c.height},
+                "exr": self.exr.name, "png": self.png.name}
+
 
 @dataclass
 class _Drag:
@@ -107,7 +119,7 @@ class Viewer:
         self.state.set_split_sampler(o.split_sampler)
         self.accumulation = Accumulation()
         self.quitting = False
-        self.error: str | None = None           # the current settings' render error
+        self._error: tuple[RenderKey, str] | None = None   # a render error, for its settings
         self.cursor = (0.0, 0.0)
         self.window_size = (o.scene.camera.width, o.scene.camera.height)
         self.framebuffer = self.window_size
@@ -128,6 +140,13 @@ class Viewer:
     @property
     def frames(self) -> int:
         return self.accumulation.frames if self.accumulation.key == self._key() else 0
+
+    @property
+    def error(self) -> str | None:
+        """The render error of the current settings (None when they render)."""
+        if self._error is not None and self._error[0] == self._key():
+            return self._error[1]
+        return None
 
     @property
     def render_size(self) -> tuple[int, int]:
@@ -191,7 +210,6 @@ class Viewer:
         key = self._key()
         if key != self.accumulation.key:  # any change of what is rendered: start again
             self.accumulation.restart(key)
-            self.error = None
             self._dirty = True
         if (self.backend.busy or self.error is not None or self.accumulation.frames >= self.options.max_frames
                 or min(self.framebuffer) < 1):
@@ -211,7 +229,7 @@ class Viewer:
         if key != self.accumulation.key or job.frame != self.accumulation.frames:
             return  # settings changed while it rendered
         if result.error is not None:
-            self.error = result.error
+            self._error = (key, result.error)
             print(f"fsgl: {result.error}", file=sys.stderr, flush=True)
         else:
             self.accumulation.add(result.images, result.seconds)
@@ -381,8 +399,9 @@ class Viewer:
 
     def screenshot(self) -> list[Screenshot]:
         """EXR (linear) and PNG (exposure, sRGB: as ``fsgl render --out x.png``) of each
-        shown sampler's accumulated image, at the render size, named
-        ``fsgl-<YYYYmmdd-HHMMSS>-<sampler>`` (``-2``, ``-3``, ... if taken)."""
+        shown sampler's accumulated image, at the render size, and a JSON file of the
+        settings and camera (Screenshot.settings), named ``fsgl-<YYYYmmdd-HHMMSS>-<sampler>``
+        (``-2``, ``-3``, ... if taken)."""
         from fsgl.image_io import write_image
 
         acc = self.accumulation
@@ -392,21 +411,24 @@ class Viewer:
         stamp = time.strftime("%Y%m%d-%H%M%S")
         folder = Path(self.options.screenshot_dir)
         taken = []
-        for sampler in acc.key.samplers:
+        key = acc.key
+        for sampler in key.samplers:
             stem, n = f"fsgl-{stamp}-{sampler}", 1
-            while (folder / f"{stem}.exr").exists() or (folder / f"{stem}.png").exists():
+            while any((folder / f"{stem}{suffix}").exists() for suffix in (".exr", ".png", ".json")):
                 n += 1
                 stem = f"fsgl-{stamp}-{sampler}-{n}"
-            exr, png = folder / f"{stem}.exr", folder / f"{stem}.png"
+            exr, png, settings = (folder / f"{stem}{suffix}" for suffix in (".exr", ".png", ".json"))
             image = acc.mean(sampler)
             write_image(exr, image)
             write_image(png, image, self.state.exposure)
-            key = acc.key
+            shot = Screenshot(exr, png, sampler, key, acc.frames, self.state.exposure)
+            text = json.dumps(shot.settings(), indent=2) + "\n"
+            write_atomically(settings, lambda tmp: tmp.write_text(text, encoding="utf-8"))
             w, h = key.camera.width, key.camera.height
-            print(f"wrote {exr} and {png} ({sampler}, {key.visibility} visibility, M={key.spp}, "
+            print(f"wrote {exr}, {png} and {settings.name} ({sampler}, {key.visibility} visibility, M={key.spp}, "
                   f"grid {key.grid[0]}x{key.grid[1]}, {acc.frames} frame{'s' * (acc.frames != 1)}, {w}x{h}, "
                   f"exposure {self.state.exposure:+g})", flush=True)
-            taken.append(Screenshot(exr, png, sampler, key, acc.frames, self.state.exposure))
+            taken.append(shot)
         self.screenshots.extend(taken)
         return taken
 
@@ -441,8 +463,6 @@ class Viewer:
 
     def _write_grab(self, path: Path) -> None:
         from PIL import Image
-
-        from fsgl.atomic import write_atomically
 
         pixels = self.read_window()
         write_atomically(path, lambda tmp: Image.fromarray(pixels, "RGB").save(tmp, format="PNG"))

@@ -14,6 +14,7 @@ top-left corner, as glfw reports the cursor.
     screenshot             as the screenshot key
     grab FILE.png          write what the window shows (overlays included) to FILE.png
     quit                   as Esc
+    close                  as the window's close button (glfw's window-should-close flag)
 
 The viewer runs the commands between frames, in order; a command that waits blocks the
 ones after it, never the window.
@@ -37,7 +38,7 @@ if TYPE_CHECKING:
 RESIZE_TIMEOUT_S = 10.0
 _BUTTONS = {"left": glfw.MOUSE_BUTTON_LEFT, "right": glfw.MOUSE_BUTTON_RIGHT, "middle": glfw.MOUSE_BUTTON_MIDDLE}
 _ARITY = {"key": (1, 1), "move": (2, 2), "drag": (3, 4), "scroll": (1, 1), "resize": (2, 2),
-          "wait-frames": (1, 1), "screenshot": (0, 0), "grab": (1, 1), "quit": (0, 0)}
+          "wait-frames": (1, 1), "screenshot": (0, 0), "grab": (1, 1), "quit": (0, 0), "close": (0, 0)}
 
 
 @dataclass(frozen=True)
@@ -180,4 +181,6 @@ class ScriptRunner:
             self._grab_requested = False
         elif name == "quit":
             viewer.quit()
+        elif name == "close":
+            glfw.set_window_should_close(handle, True)
         return True
