@@ -313,7 +313,8 @@ def test_scripted_session_screenshots_equal_offscreen_renders(xdisplay, scene, o
         hdr = read_image(exr)
         expected = expected_image(offscreen, shot)
         assert hdr.shape == expected.shape
-        np.testing.assert_allclose(hdr, expected, rtol=1e-5, atol=1e-7, err_msg=f"{shot}")
+        # The same renderer on the same kind of context: the same bits.
+        np.testing.assert_array_equal(hdr, expected, err_msg=f"{shot}")
         # The PNG is what `fsgl render --out x.png --exposure E` writes for this image.
         np.testing.assert_array_equal(np.round(read_image(png) * 255).astype(np.uint8),
                                       tonemap(hdr, shot["exposure"]))

@@ -207,12 +207,13 @@ class Viewer:
         return self.state.render_key(*self.render_size)
 
     def _maybe_submit(self) -> None:
+        if min(self.framebuffer) < 1:  # minimised: keep what was accumulated
+            return
         key = self._key()
         if key != self.accumulation.key:  # any change of what is rendered: start again
             self.accumulation.restart(key)
             self._dirty = True
-        if (self.backend.busy or self.error is not None or self.accumulation.frames >= self.options.max_frames
-                or min(self.framebuffer) < 1):
+        if self.backend.busy or self.error is not None or self.accumulation.frames >= self.options.max_frames:
             return
         job = FrameJob(self._next_job, key.samplers, key.spp, key.grid, key.seed, key.visibility, key.camera,
                        frame=self.accumulation.frames)
@@ -271,19 +272,15 @@ class Viewer:
     def _status_rows(self) -> tuple[tuple[str, ...], ...]:
         s, acc = self.state, self.accumulation
         samplers = s.samplers()
-        frames = f"{acc.frames} / {self.options.max_frames}"
+        frames = f"frames {acc.frames} / {self.options.max_frames}"
         if self.backend is not None and self.backend.busy and self.error is None:
-            frames += f"   rendering frame {acc.frames + 1}: {time.perf_counter() - self._submitted_at:.1f} s"
+            frames += f", rendering frame {acc.frames + 1}: {time.perf_counter() - self._submitted_at:.1f} s"
         times = ", ".join(f"{name} {acc.seconds[name] * 1000:.0f} ms" for name in samplers if name in acc.seconds)
         w, h = self.render_size
-        return (("sampler" if len(samplers) == 1 else "samplers", " | ".join(samplers)),
-                ("visibility", s.visibility),
-                ("M", str(s.spp)),
-                ("grid", f"{s.grid[0]}x{s.grid[1]}"),
-                ("frames", frames),
-                ("frame time", times or "-"),
-                ("render", f"{w}x{h} (scale {self.scale:g}), exposure {s.exposure:+g}"),
-                ("H", "help"))
+        return ((f"{' | '.join(samplers)}   {s.visibility} visibility   M {s.spp}   grid {s.grid[0]}x{s.grid[1]}",),
+                (frames,),
+                (f"frame time {times or '-'}",),
+                (f"render {w}x{h} (scale {self.scale:g})   exposure {s.exposure:+g}   H: help",))
 
     def _draw_overlay(self, viewport: tuple[int, int], split: bool) -> None:
         margin = 6
@@ -294,8 +291,8 @@ class Viewer:
                               viewport, size=12, box=OPAQUE_BOX)
             return
         status = self._status_rows()
-        self.overlay.draw("status", status, margin, margin, viewport)
-        y = margin + self.overlay.block_size("status", status)[1] + margin
+        self.overlay.draw("status", status, margin, margin, viewport, size=12)
+        y = margin + self.overlay.block_size("status", status, size=12)[1] + margin
         message, colour = None, WHITE
         if self.error is not None:
             message, colour = f"error: {self.error}", RED
@@ -332,7 +329,10 @@ class Viewer:
             return
         self._dirty = True
         if binding.action == "screenshot":
-            self.screenshot()
+            try:
+                self.screenshot()
+            except FsglError as exc:  # e.g. the folder became unwritable: say so, go on
+                self._notify(str(exc))
         elif binding.action == "quit":
             self.quit()
         else:
