@@ -84,11 +84,16 @@ def test_a_point_under_a_closed_box_sees_nothing(gl_ctx, mode):
     objects = (SceneObject(GROUND, name="ground"), SceneObject(from_trimesh_geometry(box), name="box"))
     renderer = Renderer(Scene(camera, Environment(constant=(1.0, 1.0, 1.0)), objects), gl_ctx)
     try:
-        assert (renderer.gbuffer().read("position")[..., 3] > 0).all()
+        position = renderer.gbuffer().read("position")
         image = renderer.render("brdf", spp=32, visibility=mode)
     finally:
         renderer.release()
-    assert image.max() == 0.0
+    assert (position[..., 3] > 0).all()
+    floor = np.abs(position[..., 1]) < 1e-4
+    assert floor.sum() > 500
+    assert image[floor].max() == 0.0
+    if mode != "cube":  # cube leaks a little at the inner corners of the walls (README)
+        assert image.max() == 0.0
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -137,9 +142,10 @@ def test_voxel_resolution_is_checked(gl_ctx):
 
 # -- agreement with exact ------------------------------------------------------------------------
 # Measured at 96x72 with mis, M = 32, seed 0 (the same samples in both, so the
-# difference is visibility alone); see README "Visibility modes". Limits: measured x 1.5.
-AGREEMENT = {"voxel": {"relative_mse": 0.02, "changed": 0.10},
-             "cube": {"relative_mse": 0.05, "changed": 0.15}}
+# difference is visibility alone; tools/bench_visibility.py, README "Visibility modes"):
+# voxel 1.33e-2 and 6.2% of pixels changed by more than 5%, cube 9.8e-3 and 0.6%.
+AGREEMENT = {"voxel": {"relative_mse": 0.02, "changed": 0.09},
+             "cube": {"relative_mse": 0.015, "changed": 0.012}}
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,11 @@
 """`cube` visibility (fsgl/passes/cube.py, glsl/visibility/cube.glsl) on the headless context.
 
-Exact answers where there are some (an unoccluded point sees everything, a point inside
-a closed box sees nothing, rays through a thin wall are blocked); against `exact` where
-the method is approximate, with tolerances from the measurements in the module
-docstring of fsgl/passes/cube.py and a margin. Ray-level tests use the kernel
-glsl/cube/rays.comp, which answers each ray with both the cube maps and the BVH.
+What is particular to the mode: the atlas layout and its limits, reference points of
+flat objects, the peeled layers, thin walls of several thicknesses and angles against
+`exact`. The checks common to every mode (an unoccluded point sees everything, a point
+under a closed box sees nothing, agreement with `exact` on the default scene) are in
+tests/test_visibility.py. Ray-level tests use the kernel glsl/cube/rays.comp, which
+answers each ray with both the cube maps and the BVH.
 """
 
 from __future__ import annotations
@@ -24,15 +25,13 @@ from fsgl.metrics import relative_mse
 from fsgl.passes import cube as cube_module
 from fsgl.passes.cube import AtlasLayout, DistanceCube
 from fsgl.renderer import Renderer
-from fsgl.resources import DEFAULT_SCENE, GLSL_DIR
-from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene, object_matrix
+from fsgl.resources import GLSL_DIR
+from fsgl.scene import Camera, Environment, Scene, SceneObject, object_matrix
 
 from conftest import flat_shaded
 
 RAY_BINDING, RESULT_BINDING = 2, 3  # glsl/cube/rays.comp
 SMALL = dict(width=64, height=48)
-RELMSE_TOLERANCE = 1.3e-2  # default scene vs exact (test_agrees_with_exact_on_the_default_scene)
-OFF_TOLERANCE = 0.012
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
@@ -143,38 +142,7 @@ def test_layers_are_peeled_in_order_and_a_sphere_has_one(gl_ctx):
     assert torus_block[..., 1][present[..., 1]].max() == pytest.approx(1.25, abs=0.01)
 
 
-# -- exact answers --------------------------------------------------------------------------------
-@pytest.mark.parametrize("shape", ["quad", "icosphere", "box"])
-def test_unoccluded_point_sees_everything(gl_ctx, shape):
-    """White furnace: a lone convex object under a constant environment shows ρ·L, so no
-    ray from its surface may hit its own impostor (self-shadowing acne would darken it)."""
-    mesh = {"quad": lambda: quad(2.0),
-            "icosphere": lambda: mesh_of(trimesh.creation.icosphere(subdivisions=3)),
-            "box": lambda: mesh_of(trimesh.creation.box(extents=(1.5, 1.0, 0.7)))}[shape]()
-    camera = Camera(eye=(0.3, 2.0, 2.5), target=(0, 0, 0), fov_y=45.0, **SMALL)
-    scene = constant_scene((SceneObject(mesh, albedo=(0.7, 0.5, 0.3), name=shape),), camera)
-    renderer = Renderer(scene, gl_ctx)
-    covered = renderer.gbuffer().read("position")[..., 3] > 0
-    assert covered.sum() > 300
-    image = renderer.render("brdf", spp=32, visibility="cube")
-    renderer.release()
-    expected = np.array([0.7 * 1.0, 0.5 * 0.5, 0.3 * 2.0], np.float32)
-    np.testing.assert_allclose(image[covered], np.broadcast_to(expected, image[covered].shape), rtol=1e-3)
-
-
-def test_point_inside_a_closed_box_sees_nothing(gl_ctx):
-    """A floor inside a closed box, seen from inside: every shadow ray hits the box."""
-    box = SceneObject(mesh_of(trimesh.creation.box(extents=(2.0, 2.0, 2.0))), name="box")
-    floor = SceneObject(quad(1.6, y=-0.6), name="floor")
-    camera = Camera(eye=(0.1, 0.6, 0.4), target=(0.0, -0.6, 0.0), fov_y=60.0, **SMALL)
-    renderer = Renderer(constant_scene((box, floor), camera), gl_ctx)
-    assert (renderer.gbuffer().read("position")[..., 3] > 0).all()
-    for sampler, spp in (("brdf", 32), ("reference", 64)):
-        image = renderer.render(sampler, spp=spp, visibility="cube")
-        assert image.max() == 0.0
-    renderer.release()
-
-
+# -- thin walls (tests/test_visibility.py has the checks common to every mode) -------------------
 def wall_scene(thickness: float, yaw: float) -> Scene:
     """The ground and a 1.2 x 1 wall standing on it, turned by ``yaw`` degrees."""
     ground = SceneObject(quad(8.0), name="ground", albedo=(0.6, 0.6, 0.6))
@@ -228,25 +196,6 @@ def test_thin_wall_casts_a_shadow_like_exact(gl_ctx, thickness, yaw):
     assert shadowed.sum() > 100  # the wall does cast a shadow
     assert lum_cube[shadowed].mean() == pytest.approx(lum_exact[shadowed].mean(), rel=0.01)
     assert relative_mse(cube, exact, covered) < 1e-4
-
-
-# -- against exact on the default scene -----------------------------------------------------------
-def test_agrees_with_exact_on_the_default_scene(gl_ctx):
-    """Measured at 96x72, reference M = 256 (fsgl/passes/cube.py docstring): relative MSE
-    8.2e-3 and 0.71% of pixels off by more than 5%, nearly all where the sun leaks past
-    thin parts of the torus knot (with 32 march steps instead of 64: 1.4e-2 and 1.35%,
-    which the tolerances, about twice the measurement, reject)."""
-    scene = load_scene(DEFAULT_SCENE).with_overrides(width=96, height=72)
-    renderer = Renderer(scene, gl_ctx)
-    covered = renderer.gbuffer().read("position")[..., 3] > 0
-    exact = renderer.render("reference", spp=256, visibility="exact")
-    cube = renderer.render("reference", spp=256, visibility="cube")
-    renderer.release()
-    lum_exact, lum_cube = exact @ LUMINANCE, cube @ LUMINANCE
-    off = np.abs(lum_cube - lum_exact) > 0.05 * lum_exact
-    assert relative_mse(cube, exact) < RELMSE_TOLERANCE
-    assert off.mean() < OFF_TOLERANCE
-    assert lum_cube[covered].sum() / lum_exact[covered].sum() == pytest.approx(1.0, abs=0.01)
 
 
 def test_empty_scene_is_unoccluded(gl_ctx):
