@@ -45,7 +45,7 @@ from fsgl.scene import Scene, load_scene
 # -- the cases -----------------------------------------------------------------------------------
 # The visibility modes (fsgl.visibility) with goldens; a new one is a name here and a
 # `python tools/update_goldens.py`.
-VISIBILITY_MODES = ("exact",)
+VISIBILITY_MODES = ("exact", "voxel", "cube")
 MAPS = ("overcast", "clear_sky")   # assets/env/<name>.exr under the default scene's scale
 WIDTH, HEIGHT = 64, 48             # small: the suite runs in about a minute on llvmpipe
 REFERENCE_SPP = 256                # `reference` (4 progressive passes); others their default M

@@ -47,6 +47,9 @@ def _manifest() -> dict:
 
 MANIFEST = _manifest()
 RANDOM_CASES = [c for c in CASES if MANIFEST.get("cases", {}).get(c.name, {}).get("random", True)]
+# The planted regressions test the comparisons themselves, on the `exact` cases: the other
+# modes' goldens are compared in the same way, and their shadow rays start elsewhere.
+PLANT_CASES = [c for c in CASES if c.visibility == "exact"]
 
 
 def _ids(cases: list[rg.Case]) -> list[str]:
@@ -129,7 +132,7 @@ TABLE_SAMPLERS = ("env", "mis", "reference")  # they sample the map through its 
 
 
 def _names(maps: tuple[str, ...], samplers: tuple[str, ...]) -> frozenset[str]:
-    return frozenset(rg.Case(s, m, v).name for v in rg.VISIBILITY_MODES for m in maps for s in samplers)
+    return frozenset(rg.Case(s, m, "exact").name for m in maps for s in samplers)
 
 
 ALL_SAMPLERS = tuple(SAMPLERS)
@@ -168,7 +171,7 @@ def test_planted_regression_is_caught(expectation: Expectation, pool: rg.Rendere
     """Each planted fault fails the tight test wherever it reaches and the statistical
     test where it exceeds the noise; the margins (statistic / threshold) are printed."""
     wrong = []
-    for case in CASES:
+    for case in PLANT_CASES:
         golden = rg.read_golden(case)
         renderer = pool.get(case, expectation.plant)
         tight = rg.compare_tight(case, rg.render_case(renderer, case, rg.GOLDEN_SEED), golden.image)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import moderngl
 import numpy as np
 import pytest
 import trimesh
@@ -127,6 +128,26 @@ def test_a_thin_wall_casts_a_shadow(gl_ctx, mode, tilt):
         renderer.release()
     assert through.all(), f"{(~through).sum()} of {n} rays leaked through the wall"
     assert not over.any(), f"{over.sum()} of {n} rays over the wall were blocked"
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_passes_set_their_own_gl_state(gl_ctx, mode):
+    """Blending, culling and depth testing left on by other code on the context (pyrender
+    does that) change nothing: every pass, building included, sets its own state."""
+    scene = load_scene(DEFAULT_SCENE).with_overrides(width=32, height=24)
+
+    def render() -> np.ndarray:
+        renderer = Renderer(scene, gl_ctx)
+        try:
+            return renderer.render("fs", 8, visibility=mode)
+        finally:
+            renderer.release()
+    clean = render()
+    gl_ctx.enable(moderngl.BLEND | moderngl.CULL_FACE | moderngl.DEPTH_TEST)
+    try:
+        assert np.array_equal(render(), clean)
+    finally:
+        gl_ctx.enable_only(moderngl.NOTHING)
 
 
 def test_voxel_resolution_is_checked(gl_ctx):

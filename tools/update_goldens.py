@@ -45,7 +45,8 @@ def describe_change(case: Case, new: Golden, old: Golden | None) -> tuple[bool, 
         return True, "; ".join(parts + [f"now {kind}"])
     if new.moments is None or old.moments is None:
         return not same_image, parts[0]
-    same_mean = np.array_equal(new.moments.mean, old.moments.mean)
+    # As stored: the goldens hold float32, a fresh render's moments may be float64.
+    same_mean = np.array_equal(new.moments.mean.astype(np.float32), old.moments.mean.astype(np.float32))
     if same_mean:
         parts.append("mean unchanged")
     else:

@@ -327,8 +327,7 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
                 layers[layer - 1].use(0)
             set_uniform(faces_program, "previous_layer", 0)
             set_uniform(faces_program, "peel", layer > 0)
-            ctx.enable(moderngl.DEPTH_TEST)
-            ctx.disable(moderngl.CULL_FACE)  # surfaces are two-sided
+            ctx.enable_only(moderngl.DEPTH_TEST)  # and no blending or culling: surfaces are two-sided
             for k, (faces, placement) in enumerate(zip(objects, placements)):
                 faces_program["cube_centre"].value = tuple(float(x) for x in placement.centre)
                 faces_program["cube_rotation"].write(placement.rotation.T.astype("f4").tobytes())
@@ -340,7 +339,7 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
                     framebuffer.viewport = (x0 + (face % 3) * layout.tile, y0 + (face // 3) * layout.tile,
                                             layout.tile, layout.tile)
                     vao.render(moderngl.TRIANGLES, vertices=3 * (faces.stop - faces.start), first=3 * faces.start)
-        ctx.disable(moderngl.DEPTH_TEST)
+        ctx.enable_only(moderngl.NOTHING)
         pack_target.use()
         pack_target.viewport = (0, 0, *layout.size)
         for layer, texture in enumerate(layers):
@@ -352,10 +351,10 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
         atlas.release()
         raise
     finally:
-        # Outside the G-buffer pass the renderer keeps the depth test off (moderngl cannot
-        # query it). The previous framebuffer may be released already (a finished
-        # render's G-buffer); then the default one is bound, as on a fresh context.
-        ctx.disable(moderngl.DEPTH_TEST)
+        # Between passes the renderer leaves every capability off (each pass sets its
+        # own). The previous framebuffer may be released already (a finished render's
+        # G-buffer); then the default one is bound, as on a fresh context.
+        ctx.enable_only(moderngl.NOTHING)
         alive = previous_fbo is not None and not isinstance(previous_fbo.mglo, _moderngl.InvalidObject)
         (previous_fbo if alive else ctx.detect_framebuffer(0)).use()
         ctx.viewport = previous_viewport

@@ -84,10 +84,11 @@ class GBufferPass:
             self.program["view"].write(view.T.astype("f4").tobytes())
             self.program["eye"].value = tuple(float(x) for x in camera.eye)
             self.face_normals.bind_to_storage_buffer(FACE_NORMAL_BINDING)
-            self.ctx.enable(moderngl.DEPTH_TEST)
-            self.ctx.disable(moderngl.CULL_FACE)  # surfaces are two-sided
+            # Every pass sets all of its state: a context shared with other code (pyrender,
+            # a window's overlay) may come with blending or culling on.
+            self.ctx.enable_only(moderngl.DEPTH_TEST)  # no culling: surfaces are two-sided
             self.vao.render(moderngl.TRIANGLES)
-            self.ctx.disable(moderngl.DEPTH_TEST)
+            self.ctx.enable_only(moderngl.NOTHING)
         return GBuffer(textures, depth, framebuffer)
 
     def release(self) -> None:

@@ -102,6 +102,7 @@ class LightingPass:
         set_uniform(program, "grid_shift", grid_shift)
         set_uniform(program, "shadow_offset", self.shadow_offset)
         target.use()
+        self.ctx.enable_only(moderngl.NOTHING)  # no blending, depth test or culling, whoever set them
         vao.render(moderngl.TRIANGLES, vertices=3)
 
     def release(self) -> None:
