@@ -90,6 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--voxel-resolution", type=_positive_int, default=None,
                         help="voxels along the scene's longest side for --visibility voxel (default 2048, "
                              "fewer where the grid would exceed 2^27 voxels)")
+    render.add_argument("--cube-face-size", type=_positive_int, default=None,
+                        help="texels along a distance cube face for --visibility cube (default 256)")
     render.add_argument("--seed", type=int, default=0)
     render.add_argument("--width", type=_positive_int)
     render.add_argument("--height", type=_positive_int)
@@ -202,7 +204,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         scene = _load(args.scene, args)
         ctx = create_headless_context()
         try:
-            renderer = Renderer(scene, ctx, **_voxel_options(args))
+            renderer = Renderer(scene, ctx, **_visibility_options(args))
             try:
                 return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=progress,
                                               visibility=args.visibility)
@@ -224,8 +226,10 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _voxel_options(args: argparse.Namespace) -> dict[str, int]:
-    return {} if args.voxel_resolution is None else {"voxel_resolution": args.voxel_resolution}
+def _visibility_options(args: argparse.Namespace) -> dict[str, int]:
+    """Renderer keyword arguments for the visibility options given on the command line."""
+    given = {"voxel_resolution": args.voxel_resolution, "cube_face_size": args.cube_face_size}
+    return {name: value for name, value in given.items() if value is not None}
 
 
 def _in_worker(work: Callable[[threading.Event], T]) -> T:

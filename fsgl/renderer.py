@@ -21,7 +21,7 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes.bvh import build_bvh
-from fsgl.passes.cube import DistanceCube
+from fsgl.passes.cube import DEFAULT_FACE_SIZE as DEFAULT_CUBE_FACE_SIZE, DistanceCube
 from fsgl.passes.voxels import DEFAULT_RESOLUTION as DEFAULT_VOXEL_RESOLUTION, VoxelGrid
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass, VisibilityStructure
@@ -83,9 +83,11 @@ class RenderSettings:
 
 class Renderer:
     def __init__(self, scene: Scene, ctx: moderngl.Context | None = None,
-                 voxel_resolution: int = DEFAULT_VOXEL_RESOLUTION) -> None:
+                 voxel_resolution: int = DEFAULT_VOXEL_RESOLUTION,
+                 cube_face_size: int = DEFAULT_CUBE_FACE_SIZE) -> None:
         self.scene = scene
-        self.voxel_resolution = voxel_resolution
+        self.voxel_resolution = voxel_resolution  # `voxel`: voxels along the longest side
+        self.cube_face_size = cube_face_size      # `cube`: texels along a cube face
         self.ctx = ctx or create_headless_context()
         self.loader = ShaderLoader(self.ctx)
         self.geometry = SceneGeometry.from_scene(scene)
@@ -107,7 +109,7 @@ class Renderer:
             if check_visibility(mode) == "voxel":
                 structure = VoxelGrid.build(self.ctx, self.loader, self.geometry, self.voxel_resolution)
             else:
-                structure = DistanceCube.build(self.ctx, self.loader, self.geometry)
+                structure = DistanceCube.build(self.ctx, self.loader, self.geometry, self.cube_face_size)
             self._visibility[mode] = structure
         return self._visibility[mode]
 

@@ -39,6 +39,19 @@ def test_render_without_arguments_writes_fsgl_png(tmp_path):
     assert (tmp_path / "fsgl.png").is_file()
 
 
+@pytest.mark.parametrize("mode, option", [("voxel", ["--voxel-resolution", "64"]),
+                                          ("cube", ["--cube-face-size", "32"])])
+def test_visibility_modes_and_their_options(tmp_path, capsys, mode, option):
+    """A fast mode with its option renders the scene the option's way: not as `exact`,
+    and not as the mode's default."""
+    def render(name: str, *args: str) -> np.ndarray:
+        assert main(["render", *SMALL, "--spp", "4", "--out", str(tmp_path / f"{name}.exr"), *args]) == 0
+        return read_image(tmp_path / f"{name}.exr")
+    exact, default, optioned = render("e"), render("d", "--visibility", mode), render("o", "--visibility", mode, *option)
+    assert f"{mode} visibility" in capsys.readouterr().out
+    assert not np.array_equal(exact, default) and not np.array_equal(default, optioned)
+
+
 def test_same_seed_same_bits(tmp_path):
     for name in ("a", "b"):
         assert main(["render", *SMALL, "--spp", "3", "--seed", "7", "--out", str(tmp_path / f"{name}.exr"),
@@ -58,6 +71,9 @@ def test_same_seed_same_bits(tmp_path):
     (["render", "--out", "x.tiff"], "unknown output format"),
     (["render", "/no/such/scene.toml"], "scene file not found"),
     (["render", "--env", "/no/such/map.exr"], "image file not found"),
+    (["render", "--visibility", "rays"], "invalid choice: 'rays'"),
+    (["render", "--visibility", "voxel", "--voxel-resolution", "5000"], "voxel resolution must be a whole number"),
+    (["render", "--visibility", "cube", "--cube-face-size", "4"], "cube face size must be a whole number"),
 ])
 def test_bad_options_give_one_line_and_nonzero_exit(tmp_path, args, message):
     result = run_cli(*args, *SMALL, cwd=tmp_path)
