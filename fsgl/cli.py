@@ -16,9 +16,9 @@ from fsgl.atomic import check_writable_folder
 from fsgl.compare import add_compare_parser, cmd_compare
 from fsgl.errors import FsglError
 from fsgl.resources import DEFAULT_SCENE
-from fsgl.visibility import DEFAULT_VISIBILITY, VISIBILITY_MODES
 from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS, check_grid, check_spp_for_grid,
                            get_sampler)
+from fsgl.visibility import DEFAULT_VISIBILITY, VISIBILITY_MODES
 
 if TYPE_CHECKING:  # imported where used: `fsgl --help` stays quick
     import numpy as np
