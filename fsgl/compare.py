@@ -40,6 +40,7 @@ from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SPP, REFERENCE_PASS_SPP, SAMPLERS, check_grid,
                            check_spp, get_sampler)
 from fsgl.scene import Scene
+from fsgl.visibility import DEFAULT_VISIBILITY, VISIBILITY_MODES, check_visibility
 
 REFERENCE = "reference"
 DEFAULT_REFERENCE_SPP = 4096
@@ -66,6 +67,7 @@ class CompareSettings:
     grid: tuple[int, int]
     reference_spp: int
     seed: int
+    visibility: str                  # for the samplers and the reference alike
     width: int
     height: int
     environment_scale: float         # the scene's, applied to every map
@@ -75,7 +77,8 @@ class CompareSettings:
     def to_dict(self) -> dict[str, Any]:
         return {"fsgl_version": fsgl.__version__, "samplers": list(self.samplers),
                 "environments": [str(p) for p in self.environments], "grid": list(self.grid),
-                "reference_spp": self.reference_spp, "seed": self.seed, "width": self.width,
+                "reference_spp": self.reference_spp, "seed": self.seed, "visibility": self.visibility,
+                "width": self.width,
                 "height": self.height, "environment_scale": self.environment_scale,
                 "environment_rotation_deg": self.environment_rotation_deg,
                 "pixel_filter": PIXEL_FILTER, "warmup": self.warmup,
@@ -292,20 +295,20 @@ def _check_environments(env_paths: Sequence[Path | str]) -> tuple[Path, ...]:
     return paths
 
 
-def _render(renderer: Renderer, sampler: str, spp: int, grid: tuple[int, int], seed: int,
-            warmup: bool) -> tuple[np.ndarray, float]:
+def _render(renderer: Renderer, sampler: str, spp: int, settings: CompareSettings) -> tuple[np.ndarray, float]:
     """The image and its wall-clock seconds (render() reads the image back, so the GL work
     is finished when it returns).
 
-    With ``warmup`` an untimed render first compiles the shader variant (M and the grid are
+    With ``settings.warmup`` an untimed render first compiles the shader variant (M and the grid are
     compile-time constants) and lets the driver JIT it: on llvmpipe that costs more than the
     render itself, and only a render of the same size triggers all of it. A progressive
     sampler warms up with a single pass, which uses the same shader."""
-    if warmup:
+    options = dict(pixel_filter=PIXEL_FILTER, visibility=settings.visibility)
+    if settings.warmup:
         warm_spp = min(spp, REFERENCE_PASS_SPP) if get_sampler(sampler).progressive else spp
-        renderer.render(sampler, warm_spp, grid, seed, pixel_filter=PIXEL_FILTER)
+        renderer.render(sampler, warm_spp, settings.grid, settings.seed, **options)
     start = time.perf_counter()
-    image = renderer.render(sampler, spp, grid, seed, pixel_filter=PIXEL_FILTER)
+    image = renderer.render(sampler, spp, settings.grid, settings.seed, **options)
     return image, time.perf_counter() - start
 
 
@@ -346,19 +349,19 @@ def _for_each_map(scene: Scene, env_paths: Iterable[Path], renderer_factory: Ren
 
 
 def _settings(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path | str],
-              grid: tuple[int, int], reference_spp: int, seed: int, warmup: bool) -> CompareSettings:
+              grid: tuple[int, int], reference_spp: int, seed: int, warmup: bool,
+              visibility: str) -> CompareSettings:
     """Validated settings; every check runs before anything renders."""
     _extra("flip_evaluator")
     return CompareSettings(tuple(check_samplers(samplers)), _check_environments(env_paths),
                            check_grid(cast(tuple[int, int], tuple(grid))), check_spp(reference_spp), int(seed),
-                           scene.camera.width, scene.camera.height, scene.environment.scale,
+                           check_visibility(visibility), scene.camera.width, scene.camera.height, scene.environment.scale,
                            scene.environment.rotation_deg, bool(warmup))
 
 
 def _reference(renderer: Renderer, settings: CompareSettings, progress: Progress | None,
                label: str) -> tuple[np.ndarray, float]:
-    image, seconds = _render(renderer, REFERENCE, settings.reference_spp, settings.grid,
-                             settings.seed, settings.warmup)
+    image, seconds = _render(renderer, REFERENCE, settings.reference_spp, settings)
     _report(progress, f"{label}: {REFERENCE} M={settings.reference_spp} {seconds:.2f} s")
     return image, seconds
 
@@ -372,14 +375,15 @@ def compare(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path | st
             spp: int = DEFAULT_SPP, grid: tuple[int, int] = DEFAULT_GRID,
             reference_spp: int = DEFAULT_REFERENCE_SPP, seed: int = 0,
             renderer_factory: RendererFactory = Renderer, *, ctx: moderngl.Context | None = None,
-            warmup: bool = True, progress: Progress | None = None) -> ComparisonResult:
+            warmup: bool = True, progress: Progress | None = None,
+            visibility: str = DEFAULT_VISIBILITY) -> ComparisonResult:
     """Render ``scene`` under each map with the reference and each sampler at M = ``spp``
     and measure each sampler's errors against the reference.
 
     ``renderer_factory(scene, ctx)`` builds the Renderer of a map (a test seam); ``warmup``
     compiles each shader before its render is timed (see _render); ``progress`` receives a
     line per render."""
-    settings = _settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup)
+    settings = _settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup, visibility)
     spp = check_spp(spp)
 
     def one_map(path: Path, renderer: Renderer) -> MapComparison:
@@ -388,7 +392,7 @@ def compare(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path | st
         flip_params = flip_parameters(reference)
         results = {}
         for name in settings.samplers:
-            image, seconds = _render(renderer, name, spp, settings.grid, settings.seed, settings.warmup)
+            image, seconds = _render(renderer, name, spp, settings)
             metrics, flip_map = measure(image, reference, mask, flip_params)
             results[name] = SamplerResult(Measurement(name, spp, metrics, seconds), image, flip_map)
             _report(progress, f"{path.stem}: {name} M={spp} {seconds:.2f} s relMSE {metrics.rel_mse:.3e}")
@@ -404,12 +408,13 @@ def convergence(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path 
                 reference_spp: int = DEFAULT_REFERENCE_SPP, seed: int = 0,
                 renderer_factory: RendererFactory = Renderer, *, ctx: moderngl.Context | None = None,
                 warmup: bool = True, progress: Progress | None = None,
-                references: dict[Path, np.ndarray] | None = None) -> ConvergenceResult:
+                references: dict[Path, np.ndarray] | None = None,
+                visibility: str = DEFAULT_VISIBILITY) -> ConvergenceResult:
     """Errors of each sampler at each M in ``spp_values`` under each map.
 
     ``references`` (e.g. ``ComparisonResult.references()``) supplies reference images by
     map path so they are not rendered again; images are not kept, only Measurements."""
-    settings = _settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup)
+    settings = _settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup, visibility)
     values = tuple(sorted({check_spp(m) for m in spp_values}))
     if not values:
         raise FsglError("no sample counts for the convergence plot")
@@ -430,7 +435,7 @@ def convergence(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path 
         for name in settings.samplers:
             curve = []
             for m in values:
-                image, seconds = _render(renderer, name, m, settings.grid, settings.seed, settings.warmup)
+                image, seconds = _render(renderer, name, m, settings)
                 curve.append(Measurement(name, m, measure(image, reference, mask, flip_params)[0], seconds))
             curves[name] = tuple(curve)
             _report(progress, f"{path.stem}: {name} convergence over M={','.join(map(str, values))}")
@@ -533,6 +538,8 @@ def add_compare_parser(subparsers: Any) -> None:
     parser.add_argument("--spp", type=_positive_int, default=DEFAULT_SPP,
                         help=f"M, samples per pixel of every sampler (default {DEFAULT_SPP})")
     parser.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")
+    parser.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(VISIBILITY_MODES),
+                        help=f"shadow test of every render, the reference's too (default {DEFAULT_VISIBILITY})")
     parser.add_argument("--reference-spp", type=_positive_int, default=DEFAULT_REFERENCE_SPP,
                         help=f"samples per pixel of the reference (default {DEFAULT_REFERENCE_SPP})")
     parser.add_argument("--width", type=_positive_int, help="image width (default: the scene's)")
@@ -571,7 +578,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene or DEFAULT_SCENE).with_overrides(width=args.width, height=args.height)
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     common = dict(grid=args.grid, reference_spp=args.reference_spp, seed=args.seed,
-                  warmup=not args.no_warmup, progress=progress)
+                  warmup=not args.no_warmup, progress=progress, visibility=args.visibility)
     ctx = create_headless_context()  # one context for the comparison and the convergence runs
     try:
         result = compare(scene, samplers, env_paths, args.spp, ctx=ctx, **common)

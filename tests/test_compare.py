@@ -173,3 +173,16 @@ def test_command_writes_figure_json_table_and_convergence(tmp_path, capsys):
     assert "relMSE" in printed.out and "overcast" in printed.out and printed.err == ""
     data = json.loads((out / "compare.json").read_text())
     assert (data["settings"]["width"], data["settings"]["height"], data["settings"]["spp"]) == (24, 18, 4)
+
+
+def test_visibility_mode_applies_to_samplers_and_reference(scene, gl_ctx, tmp_path):
+    small = scene.with_overrides(width=24, height=18)
+    runs = {mode: compare(small, ["brdf"], DEFAULT_ENVIRONMENTS[:1], spp=4, reference_spp=64, ctx=gl_ctx,
+                          visibility=mode, warmup=False) for mode in ("exact", "voxel")}
+    exact, voxel = (runs[m].maps[0] for m in ("exact", "voxel"))
+    assert not np.array_equal(exact.reference, voxel.reference)
+    assert not np.array_equal(exact.samplers["brdf"].image, voxel.samplers["brdf"].image)
+    write_json(runs["voxel"], tmp_path / "compare.json")
+    assert json.loads((tmp_path / "compare.json").read_text())["settings"]["visibility"] == "voxel"
+    with pytest.raises(FsglError, match="unknown visibility mode 'rays'"):
+        compare(small, ["brdf"], DEFAULT_ENVIRONMENTS[:1], visibility="rays", renderer_factory=_no_renderer)
