@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -191,11 +191,7 @@ class ViewerState:
         spp = self.spp * factor if factor > 0 else max(1, self.spp // -factor)
         if spp == self.spp:
             return f"M is already {spp}"
-        try:
-            self.spp = check_spp(spp)
-        except FsglError as exc:
-            return str(exc)
-        return None
+        return self._set_checked("spp", spp, check_spp)
 
     def scale_grid(self, factor: int) -> str | None:
         if factor > 0:
@@ -204,8 +200,12 @@ class ViewerState:
             grid = (max(1, self.grid[0] // -factor), max(1, self.grid[1] // -factor))
         if grid == self.grid:
             return f"the grid is already {grid[0]}x{grid[1]}"
+        return self._set_checked("grid", grid, check_grid)
+
+    def _set_checked(self, name: str, value: Any, check: Callable[[Any], Any]) -> str | None:
+        """Set ``name`` to ``check(value)``; the check's message if it refuses (nothing set)."""
         try:
-            self.grid = check_grid(grid)
+            setattr(self, name, check(value))
         except FsglError as exc:
             return str(exc)
         return None
