@@ -10,7 +10,11 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 import numpy as np
 import pytest
 
-from fsgl.gl import create_headless_context
+from fsgl.gl import ShaderLoader, create_headless_context
+from fsgl.renderer import Renderer
+from fsgl.visibility import VISIBILITY_MODES
+
+RAY_BINDING, RESULT_BINDING = 8, 9  # glsl/tests/visibility_rays.comp
 
 
 @pytest.fixture(scope="session")
@@ -30,3 +34,26 @@ def flat_shaded(mesh):
     mesh = mesh.copy()
     mesh.unmerge_vertices()
     return mesh
+
+
+def shadow_queries(renderer: Renderer, mode: str, positions: np.ndarray, normals: np.ndarray,
+                   directions: np.ndarray) -> np.ndarray:
+    """occluded(position, normal, direction) of glsl/visibility/visibility.glsl, per ray."""
+    ctx = renderer.ctx
+    structure = renderer.visibility_structure(mode)
+    program = ShaderLoader(ctx).compute("tests/visibility_rays.comp", {"VISIBILITY": VISIBILITY_MODES[mode]})
+    rays = np.zeros((len(positions), 3, 4), np.float32)
+    rays[:, 0, :3], rays[:, 1, :3], rays[:, 2, :3] = positions, normals, directions
+    ray_buffer, result_buffer = ctx.buffer(rays.tobytes()), ctx.buffer(reserve=4 * len(positions))
+    try:
+        structure.bind(program)
+        if "shadow_offset" in program:
+            program["shadow_offset"].value = renderer.geometry.shadow_offset()
+        ray_buffer.bind_to_storage_buffer(RAY_BINDING)
+        result_buffer.bind_to_storage_buffer(RESULT_BINDING)
+        program["ray_count"].value = len(positions)
+        program.run(group_x=(len(positions) + 63) // 64)
+        return np.frombuffer(result_buffer.read(), np.uint32).astype(bool)
+    finally:
+        for obj in (program, ray_buffer, result_buffer):
+            obj.release()

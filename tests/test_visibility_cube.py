@@ -4,8 +4,8 @@ What is particular to the mode: the atlas layout and its limits, reference point
 flat objects, the peeled layers, thin walls of several thicknesses and angles against
 `exact`. The checks common to every mode (an unoccluded point sees everything, a point
 under a closed box sees nothing, agreement with `exact` on the default scene) are in
-tests/test_visibility.py. Ray-level tests use the kernel glsl/cube/rays.comp, which
-answers each ray with both the cube maps and the BVH.
+tests/test_visibility.py. Ray-level tests ask the cube maps and the BVH through the same
+kernel (conftest.shadow_queries).
 """
 
 from __future__ import annotations
@@ -28,9 +28,8 @@ from fsgl.renderer import Renderer
 from fsgl.resources import GLSL_DIR
 from fsgl.scene import Camera, Environment, Scene, SceneObject, object_matrix
 
-from conftest import flat_shaded
+from conftest import flat_shaded, shadow_queries
 
-RAY_BINDING, RESULT_BINDING = 2, 3  # glsl/cube/rays.comp
 SMALL = dict(width=64, height=48)
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
@@ -43,30 +42,6 @@ def quad(size: float = 1.0, y: float = 0.0) -> Mesh:
 
 def mesh_of(shape: trimesh.Trimesh) -> Mesh:
     return from_trimesh_geometry(flat_shaded(shape))
-
-
-def trace(ctx, scene: Scene, origins: np.ndarray, directions: np.ndarray,
-          **build: object) -> tuple[np.ndarray, np.ndarray]:
-    """(cube, exact) occlusion of each ray origin + t direction, t > 0."""
-    renderer = Renderer(scene, ctx)
-    structure = DistanceCube.build(ctx, renderer.loader, renderer.geometry, **build)
-    program = renderer.loader.compute("cube/rays.comp")
-    rays = np.zeros((len(origins), 2, 4), np.float32)
-    rays[:, 0, :3], rays[:, 1, :3] = origins, directions
-    ray_buffer, results = ctx.buffer(rays.tobytes()), ctx.buffer(reserve=len(origins) * 16)
-    try:
-        ray_buffer.bind_to_storage_buffer(RAY_BINDING)
-        results.bind_to_storage_buffer(RESULT_BINDING)
-        renderer.bvh.bind()
-        structure.bind(program)
-        program["ray_count"].value = len(origins)
-        program.run(group_x=(len(origins) + 63) // 64)
-        out = np.frombuffer(results.read(), np.float32).reshape(-1, 4)
-    finally:
-        for obj in (ray_buffer, results, program, structure):
-            obj.release()
-        renderer.release()
-    return out[:, 0] > 0, out[:, 1] > 0
 
 
 def constant_scene(objects: tuple[SceneObject, ...], camera: Camera, radiance=(1.0, 0.5, 2.0)) -> Scene:
@@ -173,14 +148,21 @@ def test_rays_through_a_thin_wall_are_blocked(gl_ctx, rng, thickness, yaw):
              + along * rng.uniform(-3.0, 3.0, (count, 1)))
     start[:, 1] = 1e-3  # just above the ground
     toward = on_wall - start
-    cube, exact = trace(gl_ctx, scene, start, toward)
-    assert exact.all()
-    assert cube.all(), f"{(~cube).sum()} of {count} rays passed through the wall"
-    # Aimed beyond the wall's edges (by 5% of its size) or over its top: free.
-    beyond = np.stack([np.sign(uv[:, 0]) * 0.66, uv[:, 1] * 1.0 + 0.55 * (np.abs(uv[:, 1]) > 0.3), np.zeros(count)], axis=1)
-    past = beyond @ matrix[:3, :3].T + matrix[:3, 3]
-    cube, exact = trace(gl_ctx, scene, start, past - start)
-    assert not exact.any() and not cube.any()
+    # Rays from these very origins (a zero normal: no offset off the ground).
+    no_offset = np.zeros_like(start)
+    renderer = Renderer(scene, gl_ctx)
+    try:
+        cube, exact = (shadow_queries(renderer, mode, start, no_offset, toward) for mode in ("cube", "exact"))
+        assert exact.all()
+        assert cube.all(), f"{(~cube).sum()} of {count} rays passed through the wall"
+        # Aimed beyond the wall's edges (by 5% of its size) or over its top: free.
+        beyond = np.stack([np.sign(uv[:, 0]) * 0.66, uv[:, 1] * 1.0 + 0.55 * (np.abs(uv[:, 1]) > 0.3),
+                           np.zeros(count)], axis=1)
+        past = beyond @ matrix[:3, :3].T + matrix[:3, 3]
+        cube, exact = (shadow_queries(renderer, mode, start, no_offset, past - start) for mode in ("cube", "exact"))
+        assert not exact.any() and not cube.any()
+    finally:
+        renderer.release()
 
 
 @pytest.mark.parametrize("thickness, yaw", [(0.02, 0.0), (0.0, 30.0)])
