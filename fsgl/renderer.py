@@ -93,9 +93,9 @@ class Renderer:
         self.geometry = SceneGeometry.from_scene(scene)
         self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
         self._check_triangle_count(len(self.geometry.mesh.faces))  # before the BVH is built
-        self.bvh = build_bvh(self.geometry.triangles).upload(self.ctx)
-        # Visibility structures by mode, built on first use; `exact` is the BVH.
-        self._visibility: dict[str, VisibilityStructure] = {"exact": self.bvh}
+        # Visibility structures by mode: the BVH (`exact`) now, the others on first use.
+        self._visibility: dict[str, VisibilityStructure] = {
+            "exact": build_bvh(self.geometry.triangles).upload(self.ctx)}
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset())

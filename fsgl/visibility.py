@@ -1,12 +1,12 @@
 """The visibility modes: how the lighting pass answers "is the environment seen from x
 in direction w" for each chosen sample (design.md 6). One name each, the same in the
-API, the CLI and the GLSL (``VISIBILITY`` define, glsl/lighting/surface.glsl).
+API, the CLI and the GLSL (``VISIBILITY`` define, glsl/visibility/visibility.glsl).
 
 - ``exact``: shadow rays traced through a BVH of the triangles (fsgl/passes/bvh.py).
 - ``voxel``: shadow rays marched through a GPU voxelisation of the scene with an
   occupancy mip pyramid for empty-space skipping (fsgl/passes/voxels.py).
-- ``cube``: a distance cube map rendered from the scene's centre, searched along the
-  ray as a distance impostor (fsgl/passes/cube.py).
+- ``cube``: layered distance cube maps rendered from a reference point per object,
+  searched along the ray as distance impostors (fsgl/passes/cube.py).
 """
 
 from __future__ import annotations

@@ -173,7 +173,7 @@ class VoxelGrid:
             offsets = np.zeros(MAX_LEVELS, np.uint32)
             offsets[:layout.levels] = layout.level_offsets
             uniform = program["voxel_level_offset"]  # the compiler may trim the array to what is read
-            program["voxel_level_offset"].write(offsets[:uniform.array_length].tobytes())
+            uniform.write(offsets[:uniform.array_length].tobytes())
 
     def occupancy(self, level: int = 0) -> np.ndarray:
         """Pyramid level ``level`` as a bool array indexed [x, y, z] (for tests and tools)."""

@@ -75,10 +75,8 @@ class OrbitCamera:
         return float(np.linalg.norm(self.offset))
 
     def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Unit (right, up, forward) of the current view, as Camera.basis."""
-        forward = _unit(-self.offset)
-        right = _unit(np.cross(forward, self.up))
-        return right, np.cross(right, forward), forward
+        """Unit (right, up, forward) of the current view (Camera.basis; the size is irrelevant)."""
+        return self.camera(1, 1).basis()
 
     def orbit(self, dx: float, dy: float, window_height: int) -> None:
         if dx == 0 and dy == 0:
