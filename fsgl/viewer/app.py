@@ -261,7 +261,7 @@ class Viewer:
         ctx, viewport = self.window.ctx, self.framebuffer
         target.use()
         ctx.viewport = (0, 0, *viewport)
-        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)  # inline renders leave them set
+        ctx.enable_only(moderngl.NOTHING)  # every pass sets its own state (the overlay: blending)
         ctx.clear(0.08, 0.08, 0.08)
         key = self.accumulation.key
         split = self.state.split and key is not None and len(key.samplers) == 2
