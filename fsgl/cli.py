@@ -9,21 +9,26 @@ import sys
 import threading
 import time
 import warnings
+from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Sequence, TypeVar
+from typing import Any, Callable, Sequence, TypeVar
 
+import numpy as np
+
+from fsgl.arguments import (Parser, add_environment_options, add_exposure_option, add_grid_option,
+                            add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
+                            add_spp_option, add_visibility_option, finite_float, positive_int)
 from fsgl.atomic import check_writable_folder
-from fsgl.compare import add_compare_parser, cmd_compare
+from fsgl.compare.command import add_compare_parser, cmd_compare
+from fsgl.defaults import DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
+from fsgl.export.mitsuba import DEFAULT_SPP as MITSUBA_SPP, export_mitsuba
+from fsgl.gl import create_headless_context
+from fsgl.image_io import write_image
+from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
-from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, SAMPLERS, check_grid, check_spp_for_grid,
-                           get_sampler)
-from fsgl.visibility import DEFAULT_VISIBILITY, VISIBILITY_MODES
-
-if TYPE_CHECKING:  # imported where used: `fsgl --help` stays quick
-    import numpy as np
-
-    from fsgl.scene import Scene
+from fsgl.scene import Scene, load_scene
+from fsgl.settings import RenderSettings
 
 DEFAULT_OUTPUT = Path("fsgl.png")
 OUTPUT_SUFFIXES = (".exr", ".png", ".hdr")
@@ -33,98 +38,47 @@ INTERRUPT_GRACE_S = 1.0
 T = TypeVar("T")
 
 
-def parse_grid(text: str) -> tuple[int, int]:
-    parts = text.lower().split("x")
-    try:
-        r1, r2 = (int(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected R1xR2 such as 16x64, got {text!r}") from None
-    if r1 < 1 or r2 < 1 or r1 * r2 < 2:
-        raise argparse.ArgumentTypeError(f"a grid needs at least 2 cells, got {text!r}")
-    return r1, r2
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if value != value or value in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with fsgl's one-line errors instead of a usage dump."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"fsgl: {message} (see {self.prog} --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="fsgl", description=__doc__)
-    commands = parser.add_subparsers(dest="command", parser_class=_Parser)
+    parser = Parser(prog="fsgl", description=__doc__)
+    commands = parser.add_subparsers(dest="command", parser_class=Parser)
 
     render = commands.add_parser("render", help="render a scene offscreen to EXR and/or PNG")
-    render.add_argument("scene", nargs="?", type=Path, default=None,
-                        help="scene TOML (default: the embedded default scene)")
+    add_scene_argument(render)
     render.add_argument("--out", type=Path, action="append",
                         help="output .exr (linear) or .png (tonemapped); repeatable (default fsgl.png)")
-    render.add_argument("--sampler", default=DEFAULT_SAMPLER, choices=list(SAMPLERS),
-                        help=f"sampler (default {DEFAULT_SAMPLER})")
-    render.add_argument("--spp", type=_positive_int, default=None,
-                        help="M, visibility-tested samples per pixel (default 32; reference 1024)")
-    render.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")
-    render.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(VISIBILITY_MODES),
-                        help=f"shadow test: exact BVH, voxel march or cube distance map (default {DEFAULT_VISIBILITY})")
-    render.add_argument("--voxel-resolution", type=_positive_int, default=None,
+    add_sampler_option(render)
+    add_spp_option(render, None, f"M, visibility-tested samples per pixel (default {DEFAULT_SPP}; "
+                                 f"reference {REFERENCE_SPP})")
+    add_grid_option(render)
+    add_visibility_option(render, "shadow test: exact BVH, voxel march or cube distance map")
+    render.add_argument("--voxel-resolution", type=positive_int, default=None,
                         help="voxels along the scene's longest side for --visibility voxel (default 2048, "
                              "fewer where the grid would exceed 2^27 voxels)")
-    render.add_argument("--cube-face-size", type=_positive_int, default=None,
+    render.add_argument("--cube-face-size", type=positive_int, default=None,
                         help="texels along a distance cube face for --visibility cube (default 256)")
-    render.add_argument("--seed", type=int, default=0)
-    render.add_argument("--width", type=_positive_int)
-    render.add_argument("--height", type=_positive_int)
-    render.add_argument("--exposure", type=_finite_float, default=0.0, help="PNG exposure in stops")
-    render.add_argument("--env", type=Path, help="environment map, overrides the scene's")
-    render.add_argument("--env-rotation", type=_finite_float, help="rotation_deg, overrides the scene's")
-    render.add_argument("--env-scale", type=_finite_float, help="scale, overrides the scene's")
+    add_seed_option(render)
+    add_size_options(render)
+    add_exposure_option(render, "PNG exposure")
+    add_environment_options(render)
     render.add_argument("--quiet", action="store_true", help="no progress bar")
 
     view = commands.add_parser("view", help="interactive window: samplers one key apart, split view, accumulation")
-    view.add_argument("scene", nargs="?", type=Path, default=None,
-                      help="scene TOML (default: the embedded default scene)")
-    view.add_argument("--sampler", default="fs", choices=list(SAMPLERS),
-                      help="sampler shown (the left one in split view; default fs)")
-    view.add_argument("--split-sampler", default="brdf", choices=list(SAMPLERS),
-                      help="right-hand sampler of the split view (default brdf)")
+    add_scene_argument(view)
+    add_sampler_option(view, "sampler shown, the left one in split view")
+    add_sampler_option(view, "right-hand sampler of the split view", "--split-sampler", "brdf")
     view.add_argument("--split", action="store_true", help="start in split view")
-    view.add_argument("--spp", type=_positive_int, default=32,
-                      help="M per frame, the same for every sampler, reference included (default 32)")
-    view.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help="R1xR2 grid (default 16x64)")
-    view.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(VISIBILITY_MODES),
-                      help=f"shadow test (default {DEFAULT_VISIBILITY})")
-    view.add_argument("--seed", type=int, default=0)
-    view.add_argument("--width", type=_positive_int, help="window width (default: the scene camera's)")
-    view.add_argument("--height", type=_positive_int, help="window height (default: the scene camera's)")
-    view.add_argument("--scale", type=_finite_float, default=None,
+    add_spp_option(view, DEFAULT_SPP,
+                   f"M per frame, the same for every sampler, reference included (default {DEFAULT_SPP})")
+    add_grid_option(view)
+    add_visibility_option(view)
+    add_seed_option(view)
+    add_size_options(view, "window")
+    view.add_argument("--scale", type=finite_float, default=None,
                       help="render size / window size (default 0.5 on llvmpipe and other software "
                            "renderers, else 1)")
-    view.add_argument("--exposure", type=_finite_float, default=0.0, help="exposure in stops")
-    view.add_argument("--env", type=Path, help="environment map, overrides the scene's")
-    view.add_argument("--env-rotation", type=_finite_float, help="rotation_deg, overrides the scene's")
-    view.add_argument("--env-scale", type=_finite_float, help="scale, overrides the scene's")
-    view.add_argument("--max-frames", type=_positive_int, default=1024,
+    add_exposure_option(view)
+    add_environment_options(view)
+    view.add_argument("--max-frames", type=positive_int, default=1024,
                       help="stop accumulating after this many frames (default 1024)")
     view.add_argument("--screenshot-dir", type=Path, default=Path("."),
                       help="folder for screenshots (default: the working directory)")
@@ -136,7 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("format", choices=["mitsuba"])
     export.add_argument("scene", type=Path)
     export.add_argument("out", type=Path, help="output .xml (meshes are written beside it)")
-    export.add_argument("--spp", type=_positive_int, default=1024)
+    export.add_argument("--spp", type=positive_int, default=MITSUBA_SPP,
+                        help=f"samples per pixel of the Mitsuba render (default {MITSUBA_SPP})")
 
     add_compare_parser(commands)
     return parser
@@ -165,11 +120,7 @@ class ProgressBar:
             self.open_line = False
 
 
-def _load(scene_path: Path | None, args: argparse.Namespace):
-    from dataclasses import replace
-
-    from fsgl.scene import load_scene
-
+def _load(scene_path: Path | None, args: argparse.Namespace) -> Scene:
     scene = load_scene(scene_path or DEFAULT_SCENE)
     env = scene.environment
     if getattr(args, "env", None) is not None:
@@ -183,17 +134,12 @@ def _load(scene_path: Path | None, args: argparse.Namespace):
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from fsgl.gl import create_headless_context
-    from fsgl.image_io import write_image
-    from fsgl.renderer import Renderer, RenderSettings
-
     outputs = args.out or [DEFAULT_OUTPUT]
     for out in outputs:  # fail before rendering, not after
         if out.suffix.lower() not in OUTPUT_SUFFIXES:
             raise FsglError(f"{out}: unknown output format; use .exr or .png")
         check_writable_folder(out)
-    settings = RenderSettings(args.sampler, args.spp, check_grid(args.grid), args.seed, args.visibility)
-    check_spp_for_grid(get_sampler(args.sampler), settings.resolved_spp(), settings.grid)
+    RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility).checked()
     bar = ProgressBar(args.sampler, not args.quiet)
 
     def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray]:
@@ -284,6 +230,8 @@ def _exit_code(interrupt: KeyboardInterrupt) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    # The window modules load glfw's library: imported here, so that the other commands
+    # work without it (and without a display).
     from fsgl.gl.window import display_problem
 
     problem = display_problem()  # before loading anything
@@ -293,9 +241,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     from fsgl.viewer.script import load_script
 
     script = load_script(args.script) if args.script is not None else None
-    check_grid(args.grid)
     for name in (args.sampler, args.split_sampler):
-        check_spp_for_grid(get_sampler(name), args.spp, args.grid)
+        RenderSettings(name, args.spp, args.grid, args.seed, args.visibility).checked()
     options = ViewerOptions(_load(args.scene, args), sampler=args.sampler, split_sampler=args.split_sampler,
                             split=args.split, spp=args.spp, grid=args.grid, seed=args.seed,
                             visibility=args.visibility, exposure=args.exposure, scale=args.scale,
@@ -305,9 +252,6 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from fsgl.export.mitsuba import export_mitsuba
-    from fsgl.scene import load_scene
-
     export_mitsuba(load_scene(args.scene), args.out, spp=args.spp)
     print(f"wrote {args.out}")
     return 0

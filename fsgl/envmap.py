@@ -1,6 +1,6 @@
-"""Environment maps: loading, validation, the design.md lookup convention, and sampling data.
+"""Environment maps: loading, validation, the docs/conventions.md lookup convention, and sampling data.
 
-Directions map to the equirect image as Mitsuba 3's ``envmap`` does (design.md section 3):
+Directions map to the equirect image as Mitsuba 3's ``envmap`` does (docs/conventions.md section 3):
 u = atan2(x, -z) / 2π wrapped into [0, 1), v = acos(y) / π. Texels are interpolated
 bilinearly exactly as Mitsuba's envmap emitter does (measured against mitsuba 3.9):
 column coordinate x = u·W − ½ (wrapping around), row coordinate y = v·(H − 1), so row 0
@@ -62,7 +62,7 @@ class EnvironmentMap:
 
     # -- lookup (numpy twin of the GLSL) ---------------------------------------------------------
     def world_to_local(self) -> np.ndarray:
-        """R_y(−rotation_deg) (design.md 3)."""
+        """R_y(−rotation_deg) (docs/conventions.md 3)."""
         a = math.radians(-self.rotation_deg)
         return np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
 
@@ -329,7 +329,7 @@ class SamplingTables:
 
 
 def uv_to_direction(uv: np.ndarray) -> np.ndarray:
-    """Map (u, v) -> map-space unit directions (design.md 3)."""
+    """Map (u, v) -> map-space unit directions (docs/conventions.md 3)."""
     phi, theta = 2 * math.pi * uv[..., 0], math.pi * uv[..., 1]
     return np.stack([np.sin(phi) * np.sin(theta), np.cos(theta), -np.cos(phi) * np.sin(theta)], axis=-1)
 

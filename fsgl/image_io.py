@@ -76,7 +76,7 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
 
 
 def tonemap(hdr: np.ndarray, exposure: float = 0.0) -> np.ndarray:
-    """Exposure in stops, then the sRGB transfer function, 8 bit (design.md section 2)."""
+    """Exposure in stops, then the sRGB transfer function, 8 bit (docs/conventions.md section 2)."""
     encoded = srgb_encode(hdr * np.float32(2.0 ** exposure))
     return np.round(encoded * 255.0).astype(np.uint8)
 

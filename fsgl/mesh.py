@@ -27,7 +27,7 @@ class Mesh:
         """Validate arrays; compute smooth area-weighted normals where none are given.
 
         Degenerate (zero-area) triangles are kept: they cover no pixel and shadow rays
-        never hit them (fsgl/passes/bvh.py). Unusable normals (zero, NaN, Inf, or not one
+        never hit them (fsgl/visibility/bvh.py). Unusable normals (zero, NaN, Inf, or not one
         per vertex) are replaced by smooth ones, with a warning.
         """
         vertices = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)

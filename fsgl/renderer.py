@@ -10,25 +10,22 @@ from __future__ import annotations
 
 import math
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass
 from typing import Callable, Iterator
 
 import moderngl
 import numpy as np
 
+from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, REFERENCE_PASS_SPP
 from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
-from fsgl.passes.bvh import build_bvh
-from fsgl.passes.cube import DEFAULT_FACE_SIZE as DEFAULT_CUBE_FACE_SIZE, DistanceCube
-from fsgl.passes.voxels import DEFAULT_RESOLUTION as DEFAULT_VOXEL_RESOLUTION, VoxelGrid
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
-from fsgl.passes.lighting import EnvironmentTextures, LightingPass, VisibilityStructure
-from fsgl.samplers import (DEFAULT_GRID, DEFAULT_SAMPLER, REFERENCE_PASS_SPP, check_grid,
-                           check_spp, check_spp_for_grid, get_sampler)
+from fsgl.passes.lighting import EnvironmentTextures, LightingPass
 from fsgl.scene import Camera, Scene
-from fsgl.visibility import DEFAULT_VISIBILITY, check_visibility
+from fsgl.settings import RenderSettings
+from fsgl.visibility import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, MODES, VisibilityOptions,
+                             VisibilityStructure, check_visibility)
 
 ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
 PIXEL_FILTERS = ("center", "box")
@@ -41,7 +38,6 @@ _R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
 HOST_BYTES_PER_PIXEL = 24 + 16 + 12 + 24
 DEVICE_BYTES_PER_PIXEL = 4 * 16 + 4 + 16
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
-BVH_TRIANGLE_BYTES = 48  # fsgl/passes/bvh.py stores 12 float32 words per triangle (tested)
 
 
 def r2_offset(k: int) -> tuple[float, float]:
@@ -50,7 +46,7 @@ def r2_offset(k: int) -> tuple[float, float]:
 
 
 def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
-    """Sub-pixel sample offset of a pass: 0 for `center` (design.md 4); for `box`, a
+    """Sub-pixel sample offset of a pass: 0 for `center` (docs/conventions.md 4); for `box`, a
     stratified R2 sequence over the pixel, so that the passes together integrate the
     pixel footprint as a box reconstruction filter does (Mitsuba's `box`)."""
     return (0.0, 0.0) if pixel_filter == "center" else r2_offset(pass_index + 1)
@@ -58,7 +54,7 @@ def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
 
 def grid_shift(frame: int) -> tuple[float, float]:
     """Where frame ``frame`` puts the grid samplers' grid points inside their cells, in
-    cell units from the centre: (0, 0) in frame 0 (design.md 6), then the R2 sequence.
+    cell units from the centre: (0, 0) in frame 0 (docs/conventions.md 6), then the R2 sequence.
 
     A deterministic sampler (fs, fs-serpentine) renders the same image for the same grid,
     so an accumulation of frames (``fsgl view``) would never improve; with the grid
@@ -69,33 +65,20 @@ def grid_shift(frame: int) -> tuple[float, float]:
     return r2_offset(frame)
 
 
-@dataclass(frozen=True)
-class RenderSettings:
-    sampler: str = DEFAULT_SAMPLER
-    spp: int | None = None             # M; None: the sampler's default
-    grid: tuple[int, int] = DEFAULT_GRID
-    seed: int = 0
-    visibility: str = DEFAULT_VISIBILITY
-
-    def resolved_spp(self) -> int:
-        return check_spp(self.spp if self.spp is not None else get_sampler(self.sampler).default_spp)
-
-
 class Renderer:
     def __init__(self, scene: Scene, ctx: moderngl.Context | None = None,
                  voxel_resolution: int = DEFAULT_VOXEL_RESOLUTION,
                  cube_face_size: int = DEFAULT_CUBE_FACE_SIZE) -> None:
         self.scene = scene
-        self.voxel_resolution = voxel_resolution  # `voxel`: voxels along the longest side
-        self.cube_face_size = cube_face_size      # `cube`: texels along a cube face
+        self.visibility_options = VisibilityOptions(voxel_resolution, cube_face_size)
         self.ctx = ctx or create_headless_context()
         self.loader = ShaderLoader(self.ctx)
         self.geometry = SceneGeometry.from_scene(scene)
         self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
-        self._check_triangle_count(len(self.geometry.mesh.faces))  # before the BVH is built
-        # Visibility structures by mode: the BVH (`exact`) now, the others on first use.
-        self._visibility: dict[str, VisibilityStructure] = {
-            "exact": build_bvh(self.geometry.triangles).upload(self.ctx)}
+        # Visibility structures by mode: the BVH (`exact`) now, so that a scene too large
+        # for it is refused before the passes are built; the others on first use.
+        self._visibility: dict[str, VisibilityStructure] = {}
+        self.visibility_structure("exact")
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset())
@@ -106,15 +89,12 @@ class Renderer:
     def visibility_structure(self, mode: str) -> VisibilityStructure:
         """The structure that answers mode ``mode``'s shadow queries, built on first use."""
         if mode not in self._visibility:
-            if check_visibility(mode) == "voxel":
-                structure = VoxelGrid.build(self.ctx, self.loader, self.geometry, self.voxel_resolution)
-            else:
-                structure = DistanceCube.build(self.ctx, self.loader, self.geometry, self.cube_face_size)
-            self._visibility[mode] = structure
+            self._visibility[mode] = MODES[check_visibility(mode)].build(
+                self.ctx, self.loader, self.geometry, self.visibility_options)
         return self._visibility[mode]
 
     def render(self, sampler: str = DEFAULT_SAMPLER, spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
-               seed: int = 0, camera: Camera | None = None,
+               seed: int = DEFAULT_SEED, camera: Camera | None = None,
                progress: ProgressCallback | None = None, pixel_filter: str = "center",
                visibility: str = DEFAULT_VISIBILITY, frame: int = 0) -> np.ndarray:
         """The image as (H, W, 3) float32 linear radiance.
@@ -131,10 +111,8 @@ class Renderer:
             raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
         if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
             raise FsglError(f"frame must be a whole number >= 0, got {frame!r}")
-        settings = RenderSettings(sampler, spp, check_grid(tuple(grid)), seed, check_visibility(visibility))
-        spec = get_sampler(settings.sampler)
-        total_spp = settings.resolved_spp()
-        check_spp_for_grid(spec, total_spp, settings.grid)
+        settings = RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked()
+        spec, total_spp = settings.spec, settings.spp
         camera = camera or self.scene.camera
         self._check_image_size(camera)
         # A progressive sampler splits M into equal passes; others take M in one pass.
@@ -170,15 +148,6 @@ class Renderer:
             raise FsglError(f"internal error: {int(bad.any(axis=2).sum())} pixels are not finite "
                             f"with sampler {spec.name}")
         return image
-
-    def _check_triangle_count(self, count: int) -> None:
-        """Refuse a scene whose BVH triangle buffer exceeds the driver's storage block,
-        before spending the time and memory to build it (llvmpipe: 128 MiB, 2.8M triangles)."""
-        limit = int(self.ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0)
-        if limit and count * BVH_TRIANGLE_BYTES > limit:
-            raise FsglError(f"the scene has {count} triangles; this OpenGL driver's {limit / 2**20:.0f} MiB "
-                            f"storage blocks hold the BVH of at most {limit // BVH_TRIANGLE_BYTES}; "
-                            f"use fewer triangles (or a GPU driver)")
 
     def _check_image_size(self, camera: Camera) -> None:
         """Refuse an image the driver cannot render, or that would not fit in memory."""
@@ -237,7 +206,7 @@ def _out_of_memory_as_error(ctx: moderngl.Context, camera: Camera) -> Iterator[N
 
 
 def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
-           grid: tuple[int, int] = DEFAULT_GRID, seed: int = 0,
+           grid: tuple[int, int] = DEFAULT_GRID, seed: int = DEFAULT_SEED,
            ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None,
            pixel_filter: str = "center", visibility: str = DEFAULT_VISIBILITY) -> np.ndarray:
     """Render ``scene`` once: (H, W, 3) float32 linear radiance."""

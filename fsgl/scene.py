@@ -1,6 +1,6 @@
 """Scene as data: Camera, Environment, objects; the TOML loader and trimesh/pyrender interop.
 
-Conventions are those of shared/design.md: +Y up, right-handed; an object's matrix is
+Conventions are those of docs/conventions.md: +Y up, right-handed; an object's matrix is
 M = T(translate) · Rz · Ry · Rx · S(scale); the camera is a pinhole with vertical fov.
 """
 

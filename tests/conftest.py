@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 # pyrender (PyOpenGL) picks its platform at first import: headless EGL, like fsgl.
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
@@ -11,10 +12,12 @@ import numpy as np
 import pytest
 
 from fsgl.gl import ShaderLoader, create_headless_context
+from fsgl.gl.bindings import BINDING_FREE
 from fsgl.renderer import Renderer
-from fsgl.visibility import VISIBILITY_MODES
+from fsgl.visibility import visibility_defines
 
-RAY_BINDING, RESULT_BINDING = 8, 9  # glsl/tests/visibility_rays.comp
+KERNELS = Path(__file__).resolve().parent / "glsl"  # GLSL test kernels (not shipped in the wheel)
+RAY_BINDING, RESULT_BINDING = BINDING_FREE, BINDING_FREE + 1  # tests/glsl/visibility_rays.comp
 
 
 @pytest.fixture(scope="session")
@@ -41,7 +44,7 @@ def shadow_queries(renderer: Renderer, mode: str, positions: np.ndarray, normals
     """occluded(position, normal, direction) of glsl/visibility/visibility.glsl, per ray."""
     ctx = renderer.ctx
     structure = renderer.visibility_structure(mode)
-    program = ShaderLoader(ctx).compute("tests/visibility_rays.comp", {"VISIBILITY": VISIBILITY_MODES[mode]})
+    program = ShaderLoader(ctx).compute(str(KERNELS / "visibility_rays.comp"), visibility_defines(mode))
     rays = np.zeros((len(positions), 3, 4), np.float32)
     rays[:, 0, :3], rays[:, 1, :3], rays[:, 2, :3] = positions, normals, directions
     ray_buffer, result_buffer = ctx.buffer(rays.tobytes()), ctx.buffer(reserve=4 * len(positions))

@@ -1,6 +1,6 @@
-"""The BVH (fsgl/passes/bvh.py + glsl/visibility/bvh.glsl) against brute force.
+"""The BVH (fsgl/visibility/bvh.py + glsl/visibility/bvh.glsl) against brute force.
 
-A test kernel (glsl/tests/bvh_rays.comp) traces one ray per invocation through
+A test kernel (tests/glsl/bvh_rays.comp) traces one ray per invocation through
 ``bvh_occluded`` and ``bvh_closest_hit``; numpy intersects the same float32 rays with every
 triangle (Möller–Trumbore in float64). Hit or miss must agree exactly, except on rays that
 float32 may decide either way: rays passing within a rounding-error margin of a triangle's
@@ -20,12 +20,14 @@ import pytest
 import trimesh
 
 from fsgl.gl import ShaderLoader
-from fsgl.passes import bvh as bvh_module
-from fsgl.passes.bvh import (BVH_NODE_BINDING, BVH_STACK_SIZE, BVH_TRIANGLE_BINDING, LEAF_COUNT_BITS,
-                             LEAF_SIZE, MAX_DEPTH, Bvh, build_bvh, degenerate_triangles)
+from fsgl.gl.bindings import BINDING_FREE
 from fsgl.resources import GLSL_DIR
+from fsgl.visibility import bvh as bvh_module
+from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_DEPTH, Bvh, build_bvh,
+                                 degenerate_triangles)
+from conftest import KERNELS
 
-RAY_BINDING, RESULT_BINDING = 2, 3  # glsl/tests/bvh_rays.comp
+RAY_BINDING, RESULT_BINDING = BINDING_FREE, BINDING_FREE + 1  # tests/glsl/bvh_rays.comp
 RAYS = 3000
 
 
@@ -140,7 +142,7 @@ class Hits:
 
 @pytest.fixture(scope="module")
 def kernel(gl_ctx: moderngl.Context) -> moderngl.ComputeShader:
-    program = ShaderLoader(gl_ctx).compute("tests/bvh_rays.comp")
+    program = ShaderLoader(gl_ctx).compute(str(KERNELS / "bvh_rays.comp"))
     yield program
     program.release()
 
@@ -278,9 +280,7 @@ def check_invariants(bvh: Bvh, triangles: np.ndarray) -> None:
 def test_glsl_constants_match_python() -> None:
     text = (GLSL_DIR / "visibility" / "bvh.glsl").read_text()
     defines = dict(re.findall(r"^#define (BVH_\w+) (\d+)$", text, flags=re.MULTILINE))
-    assert defines == {"BVH_NODE_BINDING": str(BVH_NODE_BINDING),
-                       "BVH_TRIANGLE_BINDING": str(BVH_TRIANGLE_BINDING),
-                       "BVH_STACK_SIZE": str(BVH_STACK_SIZE),
+    assert defines == {"BVH_STACK_SIZE": str(BVH_STACK_SIZE),
                        "BVH_LEAF_COUNT_BITS": str(LEAF_COUNT_BITS)}
 
 

@@ -10,7 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fsgl.cli import main
+from fsgl.cli import build_parser, main
+from fsgl.defaults import (COMPARE_REFERENCE_SPP, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_SPP,
+                           DEFAULT_VISIBILITY)
 from fsgl.image_io import read_image
 
 SMALL = ["--width", "40", "--height", "30", "--quiet"]
@@ -101,3 +103,31 @@ def test_export_mitsuba_writes_a_loadable_scene(tmp_path):
     mi.set_variant("scalar_rgb")
     loaded = mi.load_file(str(out))
     assert len(loaded.shapes()) == 4
+
+
+def test_render_view_and_compare_share_the_defaults():
+    """No options: the same sampler, M, grid, seed and visibility as fsgl/defaults.py, and
+    the same as the API each command calls."""
+    import dataclasses
+    import inspect
+
+    from fsgl.compare import compare
+    from fsgl.sampling import get_sampler
+    from fsgl.viewer import ViewerOptions
+
+    parser = build_parser()
+    render, view, comparison = (parser.parse_args([command]) for command in ("render", "view", "compare"))
+    for args in (render, view, comparison):
+        assert (args.grid, args.seed, args.visibility) == (DEFAULT_GRID, DEFAULT_SEED, DEFAULT_VISIBILITY)
+    assert render.sampler == view.sampler == DEFAULT_SAMPLER
+    assert render.spp is None and get_sampler(DEFAULT_SAMPLER).default_spp == DEFAULT_SPP  # the sampler's M
+    assert view.spp == comparison.spp == DEFAULT_SPP
+    assert comparison.reference_spp == COMPARE_REFERENCE_SPP
+    viewer_defaults = {f.name: f.default for f in dataclasses.fields(ViewerOptions)
+                       if f.default is not dataclasses.MISSING}
+    for name in ("sampler", "split_sampler", "split", "spp", "grid", "seed", "visibility", "exposure",
+                 "scale", "max_frames", "screenshot_dir", "inline"):
+        assert getattr(view, name) == viewer_defaults[name], name
+    api = inspect.signature(compare).parameters
+    for name in ("spp", "grid", "reference_spp", "seed", "visibility"):
+        assert getattr(comparison, name) == api[name].default, name

@@ -12,11 +12,12 @@ import pytest
 pytest.importorskip("flip_evaluator")  # the optional `compare` dependencies
 pytest.importorskip("matplotlib")
 
+from fsgl.arguments import parse_spp_list
 from fsgl.compare import (DEFAULT_ENVIRONMENTS, ComparisonResult, add_compare_parser, cmd_compare,
-                          compare, convergence, default_samplers, flip, flip_parameters, format_table,
-                          parse_sampler_list, parse_spp_list, plot_convergence, relative_squared_error,
-                          write_figure, write_json)
+                          compare, convergence, default_samplers, format_table, parse_sampler_list,
+                          plot_convergence, write_figure, write_json)
 from fsgl.errors import FsglError
+from fsgl.metrics import flip, flip_parameters, relative_squared_error
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.scene import load_scene
 

@@ -1,4 +1,4 @@
-"""Environment maps in numpy: the design.md convention, validation, sampling tables."""
+"""Environment maps in numpy: the docs/conventions.md convention, validation, sampling tables."""
 
 from __future__ import annotations
 

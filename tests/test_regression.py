@@ -1,4 +1,4 @@
-"""Image-diff regression tests against tests/golden/ (fsgl.regression), and their self-test.
+"""Image-diff regression tests against tests/golden/ (tests/regression.py), and their self-test.
 
 Every sampler × visibility mode × map of the default scene at 64×48:
 
@@ -27,11 +27,11 @@ from typing import Iterator
 import numpy as np
 import pytest
 
-from fsgl import regression as rg
+import regression as rg
 from fsgl.errors import FsglError
 from fsgl.image_io import ImageReader
 from fsgl.renderer import Renderer
-from fsgl.samplers import SAMPLERS
+from fsgl.sampling import GRID_SAMPLERS, SAMPLERS
 from fsgl.scene import Scene
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -127,7 +127,6 @@ def _drop_grid_row(renderer: Renderer) -> None:
     renderer.lighting.extra_defines["FSGL_PLANT_DROP_GRID_ROW"] = DROPPED_ROW
 
 
-GRID_SAMPLERS = ("resample", "dither", "fs", "fs-serpentine")
 TABLE_SAMPLERS = ("env", "mis", "reference")  # they sample the map through its tables
 
 

@@ -29,11 +29,12 @@ from fsgl.errors import FsglError
 from fsgl.gl.context import check_version, create_headless_context
 from fsgl.image_io import write_image
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh
-from fsgl.passes.bvh import build_bvh
 from fsgl.passes.lighting import EnvironmentTextures
-from fsgl.renderer import BVH_TRIANGLE_BYTES, Renderer
-from fsgl.samplers import SAMPLERS
+from fsgl.renderer import Renderer
+from fsgl.sampling import SAMPLERS
 from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene
+from fsgl.visibility import bvh as bvh_module
+from fsgl.visibility.bvh import TRIANGLE_BYTES as BVH_TRIANGLE_BYTES, build_bvh
 
 SMALL = ["--width", "32", "--height", "24", "--quiet"]
 CAMERA = Camera(eye=(0.4, 1.2, 3.0), target=(0.0, 0.0, 0.0), fov_y=40.0, width=32, height=24)
@@ -208,7 +209,7 @@ def test_black_map_warns_and_renders_zero_for_every_sampler(tmp_path, gl_ctx):
     with pytest.warns(UserWarning, match="black.exr: the environment is black"):
         renderer = Renderer(scene, gl_ctx)
     try:
-        for sampler in SAMPLERS:  # b = 0 everywhere: black, never NaN (design.md 6)
+        for sampler in SAMPLERS:  # b = 0 everywhere: black, never NaN (docs/conventions.md 6)
             image = renderer.render(sampler, SPP[sampler], grid=GRID)
             assert np.array_equal(image, np.zeros_like(image)), sampler
     finally:
@@ -333,7 +334,7 @@ def test_too_many_triangles_for_the_driver_fail_before_the_bvh_is_built(gl_ctx, 
 
     def no_build(triangles: np.ndarray) -> None:
         raise AssertionError("the BVH was built before the size check")
-    monkeypatch.setattr(renderer_module, "build_bvh", no_build)
+    monkeypatch.setattr(bvh_module, "build_bvh", no_build)
     with pytest.raises(FsglError, match="has 320 triangles; .* hold the BVH of at most 200; use fewer") as info:
         Renderer(scene_of(sphere), ctx)  # type: ignore[arg-type]
     one_line(str(info.value))

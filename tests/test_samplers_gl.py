@@ -12,6 +12,7 @@ from fsgl.envmap import EnvironmentMap
 from fsgl.mesh import Mesh
 from fsgl.renderer import Renderer, grid_shift
 from fsgl.resources import ASSETS_DIR
+from fsgl.sampling import SAMPLERS
 from fsgl.sampling.pixel import PixelEstimator, ShadingPoint
 from fsgl.scene import Camera, Environment, Scene, SceneObject
 from test_gl_render import furnace_scene
@@ -66,8 +67,7 @@ def ground_scene(env_path, width=24, height=18) -> Scene:
     return Scene(camera, Environment(path=env_path), (SceneObject(quad, albedo=(0.6, 0.5, 0.4), name="quad"),))
 
 
-@pytest.mark.parametrize("sampler", ["brdf", "resample", "dither", "fs", "fs-serpentine", "env", "mis",
-                                     "reference"])
+@pytest.mark.parametrize("sampler", list(SAMPLERS))
 @pytest.mark.parametrize("frame", [0, 3])
 def test_pixels_match_their_numpy_twin(gl_ctx, sampler, frame):
     # A smooth map: at the clear sky's sun edge (1.8e4 within a texel) the GPU's float32
@@ -102,7 +102,7 @@ def test_dark_hemisphere_gives_zero_not_nan(gl_ctx, tmp_path):
     scene = ground_scene(tmp_path / "below.exr")
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    for sampler in ["brdf", "resample", "dither", "fs", "fs-serpentine", "env", "mis", "reference"]:
+    for sampler in SAMPLERS:
         image = renderer.render(sampler, spp=32)
         assert np.isfinite(image).all()
         # The row v = 0.5 is lit and the bilinear lookup reaches a little above the horizon.

@@ -12,10 +12,12 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from fsgl.errors import FsglError
 from fsgl.sampling import (GRID_SAMPLERS, RANDOM_SAMPLERS, STREAM_DITHER, STREAM_RESAMPLE,
-                           cell_centres, dither_many, estimate, fs, fs_many, fs_serpentine,
-                           pcg_hash, rand01, rand01_many, resample_many, sample, sample_many,
-                           seed_for)
+                           cell_centres, dither_many, estimate, fs_many, pcg_hash, rand01, rand01_many,
+                           resample_many, sample, sample_many, seed_for)
+from fsgl.sampling.fs import fs
+from fsgl.sampling.fs_serpentine import fs_serpentine
 from fsgl.sampling.kernel import schedule
 
 
@@ -148,17 +150,17 @@ def test_zero_cells_are_never_chosen_and_weights_are_finite(name, rng):
 
 
 def test_bad_input_is_rejected():
-    with pytest.raises(ValueError, match=">= 0"):
+    with pytest.raises(FsglError, match=">= 0"):
         fs(np.array([[1.0, -1.0]]), 2)
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(FsglError, match="finite"):
         fs(np.array([[1.0, np.nan]]), 2)
-    with pytest.raises(ValueError, match="positive integer"):
+    with pytest.raises(FsglError, match="positive integer"):
         fs(np.ones((2, 2)), 0)
-    with pytest.raises(ValueError, match="unknown grid sampler"):
+    with pytest.raises(FsglError, match="unknown grid sampler"):
         sample("nope", np.ones((2, 2)), 2)
-    with pytest.raises(ValueError, match="rng"):
+    with pytest.raises(FsglError, match="rng"):
         sample("dither", np.ones((2, 2)), 2)
-    with pytest.raises(ValueError, match="2D"):
+    with pytest.raises(FsglError, match="2D"):
         fs_serpentine(np.ones((2, 2, 2)), 2)
 
 
@@ -361,7 +363,7 @@ def test_dither_count_has_the_right_mean(rng):
     assert abs(counts.mean() - p.sum()) < 4 * np.sqrt((p * (1 - p)).sum() / 2000)
 
 
-@pytest.mark.parametrize("name", sorted(RANDOM_SAMPLERS))
+@pytest.mark.parametrize("name", sorted(RANDOM_SAMPLERS & set(GRID_SAMPLERS)))
 def test_random_samplers_are_reproducible_and_advance_their_stream(name, rng):
     grid = rng.random((8, 16)).astype(np.float32)
     a, b, c = (sample(name, grid, 17, seed) for seed in (5, 5, 6))

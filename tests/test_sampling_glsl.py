@@ -1,6 +1,6 @@
 """The GLSL grid samplers and random numbers agree with their numpy twins bit for bit.
 
-A compute shader (glsl/tests/sampling_grid.comp) runs a sampler per invocation on many
+A compute shader (tests/glsl/sampling_grid.comp) runs a sampler per invocation on many
 grids and records every grid_take(cell, weight) call; the chosen cells (and their order,
 repeats, counts, the final rng state) must be exactly numpy's. Weights are compared to
 float precision only: they involve a division, which GLSL may round differently.
@@ -16,7 +16,10 @@ import pytest
 
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
-from fsgl.sampling import GRID_SAMPLERS, RANDOM_SAMPLERS, pcg_hash, rand01_many, sample_many, seed_for
+from fsgl.gl.bindings import BINDING_FREE
+from fsgl.gl.shaders import IncludeFile
+from fsgl.sampling import GRID_SAMPLERS, RANDOM_SAMPLERS, SAMPLERS, pcg_hash, rand01_many, sample_many, seed_for
+from conftest import KERNELS
 
 SIZES = [(16, 64, 32), (8, 8, 5), (4, 32, 17), (16, 64, 1), (3, 5, 2)]  # R1, R2, M
 
@@ -33,7 +36,7 @@ def loader(gl_ctx) -> ShaderLoader:
     return ShaderLoader(gl_ctx)
 
 
-_PROGRAMS: dict[tuple[int, int, int], moderngl.ComputeShader] = {}
+_PROGRAMS: dict[tuple[str, int, int, int], moderngl.ComputeShader] = {}
 
 
 def run_on_gpu(ctx: moderngl.Context, loader: ShaderLoader, name: str, grids: np.ndarray,
@@ -41,20 +44,20 @@ def run_on_gpu(ctx: moderngl.Context, loader: ShaderLoader, name: str, grids: np
     count, r1, r2 = grids.shape
     capacity = r1 * r2 + 1  # fs/dither take a cell at most once; +1 catches an overflow
     capacity = max(capacity, spp)
-    key = (r1, r2, spp)
+    key = (name, r1, r2, spp)
     if key not in _PROGRAMS:
-        _PROGRAMS[key] = loader.compute("tests/sampling_grid.comp", {
-            "GRID_R1": r1, "GRID_R2": r2, "SPP": spp, "CAPACITY": capacity})
+        _PROGRAMS[key] = loader.compute(str(KERNELS / "sampling_grid.comp"), {
+            "SAMPLER_GLSL": IncludeFile(SAMPLERS[name].glsl), "GRID_R1": r1, "GRID_R2": r2, "SPP": spp,
+            "CAPACITY": capacity})
     program = _PROGRAMS[key]
     buffers = [ctx.buffer(np.ascontiguousarray(grids, np.float32).tobytes()),
                ctx.buffer(np.asarray(rng, np.uint32).tobytes()),
                ctx.buffer(reserve=4 * count * capacity),
                ctx.buffer(reserve=4 * count * capacity),
                ctx.buffer(reserve=4 * count)]
-    for binding, buffer in enumerate(buffers):
+    for binding, buffer in enumerate(buffers, BINDING_FREE):  # BINDING_FREE_0, _1, ... in the kernel
         buffer.bind_to_storage_buffer(binding)
     program["grid_count"] = count
-    program["sampler_id"] = GRID_SAMPLERS.index(name)
     program.run((count + 15) // 16)
     cells = np.frombuffer(buffers[2].read(), np.int32).reshape(count, capacity)
     weights = np.frombuffer(buffers[3].read(), np.float32).reshape(count, capacity)
@@ -121,10 +124,10 @@ def test_glsl_random_numbers_match_numpy(gl_ctx, loader):
     draws = 8
     words = np.concatenate([np.arange(64), [2**31, 2**32 - 1, 0x9E3779B9],
                             np.random.default_rng(0).integers(0, 2**32, 61)]).astype(np.uint32)
-    program = loader.compute("tests/sampling_random.comp", {"DRAWS": draws})
+    program = loader.compute(str(KERNELS / "sampling_random.comp"), {"DRAWS": draws})
     buffers = [gl_ctx.buffer(words.tobytes())] + [gl_ctx.buffer(reserve=4 * words.size * k)
                                                    for k in (1, 1, draws)]
-    for binding, buffer in enumerate(buffers):
+    for binding, buffer in enumerate(buffers, BINDING_FREE):  # BINDING_FREE_0, _1, ... in the kernel
         buffer.bind_to_storage_buffer(binding)
     program["word_count"] = words.size
     program.run((words.size + 63) // 64)
@@ -140,4 +143,10 @@ def test_glsl_random_numbers_match_numpy(gl_ctx, loader):
 
 def test_missing_grid_defines_are_a_clear_error(loader):
     with pytest.raises(FsglError, match="GRID_R1, GRID_R2 and SPP"):
-        loader.compute("tests/sampling_grid.comp", {"GRID_R1": 4, "CAPACITY": 4})
+        loader.compute(str(KERNELS / "sampling_grid.comp"),
+                       {"SAMPLER_GLSL": IncludeFile(SAMPLERS["fs"].glsl), "GRID_R1": 4, "CAPACITY": 4})
+
+
+def test_an_include_by_define_needs_its_file(loader):
+    with pytest.raises(FsglError, match="SAMPLER_GLSL: the program's defines name no file"):
+        loader.compute(str(KERNELS / "sampling_grid.comp"), {"GRID_R1": 4, "GRID_R2": 4, "SPP": 2})

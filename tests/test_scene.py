@@ -1,4 +1,4 @@
-"""Scene files: the design.md TOML format, its checks, and the object matrix convention."""
+"""Scene files: the docs/conventions.md TOML format, its checks, and the object matrix convention."""
 
 from __future__ import annotations
 

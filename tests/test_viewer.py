@@ -294,7 +294,7 @@ key 1                    # never run: the viewer has quit
 
 
 def test_scripted_session_screenshots_equal_offscreen_renders(xdisplay, scene, offscreen, tmp_path):
-    result, shots = fsgl_view(xdisplay, tmp_path, SESSION.format(folder=tmp_path))
+    result, shots = fsgl_view(xdisplay, tmp_path, SESSION.format(folder=tmp_path), "--sampler", "fs")
     assert result.returncode == 0, result.stderr  # also: no GL error (the viewer checks at every draw)
     # The render error was one line on stderr and the viewer went on.
     assert result.stderr == ("fsgl: --spp 32 is more than the 16 cells of the 2x8 grid, and fs takes each "

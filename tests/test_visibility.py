@@ -1,4 +1,4 @@
-"""The visibility modes (fsgl.visibility): exact answers where they exist, and the fast
+"""The visibility modes (fsgl/visibility/): exact answers where they exist, and the fast
 modes' agreement with `exact` on the default scene within the measured error
 (tools/bench_visibility.py; README "Visibility modes")."""
 
@@ -17,7 +17,7 @@ from fsgl.metrics import changed_fraction, relative_mse
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene
-from fsgl.visibility import VISIBILITY_MODES
+from fsgl.visibility import MODES as VISIBILITY_MODES
 
 from conftest import flat_shaded, shadow_queries
 

@@ -1,4 +1,4 @@
-"""`cube` visibility (fsgl/passes/cube.py, glsl/visibility/cube.glsl) on the headless context.
+"""`cube` visibility (fsgl/visibility/cube.py, glsl/visibility/cube.glsl) on the headless context.
 
 What is particular to the mode: the atlas layout and its limits, reference points of
 flat objects, the peeled layers, thin walls of several thicknesses and angles against
@@ -22,11 +22,11 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.mesh import Mesh, from_trimesh_geometry
 from fsgl.metrics import relative_mse
-from fsgl.passes import cube as cube_module
-from fsgl.passes.cube import AtlasLayout, DistanceCube
 from fsgl.renderer import Renderer
 from fsgl.resources import GLSL_DIR
 from fsgl.scene import Camera, Environment, Scene, SceneObject, object_matrix
+from fsgl.visibility import cube as cube_module
+from fsgl.visibility.cube import AtlasLayout, DistanceCube
 
 from conftest import flat_shaded, shadow_queries
 
@@ -51,11 +51,9 @@ def constant_scene(objects: tuple[SceneObject, ...], camera: Camera, radiance=(1
 # -- constants and layout -------------------------------------------------------------------------
 def test_glsl_constants_match_the_module():
     text = (GLSL_DIR / "visibility" / "cube.glsl").read_text()
-    assert int(re.search(r"#define CUBE_OBJECT_BINDING (\d+)", text).group(1)) == cube_module.CUBE_OBJECT_BINDING
     assert int(re.search(r"#define CUBE_RECORD (\d+)", text).group(1)) == cube_module.RECORD_VEC4S
     assert float(re.search(r"CUBE_NO_SURFACE = ([0-9.e+]+);", text).group(1)) == cube_module.NO_SURFACE
-    # Texture unit 7 and binding 7 are this mode's; the lighting program uses 0-6 / 0-6.
-    assert cube_module.CUBE_TEXTURE_UNIT == 7 and cube_module.CUBE_OBJECT_BINDING == 7
+    assert len(cube_module.CUBE_LAYER_UNITS) == cube_module.LAYERS  # a texture unit per peeled layer
 
 
 def test_atlas_halves_the_faces_to_fit_and_refuses_beyond():

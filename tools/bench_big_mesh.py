@@ -74,8 +74,8 @@ def main() -> None:
     from fsgl.geometry import SceneGeometry
     from fsgl.gl import create_headless_context
     from fsgl.mesh import load_mesh
-    from fsgl.passes.bvh import build_bvh
     from fsgl.scene import Environment, Scene, SceneObject, framing_camera
+    from fsgl.visibility.bvh import build_bvh
 
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "big.ply"

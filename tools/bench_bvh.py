@@ -17,14 +17,18 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from fsgl.gl import ShaderLoader, create_headless_context
-from fsgl.passes.bvh import Bvh, build_bvh
+from fsgl.gl.bindings import BINDING_FREE
+from fsgl.visibility.bvh import Bvh, build_bvh
 
-RAY_BINDING, RESULT_BINDING = 2, 3  # glsl/tests/bvh_rays.comp
+KERNELS = Path(__file__).resolve().parent.parent / "tests" / "glsl"  # the test kernels
+
+RAY_BINDING, RESULT_BINDING = BINDING_FREE, BINDING_FREE + 1  # tests/glsl/bvh_rays.comp
 
 
 def random_soup(count: int, rng: np.random.Generator) -> np.ndarray:
@@ -54,7 +58,7 @@ SCENES: dict[str, Callable[[int, np.random.Generator], np.ndarray]] = {
 
 
 def shadow_rays(scene: str, triangles: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """(count, 2, 4) float32 rays in the layout of glsl/tests/bvh_rays.comp."""
+    """(count, 2, 4) float32 rays in the layout of tests/glsl/bvh_rays.comp."""
     directions = rng.normal(size=(count, 3))
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
     if scene == "soup":
@@ -84,7 +88,7 @@ def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -
     On a shared machine the CPU-time rate is the steadier one: it does not count the time
     other processes held the cores."""
     ctx = loader.ctx
-    program = loader.compute("tests/bvh_rays.comp", defines={"CLOSEST_HIT": 0})
+    program = loader.compute(str(KERNELS / "bvh_rays.comp"), defines={"CLOSEST_HIT": 0})
     buffers = bvh.upload(ctx)
     ray_buffer = ctx.buffer(rays.tobytes())
     results = ctx.buffer(reserve=len(rays) * 16)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
-from fsgl.samplers import SAMPLERS
+from fsgl.sampling import SAMPLERS
 from fsgl.scene import load_scene
 
 

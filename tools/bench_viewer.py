@@ -18,7 +18,7 @@ import time
 from fsgl.gl import create_headless_context
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
-from fsgl.samplers import SAMPLERS
+from fsgl.sampling import SAMPLERS
 from fsgl.scene import load_scene
 
 

@@ -13,7 +13,7 @@ Per scene and mode it prints:
   pyramid or the distance maps on the GPU), once per scene;
 - frame: the median seconds of a lighting frame (Renderer.render, G-buffer included)
   after an untimed warm-up; visibility: frame minus the same frame rendered with no
-  shadow test at all (VISIBILITY 3), i.e. the time of the visibility work per frame;
+  shadow test at all (VISIBILITY_NONE), i.e. the time of the visibility work per frame;
 - the image error against `exact` with the same sampler, seed and samples, so that the
   difference is visibility alone: relative MSE and the fraction of pixels whose value
   changes by more than 5% (fsgl.metrics.changed_fraction).
@@ -34,17 +34,13 @@ import numpy as np
 from fsgl.errors import FsglError
 from fsgl.mesh import Mesh
 from fsgl.metrics import changed_fraction, relative_mse
-from fsgl.passes.bvh import build_bvh
-from fsgl.passes.voxels import DEFAULT_RESOLUTION as DEFAULT_VOXEL_RESOLUTION
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.scene import Scene, load_scene
-from fsgl.visibility import VISIBILITY_MODES
+from fsgl.visibility import DEFAULT_VOXEL_RESOLUTION, MODES as VISIBILITY_MODES, VISIBILITY_NONE
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import make_meshes  # noqa: E402  (tools/make_meshes.py: the default scene's knot)
-
-NO_VISIBILITY = 3  # glsl/visibility/visibility.glsl: VISIBILITY 3, no shadow test
 
 
 def dense_knot_scene(scene: Scene, triangles: int) -> Scene:
@@ -71,7 +67,7 @@ def bench_scene(name: str, scene: Scene, args: argparse.Namespace) -> None:
     triangles = len(renderer.geometry.mesh.faces)
     print(f"\n{name}: {triangles} triangles, {args.width}x{args.height}, {args.sampler} M={args.spp}")
     render = lambda mode: renderer.render(args.sampler, args.spp, visibility=mode)  # noqa: E731
-    renderer.lighting.extra_defines = {"VISIBILITY": NO_VISIBILITY}
+    renderer.lighting.extra_defines = {"VISIBILITY": VISIBILITY_NONE}
     render("exact")  # compile, untimed
     no_shadows = timed(lambda: render("exact"), args.repeats)
     renderer.lighting.extra_defines = {}
@@ -83,7 +79,8 @@ def bench_scene(name: str, scene: Scene, args: argparse.Namespace) -> None:
         start = time.perf_counter()
         try:
             if mode == "exact":  # the Renderer built it already; time a rebuild
-                build_bvh(renderer.geometry.triangles).upload(renderer.ctx).release()
+                VISIBILITY_MODES[mode].build(renderer.ctx, renderer.loader, renderer.geometry,
+                                             renderer.visibility_options).release()
             else:
                 renderer.visibility_structure(mode)
         except FsglError as exc:

@@ -56,7 +56,7 @@ SKY_HAZE_RGB = (0.95, 0.97, 1.00)
 CLEAR_GROUND = (0.12, 0.10, 0.08)  # rgb radiance of the ground (luminance ≈ 0.1)
 CLEAR_BLEND_DEG = 0.5            # the horizon is nearly sharp; just avoid aliasing
 SUN_ELEVATION_DEG = 40.0
-SUN_AZIMUTH_DEG = 240.0          # φ of design.md (u = φ/360°): 240° is towards (−x, +z)
+SUN_AZIMUTH_DEG = 240.0          # φ of docs/conventions.md (u = φ/360°): 240° is towards (−x, +z)
 SUN_RADIUS_DEG = 1.0             # angular radius at half radiance
 SUN_EDGE_DEG = 0.15              # half-width of the linear fall-off at the edge
 SUN_RGB = (1.0, 0.93, 0.82)      # warm white (scaled to the sun luminance below)
@@ -73,7 +73,7 @@ def texel_directions(width: int = WIDTH, height: int = HEIGHT) -> np.ndarray:
 
 
 def uv_to_direction(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """design.md section 3: φ = 2πu, θ = πv, d = (sin φ sin θ, cos θ, −cos φ sin θ)."""
+    """docs/conventions.md section 3: φ = 2πu, θ = πv, d = (sin φ sin θ, cos θ, −cos φ sin θ)."""
     phi, theta = 2 * np.pi * np.asarray(u), np.pi * np.asarray(v)
     phi, theta = np.broadcast_arrays(phi, theta)
     return np.stack([np.sin(phi) * np.sin(theta), np.cos(theta), -np.cos(phi) * np.sin(theta)],

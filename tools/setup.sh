@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up fsgl on a Debian machine: Mesa EGL + llvmpipe (and Xvfb for the viewer tests),
 # then a virtual environment .venv with fsgl installed. Usage: bash tools/setup.sh [EXTRAS]
-# EXTRAS is a pip extras list such as "test,compare" (default: none).
+# EXTRAS is a pip extras list (default: none): "compare" for `fsgl compare` (flip-evaluator,
+# matplotlib), "test" for everything the test suite needs (compare included).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libglfw3 xvfb xauth python3-venv)

@@ -21,9 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from fsgl.errors import FsglError
-from fsgl.gl import create_headless_context
-from fsgl.regression import (GOLDEN_DIR, STAT_SEEDS, Case, Golden, RendererPool, cases,
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # the harness lives in tests/
+
+from fsgl.errors import FsglError  # noqa: E402
+from fsgl.gl import create_headless_context  # noqa: E402
+from regression import (GOLDEN_DIR, STAT_SEEDS, Case, Golden, RendererPool, cases,
                              compare_tight, iter_cases, read_golden, read_manifest, render_golden,
                              suite_settings, write_golden, write_manifest)
 

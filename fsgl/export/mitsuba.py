@@ -1,6 +1,6 @@
 """Export a Scene to Mitsuba 3: an XML scene file, or a dict for ``mitsuba.load_dict``.
 
-The exported scene computes what fsgl computes (design.md section 6): direct lighting from
+The exported scene computes what fsgl computes (docs/conventions.md section 6): direct lighting from
 the environment on two-sided Lambertian surfaces, with the `direct` integrator (Mitsuba's
 defaults: one emitter and one BSDF sample per camera sample, combined by MIS with the power
 heuristic; fsgl's `mis` sampler is a different estimator of the same integral). Both forms
@@ -18,7 +18,7 @@ Conventions, verified empirically with mitsuba 3.9 (scalar_rgb) by
 tests/test_mitsuba_export.py:
 
 (a) Image orientation: the film's row 0 is the top of the image and its column 0 the
-    viewer's left, as in design.md section 4. An object put to the right of and above the
+    viewer's left, as in docs/conventions.md section 4. An object put to the right of and above the
     target appears where fsgl's view and projection matrices put it: right half, upper half,
     its centroid within 0.05 px of the projected centre.
 (b) Background: with no objects, Mitsuba's pixels equal
@@ -123,7 +123,7 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
     }
     for i, obj in enumerate(scene.objects):
         diffuse = _Plugin("bsdf", "diffuse", {"reflectance": _Rgb(tuple(map(float, obj.albedo)))})
-        # Two-sided, as fsgl's surfaces are (design.md section 5).
+        # Two-sided, as fsgl's surfaces are (docs/conventions.md section 5).
         bsdf = _Plugin("bsdf", "twosided", {"material": diffuse})
         slug = re.sub(r"[^A-Za-z0-9_-]+", "_", obj.name).strip("_") or "object"
         tree[f"object{i:02d}_{slug}"] = _Geometry(obj.world_mesh(), bsdf)

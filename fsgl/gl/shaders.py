@@ -3,7 +3,10 @@
 Conventions (after moderngl-window): ``#version`` is the first line of a stage file;
 ``#define``s given by the caller are injected right after it; ``#include "file"`` is
 resolved relative to the including file, then to the glsl/ root, recursively with a depth
-limit, each file at most once per stage (include guards for free). ``#line`` directives
+limit, each file at most once per stage (include guards for free). ``#include NAME`` takes
+the file from the caller: a define whose value is an :class:`IncludeFile` (the lighting
+pass includes the chosen sampler's file this way); such defines are not written as
+``#define``. ``#line`` directives
 map every line back to its file, so a compile error names ``glsl/<file>:<line>``.
 The file is encoded in the line number itself (``index * LINE_BASE + line``) rather than
 in ``#line``'s source-string number, which Mesa does not report reliably.
@@ -19,13 +22,20 @@ from typing import Mapping
 import moderngl
 
 from fsgl.errors import FsglError
+from fsgl.gl.bindings import GLSL_DEFINES as BINDING_DEFINES
 from fsgl.resources import GLSL_DIR
 
 MAX_INCLUDE_DEPTH = 16
 LINE_BASE = 100_000  # lines per file slot in the #line encoding
-DefineValue = int | float | bool | str
 
-_INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
+
+class IncludeFile(str):
+    """A define's value that names a GLSL file (relative to glsl/) for ``#include NAME``."""
+
+
+DefineValue = int | float | bool | str | IncludeFile
+
+_INCLUDE = re.compile(r'^\s*#\s*include\s+(?:"(?P<file>[^"]+)"|(?P<define>[A-Za-z_]\w*))\s*$')
 _VERSION = re.compile(r"^\s*#\s*version\b")
 # Mesa: "0:12(3): error: ..."; NVIDIA: "0(12) : error C1008: ..."; AMD: "ERROR: 0:12: ..."
 _LOG_LINE = re.compile(
@@ -64,7 +74,8 @@ class ShaderSource:
 
 
 class ShaderLoader:
-    """Builds moderngl programs from files under ``root`` (default: the shipped glsl/)."""
+    """Builds moderngl programs from files under ``root`` (default: the shipped glsl/);
+    every program gets the binding numbers of fsgl/gl/bindings.py as #defines."""
 
     def __init__(self, ctx: moderngl.Context, root: Path = GLSL_DIR) -> None:
         self.ctx = ctx
@@ -78,16 +89,20 @@ class ShaderLoader:
             raise FsglError(f"{path}:1: a shader stage must start with #version")
         out = ShaderSource(text="", files=[path])
         body: list[str] = [lines[0]]
+        includes = {k: v for k, v in (defines or {}).items() if isinstance(v, IncludeFile)}
         for key, value in (defines or {}).items():
+            if key in includes:
+                continue
             body.append(f"#define {key} {format_define(value)}")
         body.append("#line 2")
         included: set[Path] = {path}
-        self._expand(path, lines[1:], 2, 0, body, out, included, depth=0)
+        self._expand(path, lines[1:], 2, 0, body, out, included, includes, depth=0)
         out.text = "\n".join(body) + "\n"
         return out
 
     def _expand(self, path: Path, lines: list[str], first_line: int, index: int,
-                body: list[str], out: ShaderSource, included: set[Path], depth: int) -> None:
+                body: list[str], out: ShaderSource, included: set[Path], includes: Mapping[str, str],
+                depth: int) -> None:
         for number, line in enumerate(lines, start=first_line):
             match = _INCLUDE.match(line)
             if not match:
@@ -95,14 +110,20 @@ class ShaderLoader:
                 continue
             if depth >= MAX_INCLUDE_DEPTH:
                 raise FsglError(f"{path}:{number}: #include nested deeper than {MAX_INCLUDE_DEPTH}")
-            child = self._resolve(match.group(1), path.parent, where=f"{path}:{number}")
+            child_name = match.group("file")
+            if child_name is None:
+                child_name = includes.get(match.group("define"))
+                if child_name is None:
+                    raise FsglError(f"{path}:{number}: #include {match.group('define')}: "
+                                    f"the program's defines name no file for it")
+            child = self._resolve(child_name, path.parent, where=f"{path}:{number}")
             if child not in included:
                 included.add(child)
                 out.files.append(child)
                 child_index = len(out.files) - 1
                 body.append(f"#line {child_index * LINE_BASE + 1}")
                 self._expand(child, _read(child).splitlines(), 1, child_index,
-                             body, out, included, depth + 1)
+                             body, out, included, includes, depth + 1)
             body.append(f"#line {index * LINE_BASE + number + 1}")
 
     def _resolve(self, name: str, base: Path, where: str | None = None) -> Path:
@@ -115,6 +136,7 @@ class ShaderLoader:
     # -- programs -----------------------------------------------------------------------
     def program(self, vertex: str, fragment: str,
                 defines: Mapping[str, DefineValue] | None = None) -> moderngl.Program:
+        defines = with_bindings(defines)
         stages = {"vertex_shader": self.source(vertex, defines),
                   "fragment_shader": self.source(fragment, defines)}
         try:
@@ -123,7 +145,7 @@ class ShaderLoader:
             raise self._error(str(exc), list(stages.values()), f"{vertex} + {fragment}") from None
 
     def compute(self, name: str, defines: Mapping[str, DefineValue] | None = None) -> moderngl.ComputeShader:
-        src = self.source(name, defines)
+        src = self.source(name, with_bindings(defines))
         try:
             return self.ctx.compute_shader(src.text)
         except moderngl.Error as exc:
@@ -149,6 +171,17 @@ class ShaderLoader:
             return FsglError(f"GLSL program {what} failed to build: {detail}")
         more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
         return FsglError(found[0] + more)
+
+
+def with_bindings(defines: Mapping[str, DefineValue] | None) -> dict[str, DefineValue]:
+    """The caller's defines, then the binding numbers of fsgl/gl/bindings.py that every
+    program gets (``BINDING_BVH_NODES``, ``UNIT_CUBE_ATLAS``, ...); those names are the
+    table's alone."""
+    given = dict(defines or {})
+    taken = sorted(given.keys() & BINDING_DEFINES.keys())
+    if taken:
+        raise FsglError(f"{', '.join(taken)}: defined by fsgl/gl/bindings.py for every program, not by a caller")
+    return {**given, **BINDING_DEFINES}
 
 
 def _read(path: Path) -> str:

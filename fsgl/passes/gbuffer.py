@@ -9,9 +9,9 @@ import numpy as np
 
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
+from fsgl.gl.bindings import BINDING_FACE_NORMALS
 from fsgl.scene import Camera
 
-FACE_NORMAL_BINDING = 5  # glsl/gbuffer/gbuffer.frag
 TARGETS = ("position", "normal", "albedo", "geometric")
 
 
@@ -83,7 +83,7 @@ class GBufferPass:
             self.program["view_projection"].write(view_projection.T.astype("f4").tobytes())
             self.program["view"].write(view.T.astype("f4").tobytes())
             self.program["eye"].value = tuple(float(x) for x in camera.eye)
-            self.face_normals.bind_to_storage_buffer(FACE_NORMAL_BINDING)
+            self.face_normals.bind_to_storage_buffer(BINDING_FACE_NORMALS)
             # Every pass sets all of its state: a context shared with other code (pyrender,
             # a window's overlay) may come with blending or culling on.
             self.ctx.enable_only(moderngl.DEPTH_TEST)  # no culling: surfaces are two-sided

@@ -3,22 +3,21 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Protocol
 
 import moderngl
 import numpy as np
 
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
+from fsgl.gl.bindings import (BINDING_ENV_CELL_PDF, BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS,
+                              UNIT_ENV_TEXELS)
+from fsgl.gl.shaders import IncludeFile
+from fsgl.gl.uniforms import set_uniform
 from fsgl.passes.gbuffer import TARGETS, GBuffer
-from fsgl.samplers import SamplerSpec
+from fsgl.sampling.registry import Sampler
 from fsgl.scene import Camera
-from fsgl.visibility import VISIBILITY_MODES
-
-if TYPE_CHECKING:
-    from fsgl.renderer import RenderSettings
-
-ENV_MARGINAL_BINDING, ENV_CONDITIONAL_BINDING, ENV_CELL_PDF_BINDING = 2, 3, 4  # env_sampling.glsl
+from fsgl.settings import RenderSettings
+from fsgl.visibility import VisibilityStructure, visibility_defines
 
 
 class EnvironmentTextures:
@@ -30,15 +29,15 @@ class EnvironmentTextures:
         self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         tables = SamplingTables.build(envmap.sampling_weights())
         self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
-                        for binding, array in ((ENV_MARGINAL_BINDING, tables.marginal_cdf),
-                                               (ENV_CONDITIONAL_BINDING, tables.conditional_cdf),
-                                               (ENV_CELL_PDF_BINDING, tables.cell_pdf))}
+                        for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
+                                               (BINDING_ENV_CONDITIONAL, tables.conditional_cdf),
+                                               (BINDING_ENV_CELL_PDF, tables.cell_pdf))}
         # Column-major for GLSL: the transpose of the row-major numpy matrix.
         self.world_to_local = envmap.world_to_local().T.astype("f4").tobytes()
 
-    def bind(self, program: moderngl.Program, texture_unit: int) -> None:
-        self.texture.use(texture_unit)
-        set_uniform(program, "env_texels", texture_unit)
+    def bind(self, program: moderngl.Program) -> None:
+        self.texture.use(UNIT_ENV_TEXELS)
+        set_uniform(program, "env_texels", UNIT_ENV_TEXELS)
         if "env_world_to_local" in program:
             program["env_world_to_local"].write(self.world_to_local)
         for binding, buffer in self.buffers.items():
@@ -48,13 +47,6 @@ class EnvironmentTextures:
         self.texture.release()
         for buffer in self.buffers.values():
             buffer.release()
-
-
-class VisibilityStructure(Protocol):
-    """What a visibility mode uploads (fsgl.visibility): bound before each lighting pass."""
-
-    def bind(self, program: moderngl.Program) -> None: ...
-    def release(self) -> None: ...
 
 
 class LightingPass:
@@ -69,26 +61,28 @@ class LightingPass:
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
-    def _program(self, sampler: SamplerSpec, spp: int, settings: "RenderSettings") -> tuple[moderngl.Program, moderngl.VertexArray]:
+    def _program(self, sampler: Sampler, spp: int, settings: RenderSettings) -> tuple[moderngl.Program, moderngl.VertexArray]:
         grid = settings.grid
         key = (sampler.name, spp, grid, settings.visibility, tuple(sorted(self.extra_defines.items())))
         if key not in self._programs:
-            defines = {"ESTIMATE": sampler.estimate, "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
-                       "GRID_SAMPLER": sampler.uses_grid, "VISIBILITY": VISIBILITY_MODES[settings.visibility],
+            defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
+                       "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
+                       **visibility_defines(settings.visibility),
                        **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._programs[key]
 
-    def render(self, gbuffer: GBuffer, camera: Camera, sampler: SamplerSpec, spp: int,
-               settings: "RenderSettings", visibility: VisibilityStructure, pass_index: int,
+    def render(self, gbuffer: GBuffer, camera: Camera, sampler: Sampler, spp: int,
+               settings: RenderSettings, visibility: VisibilityStructure, pass_index: int,
                target: moderngl.Framebuffer, jitter: tuple[float, float] = (0.0, 0.0),
                grid_shift: tuple[float, float] = (0.0, 0.0)) -> None:
         program, vao = self._program(sampler, spp, settings)
-        for unit, name in enumerate(TARGETS):
+        for name in TARGETS:
+            unit = TEXTURE_UNITS[f"UNIT_GBUFFER_{name.upper()}"]
             gbuffer.textures[name].use(unit)
             set_uniform(program, f"gbuffer_{name}", unit)
-        self.environment.bind(program, len(TARGETS))
+        self.environment.bind(program)
         visibility.bind(program)
         right, up, forward = camera.basis()
         t = math.tan(math.radians(camera.fov_y) / 2.0)
@@ -110,9 +104,3 @@ class LightingPass:
             vao.release()
             program.release()
         self._programs.clear()
-
-
-def set_uniform(program: moderngl.Program, name: str, value: object) -> None:
-    # Uniforms the compiler optimised away are absent; that is fine for a given estimator.
-    if name in program:
-        program[name].value = value

@@ -1,4 +1,5 @@
-"""Random dithering, the paper's baseline: each cell independently, p = min(1, I/I_T).
+"""`dither`, random dithering, the paper's baseline (numpy twin of glsl/sampling/dither.glsl):
+each cell independently, p = min(1, I/I_T).
 
 A cell is taken when u < p for its own uniform u; the weight 1/(N p) makes the estimate
 unbiased for the grid quadrature, and the expected count is sum(p) <= M (= M exactly
@@ -46,3 +47,7 @@ def dither_many(importances: ArrayLike, spp: int, rng: ArrayLike,
 def dither(importance: ArrayLike, spp: int, rng: int) -> Selection:
     """Dithering on one grid (any dimension) with stream state ``rng``."""
     return dither_many(np.asarray(importance)[None], spp, [rng], grid_ndim=np.ndim(importance))[0]
+
+
+# The registry's form (fsgl/sampling/registry.py): (importances, spp, rng, grid_ndim) -> SelectionBatch.
+select = dither_many

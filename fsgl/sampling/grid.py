@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fsgl.errors import FsglError
+
 
 @dataclass(frozen=True)
 class Selection:
@@ -136,13 +138,13 @@ def prepare_grids(importances: ArrayLike, grid_ndim: int) -> tuple[NDArray[np.fl
     """
     a = np.asarray(importances, dtype=np.float32)
     if grid_ndim < 1 or a.ndim < grid_ndim:
-        raise ValueError(f"importance of shape {a.shape} has no {grid_ndim}-d grid")
+        raise FsglError(f"importance of shape {a.shape} has no {grid_ndim}-d grid")
     shape = tuple(int(r) for r in a.shape[a.ndim - grid_ndim:])
     if min(shape) < 1:
-        raise ValueError(f"grid shape {shape} has an empty axis")
+        raise FsglError(f"grid shape {shape} has an empty axis")
     flat = np.ascontiguousarray(a.reshape((-1, int(np.prod(shape)))))
     if not np.all(np.isfinite(flat)) or np.any(flat < 0):
-        raise ValueError("importance must be finite and >= 0")
+        raise FsglError("importance must be finite and >= 0")
     return flat, shape
 
 
@@ -153,14 +155,14 @@ def batch_grid_ndim(importances: ArrayLike, grid_ndim: int | None) -> int:
 
 def check_spp(spp: int) -> None:
     if int(spp) != spp or spp < 1:
-        raise ValueError(f"spp (M) must be a positive integer, got {spp!r}")
+        raise FsglError(f"spp (M) must be a positive integer, got {spp!r}")
 
 
 def grid_cdf(grids: NDArray[np.float32]) -> NDArray[np.float32]:
     """(B, N) running float32 sums in row-major order (the order the GLSL loop adds in)."""
     cdf = np.add.accumulate(grids, axis=1, dtype=np.float32)
     if not np.all(np.isfinite(cdf[:, -1])):
-        raise ValueError("total importance overflows float32")
+        raise FsglError("total importance overflows float32")
     return cdf
 
 
@@ -184,4 +186,4 @@ def _per_cell(values: NDArray, shape: tuple[int, ...], lead: int = 0) -> NDArray
         return values.reshape(head + (n,) + body[len(shape):])
     if body[:1] == (n,):
         return values
-    raise ValueError(f"values of shape {values.shape} do not cover a grid of shape {shape}")
+    raise FsglError(f"values of shape {values.shape} do not cover a grid of shape {shape}")

@@ -27,6 +27,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from fsgl.errors import FsglError
+
 PAPER_WEIGHTS_2D: dict[tuple[int, ...], float] = {(0, 1): 3 / 8, (1, 0): 3 / 8, (1, 1): 2 / 8}
 
 
@@ -66,7 +68,7 @@ def schedule(shape: tuple[int, ...], serpentine: bool = False) -> tuple[Step, ..
     walks odd rows (i1 odd) backwards and mirrors the kernel with them.
     """
     if serpentine and len(shape) != 2:
-        raise ValueError(f"the serpentine scan is defined for 2D grids, not {len(shape)}D")
+        raise FsglError(f"the serpentine scan is defined for 2D grids, not {len(shape)}D")
     strides = [int(np.prod(shape[k + 1:])) for k in range(len(shape))]
     deltas = forward_offsets(len(shape))
     steps: list[Step] = []

@@ -21,6 +21,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fsgl.errors import FsglError
+
 U32 = np.uint32
 PCG_MULTIPLIER = U32(747796405)
 PCG_INCREMENT = U32(2891336453)
@@ -64,7 +66,7 @@ def pcg4d(v: ArrayLike) -> NDArray[np.uint32]:
     """Jarzynski & Olano's ``pcg4d``: last axis of length 4 in, 4 hashed words out."""
     a = np.array(v, dtype=np.uint32, ndmin=2)
     if a.shape[-1] != 4:
-        raise ValueError(f"pcg4d wants a last axis of length 4, got shape {a.shape}")
+        raise FsglError(f"pcg4d wants a last axis of length 4, got shape {a.shape}")
     a = a * _PCG4D_MULTIPLIER + _PCG4D_INCREMENT
     x, y, z, w = (a[..., k].copy() for k in range(4))
     for rounds in range(2):
@@ -86,7 +88,7 @@ def seed_for(pixel: ArrayLike, seed: ArrayLike, stream: ArrayLike) -> NDArray[np
     """
     p = np.array(pixel, dtype=np.uint32, ndmin=1)
     if p.shape[-1] != 2:
-        raise ValueError(f"pixel wants a last axis of length 2, got shape {p.shape}")
+        raise FsglError(f"pixel wants a last axis of length 2, got shape {p.shape}")
     words = np.empty(p.shape[:-1] + (4,), dtype=np.uint32)
     words[..., :2] = p
     words[..., 2] = np.asarray(seed, dtype=np.uint32)
@@ -139,8 +141,8 @@ def rand01_many(state: ArrayLike, count: int) -> tuple[NDArray[np.float32], NDAr
 
 
 def stream_states(rng: ArrayLike, grid_count: int) -> NDArray[np.uint32]:
-    """One uint32 stream state per grid, flattened; a ValueError if the counts differ."""
+    """One uint32 stream state per grid, flattened; an FsglError if the counts differ."""
     states = np.asarray(rng, dtype=np.uint32).reshape(-1)
     if states.size != grid_count:
-        raise ValueError(f"{states.size} rng states for {grid_count} grids")
+        raise FsglError(f"{states.size} rng states for {grid_count} grids")
     return states

@@ -1,4 +1,5 @@
-"""Importance resampling: M draws with replacement, cell i with probability I_i / S.
+"""`resample`, importance resampling (numpy twin of glsl/sampling/resample.glsl): M draws
+with replacement, cell i with probability I_i / S.
 
 Draw m takes u = rand01, x = u*S, and the first cell whose running sum (the float32 CDF,
 accumulated row-major exactly like the total S) exceeds x -- the standard inverse-CDF
@@ -63,3 +64,7 @@ def resample_many(importances: ArrayLike, spp: int, rng: ArrayLike,
 def resample(importance: ArrayLike, spp: int, rng: int) -> Selection:
     """Resampling on one grid (any dimension) with stream state ``rng``."""
     return resample_many(np.asarray(importance)[None], spp, [rng], grid_ndim=np.ndim(importance))[0]
+
+
+# The registry's form (fsgl/sampling/registry.py): (importances, spp, rng, grid_ndim) -> SelectionBatch.
+select = resample_many

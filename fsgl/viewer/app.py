@@ -27,11 +27,12 @@ import moderngl
 import numpy as np
 
 from fsgl.atomic import check_writable_folder, write_atomically
+from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_SPP, DEFAULT_VISIBILITY
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
 from fsgl.gl.window import Window
-from fsgl.samplers import DEFAULT_GRID, DEFAULT_SPP, check_grid, check_spp
 from fsgl.scene import Scene
+from fsgl.settings import check_grid, check_spp
 from fsgl.viewer.backend import FrameJob, FrameResult, InlineBackend, ProcessBackend
 from fsgl.viewer.display import ImageDisplay
 from fsgl.viewer.keys import binding_for, help_rows
@@ -52,13 +53,13 @@ REPEATABLE = ("change_exposure", "move_divider")  # actions a held key repeats
 @dataclass
 class ViewerOptions:
     scene: Scene
-    sampler: str = "fs"
-    split_sampler: str = "brdf"
+    sampler: str = DEFAULT_SAMPLER
+    split_sampler: str = "brdf"     # the noisy baseline, beside the sampler shown
     split: bool = False
     spp: int = DEFAULT_SPP          # M, the same for every sampler (reference included)
     grid: tuple[int, int] = DEFAULT_GRID
-    seed: int = 0
-    visibility: str = "exact"
+    seed: int = DEFAULT_SEED
+    visibility: str = DEFAULT_VISIBILITY
     exposure: float = 0.0
     scale: float | None = None      # render size / framebuffer size; None: see module doc
     max_frames: int = DEFAULT_MAX_FRAMES

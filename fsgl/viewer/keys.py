@@ -14,7 +14,7 @@ from typing import Any
 import glfw
 
 from fsgl.errors import FsglError
-from fsgl.samplers import SAMPLERS
+from fsgl.sampling import SAMPLERS
 
 EXPOSURE_STEP = 0.5   # stops per key press
 DIVIDER_STEP = 0.05   # of the window width per key press
@@ -36,14 +36,19 @@ class Binding:
         return f"Shift+{self.key}" if self.shift else self.key
 
 
+SAMPLER_DIGITS = "1234567890"  # the registry's first ten samplers get a digit key each
+
+
 def _sampler_keys() -> list[Binding]:
-    names = list(SAMPLERS)
+    names = list(SAMPLERS)[:len(SAMPLER_DIGITS)]
+    digits = SAMPLER_DIGITS[:len(names)]
+    span = f"{digits[0]}-{digits[-1]}" if len(digits) < 10 else "1-9, 0"
     rows = []
-    for shift, action, what, group in ((False, "set_sampler", "sampler (the left one in split view)", "1-8"),
-                                       (True, "set_split_sampler", "right-hand sampler of the split view",
-                                        "Shift+1-8")):
-        for i, name in enumerate(names):
-            rows.append(Binding(str(i + 1), getattr(glfw, f"KEY_{i + 1}"), shift, action, name,
+    for shift, action, what in ((False, "set_sampler", "sampler (the left one in split view)"),
+                                (True, "set_split_sampler", "right-hand sampler of the split view")):
+        group = f"Shift+{span}" if shift else span
+        for digit, name in zip(digits, names):
+            rows.append(Binding(digit, getattr(glfw, f"KEY_{digit}"), shift, action, name,
                                 f"{what}: {name}", group=group, group_help=what))
     return rows
 

@@ -25,15 +25,37 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import glfw
 
 from fsgl.errors import FsglError
 from fsgl.viewer.keys import parse_key
 
-if TYPE_CHECKING:
-    from fsgl.viewer.app import Viewer
+
+
+class ScriptedViewer(Protocol):
+    """What a script drives: the viewer's glfw callbacks and the state a command waits on
+    (fsgl.viewer.app.Viewer; a protocol here, so that app imports script and not both ways)."""
+
+    window: Any
+    window_size: tuple[int, int]
+    cursor: tuple[float, float]
+    quitting: bool
+
+    @property
+    def error(self) -> str | None: ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def grab_pending(self) -> bool: ...
+    def on_key(self, window: Any, key: int, scancode: int, action: int, mods: int) -> None: ...
+    def on_cursor_pos(self, window: Any, x: float, y: float) -> None: ...
+    def on_mouse_button(self, window: Any, button: int, action: int, mods: int) -> None: ...
+    def on_scroll(self, window: Any, dx: float, dy: float) -> None: ...
+    def screenshot(self) -> Any: ...
+    def grab(self, path: Path) -> None: ...
+    def quit(self) -> None: ...
 
 RESIZE_TIMEOUT_S = 10.0
 _BUTTONS = {"left": glfw.MOUSE_BUTTON_LEFT, "right": glfw.MOUSE_BUTTON_RIGHT, "middle": glfw.MOUSE_BUTTON_MIDDLE}
@@ -128,7 +150,7 @@ class ScriptRunner:
     def done(self) -> bool:
         return self.position >= len(self.commands)
 
-    def step(self, viewer: "Viewer") -> None:
+    def step(self, viewer: ScriptedViewer) -> None:
         """Run commands until one has to wait or the script ends."""
         while not self.done and not viewer.quitting:
             command = self.commands[self.position]
@@ -136,7 +158,7 @@ class ScriptRunner:
                 return
             self.position += 1
 
-    def _run(self, viewer: "Viewer", command: Command) -> bool:
+    def _run(self, viewer: ScriptedViewer, command: Command) -> bool:
         """Run ``command``; False while it waits."""
         handle = viewer.window.handle
         name = command.name

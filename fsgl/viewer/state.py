@@ -21,9 +21,10 @@ from typing import Any, Callable
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.samplers import SAMPLERS, check_grid, check_spp
+from fsgl.sampling import SAMPLERS
 from fsgl.scene import Camera
-from fsgl.visibility import VISIBILITY_MODES
+from fsgl.settings import check_grid, check_spp
+from fsgl.visibility import MODES as VISIBILITY_MODES
 
 MIN_POLAR_DEG = 1.0     # the orbit stops this far from straight above / below the target
 MIN_DISTANCE = 1e-3     # of the home camera's distance to its target

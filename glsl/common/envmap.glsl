@@ -1,5 +1,5 @@
 // Environment lookup; the twin of fsgl/envmap.py (EnvironmentMap.lookup).
-// Direction -> (u, v) as Mitsuba 3's envmap (design.md section 3); texels interpolated
+// Direction -> (u, v) as Mitsuba 3's envmap (docs/conventions.md section 3); texels interpolated
 // bilinearly by hand with texelFetch, x = u*W - 0.5 (wrapping), y = v*(H-1), because
 // hardware filtering on llvmpipe quantises the weights and would not match numpy.
 uniform sampler2D env_texels;     // RGBA32F radiance, already scaled

@@ -1,10 +1,10 @@
 #version 430
 // Float render targets; w of the position target marks covered pixels.
-// Surfaces are two-sided: both normals are flipped toward the viewer (design.md 5).
+// Surfaces are two-sided: both normals are flipped toward the viewer (docs/conventions.md 5).
 uniform vec3 eye;
 
 // One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx).
-layout(std430, binding = 5) readonly buffer FaceNormals { vec4 face_normals[]; };
+layout(std430, binding = BINDING_FACE_NORMALS) readonly buffer FaceNormals { vec4 face_normals[]; };
 
 in vec3 v_position;
 in vec3 v_normal;

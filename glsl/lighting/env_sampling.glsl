@@ -1,9 +1,9 @@
 // Environment importance sampling over the whole map (luminance x sin(theta), piecewise
 // constant over texel cells), as pbrt-v4 and Mitsuba 3 do; tables from
 // fsgl/envmap.py SamplingTables. Needs common/envmap.glsl.
-layout(std430, binding = 2) readonly buffer EnvMarginal { float env_marginal_cdf[]; };
-layout(std430, binding = 3) readonly buffer EnvConditional { float env_conditional_cdf[]; };
-layout(std430, binding = 4) readonly buffer EnvCellPdf { float env_cell_pdf[]; };
+layout(std430, binding = BINDING_ENV_MARGINAL) readonly buffer EnvMarginal { float env_marginal_cdf[]; };
+layout(std430, binding = BINDING_ENV_CONDITIONAL) readonly buffer EnvConditional { float env_conditional_cdf[]; };
+layout(std430, binding = BINDING_ENV_CELL_PDF) readonly buffer EnvCellPdf { float env_cell_pdf[]; };
 
 // Largest i in [0, n) with cdf[offset + i] <= xi, for a cdf of n+1 entries from 0 to 1.
 #define ENV_SEARCH(CDF, OFFSET, N, XI, RESULT) {                        \

@@ -1,10 +1,10 @@
 #version 430
-// Lighting pass: one estimator per pixel, chosen by the ESTIMATE define; pixels
+// Lighting pass: one sampler's estimate per pixel (SAMPLER_GLSL names its file); pixels
 // without geometry show the environment along the camera ray.
 #include "../common/constants.glsl"
 #include "../common/random.glsl"
 #include "../common/envmap.glsl"
-#include "../common/frame.glsl"
+#include "../common/hemisphere.glsl"
 #include "../visibility/visibility.glsl"
 #include "env_sampling.glsl"
 #include "surface.glsl"
@@ -16,20 +16,19 @@ uniform vec2 pixel_jitter; // sample offset from the pixel centre, GL window pix
 uniform uint seed;
 uniform uint pass_index;   // progressive passes (reference) and accumulated frames
 
-#include "estimators.glsl"
-#if GRID_SAMPLER  // the grid samplers' per-invocation arrays only where they are used
-#include "../sampling/fs.glsl"
-#include "../sampling/fs_serpentine.glsl"
-#include "../sampling/dither.glsl"
-#include "../sampling/resample.glsl"
-#include "grid_estimators.glsl"
+#include "pixel_sampling.glsl"
+// The sampler (fsgl/sampling/registry.py): a pixel sampler's file defines estimate(); a
+// grid sampler's defines select_cells(), and grid_estimator.glsl the estimate() around it.
+#include SAMPLER_GLSL
+#if GRID_SAMPLER
+#include "../sampling/grid_estimator.glsl"
 #endif
 
 out vec4 color;
 
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
-    // Image coordinates: i to the right, j down from the top row (design.md 4).
+    // Image coordinates: i to the right, j down from the top row (docs/conventions.md 4).
     uvec2 pixel = uvec2(texel.x, image_size.y - 1 - texel.y);
     Surface s;
     if (!read_surface(texel, s)) {
@@ -38,5 +37,5 @@ void main() {
         color = vec4(env_radiance(normalize(d)), 1.0);
         return;
     }
-    color = vec4(ESTIMATE, 1.0);
+    color = vec4(estimate(s, pixel), 1.0);
 }

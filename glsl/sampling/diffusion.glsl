@@ -1,5 +1,5 @@
-// The error-diffusion scan behind sample_fs and sample_fs_serpentine
-// (numpy twin: diffusion_scan in fsgl/sampling/fs.py, kernel in fsgl/sampling/kernel.py).
+// The error-diffusion scan behind `fs` and `fs-serpentine`
+// (numpy twin: fsgl/sampling/diffusion.py, kernel in fsgl/sampling/kernel.py).
 //
 // Runs on M*I with threshold S = sum(I) = M*I_T, so deciding needs no division.
 // A cell is taken where its original I > 0 and its accumulator > level_fraction * S;

@@ -5,7 +5,7 @@
 #include "grid.glsl"
 #include "../common/random.glsl"
 
-void sample_dither(inout uint rng) {
+void select_cells(inout uint rng) {
     float total = grid_total();
     float spp = float(SPP);
     float certain_weight = 1.0 / float(GRID_N);

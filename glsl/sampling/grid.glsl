@@ -3,7 +3,7 @@
 // Contract with the caller (e.g. the lighting pass):
 //   - compile-time defines GRID_R1, GRID_R2 (grid resolution along u1, u2) and SPP (= M);
 //   - fill grid_importance[] (row-major, cell i1*GRID_R2 + i2, centre ((i1+.5)/R1, (i2+.5)/R2))
-//     with I >= 0, then call one sampler entry point;
+//     with I >= 0, then call the sampler's select_cells(rng);
 //   - define grid_take() (prototype below): the sampler calls it once per chosen sample,
 //     with weight w such that sum w * F(cell) estimates (1/N) sum_cells F.
 // Float operations that decide which cells are chosen are `precise` (no FMA contraction,

@@ -5,7 +5,7 @@
 #include "grid.glsl"
 #include "../common/random.glsl"
 
-void sample_resample(inout uint rng) {
+void select_cells(inout uint rng) {
     // CDF in grid_scratch, summed in the same order as grid_total().
     precise float total = 0.0;
     for (int i = 0; i < GRID_N; ++i) {

@@ -1,4 +1,4 @@
-// Exact ray queries against the BVH that fsgl/passes/bvh.py builds; the buffer layout
+// Exact ray queries against the BVH that fsgl/visibility/bvh.py builds; the buffer layout
 // is documented in that module's docstring. Include once per stage (the loader does).
 //
 //   bool  bvh_occluded(origin, dir, tmax)           any hit with 0 < t < tmax
@@ -9,9 +9,8 @@
 // |dir|), tmax may be huge (1e30 = to infinity), and a zero dir hits nothing. No offset
 // is applied: the caller moves shadow-ray origins off the surface.
 
-// Keep these four in sync with fsgl/passes/bvh.py (tests/test_bvh.py checks them).
-#define BVH_NODE_BINDING 0
-#define BVH_TRIANGLE_BINDING 1
+// Keep these two in sync with fsgl/visibility/bvh.py (tests/test_bvh.py checks them).
+// The buffers' bindings are fsgl/gl/bindings.py's (defined in every program).
 #define BVH_STACK_SIZE 32
 #define BVH_LEAF_COUNT_BITS 3
 #define BVH_LEAF_COUNT_MASK ((1 << BVH_LEAF_COUNT_BITS) - 1)
@@ -21,8 +20,8 @@ const int BVH_DONE = 0x7fffffff;  // "node" after the last pop: the traversal is
 // Nodes are read as dvec4 pairs (never used as doubles: the bits go straight through
 // unpackDouble2x32). llvmpipe fetches storage buffers lane by lane, per load instruction,
 // and a dvec4 moves 32 bytes at once: half the instructions of vec4, ~15% faster overall.
-layout(std430, binding = BVH_NODE_BINDING) readonly buffer BvhNodes { dvec4 bvh_nodes[]; };
-layout(std430, binding = BVH_TRIANGLE_BINDING) readonly buffer BvhTriangles { vec4 bvh_triangles[]; };
+layout(std430, binding = BINDING_BVH_NODES) readonly buffer BvhNodes { dvec4 bvh_nodes[]; };
+layout(std430, binding = BINDING_BVH_TRIANGLES) readonly buffer BvhTriangles { vec4 bvh_triangles[]; };
 
 // Slab distances are rounded three times; widening the far end by 2*gamma(3) keeps a box
 // that the ray touches from being missed (pbrt-v4, "Robust ray-bounds intersection").

@@ -1,14 +1,14 @@
 // `cube` visibility: shadow rays searched against per-object layered distance cube maps
 // (distance impostors, Szirmay-Kalos et al. 2005). The atlas, the records and every
-// constant here are made by fsgl/passes/cube.py, whose docstring describes the method.
+// constant here are made by fsgl/visibility/cube.py, whose docstring describes the method.
 //
 //   bool cube_occluded(origin, w)   does an impostor surface cross origin + t w, t > 0?
 //
 // Compiled into every lighting program (visibility.glsl includes all modes); unused, it
-// is optimised away with its texture and buffer. Texture unit 7, storage binding 7.
+// is optimised away with its texture and buffer: texture unit UNIT_CUBE_ATLAS, storage
+// binding BINDING_CUBE_OBJECTS (fsgl/gl/bindings.py).
 
-// Keep in sync with fsgl/passes/cube.py (tests/test_visibility_cube.py checks them).
-#define CUBE_OBJECT_BINDING 7
+// Keep in sync with fsgl/visibility/cube.py (tests/test_visibility_cube.py checks them).
 #define CUBE_RECORD 6
 const float CUBE_NO_SURFACE = 1e30;
 
@@ -16,7 +16,7 @@ const float CUBE_NO_SURFACE = 1e30;
 // world -> cube rotation, with .w the block's atlas y, r_min and r_max (every surface
 // lies at r_min <= |x - c| <= r_max); [4] / [5] the object's box in the cube frame
 // (relative to c), lo.xyz / hi.xyz, and [4].w the margin the search grows it by.
-layout(std430, binding = CUBE_OBJECT_BINDING) readonly buffer CubeObjects { vec4 cube_objects[]; };
+layout(std430, binding = BINDING_CUBE_OBJECTS) readonly buffer CubeObjects { vec4 cube_objects[]; };
 uniform sampler2D cube_atlas;    // RGBA32F: four distance layers, bilinear filtering
 uniform int cube_object_count;
 uniform float cube_face_size;    // texels along a face, guard band excluded

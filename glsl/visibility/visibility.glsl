@@ -1,10 +1,11 @@
 // occluded(position, normal, w): does the scene block the shadow ray that leaves surface
 // point `position` (geometric normal `normal`, toward w's side) in direction w? The
-// VISIBILITY define picks the mode (fsgl/visibility.py): 0 exact BVH, 1 voxel march,
-// 2 cube map. Each mode moves the origin off the surface in its own way.
+// VISIBILITY define picks the mode, and one VISIBILITY_<MODE> define per mode names its
+// number: fsgl.visibility.visibility_defines(mode) gives them all (fsgl/visibility/).
+// Each mode moves the origin off the surface in its own way.
 // All three are included (the loader's #include is textual); the unused ones compile away.
-#ifndef VISIBILITY
-#define VISIBILITY 0
+#if !defined(VISIBILITY) || !defined(VISIBILITY_EXACT) || !defined(VISIBILITY_NONE)
+#error "visibility.glsl needs the defines of fsgl.visibility.visibility_defines(mode)"
 #endif
 #include "bvh.glsl"
 #include "voxel.glsl"
@@ -13,15 +14,15 @@
 uniform float shadow_offset;  // along the normal, 1e-4 x the scene diagonal (fsgl/geometry.py)
 
 bool occluded(vec3 position, vec3 normal, vec3 w) {
-#if VISIBILITY == 0
+#if VISIBILITY == VISIBILITY_EXACT
     return bvh_occluded(position + normal * shadow_offset, w, 1e30);
-#elif VISIBILITY == 1
+#elif VISIBILITY == VISIBILITY_VOXEL
     return voxel_occluded(position, normal, w);
-#elif VISIBILITY == 2
+#elif VISIBILITY == VISIBILITY_CUBE
     return cube_occluded(position + normal * shadow_offset, w);
-#elif VISIBILITY == 3
+#elif VISIBILITY == VISIBILITY_NONE
     return false;  // no shadows: tools/bench_visibility.py times the pass without visibility
 #else
-#error "VISIBILITY must be 0 (exact), 1 (voxel), 2 (cube) or 3 (none, benchmarks only)"
+#error "VISIBILITY must be one of VISIBILITY_EXACT, _VOXEL, _CUBE or _NONE (benchmarks only)"
 #endif
 }

@@ -8,7 +8,7 @@
 // Self-shadowing: the voxels that the shading point's own surface marks lie within one
 // voxel diagonal (sqrt 3 voxels) of it, so the ray starts that far out along the
 // geometric normal. The price: occluders closer than that above a surface are missed
-// (contact shadows shrink by about a voxel; fsgl/passes/voxels.py).
+// (contact shadows shrink by about a voxel; fsgl/visibility/voxel.py).
 uniform float voxel_normal_offset;  // in voxels
 const int VOXEL_MAX_STEPS = 4096;   // a ray that has not ended by then counts as blocked
 const float VOXEL_NUDGE = 1e-4;     // past a cell's exit face, in level-0 voxels

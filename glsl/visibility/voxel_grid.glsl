@@ -1,13 +1,12 @@
-// The voxel occupancy pyramid that fsgl/passes/voxels.py builds: one bit per voxel, in
+// The voxel occupancy pyramid that fsgl/visibility/voxel.py builds: one bit per voxel, in
 // one storage buffer, level after level. Level 0 has voxel_dims cells of voxel_size
 // world units from voxel_origin; a cell of level l covers 2^l level-0 cells per axis
 // and is occupied when any of them is. Within a level, bits run x fastest, and every
 // row (fixed y, z) starts a new 32-bit word, so that downsample.comp works word-wise.
 
-#define VOXEL_BINDING 6     // keep in sync with fsgl/passes/voxels.py
-#define VOXEL_MAX_LEVELS 16
+#define VOXEL_MAX_LEVELS 16  // keep in sync with fsgl/visibility/voxel.py
 
-layout(std430, binding = VOXEL_BINDING) buffer VoxelBits { uint voxel_bits[]; };
+layout(std430, binding = BINDING_VOXEL_BITS) buffer VoxelBits { uint voxel_bits[]; };
 
 uniform vec3 voxel_origin;   // world position of the grid's corner
 uniform float voxel_size;    // world edge length of a level-0 voxel

@@ -1,0 +1,117 @@
+"""The command line's argparse pieces: value parsers, one-line errors, shared options.
+
+`fsgl render`, `fsgl view` and `fsgl compare` add the options they share with the
+functions here, so that each option has one spelling, one parser, one default (from
+fsgl/defaults.py) and one list of choices (from the sampler and visibility registries).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.sampling import SAMPLERS
+from fsgl.visibility import MODES
+
+GRID_TEXT = f"{DEFAULT_GRID[0]}x{DEFAULT_GRID[1]}"
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with fsgl's one-line errors instead of a usage dump."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"fsgl: {message} (see {self.prog} --help)\n")
+
+
+# -- value parsers (argparse types) --------------------------------------------------------------
+def parse_grid(text: str) -> tuple[int, int]:
+    """``"16x64"`` -> (16, 64); at least 2 cells."""
+    parts = text.lower().split("x")
+    try:
+        r1, r2 = (int(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected R1xR2 such as 16x64, got {text!r}") from None
+    if r1 < 1 or r2 < 1 or r1 * r2 < 2:
+        raise argparse.ArgumentTypeError(f"a grid needs at least 2 cells, got {text!r}")
+    return r1, r2
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def parse_spp_list(text: str) -> tuple[int, ...]:
+    """``"8,16,32"`` -> (8, 16, 32), sorted, each at least 1."""
+    try:
+        values = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected whole numbers such as 8,16,32, got {text!r}") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected sample counts of at least 1, got {text!r}")
+    return tuple(sorted(set(values)))
+
+
+# -- options shared by render, view and compare ---------------------------------------------------
+def add_scene_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scene", nargs="?", type=Path, default=None,
+                        help="scene TOML (default: the embedded default scene)")
+
+
+def add_sampler_option(parser: argparse.ArgumentParser, what: str = "sampler",
+                       flag: str = "--sampler", default: str = DEFAULT_SAMPLER) -> None:
+    parser.add_argument(flag, default=default, choices=list(SAMPLERS), help=f"{what} (default {default})")
+
+
+def add_spp_option(parser: argparse.ArgumentParser, default: int | None, help: str) -> None:
+    """``--spp`` (M); ``default`` None: the sampler's own default M."""
+    parser.add_argument("--spp", type=positive_int, default=default, help=help)
+
+
+def add_grid_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--grid", type=parse_grid, default=DEFAULT_GRID, help=f"R1xR2 grid (default {GRID_TEXT})")
+
+
+def add_visibility_option(parser: argparse.ArgumentParser, what: str = "shadow test") -> None:
+    parser.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(MODES),
+                        help=f"{what} (default {DEFAULT_VISIBILITY})")
+
+
+def add_seed_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED,
+                        help=f"seed of the random samplers (default {DEFAULT_SEED})")
+
+
+def add_size_options(parser: argparse.ArgumentParser, what: str = "image") -> None:
+    """``--width`` and ``--height``, None unless given (the scene's camera decides)."""
+    for side in ("width", "height"):
+        parser.add_argument(f"--{side}", type=positive_int, help=f"{what} {side} (default: the scene camera's)")
+
+
+def add_exposure_option(parser: argparse.ArgumentParser, what: str = "exposure") -> None:
+    parser.add_argument("--exposure", type=finite_float, default=0.0, help=f"{what} in stops")
+
+
+def add_environment_options(parser: argparse.ArgumentParser) -> None:
+    """``--env``, ``--env-rotation``, ``--env-scale``: overrides of the scene's environment."""
+    parser.add_argument("--env", type=Path, help="environment map, overrides the scene's")
+    parser.add_argument("--env-rotation", type=finite_float, help="rotation_deg, overrides the scene's")
+    parser.add_argument("--env-scale", type=finite_float, help="scale, overrides the scene's")
+

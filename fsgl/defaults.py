@@ -1,0 +1,22 @@
+"""The defaults that `fsgl render`, `fsgl view`, `fsgl compare` and the Python API share.
+
+One place, so that the three commands and the API render the same image when given the
+same scene and no options.
+"""
+
+from __future__ import annotations
+
+# The lowest error at M = 32 on the default scene and map (clear sky with a sun), where
+# the grid samplers are biased and brdf has fireflies (README, "Samplers compared").
+DEFAULT_SAMPLER = "mis"
+DEFAULT_SPP = 32                 # M: visibility-tested samples per pixel, every sampler but reference
+DEFAULT_GRID = (16, 64)          # R1 x R2 cells of the grid samplers (the paper's)
+DEFAULT_VISIBILITY = "exact"     # the BVH: the truth, and the fastest on llvmpipe (README)
+DEFAULT_SEED = 0
+
+# M of `reference` where it renders an image of its own (fsgl render --sampler reference):
+# converged enough for the checks of the test suite.
+REFERENCE_SPP = 1024
+REFERENCE_PASS_SPP = 64          # a progressive sampler renders M in passes of this many samples
+# M of the converged image against which `fsgl compare` measures every sampler's error.
+COMPARE_REFERENCE_SPP = 4096

@@ -1,0 +1,87 @@
+"""What one pixel's numpy estimator sees: the shading point, the environment and its
+sampling tables, the pass's random streams and a visibility function.
+
+Every sampler's numpy twin (fsgl/sampling/<name>.py) is written against these, as its
+GLSL twin (glsl/sampling/<name>.glsl) is written against glsl/lighting/.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from fsgl.envmap import (EnvironmentMap, SamplingTables, direction_to_uv, solid_angle_pdf,
+                         uv_to_direction)
+from fsgl.sampling.random import rand01_many, seed_for
+
+GOLDEN_RATIO_32 = 0x9E3779B9  # glsl/lighting/pixel_sampling.glsl: a new seed per pass
+Visibility = Callable[[np.ndarray], np.ndarray]  # (K, 3) world directions -> (K,) in {0, 1}
+
+
+@dataclass
+class ShadingPoint:
+    normal: np.ndarray      # unit shading normal
+    albedo: np.ndarray      # (3,)
+    pixel: tuple[int, int]  # (i right, j down)
+    geometric: np.ndarray | None = None  # defaults to the shading normal
+
+    def visibility_of_surface(self, w: np.ndarray) -> np.ndarray:
+        """Nothing but the surface itself occludes: directions below it are blocked."""
+        g = self.normal if self.geometric is None else self.geometric
+        return (w @ np.asarray(g, np.float64) > 0).astype(np.float64)
+
+
+@dataclass
+class EnvironmentSampling:
+    """The map and its importance-sampling tables (glsl/lighting/env_sampling.glsl)."""
+
+    env: EnvironmentMap
+    tables: SamplingTables = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.tables = SamplingTables.build(self.env.sampling_weights())
+
+    def sample(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World directions for primary samples ``xi`` (K, 2) and their solid-angle pdfs."""
+        uv, pdf_uv = self.tables.sample_uv(xi)
+        return self.env.to_world(uv_to_direction(uv.astype(np.float64))), solid_angle_pdf(pdf_uv, uv[..., 1])
+
+    def pdf(self, w: np.ndarray) -> np.ndarray:
+        uv = direction_to_uv(self.env.to_local(w))
+        return solid_angle_pdf(self.tables.pdf_uv(uv), uv[..., 1])
+
+
+@dataclass(frozen=True)
+class PixelPass:
+    """One pixel in one pass: the arguments of every sampler's numpy ``estimate``."""
+
+    environment: EnvironmentSampling
+    point: ShadingPoint
+    spp: int                          # M of this pass
+    grid: tuple[int, int]
+    seed: int
+    pass_index: int
+    visibility: Visibility
+    grid_shift: tuple[float, float]   # grid points' offset from their cell centres, in cells
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.asarray(self.point.normal, np.float64)
+
+    @property
+    def albedo(self) -> np.ndarray:
+        return np.asarray(self.point.albedo, np.float64)
+
+    def lookup(self, w: np.ndarray) -> np.ndarray:
+        return self.environment.env.lookup(w)
+
+    def stream(self, stream: int) -> np.ndarray:
+        """The pixel's random stream ``stream`` in this pass (``pass_rng`` in GLSL)."""
+        pass_seed = (self.seed + self.pass_index * GOLDEN_RATIO_32) & 0xFFFFFFFF
+        return seed_for(np.array(self.point.pixel), pass_seed, stream)
+
+    def pairs(self, stream: int, count: int) -> np.ndarray:
+        """``count`` successive (rand01, rand01) pairs of a stream, as vec2(rand01, rand01)."""
+        return rand01_many(self.stream(stream), 2 * count)[0].reshape(count, 2)

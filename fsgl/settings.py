@@ -1,0 +1,77 @@
+"""What a render is asked for, checked: sampler, M, grid, seed and visibility mode.
+
+`fsgl render`, `fsgl view`, `fsgl compare` and the API all check their options here,
+before anything is loaded, with the defaults of fsgl/defaults.py.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.errors import FsglError
+from fsgl.sampling.registry import Sampler, get_sampler
+from fsgl.visibility import check_visibility
+
+# Each shading invocation holds about two float arrays of the grid's size; beyond this
+# llvmpipe (Mesa 22.3) silently returns zeros for the fs samplers (measured at 16384).
+MAX_GRID_CELLS = 8192
+MAX_SPP = 2**31 - 1  # the shaders count samples (and M·R1·R2) in 32-bit ints
+
+
+def check_spp(spp: int) -> int:
+    if isinstance(spp, bool) or not isinstance(spp, int) or not 1 <= spp <= MAX_SPP:
+        raise FsglError(f"--spp must be a whole number from 1 to {MAX_SPP}, got {spp!r}")
+    return spp
+
+
+def check_grid(grid: tuple[int, int]) -> tuple[int, int]:
+    if len(grid) != 2 or any(not isinstance(r, int) or r < 1 for r in grid) or grid[0] * grid[1] < 2:
+        raise FsglError(f"--grid must be R1xR2 with at least 2 cells, got {grid!r}")
+    if grid[0] * grid[1] > MAX_GRID_CELLS:
+        raise FsglError(f"--grid {grid[0]}x{grid[1]} has {grid[0] * grid[1]} cells; "
+                        f"at most {MAX_GRID_CELLS} are supported")
+    return (int(grid[0]), int(grid[1]))
+
+
+def check_spp_for_grid(sampler: Sampler, spp: int, grid: tuple[int, int]) -> None:
+    """M against the grid of a grid sampler (samplers without a grid take any M).
+
+    A sampler that takes each grid point at most once (``dither``, ``fs``,
+    ``fs-serpentine``) cannot take more samples than the grid has cells: asking for more
+    is an error rather than a render with fewer samples than asked. ``resample`` draws
+    with replacement and takes any M up to the shaders' 32-bit limit on M·R1·R2.
+    """
+    if not sampler.uses_grid:
+        return
+    cells = grid[0] * grid[1]
+    if sampler.at_most_once_per_cell and spp > cells:
+        raise FsglError(f"--spp {spp} is more than the {cells} cells of the {grid[0]}x{grid[1]} grid, "
+                        f"and {sampler.name} takes each cell at most once; use --spp {cells} or less, "
+                        f"or a larger --grid")
+    if spp * cells > MAX_SPP:
+        raise FsglError(f"--spp {spp} with a {grid[0]}x{grid[1]} grid: M·R1·R2 = {spp * cells} exceeds "
+                        f"{MAX_SPP}, the shaders' integer range; use fewer samples or a smaller grid")
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    sampler: str = DEFAULT_SAMPLER
+    spp: int | None = None             # M; None: the sampler's default
+    grid: tuple[int, int] = DEFAULT_GRID
+    seed: int = DEFAULT_SEED
+    visibility: str = DEFAULT_VISIBILITY
+
+    @property
+    def spec(self) -> Sampler:
+        return get_sampler(self.sampler)
+
+    def resolved_spp(self) -> int:
+        return check_spp(self.spp if self.spp is not None else self.spec.default_spp)
+
+    def checked(self) -> "RenderSettings":
+        """These settings with M resolved, every option checked (one-line FsglErrors)."""
+        grid = check_grid(tuple(self.grid))
+        spp = self.resolved_spp()
+        check_spp_for_grid(self.spec, spp, grid)
+        return RenderSettings(self.sampler, spp, grid, self.seed, check_visibility(self.visibility))

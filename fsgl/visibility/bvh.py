@@ -1,0 +1,328 @@
+"""`exact` visibility: a bounding volume hierarchy built on the CPU, traversed in GLSL.
+
+Build (``build_bvh``): a linear BVH (Lauterbach et al. 2009, Karras 2012), vectorised with
+numpy, with Python loops over tree levels only. Morton codes of the triangles' box centres
+(21 bits per axis) are sorted once; then every node of a level is split at once: a node's
+range of the sorted triangles is cut where the highest bit in which its codes differ flips
+(``np.searchsorted``), in the middle if all its codes are equal. Ranges of at most
+``LEAF_SIZE`` triangles become leaves. Boxes are computed bottom-up, level by level, and
+the nodes are stored in depth-first order. (SAH-optimal cuts along the Morton order were
+tried: ~100x slower to build and no lower SAH cost on random soups.)
+
+Depth bound: a child at depth ``d + 1`` may hold at most ``LEAF_SIZE * 2**(MAX_DEPTH - d)``
+triangles (splits are clamped to that), which balanced splits can always honour below it;
+so no interior node is deeper than ``MAX_DEPTH`` (root = 0). The traversal pushes at most
+one sibling per level, so its stack of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never
+overflows (the shader writes one slot past the top unconditionally).
+
+GPU layout: two std430 storage buffers of float32 words; integers are stored bit for bit
+(``intBitsToFloat``).
+
+``nodes`` (binding ``BINDING_BVH_NODES``): 16 words per interior node, node 0 the root. A node
+holds both children's boxes, so that one fetch serves two box tests::
+
+    [16i + 0:4]  = child0.lo.xyz, ref0       [16i + 8:12]  = child1.lo.xyz, ref1
+    [16i + 4:8]  = child0.hi.xyz, 0          [16i + 12:16] = child1.hi.xyz, 0
+
+``ref >= 0`` is an interior node; ``ref < 0`` is a leaf: ``~ref = first << LEAF_COUNT_BITS |
+(count - 1)``, triangles ``first .. first + count - 1``. Every node has two children: a
+one-triangle scene has that triangle's leaf twice; the empty scene is that of one dummy
+triangle with three equal vertices (moderngl refuses zero-sized buffers), which no ray hits.
+
+``triangles`` (binding ``BINDING_BVH_TRIANGLES``): 12 words per triangle, in leaf order, ready
+for Möller–Trumbore::
+
+    [12j + 0:4] = v0.xyz, original index     [12j + 4:8] = v1 - v0, 0     [12j + 8:12] = v2 - v0, 0
+
+Degenerate triangles (``degenerate_triangles``) get zero edges: their determinant is then
+exactly 0 for every ray, and the shader rejects them.
+
+GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_STACK_SIZE`` and ``BVH_LEAF_COUNT_BITS``
+must equal the constants here (a test checks); the two bindings are fsgl/gl/bindings.py's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from fsgl.errors import FsglError
+from fsgl.geometry import SceneGeometry
+from fsgl.gl import ShaderLoader
+from fsgl.gl.bindings import BINDING_BVH_NODES, BINDING_BVH_TRIANGLES
+from fsgl.visibility.interface import VisibilityOptions
+
+BVH_STACK_SIZE = 32       # glsl/visibility/bvh.glsl: entries of the traversal stack
+LEAF_COUNT_BITS = 3       # glsl/visibility/bvh.glsl: a leaf reference packs count - 1 in 3 bits
+MAX_DEPTH = BVH_STACK_SIZE - 1  # of an interior node (root = 0)
+# Measured on llvmpipe (soups and spheres of 10k to 1M triangles): leaves of 2, 4 and 8
+# trace within the ~10% noise of each other, 1 is up to 25% slower on meshes.
+LEAF_SIZE = 4
+MAX_TRIANGLES = 1 << (31 - LEAF_COUNT_BITS)  # a leaf reference must fit in an int32
+assert LEAF_SIZE <= 1 << LEAF_COUNT_BITS
+
+MORTON_BITS = 21          # per axis: 63-bit codes in a uint64
+# A triangle is degenerate when |e1 x e2| <= this * |e1| |e2|, i.e. the sine of its
+# angle is below float32 resolution: its normal (and Möller–Trumbore's determinant)
+# is rounding noise.
+DEGENERATE_SINE = 1e-7
+TRIANGLE_BYTES = 48       # 12 float32 words per stored triangle (the module docstring; tested)
+
+
+@dataclass(frozen=True, eq=False)
+class BvhBuffers:
+    """The BVH's storage buffers on one GL context."""
+
+    nodes: moderngl.Buffer
+    triangles: moderngl.Buffer
+
+    def bind(self, program: moderngl.Program | None = None) -> None:
+        """Bind at the fixed binding points that glsl/visibility/bvh.glsl declares
+        (for any program: the BVH has no uniforms)."""
+        self.nodes.bind_to_storage_buffer(BINDING_BVH_NODES)
+        self.triangles.bind_to_storage_buffer(BINDING_BVH_TRIANGLES)
+
+    def release(self) -> None:
+        self.nodes.release()
+        self.triangles.release()
+
+
+@dataclass(frozen=True, eq=False)
+class Bvh:
+    """GPU-ready arrays (layout in the module docstring) and a few statistics."""
+
+    nodes: np.ndarray      # (max(1, I), 4, 4) float32, I interior nodes
+    triangles: np.ndarray  # (max(1, F), 3, 4) float32, in leaf order
+    triangle_count: int    # F; 0 for the empty scene (whose buffer holds a dummy)
+    depth: int             # of the deepest interior node (root = 0), <= MAX_DEPTH
+
+    @property
+    def node_count(self) -> int:
+        return len(self.nodes)
+
+    @property
+    def is_empty(self) -> bool:
+        return self.triangle_count == 0
+
+    @property
+    def refs(self) -> np.ndarray:
+        """(I, 2) int32 packed child references (see the module docstring)."""
+        return self.nodes[:, 0::2, 3].view(np.int32)
+
+    @property
+    def child_boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(I, 2, 3) float32 lower and upper corners of each node's two children."""
+        return self.nodes[:, 0::2, :3], self.nodes[:, 1::2, :3]
+
+    @property
+    def triangle_ids(self) -> np.ndarray:
+        """(max(1, F),) int32 original index of each stored triangle."""
+        return self.triangles[:, 0, 3].view(np.int32)
+
+    def upload(self, ctx: moderngl.Context) -> BvhBuffers:
+        """Copy both arrays into storage buffers on ``ctx``; bind them with ``bind()``."""
+        limit = ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE")
+        for name, array in (("node", self.nodes), ("triangle", self.triangles)):
+            if limit and array.nbytes > limit:
+                raise FsglError(
+                    f"the scene's BVH {name} buffer needs {array.nbytes / 2**20:.0f} MiB, more than the "
+                    f"{limit / 2**20:.0f} MiB storage block this OpenGL driver allows; use fewer triangles")
+        return BvhBuffers(ctx.buffer(self.nodes.tobytes()), ctx.buffer(self.triangles.tobytes()))
+
+
+def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
+          options: VisibilityOptions) -> BvhBuffers:
+    """The mode's structure (fsgl.visibility): the scene's BVH, uploaded to ``ctx``."""
+    check_triangle_count(ctx, len(geometry.mesh.faces))
+    return build_bvh(geometry.triangles).upload(ctx)
+
+
+def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
+    """Refuse a scene whose BVH triangle buffer exceeds the driver's storage block,
+    before spending the time and memory to build it (llvmpipe: 128 MiB, 2.8M triangles)."""
+    limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0)
+    if limit and count * TRIANGLE_BYTES > limit:
+        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's {limit / 2**20:.0f} MiB "
+                        f"storage blocks hold the BVH of at most {limit // TRIANGLE_BYTES}; "
+                        f"use fewer triangles (or a GPU driver)")
+
+
+def build_bvh(triangles: np.ndarray) -> Bvh:
+    """The BVH of ``triangles``, (F, 3, 3) world-space vertices (F may be 0)."""
+    tris = np.asarray(triangles, dtype=np.float32)
+    if tris.ndim != 3 or tris.shape[1:] != (3, 3):
+        raise ValueError(f"triangles must have shape (F, 3, 3), not {tris.shape}")
+    if not np.isfinite(tris).all():
+        raise ValueError("triangle vertices contain NaN or Inf")
+    count = len(tris)
+    if count > MAX_TRIANGLES:
+        raise FsglError(f"the scene has {count} triangles; the BVH holds at most {MAX_TRIANGLES}")
+    if count == 0:
+        tris = np.zeros((1, 3, 3), np.float32)  # a degenerate dummy (see the module docstring)
+
+    # Axis-wise min/max over the three vertices (np.minimum of slices: 10x faster than
+    # .min(axis=1) on a length-3 axis).
+    lo = np.minimum(np.minimum(tris[:, 0], tris[:, 1]), tris[:, 2])
+    hi = np.maximum(np.maximum(tris[:, 0], tris[:, 1]), tris[:, 2])
+    codes = _morton_codes(0.5 * (lo + hi))
+    order = np.argsort(codes)  # ties (equal codes) are split at the middle, order irrelevant
+    codes, lo, hi = codes[order], lo[order], hi[order]
+
+    levels = _split_levels(codes)
+    depth = len(levels) - 1
+    assert depth <= MAX_DEPTH, f"BVH depth {depth} exceeds the traversal stack"
+    refs, child_lo, child_hi = _child_slots(levels, lo, hi)
+    return Bvh(_pack_nodes(refs, child_lo, child_hi), _pack_triangles(tris[order], order), count, depth)
+
+
+# -- topology -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Level:
+    """The interior nodes of one depth: their ranges of the sorted triangles, and children."""
+
+    first_id: int           # the level's nodes are interior nodes first_id, first_id + 1, ...
+    child_start: np.ndarray  # (n, 2) int64 first sorted triangle of each child
+    child_count: np.ndarray  # (n, 2) int64 triangles in each child
+
+
+def _split_levels(codes: np.ndarray) -> list[_Level]:
+    """Split the sorted Morton codes top-down, one vectorised step per depth."""
+    starts = np.zeros(1, np.int64)
+    counts = np.array([len(codes)], np.int64)
+    levels: list[_Level] = []
+    first_id = 0
+    while len(starts):
+        depth = len(levels)
+        # Largest child that can still be finished by balanced splits within the stack bound.
+        cap = LEAF_SIZE * 2 ** min(MAX_DEPTH - depth, 62 - LEAF_SIZE.bit_length())
+        if len(codes) == 1:  # the root must have two children: both are the one triangle
+            child_start, child_count = np.zeros((1, 2), np.int64), np.ones((1, 2), np.int64)
+        else:
+            left = np.clip(_morton_split(codes, starts, counts), np.maximum(1, counts - cap),
+                           np.minimum(counts - 1, cap))
+            child_start = np.stack([starts, starts + left], axis=1)
+            child_count = np.stack([left, counts - left], axis=1)
+        levels.append(_Level(first_id, child_start, child_count))
+        first_id += len(starts)
+        interior = child_count.ravel() > LEAF_SIZE
+        starts, counts = child_start.ravel()[interior], child_count.ravel()[interior]
+    return levels
+
+
+def _morton_split(codes: np.ndarray, starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Size of the left child of each range: where the highest differing code bit flips."""
+    first, last = codes[starts], codes[starts + counts - 1]
+    differ = first ^ last
+    bit = np.floor(np.log2(np.maximum(differ, 1).astype(np.float64))).astype(np.uint64)
+    bit -= ((differ >> bit) == 0).astype(np.uint64)  # the float conversion rounded up to 2**bit
+    left = np.searchsorted(codes, (last >> bit) << bit) - starts
+    return np.where(differ == 0, counts // 2, left)
+
+
+def _child_slots(levels: list[_Level], lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per interior node and child: packed reference and box (lower, upper corner)."""
+    start = np.concatenate([level.child_start for level in levels])
+    count = np.concatenate([level.child_count for level in levels])
+    interior = count > LEAF_SIZE
+    # Interior children are numbered level by level in the order they appear.
+    refs = ~((start << LEAF_COUNT_BITS) | (count - 1))
+    refs[interior] = np.arange(1, interior.sum() + 1)
+
+    child_lo = np.zeros(start.shape + (3,), np.float32)
+    child_hi = np.zeros_like(child_lo)
+    # Leaves tile the sorted triangles (only a one-triangle scene repeats its leaf).
+    leaf_start = start[~interior]
+    rank = np.argsort(leaf_start)
+    child_lo[~interior] = _scatter_back(np.minimum.reduceat(lo, leaf_start[rank], axis=0), rank)
+    child_hi[~interior] = _scatter_back(np.maximum.reduceat(hi, leaf_start[rank], axis=0), rank)
+    # Interior boxes bottom-up: a child's box is the union of its own two children's.
+    for level in reversed(levels):
+        rows = slice(level.first_id, level.first_id + len(level.child_start))
+        inner = interior[rows]
+        ids = refs[rows][inner]
+        child_lo[rows][inner] = np.minimum(child_lo[ids, 0], child_lo[ids, 1])
+        child_hi[rows][inner] = np.maximum(child_hi[ids, 0], child_hi[ids, 1])
+
+    # Store the nodes depth first, the left child (one 64-byte line) right after its
+    # parent: fewer cache misses than level order, a few percent on 1M triangles.
+    position = _depth_first_positions(levels, refs, interior)
+    order = np.argsort(position)
+    refs[interior] = position[refs[interior]]
+    return refs[order], child_lo[order], child_hi[order]
+
+
+def _depth_first_positions(levels: list[_Level], refs: np.ndarray, interior: np.ndarray) -> np.ndarray:
+    """Pre-order position of every interior node (numbered level by level) in the tree."""
+    child = np.where(interior, refs, 0)  # leaves point at node 0 here, and are masked out
+    size = np.ones(len(refs), np.int64)  # interior nodes in each subtree, itself included
+    for level in reversed(levels):
+        rows = slice(level.first_id, level.first_id + len(level.child_start))
+        size[rows] += (size[child[rows]] * interior[rows]).sum(axis=1)
+    position = np.zeros(len(refs), np.int64)
+    for level in levels:
+        rows = slice(level.first_id, level.first_id + len(level.child_start))
+        inner = interior[rows]
+        left_size = size[child[rows, 0]] * inner[:, 0]
+        offset = np.stack([np.ones_like(left_size), 1 + left_size], axis=1)
+        position[child[rows][inner]] = (position[rows, None] + offset)[inner]
+    return position
+
+
+def _scatter_back(values: np.ndarray, rank: np.ndarray) -> np.ndarray:
+    out = np.empty_like(values)
+    out[rank] = values
+    return out
+
+
+def _morton_codes(points: np.ndarray) -> np.ndarray:
+    """63-bit Morton codes of points quantised on a 2**21 grid over their bounds."""
+    lo = points.min(axis=0)
+    extent = np.maximum(points.max(axis=0) - lo, np.float32(1e-30))
+    scale = (2 ** MORTON_BITS - 1) / extent.astype(np.float64)
+    grid = ((points - lo) * scale).astype(np.uint64)
+    grid = np.minimum(grid, np.uint64(2 ** MORTON_BITS - 1))
+    return (_spread_bits(grid[:, 0]) << np.uint64(2)) | (_spread_bits(grid[:, 1]) << np.uint64(1)) \
+        | _spread_bits(grid[:, 2])
+
+
+# Interleave: bit i of a 21-bit integer moves to bit 3i (the classic shift-and-mask ladder).
+_SPREAD = [(32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+           (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)]
+
+
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    for shift, mask in _SPREAD:
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+# -- packing ---------------------------------------------------------------------------------
+def _pack_nodes(refs: np.ndarray, child_lo: np.ndarray, child_hi: np.ndarray) -> np.ndarray:
+    nodes = np.zeros((len(refs), 4, 4), np.float32)
+    nodes[:, 0::2, :3] = child_lo
+    nodes[:, 1::2, :3] = child_hi
+    nodes.view(np.int32)[:, 0::2, 3] = refs
+    return nodes
+
+
+def _pack_triangles(tris: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    out = np.zeros((len(tris), 3, 4), np.float32)
+    v0 = tris[:, 0]
+    edges = tris[:, 1:] - v0[:, None]
+    edges[degenerate_triangles(tris)] = 0.0
+    out[:, 0, :3] = v0
+    out[:, 1:, :3] = edges
+    out.view(np.int32)[:, 0, 3] = ids
+    return out
+
+
+def degenerate_triangles(triangles: np.ndarray) -> np.ndarray:
+    """(F,) bool: the triangles that ``bvh_occluded`` and ``bvh_closest_hit`` never hit."""
+    # float64: the squared lengths of float32 edges neither overflow nor underflow here.
+    a = (triangles[:, 1] - triangles[:, 0]).astype(np.float64).T
+    b = (triangles[:, 2] - triangles[:, 0]).astype(np.float64).T
+    cross2 = ((a[1] * b[2] - a[2] * b[1]) ** 2 + (a[2] * b[0] - a[0] * b[2]) ** 2
+              + (a[0] * b[1] - a[1] * b[0]) ** 2)
+    return cross2 <= DEGENERATE_SINE ** 2 * (a * a).sum(axis=0) * (b * b).sum(axis=0)
