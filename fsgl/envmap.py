@@ -79,37 +79,23 @@ class EnvironmentMap:
         return self.lookup_uv(uv[..., 0], uv[..., 1])
 
     def lookup_uv(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        h, w = self.height, self.width
-        x = np.asarray(u, dtype=np.float64) * w - 0.5
-        y = np.clip(np.asarray(v, dtype=np.float64) * (h - 1), 0.0, h - 1)
-        x0, y0 = np.floor(x), np.floor(y)
-        fx, fy = (x - x0)[..., None], (y - y0)[..., None]
-        c0, c1 = np.mod(x0, w).astype(np.int64), np.mod(x0 + 1, w).astype(np.int64)
-        r0 = y0.astype(np.int64)
-        r1 = np.minimum(r0 + 1, h - 1)
-        img = self.radiance.astype(np.float64)
-        top = img[r0, c0] * (1 - fx) + img[r0, c1] * fx
-        bottom = img[r1, c0] * (1 - fx) + img[r1, c1] * fx
-        return (top * (1 - fy) + bottom * fy).astype(np.float32)
+        return bilinear_uv(self.radiance, u, v)
 
     # -- importance sampling data --------------------------------------------------------------
     def sampling_weights(self) -> np.ndarray:
-        """(H, W) piecewise-constant sampling weights of the texel cells.
+        """(H, W) weights at the texels for the piecewise-bilinear sampling density.
 
-        Cell (r, c) covers u ∈ [c/W, (c+1)/W), v ∈ [r/H, (r+1)/H). Its weight is the largest
-        luminance of the texels that the bilinear lookup can reach from inside it (3×3
-        neighbourhood), times sin θ of the cell centre, so the pdf is positive wherever the
+        Texel (r, c) weighs its luminance times sin θ_r, θ_r = π r / (H − 1) the polar angle
+        of its row (Mitsuba 3's envmap does the same), interpolated between the texels as
+        the radiance is; so the density follows the map as the renderer sees it. The pole
+        rows, where sin θ is 0, weigh sin θ of half a row instead: every texel with
+        luminance keeps a positive weight, so the density is positive wherever the bilinear
         radiance is. Zero everywhere only if the map is black.
         """
-        lum = luminance(self.radiance).astype(np.float64)
-        padded = np.pad(lum, ((1, 1), (0, 0)), mode="edge")
-        padded = np.concatenate([padded[:, -1:], padded, padded[:, :1]], axis=1)
-        neighbourhood = np.max(np.stack([padded[dy:dy + self.height, dx:dx + self.width]
-                                         for dy in range(3) for dx in range(3)]), axis=0)
-        # Rows of cells and rows of texels differ in spacing (v·H vs v·(H−1)); the
-        # 3×3 max over texel rows is conservative enough for the one-row offset.
-        theta = (np.arange(self.height) + 0.5) / self.height * math.pi
-        return neighbourhood * np.sin(theta)[:, None]
+        h = self.height
+        theta = np.arange(h) * (math.pi / (h - 1))
+        sin_theta = np.maximum(np.sin(theta), math.sin(0.5 * math.pi / (h - 1)))
+        return luminance(self.radiance).astype(np.float64) * sin_theta[:, None]
 
 
 @dataclass(frozen=True)
@@ -117,7 +103,8 @@ class MapLimits:
     """The largest environment map a GL context takes.
 
     The map is an RGBA32F texture (at most ``max_width`` texels wide), and its conditional
-    CDF, H × (W + 1) float32, one storage block (fsgl/passes/lighting.py). Beyond either,
+    CDF, (H − 1) × (W + 1) float32 (counted as H × (W + 1)), one storage block
+    (fsgl/passes/lighting.py). Beyond either,
     drivers fail or read zeros (llvmpipe: 16384 wide, 128 MiB, so at most 4096 × 2048
     after halving: 8192 × 4096 misses the block by 16 KiB).
     """
@@ -271,44 +258,83 @@ def _scaled(rgb: np.ndarray, scale: float, source: str) -> np.ndarray:
     return radiance
 
 
+def bilinear_uv(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``image`` (H, W, ...) interpolated at map coordinates (u, v) exactly as Mitsuba 3's
+    envmap does: x = u·W − ½ wrapping around, y = v·(H − 1) clamped; float32 out."""
+    h, w = image.shape[:2]
+    x = np.asarray(u, dtype=np.float64) * w - 0.5
+    y = np.clip(np.asarray(v, dtype=np.float64) * (h - 1), 0.0, h - 1)
+    x0, y0 = np.floor(x), np.floor(y)
+    extra = (None,) * (image.ndim - 2)
+    fx, fy = (x - x0)[(...,) + extra], (y - y0)[(...,) + extra]
+    c0, c1 = np.mod(x0, w).astype(np.int64), np.mod(x0 + 1, w).astype(np.int64)
+    r0 = y0.astype(np.int64)
+    r1 = np.minimum(r0 + 1, h - 1)
+    img = image.astype(np.float64)
+    top = img[r0, c0] * (1 - fx) + img[r0, c1] * fx
+    bottom = img[r1, c0] * (1 - fx) + img[r1, c1] * fx
+    return (top * (1 - fy) + bottom * fy).astype(np.float32)
+
+
+def sample_linear(xi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x in [0, 1) with density ∝ (1 − x)·a + x·b (a, b ≥ 0) for uniform ``xi``, float32.
+
+    The inverse CDF in the form of pbrt-v4's SampleLinear, which stays accurate when a and
+    b are nearly equal; a = b (also 0 = 0) gives x = xi."""
+    xi, a, b = (np.asarray(x, np.float32) for x in (xi, a, b))
+    root = np.sqrt((np.float32(1) - xi) * a * a + xi * b * b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = np.where(a + root > 0, xi * (a + b) / (a + root), xi)
+    return np.minimum(np.where(a == b, xi, x), np.float32(0.99999994)).astype(np.float32)
+
+
 @dataclass(frozen=True)
 class SamplingTables:
-    """Piecewise-constant (u, v) distribution of an environment map, float32 as on the GPU.
+    """The piecewise-bilinear (u, v) distribution of an environment map, float32 as on the GPU.
 
-    ``marginal_cdf`` (H+1) over rows, ``conditional_cdf`` (H, W+1) per row, both running
-    from 0 to 1; ``cell_pdf`` (H, W) is the density in (u, v) (integrates to 1 over the
-    unit square). A direction's solid-angle pdf is cell_pdf / (2π² sin θ).
+    The density at (u, v) is ``node_pdf`` (H, W) interpolated as the radiance is
+    (:func:`bilinear_uv`): between four texels it is bilinear, and it integrates to 1 over
+    the unit square. The map's W × (H − 1) interpolation cells — cell (k, j) spans the
+    texel rows k, k + 1 and columns j, j + 1 (mod W), u ∈ [(j + ½)/W, (j + 3/2)/W),
+    v ∈ [k/(H − 1), (k + 1)/(H − 1)) — are chosen by ``marginal_cdf`` (H entries, over the
+    H − 1 rows of cells) and ``conditional_cdf`` (H − 1, W + 1), with probabilities their
+    integrals; the point inside a cell follows its bilinear density exactly (v first, from
+    its marginal, then u). A direction's solid-angle pdf is the density / (2π² sin θ).
     """
 
     marginal_cdf: np.ndarray
     conditional_cdf: np.ndarray
-    cell_pdf: np.ndarray
+    node_pdf: np.ndarray
 
     @staticmethod
     def build(weights: np.ndarray) -> "SamplingTables":
-        h, w = weights.shape
+        """Tables for texel weights (H, W) such as EnvironmentMap.sampling_weights()."""
         weights = np.asarray(weights, dtype=np.float64)
-        row_sums = weights.sum(axis=1)
+        h, w = weights.shape
+        if not weights.sum() > 0:  # black map: uniform tables, and it contributes nothing anyway
+            weights = np.ones((h, w))
+        rows = weights[:-1] + weights[1:]
+        cells = 0.25 * (rows + np.roll(rows, -1, axis=1))  # (H-1, W): each cell's mean weight
+        row_sums = cells.sum(axis=1)
         total = row_sums.sum()
-        if total <= 0:  # black map: uniform tables, and it contributes nothing anyway
-            weights, row_sums, total = np.ones((h, w)), np.full(h, float(w)), float(h * w)
-        conditional = np.zeros((h, w + 1))
-        conditional[:, 1:] = np.cumsum(weights, axis=1) / np.maximum(row_sums, 1e-300)[:, None]
+        conditional = np.zeros((h - 1, w + 1))
+        conditional[:, 1:] = np.cumsum(cells, axis=1) / np.maximum(row_sums, 1e-300)[:, None]
         conditional[row_sums <= 0, 1:] = np.arange(1, w + 1) / w  # unreachable rows
         conditional[:, -1] = 1.0
         marginal = np.concatenate([[0.0], np.cumsum(row_sums) / total])
         marginal[-1] = 1.0
-        cell_pdf = weights / total * (h * w)
+        node_pdf = weights * (w * (h - 1) / total)  # cells of area 1 / (W (H − 1))
         return SamplingTables(marginal.astype(np.float32), conditional.astype(np.float32),
-                              cell_pdf.astype(np.float32))
+                              node_pdf.astype(np.float32))
 
     # -- numpy twin of glsl/lighting/env_sampling.glsl ------------------------------------------
     def sample_uv(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Primary samples xi (..., 2) -> map (u, v) (..., 2) and the (u, v) density."""
         xi = np.asarray(xi, dtype=np.float32)
-        h, w = self.cell_pdf.shape
+        h, w = self.node_pdf.shape
+        rows = h - 1
         # Largest row with cdf[row] <= xi (the GLSL binary search).
-        row = np.clip(np.searchsorted(self.marginal_cdf[1:h], xi[..., 1], side="right"), 0, h - 1)
+        row = np.clip(np.searchsorted(self.marginal_cdf[1:rows], xi[..., 1], side="right"), 0, rows - 1)
         cond = self.conditional_cdf[row]
         col = np.clip((cond[..., 1:w] <= xi[..., :1]).sum(axis=-1), 0, w - 1)
         r0, r1 = self.marginal_cdf[row], self.marginal_cdf[row + 1]
@@ -316,16 +342,20 @@ class SamplingTables:
         c1 = np.take_along_axis(cond, col[..., None] + 1, -1)[..., 0]
         below_one = np.float32(0.99999994)
         with np.errstate(divide="ignore", invalid="ignore"):
-            dv = np.where(r1 > r0, np.clip((xi[..., 1] - r0) / (r1 - r0), 0, below_one), 0.5)
-            du = np.where(c1 > c0, np.clip((xi[..., 0] - c0) / (c1 - c0), 0, below_one), 0.5)
-        uv = np.stack([(col + du) / w, (row + dv) / h], axis=-1)
-        return uv, self.cell_pdf[row, col]
+            dv = np.where(r1 > r0, np.clip((xi[..., 1] - r0) / (r1 - r0), 0, below_one), 0.5).astype(np.float32)
+            du = np.where(c1 > c0, np.clip((xi[..., 0] - c0) / (c1 - c0), 0, below_one), 0.5).astype(np.float32)
+        right = np.where(col + 1 == w, 0, col + 1)
+        p00, p01 = self.node_pdf[row, col], self.node_pdf[row, right]
+        p10, p11 = self.node_pdf[row + 1, col], self.node_pdf[row + 1, right]
+        t = sample_linear(dv, p00 + p01, p10 + p11)
+        left_edge, right_edge = p00 + t * (p10 - p00), p01 + t * (p11 - p01)
+        s = sample_linear(du, left_edge, right_edge)
+        u = np.mod((col + np.float32(0.5) + s) / np.float32(w), np.float32(1)).astype(np.float32)
+        v = ((row + t) / np.float32(rows)).astype(np.float32)
+        return np.stack([u, v], axis=-1), (left_edge + s * (right_edge - left_edge)).astype(np.float32)
 
     def pdf_uv(self, uv: np.ndarray) -> np.ndarray:
-        h, w = self.cell_pdf.shape
-        col = np.minimum((uv[..., 0] * w).astype(np.int64), w - 1)
-        row = np.minimum((uv[..., 1] * h).astype(np.int64), h - 1)
-        return self.cell_pdf[row, col]
+        return bilinear_uv(self.node_pdf, uv[..., 0], uv[..., 1])
 
 
 def uv_to_direction(uv: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from fsgl.envmap import EnvironmentMap, SamplingTables, validate_radiance
+from fsgl.envmap import EnvironmentMap, SamplingTables, bilinear_uv, luminance, validate_radiance
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image, write_image
 from fsgl.scene import Environment
@@ -82,18 +82,43 @@ def test_exr_round_trip_and_missing_file(tmp_path):
         EnvironmentMap.load(Environment(path=tmp_path / "junk.exr"))
 
 
-def test_sampling_tables_are_a_density():
+def test_sampling_tables_are_a_density_that_follows_the_interpolated_map():
     rgb = np.random.default_rng(2).random((16, 32, 3)).astype(np.float32) ** 8
     env = EnvironmentMap(rgb)
     tables = SamplingTables.build(env.sampling_weights())
     assert tables.marginal_cdf[0] == 0 and tables.marginal_cdf[-1] == 1
     assert np.all(np.diff(tables.marginal_cdf) >= 0) and np.all(np.diff(tables.conditional_cdf, axis=1) >= 0)
-    assert tables.cell_pdf.mean() == pytest.approx(1.0, rel=1e-5)  # integrates to 1 over [0,1]^2
-    # The pdf is positive wherever the bilinear lookup can be positive.
-    u, v = np.meshgrid((np.arange(320) + 0.5) / 320, (np.arange(160) + 0.5) / 160)
-    radiance = env.lookup_uv(u, v).sum(axis=-1)
-    pdf = tables.cell_pdf[(v * 16).astype(int), (u * 32).astype(int)]
-    assert np.all(pdf[radiance > 0] > 0)
+    u, v = np.meshgrid((np.arange(640) + 0.5) / 640, (np.arange(600) + 0.5) / 600)
+    pdf = tables.pdf_uv(np.stack([u, v], axis=-1))
+    assert pdf.mean() == pytest.approx(1.0, rel=2e-3)  # integrates to 1 over [0,1]^2
+    # Positive wherever the bilinear radiance is; luminance x sin θ at the texels,
+    # interpolated as the radiance is (the pole rows weigh half a row's sin θ, not 0).
+    radiance = env.lookup_uv(u, v)
+    assert np.all(pdf[radiance.sum(axis=-1) > 0] > 0)
+    theta = np.pi * np.arange(16) / 15
+    nodes = luminance(rgb) * np.maximum(np.sin(theta), np.sin(np.pi / 30))[:, None]
+    ratio = pdf / bilinear_uv(nodes, u, v)
+    np.testing.assert_allclose(ratio, ratio.mean(), rtol=1e-4)
+    # A uniform map: the density is sin θ interpolated between rows: ∝ sin θ within 1 %, and
+    # within 2 % of (π/2)·sin θ, the density exactly ∝ sin θ (chords, and the pole rows' floor).
+    flat = SamplingTables.build(EnvironmentMap(np.ones((16, 32, 3), np.float32)).sampling_weights())
+    inner = (v > 1 / 15) & (v < 14 / 15)
+    ratio = flat.pdf_uv(np.stack([u, v], axis=-1))[inner] / np.sin(np.pi * v[inner])
+    assert ratio.std() / ratio.mean() < 0.01 and ratio.mean() == pytest.approx(np.pi / 2, rel=0.02)
+
+
+def test_sampled_points_follow_their_density(rng):
+    rgb = np.random.default_rng(3).random((8, 16, 3)).astype(np.float32) ** 6
+    tables = SamplingTables.build(EnvironmentMap(rgb).sampling_weights())
+    uv, pdf = tables.sample_uv(rng.random((400_000, 2)))
+    np.testing.assert_allclose(pdf, tables.pdf_uv(uv), rtol=1e-4, atol=1e-6)  # its own density, exactly
+    # Histogram over a 32 x 14 grid of bins against the density's integral over each bin.
+    counts, _, _ = np.histogram2d(uv[:, 1], uv[:, 0], bins=(14, 32), range=((0, 1), (0, 1)))
+    fu, fv = np.meshgrid((np.arange(32 * 8) + 0.5) / (32 * 8), (np.arange(14 * 8) + 0.5) / (14 * 8))
+    expected = tables.pdf_uv(np.stack([fu, fv], -1)).reshape(14, 8, 32, 8).mean(axis=(1, 3)) / (14 * 32)
+    expected *= len(uv)
+    z = (counts - expected) / np.sqrt(expected + 1)
+    assert np.abs(z).max() < 5.5, np.abs(z).max()
 
 
 def test_hdr_files_load_like_exr(tmp_path):

@@ -1,9 +1,14 @@
-"""fsgl's `reference` against Mitsuba 3 (scalar_rgb, `direct`) on interior pixels.
+"""fsgl against Mitsuba 3 (scalar_rgb, `direct`) on interior pixels, two ways.
 
     python tools/compare_mitsuba.py [--width 128 --height 96 --spp 1024] [--env a.exr ...]
+    python tools/compare_mitsuba.py --mis [--samplers mis,env] [--seeds 12] [--env a.exr ...]
 
-Prints relative MSE and the mean ratio fsgl / Mitsuba per environment map, the render
-times, and writes side-by-side PNGs under --out (default out/mitsuba/).
+The first prints relative MSE and the mean ratio of fsgl's `reference` against Mitsuba's
+render per environment map, the render times, and writes side-by-side PNGs under --out
+(default out/mitsuba/). With --mis it compares noise instead: each fsgl sampler at M = 32
+against fsgl's `reference` (M = 4096, pixel centres), and Mitsuba's MIS with 16 emitter and
+16 BSDF samples (one pixel sample, box filter) against Mitsuba at 1024 spp; the relative
+MSE of each, averaged over --seeds renders, and their ratio fsgl / Mitsuba.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from fsgl.metrics import interior_mask, mean_ratio, relative_mse  # noqa: E402
 from fsgl.renderer import Renderer  # noqa: E402
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE  # noqa: E402
 from fsgl.scene import Scene, load_scene  # noqa: E402
-from mitsuba_reference import render_mitsuba  # noqa: E402
+from mitsuba_reference import render_loaded, render_mitsuba  # noqa: E402
 
 
 def compare(scene: Scene, spp: int, mitsuba_spp: int) -> dict[str, float | np.ndarray]:
@@ -43,19 +48,55 @@ def compare(scene: Scene, spp: int, mitsuba_spp: int) -> dict[str, float | np.nd
             "ours": ours, "theirs": theirs}
 
 
+def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, float]:
+    """Mean relative MSE over ``seeds`` renders at M = 32: each fsgl sampler and Mitsuba's MIS."""
+    import mitsuba as mi
+
+    from fsgl.export.mitsuba import mitsuba_scene_dict
+
+    renderer = Renderer(scene)
+    gbuffer = renderer.gbuffer()
+    normal = gbuffer.read("normal")
+    mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
+    reference = renderer.render("reference", spp=4096)
+    errors = {name: float(np.mean([relative_mse(renderer.render(name, 32, seed=k), reference, mask)
+                                   for k in range(seeds)])) for name in samplers}
+    renderer.release()
+    theirs_reference = render_mitsuba(scene, 1024, seed=10_000)
+    mis = mitsuba_scene_dict(scene, 1)
+    mis["integrator"] = {"type": "direct", "emitter_samples": 16, "bsdf_samples": 16}
+    loaded = mi.load_dict(mis)
+    errors["mitsuba"] = float(np.mean([relative_mse(render_loaded(loaded, seed=k), theirs_reference, mask)
+                                       for k in range(seeds)]))
+    return errors
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE)
     parser.add_argument("--env", type=Path, nargs="*",
-                        default=[ASSETS_DIR / "env" / "clear_sky.exr", ASSETS_DIR / "env" / "overcast.exr"])
+                        default=sorted((ASSETS_DIR / "env").glob("*.exr")), help="maps (default: every map in assets/env/)")
     parser.add_argument("--width", type=int, default=128)
     parser.add_argument("--height", type=int, default=96)
     parser.add_argument("--spp", type=int, default=1024)
     parser.add_argument("--mitsuba-spp", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path("out/mitsuba"))
+    parser.add_argument("--mis", action="store_true", help="compare the noise at M = 32 with Mitsuba's 16+16 MIS")
+    parser.add_argument("--samplers", default="mis", help="with --mis: fsgl samplers, comma-separated")
+    parser.add_argument("--seeds", type=int, default=12, help="with --mis: renders averaged per sampler")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     base = load_scene(args.scene)
+    if args.mis:
+        samplers = args.samplers.split(",")
+        print(f"{'map':<16} " + " ".join(f"{name:>22}" for name in samplers) + f" {'mitsuba 16+16':>14}")
+        for env_path in args.env:
+            scene = base.with_overrides(width=args.width, height=args.height,
+                                        environment=replace(base.environment, path=env_path))
+            e = compare_noise(scene, samplers, args.seeds)
+            cells = " ".join(f"{e[name]:>12.3e} ({e[name] / e['mitsuba']:5.2f}x)" for name in samplers)
+            print(f"{env_path.stem:<16} {cells} {e['mitsuba']:>14.3e}", flush=True)
+        return
     print(f"{'map':<16} {'relMSE':>10} {'mean ratio':>11} {'pixels':>7} {'fsgl s':>7} {'mitsuba s':>9}")
     for env_path in args.env:
         scene = base.with_overrides(width=args.width, height=args.height,

@@ -9,8 +9,7 @@ import numpy as np
 
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import (BINDING_ENV_CELL_PDF, BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS,
-                              UNIT_ENV_TEXELS)
+from fsgl.gl.bindings import BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS, UNIT_ENV_TEXELS
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
 from fsgl.passes.gbuffer import TARGETS, GBuffer
@@ -24,14 +23,14 @@ class EnvironmentTextures:
     """The map as an RGBA32F texture plus its importance-sampling tables as storage buffers."""
 
     def __init__(self, ctx: moderngl.Context, envmap: EnvironmentMap) -> None:
-        rgba = np.concatenate([envmap.radiance, np.ones(envmap.radiance.shape[:2] + (1,), np.float32)], axis=2)
+        tables = SamplingTables.build(envmap.sampling_weights())
+        # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
+        rgba = np.concatenate([envmap.radiance, tables.node_pdf[..., None]], axis=2)
         self.texture = ctx.texture((envmap.width, envmap.height), 4, rgba.astype(np.float32).tobytes(), dtype="f4")
         self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        tables = SamplingTables.build(envmap.sampling_weights())
         self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
                         for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
-                                               (BINDING_ENV_CONDITIONAL, tables.conditional_cdf),
-                                               (BINDING_ENV_CELL_PDF, tables.cell_pdf))}
+                                               (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
         # Column-major for GLSL: the transpose of the row-major numpy matrix.
         self.world_to_local = envmap.world_to_local().T.astype("f4").tobytes()
 

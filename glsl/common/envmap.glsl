@@ -2,7 +2,7 @@
 // Direction -> (u, v) as Mitsuba 3's envmap (docs/conventions.md section 3); texels interpolated
 // bilinearly by hand with texelFetch, x = u*W - 0.5 (wrapping), y = v*(H-1), because
 // hardware filtering on llvmpipe quantises the weights and would not match numpy.
-uniform sampler2D env_texels;     // RGBA32F radiance, already scaled
+uniform sampler2D env_texels;     // RGBA32F: radiance (already scaled), sampling density
 uniform mat3 env_world_to_local;  // R_y(-rotation_deg)
 
 vec2 env_direction_to_uv(vec3 d_local) {
@@ -17,7 +17,9 @@ vec3 env_uv_to_direction(vec2 uv) {
     return vec3(sin(phi) * sin(theta), cos(theta), -cos(phi) * sin(theta));
 }
 
-vec3 env_lookup_uv(vec2 uv) {
+// The texels' rgb is the radiance, their alpha the sampling density at the texel
+// (glsl/lighting/env_sampling.glsl): both interpolated in one go.
+vec4 env_lookup_uv4(vec2 uv) {
     ivec2 size = textureSize(env_texels, 0);
     float x = uv.x * float(size.x) - 0.5;
     float y = clamp(uv.y * float(size.y - 1), 0.0, float(size.y - 1));
@@ -26,9 +28,13 @@ vec3 env_lookup_uv(vec2 uv) {
     int c0 = int(x0) - size.x * int(floor(x0 / float(size.x)));  // wrap into [0, W)
     int c1 = c0 + 1 == size.x ? 0 : c0 + 1;
     int r0 = int(y0), r1 = min(r0 + 1, size.y - 1);
-    vec3 top = mix(texelFetch(env_texels, ivec2(c0, r0), 0).rgb, texelFetch(env_texels, ivec2(c1, r0), 0).rgb, fx);
-    vec3 bottom = mix(texelFetch(env_texels, ivec2(c0, r1), 0).rgb, texelFetch(env_texels, ivec2(c1, r1), 0).rgb, fx);
+    vec4 top = mix(texelFetch(env_texels, ivec2(c0, r0), 0), texelFetch(env_texels, ivec2(c1, r0), 0), fx);
+    vec4 bottom = mix(texelFetch(env_texels, ivec2(c0, r1), 0), texelFetch(env_texels, ivec2(c1, r1), 0), fx);
     return mix(top, bottom, fy);
+}
+
+vec3 env_lookup_uv(vec2 uv) {
+    return env_lookup_uv4(uv).rgb;
 }
 
 vec3 env_radiance(vec3 dir_world) {

@@ -1,9 +1,10 @@
-// Environment importance sampling over the whole map (luminance x sin(theta), piecewise
-// constant over texel cells), as pbrt-v4 and Mitsuba 3 do; tables from
-// fsgl/envmap.py SamplingTables. Needs common/envmap.glsl.
+// Environment importance sampling over the whole map with a piecewise-bilinear density
+// ∝ luminance x sin(theta), interpolated as the radiance is (Mitsuba 3's envmap does the
+// same); numpy twin: SamplingTables in fsgl/envmap.py. The density at the texels is the
+// alpha of env_texels (common/envmap.glsl). A cell between four texels is chosen by the
+// tables, then the point inside it from the cell's bilinear density. Needs common/envmap.glsl.
 layout(std430, binding = BINDING_ENV_MARGINAL) readonly buffer EnvMarginal { float env_marginal_cdf[]; };
 layout(std430, binding = BINDING_ENV_CONDITIONAL) readonly buffer EnvConditional { float env_conditional_cdf[]; };
-layout(std430, binding = BINDING_ENV_CELL_PDF) readonly buffer EnvCellPdf { float env_cell_pdf[]; };
 
 // Largest i in [0, n) with cdf[offset + i] <= xi, for a cdf of n+1 entries from 0 to 1.
 #define ENV_SEARCH(CDF, OFFSET, N, XI, RESULT) {                        \
@@ -19,26 +20,41 @@ float env_pdf_uv_to_solid_angle(float pdf_uv, float v) {
     return sin_theta > 0.0 ? pdf_uv / (2.0 * PI * PI * sin_theta) : 0.0;
 }
 
+// x in [0, 1) with density ∝ (1 - x) a + x b, by pbrt-v4's SampleLinear.
+float env_sample_linear(float xi, float a, float b) {
+    float root = sqrt((1.0 - xi) * a * a + xi * b * b);
+    float x = a + root > 0.0 ? xi * (a + b) / (a + root) : xi;
+    return min(a == b ? xi : x, 0.99999994);
+}
+
+float env_density(ivec2 texel) {
+    return texelFetch(env_texels, texel, 0).a;
+}
+
 // Returns a world direction; pdf is its solid-angle density.
 vec3 env_sample(vec2 xi, out float pdf) {
     ivec2 size = textureSize(env_texels, 0);
+    int rows = size.y - 1;
     int row, col;
-    ENV_SEARCH(env_marginal_cdf, 0, size.y, xi.y, row)
+    ENV_SEARCH(env_marginal_cdf, 0, rows, xi.y, row)
     int offset = row * (size.x + 1);
     ENV_SEARCH(env_conditional_cdf, offset, size.x, xi.x, col)
     float r0 = env_marginal_cdf[row], r1 = env_marginal_cdf[row + 1];
     float c0 = env_conditional_cdf[offset + col], c1 = env_conditional_cdf[offset + col + 1];
     float dv = r1 > r0 ? clamp((xi.y - r0) / (r1 - r0), 0.0, 0.99999994) : 0.5;
     float du = c1 > c0 ? clamp((xi.x - c0) / (c1 - c0), 0.0, 0.99999994) : 0.5;
-    vec2 uv = vec2((float(col) + du) / float(size.x), (float(row) + dv) / float(size.y));
-    pdf = env_pdf_uv_to_solid_angle(env_cell_pdf[row * size.x + col], uv.y);
+    int right = col + 1 == size.x ? 0 : col + 1;
+    float p00 = env_density(ivec2(col, row)), p01 = env_density(ivec2(right, row));
+    float p10 = env_density(ivec2(col, row + 1)), p11 = env_density(ivec2(right, row + 1));
+    float t = env_sample_linear(dv, p00 + p01, p10 + p11);
+    float left_edge = p00 + t * (p10 - p00), right_edge = p01 + t * (p11 - p01);
+    float s = env_sample_linear(du, left_edge, right_edge);
+    vec2 uv = vec2(fract((float(col) + 0.5 + s) / float(size.x)), (float(row) + t) / float(rows));
+    pdf = env_pdf_uv_to_solid_angle(left_edge + s * (right_edge - left_edge), uv.y);
     return transpose(env_world_to_local) * env_uv_to_direction(uv);
 }
 
 float env_pdf(vec3 dir_world) {
-    ivec2 size = textureSize(env_texels, 0);
     vec2 uv = env_direction_to_uv(normalize(env_world_to_local * dir_world));
-    int col = min(int(uv.x * float(size.x)), size.x - 1);
-    int row = min(int(uv.y * float(size.y)), size.y - 1);
-    return env_pdf_uv_to_solid_angle(env_cell_pdf[row * size.x + col], uv.y);
+    return env_pdf_uv_to_solid_angle(env_lookup_uv4(uv).a, uv.y);
 }
