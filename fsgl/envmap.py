@@ -28,6 +28,8 @@ CONSTANT_MAP_SIZE = (8, 16)  # a constant environment is a small uniform map
 MAX_RADIANCE = 1e18
 BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (48 MiB RGB)
 
+BLURRED_WIDTH = 64  # texels of EnvironmentMap.blurred around the equator: 5.6°, a 16x64 grid cell
+
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
     return np.asarray(rgb, dtype=np.float32) @ LUMINANCE
@@ -82,6 +84,15 @@ class EnvironmentMap:
         return bilinear_uv(self.radiance, u, v)
 
     # -- importance sampling data --------------------------------------------------------------
+    def blurred(self, width: int = BLURRED_WIDTH) -> np.ndarray:
+        """(width / 2, width, 3) box averages of the radiance: a map whose texels are about
+        as wide as a grid cell (fs-mis's importance), or the radiance if it is no wider."""
+        if self.width <= width:
+            return self.radiance
+        rows = np.linspace(0, self.height, width // 2 + 1).round().astype(np.int64)
+        cols = np.linspace(0, self.width, width + 1).round().astype(np.int64)
+        return _box_average(self.radiance, rows, cols).astype(np.float32)
+
     def sampling_weights(self) -> np.ndarray:
         """(H, W) weights at the texels for the piecewise-bilinear sampling density.
 

@@ -18,7 +18,6 @@ from fsgl.scene import Camera, Environment, Scene, SceneObject
 from test_gl_render import furnace_scene
 
 EXACT = ["brdf", "resample", "fs", "fs-serpentine"]  # importance ∝ integrand in a furnace
-UNBIASED = ["dither", "env", "mis"]
 ALBEDO, RADIANCE = np.array([0.7, 0.5, 0.3]), np.array([1.0, 0.5, 2.0])
 
 
@@ -42,7 +41,8 @@ def test_furnace_is_exact_where_importance_is_proportional(furnace, sampler, spp
 
 
 # Samples and seeds sized so that 1e-3 is at least 3 standard errors of the image mean.
-@pytest.mark.parametrize("sampler, spp, seeds", [("dither", 512, 16), ("env", 256, 32), ("mis", 256, 32)])
+@pytest.mark.parametrize("sampler, spp, seeds", [("dither", 512, 16), ("env", 256, 32), ("mis", 256, 32),
+                                                ("fs-mis", 256, 32)])
 def test_furnace_is_unbiased_over_seeds(furnace, sampler, spp, seeds):
     renderer, covered = furnace
     images = np.stack([renderer.render(sampler, spp=spp, seed=s)[covered] for s in range(seeds)])

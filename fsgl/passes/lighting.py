@@ -9,7 +9,8 @@ import numpy as np
 
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS, UNIT_ENV_TEXELS
+from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS, UNIT_ENV_BLURRED,
+                              UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
 from fsgl.passes.gbuffer import TARGETS, GBuffer
@@ -28,6 +29,10 @@ class EnvironmentTextures:
         rgba = np.concatenate([envmap.radiance, tables.node_pdf[..., None]], axis=2)
         self.texture = ctx.texture((envmap.width, envmap.height), 4, rgba.astype(np.float32).tobytes(), dtype="f4")
         self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        blurred = envmap.blurred()
+        rgba = np.concatenate([blurred, np.ones(blurred.shape[:2] + (1,), np.float32)], axis=2)
+        self.blurred = ctx.texture((blurred.shape[1], blurred.shape[0]), 4, rgba.astype(np.float32).tobytes(), dtype="f4")
+        self.blurred.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
                         for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
                                                (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
@@ -37,6 +42,8 @@ class EnvironmentTextures:
     def bind(self, program: moderngl.Program) -> None:
         self.texture.use(UNIT_ENV_TEXELS)
         set_uniform(program, "env_texels", UNIT_ENV_TEXELS)
+        self.blurred.use(UNIT_ENV_BLURRED)
+        set_uniform(program, "env_blurred", UNIT_ENV_BLURRED)
         if "env_world_to_local" in program:
             program["env_world_to_local"].write(self.world_to_local)
         for binding, buffer in self.buffers.items():
@@ -44,6 +51,7 @@ class EnvironmentTextures:
 
     def release(self) -> None:
         self.texture.release()
+        self.blurred.release()
         for buffer in self.buffers.values():
             buffer.release()
 

@@ -24,7 +24,8 @@ import numpy as np
 
 from fsgl.defaults import DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
-from fsgl.sampling import brdf, dither, env, fs, fs_serpentine, grid_estimator, mis, reference, resample
+from fsgl.sampling import (brdf, dither, env, fs, fs_mis, fs_serpentine, grid_estimator, mis, reference,
+                           resample)
 from fsgl.sampling.random import STREAM_DITHER, STREAM_RESAMPLE
 from fsgl.sampling.shading import PixelPass
 
@@ -74,6 +75,10 @@ SAMPLERS: dict[str, Sampler] = {s.name: s for s in [
             mis, uses_grid=False, random=True),
     Sampler("reference", "converged ground truth, progressive (default M = 1024, passes of 64)",
             reference, uses_grid=False, random=True, progressive=True, default_spp=REFERENCE_SPP),
+    # Its grid is its own (systematic samples, jittered, weighed with env's density), not
+    # the shared grid estimator's: a pixel sampler in the registry's terms.
+    Sampler("fs-mis", "Floyd–Steinberg along the serpentine with a random start (unbiased), jittered, + env "
+            "samples, balance heuristic", fs_mis, uses_grid=False, random=True),
 ]}
 
 GRID_SAMPLERS: tuple[str, ...] = tuple(name for name, s in SAMPLERS.items() if s.uses_grid)

@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from fsgl.envmap import (EnvironmentMap, SamplingTables, direction_to_uv, solid_angle_pdf,
+from fsgl.envmap import (EnvironmentMap, SamplingTables, bilinear_uv, direction_to_uv, solid_angle_pdf,
                          uv_to_direction)
 from fsgl.sampling.random import rand01_many, seed_for
 
@@ -39,9 +39,15 @@ class EnvironmentSampling:
 
     env: EnvironmentMap
     tables: SamplingTables = field(init=False)
+    blurred: np.ndarray = field(init=False)  # EnvironmentMap.blurred (glsl: env_blurred)
 
     def __post_init__(self) -> None:
         self.tables = SamplingTables.build(self.env.sampling_weights())
+        self.blurred = self.env.blurred()
+
+    def blurred_radiance(self, w: np.ndarray) -> np.ndarray:
+        uv = direction_to_uv(self.env.to_local(w))
+        return bilinear_uv(self.blurred, uv[..., 0], uv[..., 1])
 
     def sample(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World directions for primary samples ``xi`` (K, 2) and their solid-angle pdfs."""

@@ -19,8 +19,8 @@ vec3 env_uv_to_direction(vec2 uv) {
 
 // The texels' rgb is the radiance, their alpha the sampling density at the texel
 // (glsl/lighting/env_sampling.glsl): both interpolated in one go.
-vec4 env_lookup_uv4(vec2 uv) {
-    ivec2 size = textureSize(env_texels, 0);
+vec4 env_bilinear(sampler2D texels, vec2 uv) {
+    ivec2 size = textureSize(texels, 0);
     float x = uv.x * float(size.x) - 0.5;
     float y = clamp(uv.y * float(size.y - 1), 0.0, float(size.y - 1));
     float x0 = floor(x), y0 = floor(y);
@@ -28,9 +28,13 @@ vec4 env_lookup_uv4(vec2 uv) {
     int c0 = int(x0) - size.x * int(floor(x0 / float(size.x)));  // wrap into [0, W)
     int c1 = c0 + 1 == size.x ? 0 : c0 + 1;
     int r0 = int(y0), r1 = min(r0 + 1, size.y - 1);
-    vec4 top = mix(texelFetch(env_texels, ivec2(c0, r0), 0), texelFetch(env_texels, ivec2(c1, r0), 0), fx);
-    vec4 bottom = mix(texelFetch(env_texels, ivec2(c0, r1), 0), texelFetch(env_texels, ivec2(c1, r1), 0), fx);
+    vec4 top = mix(texelFetch(texels, ivec2(c0, r0), 0), texelFetch(texels, ivec2(c1, r0), 0), fx);
+    vec4 bottom = mix(texelFetch(texels, ivec2(c0, r1), 0), texelFetch(texels, ivec2(c1, r1), 0), fx);
     return mix(top, bottom, fy);
+}
+
+vec4 env_lookup_uv4(vec2 uv) {
+    return env_bilinear(env_texels, uv);
 }
 
 vec3 env_lookup_uv(vec2 uv) {
@@ -39,4 +43,12 @@ vec3 env_lookup_uv(vec2 uv) {
 
 vec3 env_radiance(vec3 dir_world) {
     return env_lookup_uv(env_direction_to_uv(normalize(env_world_to_local * dir_world)));
+}
+
+// The map box-averaged to texels about a grid cell wide (EnvironmentMap.blurred): an
+// importance that spreads a sun over the cells around it instead of one cell centre.
+uniform sampler2D env_blurred;
+
+vec3 env_blurred_radiance(vec3 dir_world) {
+    return env_bilinear(env_blurred, env_direction_to_uv(normalize(env_world_to_local * dir_world))).rgb;
 }

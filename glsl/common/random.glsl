@@ -13,6 +13,8 @@ const uint STREAM_ENV = 3u;
 const uint STREAM_MIS_BRDF = 4u;
 const uint STREAM_MIS_ENV = 5u;
 const uint STREAM_REFERENCE = 6u;
+const uint STREAM_FS_MIS_GRID = 7u;
+const uint STREAM_FS_MIS_ENV = 8u;
 
 // PCG's RXS-M-XS output permutation.
 uint pcg_output(uint s) {

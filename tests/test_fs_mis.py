@@ -1,0 +1,55 @@
+"""`fs-mis` (fsgl/sampling/fs_mis.py): unbiased under a map with a sun, and its error on a
+flat ground is noise, not the shared pattern of the deterministic diffusion samplers.
+(Its GLSL twin, flags and furnace: test_samplers_gl.py and test_registry.py.)"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fsgl.renderer import Renderer
+from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
+from fsgl.scene import load_scene
+from test_samplers_gl import ground_scene
+
+SEEDS = 16
+
+
+def test_mean_over_seeds_equals_the_reference_under_a_sun(gl_ctx):
+    base = load_scene(DEFAULT_SCENE)
+    scene = base.with_overrides(width=48, height=36, environment=replace(
+        base.environment, path=ASSETS_DIR / "env" / "clear_sky.exr"))
+    renderer = Renderer(scene, gl_ctx)
+    covered = renderer.gbuffer().read("position")[..., 3] > 0
+    reference = renderer.render("reference", spp=4096)[covered].mean(axis=0)
+    means = np.stack([renderer.render("fs-mis", spp=32, seed=s)[covered].mean(axis=0) for s in range(SEEDS)])
+    renderer.release()
+    standard_error = means.std(axis=0, ddof=1) / np.sqrt(SEEDS)
+    assert np.all(np.abs(means.mean(axis=0) - reference) <= 3 * standard_error + 1e-4 * reference), (
+        means.mean(axis=0), reference, standard_error)
+
+
+def floor_error(gl_ctx, sampler: str) -> tuple[float, float]:
+    """Mean over a lone quad's pixels and channels of render − reference under the clear
+    sky, and the standard error of that mean if the pixels' errors were independent noise."""
+    renderer = Renderer(ground_scene(ASSETS_DIR / "env" / "clear_sky.exr", width=64, height=48), gl_ctx)
+    covered = renderer.gbuffer().read("position")[..., 3] > 0
+    reference = renderer.render("reference", spp=4096)
+    error = (renderer.render(sampler, spp=32, seed=5) - reference)[covered]
+    renderer.release()
+    return float(error.mean()), float(error.std(ddof=1) / np.sqrt(error.size))
+
+
+@pytest.mark.parametrize("sampler, structured", [("fs-mis", False), ("fs-serpentine", True)])
+def test_the_floor_error_has_no_shared_pattern(gl_ctx, sampler, structured):
+    # Every floor pixel has the same normal: a deterministic sampler makes the same
+    # choices in each, so its error is one bias (fs-serpentine: measured 369 standard
+    # errors); fs-mis draws a new start and jitter per pixel, so its floor error averages
+    # out (measured 0.8 standard errors).
+    mean, standard_error = floor_error(gl_ctx, sampler)
+    if structured:
+        assert abs(mean) > 30 * standard_error, (mean, standard_error)
+    else:
+        assert abs(mean) < 3 * standard_error, (mean, standard_error)
