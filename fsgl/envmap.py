@@ -115,9 +115,9 @@ class MapLimits:
 
     The map is an RGBA32F texture (at most ``max_width`` texels wide), and its conditional
     CDF, (H − 1) × (W + 1) float32 (counted as H × (W + 1)), one storage block
-    (fsgl/passes/lighting.py). Beyond either,
-    drivers fail or read zeros (llvmpipe: 16384 wide, 128 MiB, so at most 4096 × 2048
-    after halving: 8192 × 4096 misses the block by 16 KiB).
+    (fsgl/passes/lighting.py). Beyond either, drivers fail or read zeros (llvmpipe: 16384
+    wide, 128 MiB, so at most 4096 × 2048 after halving: 8192 × 4096 misses the block by
+    16 KiB).
     """
 
     max_width: int

@@ -6,8 +6,8 @@ resolved relative to the including file, then to the glsl/ root, recursively wit
 limit, each file at most once per stage (include guards for free). ``#include NAME`` takes
 the file from the caller: a define whose value is an :class:`IncludeFile` (the lighting
 pass includes the chosen sampler's file this way); such defines are not written as
-``#define``. ``#line`` directives
-map every line back to its file, so a compile error names ``glsl/<file>:<line>``.
+``#define``. ``#line`` directives map every line back to its file, so a compile error
+names ``glsl/<file>:<line>``.
 The file is encoded in the line number itself (``index * LINE_BASE + line``) rather than
 in ``#line``'s source-string number, which Mesa does not report reliably.
 """

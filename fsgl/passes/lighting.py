@@ -26,13 +26,9 @@ class EnvironmentTextures:
     def __init__(self, ctx: moderngl.Context, envmap: EnvironmentMap) -> None:
         tables = SamplingTables.build(envmap.sampling_weights())
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
-        rgba = np.concatenate([envmap.radiance, tables.node_pdf[..., None]], axis=2)
-        self.texture = ctx.texture((envmap.width, envmap.height), 4, rgba.astype(np.float32).tobytes(), dtype="f4")
-        self.texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.texture = _rgba_texture(ctx, envmap.radiance, tables.node_pdf)
         blurred = envmap.blurred()
-        rgba = np.concatenate([blurred, np.ones(blurred.shape[:2] + (1,), np.float32)], axis=2)
-        self.blurred = ctx.texture((blurred.shape[1], blurred.shape[0]), 4, rgba.astype(np.float32).tobytes(), dtype="f4")
-        self.blurred.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.blurred = _rgba_texture(ctx, blurred, np.ones(blurred.shape[:2], np.float32))
         self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
                         for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
                                                (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
@@ -54,6 +50,14 @@ class EnvironmentTextures:
         self.blurred.release()
         for buffer in self.buffers.values():
             buffer.release()
+
+
+def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray) -> moderngl.Texture:
+    """An RGBA32F texture of (H, W, 3) ``rgb`` and (H, W) ``alpha``, read with texelFetch."""
+    rgba = np.concatenate([rgb, alpha[..., None]], axis=2).astype(np.float32)
+    texture = ctx.texture((rgba.shape[1], rgba.shape[0]), 4, rgba.tobytes(), dtype="f4")
+    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    return texture
 
 
 class LightingPass:

@@ -51,10 +51,11 @@ def serpentine_order(grid: tuple[int, int]) -> np.ndarray:
     return cells.reshape(-1)
 
 
-def systematic_cells(importance: np.ndarray, order: np.ndarray, count: int, start: np.float32) -> np.ndarray:
-    """The cells of ``count`` systematic samples along ``order`` with random start ``start``."""
-    running = np.add.accumulate(importance[order].astype(np.float32), dtype=np.float32)
-    total = running[-1]  # S, summed in scan order as the GLSL does
+def systematic_cells(importance: np.ndarray, order: np.ndarray, running: np.ndarray, count: int,
+                     start: np.float32) -> np.ndarray:
+    """The cells of ``count`` systematic samples along ``order`` with random start ``start``;
+    ``running`` is the float32 running sum of ``importance`` in that order (its last, S)."""
+    total = running[-1]
     if count == 0 or not total > 0:
         return np.zeros(0, np.int64)
     thresholds = ((np.arange(count, dtype=np.float32) + np.float32(start)) * total).astype(np.float32)
@@ -83,9 +84,10 @@ def estimate(p: PixelPass) -> np.ndarray:
     blurred = p.environment.blurred_radiance(centres).astype(np.float64)
     importance = luminance((blurred * p.albedo).astype(np.float32)).astype(np.float32)
     order = serpentine_order(p.grid)
-    total = np.add.accumulate(importance[order], dtype=np.float32)[-1]  # S in scan order
+    running = np.add.accumulate(importance[order], dtype=np.float32)  # C along the scan
+    total = running[-1]  # S, summed in scan order as the GLSL does
     draws = rand01_many(p.stream(STREAM_FS_MIS_GRID), 1 + 2 * n_grid)[0]
-    cells = systematic_cells(importance, order, n_grid, draws[0])
+    cells = systematic_cells(importance, order, running, n_grid, draws[0])
     jitter = draws[1:1 + 2 * len(cells)].reshape(-1, 2).astype(np.float64)
     u = np.stack([(cells // r2 + jitter[:, 0]) / r1, (cells % r2 + jitter[:, 1]) / r2], axis=-1)
     w_grid = hemisphere_directions(p.normal, u)
