@@ -29,6 +29,7 @@ MAX_RADIANCE = 1e18
 BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (48 MiB RGB)
 
 BLURRED_WIDTH = 64  # texels of EnvironmentMap.blurred around the equator: 5.6°, a 16x64 grid cell
+IMPORTANCE_LEVELS = 4  # EnvironmentMap.importance_pyramid: 512, 256, 128 and 64 texels wide
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
@@ -85,13 +86,21 @@ class EnvironmentMap:
 
     # -- importance sampling data --------------------------------------------------------------
     def blurred(self, width: int = BLURRED_WIDTH) -> np.ndarray:
-        """(width / 2, width, 3) box averages of the radiance: a map whose texels are about
-        as wide as a grid cell (fs-mis's importance), or the radiance if it is no wider."""
-        if self.width <= width:
-            return self.radiance
-        rows = np.linspace(0, self.height, width // 2 + 1).round().astype(np.int64)
-        cols = np.linspace(0, self.width, width + 1).round().astype(np.int64)
-        return _box_average(self.radiance, rows, cols).astype(np.float32)
+        """(width / 2, width, 3): box averages of the radiance where the map is at least as
+        wide, else the map resampled bilinearly at those texels (as lookups see it)."""
+        if self.width >= width:
+            rows = np.linspace(0, self.height, width // 2 + 1).round().astype(np.int64)
+            cols = np.linspace(0, self.width, width + 1).round().astype(np.int64)
+            return _box_average(self.radiance, rows, cols).astype(np.float32)
+        u = (np.arange(width) + 0.5) / width
+        v = np.arange(width // 2) / (width // 2 - 1)
+        return bilinear_uv(self.radiance, u[None, :], v[:, None])
+
+    def importance_pyramid(self, levels: int = IMPORTANCE_LEVELS) -> list[np.ndarray]:
+        """fs-mis's importance at ``levels`` footprints, finest first: level l is
+        ``blurred(BLURRED_WIDTH << (levels - 1 - l))``, so the last is a grid cell wide and
+        each level above it halves the texel (a mip chain, glsl: env_importance)."""
+        return [self.blurred(BLURRED_WIDTH << (levels - 1 - level)) for level in range(levels)]
 
     def sampling_weights(self) -> np.ndarray:
         """(H, W) weights at the texels for the piecewise-bilinear sampling density.

@@ -36,7 +36,7 @@ UNIT_CUBE_LAYER0 = 6             # glsl/visibility/cube/: layer k of the atlas b
 UNIT_CUBE_LAYER1 = 7             # UNIT_CUBE_LAYER0 + k, read by the next layer's peel
 UNIT_CUBE_LAYER2 = 8             # (face.frag: previous_layer) and by pack.frag (layer<k>)
 UNIT_CUBE_LAYER3 = 9
-UNIT_ENV_BLURRED = 10             # glsl/common/envmap.glsl: env_blurred
+UNIT_ENV_IMPORTANCE = 10          # glsl/common/envmap.glsl: env_importance
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 10                # the first storage binding that fsgl itself leaves free

@@ -7,9 +7,9 @@ import math
 import moderngl
 import numpy as np
 
-from fsgl.envmap import EnvironmentMap, SamplingTables
+from fsgl.envmap import IMPORTANCE_LEVELS, EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS, UNIT_ENV_BLURRED,
+from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS, UNIT_ENV_IMPORTANCE,
                               UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
@@ -27,8 +27,7 @@ class EnvironmentTextures:
         tables = SamplingTables.build(envmap.sampling_weights())
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
         self.texture = _rgba_texture(ctx, envmap.radiance, tables.node_pdf)
-        blurred = envmap.blurred()
-        self.blurred = _rgba_texture(ctx, blurred, np.ones(blurred.shape[:2], np.float32))
+        self.importance = _pyramid_texture(ctx, envmap.importance_pyramid())
         self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
                         for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
                                                (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
@@ -38,8 +37,8 @@ class EnvironmentTextures:
     def bind(self, program: moderngl.Program) -> None:
         self.texture.use(UNIT_ENV_TEXELS)
         set_uniform(program, "env_texels", UNIT_ENV_TEXELS)
-        self.blurred.use(UNIT_ENV_BLURRED)
-        set_uniform(program, "env_blurred", UNIT_ENV_BLURRED)
+        self.importance.use(UNIT_ENV_IMPORTANCE)
+        set_uniform(program, "env_importance", UNIT_ENV_IMPORTANCE)
         if "env_world_to_local" in program:
             program["env_world_to_local"].write(self.world_to_local)
         for binding, buffer in self.buffers.items():
@@ -47,7 +46,7 @@ class EnvironmentTextures:
 
     def release(self) -> None:
         self.texture.release()
-        self.blurred.release()
+        self.importance.release()
         for buffer in self.buffers.values():
             buffer.release()
 
@@ -57,6 +56,17 @@ def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray) -> 
     rgba = np.concatenate([rgb, alpha[..., None]], axis=2).astype(np.float32)
     texture = ctx.texture((rgba.shape[1], rgba.shape[0]), 4, rgba.tobytes(), dtype="f4")
     texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    return texture
+
+
+def _pyramid_texture(ctx: moderngl.Context, levels: list[np.ndarray]) -> moderngl.Texture:
+    """An RGB32F texture whose mip level l is ``levels[l]`` (each half the one before)."""
+    texture = ctx.texture((levels[0].shape[1], levels[0].shape[0]), 3, levels[0].astype(np.float32).tobytes(),
+                          dtype="f4")
+    texture.build_mipmaps(0, len(levels) - 1)  # allocates the chain; the levels are then replaced
+    for level, image in enumerate(levels[1:], start=1):
+        texture.write(image.astype(np.float32).tobytes(), level=level)
+    texture.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
     return texture
 
 
@@ -78,6 +88,7 @@ class LightingPass:
         if key not in self._programs:
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
+                       "ENV_IMPORTANCE_LEVELS": IMPORTANCE_LEVELS,
                        **visibility_defines(settings.visibility),
                        **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)

@@ -1,28 +1,42 @@
 """`fs-mis`: Floyd–Steinberg error diffusion made unbiased and combined with environment
 sampling (numpy twin of glsl/sampling/fs_mis.glsl).
 
-Of M samples, N_g = M − k come from the pixel's importance grid and k = max(1, ⌊M/2⌋)
+Of M samples, N_g = M − k come from the pixel's importance grid and k (environment_samples)
 from the environment (fsgl/sampling/env.py); the two are combined with the balance
 heuristic over their densities, as `mis` combines `brdf` and `env`.
 
-- The grid part is one-dimensional error diffusion along the serpentine scan of the
-  paper's R1 × R2 grid (I = luminance(Lenv · albedo) at the cell centres) with a random
-  initial error U ∈ [0, 1) per pixel and pass: sample m goes to the first cell, in scan
-  order, whose running sum C exceeds (m + U)·S/N_g (S = ΣI). This is systematic sampling:
-  each cell's expected count is exactly N_g·I/S, whatever U's pattern, so the estimate
-  is unbiased, and the samples stay as stratified along the scan as the diffusion's.
-  Each sample is jittered uniformly inside its cell (two rand01), so the grid density in
-  solid angle is p_g(ω) = N·I_cell(ω)·cos θ / (π S) — known for any direction, which is
-  what the balance heuristic needs. Decisions use (m + U)·S < C·N_g (no division), in
-  float32 in the same order as the GLSL, so both pick the same cells.
-- The environment part is `env`'s piecewise-bilinear sampling (fsgl.envmap.SamplingTables).
-  It covers what the grid misses: a sun between cell centres, where I is 0 or small.
+- Importance: I = luminance(Lenv_c · albedo) on the paper's R1 × R2 grid, Lenv_c the map
+  box-averaged to about a cell (the last level of EnvironmentMap.importance_pyramid) at
+  the cell centre (nearest texel), so a sun counts in the cells it lies in, not only where
+  a centre falls on it. Then clamped to CLAMP times its mean: a sun's cells would otherwise take nearly
+  every grid sample, and the sky, with its occlusion, would get none; the environment
+  samples are the ones that find the sun.
+- Cells: one-dimensional error diffusion along the serpentine scan with a random initial
+  error U ∈ [0, 1) per pixel and pass: sample m goes to the first cell, in scan order,
+  whose running sum C exceeds (m + U)·S/N_g (S = ΣI). This is systematic sampling: each
+  cell's expected count is exactly N_g·I/S, whatever U's pattern, so the estimate is
+  unbiased, and the samples stay as stratified along the scan as the diffusion's.
+  Decisions use (m + U)·S < C·N_g (no division), in float32 in the same order as the
+  GLSL, so both pick the same cells.
+- Inside a cell: DEPTH times, the current box is split in four quarters, one chosen with
+  probability (1 − UNIFORM)·I_q/ΣI_q + UNIFORM/4 (I_q at the quarter's centre, from the
+  pyramid level whose texels are about a quarter wide); then a uniform point in the last
+  box. Its density relative to uniform over the cell, D(u) = Π 4·p_q, can be recomputed
+  for any direction, which is what the balance heuristic needs for the environment
+  samples: the grid density in solid angle is p_g(ω) = N·I_cell·D(u(ω))·cos θ / (π S).
+- Environment samples: `env`'s piecewise-bilinear sampling (fsgl.envmap.SamplingTables)
+  of k points of a Hammersley set shifted by one random offset per pixel and pass
+  (Cranley–Patterson rotation). Each point is uniform, so each sample has env's density
+  and the estimate stays unbiased; together they stratify the map's rows, so a sun gets
+  its share of the k samples give or take one, not a binomial count — on a sunny map
+  that count's spread was most of `mis`'s error.
 - Each sample contributes Lenv·v·(cos θ/π) / (N_g p_g + k p_e); times the albedo.
   Unbiased wherever N_g p_g + k p_e > 0, i.e. wherever the map has radiance (p_e > 0
   there), up to float32 rounding of the running sums.
 
-Random numbers: stream STREAM_FS_MIS_GRID gives U, then ξ1, ξ2 per grid sample in the
-order of m; STREAM_FS_MIS_ENV gives the environment samples' (rand01, rand01) pairs.
+Random numbers: stream STREAM_FS_MIS_GRID gives U, then per grid sample in the order of m
+DEPTH quarter choices and the two coordinates of the point; STREAM_FS_MIS_ENV gives the
+environment points' shift (rand01, rand01).
 """
 
 from __future__ import annotations
@@ -31,16 +45,34 @@ import math
 
 import numpy as np
 
-from fsgl.envmap import luminance
+from fsgl.envmap import IMPORTANCE_LEVELS, luminance
 from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
 from fsgl.sampling.grid import cell_centres
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
 from fsgl.sampling.shading import PixelPass
 
+DEPTH = IMPORTANCE_LEVELS - 1   # quarter splits inside a cell: 8 x 8 sub-cells
+UNIFORM = np.float32(0.1)       # share of each split spread evenly over the quarters
+CLAMP = np.float32(8.0)         # a cell's importance is at most this many times the mean
+# The quarters of a box in the order index 2a + b (a: upper half along u1, b along u2).
+QUARTERS = np.array([[0, 0], [0, 1], [1, 0], [1, 1]], np.float64)
+
 
 def environment_samples(spp: int) -> int:
     """k, the environment samples among M; the rest, M − k, come from the grid."""
     return max(1, spp // 2)
+
+
+def shifted_hammersley(count: int, shift: np.ndarray) -> np.ndarray:
+    """(count, 2) float32 points (RI(j), j/count) + ``shift`` mod 1, RI the base-2 radical
+    inverse: each point uniform (the shift is), together stratified along both axes."""
+    j = np.arange(count, dtype=np.uint32)
+    reversed_bits = np.zeros(count, np.uint32)
+    for bit in range(32):
+        reversed_bits |= ((j >> np.uint32(bit)) & np.uint32(1)) << np.uint32(31 - bit)
+    points = np.stack([reversed_bits.astype(np.float32) * np.float32(2.3283064e-10),
+                       j.astype(np.float32) / np.float32(count)], -1) + shift.astype(np.float32)
+    return (points - np.floor(points)).astype(np.float32)
 
 
 def serpentine_order(grid: tuple[int, int]) -> np.ndarray:
@@ -65,39 +97,100 @@ def systematic_cells(importance: np.ndarray, order: np.ndarray, running: np.ndar
     return order[np.minimum(steps, last)]  # a threshold rounded past the end: the last cell
 
 
-def cell_of(p: PixelPass, w: np.ndarray) -> np.ndarray:
-    """The grid cell (flat, row-major) whose primary-sample cell holds direction ``w``."""
+def primary_coordinates(p: PixelPass, w: np.ndarray) -> np.ndarray:
+    """(K, 2) primary-sample coordinates of directions ``w`` (the cosine warp inverted)."""
     t, b = orthonormal_frame(p.normal)
     z = w @ p.normal
-    u1 = np.clip(1.0 - z * z, 0.0, 1.0)
-    u2 = np.mod(np.arctan2(w @ b, w @ t) / (2 * math.pi), 1.0)
+    return np.stack([np.clip(1.0 - z * z, 0.0, 1.0), np.mod(np.arctan2(w @ b, w @ t) / (2 * math.pi), 1.0)], -1)
+
+
+def cell_of(grid: tuple[int, int], u: np.ndarray) -> np.ndarray:
+    """The grid cell (flat, row-major) whose primary-sample cell holds ``u`` (K, 2)."""
+    r1, r2 = grid
+    return (np.minimum((u[:, 0] * r1).astype(np.int64), r1 - 1) * r2
+            + np.minimum((u[:, 1] * r2).astype(np.int64), r2 - 1))
+
+
+def importance_at(p: PixelPass, u: np.ndarray, level: int) -> np.ndarray:
+    """float32 I = luminance(Lenv · albedo) at primary points ``u`` (..., 2) from pyramid ``level``."""
+    radiance = p.environment.importance_radiance(hemisphere_directions(p.normal, u), level).astype(np.float64)
+    return luminance((radiance * p.albedo).astype(np.float32)).astype(np.float32)
+
+
+def quarter_probabilities(p: PixelPass, corner: np.ndarray, size: np.ndarray, level: int) -> np.ndarray:
+    """(K, 4) float32 probabilities of the quarters, each of ``size``, of boxes at ``corner`` (K, 2)."""
+    importance = importance_at(p, corner[:, None, :] + size * (QUARTERS + 0.5), level)
+    total = ((importance[:, 0] + importance[:, 1]) + importance[:, 2]) + importance[:, 3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(total[:, None] > 0, importance / total[:, None], np.float32(0.25)).astype(np.float32)
+    return ((np.float32(1) - UNIFORM) * share + UNIFORM * np.float32(0.25)).astype(np.float32)
+
+
+def descend(p: PixelPass, cells: np.ndarray, draws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points (K, 2) in ``cells`` from ``draws`` (K, DEPTH + 2) and their density D(u)."""
     r1, r2 = p.grid
-    return np.minimum((u1 * r1).astype(np.int64), r1 - 1) * r2 + np.minimum((u2 * r2).astype(np.int64), r2 - 1)
+    size = np.array([1.0 / r1, 1.0 / r2])
+    corner = np.stack([cells // r2, cells % r2], -1) * size
+    density = np.ones(len(cells), np.float32)
+    for depth in range(1, DEPTH + 1):
+        size = size / 2
+        prob = quarter_probabilities(p, corner, size, DEPTH - depth)
+        edges = np.stack([prob[:, 0], prob[:, 0] + prob[:, 1], (prob[:, 0] + prob[:, 1]) + prob[:, 2]], -1)
+        quarter = (draws[:, depth - 1, None] >= edges).sum(axis=1)
+        density = density * (np.float32(4) * prob[np.arange(len(cells)), quarter])
+        corner = corner + QUARTERS[quarter] * size
+    return corner + size * draws[:, DEPTH:].astype(np.float64), density
+
+
+def descent_density(p: PixelPass, cells: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """D(u) of points ``u`` (K, 2) in ``cells``: the descent retraced through the quarters holding them."""
+    r1, r2 = p.grid
+    size = np.array([1.0 / r1, 1.0 / r2])
+    corner = np.stack([cells // r2, cells % r2], -1) * size
+    density = np.ones(len(cells), np.float32)
+    for depth in range(1, DEPTH + 1):
+        size = size / 2
+        prob = quarter_probabilities(p, corner, size, DEPTH - depth)
+        upper = (u >= corner + size).astype(np.int64)
+        density = density * (np.float32(4) * prob[np.arange(len(cells)), 2 * upper[:, 0] + upper[:, 1]])
+        corner = corner + upper * size
+    return density
+
+
+def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(clamped I per cell, the scan order, the running float32 sum of I along it)."""
+    n = p.grid[0] * p.grid[1]
+    importance = importance_at(p, cell_centres(p.grid).reshape(-1, 2), DEPTH)
+    order = serpentine_order(p.grid)
+    total = np.add.accumulate(importance, dtype=np.float32)[-1]  # row-major, as the GLSL adds
+    ceiling = np.float32(np.float32(CLAMP * total) / np.float32(n))
+    importance = np.minimum(importance, ceiling)
+    return importance, order, np.add.accumulate(importance[order], dtype=np.float32)
 
 
 def estimate(p: PixelPass) -> np.ndarray:
-    r1, r2 = p.grid
-    n = r1 * r2
+    n = p.grid[0] * p.grid[1]
     k = environment_samples(p.spp)
     n_grid = p.spp - k
-    centres = hemisphere_directions(p.normal, cell_centres(p.grid).reshape(-1, 2))
-    blurred = p.environment.blurred_radiance(centres).astype(np.float64)
-    importance = luminance((blurred * p.albedo).astype(np.float32)).astype(np.float32)
-    order = serpentine_order(p.grid)
-    running = np.add.accumulate(importance[order], dtype=np.float32)  # C along the scan
-    total = running[-1]  # S, summed in scan order as the GLSL does
-    draws = rand01_many(p.stream(STREAM_FS_MIS_GRID), 1 + 2 * n_grid)[0]
+    importance, order, running = cell_importance(p)
+    total = running[-1]
+    draws = rand01_many(p.stream(STREAM_FS_MIS_GRID), 1 + (DEPTH + 2) * n_grid)[0]
     cells = systematic_cells(importance, order, running, n_grid, draws[0])
-    jitter = draws[1:1 + 2 * len(cells)].reshape(-1, 2).astype(np.float64)
-    u = np.stack([(cells // r2 + jitter[:, 0]) / r1, (cells % r2 + jitter[:, 1]) / r2], axis=-1)
-    w_grid = hemisphere_directions(p.normal, u)
-    w_env, pe_env = p.environment.sample(p.pairs(STREAM_FS_MIS_ENV, k))
+    u_grid, d_grid = descend(p, cells, draws[1:1 + (DEPTH + 2) * len(cells)].reshape(len(cells), DEPTH + 2))
+    w_grid = hemisphere_directions(p.normal, u_grid)
+    w_env, pe_env = p.environment.sample(shifted_hammersley(k, p.pairs(STREAM_FS_MIS_ENV, 1)[0]))
+    u_env = primary_coordinates(p, w_env)
+    cells_env = cell_of(p.grid, u_env)
+    up = (w_env @ p.normal > 0) & (total > 0)
+    d_env = np.zeros(k, np.float32)
+    d_env[up] = descent_density(p, cells_env[up], u_env[up])
     w = np.concatenate([w_grid, w_env])
     cos = w @ p.normal
     pe = np.concatenate([p.environment.pdf(w_grid), pe_env])
-    cell = np.concatenate([cells, cell_of(p, w_env)])  # a grid sample's own cell, as drawn
+    cell = np.concatenate([cells, cells_env])  # a grid sample's own cell, as drawn
+    descent = np.concatenate([d_grid, d_env]).astype(np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        pg = np.where(total > 0, n * importance[cell] / total, 0.0) * np.maximum(cos, 0.0) / math.pi
+        pg = np.where(total > 0, n * importance[cell] / total, 0.0) * descent * np.maximum(cos, 0.0) / math.pi
         ok = (cos > 0) & (n_grid * pg + k * pe > 0)
         terms = (p.lookup(w[ok]) * (p.visibility(w[ok]) * cos[ok] / math.pi
                                     / (n_grid * pg[ok] + k * pe[ok]))[:, None])

@@ -39,15 +39,16 @@ class EnvironmentSampling:
 
     env: EnvironmentMap
     tables: SamplingTables = field(init=False)
-    blurred: np.ndarray = field(init=False)  # EnvironmentMap.blurred (glsl: env_blurred)
+    pyramid: list[np.ndarray] = field(init=False)  # EnvironmentMap.importance_pyramid (glsl: env_importance)
 
     def __post_init__(self) -> None:
         self.tables = SamplingTables.build(self.env.sampling_weights())
-        self.blurred = self.env.blurred()
+        self.pyramid = self.env.importance_pyramid()
 
-    def blurred_radiance(self, w: np.ndarray) -> np.ndarray:
+    def importance_radiance(self, w: np.ndarray, level: int) -> np.ndarray:
+        """The pyramid's ``level`` (0 the finest) at world directions ``w`` (..., 3)."""
         uv = direction_to_uv(self.env.to_local(w))
-        return bilinear_uv(self.blurred, uv[..., 0], uv[..., 1])
+        return bilinear_uv(self.pyramid[level], uv[..., 0], uv[..., 1])
 
     def sample(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World directions for primary samples ``xi`` (K, 2) and their solid-angle pdfs."""

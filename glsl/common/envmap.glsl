@@ -17,10 +17,12 @@ vec3 env_uv_to_direction(vec2 uv) {
     return vec3(sin(phi) * sin(theta), cos(theta), -cos(phi) * sin(theta));
 }
 
-// The texels' rgb is the radiance, their alpha the sampling density at the texel
-// (glsl/lighting/env_sampling.glsl): both interpolated in one go.
-vec4 env_bilinear(sampler2D texels, vec2 uv) {
-    ivec2 size = textureSize(texels, 0);
+// Texels of level `lod` interpolated at uv; the rgb of env_texels is the radiance, its
+// alpha the sampling density at the texel (glsl/lighting/env_sampling.glsl): both at once.
+vec4 env_bilinear(sampler2D texels, vec2 uv, int lod) {
+    // Level lod's size from level 0's: llvmpipe's textureSize(texels, lod) with a lod that
+    // is not a compile-time constant answered a wrong size (the levels halve exactly).
+    ivec2 size = max(textureSize(texels, 0) >> lod, ivec2(1));
     float x = uv.x * float(size.x) - 0.5;
     float y = clamp(uv.y * float(size.y - 1), 0.0, float(size.y - 1));
     float x0 = floor(x), y0 = floor(y);
@@ -28,13 +30,13 @@ vec4 env_bilinear(sampler2D texels, vec2 uv) {
     int c0 = int(x0) - size.x * int(floor(x0 / float(size.x)));  // wrap into [0, W)
     int c1 = c0 + 1 == size.x ? 0 : c0 + 1;
     int r0 = int(y0), r1 = min(r0 + 1, size.y - 1);
-    vec4 top = mix(texelFetch(texels, ivec2(c0, r0), 0), texelFetch(texels, ivec2(c1, r0), 0), fx);
-    vec4 bottom = mix(texelFetch(texels, ivec2(c0, r1), 0), texelFetch(texels, ivec2(c1, r1), 0), fx);
+    vec4 top = mix(texelFetch(texels, ivec2(c0, r0), lod), texelFetch(texels, ivec2(c1, r0), lod), fx);
+    vec4 bottom = mix(texelFetch(texels, ivec2(c0, r1), lod), texelFetch(texels, ivec2(c1, r1), lod), fx);
     return mix(top, bottom, fy);
 }
 
 vec4 env_lookup_uv4(vec2 uv) {
-    return env_bilinear(env_texels, uv);
+    return env_bilinear(env_texels, uv, 0);
 }
 
 vec3 env_lookup_uv(vec2 uv) {
@@ -45,10 +47,13 @@ vec3 env_radiance(vec3 dir_world) {
     return env_lookup_uv(env_direction_to_uv(normalize(env_world_to_local * dir_world)));
 }
 
-// The map box-averaged to texels about a grid cell wide (EnvironmentMap.blurred): an
-// importance that spreads a sun over the cells around it instead of one cell centre.
-uniform sampler2D env_blurred;
+// The map box-averaged at several footprints (EnvironmentMap.importance_pyramid): mip
+// level ENV_IMPORTANCE_LEVELS - 1 is about a grid cell wide, each finer level halves the
+// texel. fs-mis's importance: a sun counts in every cell and sub-cell it touches, not only
+// where a cell centre happens to fall on it. Read at the nearest texel (importance needs
+// no interpolation, only the same value in the numpy twin, EnvironmentSampling).
+uniform sampler2D env_importance;
 
-vec3 env_blurred_radiance(vec3 dir_world) {
-    return env_bilinear(env_blurred, env_direction_to_uv(normalize(env_world_to_local * dir_world))).rgb;
+vec3 env_importance_radiance(vec3 dir_world, int lod) {
+    return env_bilinear(env_importance, env_direction_to_uv(normalize(env_world_to_local * dir_world)), lod).rgb;
 }

@@ -1,38 +1,93 @@
 // `fs-mis`: error diffusion along the serpentine scan with a random start (systematic
-// sampling, unbiased), jittered in the chosen cells, combined with environment samples
+// sampling, unbiased), a descent into the chosen cells, combined with environment samples
 // by the balance heuristic (numpy twin: fsgl/sampling/fs_mis.py, which says why).
-// N_g = SPP - k grid samples, k = max(1, SPP / 2) environment samples.
+// N_g = SPP - k grid samples, k environment samples.
 #include "grid.glsl"
 
 const int FS_MIS_ENV = max(1, SPP / 2);
 const int FS_MIS_GRID = SPP - FS_MIS_ENV;
+const int FS_MIS_DEPTH = ENV_IMPORTANCE_LEVELS - 1;  // 2 x 2 splits inside a cell
+const float FS_MIS_UNIFORM = 0.1;  // share of each split spread evenly over the four quarters
+const float FS_MIS_CLAMP = 8.0;     // a cell's importance is at most this many times the mean
 
-// Lenv v cos/pi / (N_g p_g + k p_e) for direction w in a cell of importance `importance`.
-vec3 fs_mis_term(Surface s, vec3 w, float importance, float total, float pe) {
+float fs_mis_importance(Surface s, vec2 u, int lod) {
+    return luminance(env_importance_radiance(brdf_direction(s, u), lod) * s.albedo);
+}
+
+// The probabilities of the four quarters, each `quarter_size`, of the box at `corner`
+// (index 2 a + b: a the upper half along u1, b along u2), from the importance at their
+// centres at mip level `lod`.
+vec4 fs_mis_quarters(Surface s, vec2 corner, vec2 quarter_size, int lod) {
+    vec4 importance = vec4(fs_mis_importance(s, corner + quarter_size * vec2(0.5, 0.5), lod),
+                           fs_mis_importance(s, corner + quarter_size * vec2(0.5, 1.5), lod),
+                           fs_mis_importance(s, corner + quarter_size * vec2(1.5, 0.5), lod),
+                           fs_mis_importance(s, corner + quarter_size * vec2(1.5, 1.5), lod));
+    float sum = ((importance.x + importance.y) + importance.z) + importance.w;
+    vec4 p = sum > 0.0 ? importance / sum : vec4(0.25);
+    return (1.0 - FS_MIS_UNIFORM) * p + FS_MIS_UNIFORM * 0.25;
+}
+
+vec2 fs_mis_cell_corner(int cell) {
+    int i1 = cell / GRID_R2;
+    return vec2(float(i1) / float(GRID_R1), float(cell - i1 * GRID_R2) / float(GRID_R2));
+}
+
+const vec2 FS_MIS_CELL = vec2(1.0 / float(GRID_R1), 1.0 / float(GRID_R2));
+
+// The descent's density at u (in cell `cell`) relative to uniform over the cell.
+float fs_mis_descent_density(Surface s, int cell, vec2 u) {
+    vec2 corner = fs_mis_cell_corner(cell), quarter_size = FS_MIS_CELL;  // halved before each split
+    float density = 1.0;
+    for (int depth = 1; depth <= FS_MIS_DEPTH; ++depth) {
+        quarter_size *= 0.5;
+        vec4 p = fs_mis_quarters(s, corner, quarter_size, FS_MIS_DEPTH - depth);
+        vec2 upper = vec2(greaterThanEqual(u, corner + quarter_size));
+        int quarter = int(upper.x) * 2 + int(upper.y);
+        density *= 4.0 * p[quarter];
+        corner += upper * quarter_size;
+    }
+    return density;
+}
+
+// Lenv v cos/pi / (N_g p_g + k p_e) for direction w; p_g from the importance of w's cell
+// and the descent's density there.
+vec3 fs_mis_term(Surface s, vec3 w, float importance, float descent, float total, float pe) {
     float cos_w = dot(s.normal, w);
     if (cos_w <= 0.0) return vec3(0.0);
-    float pg = total > 0.0 ? float(GRID_N) * importance / total * cos_w * INV_PI : 0.0;
+    float pg = total > 0.0 ? float(GRID_N) * importance / total * descent * cos_w * INV_PI : 0.0;
     float denominator = float(FS_MIS_GRID) * pg + float(FS_MIS_ENV) * pe;
     if (!(denominator > 0.0)) return vec3(0.0);
     return env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / denominator);
 }
 
-// The grid cell whose primary-sample cell holds direction w (the cosine warp inverted).
-int fs_mis_cell_of(Surface s, vec3 w) {
+// Primary sample-space coordinates of direction w (the cosine warp inverted).
+vec2 fs_mis_primary(Surface s, vec3 w) {
     float z = dot(s.normal, w);
-    float u1 = clamp(1.0 - z * z, 0.0, 1.0);
     float u2 = atan(dot(s.bitangent, w), dot(s.tangent, w)) / TWO_PI;
-    u2 = u2 < 0.0 ? u2 + 1.0 : u2;
-    return min(int(u1 * float(GRID_R1)), GRID_R1 - 1) * GRID_R2 + min(int(u2 * float(GRID_R2)), GRID_R2 - 1);
+    return vec2(clamp(1.0 - z * z, 0.0, 1.0), u2 < 0.0 ? u2 + 1.0 : u2);
 }
 
-// A grid sample in `cell`, jittered by two rand01 of rng.
+int fs_mis_cell_of(vec2 u) {
+    return min(int(u.x * float(GRID_R1)), GRID_R1 - 1) * GRID_R2 + min(int(u.y * float(GRID_R2)), GRID_R2 - 1);
+}
+
+// A grid sample in `cell`: FS_MIS_DEPTH quarters chosen by their importance, then a
+// uniform point in the last; DEPTH + 2 rand01 of rng.
 vec3 fs_mis_grid_sample(Surface s, int cell, float total, inout uint rng) {
-    int i1 = cell / GRID_R2, i2 = cell - i1 * GRID_R2;
+    vec2 corner = fs_mis_cell_corner(cell), quarter_size = FS_MIS_CELL;  // halved before each split
+    float density = 1.0;
+    for (int depth = 1; depth <= FS_MIS_DEPTH; ++depth) {
+        quarter_size *= 0.5;
+        vec4 p = fs_mis_quarters(s, corner, quarter_size, FS_MIS_DEPTH - depth);
+        float xi = rand01(rng);
+        int quarter = xi < p.x ? 0 : xi < p.x + p.y ? 1 : xi < (p.x + p.y) + p.z ? 2 : 3;
+        density *= 4.0 * p[quarter];
+        corner += vec2(quarter >> 1, quarter & 1) * quarter_size;
+    }
     float xi1 = rand01(rng);
     float xi2 = rand01(rng);
-    vec3 w = brdf_direction(s, vec2((float(i1) + xi1) / float(GRID_R1), (float(i2) + xi2) / float(GRID_R2)));
-    return fs_mis_term(s, w, grid_importance[cell], total, env_pdf(w));
+    vec3 w = brdf_direction(s, corner + quarter_size * vec2(xi1, xi2));
+    return fs_mis_term(s, w, grid_importance[cell], density, total, env_pdf(w));
 }
 
 int fs_mis_scan_cell(int step) {
@@ -41,14 +96,17 @@ int fs_mis_scan_cell(int step) {
 }
 
 vec3 estimate(Surface s, uvec2 pixel) {
+    precise float total = 0.0;
     for (int cell = 0; cell < GRID_N; ++cell) {
-        int i1 = cell / GRID_R2, i2 = cell - i1 * GRID_R2;
-        vec2 u = vec2((float(i1) + 0.5) / float(GRID_R1), (float(i2) + 0.5) / float(GRID_R2));
-        grid_importance[cell] = luminance(env_blurred_radiance(brdf_direction(s, u)) * s.albedo);
+        grid_importance[cell] = fs_mis_importance(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL, FS_MIS_DEPTH);
+        total = total + grid_importance[cell];
     }
-    precise float total = 0.0;  // S, in scan order
+    float ceiling = FS_MIS_CLAMP * total / float(GRID_N);
+    total = 0.0;  // S of the clamped importance
     for (int step = 0; step < GRID_N; ++step) {
-        total = total + grid_importance[fs_mis_scan_cell(step)];
+        int cell = fs_mis_scan_cell(step);
+        grid_importance[cell] = min(grid_importance[cell], ceiling);
+        total = total + grid_importance[cell];
     }
     uint rng = pass_rng(pixel, STREAM_FS_MIS_GRID);
     float start = rand01(rng);
@@ -72,11 +130,18 @@ vec3 estimate(Surface s, uvec2 pixel) {
         }
     }
     uint rng_env = pass_rng(pixel, STREAM_FS_MIS_ENV);
+    vec2 shift = vec2(rand01(rng_env), rand01(rng_env));
     for (int k = 0; k < FS_MIS_ENV; ++k) {
-        vec2 u = vec2(rand01(rng_env), rand01(rng_env));
+        // Hammersley points shifted by one random offset (Cranley-Patterson): each point is
+        // uniform, so unbiased, and together they stratify the map's rows: a sun gets its
+        // share of the k samples, give or take one, not a binomial count.
+        vec2 xi = fract(vec2(float(bitfieldReverse(uint(k))) * 2.3283064e-10, float(k) / float(FS_MIS_ENV)) + shift);
         float pe;
-        vec3 w = env_sample(u, pe);
-        sum += fs_mis_term(s, w, grid_importance[fs_mis_cell_of(s, w)], total, pe);
+        vec3 w = env_sample(xi, pe);
+        vec2 u = fs_mis_primary(s, w);
+        int cell = fs_mis_cell_of(u);
+        float descent = total > 0.0 && dot(s.normal, w) > 0.0 ? fs_mis_descent_density(s, cell, u) : 0.0;
+        sum += fs_mis_term(s, w, grid_importance[cell], descent, total, pe);
     }
     return s.albedo * sum;
 }
