@@ -2,17 +2,23 @@
 
 `fsgl render`, `fsgl view` and `fsgl compare` add the options they share with the
 functions here, so that each option has one spelling, one parser, one default (from
-fsgl/defaults.py) and one list of choices (from the sampler and visibility registries).
+fsgl/defaults.py) and one list of choices (from the sampler and visibility registries);
+they load the scene those options name with load_scene_argument.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.model import MODEL_SUFFIXES, load_scene
+from fsgl.resources import DEFAULT_SCENE
 from fsgl.sampling import SAMPLERS
+from fsgl.scene import Scene
+from fsgl.scene_writer import save_scene
 from fsgl.visibility import MODES
 
 GRID_TEXT = f"{DEFAULT_GRID[0]}x{DEFAULT_GRID[1]}"
@@ -71,8 +77,36 @@ def parse_spp_list(text: str) -> tuple[int, ...]:
 
 # -- options shared by render, view and compare ---------------------------------------------------
 def add_scene_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scene", nargs="?", type=Path, default=None,
-                        help="scene TOML (default: the embedded default scene)")
+    """SCENE (a scene file or a model), ``--no-ground`` and ``--save-scene``; load_scene_argument
+    reads them."""
+    parser.add_argument("scene", nargs="?", type=Path, default=None, metavar="SCENE",
+                        help=f"a scene file (.toml) or a model ({' '.join(MODEL_SUFFIXES)}), framed "
+                             f"automatically on a ground (default: the embedded default scene)")
+    parser.add_argument("--no-ground", action="store_true", help="a model without the ground under it")
+    parser.add_argument("--save-scene", type=Path, metavar="OUT.toml",
+                        help="write the scene used (the model's, with every option applied) as a "
+                             "scene file, to edit and render again")
+
+
+def load_scene_argument(args: argparse.Namespace, environment: bool = True) -> Scene:
+    """The scene that add_scene_argument's options name, with ``--width``/``--height`` and,
+    if ``environment``, ``--env``/``--env-rotation``/``--env-scale`` applied; saved to
+    ``--save-scene`` if given. One function for render, view and compare."""
+    scene = load_scene(args.scene or DEFAULT_SCENE, ground=not args.no_ground,
+                       width=getattr(args, "width", None), height=getattr(args, "height", None))
+    if environment:
+        env = scene.environment
+        if getattr(args, "env", None) is not None:
+            env = replace(env, path=args.env, constant=None)
+        if getattr(args, "env_rotation", None) is not None:
+            env = replace(env, rotation_deg=args.env_rotation)
+        if getattr(args, "env_scale", None) is not None:
+            env = replace(env, scale=args.env_scale)
+        scene = replace(scene, environment=env)
+    if args.save_scene is not None:
+        for written in save_scene(scene, args.save_scene):
+            print(f"wrote {written}")
+    return scene
 
 
 def add_sampler_option(parser: argparse.ArgumentParser, what: str = "sampler",

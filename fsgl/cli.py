@@ -9,15 +9,16 @@ import sys
 import threading
 import time
 import warnings
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
+from fsgl import __version__
 from fsgl.arguments import (Parser, add_environment_options, add_exposure_option, add_grid_option,
                             add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
-                            add_spp_option, add_visibility_option, finite_float, positive_int)
+                            add_spp_option, add_visibility_option, finite_float, load_scene_argument,
+                            positive_int)
 from fsgl.atomic import check_writable_folder
 from fsgl.compare.command import add_compare_parser, cmd_compare
 from fsgl.defaults import DEFAULT_SPP, REFERENCE_SPP
@@ -25,9 +26,9 @@ from fsgl.errors import FsglError
 from fsgl.export.mitsuba import DEFAULT_SPP as MITSUBA_SPP, export_mitsuba
 from fsgl.gl import create_headless_context
 from fsgl.image_io import write_image
+from fsgl.model import load_scene
 from fsgl.renderer import Renderer
-from fsgl.resources import DEFAULT_SCENE
-from fsgl.scene import Scene, load_scene
+from fsgl.scene import Scene
 from fsgl.settings import RenderSettings
 
 DEFAULT_OUTPUT = Path("fsgl.png")
@@ -40,11 +41,12 @@ T = TypeVar("T")
 
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="fsgl", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"fsgl {__version__}")
     commands = parser.add_subparsers(dest="command", parser_class=Parser)
 
     render = commands.add_parser("render", help="render a scene offscreen to EXR and/or PNG")
     add_scene_argument(render)
-    render.add_argument("--out", type=Path, action="append",
+    render.add_argument("-o", "--out", type=Path, action="append",
                         help="output .exr (linear) or .png (tonemapped); repeatable (default fsgl.png)")
     add_sampler_option(render)
     add_spp_option(render, None, f"M, visibility-tested samples per pixel (default {DEFAULT_SPP}; "
@@ -88,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     export = commands.add_parser("export", help="write the scene for another renderer")
     export.add_argument("format", choices=["mitsuba"])
-    export.add_argument("scene", type=Path)
+    export.add_argument("scene", type=Path, help="a scene file (.toml) or a model")
     export.add_argument("out", type=Path, help="output .xml (meshes are written beside it)")
     export.add_argument("--spp", type=positive_int, default=MITSUBA_SPP,
                         help=f"samples per pixel of the Mitsuba render (default {MITSUBA_SPP})")
@@ -120,19 +122,6 @@ class ProgressBar:
             self.open_line = False
 
 
-def _load(scene_path: Path | None, args: argparse.Namespace) -> Scene:
-    scene = load_scene(scene_path or DEFAULT_SCENE)
-    env = scene.environment
-    if getattr(args, "env", None) is not None:
-        env = replace(env, path=args.env, constant=None)
-    if getattr(args, "env_rotation", None) is not None:
-        env = replace(env, rotation_deg=args.env_rotation)
-    if getattr(args, "env_scale", None) is not None:
-        env = replace(env, scale=args.env_scale)
-    return scene.with_overrides(width=getattr(args, "width", None), height=getattr(args, "height", None),
-                                environment=env)
-
-
 def cmd_render(args: argparse.Namespace) -> int:
     outputs = args.out or [DEFAULT_OUTPUT]
     for out in outputs:  # fail before rendering, not after
@@ -147,7 +136,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             bar(done, total)
             if stop.is_set():  # interrupted: end after this pass, releasing the context
                 raise KeyboardInterrupt
-        scene = _load(args.scene, args)
+        scene = load_scene_argument(args)
         ctx = create_headless_context()
         try:
             renderer = Renderer(scene, ctx, **_visibility_options(args))
@@ -243,7 +232,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     script = load_script(args.script) if args.script is not None else None
     for name in (args.sampler, args.split_sampler):
         RenderSettings(name, args.spp, args.grid, args.seed, args.visibility).checked()
-    options = ViewerOptions(_load(args.scene, args), sampler=args.sampler, split_sampler=args.split_sampler,
+    options = ViewerOptions(load_scene_argument(args), sampler=args.sampler, split_sampler=args.split_sampler,
                             split=args.split, spp=args.spp, grid=args.grid, seed=args.seed,
                             visibility=args.visibility, exposure=args.exposure, scale=args.scale,
                             max_frames=args.max_frames, script=script, screenshot_dir=args.screenshot_dir,
@@ -263,7 +252,7 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help")):
+    if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--version")):
         argv = ["render", *argv]  # `fsgl` alone renders the default scene
     args = build_parser().parse_args(argv)
     warnings.showwarning = _one_line_warning

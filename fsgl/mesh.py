@@ -104,18 +104,34 @@ def from_trimesh_geometry(geometry: trimesh.Trimesh | trimesh.Scene, source: str
     if isinstance(geometry, trimesh.Trimesh):
         return Mesh.create(geometry.vertices, geometry.faces, _file_normals(geometry), source)
     if isinstance(geometry, trimesh.Scene):
-        parts = []
-        for node in geometry.graph.nodes_geometry:
-            transform, name = geometry.graph[node]
-            part = geometry.geometry[name]
-            if isinstance(part, trimesh.Trimesh) and len(part.faces):
-                mesh = Mesh.create(part.vertices, part.faces, _file_normals(part), source)
-                parts.append(mesh.transformed(transform))
-        if not parts:
-            raise FsglError(f"{source}: the file holds no triangle meshes")
-        return concatenate(parts)
+        return concatenate([part.mesh.transformed(part.transform) for part in scene_parts(geometry, source)])
     kind = "only points" if isinstance(geometry, trimesh.PointCloud) else type(geometry).__name__
     raise FsglError(f"{source}: the file holds no triangles ({kind})")
+
+
+@dataclass(frozen=True)
+class ScenePart:
+    """One placed mesh of a trimesh Scene: a node of its graph that holds triangles."""
+
+    node: str
+    mesh: Mesh                  # in the node's own coordinates
+    transform: np.ndarray       # (4, 4) node to world, the node's parents included
+    geometry: trimesh.Trimesh   # what trimesh read, with its material
+
+
+def scene_parts(scene: trimesh.Scene, source: str = "mesh") -> list[ScenePart]:
+    """The triangle meshes of a trimesh Scene with their world transforms; points, lines
+    and empty meshes are left out, and a scene with none is an FsglError."""
+    parts = []
+    for node in scene.graph.nodes_geometry:
+        transform, name = scene.graph[node]
+        part = scene.geometry[name]
+        if isinstance(part, trimesh.Trimesh) and len(part.faces):
+            mesh = Mesh.create(part.vertices, part.faces, _file_normals(part), f"{source}: {node}")
+            parts.append(ScenePart(str(node), mesh, np.asarray(transform, dtype=np.float64), part))
+    if not parts:
+        raise FsglError(f"{source}: the file holds no triangle meshes")
+    return parts
 
 
 def concatenate(parts: list[Mesh]) -> Mesh:
@@ -127,6 +143,12 @@ def concatenate(parts: list[Mesh]) -> Mesh:
 
 def load_mesh(path: Path) -> Mesh:
     """Load any format trimesh reads; the file's own vertex normals are kept."""
+    return from_trimesh_geometry(read_geometry(path), source=str(path))
+
+
+def read_geometry(path: Path) -> trimesh.parent.Geometry:
+    """What trimesh reads from ``path``, unprocessed; a one-line FsglError for a missing,
+    empty or unreadable file."""
     if not os.path.isfile(path):  # also False for names the OS cannot take
         raise FsglError(f"mesh file not found: {path}")
     if os.path.getsize(path) == 0:
@@ -139,4 +161,4 @@ def load_mesh(path: Path) -> Mesh:
     except Exception as exc:  # trimesh raises many types for corrupt files
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise FsglError(f"cannot read mesh {path}: {reason}") from None
-    return from_trimesh_geometry(geometry, source=str(path))
+    return geometry

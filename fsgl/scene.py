@@ -26,6 +26,7 @@ MAX_IMAGE_SIDE = 16384
 # Positions (camera, world-space vertices) beyond this lose float32 precision entirely, and
 # ray-triangle products of them (~coordinate³) would overflow float32 in the shaders.
 MAX_COORDINATE = 1e9
+DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
 
 
 @dataclass(frozen=True)
@@ -127,8 +128,11 @@ class Environment:
 class SceneObject:
     mesh: Mesh
     matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
-    albedo: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    albedo: tuple[float, float, float] = DEFAULT_ALBEDO
     name: str = "object"
+    # The file that holds exactly this mesh, whole (a scene file refers to it); None for a
+    # mesh made in memory or one part of a file (fsgl.scene_writer writes it out).
+    source: Path | None = None
 
     def __post_init__(self) -> None:
         a = np.asarray(self.albedo, dtype=np.float64)
@@ -168,7 +172,7 @@ class Scene:
         """A Scene from a trimesh.Trimesh or trimesh.Scene, lit by ``environment``."""
         mesh = from_trimesh_geometry(geometry, source="trimesh geometry")
         obj = SceneObject(mesh=mesh, albedo=tuple(float(a) for a in albedo), name="trimesh")
-        return Scene(camera or framing_camera(mesh.bounds), environment, (obj,))
+        return Scene(camera or framing_camera(mesh.vertices), environment, (obj,))
 
     @staticmethod
     def from_pyrender(scene: Any, environment: Environment, width: int = 512,
@@ -194,20 +198,62 @@ class Scene:
             camera = Camera(tuple(eye), tuple(eye - pose[:3, 2]), tuple(pose[:3, 1]),
                             math.degrees(scene.main_camera_node.camera.yfov), width, height)
         else:
-            b = np.stack([o.world_mesh().bounds for o in objects])
-            camera = framing_camera(np.stack([b[:, 0].min(0), b[:, 1].max(0)]), width, height)
+            camera = framing_camera(np.concatenate([o.world_mesh().vertices for o in objects]),
+                                    width, height)
         return Scene(camera, environment, tuple(objects))
 
 
-def framing_camera(bounds: np.ndarray, width: int = 512, height: int = 384) -> Camera:
-    """A camera looking at ``bounds`` from the front and a little above."""
-    center = bounds.mean(axis=0)
-    radius = max(float(np.linalg.norm(bounds[1] - bounds[0])) / 2.0, 1e-3)
-    fov = 38.0
-    distance = radius / math.sin(math.radians(fov) / 2.0) * 1.1
-    direction = np.array([0.0, 0.35, 1.0]) / np.linalg.norm([0.0, 0.35, 1.0])
-    return Camera(tuple(center + direction * distance), tuple(center), (0.0, 1.0, 0.0), fov,
-                  width, height)
+# The framing rule (docs/conventions.md 4, "Framing"): a three-quarter view from above.
+FRAMING_AZIMUTH_DEG = 35.0    # the eye's bearing from the front (+Z) towards +X
+FRAMING_ELEVATION_DEG = 25.0  # the eye's height above the horizon, seen from the target
+FRAMING_FOV_Y = 38.0          # the default camera's
+FRAMING_MARGIN = 0.08         # of the frame's width and height, kept clear on each side
+FRAMING_CENTRING_STEPS = 4    # pans that centre the points' image in the frame
+
+
+def framing_camera(points: np.ndarray, width: int = 512, height: int = 384) -> Camera:
+    """The camera of the framing rule for ``points`` (N, 3), world space.
+
+    It looks at them along a fixed three-quarter direction from above and stands exactly
+    as far back as the tightest point needs: every point projects inside the frame with
+    FRAMING_MARGIN to spare on every side, and one at least lies on that margin. The
+    target starts at the points' box centre and is panned until their image is centred.
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(p) == 0 or not np.isfinite(p).all():
+        raise FsglError("a camera can only frame a finite, non-empty set of points")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    radius = float(np.linalg.norm(hi - lo)) / 2.0
+    azimuth, elevation = math.radians(FRAMING_AZIMUTH_DEG), math.radians(FRAMING_ELEVATION_DEG)
+    to_eye = np.array([math.sin(azimuth) * math.cos(elevation), math.sin(elevation),
+                       math.cos(azimuth) * math.cos(elevation)])
+    up = np.array([0.0, 1.0, 0.0])
+    right = np.cross(-to_eye, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, -to_eye)
+    # tan of the half-angles the margin leaves: a point at depth d projects inside iff
+    # |x| <= half_x * d and |y| <= half_y * d (x, y along right and true_up).
+    half_y = math.tan(math.radians(FRAMING_FOV_Y) / 2.0) * (1.0 - 2.0 * FRAMING_MARGIN)
+    half_x = half_y * width / height
+
+    def distance_and_image(target: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        q = p - target
+        x, y, z = q @ right, q @ true_up, q @ -to_eye  # z: depth in front of the target
+        needed = float(np.max(np.maximum(np.abs(x) / half_x, np.abs(y) / half_y) - z))
+        # Every point at least a tenth of the model's radius in front of the eye (a
+        # model lying along the view axis needs no distance for the margin).
+        distance = max(needed, 0.1 * radius - float(z.min()), 1e-6)
+        depth = distance + z
+        return distance, x / (depth * half_x), y / (depth * half_y)
+
+    target = (lo + hi) / 2.0
+    for _ in range(FRAMING_CENTRING_STEPS):
+        distance, sx, sy = distance_and_image(target)
+        target = target + distance * (right * half_x * (sx.max() + sx.min()) / 2.0
+                                      + true_up * half_y * (sy.max() + sy.min()) / 2.0)
+    distance, _, _ = distance_and_image(target)
+    return Camera(tuple(float(v) for v in target + distance * to_eye), tuple(float(v) for v in target),
+                  (0.0, 1.0, 0.0), FRAMING_FOV_Y, width, height)
 
 
 def object_matrix(translate: Sequence[float], rotate_deg: Sequence[float],
@@ -284,25 +330,46 @@ def _scene_path(base: Path, text: str, key: str, section: str) -> Path:
     return base / text
 
 
+def _read_toml(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise FsglError(f"scene file not found: {path}")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise FsglError(f"{path}: TOML syntax error: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FsglError(f"cannot read scene file {path}: {exc}") from None
+
+
+def _environment(data: Mapping[str, Any], base: Path, where: str) -> Environment:
+    env = _check_table(data.get("environment", {}), "environment")
+    if "path" not in env and "constant" not in env:
+        raise FsglError(f"{where}: [environment] needs 'path' (an .exr/.hdr map) or 'constant'")
+    return Environment(
+        path=_scene_path(base, env["path"], "path", "environment") if "path" in env else None,
+        constant=_vec3(env, "constant", "environment", (1, 1, 1)) if "constant" in env else None,
+        rotation_deg=_float(env.get("rotation_deg", 0.0), "rotation_deg", "environment"),
+        scale=_float(env.get("scale", 1.0), "scale", "environment"))
+
+
+def load_environment(path: Path) -> Environment:
+    """The [environment] of the scene file ``path``; its other sections are not read."""
+    path = Path(path)
+    return _environment(_read_toml(path), path.resolve().parent, str(path))
+
+
 def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None) -> Scene:
     """Load a scene from a TOML file or from the same structure as a dict.
 
     Relative paths resolve against the scene file's folder (or ``base_dir`` for a dict).
+    ``fsgl.load_scene`` (fsgl.model) also takes model files.
     """
     if isinstance(source, Mapping):
         data, base = dict(source), Path(base_dir or Path.cwd())
         where = "scene"
     else:
         path = Path(source)
-        if not path.is_file():
-            raise FsglError(f"scene file not found: {path}")
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise FsglError(f"{path}: TOML syntax error: {exc}") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise FsglError(f"cannot read scene file {path}: {exc}") from None
-        base, where = path.resolve().parent, str(path)
+        data, base, where = _read_toml(path), path.resolve().parent, str(path)
     unknown = sorted(_quoted(k) for k in set(data) - set(_SCHEMA))
     if unknown:
         raise FsglError(f"{where}: unknown section{'s' if len(unknown) > 1 else ''} "
@@ -316,14 +383,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
                     _float(cam.get("fov_y", defaults.fov_y), "fov_y", "camera"),
                     int(cam.get("width", defaults.width)), int(cam.get("height", defaults.height)))
 
-    env = _check_table(data.get("environment", {}), "environment")
-    if "path" not in env and "constant" not in env:
-        raise FsglError(f"{where}: [environment] needs 'path' (an .exr/.hdr map) or 'constant'")
-    environment = Environment(
-        path=_scene_path(base, env["path"], "path", "environment") if "path" in env else None,
-        constant=_vec3(env, "constant", "environment", (1, 1, 1)) if "constant" in env else None,
-        rotation_deg=_float(env.get("rotation_deg", 0.0), "rotation_deg", "environment"),
-        scale=_float(env.get("scale", 1.0), "scale", "environment"))
+    environment = _environment(data, base, where)
 
     tables = data.get("object", [])
     if not isinstance(tables, list):
@@ -342,6 +402,6 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
                                _vec3(table, "rotate_deg", "object", (0, 0, 0)), scale)
         mesh_path = _scene_path(base, table["mesh"], "mesh", "object")
         objects.append(SceneObject(load_mesh(mesh_path), matrix,
-                                   _vec3(table, "albedo", "object", (0.8, 0.8, 0.8)),
-                                   name=table.get("name", mesh_path.stem)))
+                                   _vec3(table, "albedo", "object", DEFAULT_ALBEDO),
+                                   name=table.get("name", mesh_path.stem), source=mesh_path))
     return Scene(camera, environment, tuple(objects))

@@ -8,16 +8,15 @@ from pathlib import Path
 from typing import Any
 
 from fsgl.arguments import (add_exposure_option, add_grid_option, add_scene_argument, add_seed_option,
-                            add_size_options, add_spp_option, add_visibility_option, parse_spp_list,
-                            positive_int)
+                            add_size_options, add_spp_option, add_visibility_option, load_scene_argument,
+                            parse_spp_list, positive_int)
 from fsgl.compare.extras import check_extras
 from fsgl.compare.report import format_table, plot_convergence, write_figure, write_json
 from fsgl.compare.run import check_environments, check_samplers, compare, convergence, default_samplers
 from fsgl.defaults import COMPARE_REFERENCE_SPP, DEFAULT_SPP
 from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
-from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
-from fsgl.scene import load_scene
+from fsgl.resources import ASSETS_DIR
 
 DEFAULT_ENVIRONMENTS = (ASSETS_DIR / "env" / "overcast.exr", ASSETS_DIR / "env" / "clear_sky.exr")
 DEFAULT_OUT_DIR = Path("out/compare")
@@ -78,7 +77,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     samplers = parse_sampler_list(args.samplers) if args.samplers is not None else default_samplers()
     env_paths = check_environments(args.env or DEFAULT_ENVIRONMENTS)
     out_dir = prepare_out_dir(args.out_dir)
-    scene = load_scene(args.scene or DEFAULT_SCENE).with_overrides(width=args.width, height=args.height)
+    scene = load_scene_argument(args, environment=False)  # --env here lists the maps of the rows
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     common = dict(grid=args.grid, reference_spp=args.reference_spp, seed=args.seed,
                   warmup=not args.no_warmup, progress=progress, visibility=args.visibility)

@@ -1,0 +1,116 @@
+"""A Scene from a model file: its meshes, a camera framed on it, a ground and the default sky.
+
+`fsgl render | view | compare | export` and ``fsgl.load_scene`` take a scene file or a
+model file alike; ``load_scene`` here tells them apart by the suffix. The framing rule is
+fsgl.scene.framing_camera (docs/conventions.md 4, "Framing"); README "Models" says what
+is read from each format.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import trimesh
+from trimesh.visual.material import PBRMaterial
+
+from fsgl.errors import FsglError
+from fsgl.mesh import from_trimesh_geometry, load_mesh, read_geometry, scene_parts
+from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
+from fsgl.scene import (DEFAULT_ALBEDO, Camera, Environment, Scene, SceneObject, framing_camera,
+                        load_environment, load_scene as load_scene_file, object_matrix)
+
+SCENE_SUFFIX = ".toml"
+MODEL_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+GROUND_MESH = ASSETS_DIR / "meshes" / "ground.ply"
+GROUND_ALBEDO = (0.6, 0.6, 0.6)  # the default scene's ground
+# The ground's side, in bounding radii of the model (half its box diagonal): the default
+# scene's ground is about 35 of them, and reaches close to the horizon at the framing's
+# elevation.
+GROUND_SIDE = 40.0
+# Just below the model's lowest point, so that a face lying on the ground does not
+# fight it for the depth test.
+GROUND_DROP = 1e-3
+
+
+def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None, *,
+               ground: bool = True, width: int | None = None, height: int | None = None) -> Scene:
+    """A scene from a .toml scene file, a dict of the same structure (fsgl.scene.load_scene)
+    or a model file (MODEL_SUFFIXES: scene_from_model, ``ground`` under it).
+
+    ``width`` and ``height`` replace the camera's image size; a model is framed for them.
+    """
+    if isinstance(source, Mapping) or Path(source).suffix.lower() == SCENE_SUFFIX:
+        if not ground:
+            raise FsglError("no ground (--no-ground) is for a model file: a scene file lists its own objects")
+        return load_scene_file(source, base_dir).with_overrides(width=width, height=height)
+    path = Path(source)
+    if path.suffix.lower() in MODEL_SUFFIXES:
+        defaults = Camera()
+        return scene_from_model(path, ground=ground, width=width or defaults.width,
+                                height=height or defaults.height)
+    raise FsglError(f"{path}: neither a scene file ({SCENE_SUFFIX}) nor a model "
+                    f"({' '.join(MODEL_SUFFIXES)})")
+
+
+def scene_from_model(path: str | Path, ground: bool = True, width: int = 512, height: int = 384,
+                     environment: Environment | None = None) -> Scene:
+    """The model in ``path`` as a scene: each of its meshes an object (a glTF's nodes with
+    their transforms and base colours), the camera of the framing rule for a ``width`` x
+    ``height`` image, a ground under it unless ``ground`` is False, and ``environment``
+    (default: the default scene's)."""
+    path = Path(path)
+    if path.suffix.lower() not in MODEL_SUFFIXES:
+        raise FsglError(f"{path}: not a model file ({' '.join(MODEL_SUFFIXES)})")
+    objects = model_objects(path)
+    vertices = np.concatenate([obj.world_mesh().vertices for obj in objects])
+    camera = framing_camera(vertices, width, height)
+    if ground:
+        objects += (ground_under(vertices),)
+    return Scene(camera, environment or load_environment(DEFAULT_SCENE), objects)
+
+
+def model_objects(path: Path) -> tuple[SceneObject, ...]:
+    """The objects of a model file: one per mesh it places, albedo from its base colour."""
+    geometry = read_geometry(path)
+    if isinstance(geometry, trimesh.Scene):
+        parts = scene_parts(geometry, str(path))
+        if len(parts) > 1:
+            return tuple(SceneObject(part.mesh, part.transform, _albedo(part.geometry), name=part.node)
+                         for part in parts)
+        geometry_with_material = parts[0].geometry
+    else:
+        geometry_with_material = geometry
+    # One mesh: the file itself is the object (placed as the file places it, as a scene
+    # file's `mesh` would be), so that a saved scene refers to the file.
+    mesh = from_trimesh_geometry(geometry, source=str(path))
+    return (SceneObject(mesh, albedo=_albedo(geometry_with_material), name=path.stem,
+                        source=Path(os.path.abspath(path))),)
+
+
+def _albedo(geometry: Any) -> tuple[float, float, float]:
+    """A glTF material's base colour factor (RGB, linear, as albedo); else the default.
+
+    trimesh keeps the factor as 8-bit RGBA, so it arrives rounded to 1/255.
+    """
+    material = getattr(getattr(geometry, "visual", None), "material", None)
+    factor = getattr(material, "baseColorFactor", None) if isinstance(material, PBRMaterial) else None
+    if factor is None:
+        return DEFAULT_ALBEDO
+    rgb = np.clip(np.asarray(factor, dtype=np.float64)[:3] / 255.0, 0.0, 1.0)
+    return (float(rgb[0]), float(rgb[1]), float(rgb[2]))
+
+
+def ground_under(vertices: np.ndarray) -> SceneObject:
+    """The ground plane: GROUND_SIDE bounding radii square, centred under the points, just
+    below the lowest."""
+    lo, hi = vertices.min(axis=0).astype(np.float64), vertices.max(axis=0).astype(np.float64)
+    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6)
+    mesh = load_mesh(GROUND_MESH)
+    side = float(np.ptp(mesh.vertices[:, [0, 2]], axis=0).max())
+    center = (lo + hi) / 2.0
+    matrix = object_matrix((center[0], lo[1] - GROUND_DROP * radius, center[2]), (0.0, 0.0, 0.0),
+                           GROUND_SIDE * radius / side)
+    return SceneObject(mesh, matrix, GROUND_ALBEDO, name="ground", source=GROUND_MESH)
