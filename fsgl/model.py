@@ -19,16 +19,14 @@ from trimesh.visual.material import PBRMaterial
 from fsgl.errors import FsglError
 from fsgl.mesh import from_trimesh_geometry, load_mesh, read_geometry, scene_parts
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
-from fsgl.scene import (DEFAULT_ALBEDO, Camera, Environment, Scene, SceneObject, framing_camera,
-                        load_environment, load_scene as load_scene_file, object_matrix)
+from fsgl.scene import (DEFAULT_ALBEDO, SCENE_SUFFIX, Camera, Environment, Scene, SceneObject,
+                        framing_camera, load_environment, load_scene as load_scene_file, object_matrix)
 
-SCENE_SUFFIX = ".toml"
 MODEL_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 GROUND_MESH = ASSETS_DIR / "meshes" / "ground.ply"
 GROUND_ALBEDO = (0.6, 0.6, 0.6)  # the default scene's ground
 # The ground's side, in bounding radii of the model (half its box diagonal): the default
-# scene's ground is about 35 of them, and reaches close to the horizon at the framing's
-# elevation.
+# scene's ground is about 30 of its objects', and reaches close to the horizon.
 GROUND_SIDE = 40.0
 # Just below the model's lowest point, so that a face lying on the ground does not
 # fight it for the depth test.
@@ -48,19 +46,19 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         return load_scene_file(source, base_dir).with_overrides(width=width, height=height)
     path = Path(source)
     if path.suffix.lower() in MODEL_SUFFIXES:
-        defaults = Camera()
-        return scene_from_model(path, ground=ground, width=width or defaults.width,
-                                height=height or defaults.height)
+        return scene_from_model(path, ground=ground, width=width, height=height)
     raise FsglError(f"{path}: neither a scene file ({SCENE_SUFFIX}) nor a model "
                     f"({' '.join(MODEL_SUFFIXES)})")
 
 
-def scene_from_model(path: str | Path, ground: bool = True, width: int = 512, height: int = 384,
-                     environment: Environment | None = None) -> Scene:
+def scene_from_model(path: str | Path, ground: bool = True, width: int | None = None,
+                     height: int | None = None, environment: Environment | None = None) -> Scene:
     """The model in ``path`` as a scene: each of its meshes an object (a glTF's nodes with
     their transforms and base colours), the camera of the framing rule for a ``width`` x
-    ``height`` image, a ground under it unless ``ground`` is False, and ``environment``
-    (default: the default scene's)."""
+    ``height`` image (default: the default camera's size), a ground under it unless
+    ``ground`` is False, and ``environment`` (default: the default scene's)."""
+    defaults = Camera()
+    width, height = width or defaults.width, height or defaults.height
     path = Path(path)
     if path.suffix.lower() not in MODEL_SUFFIXES:
         raise FsglError(f"{path}: not a model file ({' '.join(MODEL_SUFFIXES)})")

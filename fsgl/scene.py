@@ -27,6 +27,7 @@ MAX_IMAGE_SIDE = 16384
 # ray-triangle products of them (~coordinate³) would overflow float32 in the shaders.
 MAX_COORDINATE = 1e9
 DEFAULT_ALBEDO = (0.8, 0.8, 0.8)
+SCENE_SUFFIX = ".toml"  # a scene file's; fsgl.model tells them from model files by it
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ import trimesh
 from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
 from fsgl.mesh import Mesh
-from fsgl.scene import Scene, SceneObject, object_matrix
+from fsgl.scene import SCENE_SUFFIX, Scene, object_matrix
 
 Placement = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
 IDENTITY: Placement = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
@@ -34,8 +34,8 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
     The mesh files are written first, so the scene file never names a missing one.
     """
     path = Path(path)
-    if path.suffix.lower() != ".toml":
-        raise FsglError(f"{path}: a scene is saved as .toml")
+    if path.suffix.lower() != SCENE_SUFFIX:
+        raise FsglError(f"{path}: a scene is saved as {SCENE_SUFFIX}")
     folder = Path(os.path.abspath(check_writable_folder(path)))
     lines = ["# A fsgl scene (docs/conventions.md 5): edit it and render it with `fsgl render`.", "",
              "[camera]"]

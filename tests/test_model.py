@@ -309,7 +309,7 @@ def test_import_fsgl_is_cheap_and_the_api_is_at_the_top():
             "print(fsgl.Renderer is fsgl.renderer.Renderer, fsgl.render is fsgl.renderer.render, "
             "fsgl.Scene is fsgl.scene.Scene, fsgl.load_scene is fsgl.model.load_scene)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+                            cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert result.stdout.splitlines() == ["[]", "True True True True"], result.stderr
     assert set(fsgl.__all__) <= set(dir(fsgl))
     with pytest.raises(AttributeError, match="no_such_name"):
@@ -332,12 +332,14 @@ def test_load_scene_takes_a_toml_a_dict_and_a_model(tmp_path, gl_ctx):
 
 def test_version_from_metadata_or_pyproject(monkeypatch):
     from importlib import metadata
-
-    import tomllib
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
     declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert fsgl.__version__ == declared
     result = subprocess.run([sys.executable, "-m", "fsgl", "--version"], capture_output=True, text=True,
-                            timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                            timeout=120, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert result.stdout == f"fsgl {declared}\n" and result.returncode == 0
 
     def not_installed(name):
