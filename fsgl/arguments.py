@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 
 from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.gl.context import BACKENDS, DEVICE_VARIABLE, GL_VARIABLE
 from fsgl.sampling import SAMPLERS
 from fsgl.visibility import MODES
 
@@ -38,14 +39,22 @@ def parse_grid(text: str) -> tuple[int, int]:
     return r1, r2
 
 
-def positive_int(text: str) -> int:
+def _whole_number(text: str, least: int) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    if value < least:
+        raise argparse.ArgumentTypeError(f"must be at least {least}, got {value}")
     return value
+
+
+def positive_int(text: str) -> int:
+    return _whole_number(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    return _whole_number(text, 0)
 
 
 def finite_float(text: str) -> float:
@@ -115,3 +124,12 @@ def add_environment_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env-rotation", type=finite_float, help="rotation_deg, overrides the scene's")
     parser.add_argument("--env-scale", type=finite_float, help="scale, overrides the scene's")
 
+
+def add_gl_options(parser: argparse.ArgumentParser, what: str = "the headless OpenGL context") -> None:
+    """``--gl`` and ``--device``, None unless given (fsgl.gl.context: variables, then defaults)."""
+    parser.add_argument("--gl", choices=list(BACKENDS), default=None,
+                        help=f"{what}: EGL or OSMesa (default {GL_VARIABLE}, else egl, "
+                             f"and osmesa where EGL cannot start)")
+    parser.add_argument("--device", type=non_negative_int, default=None,
+                        help=f"EGL device of {what} (default {DEVICE_VARIABLE}, else the GPU that "
+                             f"CUDA_VISIBLE_DEVICES gives, else 0; `fsgl info` lists them)")

@@ -1,4 +1,4 @@
-"""`fsgl render | view | export | compare`: a thin layer over the Python API."""
+"""`fsgl render | view | export | compare | info`: a thin layer over the Python API."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
-from fsgl.arguments import (Parser, add_environment_options, add_exposure_option, add_grid_option,
+from fsgl.arguments import (Parser, add_environment_options, add_exposure_option, add_gl_options, add_grid_option,
                             add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
                             add_spp_option, add_visibility_option, finite_float, positive_int)
 from fsgl.atomic import check_writable_folder
@@ -25,6 +25,8 @@ from fsgl.errors import FsglError
 from fsgl.export.mitsuba import DEFAULT_SPP as MITSUBA_SPP, export_mitsuba
 from fsgl.gl import create_headless_context
 from fsgl.image_io import write_image
+from fsgl.info import add_info_parser, cmd_info
+from fsgl.progress import Progress
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.scene import Scene, load_scene
@@ -60,7 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_size_options(render)
     add_exposure_option(render, "PNG exposure")
     add_environment_options(render)
-    render.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_gl_options(render)
+    render.add_argument("--quiet", action="store_true", help="no progress (a bar on a terminal, else a final line)")
 
     view = commands.add_parser("view", help="interactive window: samplers one key apart, split view, accumulation")
     add_scene_argument(view)
@@ -85,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--script", type=Path, help="input commands to run (see README, fsgl view)")
     view.add_argument("--inline", action="store_true",
                       help="render on the window's context between events instead of in a worker process")
+    add_gl_options(view, "the render process's headless context (not with --inline)")
 
     export = commands.add_parser("export", help="write the scene for another renderer")
     export.add_argument("format", choices=["mitsuba"])
@@ -94,30 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"samples per pixel of the Mitsuba render (default {MITSUBA_SPP})")
 
     add_compare_parser(commands)
+    add_info_parser(commands)
     return parser
-
-
-class ProgressBar:
-    def __init__(self, label: str, enabled: bool) -> None:
-        self.label, self.enabled, self.start = label, enabled, time.perf_counter()
-        self.open_line = False  # a bar is drawn without its newline
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled or total <= 1:
-            return
-        width = 30
-        filled = round(width * done / total)
-        elapsed = time.perf_counter() - self.start
-        end = "\n" if done == total else ""
-        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] "
-                         f"{done}/{total} passes {elapsed:6.1f}s{end}")
-        sys.stderr.flush()
-        self.open_line = done != total
-
-    def end_line(self) -> None:
-        if self.open_line:
-            sys.stderr.write("\n")
-            self.open_line = False
 
 
 def _load(scene_path: Path | None, args: argparse.Namespace) -> Scene:
@@ -140,25 +122,24 @@ def cmd_render(args: argparse.Namespace) -> int:
             raise FsglError(f"{out}: unknown output format; use .exr or .png")
         check_writable_folder(out)
     RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility).checked()
-    bar = ProgressBar(args.sampler, not args.quiet)
 
     def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray]:
-        def progress(done: int, total: int) -> None:
-            bar(done, total)
-            if stop.is_set():  # interrupted: end after this pass, releasing the context
-                raise KeyboardInterrupt
         scene = _load(args.scene, args)
-        ctx = create_headless_context()
+        ctx = create_headless_context(args.gl, args.device)
         try:
             renderer = Renderer(scene, ctx, **_visibility_options(args))
             try:
-                return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=progress,
-                                              visibility=args.visibility)
+                with Progress(args.sampler, "pass", quiet=args.quiet) as progress:
+                    def on_pass(done: int, total: int) -> None:
+                        progress.update(done, total)
+                        if stop.is_set():  # interrupted: end after this pass, releasing the context
+                            raise KeyboardInterrupt
+                    return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=on_pass,
+                                                  visibility=args.visibility)
             finally:
                 renderer.release()
         finally:
             ctx.release()
-            bar.end_line()
 
     start = time.perf_counter()
     scene, image = _in_worker(load_and_render)
@@ -230,6 +211,9 @@ def _exit_code(interrupt: KeyboardInterrupt) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    if args.inline and (args.gl is not None or args.device is not None):
+        raise FsglError("--gl and --device choose the render process's headless context; "
+                        "--inline renders on the window's own context")
     # The window modules load glfw's library: imported here, so that the other commands
     # work without it (and without a display).
     from fsgl.gl.window import display_problem
@@ -247,7 +231,7 @@ def cmd_view(args: argparse.Namespace) -> int:
                             split=args.split, spp=args.spp, grid=args.grid, seed=args.seed,
                             visibility=args.visibility, exposure=args.exposure, scale=args.scale,
                             max_frames=args.max_frames, script=script, screenshot_dir=args.screenshot_dir,
-                            inline=args.inline)
+                            inline=args.inline, gl=args.gl, device=args.device)
     return Viewer(options).run()
 
 
@@ -272,7 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return {"render": cmd_render, "view": cmd_view, "export": cmd_export,
-                "compare": cmd_compare}[args.command](args)
+                "compare": cmd_compare, "info": cmd_info}[args.command](args)
     except FsglError as exc:
         print(f"fsgl: {exc}", file=sys.stderr)
         return 1

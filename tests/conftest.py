@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
+import pty
+import select
+import struct
+import termios
+import time
 from pathlib import Path
 
 # pyrender (PyOpenGL) picks its platform at first import: headless EGL, like fsgl.
@@ -60,3 +66,28 @@ def shadow_queries(renderer: Renderer, mode: str, positions: np.ndarray, normals
     finally:
         for obj in (program, ray_buffer, result_buffer):
             obj.release()
+
+
+def open_terminal(columns: int = 120, rows: int = 30) -> tuple[int, int]:
+    """(controller, terminal) file descriptors of a pseudo-terminal of this size, for a
+    subprocess whose stderr must be a terminal (a pty starts 0 columns wide: tqdm then
+    draws nothing)."""
+    controller, terminal = pty.openpty()
+    fcntl.ioctl(terminal, termios.TIOCSWINSZ, struct.pack("HHHH", rows, columns, 0, 0))
+    return controller, terminal
+
+
+def read_terminal(controller: int, until: bytes | None = None, timeout: float = 60.0) -> bytes:
+    """What the terminal's processes wrote: up to and including ``until``, or until they
+    all closed it (None), or ``timeout`` seconds."""
+    seen, deadline = b"", time.monotonic() + timeout
+    while time.monotonic() < deadline and (until is None or until not in seen):
+        if select.select([controller], [], [], 0.5)[0]:
+            try:
+                chunk = os.read(controller, 4096)
+            except OSError:  # EIO: every writer has closed the terminal
+                break
+            if not chunk:
+                break
+            seen += chunk
+    return seen

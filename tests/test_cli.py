@@ -87,9 +87,10 @@ def test_bad_options_give_one_line_and_nonzero_exit(tmp_path, args, message):
 
 
 def test_no_gl_driver_names_the_debian_packages(tmp_path):
-    # glvnd finds no EGL vendor library: the same as a machine without Mesa's EGL.
-    result = run_cli("render", *SMALL, env={"__EGL_VENDOR_LIBRARY_FILENAMES": str(tmp_path / "none.json")},
-                     cwd=tmp_path)
+    # glvnd finds no EGL vendor library: the same as a machine without Mesa's EGL. `--gl egl`:
+    # without it, OSMesa stands in (tests/test_headless.py).
+    result = run_cli("render", *SMALL, "--gl", "egl",
+                     env={"__EGL_VENDOR_LIBRARY_FILENAMES": str(tmp_path / "none.json")}, cwd=tmp_path)
     assert result.returncode == 1
     assert "no usable OpenGL" in result.stderr and "libegl-mesa0" in result.stderr
     assert result.stderr.count("\n") == 1

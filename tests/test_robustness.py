@@ -7,7 +7,6 @@ are 32x24 on the session's headless context; the CLI runs in-process where it ca
 from __future__ import annotations
 
 import os
-import select
 import signal
 import subprocess
 import sys
@@ -35,6 +34,8 @@ from fsgl.sampling import SAMPLERS
 from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene
 from fsgl.visibility import bvh as bvh_module
 from fsgl.visibility.bvh import TRIANGLE_BYTES as BVH_TRIANGLE_BYTES, build_bvh
+
+from conftest import open_terminal, read_terminal
 
 SMALL = ["--width", "32", "--height", "24", "--quiet"]
 CAMERA = Camera(eye=(0.4, 1.2, 3.0), target=(0.0, 0.0, 0.0), fov_y=40.0, width=32, height=24)
@@ -486,25 +487,24 @@ def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path, mon
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_interrupted_render_exits_promptly_and_writes_nothing(tmp_path, signum, code):
     out = tmp_path / "x.exr"
+    controller, terminal = open_terminal()  # on a terminal the progress bar shows the render under way
     process = subprocess.Popen([sys.executable, "-m", "fsgl", "render", "--sampler", "reference",
                                 "--spp", "100000", "--width", "32", "--height", "24", "--out", str(out)],
-                               stderr=subprocess.PIPE, stdout=subprocess.DEVNULL)
-    assert process.stderr is not None
+                               stderr=terminal, stdout=subprocess.DEVNULL)
+    os.close(terminal)
     try:
-        seen, deadline = b"", time.monotonic() + 60
-        while b"passes" not in seen and time.monotonic() < deadline:  # the render is under way
-            if select.select([process.stderr], [], [], 1.0)[0]:
-                seen += os.read(process.stderr.fileno(), 4096)
-        assert b"passes" in seen, seen
+        seen = read_terminal(controller, until=b"pass/s")
+        assert b"pass/s" in seen, seen
         process.send_signal(signum)
         sent = time.monotonic()
         process.wait(timeout=10)
         assert time.monotonic() - sent < 5.0
+        rest = read_terminal(controller).decode()
     finally:
         if process.poll() is None:
             process.kill()
             process.wait()
-    rest = process.stderr.read().decode()
+        os.close(controller)
     assert process.returncode == code
     assert rest.rstrip().endswith("fsgl: interrupted") and "Traceback" not in rest
     assert list(tmp_path.iterdir()) == []

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Set up fsgl on a Debian machine: Mesa EGL + llvmpipe (and Xvfb for the viewer tests),
-# then a virtual environment .venv with fsgl installed. Usage: bash tools/setup.sh [EXTRAS]
+# Set up fsgl on a Debian machine: Mesa EGL + llvmpipe, OSMesa (the other headless backend,
+# `--gl osmesa`), glfw and Xvfb for the viewer (and its tests), then a virtual environment
+# .venv with fsgl installed. Usage: bash tools/setup.sh [EXTRAS]
 # EXTRAS is a pip extras list (default: none): "compare" for `fsgl compare` (flip-evaluator,
 # matplotlib), "test" for everything the test suite needs (compare included).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libglfw3 xvfb xauth python3-venv)
+packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libglfw3 xvfb xauth python3-venv)
 missing=()
 for p in "${packages[@]}"; do
     dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")

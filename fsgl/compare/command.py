@@ -3,19 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
-from fsgl.arguments import (add_exposure_option, add_grid_option, add_scene_argument, add_seed_option,
-                            add_size_options, add_spp_option, add_visibility_option, parse_spp_list,
-                            positive_int)
+from fsgl.arguments import (add_exposure_option, add_gl_options, add_grid_option, add_scene_argument,
+                            add_seed_option, add_size_options, add_spp_option, add_visibility_option,
+                            parse_spp_list, positive_int)
 from fsgl.compare.extras import check_extras
 from fsgl.compare.report import format_table, plot_convergence, write_figure, write_json
 from fsgl.compare.run import check_environments, check_samplers, compare, convergence, default_samplers
 from fsgl.defaults import COMPARE_REFERENCE_SPP, DEFAULT_SPP
 from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
+from fsgl.progress import Progress
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import load_scene
 
@@ -60,7 +60,9 @@ def add_compare_parser(subparsers: Any) -> None:
                         help="false-colour error images: relative squared error or FLIP (default relative)")
     parser.add_argument("--no-warmup", action="store_true",
                         help="time each render cold, shader compilation included (halves the renders)")
-    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_gl_options(parser)
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress (a bar and a line per render on a terminal, else a final line)")
 
 
 def prepare_out_dir(path: Path) -> Path:
@@ -79,15 +81,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
     env_paths = check_environments(args.env or DEFAULT_ENVIRONMENTS)
     out_dir = prepare_out_dir(args.out_dir)
     scene = load_scene(args.scene or DEFAULT_SCENE).with_overrides(width=args.width, height=args.height)
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    common = dict(grid=args.grid, reference_spp=args.reference_spp, seed=args.seed,
-                  warmup=not args.no_warmup, progress=progress, visibility=args.visibility)
-    ctx = create_headless_context()  # one context for the comparison and the convergence runs
+    renders = len(env_paths) * len(samplers) * (1 + len(args.convergence or ())) + len(env_paths)  # + references
+    ctx = create_headless_context(args.gl, args.device)  # one context for the comparison and the convergence runs
     try:
-        result = compare(scene, samplers, env_paths, args.spp, ctx=ctx, **common)
-        curves = (convergence(scene, samplers, env_paths, args.convergence, ctx=ctx,
-                              references=result.references(), **common)
-                  if args.convergence else None)
+        with Progress("compare", "render", renders, quiet=args.quiet) as progress:
+            common = dict(grid=args.grid, reference_spp=args.reference_spp, seed=args.seed,
+                          warmup=not args.no_warmup, progress=progress.advance, visibility=args.visibility)
+            result = compare(scene, samplers, env_paths, args.spp, ctx=ctx, **common)
+            curves = (convergence(scene, samplers, env_paths, args.convergence, ctx=ctx,
+                                  references=result.references(), **common)
+                      if args.convergence else None)
     finally:
         ctx.release()
     outputs = [out_dir / "compare.png", out_dir / "compare.json"]

@@ -220,9 +220,11 @@ def convergence(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path 
             curve = []
             for m in values:
                 image, seconds = _render(renderer, name, m, settings)
-                curve.append(Measurement(name, m, measure(image, reference, mask, flip_params)[0], seconds))
+                metrics = measure(image, reference, mask, flip_params)[0]
+                curve.append(Measurement(name, m, metrics, seconds))
+                _report(progress, f"{path.stem}: {name} M={m} {seconds:.2f} s relMSE {metrics.rel_mse:.3e} "
+                                  f"(convergence)")
             curves[name] = tuple(curve)
-            _report(progress, f"{path.stem}: {name} convergence over M={','.join(map(str, values))}")
         return MapConvergence(path, reference_seconds, curves)
 
     maps = _for_each_map(scene, settings.environments, renderer_factory, ctx, one_map)

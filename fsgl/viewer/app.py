@@ -66,6 +66,8 @@ class ViewerOptions:
     script: list[Command] | None = None
     screenshot_dir: Path = Path(".")
     inline: bool = False            # render on the window's context, between events
+    gl: str | None = None           # the worker's headless context: fsgl.gl.create_headless_context
+    device: int | None = None
     visible: bool = True
     title: str = "fsgl view"
 
@@ -163,7 +165,7 @@ class Viewer:
         o = self.options
         try:
             if not o.inline:  # the worker builds its Renderer while the window opens
-                self.backend = ProcessBackend(o.scene)
+                self.backend = ProcessBackend(o.scene, o.gl, o.device)
             self.window = Window.open(*self.window_size, o.title, visible=o.visible)
             ctx = self.window.ctx
             if o.inline:

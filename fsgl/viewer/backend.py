@@ -97,10 +97,10 @@ class InlineBackend:
 class ProcessBackend:
     """Renders in a worker process (spawned: no GL or glfw state is inherited)."""
 
-    def __init__(self, scene: Scene) -> None:
+    def __init__(self, scene: Scene, gl: str | None = None, device: int | None = None) -> None:
         context = multiprocessing.get_context("spawn")
         self._conn, child = context.Pipe()
-        self._process = context.Process(target=_worker, args=(child, scene), name="fsgl-view-render",
+        self._process = context.Process(target=_worker, args=(child, scene, gl, device), name="fsgl-view-render",
                                         daemon=True)
         self._process.start()
         child.close()
@@ -155,15 +155,16 @@ class ProcessBackend:
         self._conn.close()
 
 
-def _worker(conn: Connection, scene: Scene) -> None:
-    """The render process: a headless context and a Renderer, then jobs until None."""
+def _worker(conn: Connection, scene: Scene, gl: str | None, device: int | None) -> None:
+    """The render process: a headless context (``gl``, ``device``: see
+    fsgl.gl.create_headless_context) and a Renderer, then jobs until None."""
     warnings.showwarning = _one_line_warning
     try:
         from fsgl.gl import create_headless_context
         from fsgl.renderer import Renderer
 
         try:
-            ctx = create_headless_context()
+            ctx = create_headless_context(gl, device)
             renderer = Renderer(scene, ctx)
         except FsglError as exc:
             conn.send(("fsgl-error", str(exc)))

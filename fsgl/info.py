@@ -1,0 +1,97 @@
+"""`fsgl info`: the headless context fsgl would render on (backend, EGL device and why), the
+EGL devices, the driver's vendor, renderer and version, and the driver limits fsgl checks."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import moderngl
+
+from fsgl.arguments import add_gl_options
+from fsgl.errors import FsglError
+from fsgl.gl.bindings import BINDING_FREE, FREE_BINDINGS, TEXTURE_UNITS
+from fsgl.gl.context import DEVICE_VARIABLE, GL_VARIABLE, create_headless_context, headless_of
+from fsgl.gl.egl_devices import EglDevices, list_egl_devices
+from fsgl.visibility.voxel import LOCAL_SIZE
+
+VARIABLES = (GL_VARIABLE, DEVICE_VARIABLE, "CUDA_VISIBLE_DEVICES")
+
+
+@dataclass(frozen=True)
+class Limit:
+    name: str                                 # the ctx.info key
+    used_for: str
+    needed: Callable[[Any], bool] | None = None  # whether the value is enough for fsgl; None: no fixed need
+
+
+# Every limit that fsgl's code reads from ctx.info (tests/test_info.py keeps this in step).
+LIMITS = (
+    Limit("GL_MAX_TEXTURE_SIZE", "image side, environment map width, cube atlas side"),
+    Limit("GL_MAX_VIEWPORT_DIMS", "image size, cube atlas"),
+    Limit("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", "BVH (48 bytes a triangle), environment CDF, voxel bits"),
+    Limit("GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS", f"storage bindings 0..{BINDING_FREE + FREE_BINDINGS - 1}",
+          lambda value: value >= BINDING_FREE + FREE_BINDINGS),
+    Limit("GL_MAX_COMBINED_TEXTURE_IMAGE_UNITS", f"texture units 0..{max(TEXTURE_UNITS.values())}",
+          lambda value: value > max(TEXTURE_UNITS.values())),
+    Limit("GL_MAX_COMPUTE_WORK_GROUP_COUNT", "voxeliser dispatches, 65535 groups at most (GL 4.3's least)",
+          lambda value: value[0] >= 65535),
+    Limit("GL_MAX_COMPUTE_WORK_GROUP_SIZE", f"compute local size {LOCAL_SIZE}", lambda value: value[0] >= LOCAL_SIZE),
+    Limit("GL_MAX_COMPUTE_WORK_GROUP_INVOCATIONS", f"compute local size {LOCAL_SIZE}",
+          lambda value: value >= LOCAL_SIZE),
+)
+
+
+def add_info_parser(subparsers: Any) -> None:
+    parser = subparsers.add_parser("info", help="the GL backend and device fsgl uses, the driver and its limits")
+    add_gl_options(parser)
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    devices = list_egl_devices()
+    try:
+        ctx = create_headless_context(args.gl, args.device)
+    except FsglError:
+        print(report(devices, None))  # the devices still help; the one-line error follows
+        raise
+    try:
+        print(report(devices, ctx))
+    finally:
+        ctx.release()
+    return 0
+
+
+def report(devices: EglDevices, ctx: moderngl.Context | None) -> str:
+    headless = headless_of(ctx) if ctx is not None else None
+    lines = []
+    if headless is not None:
+        device = f", EGL device {headless.device}" if headless.device is not None else ""
+        lines.append(f"backend      {headless.backend}{device} ({headless.why})")
+    set_variables = [f"{name}={os.environ[name]!r}" for name in VARIABLES if name in os.environ]
+    lines.append(f"variables    {', '.join(set_variables) or 'none of ' + ', '.join(VARIABLES)}")
+    lines.append(f"EGL devices  {len(devices.devices)}" + (f" ({devices.problem})" if devices.problem else ""))
+    in_use = headless.device if headless is not None else None
+    lines += [f"  {'*' if d.index == in_use else ' '} {d.describe()}" for d in devices.devices]
+    if ctx is None:
+        return "\n".join(lines)
+    info = ctx.info
+    lines += [f"GL vendor    {info.get('GL_VENDOR')}", f"GL renderer  {info.get('GL_RENDERER')}",
+              f"GL version   {info.get('GL_VERSION')}", "limits fsgl checks:"]
+    width = max(len(limit.name) for limit in LIMITS)
+    for limit in LIMITS:
+        value = info.get(limit.name)
+        verdict = "" if limit.needed is None or value is None else ("" if limit.needed(value) else "  TOO SMALL")
+        lines.append(f"  {limit.name:<{width}}  {_value(value):<24}{limit.used_for}{verdict}")
+    return "\n".join(lines)
+
+
+def _value(value: Any) -> str:
+    if value is None:
+        return "not reported"
+    if isinstance(value, tuple):
+        return " x ".join(str(v) for v in value)
+    if isinstance(value, int) and value >= 2**20 and value % 2**20 == 0:
+        return f"{value} ({value // 2**20} MiB)"
+    return str(value)
