@@ -142,17 +142,18 @@ def test_osmesa_context_renders_and_is_released():
 import ctypes
 import numpy as np
 from fsgl.gl import create_headless_context
+from fsgl.gl.bindings import BINDING_FREE
 lib = ctypes.CDLL("libOSMesa.so.8")
 lib.OSMesaGetCurrentContext.restype = ctypes.c_void_p
 for _ in range(2):
     ctx = create_headless_context("osmesa")
     assert lib.OSMesaGetCurrentContext()
-    program = ctx.compute_shader('''#version 430
+    program = ctx.compute_shader(f'''#version 430
         layout(local_size_x = 4) in;
-        layout(std430, binding = 0) buffer Out { float x[]; };
-        void main() { x[gl_GlobalInvocationID.x] = 2.0 * float(gl_GlobalInvocationID.x); }''')
+        layout(std430, binding = {BINDING_FREE}) buffer Out {{ float x[]; }};
+        void main() {{ x[gl_GlobalInvocationID.x] = 2.0 * float(gl_GlobalInvocationID.x); }}''')
     buffer = ctx.buffer(reserve=16)
-    buffer.bind_to_storage_buffer(0)
+    buffer.bind_to_storage_buffer(BINDING_FREE)
     program.run(1)
     assert np.frombuffer(buffer.read(), np.float32).tolist() == [0, 2, 4, 6]
     framebuffer = ctx.simple_framebuffer((4, 4))
