@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import glob
 import os
 import tempfile
 from pathlib import Path
@@ -20,6 +21,30 @@ def check_writable_folder(path: Path) -> Path:
     return folder
 
 
+def create_folder(path: Path) -> Path:
+    """Create the output folder ``path`` (and its parents) or fail with a one-line FsglError."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FsglError(f"cannot create output folder {path}: {exc.strerror or exc}") from None
+    return path
+
+
+def temporary_prefix(path: Path) -> str:
+    """The name with which write_atomically's temporary files for ``path`` begin."""
+    return f".{path.name}."
+
+
+def remove_temporaries(path: Path) -> int:
+    """Remove what writes of ``path`` left behind when they were killed (SIGKILL runs no
+    clean-up); the number removed. Only for a path that nothing is writing now."""
+    removed = 0
+    for leftover in path.parent.glob(glob.escape(temporary_prefix(path)) + "*"):
+        leftover.unlink(missing_ok=True)
+        removed += 1
+    return removed
+
+
 def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
     """``write(tmp)`` into a temporary file beside ``path``, then rename it onto ``path``.
 
@@ -27,7 +52,7 @@ def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
     """
     folder = check_writable_folder(path)
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+        fd, tmp_name = tempfile.mkstemp(prefix=temporary_prefix(path), suffix=path.suffix, dir=folder)
     except OSError as exc:
         raise FsglError(f"cannot write {path}: {exc.strerror}") from None
     os.close(fd)

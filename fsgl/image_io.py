@@ -102,10 +102,12 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
         spec.attribute("Software", "fsgl")
         if suffix == ".exr":
             spec.attribute("compression", "zip")
-        ok = out.open(str(tmp), spec) and out.write_image(pixels)
-        out.close()
+        # A failed write (a full disk) can leave write_image returning True with only the
+        # error state set (PNG), and close can fail too: all three are checked.
+        ok = out.open(str(tmp), spec) and out.write_image(pixels) and not out.has_error
+        ok = out.close() and ok and not out.has_error
         if not ok:
-            raise FsglError(f"cannot write {path}: {_oiio_error(out)}")
+            raise FsglError(f"cannot write {path}: {_oiio_error(out).replace(str(tmp), str(path))}")
 
     write_atomically(path, write)
 
@@ -116,4 +118,6 @@ def _oiio_error(obj: object | None = None) -> str:
         message = message or oiio.geterror()
     except UnicodeDecodeError:  # the message quotes damaged bytes of the file
         return "damaged file (the reader's message is not text)"
-    return " ".join(message.split()) or "unknown error"
+    # The first line: a failing write repeats one line per buffer it could not write.
+    first = next((line for line in message.splitlines() if line.strip()), "")
+    return " ".join(first.split()) or "unknown error"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from contextlib import ExitStack, contextmanager
+from dataclasses import replace
 from typing import Callable, Iterator
 
 import moderngl
@@ -22,7 +23,7 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
-from fsgl.scene import Camera, Scene
+from fsgl.scene import Camera, Environment, Scene
 from fsgl.settings import RenderSettings
 from fsgl.visibility import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, MODES, VisibilityOptions,
                              VisibilityStructure, check_visibility)
@@ -82,6 +83,21 @@ class Renderer:
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset())
+
+    def set_environment(self, environment: Environment) -> None:
+        """Light the scene by ``environment`` from now on, keeping the geometry, the visibility
+        structures and the compiled programs (`fsgl batch`: one Renderer, many maps). The same
+        map at another rotation is only turned; another map or scale is loaded and uploaded."""
+        if replace(environment, rotation_deg=0.0) == replace(self.scene.environment, rotation_deg=0.0):
+            self.envmap = replace(self.envmap, rotation_deg=environment.rotation_deg)
+            self.environment.turn(self.envmap)
+        else:
+            envmap = EnvironmentMap.load(environment, MapLimits.of(self.ctx))
+            textures = EnvironmentTextures(self.ctx, envmap)
+            self.environment.release()
+            self.envmap, self.environment = envmap, textures
+            self.lighting.environment = textures
+        self.scene = replace(self.scene, environment=environment)
 
     def gbuffer(self, camera: Camera | None = None) -> GBuffer:
         return self.gbuffer_pass.render(camera or self.scene.camera)

@@ -10,11 +10,11 @@ from typing import Any
 from fsgl.arguments import (add_exposure_option, add_grid_option, add_scene_argument, add_seed_option,
                             add_size_options, add_spp_option, add_visibility_option, parse_spp_list,
                             positive_int)
+from fsgl.atomic import create_folder
 from fsgl.compare.extras import check_extras
 from fsgl.compare.report import format_table, plot_convergence, write_figure, write_json
 from fsgl.compare.run import check_environments, check_samplers, compare, convergence, default_samplers
 from fsgl.defaults import COMPARE_REFERENCE_SPP, DEFAULT_SPP
-from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import load_scene
@@ -63,21 +63,12 @@ def add_compare_parser(subparsers: Any) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
-def prepare_out_dir(path: Path) -> Path:
-    """Create the output folder (and its parents) or fail with a one-line FsglError."""
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise FsglError(f"cannot create output folder {path}: {exc.strerror or exc}") from None
-    return path
-
-
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run `fsgl compare`; every check (samplers, maps, output folder) precedes rendering."""
     check_extras()
     samplers = parse_sampler_list(args.samplers) if args.samplers is not None else default_samplers()
     env_paths = check_environments(args.env or DEFAULT_ENVIRONMENTS)
-    out_dir = prepare_out_dir(args.out_dir)
+    out_dir = create_folder(args.out_dir)
     scene = load_scene(args.scene or DEFAULT_SCENE).with_overrides(width=args.width, height=args.height)
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     common = dict(grid=args.grid, reference_spp=args.reference_spp, seed=args.seed,

@@ -32,6 +32,10 @@ class EnvironmentTextures:
         self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
                         for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
                                                (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
+        self.turn(envmap)
+
+    def turn(self, envmap: EnvironmentMap) -> None:
+        """Take ``envmap``'s rotation: the same map turned needs only a new world-to-map matrix."""
         # Column-major for GLSL: the transpose of the row-major numpy matrix.
         self.world_to_local = envmap.world_to_local().T.astype("f4").tobytes()
 
