@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import glob
 import os
 import tempfile
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Collection
 
 from fsgl.errors import FsglError
 
@@ -35,13 +34,18 @@ def temporary_prefix(path: Path) -> str:
     return f".{path.name}."
 
 
-def remove_temporaries(path: Path) -> int:
-    """Remove what writes of ``path`` left behind when they were killed (SIGKILL runs no
-    clean-up); the number removed. Only for a path that nothing is writing now."""
-    removed = 0
-    for leftover in path.parent.glob(glob.escape(temporary_prefix(path)) + "*"):
-        leftover.unlink(missing_ok=True)
-        removed += 1
+def remove_temporaries(folder: Path, names: Collection[str]) -> int:
+    """Remove the temporary files that writes of ``folder/name``, for each of ``names``,
+    left behind when they were killed (SIGKILL runs no clean-up); the number removed.
+    Only while nothing is writing them. The folder is listed once, however many names."""
+    wanted, removed = set(names), 0
+    with os.scandir(folder) as entries:
+        for entry in entries:
+            # mkstemp's names: prefix + random letters (no dots) + the suffix, if any.
+            stem = entry.name[1:]
+            if entry.name.startswith(".") and {stem.rsplit(".", 2)[0], stem.rsplit(".", 1)[0]} & wanted:
+                Path(entry.path).unlink(missing_ok=True)
+                removed += 1
     return removed
 
 

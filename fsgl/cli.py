@@ -1,4 +1,4 @@
-"""`fsgl render | view | export | compare`: a thin layer over the Python API."""
+"""`fsgl render | view | export | compare | batch`: a thin layer over the Python API."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from fsgl.arguments import (Parser, add_environment_options, add_exposure_option
                             add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
                             add_spp_option, add_visibility_option, finite_float, positive_int)
 from fsgl.atomic import check_writable_folder
+from fsgl.batch.command import add_batch_parser, cmd_batch
 from fsgl.compare.command import add_compare_parser, cmd_compare
 from fsgl.defaults import DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
@@ -94,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"samples per pixel of the Mitsuba render (default {MITSUBA_SPP})")
 
     add_compare_parser(commands)
+    add_batch_parser(commands)
     return parser
 
 
@@ -272,7 +274,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return {"render": cmd_render, "view": cmd_view, "export": cmd_export,
-                "compare": cmd_compare}[args.command](args)
+                "compare": cmd_compare, "batch": cmd_batch}[args.command](args)
     except FsglError as exc:
         print(f"fsgl: {exc}", file=sys.stderr)
         return 1

@@ -284,6 +284,18 @@ def _scene_path(base: Path, text: str, key: str, section: str) -> Path:
     return base / text
 
 
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The tables of the TOML file ``path`` (a ``what``, for the messages), or a one-line FsglError."""
+    if not path.is_file():
+        raise FsglError(f"{what} not found: {path}")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise FsglError(f"{path}: TOML syntax error: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FsglError(f"cannot read {what} {path}: {exc}") from None
+
+
 def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None) -> Scene:
     """Load a scene from a TOML file or from the same structure as a dict.
 
@@ -294,14 +306,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         where = "scene"
     else:
         path = Path(source)
-        if not path.is_file():
-            raise FsglError(f"scene file not found: {path}")
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise FsglError(f"{path}: TOML syntax error: {exc}") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise FsglError(f"cannot read scene file {path}: {exc}") from None
+        data = read_toml(path, "scene file")
         base, where = path.resolve().parent, str(path)
     unknown = sorted(_quoted(k) for k in set(data) - set(_SCHEMA))
     if unknown:

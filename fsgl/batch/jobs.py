@@ -1,0 +1,83 @@
+"""A batch job: one render's settings, its stable id, and the files it writes."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fsgl.defaults import DEFAULT_VISIBILITY
+
+# A name given in the spec (`[[job]] id = ...`) becomes a file name: plain characters only.
+JOB_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,119}")
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+HASH_DIGITS = 8
+
+
+@dataclass(frozen=True)
+class OutputOptions:
+    """What every job of a batch writes: DIR/<id>.exr, and DIR/<id>.png at ``exposure`` if ``png``."""
+
+    png: bool = False
+    exposure: float = 0.0
+
+    @property
+    def suffixes(self) -> tuple[str, ...]:
+        return (".exr", ".png") if self.png else (".exr",)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One render. ``env`` and ``env_rotation`` None: the scene's own; ``width`` and
+    ``height`` None: the scene camera's. ``spp`` is resolved (the sampler's default filled in)."""
+
+    scene: Path
+    sampler: str
+    spp: int
+    seed: int
+    grid: tuple[int, int]
+    visibility: str = DEFAULT_VISIBILITY
+    env: Path | None = None
+    env_rotation: float | None = None
+    width: int | None = None
+    height: int | None = None
+    name: str | None = None
+    # The spec's folder: paths in the settings (and so the id) are relative to it, so a
+    # project moved as a whole keeps its job ids.
+    base_dir: Path = field(default=Path("."), compare=False)
+
+    def settings(self) -> dict[str, Any]:
+        """The settings as JSON values: the manifest records them, the id hashes them."""
+        return {"scene": self._relative(self.scene), "env": self._relative(self.env),
+                "env_rotation": self.env_rotation, "sampler": self.sampler, "spp": self.spp, "seed": self.seed,
+                "width": self.width, "height": self.height, "visibility": self.visibility,
+                "grid": f"{self.grid[0]}x{self.grid[1]}"}
+
+    @property
+    def id(self) -> str:
+        """The spec's name for the job, else its settings in short and a hash of all of them."""
+        if self.name is not None:
+            return self.name
+        digest = hashlib.sha256(json.dumps(self.settings(), sort_keys=True).encode()).hexdigest()
+        parts = [self.scene.stem]
+        if self.env is not None:
+            parts.append(self.env.stem)
+        if self.env_rotation is not None:
+            parts.append(f"r{self.env_rotation:g}")
+        parts += [self.sampler, f"m{self.spp}", f"s{self.seed}"]
+        if self.width is not None or self.height is not None:
+            parts.append(f"{self.width}x{self.height}" if self.width and self.height
+                         else f"w{self.width}" if self.width else f"h{self.height}")
+        if self.visibility != DEFAULT_VISIBILITY:
+            parts.append(self.visibility)
+        return "-".join(_UNSAFE.sub("_", part)[:40] for part in parts) + "-" + digest[:HASH_DIGITS]
+
+    def file_names(self, outputs: OutputOptions) -> list[str]:
+        return [self.id + suffix for suffix in outputs.suffixes]
+
+    def _relative(self, path: Path | None) -> str | None:
+        return None if path is None else Path(os.path.relpath(path, self.base_dir)).as_posix()

@@ -1,0 +1,127 @@
+"""A batch worker: its own GL context, a Renderer per scene, jobs rendered and encoded.
+
+The same class runs in a local worker process (fsgl/batch/local.py) and in a Ray actor
+(fsgl/batch/ray_backend.py). It writes nothing into the batch's folder: it hands back the
+encoded files, and the batch's main process writes them (fsgl/batch/run.py), so a worker
+killed at any moment leaves no partial output behind.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import socket
+import tempfile
+import time
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from fsgl.batch.jobs import Job, OutputOptions
+from fsgl.batch.scenes import load_batch_scene
+from fsgl.errors import FsglError
+from fsgl.gl import create_headless_context
+from fsgl.image_io import write_image
+from fsgl.renderer import Renderer
+from fsgl.scene import Environment, Scene
+
+# Renderers kept per worker (geometry, BVH, programs): the jobs of a scene go to the
+# workers already on it (fsgl/batch/scheduler.py), so few are needed; more would only hold memory.
+MAX_RENDERERS = 4
+
+
+@dataclass(frozen=True)
+class JobOutcome:
+    """What a worker hands back for a job: its files (suffix -> bytes) or its error."""
+
+    job_id: str
+    seconds: float
+    device: str
+    worker: str
+    files: dict[str, bytes] = field(default_factory=dict)
+    checksums: dict[str, str] = field(default_factory=dict)
+    error: str | None = None
+    retryable: bool = False  # an unexpected error, not fsgl's verdict on the input
+    warnings: tuple[str, ...] = ()
+
+
+class RenderWorker:
+    def __init__(self, outputs: OutputOptions, threads: int | None = None) -> None:
+        """``threads``: llvmpipe's share of the cores (LP_NUM_THREADS, unless already set)."""
+        if threads is not None:
+            os.environ.setdefault("LP_NUM_THREADS", str(threads))  # read when the driver loads
+        self.outputs = outputs
+        self.ctx = create_headless_context()
+        self.device = str(self.ctx.info.get("GL_RENDERER", "unknown"))
+        self.name = f"{socket.gethostname()}:{os.getpid()}"
+        self._scenes: OrderedDict[Path, tuple[Scene, Renderer]] = OrderedDict()
+        self._broken: dict[Path, str] = {}  # scenes that failed to load: the same error again
+        self._scratch = tempfile.TemporaryDirectory(prefix="fsgl-batch-")
+
+    def run(self, job: Job) -> JobOutcome:
+        start = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                files = self._encode(self._render(job))
+                error, retryable = None, False
+            except FsglError as exc:
+                files, error, retryable = {}, str(exc), False
+            except Exception as exc:  # noqa: BLE001 - reported as the job's error; the batch goes on
+                files, error, retryable = {}, f"internal error: {type(exc).__name__}: {' '.join(str(exc).split())}", True
+        return JobOutcome(job.id, time.perf_counter() - start, self.device, self.name, files,
+                          {suffix: hashlib.sha256(data).hexdigest() for suffix, data in files.items()},
+                          error, retryable, tuple(dict.fromkeys(str(w.message) for w in caught)))
+
+    def _render(self, job: Job):
+        scene, renderer = self._renderer(job)
+        renderer.set_environment(job_environment(scene.environment, job))
+        camera = scene.with_overrides(width=job.width, height=job.height).camera
+        return renderer.render(job.sampler, job.spp, job.grid, job.seed, camera=camera, visibility=job.visibility)
+
+    def _renderer(self, job: Job) -> tuple[Scene, Renderer]:
+        if job.scene in self._scenes:
+            self._scenes.move_to_end(job.scene)
+            return self._scenes[job.scene]
+        if job.scene in self._broken:
+            raise FsglError(self._broken[job.scene])
+        try:
+            scene = load_batch_scene(job.scene)  # the meshes too: a bad one fails here
+        except FsglError as exc:
+            self._broken[job.scene] = str(exc)
+            raise
+        # Built under the job's map: the scene's own is not loaded only to be replaced.
+        renderer = Renderer(scene.with_overrides(environment=job_environment(scene.environment, job)), self.ctx)
+        self._scenes[job.scene] = (scene, renderer)
+        while len(self._scenes) > MAX_RENDERERS:
+            self._scenes.popitem(last=False)[1][1].release()
+        return scene, renderer
+
+    def _encode(self, image) -> dict[str, bytes]:
+        """The job's files as fsgl render writes them, by suffix (through a private folder)."""
+        files = {}
+        for suffix in self.outputs.suffixes:
+            path = Path(self._scratch.name) / f"image{suffix}"
+            write_image(path, image, self.outputs.exposure)
+            files[suffix] = path.read_bytes()
+            path.unlink()
+        return files
+
+    def close(self) -> None:
+        for _, renderer in self._scenes.values():
+            renderer.release()
+        self._scenes.clear()
+        self.ctx.release()
+        self._scratch.cleanup()
+
+
+def job_environment(scene_environment: Environment, job: Job) -> Environment:
+    """The scene's environment with the job's map and rotation, where it gives them (as
+    `fsgl render --env --env-rotation` does: the scene's scale stays)."""
+    environment = scene_environment
+    if job.env is not None:
+        environment = replace(environment, path=job.env, constant=None)
+    if job.env_rotation is not None:
+        environment = replace(environment, rotation_deg=job.env_rotation)
+    return environment
