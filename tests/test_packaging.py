@@ -79,7 +79,7 @@ def test_the_wheel_leaves_the_harness_out(names):
 def test_the_wheel_has_the_command_and_the_extras(wheel):
     (entry_points,) = [n for n in wheel.namelist() if n.endswith(".dist-info/entry_points.txt")]
     assert "fsgl = fsgl.cli:main" in wheel.read(entry_points).decode("utf-8")
-    assert set(_metadata(wheel).get_all("Provides-Extra")) == {"compare", "test"}
+    assert set(_metadata(wheel).get_all("Provides-Extra")) == {"compare", "ray", "test"}
 
 
 def _required(requirements: list[Requirement], extras: set[str]) -> set[str]:
@@ -115,7 +115,7 @@ def _imported_by_tests() -> set[str]:
 def test_the_test_extra_alone_installs_what_every_test_imports(wheel):
     requirements = [Requirement(text) for text in _metadata(wheel).get_all("Requires-Dist")]
     with_test = _required(requirements, {"", "test"})
-    assert {"flip-evaluator", "matplotlib", "hatchling"} <= with_test
+    assert {"flip-evaluator", "matplotlib", "hatchling", "ray"} <= with_test
     providers = packages_distributions()
     missing = {}
     for module in sorted(_imported_by_tests()):
