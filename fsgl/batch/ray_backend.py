@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 from typing import Any
 
 from fsgl.batch.jobs import Job, OutputOptions
@@ -72,16 +73,16 @@ class RayPool:
     def __init__(self, address: str | None, workers: int | None, outputs: OutputOptions, jobs: int) -> None:
         """Actors on the Ray instance this process already has, else on the cluster at
         ``address``, else on a loopback instance started here (and shut down in close)."""
+        # Not imported here before it is needed: start_local_ray must set Ray's environment first.
+        self._started = not ("ray" in sys.modules and sys.modules["ray"].is_initialized())
+        if self._started and address is None:
+            start_local_ray()
+        elif self._started:
+            try:
+                import_ray().init(address=address, logging_level=logging.WARNING, log_to_driver=False)
+            except Exception as exc:  # ConnectionError and others: say where it failed
+                raise FsglError(f"cannot reach the Ray cluster at {address}: {' '.join(str(exc).split())}") from None
         self._ray = ray = import_ray()
-        self._started = not ray.is_initialized()
-        if self._started:
-            if address is None:
-                start_local_ray()
-            else:
-                try:
-                    ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
-                except Exception as exc:  # ConnectionError and others: say where it failed
-                    raise FsglError(f"cannot reach the Ray cluster at {address}: {' '.join(str(exc).split())}") from None
         self._options, self._threads, slots = self._placement(workers)
         self._actor_class = ray.remote(max_restarts=0)(BatchActor)
         self._outputs = outputs
