@@ -331,3 +331,10 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert info.value.code == 2
     assert capsys.readouterr().err.startswith("fsgl: the following arguments are required: --out-dir")
     assert not (tmp_path / "out").exists()
+
+
+def test_ray_without_ray_installed_says_what_to_install(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # what `import ray` meets where it is not installed
+    spec = write_spec(tmp_path, {"scenes": [DEFAULT_SCENE], **SMALL})
+    assert main(["batch", str(spec), "--out-dir", str(tmp_path / "out"), "--ray"]) == 1
+    assert capsys.readouterr().err == "fsgl: --ray needs Ray: pip install 'fsgl[ray]'\n"

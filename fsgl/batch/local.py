@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
+import sys
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait as wait_for
 from typing import Any
@@ -41,7 +42,7 @@ class LocalPool:
         problems = [self._handshake(slot) for slot in range(workers)]
         if not self.devices:
             self.close()
-            raise FsglError(f"no batch worker started: {next(p for p in problems if p)}")
+            raise FsglError(f"no batch worker started: {next(p for p in problems if p)}{_main_module_hint()}")
 
     def _spawn(self, slot: int) -> None:
         conn, child = self._context.Pipe()
@@ -128,6 +129,15 @@ def exit_reason(code: int | None) -> str:
         except ValueError:
             return f"was killed by signal {-code}"
     return f"exited with status {code}"
+
+
+def _main_module_hint() -> str:
+    """Why workers of a script die at once: each imports the script again (spawn), and an
+    unguarded run_batch there starts workers of its own, which multiprocessing refuses."""
+    main = sys.modules.get("__main__")
+    if main is not None and getattr(main, "__spec__", None) is None and getattr(main, "__file__", None):
+        return f" (if {main.__file__} calls run_batch, it must do so under `if __name__ == \"__main__\":`)"
+    return ""
 
 
 def _worker_main(conn: Connection, outputs: OutputOptions, threads: int | None) -> None:
