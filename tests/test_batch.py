@@ -19,6 +19,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fsgl.atomic import remove_temporaries
@@ -338,3 +339,25 @@ def test_ray_without_ray_installed_says_what_to_install(tmp_path, monkeypatch, c
     spec = write_spec(tmp_path, {"scenes": [DEFAULT_SCENE], **SMALL})
     assert main(["batch", str(spec), "--out-dir", str(tmp_path / "out"), "--ray"]) == 1
     assert capsys.readouterr().err == "fsgl: --ray needs Ray: pip install 'fsgl[ray]'\n"
+
+
+def test_a_renderer_turned_or_given_another_map_renders_as_a_new_one(gl_ctx):
+    """What lets a worker keep one Renderer per scene (Renderer.set_environment)."""
+    from dataclasses import replace
+
+    from fsgl.renderer import Renderer
+    from fsgl.scene import load_scene
+    scene = load_scene(DEFAULT_SCENE).with_overrides(width=32, height=24)
+    kept = Renderer(scene, gl_ctx)
+    try:
+        for environment in (replace(scene.environment, rotation_deg=77.0),
+                            replace(scene.environment, path=ENV / "overcast.exr", rotation_deg=-30.0),
+                            replace(scene.environment, path=ENV / "overcast.exr", rotation_deg=200.0, scale=2.0)):
+            kept.set_environment(environment)
+            fresh = Renderer(scene.with_overrides(environment=environment), gl_ctx)
+            try:
+                assert np.array_equal(kept.render("mis", 4, seed=3), fresh.render("mis", 4, seed=3))
+            finally:
+                fresh.release()
+    finally:
+        kept.release()

@@ -74,7 +74,8 @@ class RayPool:
         """Actors on the Ray instance this process already has, else on the cluster at
         ``address``, else on a loopback instance started here (and shut down in close)."""
         # Not imported here before it is needed: start_local_ray must set Ray's environment first.
-        self._started = not ("ray" in sys.modules and sys.modules["ray"].is_initialized())
+        imported = sys.modules.get("ray")
+        self._started = not (imported is not None and imported.is_initialized())
         if self._started and address is None:
             start_local_ray()
         elif self._started:
