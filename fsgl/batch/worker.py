@@ -18,6 +18,8 @@ from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
 from fsgl.batch.jobs import Job, OutputOptions
 from fsgl.batch.scenes import load_batch_scene
 from fsgl.errors import FsglError
@@ -74,7 +76,7 @@ class RenderWorker:
                           {suffix: hashlib.sha256(data).hexdigest() for suffix, data in files.items()},
                           error, retryable, tuple(dict.fromkeys(str(w.message) for w in caught)))
 
-    def _render(self, job: Job):
+    def _render(self, job: Job) -> np.ndarray:
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
         camera = scene.with_overrides(width=job.width, height=job.height).camera
@@ -98,7 +100,7 @@ class RenderWorker:
             self._scenes.popitem(last=False)[1][1].release()
         return scene, renderer
 
-    def _encode(self, image) -> dict[str, bytes]:
+    def _encode(self, image: np.ndarray) -> dict[str, bytes]:
         """The job's files as fsgl render writes them, by suffix (through a private folder)."""
         files = {}
         for suffix in self.outputs.suffixes:
