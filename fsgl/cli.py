@@ -1,4 +1,4 @@
-"""`fsgl render | view | export | compare | info`: a thin layer over the Python API."""
+"""`fsgl render | view | export | compare | info | batch`: a thin layer over the Python API."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ from fsgl.arguments import (Parser, add_environment_options, add_exposure_option
                             add_spp_option, add_visibility_option, finite_float, load_scene_argument,
                             positive_int)
 from fsgl.atomic import check_writable_folder
+from fsgl.batch.command import add_batch_parser, cmd_batch
 from fsgl.compare.command import add_compare_parser, cmd_compare
 from fsgl.defaults import DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
@@ -101,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_compare_parser(commands)
     add_info_parser(commands)
+    add_batch_parser(commands)
     return parser
 
 
@@ -247,7 +249,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         return {"render": cmd_render, "view": cmd_view, "export": cmd_export,
-                "compare": cmd_compare, "info": cmd_info}[args.command](args)
+                "compare": cmd_compare, "info": cmd_info, "batch": cmd_batch}[args.command](args)
     except FsglError as exc:
         print(f"fsgl: {exc}", file=sys.stderr)
         return 1

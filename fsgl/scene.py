@@ -331,15 +331,16 @@ def _scene_path(base: Path, text: str, key: str, section: str) -> Path:
     return base / text
 
 
-def _read_toml(path: Path) -> dict[str, Any]:
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The tables of the TOML file ``path`` (a ``what``, for the messages), or a one-line FsglError."""
     if not path.is_file():
-        raise FsglError(f"scene file not found: {path}")
+        raise FsglError(f"{what} not found: {path}")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise FsglError(f"{path}: TOML syntax error: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise FsglError(f"cannot read scene file {path}: {exc}") from None
+        raise FsglError(f"cannot read {what} {path}: {exc}") from None
 
 
 def _environment(data: Mapping[str, Any], base: Path, where: str) -> Environment:
@@ -356,7 +357,7 @@ def _environment(data: Mapping[str, Any], base: Path, where: str) -> Environment
 def load_environment(path: Path) -> Environment:
     """The [environment] of the scene file ``path``; its other sections are not read."""
     path = Path(path)
-    return _environment(_read_toml(path), path.resolve().parent, str(path))
+    return _environment(read_toml(path, "scene file"), path.resolve().parent, str(path))
 
 
 def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None) -> Scene:
@@ -370,7 +371,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         where = "scene"
     else:
         path = Path(source)
-        data, base, where = _read_toml(path), path.resolve().parent, str(path)
+        data, base, where = read_toml(path, "scene file"), path.resolve().parent, str(path)
     unknown = sorted(_quoted(k) for k in set(data) - set(_SCHEMA))
     if unknown:
         raise FsglError(f"{where}: unknown section{'s' if len(unknown) > 1 else ''} "

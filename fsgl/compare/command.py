@@ -10,11 +10,11 @@ from fsgl.arguments import (add_exposure_option, add_gl_options, add_grid_option
                             add_seed_option, add_size_options, add_spp_option, add_visibility_option,
                             load_scene_argument,
                             parse_spp_list, positive_int)
+from fsgl.atomic import create_folder
 from fsgl.compare.extras import check_extras
 from fsgl.compare.report import format_table, plot_convergence, write_figure, write_json
 from fsgl.compare.run import check_environments, check_samplers, compare, convergence, default_samplers
 from fsgl.defaults import COMPARE_REFERENCE_SPP, DEFAULT_SPP
-from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
 from fsgl.progress import Progress
 from fsgl.resources import ASSETS_DIR
@@ -65,21 +65,12 @@ def add_compare_parser(subparsers: Any) -> None:
                         help="no progress (a bar and a line per render on a terminal, else a final line)")
 
 
-def prepare_out_dir(path: Path) -> Path:
-    """Create the output folder (and its parents) or fail with a one-line FsglError."""
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise FsglError(f"cannot create output folder {path}: {exc.strerror or exc}") from None
-    return path
-
-
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run `fsgl compare`; every check (samplers, maps, output folder) precedes rendering."""
     check_extras()
     samplers = parse_sampler_list(args.samplers) if args.samplers is not None else default_samplers()
     env_paths = check_environments(args.env or DEFAULT_ENVIRONMENTS)
-    out_dir = prepare_out_dir(args.out_dir)
+    out_dir = create_folder(args.out_dir)
     scene = load_scene_argument(args, environment=False)  # --env here lists the maps of the rows
     renders = len(env_paths) * len(samplers) * (1 + len(args.convergence or ())) + len(env_paths)  # + references
     ctx = create_headless_context(args.gl, args.device)  # one context for the comparison and the convergence runs
