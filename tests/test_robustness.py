@@ -269,7 +269,8 @@ PLY_HEADER = ("ply\nformat ascii 1.0\nelement vertex {v}\nproperty float x\nprop
     ("empty.ply", "", "the file is empty"),
     ("junk.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 9\nproperty float x\nend_header\n\x01",
      "cannot read mesh"),
-    ("junk.obj", b"\xff\xfe\x00garbage\x89", "cannot read mesh"),
+    # trimesh 5.2 reads junk as an OBJ of nothing; older versions raised.
+    ("junk.obj", b"\xff\xfe\x00garbage\x89", "cannot read mesh|holds no triangle meshes"),
     ("points.ply", PLY_HEADER.format(v=3, normals="", f=0) + "0 0 0\n1 0 0\n0 1 0\n", "no triangles"),
     ("nan.obj", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "NaN or Inf"),
     ("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "cannot read mesh"),
