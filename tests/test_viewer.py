@@ -328,6 +328,29 @@ def test_scripted_session_screenshots_equal_offscreen_renders(xdisplay, scene, o
     assert read_image(tmp_path / "help.png").shape == (60, 80, 3)
 
 
+@pytest.mark.parametrize("backend", ["process", "inline"])
+def test_every_grab_shows_the_window_upright(xdisplay, tmp_path, backend):
+    """Window grabs: one while a frame renders (inline: in the same loop iteration, when
+    the renderer has just left its own framebuffer bound: a GL error ended the viewer),
+    then a second grab in a row and grabs right after keys, each equal to the tonemap of
+    the screenshot (they were upside down: llvmpipe kept the window's gl_FragCoord flip for
+    the grab's framebuffer when no uniform of the display had changed)."""
+    names = ("first", "again", "after-key", "after-exposure", "again-2")
+    script = ("key O\nwait-frames 1\ngrab {during}\nwait-frames 2\nscreenshot\ngrab {0}\ngrab {1}\nkey [\n"
+              "grab {2}\nkey =\ngrab {3}\ngrab {4}\nquit\n").format(
+        *(tmp_path / f"{name}.png" for name in names), during=tmp_path / "during.png")
+    extra = ("--inline",) if backend == "inline" else ()
+    result, shots = fsgl_view(xdisplay, tmp_path, script, "--max-frames", "2", *extra)
+    assert result.returncode == 0 and result.stderr == "", result.stderr  # no GL error
+    assert shots[0]["frames"] == 2 and (tmp_path / "during.png").exists()
+    hdr = read_image(tmp_path / shots[0]["exr"])
+    errors = {}  # the largest difference from the tonemap of the screenshot, of 255
+    for name, exposure in zip(names, (0.0, 0.0, 0.0, 0.5, 0.5)):
+        window = np.round(read_image(tmp_path / f"{name}.png") * 255).astype(int)
+        errors[name] = int(np.abs(window - tonemap(hdr, exposure).astype(int)).max())
+    assert max(errors.values()) <= 1, errors
+
+
 def test_accumulated_fs_frames_approach_reference(xdisplay, scene, offscreen, tmp_path):
     script = "wait-frames 1\nscreenshot\nwait-frames 16\nscreenshot\nclose\n"
     result, shots = fsgl_view(xdisplay, tmp_path, script, "--inline", "--sampler", "fs")

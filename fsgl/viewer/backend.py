@@ -74,6 +74,7 @@ class InlineBackend:
     def __init__(self, scene: Scene, ctx: moderngl.Context) -> None:
         from fsgl.renderer import Renderer
 
+        self.ctx = ctx
         self.renderer = Renderer(scene, ctx)
         self.gl_renderer = str(ctx.info.get("GL_RENDERER", ""))
         self._job: FrameJob | None = None
@@ -88,7 +89,14 @@ class InlineBackend:
 
     def poll(self, timeout: float = 0.0) -> FrameResult | None:
         job, self._job = self._job, None
-        return render_job(self.renderer, job) if job is not None else None
+        if job is None:
+            return None
+        try:
+            return render_job(self.renderer, job)
+        finally:
+            # The renderer leaves its released target as moderngl's bound framebuffer, which
+            # moderngl binds again after creating one (a window grab's): GL_INVALID_OPERATION.
+            self.ctx.screen.use()
 
     def close(self) -> None:
         self.renderer.release()

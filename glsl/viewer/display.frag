@@ -3,6 +3,9 @@
 // -- the tonemap of fsgl.image_io.tonemap, so the window shows what the PNG holds.
 // In split view, pixels left of the divider show left_image, the others right_image.
 // The images are (H, W) with row 0 at the top, uploaded row 0 first.
+// Positions come from the vertex shader, not gl_FragCoord: Mesa's llvmpipe (22.3) kept the
+// window's y flip of gl_FragCoord when this program drew into a framebuffer object with
+// the same uniforms, so window grabs came back upside down.
 
 uniform sampler2D left_image;
 uniform sampler2D right_image;
@@ -12,6 +15,8 @@ uniform float divider_width;   // drawn width of the divider line, pixels
 uniform float exposure_scale;  // 2^exposure
 uniform vec2 viewport;         // framebuffer size, pixels
 
+in vec2 screen;                // (0, 0) bottom-left, (1, 1) top-right of the viewport
+
 out vec4 color;
 
 vec3 srgb_encode(vec3 linear) {
@@ -20,12 +25,13 @@ vec3 srgb_encode(vec3 linear) {
 }
 
 void main() {
-    vec2 uv = vec2(gl_FragCoord.x / viewport.x, 1.0 - gl_FragCoord.y / viewport.y);
-    if (split_view && abs(gl_FragCoord.x - divider_px) < 0.5 * divider_width) {
+    vec2 uv = vec2(screen.x, 1.0 - screen.y);
+    float x_px = screen.x * viewport.x;
+    if (split_view && abs(x_px - divider_px) < 0.5 * divider_width) {
         color = vec4(1.0, 0.85, 0.2, 1.0);
         return;
     }
-    vec3 hdr = (split_view && gl_FragCoord.x >= divider_px) ? texture(right_image, uv).rgb
-                                                             : texture(left_image, uv).rgb;
+    vec3 hdr = (split_view && x_px >= divider_px) ? texture(right_image, uv).rgb
+                                          : texture(left_image, uv).rgb;
     color = vec4(srgb_encode(hdr * exposure_scale), 1.0);
 }
