@@ -20,7 +20,7 @@ from fsgl.arguments import (Parser, add_environment_options, add_exposure_option
                             add_spp_option, add_visibility_option, finite_float, positive_int)
 from fsgl.atomic import check_writable_folder
 from fsgl.compare.command import add_compare_parser, cmd_compare
-from fsgl.defaults import DEFAULT_SPP, REFERENCE_SPP
+from fsgl.defaults import DEFAULT_DRAG_SCALE, DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
 from fsgl.export.mitsuba import DEFAULT_SPP as MITSUBA_SPP, export_mitsuba
 from fsgl.gl import create_headless_context
@@ -76,6 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--scale", type=finite_float, default=None,
                       help="render size / window size (default 0.5 on llvmpipe and other software "
                            "renderers, else 1)")
+    view.add_argument("--drag-scale", type=finite_float, default=DEFAULT_DRAG_SCALE,
+                      help=f"times --scale while an orbit or pan drag goes on; full scale from its release "
+                           f"(default {DEFAULT_DRAG_SCALE:g}; 1: no change)")
     add_exposure_option(view)
     add_environment_options(view)
     view.add_argument("--max-frames", type=positive_int, default=1024,
@@ -246,6 +249,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     options = ViewerOptions(_load(args.scene, args), sampler=args.sampler, split_sampler=args.split_sampler,
                             split=args.split, spp=args.spp, grid=args.grid, seed=args.seed,
                             visibility=args.visibility, exposure=args.exposure, scale=args.scale,
+                            drag_scale=args.drag_scale,
                             max_frames=args.max_frames, script=script, screenshot_dir=args.screenshot_dir,
                             inline=args.inline)
     return Viewer(options).run()

@@ -20,3 +20,8 @@ REFERENCE_SPP = 1024
 REFERENCE_PASS_SPP = 64          # a progressive sampler renders M in passes of this many samples
 # M of the converged image against which `fsgl compare` measures every sampler's error.
 COMPARE_REFERENCE_SPP = 4096
+
+# `fsgl view --drag-scale`: while an orbit or pan drag goes on, frames render at this
+# fraction of the render scale (a 16th of the pixels), so that a software renderer keeps
+# up with the mouse; full scale again from the button's release.
+DEFAULT_DRAG_SCALE = 0.25

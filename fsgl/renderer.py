@@ -96,7 +96,8 @@ class Renderer:
     def render(self, sampler: str = DEFAULT_SAMPLER, spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
                seed: int = DEFAULT_SEED, camera: Camera | None = None,
                progress: ProgressCallback | None = None, pixel_filter: str = "center",
-               visibility: str = DEFAULT_VISIBILITY, frame: int = 0) -> np.ndarray:
+               visibility: str = DEFAULT_VISIBILITY, frame: int = 0, rows_per_draw: int | None = None,
+               between_draws: Callable[[], None] | None = None) -> np.ndarray:
         """The image as (H, W, 3) float32 linear radiance.
 
         ``pixel_filter="box"`` jitters each pass's sample point over the pixel (for a
@@ -106,11 +107,19 @@ class Renderer:
         ``frame`` numbers renders that are to be averaged (``fsgl view`` accumulates
         frames 0, 1, 2, ...): frame k continues the random streams and the reference's
         sequence after the passes of frames 0..k-1, and moves the grid points by
-        ``grid_shift(k)``. Frame 0 is the plain render."""
+        ``grid_shift(k)``. Frame 0 is the plain render.
+
+        ``rows_per_draw`` splits each lighting pass into bands of that many image rows,
+        one draw each, finished before ``between_draws`` is called: a caller that must
+        stay responsive (``fsgl view``) can abandon the render there by raising, since a
+        single draw cannot be interrupted. The image is the same, bit for bit."""
         if pixel_filter not in PIXEL_FILTERS:
             raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
         if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
             raise FsglError(f"frame must be a whole number >= 0, got {frame!r}")
+        if rows_per_draw is not None and (isinstance(rows_per_draw, bool) or not isinstance(rows_per_draw, int)
+                                          or rows_per_draw < 1):
+            raise FsglError(f"rows_per_draw must be a whole number >= 1, got {rows_per_draw!r}")
         settings = RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked()
         spec, total_spp = settings.spec, settings.spp
         camera = camera or self.scene.camera
@@ -133,8 +142,12 @@ class Renderer:
                         if gbuffer is not None:
                             gbuffer.release()
                         gbuffer = self.gbuffer_pass.render(camera, jitter)
-                    self.lighting.render(gbuffer, camera, spec, pass_spp, settings, structure,
-                                         index, target, jitter, grid_shift(frame))
+                    for rows in _bands(camera.height, rows_per_draw):
+                        self.lighting.render(gbuffer, camera, spec, pass_spp, settings, structure,
+                                             index, target, jitter, grid_shift(frame), rows)
+                        if between_draws is not None:
+                            self.ctx.finish()
+                            between_draws()
                     pixels = np.frombuffer(target_texture.read(), np.float32).reshape(camera.height, camera.width, 4)
                     accumulated += pixels[::-1, :, :3]
                     if progress is not None:
@@ -171,6 +184,16 @@ class Renderer:
         for structure in self._visibility.values():
             structure.release()
         self._visibility.clear()
+
+
+def _bands(height: int, rows_per_draw: int | None) -> Iterator[tuple[int, int] | None]:
+    """GL window rows (first, count) of each band from the image top; None: all in one."""
+    if rows_per_draw is None or rows_per_draw >= height:
+        yield None
+        return
+    for top in range(0, height, rows_per_draw):  # image rows top..top+n-1; GL y counts up
+        count = min(rows_per_draw, height - top)
+        yield height - top - count, count
 
 
 def available_memory() -> int | None:

@@ -167,6 +167,8 @@ def test_accumulation_is_the_mean_of_frames():
 
 @pytest.mark.parametrize("text, message", [
     ("key 2\nfly 3", "s.txt:2: unknown command 'fly'"),
+    ("press up", "unknown mouse button"),
+    ("sleep -1", "sleep needs a number of seconds >= 0"),
     ("key", "s.txt:1: key takes 1 arguments, got 0"),
     ("key nosuchkey", "s.txt:1: unknown key 'nosuchkey'"),
     ("drag sideways 1 2", "unknown mouse button"),
@@ -179,9 +181,37 @@ def test_script_errors_name_the_line(text, message):
 
 
 def test_script_parses_comments_and_modifiers():
-    commands = parse_script("# a comment\n\nkey shift+2   # right sampler\ndrag shift+left 10 -4 3\nquit\n")
+    commands = parse_script("# a comment\n\nkey shift+2   # right sampler\ndrag shift+left 10 -4 3\n"
+                            "press right\nrelease right\nsleep 0.5\nquit\n")
     assert [(c.name, c.args) for c in commands] == [("key", ("shift+2",)), ("drag", ("shift+left", "10", "-4", "3")),
-                                                   ("quit", ())]
+                                                   ("press", ("right",)), ("release", ("right",)),
+                                                   ("sleep", ("0.5",)), ("quit", ())]
+
+
+def test_frames_in_bands_equal_whole_frames(offscreen):
+    """The viewer renders a frame's lighting passes in bands of rows, to abandon it between
+    two; the image is the same bit for bit, and an abandoned frame leaves nothing behind."""
+    before = offscreen.render("mis", 32, frame=1)
+    for sampler, spp, passes in (("mis", 32, 1), ("fs", 32, 1), ("reference", 128, 2)):
+        calls = []
+        banded = offscreen.render(sampler, spp, frame=1, rows_per_draw=5, between_draws=lambda: calls.append(1))
+        np.testing.assert_array_equal(banded, offscreen.render(sampler, spp, frame=1), err_msg=sampler)
+        assert len(calls) == passes * math.ceil(48 / 5)
+
+    class Stop(Exception):
+        pass
+
+    def stop_at_third() -> None:
+        calls.append(1)
+        if len(calls) == 3:
+            raise Stop
+
+    calls = []
+    with pytest.raises(Stop):
+        offscreen.render("fs", 32, rows_per_draw=5, between_draws=stop_at_third)
+    np.testing.assert_array_equal(offscreen.render("mis", 32, frame=1), before)  # no scissor left behind
+    with pytest.raises(FsglError, match="rows_per_draw must be a whole number >= 1"):
+        offscreen.render("mis", 32, rows_per_draw=0)
 
 
 # -- in a window under Xvfb ---------------------------------------------------------------
@@ -225,14 +255,15 @@ def offscreen(scene, gl_ctx):
     renderer.release()
 
 
-def fsgl_view(display: str, folder: Path, script: str, *args: str) -> tuple[subprocess.CompletedProcess, list[dict]]:
+def fsgl_view(display: str, folder: Path, script: str, *args: str,
+              timeout: float = 300) -> tuple[subprocess.CompletedProcess, list[dict]]:
     """`fsgl view --script` as a user runs it (a subprocess: the window's GLX context and
     this process's EGL context do not mix in one thread); the screenshots' settings."""
     path = folder / "script.txt"
     path.write_text(script)
     result = subprocess.run([sys.executable, "-m", "fsgl", "view", "--width", "64", "--height", "48", "--scale", "1",
                              *args, "--script", str(path), "--screenshot-dir", str(folder)],
-                            capture_output=True, text=True, timeout=300, env={**os.environ, "DISPLAY": display})
+                            capture_output=True, text=True, timeout=timeout, env={**os.environ, "DISPLAY": display})
     names = re.findall(r"^wrote \S+, \S+ and (\S+\.json) \(", result.stdout, re.MULTILINE)
     return result, [json.loads((folder / name).read_text()) for name in names]
 
@@ -349,6 +380,43 @@ def test_every_grab_shows_the_window_upright(xdisplay, tmp_path, backend):
         window = np.round(read_image(tmp_path / f"{name}.png") * 255).astype(int)
         errors[name] = int(np.abs(window - tonemap(hdr, exposure).astype(int)).max())
     assert max(errors.values()) <= 1, errors
+
+
+@pytest.mark.parametrize("drag_scale, size", [(None, (16, 12)), ("0.5", (32, 24))])
+def test_drag_renders_at_drag_scale_then_refines(xdisplay, scene, offscreen, tmp_path, drag_scale, size):
+    """While an orbit drag goes on, frames render at --drag-scale (default 1/4) and
+    accumulate; from the release, at full scale again. Each screenshot is the offscreen
+    render of its camera and size; a press without motion changes nothing."""
+    script = ("move 20 20\npress left\nwait-frames 1\nscreenshot\nmove 30 22\nwait-frames 2\nscreenshot\n"
+              "release left\nwait-frames 1\nscreenshot\nquit\n")
+    extra = ("--drag-scale", drag_scale) if drag_scale else ()
+    result, shots = fsgl_view(xdisplay, tmp_path, script, "--sampler", "fs", *extra)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    sizes = [(s["camera"]["width"], s["camera"]["height"]) for s in shots]
+    assert sizes == [(64, 48), size, (64, 48)] and [s["frames"] for s in shots] == [1, 2, 1]
+    assert shots[0]["camera"]["eye"] == list(scene.camera.eye)  # pressed, not moved: the home camera
+    assert shots[1]["camera"]["eye"] == shots[2]["camera"]["eye"] != shots[0]["camera"]["eye"]
+    for shot in shots:
+        np.testing.assert_array_equal(read_image(tmp_path / shot["exr"]), expected_image(offscreen, shot))
+
+
+@pytest.mark.parametrize("backend", ["process", "inline"])
+def test_a_change_cancels_the_frame_in_flight(xdisplay, scene, offscreen, tmp_path, backend):
+    """A reference frame of M = 65536 at the home camera takes minutes here (1024 passes);
+    a pan to where only sky is seen (cheap pixels), and later M halved back to 32, each
+    abandon it between two passes, so the session ends in seconds; what is accumulated
+    is only frames of the new settings, equal to their offscreen renders."""
+    script = ("sleep 1\ndrag right 0 200000 1\nwait-frames 1\nscreenshot\ndrag right 0 -200000 1\nsleep 1\n"
+              + "key shift+M\n" * 11 + "wait-frames 1\nscreenshot\nquit\n")
+    extra = ("--inline",) if backend == "inline" else ()
+    result, shots = fsgl_view(xdisplay, tmp_path, script, "--sampler", "reference", "--spp", "65536", *extra,
+                              timeout=150)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
+    assert [(s["spp"], s["frames"]) for s in shots] == [(65536, 1), (32, 1)]
+    assert shots[0]["camera"]["eye"][1] > 1000  # the sky
+    for shot in shots:  # inline frames: the window's context, within float rounding (as below)
+        np.testing.assert_allclose(read_image(tmp_path / shot["exr"]), expected_image(offscreen, shot),
+                                   rtol=1e-5 if extra else 0, atol=1e-7 if extra else 0)
 
 
 def test_accumulated_fs_frames_approach_reference(xdisplay, scene, offscreen, tmp_path):

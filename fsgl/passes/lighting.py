@@ -87,7 +87,8 @@ class LightingPass:
     def render(self, gbuffer: GBuffer, camera: Camera, sampler: Sampler, spp: int,
                settings: RenderSettings, visibility: VisibilityStructure, pass_index: int,
                target: moderngl.Framebuffer, jitter: tuple[float, float] = (0.0, 0.0),
-               grid_shift: tuple[float, float] = (0.0, 0.0)) -> None:
+               grid_shift: tuple[float, float] = (0.0, 0.0), rows: tuple[int, int] | None = None) -> None:
+        """Shade ``target``, or only its GL window rows ``rows`` = (first, count) (a scissor)."""
         program, vao = self._program(sampler, spp, settings)
         for name in TARGETS:
             unit = TEXTURE_UNITS[f"UNIT_GBUFFER_{name.upper()}"]
@@ -106,9 +107,13 @@ class LightingPass:
         set_uniform(program, "pass_index", pass_index)
         set_uniform(program, "grid_shift", grid_shift)
         set_uniform(program, "shadow_offset", self.shadow_offset)
+        target.scissor = None if rows is None else (0, rows[0], camera.width, rows[1])
         target.use()
         self.ctx.enable_only(moderngl.NOTHING)  # no blending, depth test or culling, whoever set them
-        vao.render(moderngl.TRIANGLES, vertices=3)
+        try:
+            vao.render(moderngl.TRIANGLES, vertices=3)
+        finally:
+            target.scissor = None  # the scissor test is global GL state: off for whoever draws next
 
     def release(self) -> None:
         for program, vao in self._programs.values():

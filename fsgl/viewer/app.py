@@ -10,7 +10,14 @@ fsgl.viewer.keys; ``--script`` (fsgl.viewer.script) drives the same callbacks.
 
 Render size: the window's framebuffer times ``scale`` (default: 0.5 on a software
 renderer such as llvmpipe, where a 512x384 fs frame takes ~10 s, else 1), so resizing the
-window changes the render size and restarts the accumulation.
+window changes the render size and restarts the accumulation. While an orbit or pan drag
+goes on (the button held after the cursor moved), frames render at ``scale`` times
+``drag_scale`` (default 1/4), and at full scale again from its release.
+
+A frame in flight whose settings or camera changed is cancelled: on a software renderer
+its lighting passes run in bands of rows of about BAND_S each (sized from the last frame's
+time per pixel at the same settings), and the backend drops the frame between two bands
+(fsgl.viewer.backend), so an input waits for one band, not for the rest of the frame.
 """
 
 from __future__ import annotations
@@ -27,13 +34,14 @@ import moderngl
 import numpy as np
 
 from fsgl.atomic import check_writable_folder, write_atomically
-from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_SPP, DEFAULT_VISIBILITY
+from fsgl.defaults import (DEFAULT_DRAG_SCALE, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_SPP,
+                           DEFAULT_VISIBILITY)
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
 from fsgl.gl.window import Window
 from fsgl.scene import Scene
 from fsgl.settings import check_grid, check_spp
-from fsgl.viewer.backend import FrameJob, FrameResult, InlineBackend, ProcessBackend
+from fsgl.viewer.backend import FrameCancelled, FrameJob, FrameResult, InlineBackend, ProcessBackend
 from fsgl.viewer.display import ImageDisplay
 from fsgl.viewer.keys import binding_for, help_rows
 from fsgl.viewer.overlay import OPAQUE_BOX, RED, WHITE, TextOverlay
@@ -42,6 +50,9 @@ from fsgl.viewer.state import Accumulation, OrbitCamera, RenderKey, ViewerState
 from fsgl.visibility import check_visibility
 
 SOFTWARE_SCALE = 0.5      # default render scale on a software renderer (llvmpipe)
+BAND_S = 0.1              # a band of a frame on a software renderer: how long a cancel may wait
+MIN_BAND_PIXELS = 2048    # smaller bands cost more than 5% of the frame time (llvmpipe, 2 cores)
+FIRST_BAND_PIXELS = 4096  # before a frame at these settings was timed (~0.5 s for dither)
 DEFAULT_MAX_FRAMES = 1024
 DIVIDER_GRAB_PX = 6       # a left press this close to the divider drags it
 NOTICE_S = 4.0            # how long a refused key's notice stays on screen
@@ -62,12 +73,18 @@ class ViewerOptions:
     visibility: str = DEFAULT_VISIBILITY
     exposure: float = 0.0
     scale: float | None = None      # render size / framebuffer size; None: see module doc
+    drag_scale: float = DEFAULT_DRAG_SCALE  # times scale while an orbit or pan drag goes on
     max_frames: int = DEFAULT_MAX_FRAMES
     script: list[Command] | None = None
     screenshot_dir: Path = Path(".")
     inline: bool = False            # render on the window's context, between events
     visible: bool = True
     title: str = "fsgl view"
+
+
+def _cost_key(key: RenderKey, sampler: str) -> tuple:
+    """What a frame's time per pixel depends on (not the camera)."""
+    return sampler, key.visibility, key.spp, key.grid
 
 
 @dataclass(frozen=True)
@@ -110,6 +127,8 @@ class Viewer:
         check_visibility(o.visibility)
         if o.scale is not None and not 0.0 < o.scale <= 4.0:
             raise FsglError(f"--scale must be above 0 and at most 4, got {o.scale}")
+        if not 0.0 < o.drag_scale <= 1.0:
+            raise FsglError(f"--drag-scale must be above 0 and at most 1, got {o.drag_scale}")
         if o.max_frames < 1:
             raise FsglError(f"--max-frames must be at least 1, got {o.max_frames}")
         check_writable_folder(Path(o.screenshot_dir) / "fsgl.exr")
@@ -126,6 +145,9 @@ class Viewer:
         self.framebuffer = self.window_size
         self.scale = o.scale
         self._drag: _Drag | None = None
+        self._camera_dragged = False  # an orbit or pan drag has moved: frames at drag_scale
+        self.software = False         # a software renderer: frames in bands (set by run)
+        self._pixel_seconds: dict[tuple, float] = {}  # render time per pixel by _cost_key
         self._notice: tuple[str, float] | None = None
         self._pending: tuple[FrameJob, RenderKey] | None = None
         self._submitted_at = 0.0
@@ -150,8 +172,13 @@ class Viewer:
         return None
 
     @property
+    def render_scale(self) -> float:
+        """Render size / framebuffer size now: scale, times drag_scale during a camera drag."""
+        return (self.scale or 1.0) * (self.options.drag_scale if self._camera_dragged else 1.0)
+
+    @property
     def render_size(self) -> tuple[int, int]:
-        scale = self.scale or 1.0
+        scale = self.render_scale
         return (max(1, round(self.framebuffer[0] * scale)), max(1, round(self.framebuffer[1] * scale)))
 
     def image(self, sampler: str) -> np.ndarray:
@@ -167,12 +194,13 @@ class Viewer:
             self.window = Window.open(*self.window_size, o.title, visible=o.visible)
             ctx = self.window.ctx
             if o.inline:
-                self.backend = InlineBackend(o.scene, ctx)
-            if self.scale is None:
-                from fsgl.renderer import SOFTWARE_RENDERERS
+                self.backend = InlineBackend(o.scene, ctx, self._between_inline_draws)
+            from fsgl.renderer import SOFTWARE_RENDERERS
 
-                renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
-                self.scale = SOFTWARE_SCALE if any(name in renderer for name in SOFTWARE_RENDERERS) else 1.0
+            renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
+            self.software = any(name in renderer for name in SOFTWARE_RENDERERS)
+            if self.scale is None:
+                self.scale = SOFTWARE_SCALE if self.software else 1.0
             loader = ShaderLoader(ctx)
             self.display = ImageDisplay(ctx, loader)
             self.overlay = TextOverlay(ctx, loader)
@@ -214,20 +242,48 @@ class Viewer:
         if key != self.accumulation.key:  # any change of what is rendered: start again
             self.accumulation.restart(key)
             self._dirty = True
-        if self.backend.busy or self.error is not None or self.accumulation.frames >= self.options.max_frames:
+        if self.backend.busy:
+            if self._pending is not None and self._pending[1] != key:
+                self.backend.cancel()  # its settings are gone: the next band is its last
+            return
+        if self.error is not None or self.accumulation.frames >= self.options.max_frames:
             return
         job = FrameJob(self._next_job, key.samplers, key.spp, key.grid, key.seed, key.visibility, key.camera,
-                       frame=self.accumulation.frames)
+                       frame=self.accumulation.frames, rows_per_draw=self._rows_per_draw(key))
         self._next_job += 1
         self._pending = (job, key)
         self._submitted_at = time.perf_counter()
         self.backend.submit(job)
 
+    def _rows_per_draw(self, key: RenderKey) -> int | None:
+        """Rows per band of a frame at ``key``: about BAND_S of rendering each on a software
+        renderer, from the last frame's time per pixel at the same settings; one draw on a
+        GPU, where a frame takes milliseconds."""
+        if not self.software:
+            return None
+        known = [self._pixel_seconds.get(_cost_key(key, sampler)) for sampler in key.samplers]
+        pixels = FIRST_BAND_PIXELS if None in known else max(MIN_BAND_PIXELS, BAND_S / max(known))
+        return max(1, min(key.camera.height, round(pixels / key.camera.width)))
+
+    def _between_inline_draws(self) -> None:
+        """Between two bands of an inline frame: events and script commands, as between
+        frames; a frame whose settings changed meanwhile is abandoned."""
+        glfw.poll_events()
+        if self._script is not None:
+            self._script.step(self)
+        if self.quitting or glfw.window_should_close(self.window.handle):
+            raise FrameCancelled
+        if self._pending is not None and self._pending[1] != self._key():
+            raise FrameCancelled
+
     def _take(self, result: FrameResult) -> None:
         pending, self._pending = self._pending, None
-        if pending is None or pending[0].job_id != result.job_id:
-            return
+        if pending is None or pending[0].job_id != result.job_id or result.cancelled:
+            return  # a cancelled frame is never accumulated
         job, key = pending
+        pixels = key.camera.width * key.camera.height
+        for sampler, seconds in result.seconds.items():
+            self._pixel_seconds[_cost_key(key, sampler)] = seconds / pixels
         if key != self.accumulation.key or job.frame != self.accumulation.frames:
             return  # settings changed while it rendered
         if result.error is not None:
@@ -278,10 +334,11 @@ class Viewer:
             frames += f", rendering frame {acc.frames + 1}: {time.perf_counter() - self._submitted_at:.1f} s"
         times = ", ".join(f"{name} {acc.seconds[name] * 1000:.0f} ms" for name in samplers if name in acc.seconds)
         w, h = self.render_size
+        scale = f"scale {self.scale:g}" + (f" x drag {self.options.drag_scale:g}" if self._camera_dragged else "")
         return ((f"{' | '.join(samplers)}   {s.visibility} visibility   M {s.spp}   grid {s.grid[0]}x{s.grid[1]}",),
                 (frames,),
                 (f"frame time {times or '-'}",),
-                (f"render {w}x{h} (scale {self.scale:g})   exposure {s.exposure:+g}   H: help",))
+                (f"render {w}x{h} ({scale})   exposure {s.exposure:+g}   H: help",))
 
     def _draw_overlay(self, viewport: tuple[int, int], split: bool) -> None:
         margin = 6
@@ -345,6 +402,9 @@ class Viewer:
         if action == glfw.RELEASE:
             if self._drag is not None and self._drag.button == button:
                 self._drag = None
+                if self._camera_dragged:  # the drag stops: full scale again
+                    self._camera_dragged = False
+                    self._dirty = True
             return
         if action != glfw.PRESS or self._drag is not None:
             return
@@ -364,6 +424,8 @@ class Viewer:
         if drag is None:
             return
         height = self.window_size[1]
+        if drag.mode in ("orbit", "pan") and (dx or dy):
+            self._camera_dragged = True
         if drag.mode == "orbit":
             self.state.camera.orbit(dx, dy, height)
         elif drag.mode == "pan":

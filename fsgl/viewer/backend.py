@@ -11,7 +11,13 @@ float32 array; the window stays responsive while it works. Inline rendering has 
 second process and no copies, which suits a GPU where frames take milliseconds; the
 window then reacts between frames only.
 
-Both take one job at a time; a job is one frame of each of its samplers.
+Both take one job at a time; a job is one frame of each of its samplers. A frame can be
+abandoned: a single draw cannot be interrupted, so a job may ask for its lighting passes
+in bands of rows (``FrameJob.rows_per_draw``, ``Renderer.render(rows_per_draw=...)``);
+between two bands the worker reads its messages and drops the frame on a ``CancelJob``
+(``ProcessBackend.cancel``), the inline backend calls the viewer's ``between_draws``,
+which raises ``FrameCancelled``. An abandoned frame comes back as a result with
+``cancelled`` set and no images.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import traceback
 import warnings
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
-from typing import Any
+from typing import Any, Callable
 
 import moderngl
 import numpy as np
@@ -44,6 +50,7 @@ class FrameJob:
     visibility: str
     camera: Camera
     frame: int
+    rows_per_draw: int | None = None   # bands of the lighting passes; None: one draw each
 
 
 @dataclass
@@ -52,29 +59,47 @@ class FrameResult:
     images: dict[str, np.ndarray]
     seconds: dict[str, float]     # render time per sampler
     error: str | None = None      # an FsglError's message: the job's settings cannot render
+    cancelled: bool = False       # abandoned between two bands: no images
 
 
-def render_job(renderer: Any, job: FrameJob) -> FrameResult:
+@dataclass(frozen=True)
+class CancelJob:
+    """To the worker: abandon job ``job_id`` at its next band (ignored once it is done)."""
+
+    job_id: int
+
+
+class FrameCancelled(Exception):
+    """Raised between two bands of a frame to abandon it."""
+
+
+def render_job(renderer: Any, job: FrameJob, between_draws: Callable[[], None] | None = None) -> FrameResult:
     images: dict[str, np.ndarray] = {}
     seconds: dict[str, float] = {}
     try:
         for sampler in job.samplers:
             start = time.perf_counter()
             images[sampler] = renderer.render(sampler, job.spp, job.grid, job.seed, camera=job.camera,
-                                              visibility=job.visibility, frame=job.frame)
+                                              visibility=job.visibility, frame=job.frame,
+                                              rows_per_draw=job.rows_per_draw, between_draws=between_draws)
             seconds[sampler] = time.perf_counter() - start
     except FsglError as exc:
         return FrameResult(job.job_id, {}, seconds, str(exc))
+    except FrameCancelled:
+        return FrameResult(job.job_id, {}, seconds, cancelled=True)
     return FrameResult(job.job_id, images, seconds)
 
 
 class InlineBackend:
-    """Renders on the caller's context, synchronously, when polled."""
+    """Renders on the caller's context, synchronously, when polled; ``between_draws`` runs
+    between the bands of a frame (it may raise FrameCancelled)."""
 
-    def __init__(self, scene: Scene, ctx: moderngl.Context) -> None:
+    def __init__(self, scene: Scene, ctx: moderngl.Context,
+                 between_draws: Callable[[], None] | None = None) -> None:
         from fsgl.renderer import Renderer
 
         self.ctx = ctx
+        self.between_draws = between_draws
         self.renderer = Renderer(scene, ctx)
         self.gl_renderer = str(ctx.info.get("GL_RENDERER", ""))
         self._job: FrameJob | None = None
@@ -87,12 +112,16 @@ class InlineBackend:
         assert self._job is None, "one job at a time"
         self._job = job
 
+    def cancel(self) -> None:
+        """Drop the job not yet rendered (one that renders is stopped by between_draws)."""
+        self._job = None
+
     def poll(self, timeout: float = 0.0) -> FrameResult | None:
         job, self._job = self._job, None
         if job is None:
             return None
         try:
-            return render_job(self.renderer, job)
+            return render_job(self.renderer, job, self.between_draws)
         finally:
             # The renderer leaves its released target as moderngl's bound framebuffer, which
             # moderngl binds again after creating one (a window grab's): GL_INVALID_OPERATION.
@@ -113,6 +142,8 @@ class ProcessBackend:
         self._process.start()
         child.close()
         self._busy = False
+        self._job_id: int | None = None
+        self._cancel_sent = False
         self.gl_renderer = ""
         self._ready = False
 
@@ -128,7 +159,14 @@ class ProcessBackend:
     def submit(self, job: FrameJob) -> None:
         assert not self._busy, "one job at a time"
         self._conn.send(job)
-        self._busy = True
+        self._busy, self._job_id, self._cancel_sent = True, job.job_id, False
+
+    def cancel(self) -> None:
+        """Ask the worker to abandon the job in flight at its next band; its result, cancelled
+        or (if it was finishing) complete, still comes back through poll."""
+        if self._busy and not self._cancel_sent:
+            self._conn.send(CancelJob(self._job_id))
+            self._cancel_sent = True
 
     def poll(self, timeout: float = 0.0) -> FrameResult | None:
         return self._receive(timeout)
@@ -178,11 +216,11 @@ def _worker(conn: Connection, scene: Scene) -> None:
             return
         conn.send(("ready", str(ctx.info.get("GL_RENDERER", ""))))
         try:
-            while True:
-                job = conn.recv()
-                if job is None:
-                    break
-                conn.send(("result", render_job(renderer, job)))
+            inbox = _Inbox(conn)
+            while (job := inbox.next_job()) is not None:
+                result = render_job(renderer, job, inbox.check_for(job))
+                if not inbox.closing:
+                    conn.send(("result", result))
         finally:
             renderer.release()
             ctx.release()
@@ -195,6 +233,37 @@ def _worker(conn: Connection, scene: Scene) -> None:
             pass
     finally:
         conn.close()
+
+
+class _Inbox:
+    """The worker's messages: a FrameJob, a CancelJob, or None (close: also abandons the
+    frame in flight, so that closing the window does not wait for it)."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn = conn
+        self.closing = False
+
+    def next_job(self) -> FrameJob | None:
+        while not self.closing:
+            message = self.conn.recv()
+            if message is None:
+                self.closing = True
+            elif isinstance(message, FrameJob):
+                return message
+            # else a CancelJob that came after its job was done
+        return None
+
+    def check_for(self, job: FrameJob) -> Callable[[], None]:
+        """Between two bands of ``job``: raise FrameCancelled if it is cancelled or we close."""
+        def check() -> None:
+            while self.conn.poll():
+                message = self.conn.recv()
+                if message is None:
+                    self.closing = True
+                    raise FrameCancelled
+                if isinstance(message, CancelJob) and message.job_id == job.job_id:
+                    raise FrameCancelled
+        return check
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:

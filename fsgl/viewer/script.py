@@ -8,9 +8,13 @@ top-left corner, as glfw reports the cursor.
     move X Y               the cursor to (X, Y)
     drag BUTTON DX DY [N]  press BUTTON (left, right, middle; "shift+left") at the cursor,
                            move it by (DX, DY) in N steps (default 8), release
+    press BUTTON           press BUTTON at the cursor and hold it (a drag goes on while
+                           `move`s follow, until `release`)
+    release BUTTON         release BUTTON
     scroll DY              the wheel by DY steps (positive: toward the target)
     resize W H             resize the window (waits until glfw reports the new size)
     wait-frames N          wait until N frames are accumulated (or the render failed)
+    sleep S                wait S seconds (the window live, frames rendering)
     screenshot             as the screenshot key
     grab FILE.png          write what the window shows (overlays included) to FILE.png
     quit                   as Esc
@@ -22,6 +26,7 @@ ones after it, never the window.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,8 +64,9 @@ class ScriptedViewer(Protocol):
 
 RESIZE_TIMEOUT_S = 10.0
 _BUTTONS = {"left": glfw.MOUSE_BUTTON_LEFT, "right": glfw.MOUSE_BUTTON_RIGHT, "middle": glfw.MOUSE_BUTTON_MIDDLE}
-_ARITY = {"key": (1, 1), "move": (2, 2), "drag": (3, 4), "scroll": (1, 1), "resize": (2, 2),
-          "wait-frames": (1, 1), "screenshot": (0, 0), "grab": (1, 1), "quit": (0, 0), "close": (0, 0)}
+_ARITY = {"key": (1, 1), "move": (2, 2), "drag": (3, 4), "press": (1, 1), "release": (1, 1), "scroll": (1, 1),
+          "resize": (2, 2), "wait-frames": (1, 1), "sleep": (1, 1), "screenshot": (0, 0), "grab": (1, 1),
+          "quit": (0, 0), "close": (0, 0)}
 
 
 @dataclass(frozen=True)
@@ -123,6 +129,8 @@ def _check(command: Command) -> None:
             parse_key(command.args[0])
         except FsglError as exc:
             raise FsglError(f"{command.where}: {exc}") from None
+    elif command.name in ("press", "release"):
+        _button(command)
     elif command.name == "drag":
         _button(command)
         _number(command, 1), _number(command, 2)
@@ -131,6 +139,9 @@ def _check(command: Command) -> None:
     elif command.name in ("move", "scroll"):
         for i in range(len(command.args)):
             _number(command, i)
+    elif command.name == "sleep":
+        if not 0 <= _number(command, 0) < math.inf:
+            raise FsglError(f"{command.where}: sleep needs a number of seconds >= 0")
     elif command.name in ("resize", "wait-frames"):
         for i in range(len(command.args)):
             if _number(command, i, integer=True) < 1:
@@ -144,6 +155,7 @@ class ScriptRunner:
         self.commands = list(commands)
         self.position = 0
         self._resize_deadline: float | None = None
+        self._sleep_until: float | None = None
         self._grab_requested = False
 
     @property
@@ -177,6 +189,9 @@ class ScriptRunner:
             for i in range(1, steps + 1):
                 viewer.on_cursor_pos(handle, x0 + dx * i / steps, y0 + dy * i / steps)
             viewer.on_mouse_button(handle, button, glfw.RELEASE, mods)
+        elif name in ("press", "release"):
+            button, mods = _button(command)
+            viewer.on_mouse_button(handle, button, glfw.PRESS if name == "press" else glfw.RELEASE, mods)
         elif name == "scroll":
             viewer.on_scroll(handle, 0.0, _number(command, 0))
         elif name == "resize":
@@ -192,6 +207,12 @@ class ScriptRunner:
             self._resize_deadline = None
         elif name == "wait-frames":
             return viewer.frames >= int(_number(command, 0, True)) or viewer.error is not None
+        elif name == "sleep":
+            if self._sleep_until is None:
+                self._sleep_until = time.monotonic() + _number(command, 0)
+            if time.monotonic() < self._sleep_until:
+                return False
+            self._sleep_until = None
         elif name == "screenshot":
             viewer.screenshot()
         elif name == "grab":
