@@ -10,10 +10,12 @@ window on a software renderer (scale 0.5: 256x192); add --size 512x384 for scale
     python tools/bench_viewer.py [--size 256x192] [--size 512x384] [--frames 2] [--spp 32]
 
 Latency: runs `fsgl view --script` (the default 512x384 window and scale; needs a display,
-e.g. `xvfb-run -a`) and times its screenshots' "wrote" lines. Each scenario waits for a
-frame, takes a screenshot (t0: the next frame has just been submitted), gives an input and
-waits for the first frame of the new settings, then a screenshot (t1); latency = t1 - t0,
-so it includes a few ms of writing the screenshot and up to one 20 ms event wait.
+e.g. `xvfb-run -a`) and times its screenshots (the modification times of their .json
+files). Each scenario waits for a frame, takes a screenshot (t0: the next frame has just
+been submitted), gives an input and waits for the first frame of the new settings, then a
+screenshot (t1); latency = t1 - t0, so it includes a few ms of writing the screenshot and
+up to one 20 ms event wait. The time between the 2nd and 3rd frame at the last settings,
+measured in the same run, is printed beside it: on a shared machine compare the ratios.
 
     xvfb-run -a python tools/bench_viewer.py --latency [--samplers fs,mis] [--repeats 3]
 
@@ -35,7 +37,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
-WROTE = re.compile(r"^wrote \S+, \S+ and \S+\.json \(.*, (\d+x\d+), exposure")
+WROTE = re.compile(r"^wrote \S+, \S+ and (\S+\.json) \(.*, (\d+x\d+), exposure")
+STEADY_FRAME = "wait-frames 2\nscreenshot\nwait-frames 3\nscreenshot\n"  # one frame between the two
 
 
 def frame_times(args: argparse.Namespace) -> None:
@@ -91,23 +94,21 @@ def _held_orbit(samplers: list[str], repeats: int) -> str:
 SCENARIOS: dict[str, Callable[[list[str], int], str]] = {"orbit": _orbit, "key": _key, "held orbit": _held_orbit}
 
 
-def run_scenario(script: str, sampler: str, extra: list[str]) -> list[tuple[float, str]]:
-    """(seconds since the previous screenshot, render size) of each screenshot after the first."""
+def run_scenario(script: str, sampler: str, extra: list[str]) -> tuple[list[tuple[float, str]], float]:
+    """(seconds since the previous screenshot, render size) of each screenshot after the
+    first, and the seconds of a frame at the last settings."""
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "script.txt"
-        path.write_text(script + "quit\n")
+        path.write_text(script + STEADY_FRAME + "quit\n")
         command = [sys.executable, "-m", "fsgl", "view", "--sampler", sampler, "--script", str(path),
                    "--screenshot-dir", folder, *extra]
-        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
-        stamps = []
-        for line in process.stdout:
-            match = WROTE.match(line)
-            if match:
-                stamps.append((time.perf_counter(), match.group(1)))
-        stderr = process.stderr.read()
-        if process.wait() != 0:
-            raise SystemExit(f"fsgl view failed: {stderr.strip()}")
-    return [(t1 - t0, size) for (t0, _), (t1, size) in zip(stamps, stamps[1:])]
+        result = subprocess.run(command, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise SystemExit(f"fsgl view failed: {result.stderr.strip()}")
+        shots = [WROTE.match(line) for line in result.stdout.splitlines()]
+        stamps = [(Path(folder, m.group(1)).stat().st_mtime_ns / 1e9, m.group(2)) for m in shots if m]
+    samples = [(t1 - t0, size) for (t0, _), (t1, size) in zip(stamps, stamps[1:])]
+    return samples[:-2], samples[-1][0]
 
 
 def latency(args: argparse.Namespace) -> None:
@@ -115,16 +116,17 @@ def latency(args: argparse.Namespace) -> None:
     samplers = args.samplers.split(",")
     print(f"input -> first frame of the new settings on screen, ms; default 512x384 window and scale; "
           f"{args.repeats} samples each")
-    print(f"{'sampler':<15}{'scenario':<12}{'median':>8}{'max':>8}   samples (render size)")
+    print(f"{'sampler':<15}{'scenario':<12}{'median':>8}{'max':>8}{'frame':>8}{'ratio':>7}   samples (render size)")
     for name in args.scenarios.split(","):
         # `key` switches between the first two samplers; the others run once per sampler.
         runs = [samplers[:2]] if name == "key" else [[sampler] for sampler in samplers]
         for shown in runs:
-            samples = run_scenario(SCENARIOS[name](shown, args.repeats), shown[0], extra)
+            samples, frame = run_scenario(SCENARIOS[name](shown, args.repeats), shown[0], extra)
             ms = [s * 1000 for s, _ in samples]
+            median = statistics.median(ms)
             listed = ", ".join(f"{m:.0f} ({size})" for m, (_, size) in zip(ms, samples))
-            print(f"{'<->'.join(shown):<15}{name:<12}{statistics.median(ms):>8.0f}{max(ms):>8.0f}   {listed}",
-                  flush=True)
+            print(f"{'<->'.join(shown):<15}{name:<12}{median:>8.0f}{max(ms):>8.0f}{frame * 1000:>8.0f}"
+                  f"{median / (frame * 1000):>7.2f}   {listed}", flush=True)
 
 
 def main() -> None:

@@ -223,10 +223,11 @@ class Viewer:
             self._script.step(self)
             if self.quitting:
                 return
+        self._maybe_submit()  # now: a frame that the script or the events made stale is cancelled
         result = self.backend.poll(0.0)
         if result is not None:
             self._take(result)
-        self._maybe_submit()
+            self._maybe_submit()
         if self._dirty or (self.backend.busy and time.monotonic() - self._last_draw > IDLE_WAIT_S):
             self._draw()  # while a frame renders, its elapsed time a few times a second
         scripting = self._script is not None and not self._script.done
