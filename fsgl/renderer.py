@@ -110,9 +110,10 @@ class Renderer:
         ``grid_shift(k)``. Frame 0 is the plain render.
 
         ``rows_per_draw`` splits each lighting pass into bands of that many image rows,
-        one draw each, finished before ``between_draws`` is called: a caller that must
-        stay responsive (``fsgl view``) can abandon the render there by raising, since a
-        single draw cannot be interrupted. The image is the same, bit for bit."""
+        one draw each; the image is the same, bit for bit. ``between_draws`` is called
+        after each draw (each band, or each pass), once the GPU has finished it: a caller
+        that must stay responsive (``fsgl view``) can abandon the render there by
+        raising, since a single draw cannot be interrupted."""
         if pixel_filter not in PIXEL_FILTERS:
             raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
         if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:

@@ -1,6 +1,7 @@
 """`fsgl view`: camera and state logic without a window, then scripted sessions in a real
 glfw window under Xvfb: samplers switched, split view, orbit, resize, screenshots equal to
-offscreen renders of the same camera and settings, fs accumulation approaching reference,
+offscreen renders of the same camera and settings, window grabs upright, drags at the drag
+scale, frames in flight cancelled by a change, fs accumulation approaching reference,
 render errors shown without ending the viewer, clean exits, and the no-display message."""
 
 from __future__ import annotations

@@ -50,9 +50,10 @@ from fsgl.viewer.state import Accumulation, OrbitCamera, RenderKey, ViewerState
 from fsgl.visibility import check_visibility
 
 SOFTWARE_SCALE = 0.5      # default render scale on a software renderer (llvmpipe)
-BAND_S = 0.1              # a band of a frame on a software renderer: how long a cancel may wait
-MIN_BAND_PIXELS = 2048    # smaller bands cost more than 5% of the frame time (llvmpipe, 2 cores)
-FIRST_BAND_PIXELS = 4096  # before a frame at these settings was timed (~0.5 s for dither)
+# Bands of a frame on a software renderer: how long a cancel may wait. Each band costs
+# ~10-20 ms more on llvmpipe (2 cores: a brdf frame in bands of 0.1 s took 18% longer).
+BAND_S = 0.25
+MIN_BAND_PIXELS = 4096    # also before a frame at the settings was timed (fs ~0.4 s, dither ~0.5 s)
 DEFAULT_MAX_FRAMES = 1024
 DIVIDER_GRAB_PX = 6       # a left press this close to the divider drags it
 NOTICE_S = 4.0            # how long a refused key's notice stays on screen
@@ -263,7 +264,7 @@ class Viewer:
         if not self.software:
             return None
         known = [self._pixel_seconds.get(_cost_key(key, sampler)) for sampler in key.samplers]
-        pixels = FIRST_BAND_PIXELS if None in known else max(MIN_BAND_PIXELS, BAND_S / max(known))
+        pixels = MIN_BAND_PIXELS if None in known else max(MIN_BAND_PIXELS, BAND_S / max(known))
         return max(1, min(key.camera.height, round(pixels / key.camera.width)))
 
     def _between_inline_draws(self) -> None:
