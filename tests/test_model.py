@@ -332,11 +332,9 @@ def test_load_scene_takes_a_toml_a_dict_and_a_model(tmp_path, gl_ctx):
 
 def test_version_from_metadata_or_pyproject(monkeypatch):
     from importlib import metadata
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
-    declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+
+    from fsgl.scene import read_toml
+    declared = read_toml(ROOT / "pyproject.toml", "pyproject.toml")["project"]["version"]
     assert fsgl.__version__ == declared
     result = subprocess.run([sys.executable, "-m", "fsgl", "--version"], capture_output=True, text=True,
                             timeout=120, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
