@@ -42,6 +42,7 @@ environment points' shift (rand01, rand01).
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -126,8 +127,12 @@ def quarter_probabilities(p: PixelPass, corner: np.ndarray, size: np.ndarray, le
     return ((np.float32(1) - UNIFORM) * share + UNIFORM * np.float32(0.25)).astype(np.float32)
 
 
-def descend(p: PixelPass, cells: np.ndarray, draws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points (K, 2) in ``cells`` from ``draws`` (K, DEPTH + 2) and their density D(u)."""
+def _descent(p: PixelPass, cells: np.ndarray,
+             choose: Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The DEPTH splits from ``cells``: ``choose(depth, probabilities, corner, quarter size)``
+    names each box's quarter (index 2a + b). Returns the last boxes' corners, their size
+    and the density D = Π 4·p_q of the quarters taken."""
     r1, r2 = p.grid
     size = np.array([1.0 / r1, 1.0 / r2])
     corner = np.stack([cells // r2, cells % r2], -1) * size
@@ -135,26 +140,27 @@ def descend(p: PixelPass, cells: np.ndarray, draws: np.ndarray) -> tuple[np.ndar
     for depth in range(1, DEPTH + 1):
         size = size / 2
         prob = quarter_probabilities(p, corner, size, DEPTH - depth)
-        edges = np.stack([prob[:, 0], prob[:, 0] + prob[:, 1], (prob[:, 0] + prob[:, 1]) + prob[:, 2]], -1)
-        quarter = (draws[:, depth - 1, None] >= edges).sum(axis=1)
+        quarter = choose(depth, prob, corner, size)
         density = density * (np.float32(4) * prob[np.arange(len(cells)), quarter])
         corner = corner + QUARTERS[quarter] * size
+    return corner, size, density
+
+
+def descend(p: PixelPass, cells: np.ndarray, draws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points (K, 2) in ``cells`` from ``draws`` (K, DEPTH + 2) and their density D(u)."""
+    def by_draw(depth: int, prob: np.ndarray, corner: np.ndarray, size: np.ndarray) -> np.ndarray:
+        edges = np.stack([prob[:, 0], prob[:, 0] + prob[:, 1], (prob[:, 0] + prob[:, 1]) + prob[:, 2]], -1)
+        return (draws[:, depth - 1, None] >= edges).sum(axis=1)
+    corner, size, density = _descent(p, cells, by_draw)
     return corner + size * draws[:, DEPTH:].astype(np.float64), density
 
 
 def descent_density(p: PixelPass, cells: np.ndarray, u: np.ndarray) -> np.ndarray:
     """D(u) of points ``u`` (K, 2) in ``cells``: the descent retraced through the quarters holding them."""
-    r1, r2 = p.grid
-    size = np.array([1.0 / r1, 1.0 / r2])
-    corner = np.stack([cells // r2, cells % r2], -1) * size
-    density = np.ones(len(cells), np.float32)
-    for depth in range(1, DEPTH + 1):
-        size = size / 2
-        prob = quarter_probabilities(p, corner, size, DEPTH - depth)
+    def holding_u(depth: int, prob: np.ndarray, corner: np.ndarray, size: np.ndarray) -> np.ndarray:
         upper = (u >= corner + size).astype(np.int64)
-        density = density * (np.float32(4) * prob[np.arange(len(cells)), 2 * upper[:, 0] + upper[:, 1]])
-        corner = corner + upper * size
-    return density
+        return 2 * upper[:, 0] + upper[:, 1]
+    return _descent(p, cells, holding_u)[2]
 
 
 def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
