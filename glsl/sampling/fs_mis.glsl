@@ -112,6 +112,10 @@ vec3 estimate(Surface s, uvec2 pixel) {
     float start = rand01(rng);
     vec3 sum = vec3(0.0);
     if (total > 0.0) {
+        // Choose the cells first, then sample them in one loop that every pixel runs in
+        // step: a sample taken inside the scan runs once per distinct scan step of the
+        // pixels that share a SIMD batch (llvmpipe: 8 lanes), ~5x the work.
+        int chosen[FS_MIS_GRID];
         int m = 0, last = 0;
         precise float running = 0.0;
         for (int step = 0; step < GRID_N; ++step) {
@@ -122,11 +126,14 @@ vec3 estimate(Surface s, uvec2 pixel) {
             for (; m < FS_MIS_GRID; ++m) {  // sample m where C·N_g first exceeds (m + U)·S
                 precise float threshold = (float(m) + start) * total;
                 if (!(threshold < reached)) break;
-                sum += fs_mis_grid_sample(s, cell, total, rng);
+                chosen[m] = cell;
             }
         }
         for (; m < FS_MIS_GRID; ++m) {  // a threshold rounded past the end: the last cell
-            sum += fs_mis_grid_sample(s, last, total, rng);
+            chosen[m] = last;
+        }
+        for (int i = 0; i < FS_MIS_GRID; ++i) {
+            sum += fs_mis_grid_sample(s, chosen[i], total, rng);
         }
     }
     uint rng_env = pass_rng(pixel, STREAM_FS_MIS_ENV);
