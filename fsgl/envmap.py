@@ -29,7 +29,8 @@ MAX_RADIANCE = 1e18
 BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (48 MiB RGB)
 
 BLURRED_WIDTH = 64  # texels of EnvironmentMap.blurred around the equator: 5.6°, a 16x64 grid cell
-IMPORTANCE_LEVELS = 4  # EnvironmentMap.importance_pyramid: 512, 256, 128 and 64 texels wide
+IMPORTANCE_LEVELS = 5  # EnvironmentMap.importance_pyramid: 512, 256, 128, 64 and 32 texels wide
+IMPORTANCE_FINEST = 512  # texels around the equator of its finest level
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
@@ -98,9 +99,9 @@ class EnvironmentMap:
 
     def importance_pyramid(self, levels: int = IMPORTANCE_LEVELS) -> list[np.ndarray]:
         """fs-mis's importance at ``levels`` footprints, finest first: level l is
-        ``blurred(BLURRED_WIDTH << (levels - 1 - l))``, so the last is a grid cell wide and
-        each level above it halves the texel (a mip chain, glsl: env_importance)."""
-        return [self.blurred(BLURRED_WIDTH << (levels - 1 - level)) for level in range(levels)]
+        ``blurred(IMPORTANCE_FINEST >> l)``, each coarser level doubling the texel (a mip
+        chain, glsl: env_importance); the last, 32 wide, is about one of fs-mis's scan cells."""
+        return [self.blurred(IMPORTANCE_FINEST >> level) for level in range(levels)]
 
     def sampling_weights(self) -> np.ndarray:
         """(H, W) weights at the texels for the piecewise-bilinear sampling density.

@@ -3,12 +3,15 @@ sampling (numpy twin of glsl/sampling/fs_mis.glsl).
 
 Of M samples, N_g = M − k come from the pixel's importance grid and k (environment_samples)
 from the environment (fsgl/sampling/env.py); the two are combined with the balance
-heuristic over their densities, as `mis` combines `brdf` and `env`.
+heuristic, as `mis` combines `brdf` and `env`.
 
-- Importance: I = luminance(Lenv_c · albedo) on the paper's R1 × R2 grid, Lenv_c the map
-  box-averaged to about a cell (the last level of EnvironmentMap.importance_pyramid) at
-  the cell centre (nearest texel), so a sun counts in the cells it lies in, not only where
-  a centre falls on it. Then clamped to CLAMP times its mean: a sun's cells would otherwise take nearly
+- Scan grid: cells of 2 × 2 cells of the paper's R1 × R2 grid (scan_grid), N_c of them
+  (8 × 32 by default): a quarter of the paper's lookups, and the descent below reaches
+  finer than the paper's cells anyway.
+- Importance: I = luminance(Lenv_c · albedo) at the cell centre, Lenv_c the map
+  box-averaged to about a cell (the last level of EnvironmentMap.importance_pyramid, its
+  nearest texel), so a sun counts in the cells it lies in, not only where a centre falls
+  on it. Then clamped to CLAMP times its mean: a sun's cells would otherwise take nearly
   every grid sample, and the sky, with its occlusion, would get none; the environment
   samples are the ones that find the sun.
 - Cells: one-dimensional error diffusion along the serpentine scan with a random initial
@@ -21,18 +24,24 @@ heuristic over their densities, as `mis` combines `brdf` and `env`.
 - Inside a cell: DEPTH times, the current box is split in four quarters, one chosen with
   probability (1 − UNIFORM)·I_q/ΣI_q + UNIFORM/4 (I_q at the quarter's centre, from the
   pyramid level whose texels are about a quarter wide); then a uniform point in the last
-  box. Its density relative to uniform over the cell, D(u) = Π 4·p_q, can be recomputed
-  for any direction, which is what the balance heuristic needs for the environment
-  samples: the grid density in solid angle is p_g(ω) = N·I_cell·D(u(ω))·cos θ / (π S).
+  box (16 × 16 sub-cells of a scan cell). Its density relative to uniform over the cell
+  is D(u) = Π 4·p_q: the grid density in solid angle is p_g(ω) = p_c(ω)·D(u(ω)),
+  p_c(ω) = N_c·I_cell·cos θ / (π S) the density of the cell with a uniform point in it.
 - Environment samples: `env`'s piecewise-bilinear sampling (fsgl.envmap.SamplingTables)
   of k points of a Hammersley set shifted by one random offset per pixel and pass
   (Cranley–Patterson rotation). Each point is uniform, so each sample has env's density
   and the estimate stays unbiased; together they stratify the map's rows, so a sun gets
   its share of the k samples give or take one, not a binomial count — on a sunny map
   that count's spread was most of `mis`'s error.
-- Each sample contributes Lenv·v·(cos θ/π) / (N_g p_g + k p_e); times the albedo.
-  Unbiased wherever N_g p_g + k p_e > 0, i.e. wherever the map has radiance (p_e > 0
-  there), up to float32 rounding of the running sums.
+- Weights: the balance heuristic over p_c and p_e, w_g = N_g p_c / (N_g p_c + k p_e) and
+  w_e = 1 − w_g. Weights need not be built from the exact densities, only sum to 1, so
+  the estimate stays unbiased with p_c in place of p_g; an environment sample then needs
+  no retrace of the descent (half of the descent's lookups). A grid sample contributes
+  w_g·f/(N_g p_g) = f/(D·(N_g p_c + k p_e)), an environment sample f/(N_g p_c + k p_e),
+  f = Lenv·v·cos θ/π; times the albedo. Unbiased wherever N_g p_c + k p_e > 0, i.e.
+  wherever the map has radiance (p_e > 0 there), up to float32 rounding of the running
+  sums. (Measured, 128×96, M = 32, four maps: the same error as the exact densities'
+  weights within ±15%, 0.75× its time.)
 
 Random numbers: stream STREAM_FS_MIS_GRID gives U, then per grid sample in the order of m
 DEPTH quarter choices and the two coordinates of the point; STREAM_FS_MIS_ENV gives the
@@ -42,8 +51,6 @@ environment points' shift (rand01, rand01).
 from __future__ import annotations
 
 import math
-from typing import Callable
-
 import numpy as np
 
 from fsgl.envmap import IMPORTANCE_LEVELS, luminance
@@ -52,7 +59,7 @@ from fsgl.sampling.grid import cell_centres
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
 from fsgl.sampling.shading import PixelPass
 
-DEPTH = IMPORTANCE_LEVELS - 1   # quarter splits inside a cell: 8 x 8 sub-cells
+DEPTH = IMPORTANCE_LEVELS - 1   # quarter splits inside a scan cell: 16 x 16 sub-cells
 UNIFORM = np.float32(0.1)       # share of each split spread evenly over the quarters
 CLAMP = np.float32(8.0)         # a cell's importance is at most this many times the mean
 # The quarters of a box in the order index 2a + b (a: upper half along u1, b along u2).
@@ -74,6 +81,11 @@ def shifted_hammersley(count: int, shift: np.ndarray) -> np.ndarray:
     points = np.stack([reversed_bits.astype(np.float32) * np.float32(2.3283064e-10),
                        j.astype(np.float32) / np.float32(count)], -1) + shift.astype(np.float32)
     return (points - np.floor(points)).astype(np.float32)
+
+
+def scan_grid(grid: tuple[int, int]) -> tuple[int, int]:
+    """fs-mis's cells: 2 × 2 cells of the paper's ``grid`` each (at least one along an axis)."""
+    return max(1, grid[0] // 2), max(1, grid[1] // 2)
 
 
 def serpentine_order(grid: tuple[int, int]) -> np.ndarray:
@@ -127,47 +139,30 @@ def quarter_probabilities(p: PixelPass, corner: np.ndarray, size: np.ndarray, le
     return ((np.float32(1) - UNIFORM) * share + UNIFORM * np.float32(0.25)).astype(np.float32)
 
 
-def _descent(p: PixelPass, cells: np.ndarray,
-             choose: Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The DEPTH splits from ``cells``: ``choose(depth, probabilities, corner, quarter size)``
-    names each box's quarter (index 2a + b). Returns the last boxes' corners, their size
-    and the density D = Π 4·p_q of the quarters taken."""
-    r1, r2 = p.grid
+def descend(p: PixelPass, cells: np.ndarray, draws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Points (K, 2) in scan ``cells`` from ``draws`` (K, DEPTH + 2) and their density D(u)
+    relative to uniform over the cell: DEPTH quarters chosen by importance, then a uniform
+    point in the last."""
+    r1, r2 = scan_grid(p.grid)
     size = np.array([1.0 / r1, 1.0 / r2])
     corner = np.stack([cells // r2, cells % r2], -1) * size
     density = np.ones(len(cells), np.float32)
     for depth in range(1, DEPTH + 1):
         size = size / 2
         prob = quarter_probabilities(p, corner, size, DEPTH - depth)
-        quarter = choose(depth, prob, corner, size)
+        edges = np.stack([prob[:, 0], prob[:, 0] + prob[:, 1], (prob[:, 0] + prob[:, 1]) + prob[:, 2]], -1)
+        quarter = (draws[:, depth - 1, None] >= edges).sum(axis=1)
         density = density * (np.float32(4) * prob[np.arange(len(cells)), quarter])
         corner = corner + QUARTERS[quarter] * size
-    return corner, size, density
-
-
-def descend(p: PixelPass, cells: np.ndarray, draws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points (K, 2) in ``cells`` from ``draws`` (K, DEPTH + 2) and their density D(u)."""
-    def by_draw(depth: int, prob: np.ndarray, corner: np.ndarray, size: np.ndarray) -> np.ndarray:
-        edges = np.stack([prob[:, 0], prob[:, 0] + prob[:, 1], (prob[:, 0] + prob[:, 1]) + prob[:, 2]], -1)
-        return (draws[:, depth - 1, None] >= edges).sum(axis=1)
-    corner, size, density = _descent(p, cells, by_draw)
     return corner + size * draws[:, DEPTH:].astype(np.float64), density
 
 
-def descent_density(p: PixelPass, cells: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """D(u) of points ``u`` (K, 2) in ``cells``: the descent retraced through the quarters holding them."""
-    def holding_u(depth: int, prob: np.ndarray, corner: np.ndarray, size: np.ndarray) -> np.ndarray:
-        upper = (u >= corner + size).astype(np.int64)
-        return 2 * upper[:, 0] + upper[:, 1]
-    return _descent(p, cells, holding_u)[2]
-
-
 def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(clamped I per cell, the scan order, the running float32 sum of I along it)."""
-    n = p.grid[0] * p.grid[1]
-    importance = importance_at(p, cell_centres(p.grid).reshape(-1, 2), DEPTH)
-    order = serpentine_order(p.grid)
+    """(clamped I per scan cell, the scan order, the running float32 sum of I along it)."""
+    grid = scan_grid(p.grid)
+    n = grid[0] * grid[1]
+    importance = importance_at(p, cell_centres(grid).reshape(-1, 2), DEPTH)
+    order = serpentine_order(grid)
     total = np.add.accumulate(importance, dtype=np.float32)[-1]  # row-major, as the GLSL adds
     ceiling = np.float32(np.float32(CLAMP * total) / np.float32(n))
     importance = np.minimum(importance, ceiling)
@@ -175,7 +170,8 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def estimate(p: PixelPass) -> np.ndarray:
-    n = p.grid[0] * p.grid[1]
+    grid = scan_grid(p.grid)
+    n = grid[0] * grid[1]
     k = environment_samples(p.spp)
     n_grid = p.spp - k
     importance, order, running = cell_importance(p)
@@ -185,19 +181,14 @@ def estimate(p: PixelPass) -> np.ndarray:
     u_grid, d_grid = descend(p, cells, draws[1:1 + (DEPTH + 2) * len(cells)].reshape(len(cells), DEPTH + 2))
     w_grid = hemisphere_directions(p.normal, u_grid)
     w_env, pe_env = p.environment.sample(shifted_hammersley(k, p.pairs(STREAM_FS_MIS_ENV, 1)[0]))
-    u_env = primary_coordinates(p, w_env)
-    cells_env = cell_of(p.grid, u_env)
-    up = (w_env @ p.normal > 0) & (total > 0)
-    d_env = np.zeros(k, np.float32)
-    d_env[up] = descent_density(p, cells_env[up], u_env[up])
     w = np.concatenate([w_grid, w_env])
     cos = w @ p.normal
     pe = np.concatenate([p.environment.pdf(w_grid), pe_env])
-    cell = np.concatenate([cells, cells_env])  # a grid sample's own cell, as drawn
-    descent = np.concatenate([d_grid, d_env]).astype(np.float64)
+    cell = np.concatenate([cells, cell_of(grid, primary_coordinates(p, w_env))])  # a grid sample's own cell
+    descent = np.concatenate([d_grid, np.ones(k, np.float32)]).astype(np.float64)  # 1: weight only
     with np.errstate(divide="ignore", invalid="ignore"):
-        pg = np.where(total > 0, n * importance[cell] / total, 0.0) * descent * np.maximum(cos, 0.0) / math.pi
-        ok = (cos > 0) & (n_grid * pg + k * pe > 0)
+        pc = np.where(total > 0, n * importance[cell] / total, 0.0) * np.maximum(cos, 0.0) / math.pi
+        ok = (cos > 0) & (n_grid * pc + k * pe > 0)
         terms = (p.lookup(w[ok]) * (p.visibility(w[ok]) * cos[ok] / math.pi
-                                    / (n_grid * pg[ok] + k * pe[ok]))[:, None])
+                                    / (descent[ok] * (n_grid * pc[ok] + k * pe[ok])))[:, None])
     return p.albedo * terms.sum(axis=0)

@@ -12,7 +12,7 @@ from typing import Callable
 
 import numpy as np
 
-from fsgl.envmap import (EnvironmentMap, SamplingTables, bilinear_uv, direction_to_uv, solid_angle_pdf,
+from fsgl.envmap import (EnvironmentMap, SamplingTables, direction_to_uv, solid_angle_pdf,
                          uv_to_direction)
 from fsgl.sampling.random import rand01_many, seed_for
 
@@ -46,9 +46,15 @@ class EnvironmentSampling:
         self.pyramid = self.env.importance_pyramid()
 
     def importance_radiance(self, w: np.ndarray, level: int) -> np.ndarray:
-        """The pyramid's ``level`` (0 the finest) at world directions ``w`` (..., 3)."""
-        uv = direction_to_uv(self.env.to_local(w))
-        return bilinear_uv(self.pyramid[level], uv[..., 0], uv[..., 1])
+        """The pyramid's ``level`` (0 the finest) at world directions ``w`` (..., 3), its
+        nearest texel: each texel is the box average over its own footprint, so this is the
+        importance of the box that ``w`` lies in (and one fetch on the GPU, not four)."""
+        uv = direction_to_uv(self.env.to_local(w)).astype(np.float32)
+        texels = self.pyramid[level]
+        height, width = texels.shape[:2]
+        rows = np.minimum((uv[..., 1] * np.float32(height)).astype(np.int64), height - 1)
+        cols = np.minimum((uv[..., 0] * np.float32(width)).astype(np.int64), width - 1)
+        return texels[rows, cols]
 
     def sample(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World directions for primary samples ``xi`` (K, 2) and their solid-angle pdfs."""

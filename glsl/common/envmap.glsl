@@ -48,12 +48,15 @@ vec3 env_radiance(vec3 dir_world) {
 }
 
 // The map box-averaged at several footprints (EnvironmentMap.importance_pyramid): mip
-// level ENV_IMPORTANCE_LEVELS - 1 is about a grid cell wide, each finer level halves the
-// texel. fs-mis's importance: a sun counts in every cell and sub-cell it touches, not only
-// where a cell centre happens to fall on it. Read at the nearest texel (importance needs
-// no interpolation, only the same value in the numpy twin, EnvironmentSampling).
+// level ENV_IMPORTANCE_LEVELS - 1 is about one of fs-mis's scan cells wide, each finer level
+// halves the texel. fs-mis's importance: a sun counts in every cell and sub-cell it
+// touches, not only where a cell centre happens to fall on it. Read at the nearest texel:
+// each texel is the average over its own box, so no interpolation is needed, and one
+// fetch costs a quarter of a bilinear lookup.
 uniform sampler2D env_importance;
 
 vec3 env_importance_radiance(vec3 dir_world, int lod) {
-    return env_bilinear(env_importance, env_direction_to_uv(normalize(env_world_to_local * dir_world)), lod).rgb;
+    vec2 uv = env_direction_to_uv(normalize(env_world_to_local * dir_world));
+    ivec2 size = max(textureSize(env_importance, 0) >> lod, ivec2(1));  // see env_bilinear
+    return texelFetch(env_importance, min(ivec2(uv * vec2(size)), size - 1), lod).rgb;
 }

@@ -6,9 +6,16 @@
 
 const int FS_MIS_ENV = max(1, SPP / 2);
 const int FS_MIS_GRID = SPP - FS_MIS_ENV;
+// The scan's cells: 2 x 2 cells of the paper's grid each (fs_mis.scan_grid).
+const int FS_MIS_R1 = max(1, GRID_R1 / 2);
+const int FS_MIS_R2 = max(1, GRID_R2 / 2);
+const int FS_MIS_CELLS = FS_MIS_R1 * FS_MIS_R2;
+const vec2 FS_MIS_CELL = vec2(1.0 / float(FS_MIS_R1), 1.0 / float(FS_MIS_R2));
 const int FS_MIS_DEPTH = ENV_IMPORTANCE_LEVELS - 1;  // 2 x 2 splits inside a cell
 const float FS_MIS_UNIFORM = 0.1;  // share of each split spread evenly over the four quarters
 const float FS_MIS_CLAMP = 8.0;     // a cell's importance is at most this many times the mean
+
+float fs_mis_cell_importance[FS_MIS_CELLS];
 
 float fs_mis_importance(Surface s, vec2 u, int lod) {
     return luminance(env_importance_radiance(brdf_direction(s, u), lod) * s.albedo);
@@ -28,34 +35,19 @@ vec4 fs_mis_quarters(Surface s, vec2 corner, vec2 quarter_size, int lod) {
 }
 
 vec2 fs_mis_cell_corner(int cell) {
-    int i1 = cell / GRID_R2;
-    return vec2(float(i1) / float(GRID_R1), float(cell - i1 * GRID_R2) / float(GRID_R2));
+    int i1 = cell / FS_MIS_R2;
+    return vec2(float(i1), float(cell - i1 * FS_MIS_R2)) * FS_MIS_CELL;
 }
 
-const vec2 FS_MIS_CELL = vec2(1.0 / float(GRID_R1), 1.0 / float(GRID_R2));
-
-// The descent's density at u (in cell `cell`) relative to uniform over the cell.
-float fs_mis_descent_density(Surface s, int cell, vec2 u) {
-    vec2 corner = fs_mis_cell_corner(cell), quarter_size = FS_MIS_CELL;  // halved before each split
-    float density = 1.0;
-    for (int depth = 1; depth <= FS_MIS_DEPTH; ++depth) {
-        quarter_size *= 0.5;
-        vec4 p = fs_mis_quarters(s, corner, quarter_size, FS_MIS_DEPTH - depth);
-        vec2 upper = vec2(greaterThanEqual(u, corner + quarter_size));
-        int quarter = int(upper.x) * 2 + int(upper.y);
-        density *= 4.0 * p[quarter];
-        corner += upper * quarter_size;
-    }
-    return density;
-}
-
-// Lenv v cos/pi / (N_g p_g + k p_e) for direction w; p_g from the importance of w's cell
-// and the descent's density there.
-vec3 fs_mis_term(Surface s, vec3 w, float importance, float descent, float total, float pe) {
+// Lenv v cos/pi / (N_g p_c + k p_e) for direction w, p_c the density of w's cell with a
+// uniform point in it: the balance heuristic's weights, from p_c for both kinds of sample
+// (they still sum to 1, so no retrace of the descent); a grid sample divides this by its
+// descent's density.
+vec3 fs_mis_term(Surface s, vec3 w, float importance, float total, float pe) {
     float cos_w = dot(s.normal, w);
     if (cos_w <= 0.0) return vec3(0.0);
-    float pg = total > 0.0 ? float(GRID_N) * importance / total * descent * cos_w * INV_PI : 0.0;
-    float denominator = float(FS_MIS_GRID) * pg + float(FS_MIS_ENV) * pe;
+    float pc = total > 0.0 ? float(FS_MIS_CELLS) * importance / total * cos_w * INV_PI : 0.0;
+    float denominator = float(FS_MIS_GRID) * pc + float(FS_MIS_ENV) * pe;
     if (!(denominator > 0.0)) return vec3(0.0);
     return env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / denominator);
 }
@@ -68,7 +60,7 @@ vec2 fs_mis_primary(Surface s, vec3 w) {
 }
 
 int fs_mis_cell_of(vec2 u) {
-    return min(int(u.x * float(GRID_R1)), GRID_R1 - 1) * GRID_R2 + min(int(u.y * float(GRID_R2)), GRID_R2 - 1);
+    return min(int(u.x * float(FS_MIS_R1)), FS_MIS_R1 - 1) * FS_MIS_R2 + min(int(u.y * float(FS_MIS_R2)), FS_MIS_R2 - 1);
 }
 
 // A grid sample in `cell`: FS_MIS_DEPTH quarters chosen by their importance, then a
@@ -87,26 +79,26 @@ vec3 fs_mis_grid_sample(Surface s, int cell, float total, inout uint rng) {
     float xi1 = rand01(rng);
     float xi2 = rand01(rng);
     vec3 w = brdf_direction(s, corner + quarter_size * vec2(xi1, xi2));
-    return fs_mis_term(s, w, grid_importance[cell], density, total, env_pdf(w));
+    return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, env_pdf(w)) / density;
 }
 
 int fs_mis_scan_cell(int step) {
-    int i1 = step / GRID_R2, j = step - i1 * GRID_R2;
-    return i1 * GRID_R2 + ((i1 & 1) == 1 ? GRID_R2 - 1 - j : j);
+    int i1 = step / FS_MIS_R2, j = step - i1 * FS_MIS_R2;
+    return i1 * FS_MIS_R2 + ((i1 & 1) == 1 ? FS_MIS_R2 - 1 - j : j);
 }
 
 vec3 estimate(Surface s, uvec2 pixel) {
     precise float total = 0.0;
-    for (int cell = 0; cell < GRID_N; ++cell) {
-        grid_importance[cell] = fs_mis_importance(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL, FS_MIS_DEPTH);
-        total = total + grid_importance[cell];
+    for (int cell = 0; cell < FS_MIS_CELLS; ++cell) {
+        fs_mis_cell_importance[cell] = fs_mis_importance(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL, FS_MIS_DEPTH);
+        total = total + fs_mis_cell_importance[cell];
     }
-    float ceiling = FS_MIS_CLAMP * total / float(GRID_N);
+    float ceiling = FS_MIS_CLAMP * total / float(FS_MIS_CELLS);
     total = 0.0;  // S of the clamped importance
-    for (int step = 0; step < GRID_N; ++step) {
+    for (int step = 0; step < FS_MIS_CELLS; ++step) {
         int cell = fs_mis_scan_cell(step);
-        grid_importance[cell] = min(grid_importance[cell], ceiling);
-        total = total + grid_importance[cell];
+        fs_mis_cell_importance[cell] = min(fs_mis_cell_importance[cell], ceiling);
+        total = total + fs_mis_cell_importance[cell];
     }
     uint rng = pass_rng(pixel, STREAM_FS_MIS_GRID);
     float start = rand01(rng);
@@ -118,10 +110,10 @@ vec3 estimate(Surface s, uvec2 pixel) {
         int chosen[FS_MIS_GRID];
         int m = 0, last = 0;
         precise float running = 0.0;
-        for (int step = 0; step < GRID_N; ++step) {
+        for (int step = 0; step < FS_MIS_CELLS; ++step) {
             int cell = fs_mis_scan_cell(step);
-            running = running + grid_importance[cell];
-            if (grid_importance[cell] > 0.0) last = cell;
+            running = running + fs_mis_cell_importance[cell];
+            if (fs_mis_cell_importance[cell] > 0.0) last = cell;
             precise float reached = running * float(FS_MIS_GRID);
             for (; m < FS_MIS_GRID; ++m) {  // sample m where C·N_g first exceeds (m + U)·S
                 precise float threshold = (float(m) + start) * total;
@@ -145,10 +137,8 @@ vec3 estimate(Surface s, uvec2 pixel) {
         vec2 xi = fract(vec2(float(bitfieldReverse(uint(k))) * 2.3283064e-10, float(k) / float(FS_MIS_ENV)) + shift);
         float pe;
         vec3 w = env_sample(xi, pe);
-        vec2 u = fs_mis_primary(s, w);
-        int cell = fs_mis_cell_of(u);
-        float descent = total > 0.0 && dot(s.normal, w) > 0.0 ? fs_mis_descent_density(s, cell, u) : 0.0;
-        sum += fs_mis_term(s, w, grid_importance[cell], descent, total, pe);
+        int cell = fs_mis_cell_of(fs_mis_primary(s, w));
+        sum += fs_mis_term(s, w, fs_mis_cell_importance[cell], total, pe);
     }
     return s.albedo * sum;
 }
