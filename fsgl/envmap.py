@@ -29,8 +29,7 @@ MAX_RADIANCE = 1e18
 BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (48 MiB RGB)
 
 BLURRED_WIDTH = 64  # texels of EnvironmentMap.blurred around the equator: 5.6°, a 16x64 grid cell
-IMPORTANCE_LEVELS = 5  # EnvironmentMap.importance_pyramid: 512, 256, 128, 64 and 32 texels wide
-IMPORTANCE_FINEST = 512  # texels around the equator of its finest level
+IMPORTANCE_WIDTH = 32  # EnvironmentMap.importance_map: 11.25° texels, about half a scan cell of fs-mis
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
@@ -97,11 +96,11 @@ class EnvironmentMap:
         v = np.arange(width // 2) / (width // 2 - 1)
         return bilinear_uv(self.radiance, u[None, :], v[:, None])
 
-    def importance_pyramid(self, levels: int = IMPORTANCE_LEVELS) -> list[np.ndarray]:
-        """fs-mis's importance at ``levels`` footprints, finest first: level l is
-        ``blurred(IMPORTANCE_FINEST >> l)``, each coarser level doubling the texel (a mip
-        chain, glsl: env_importance); the last, 32 wide, is about one of fs-mis's scan cells."""
-        return [self.blurred(IMPORTANCE_FINEST >> level) for level in range(levels)]
+    def importance_map(self) -> np.ndarray:
+        """fs-mis's importance (glsl: env_importance): the map box-averaged to
+        IMPORTANCE_WIDTH texels around, so a sun counts in the texel it lies in whether or
+        not a cell centre falls on it."""
+        return self.blurred(IMPORTANCE_WIDTH)
 
     def sampling_weights(self) -> np.ndarray:
         """(H, W) weights at the texels for the piecewise-bilinear sampling density.

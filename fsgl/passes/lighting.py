@@ -7,7 +7,7 @@ import math
 import moderngl
 import numpy as np
 
-from fsgl.envmap import IMPORTANCE_LEVELS, EnvironmentMap, SamplingTables
+from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS, UNIT_ENV_IMPORTANCE,
                               UNIT_ENV_TEXELS)
@@ -27,7 +27,7 @@ class EnvironmentTextures:
         tables = SamplingTables.build(envmap.sampling_weights())
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
         self.texture = _rgba_texture(ctx, envmap.radiance, tables.node_pdf)
-        self.importance = _pyramid_texture(ctx, envmap.importance_pyramid())
+        self.importance = _rgb_texture(ctx, envmap.importance_map())
         self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
                         for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
                                                (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
@@ -63,14 +63,10 @@ def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray) -> 
     return texture
 
 
-def _pyramid_texture(ctx: moderngl.Context, levels: list[np.ndarray]) -> moderngl.Texture:
-    """An RGB32F texture whose mip level l is ``levels[l]`` (each half the one before)."""
-    texture = ctx.texture((levels[0].shape[1], levels[0].shape[0]), 3, levels[0].astype(np.float32).tobytes(),
-                          dtype="f4")
-    texture.build_mipmaps(0, len(levels) - 1)  # allocates the chain; the levels are then replaced
-    for level, image in enumerate(levels[1:], start=1):
-        texture.write(image.astype(np.float32).tobytes(), level=level)
-    texture.filter = (moderngl.NEAREST_MIPMAP_NEAREST, moderngl.NEAREST)
+def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> moderngl.Texture:
+    """An RGB32F texture of (H, W, 3) ``rgb``, read with texelFetch."""
+    texture = ctx.texture((rgb.shape[1], rgb.shape[0]), 3, np.ascontiguousarray(rgb, np.float32).tobytes(), dtype="f4")
+    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
     return texture
 
 
@@ -92,7 +88,6 @@ class LightingPass:
         if key not in self._programs:
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
-                       "ENV_IMPORTANCE_LEVELS": IMPORTANCE_LEVELS,
                        **visibility_defines(settings.visibility),
                        **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)

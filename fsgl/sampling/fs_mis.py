@@ -5,47 +5,36 @@ Of M samples, N_g = M − k come from the pixel's importance grid and k (environ
 from the environment (fsgl/sampling/env.py); the two are combined with the balance
 heuristic, as `mis` combines `brdf` and `env`.
 
-- Scan grid: cells of 2 × 2 cells of the paper's R1 × R2 grid (scan_grid), N_c of them
-  (8 × 32 by default): a quarter of the paper's lookups, and the descent below reaches
-  finer than the paper's cells anyway.
+- Scan grid: cells of 4 × 4 cells of the paper's R1 × R2 grid (scan_grid), N_c of them
+  (4 × 16 by default): a sixteenth of the paper's lookups; finer grids and a descent
+  inside the cells measured no better (README "fs-mis").
 - Importance: I = luminance(Lenv_c · albedo) at the cell centre, Lenv_c the map
-  box-averaged to about a cell (the last level of EnvironmentMap.importance_pyramid, its
-  nearest texel), so a sun counts in the cells it lies in, not only where a centre falls
-  on it. Then clamped to CLAMP times its mean: a sun's cells would otherwise take nearly
-  every grid sample, and the sky, with its occlusion, would get none; the environment
-  samples are the ones that find the sun.
+  box-averaged to 32 texels around (EnvironmentMap.importance_map, its nearest texel), so
+  a sun counts in the texel it lies in, not only where a centre falls on it. Then clamped
+  to CLAMP times its mean: a sun's cells would otherwise take nearly every grid sample,
+  and the sky, with its occlusion, would get none; the environment samples are the ones
+  that find the sun.
 - Cells: one-dimensional error diffusion along the serpentine scan with a random initial
   error U ∈ [0, 1) per pixel and pass: sample m goes to the first cell, in scan order,
   whose running sum C exceeds (m + U)·S/N_g (S = ΣI). This is systematic sampling: each
   cell's expected count is exactly N_g·I/S, whatever U's pattern, so the estimate is
   unbiased, and the samples stay as stratified along the scan as the diffusion's.
   Decisions use (m + U)·S < C·N_g (no division), in float32 in the same order as the
-  GLSL, so both pick the same cells.
-- Inside a cell: DEPTH times, the current box is split in four quarters, one chosen with
-  probability (1 − UNIFORM)·I_q/ΣI_q + UNIFORM/4 (I_q at the quarter's centre, from the
-  pyramid level whose texels are about a quarter wide); then a uniform point in the last
-  box (16 × 16 sub-cells of a scan cell). Its density relative to uniform over the cell
-  is D(u) = Π 4·p_q: the grid density in solid angle is p_g(ω) = p_c(ω)·D(u(ω)),
-  p_c(ω) = N_c·I_cell·cos θ / (π S) the density of the cell with a uniform point in it.
+  GLSL, so both pick the same cells. Each sample is a uniform point of its cell, so the
+  grid density in solid angle is p_g(ω) = N_c·I_cell·cos θ / (π S).
 - Environment samples: `env`'s piecewise-bilinear sampling (fsgl.envmap.SamplingTables)
   of k points of a Hammersley set shifted by one random offset per pixel and pass
   (Cranley–Patterson rotation). Each point is uniform, so each sample has env's density
   and the estimate stays unbiased; together they stratify the map's rows, so a sun gets
   its share of the k samples give or take one, not a binomial count — on a sunny map
   that count's spread was most of `mis`'s error.
-- Weights: the balance heuristic over p_c and p_e, w_g = N_g p_c / (N_g p_c + k p_e) and
-  w_e = 1 − w_g. Weights need not be built from the exact densities, only sum to 1, so
-  the estimate stays unbiased with p_c in place of p_g; an environment sample then needs
-  no retrace of the descent (half of the descent's lookups). A grid sample contributes
-  w_g·f/(N_g p_g) = f/(D·(N_g p_c + k p_e)), an environment sample f/(N_g p_c + k p_e),
-  f = Lenv·v·cos θ/π; times the albedo. Unbiased wherever N_g p_c + k p_e > 0, i.e.
-  wherever the map has radiance (p_e > 0 there), up to float32 rounding of the running
-  sums. (Measured, 128×96, M = 32, four maps: the same error as the exact densities'
-  weights within ±15%, 0.75× its time.)
+- Each sample contributes Lenv·v·(cos θ/π) / (N_g p_g + k p_e); times the albedo.
+  Unbiased wherever N_g p_g + k p_e > 0, i.e. wherever the map has radiance (p_e > 0
+  there), up to float32 rounding of the running sums.
 
 Random numbers: stream STREAM_FS_MIS_GRID gives U, then per grid sample in the order of m
-DEPTH quarter choices and the two coordinates of the point; STREAM_FS_MIS_ENV gives the
-environment points' shift (rand01, rand01).
+the two coordinates of its point; STREAM_FS_MIS_ENV gives the environment points' shift
+(rand01, rand01).
 """
 
 from __future__ import annotations
@@ -53,17 +42,13 @@ from __future__ import annotations
 import math
 import numpy as np
 
-from fsgl.envmap import IMPORTANCE_LEVELS, luminance
+from fsgl.envmap import luminance
 from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
 from fsgl.sampling.grid import cell_centres
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
 from fsgl.sampling.shading import PixelPass
 
-DEPTH = IMPORTANCE_LEVELS - 1   # quarter splits inside a scan cell: 16 x 16 sub-cells
-UNIFORM = np.float32(0.1)       # share of each split spread evenly over the quarters
-CLAMP = np.float32(8.0)         # a cell's importance is at most this many times the mean
-# The quarters of a box in the order index 2a + b (a: upper half along u1, b along u2).
-QUARTERS = np.array([[0, 0], [0, 1], [1, 0], [1, 1]], np.float64)
+CLAMP = np.float32(4.0)  # a cell's importance is at most this many times the mean
 
 
 def environment_samples(spp: int) -> int:
@@ -84,8 +69,8 @@ def shifted_hammersley(count: int, shift: np.ndarray) -> np.ndarray:
 
 
 def scan_grid(grid: tuple[int, int]) -> tuple[int, int]:
-    """fs-mis's cells: 2 × 2 cells of the paper's ``grid`` each (at least one along an axis)."""
-    return max(1, grid[0] // 2), max(1, grid[1] // 2)
+    """fs-mis's cells: 4 × 4 cells of the paper's ``grid`` each (at least one along an axis)."""
+    return max(1, grid[0] // 4), max(1, grid[1] // 4)
 
 
 def serpentine_order(grid: tuple[int, int]) -> np.ndarray:
@@ -124,44 +109,13 @@ def cell_of(grid: tuple[int, int], u: np.ndarray) -> np.ndarray:
             + np.minimum((u[:, 1] * r2).astype(np.int64), r2 - 1))
 
 
-def importance_at(p: PixelPass, u: np.ndarray, level: int) -> np.ndarray:
-    """float32 I = luminance(Lenv · albedo) at primary points ``u`` (..., 2) from pyramid ``level``."""
-    radiance = p.environment.importance_radiance(hemisphere_directions(p.normal, u), level).astype(np.float64)
-    return luminance((radiance * p.albedo).astype(np.float32)).astype(np.float32)
-
-
-def quarter_probabilities(p: PixelPass, corner: np.ndarray, size: np.ndarray, level: int) -> np.ndarray:
-    """(K, 4) float32 probabilities of the quarters, each of ``size``, of boxes at ``corner`` (K, 2)."""
-    importance = importance_at(p, corner[:, None, :] + size * (QUARTERS + 0.5), level)
-    total = ((importance[:, 0] + importance[:, 1]) + importance[:, 2]) + importance[:, 3]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        share = np.where(total[:, None] > 0, importance / total[:, None], np.float32(0.25)).astype(np.float32)
-    return ((np.float32(1) - UNIFORM) * share + UNIFORM * np.float32(0.25)).astype(np.float32)
-
-
-def descend(p: PixelPass, cells: np.ndarray, draws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Points (K, 2) in scan ``cells`` from ``draws`` (K, DEPTH + 2) and their density D(u)
-    relative to uniform over the cell: DEPTH quarters chosen by importance, then a uniform
-    point in the last."""
-    r1, r2 = scan_grid(p.grid)
-    size = np.array([1.0 / r1, 1.0 / r2])
-    corner = np.stack([cells // r2, cells % r2], -1) * size
-    density = np.ones(len(cells), np.float32)
-    for depth in range(1, DEPTH + 1):
-        size = size / 2
-        prob = quarter_probabilities(p, corner, size, DEPTH - depth)
-        edges = np.stack([prob[:, 0], prob[:, 0] + prob[:, 1], (prob[:, 0] + prob[:, 1]) + prob[:, 2]], -1)
-        quarter = (draws[:, depth - 1, None] >= edges).sum(axis=1)
-        density = density * (np.float32(4) * prob[np.arange(len(cells)), quarter])
-        corner = corner + QUARTERS[quarter] * size
-    return corner + size * draws[:, DEPTH:].astype(np.float64), density
-
-
 def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(clamped I per scan cell, the scan order, the running float32 sum of I along it)."""
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
-    importance = importance_at(p, cell_centres(grid).reshape(-1, 2), DEPTH)
+    centres = hemisphere_directions(p.normal, cell_centres(grid).reshape(-1, 2))
+    radiance = p.environment.importance_radiance(centres).astype(np.float64)
+    importance = luminance((radiance * p.albedo).astype(np.float32)).astype(np.float32)
     order = serpentine_order(grid)
     total = np.add.accumulate(importance, dtype=np.float32)[-1]  # row-major, as the GLSL adds
     ceiling = np.float32(np.float32(CLAMP * total) / np.float32(n))
@@ -176,19 +130,19 @@ def estimate(p: PixelPass) -> np.ndarray:
     n_grid = p.spp - k
     importance, order, running = cell_importance(p)
     total = running[-1]
-    draws = rand01_many(p.stream(STREAM_FS_MIS_GRID), 1 + (DEPTH + 2) * n_grid)[0]
+    draws = rand01_many(p.stream(STREAM_FS_MIS_GRID), 1 + 2 * n_grid)[0]
     cells = systematic_cells(importance, order, running, n_grid, draws[0])
-    u_grid, d_grid = descend(p, cells, draws[1:1 + (DEPTH + 2) * len(cells)].reshape(len(cells), DEPTH + 2))
+    r1, r2 = grid
+    u_grid = (np.stack([cells // r2, cells % r2], -1) + draws[1:1 + 2 * len(cells)].reshape(-1, 2)) / [r1, r2]
     w_grid = hemisphere_directions(p.normal, u_grid)
     w_env, pe_env = p.environment.sample(shifted_hammersley(k, p.pairs(STREAM_FS_MIS_ENV, 1)[0]))
     w = np.concatenate([w_grid, w_env])
     cos = w @ p.normal
     pe = np.concatenate([p.environment.pdf(w_grid), pe_env])
     cell = np.concatenate([cells, cell_of(grid, primary_coordinates(p, w_env))])  # a grid sample's own cell
-    descent = np.concatenate([d_grid, np.ones(k, np.float32)]).astype(np.float64)  # 1: weight only
     with np.errstate(divide="ignore", invalid="ignore"):
-        pc = np.where(total > 0, n * importance[cell] / total, 0.0) * np.maximum(cos, 0.0) / math.pi
-        ok = (cos > 0) & (n_grid * pc + k * pe > 0)
+        pg = np.where(total > 0, n * importance[cell] / total, 0.0) * np.maximum(cos, 0.0) / math.pi
+        ok = (cos > 0) & (n_grid * pg + k * pe > 0)
         terms = (p.lookup(w[ok]) * (p.visibility(w[ok]) * cos[ok] / math.pi
-                                    / (descent[ok] * (n_grid * pc[ok] + k * pe[ok])))[:, None])
+                                    / (n_grid * pg[ok] + k * pe[ok]))[:, None])
     return p.albedo * terms.sum(axis=0)

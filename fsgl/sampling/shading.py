@@ -39,18 +39,18 @@ class EnvironmentSampling:
 
     env: EnvironmentMap
     tables: SamplingTables = field(init=False)
-    pyramid: list[np.ndarray] = field(init=False)  # EnvironmentMap.importance_pyramid (glsl: env_importance)
+    importance: np.ndarray = field(init=False)  # EnvironmentMap.importance_map (glsl: env_importance)
 
     def __post_init__(self) -> None:
         self.tables = SamplingTables.build(self.env.sampling_weights())
-        self.pyramid = self.env.importance_pyramid()
+        self.importance = self.env.importance_map()
 
-    def importance_radiance(self, w: np.ndarray, level: int) -> np.ndarray:
-        """The pyramid's ``level`` (0 the finest) at world directions ``w`` (..., 3), its
-        nearest texel: each texel is the box average over its own footprint, so this is the
-        importance of the box that ``w`` lies in (and one fetch on the GPU, not four)."""
+    def importance_radiance(self, w: np.ndarray) -> np.ndarray:
+        """The importance map at world directions ``w`` (..., 3), its nearest texel: each
+        texel is the box average over its own footprint, so this is the importance of the
+        box that ``w`` lies in (and one fetch on the GPU, not four)."""
         uv = direction_to_uv(self.env.to_local(w)).astype(np.float32)
-        texels = self.pyramid[level]
+        texels = self.importance
         height, width = texels.shape[:2]
         rows = np.minimum((uv[..., 1] * np.float32(height)).astype(np.int64), height - 1)
         cols = np.minimum((uv[..., 0] * np.float32(width)).astype(np.int64), width - 1)

@@ -17,12 +17,10 @@ vec3 env_uv_to_direction(vec2 uv) {
     return vec3(sin(phi) * sin(theta), cos(theta), -cos(phi) * sin(theta));
 }
 
-// Texels of level `lod` interpolated at uv; the rgb of env_texels is the radiance, its
+// Texels interpolated at uv; the rgb of env_texels is the radiance, its
 // alpha the sampling density at the texel (glsl/lighting/env_sampling.glsl): both at once.
-vec4 env_bilinear(sampler2D texels, vec2 uv, int lod) {
-    // Level lod's size from level 0's: llvmpipe's textureSize(texels, lod) with a lod that
-    // is not a compile-time constant answered a wrong size (the levels halve exactly).
-    ivec2 size = max(textureSize(texels, 0) >> lod, ivec2(1));
+vec4 env_bilinear(sampler2D texels, vec2 uv) {
+    ivec2 size = textureSize(texels, 0);
     float x = uv.x * float(size.x) - 0.5;
     float y = clamp(uv.y * float(size.y - 1), 0.0, float(size.y - 1));
     float x0 = floor(x), y0 = floor(y);
@@ -30,13 +28,13 @@ vec4 env_bilinear(sampler2D texels, vec2 uv, int lod) {
     int c0 = int(x0) - size.x * int(floor(x0 / float(size.x)));  // wrap into [0, W)
     int c1 = c0 + 1 == size.x ? 0 : c0 + 1;
     int r0 = int(y0), r1 = min(r0 + 1, size.y - 1);
-    vec4 top = mix(texelFetch(texels, ivec2(c0, r0), lod), texelFetch(texels, ivec2(c1, r0), lod), fx);
-    vec4 bottom = mix(texelFetch(texels, ivec2(c0, r1), lod), texelFetch(texels, ivec2(c1, r1), lod), fx);
+    vec4 top = mix(texelFetch(texels, ivec2(c0, r0), 0), texelFetch(texels, ivec2(c1, r0), 0), fx);
+    vec4 bottom = mix(texelFetch(texels, ivec2(c0, r1), 0), texelFetch(texels, ivec2(c1, r1), 0), fx);
     return mix(top, bottom, fy);
 }
 
 vec4 env_lookup_uv4(vec2 uv) {
-    return env_bilinear(env_texels, uv, 0);
+    return env_bilinear(env_texels, uv);
 }
 
 vec3 env_lookup_uv(vec2 uv) {
@@ -47,16 +45,14 @@ vec3 env_radiance(vec3 dir_world) {
     return env_lookup_uv(env_direction_to_uv(normalize(env_world_to_local * dir_world)));
 }
 
-// The map box-averaged at several footprints (EnvironmentMap.importance_pyramid): mip
-// level ENV_IMPORTANCE_LEVELS - 1 is about one of fs-mis's scan cells wide, each finer level
-// halves the texel. fs-mis's importance: a sun counts in every cell and sub-cell it
-// touches, not only where a cell centre happens to fall on it. Read at the nearest texel:
-// each texel is the average over its own box, so no interpolation is needed, and one
-// fetch costs a quarter of a bilinear lookup.
+// The map box-averaged to 32 texels around (EnvironmentMap.importance_map): fs-mis's
+// importance, so a sun counts in the texel it lies in, not only where a cell centre falls
+// on it. Read at the nearest texel: each texel is the average over its own box, so no
+// interpolation is needed, and one fetch costs a quarter of a bilinear lookup.
 uniform sampler2D env_importance;
 
-vec3 env_importance_radiance(vec3 dir_world, int lod) {
+vec3 env_importance_radiance(vec3 dir_world) {
     vec2 uv = env_direction_to_uv(normalize(env_world_to_local * dir_world));
-    ivec2 size = max(textureSize(env_importance, 0) >> lod, ivec2(1));  // see env_bilinear
-    return texelFetch(env_importance, min(ivec2(uv * vec2(size)), size - 1), lod).rgb;
+    ivec2 size = textureSize(env_importance, 0);
+    return texelFetch(env_importance, min(ivec2(uv * vec2(size)), size - 1), 0).rgb;
 }

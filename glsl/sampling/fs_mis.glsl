@@ -1,53 +1,33 @@
 // `fs-mis`: error diffusion along the serpentine scan with a random start (systematic
-// sampling, unbiased), a descent into the chosen cells, combined with environment samples
-// by the balance heuristic (numpy twin: fsgl/sampling/fs_mis.py, which says why).
+// sampling, unbiased) over a coarse grid, a uniform point in each chosen cell, combined
+// with stratified environment samples by the balance heuristic (numpy twin:
+// fsgl/sampling/fs_mis.py, which says why).
 // N_g = SPP - k grid samples, k environment samples.
 #include "grid.glsl"
 
 const int FS_MIS_ENV = max(1, SPP / 2);
 const int FS_MIS_GRID = SPP - FS_MIS_ENV;
-// The scan's cells: 2 x 2 cells of the paper's grid each (fs_mis.scan_grid).
-const int FS_MIS_R1 = max(1, GRID_R1 / 2);
-const int FS_MIS_R2 = max(1, GRID_R2 / 2);
+// The scan's cells: 4 x 4 cells of the paper's grid each (fs_mis.scan_grid).
+const int FS_MIS_R1 = max(1, GRID_R1 / 4);
+const int FS_MIS_R2 = max(1, GRID_R2 / 4);
 const int FS_MIS_CELLS = FS_MIS_R1 * FS_MIS_R2;
 const vec2 FS_MIS_CELL = vec2(1.0 / float(FS_MIS_R1), 1.0 / float(FS_MIS_R2));
-const int FS_MIS_DEPTH = ENV_IMPORTANCE_LEVELS - 1;  // 2 x 2 splits inside a cell
-const float FS_MIS_UNIFORM = 0.1;  // share of each split spread evenly over the four quarters
-const float FS_MIS_CLAMP = 8.0;     // a cell's importance is at most this many times the mean
+const float FS_MIS_CLAMP = 4.0;  // a cell's importance is at most this many times the mean
 
 float fs_mis_cell_importance[FS_MIS_CELLS];
-
-float fs_mis_importance(Surface s, vec2 u, int lod) {
-    return luminance(env_importance_radiance(brdf_direction(s, u), lod) * s.albedo);
-}
-
-// The probabilities of the four quarters, each `quarter_size`, of the box at `corner`
-// (index 2 a + b: a the upper half along u1, b along u2), from the importance at their
-// centres at mip level `lod`.
-vec4 fs_mis_quarters(Surface s, vec2 corner, vec2 quarter_size, int lod) {
-    vec4 importance = vec4(fs_mis_importance(s, corner + quarter_size * vec2(0.5, 0.5), lod),
-                           fs_mis_importance(s, corner + quarter_size * vec2(0.5, 1.5), lod),
-                           fs_mis_importance(s, corner + quarter_size * vec2(1.5, 0.5), lod),
-                           fs_mis_importance(s, corner + quarter_size * vec2(1.5, 1.5), lod));
-    float sum = ((importance.x + importance.y) + importance.z) + importance.w;
-    vec4 p = sum > 0.0 ? importance / sum : vec4(0.25);
-    return (1.0 - FS_MIS_UNIFORM) * p + FS_MIS_UNIFORM * 0.25;
-}
 
 vec2 fs_mis_cell_corner(int cell) {
     int i1 = cell / FS_MIS_R2;
     return vec2(float(i1), float(cell - i1 * FS_MIS_R2)) * FS_MIS_CELL;
 }
 
-// Lenv v cos/pi / (N_g p_c + k p_e) for direction w, p_c the density of w's cell with a
-// uniform point in it: the balance heuristic's weights, from p_c for both kinds of sample
-// (they still sum to 1, so no retrace of the descent); a grid sample divides this by its
-// descent's density.
+// Lenv v cos/pi / (N_g p_g + k p_e) for direction w, p_g the grid's density there: that
+// of w's cell with a uniform point in it.
 vec3 fs_mis_term(Surface s, vec3 w, float importance, float total, float pe) {
     float cos_w = dot(s.normal, w);
     if (cos_w <= 0.0) return vec3(0.0);
-    float pc = total > 0.0 ? float(FS_MIS_CELLS) * importance / total * cos_w * INV_PI : 0.0;
-    float denominator = float(FS_MIS_GRID) * pc + float(FS_MIS_ENV) * pe;
+    float pg = total > 0.0 ? float(FS_MIS_CELLS) * importance / total * cos_w * INV_PI : 0.0;
+    float denominator = float(FS_MIS_GRID) * pg + float(FS_MIS_ENV) * pe;
     if (!(denominator > 0.0)) return vec3(0.0);
     return env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / denominator);
 }
@@ -63,23 +43,12 @@ int fs_mis_cell_of(vec2 u) {
     return min(int(u.x * float(FS_MIS_R1)), FS_MIS_R1 - 1) * FS_MIS_R2 + min(int(u.y * float(FS_MIS_R2)), FS_MIS_R2 - 1);
 }
 
-// A grid sample in `cell`: FS_MIS_DEPTH quarters chosen by their importance, then a
-// uniform point in the last; DEPTH + 2 rand01 of rng.
+// A grid sample: a uniform point of `cell`; two rand01 of rng.
 vec3 fs_mis_grid_sample(Surface s, int cell, float total, inout uint rng) {
-    vec2 corner = fs_mis_cell_corner(cell), quarter_size = FS_MIS_CELL;  // halved before each split
-    float density = 1.0;
-    for (int depth = 1; depth <= FS_MIS_DEPTH; ++depth) {
-        quarter_size *= 0.5;
-        vec4 p = fs_mis_quarters(s, corner, quarter_size, FS_MIS_DEPTH - depth);
-        float xi = rand01(rng);
-        int quarter = xi < p.x ? 0 : xi < p.x + p.y ? 1 : xi < (p.x + p.y) + p.z ? 2 : 3;
-        density *= 4.0 * p[quarter];
-        corner += vec2(quarter >> 1, quarter & 1) * quarter_size;
-    }
     float xi1 = rand01(rng);
     float xi2 = rand01(rng);
-    vec3 w = brdf_direction(s, corner + quarter_size * vec2(xi1, xi2));
-    return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, env_pdf(w)) / density;
+    vec3 w = brdf_direction(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2));
+    return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, env_pdf(w));
 }
 
 int fs_mis_scan_cell(int step) {
@@ -90,7 +59,8 @@ int fs_mis_scan_cell(int step) {
 vec3 estimate(Surface s, uvec2 pixel) {
     precise float total = 0.0;
     for (int cell = 0; cell < FS_MIS_CELLS; ++cell) {
-        fs_mis_cell_importance[cell] = fs_mis_importance(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL, FS_MIS_DEPTH);
+        vec3 centre = brdf_direction(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL);
+        fs_mis_cell_importance[cell] = luminance(env_importance_radiance(centre) * s.albedo);
         total = total + fs_mis_cell_importance[cell];
     }
     float ceiling = FS_MIS_CLAMP * total / float(FS_MIS_CELLS);
