@@ -4,7 +4,7 @@
     scenes = ["scene.toml"]        # scene files; needed unless there are [[job]] tables
     envs = ["a.exr", "b.exr"]      # maps replacing the scene's (default: each scene's own)
     env_rotations = [0, 90, 180]   # degrees (default: the scene's)
-    samplers = ["mis", "fs"]       # default mis
+    samplers = ["mis", "fs"]       # default fs-mis (fsgl.defaults)
     spp = [8, 32]                  # M (default: the sampler's)
     seeds = [0, 1]                 # default 0
     width = 64                     # these too take one value or a list

@@ -77,8 +77,8 @@ SAMPLERS: dict[str, Sampler] = {s.name: s for s in [
             reference, uses_grid=False, random=True, progressive=True, default_spp=REFERENCE_SPP),
     # Its grid is its own (systematic samples, jittered, weighed with env's density), not
     # the shared grid estimator's: a pixel sampler in the registry's terms.
-    Sampler("fs-mis", "Floyd–Steinberg along the serpentine with a random start (unbiased), a descent into "
-            "the cell, + stratified env samples, balance heuristic", fs_mis, uses_grid=False, random=True),
+    Sampler("fs-mis", "Floyd–Steinberg along the serpentine of a coarse grid with a random start (unbiased) "
+            "+ stratified env samples, balance heuristic; the default", fs_mis, uses_grid=False, random=True),
 ]}
 
 GRID_SAMPLERS: tuple[str, ...] = tuple(name for name, s in SAMPLERS.items() if s.uses_grid)
