@@ -22,6 +22,7 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes.gbuffer import GBuffer, GBufferPass
+from fsgl.pass_timer import PassTimer, Untimed
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
 from fsgl.scene import Camera, Environment, Scene
 from fsgl.settings import RenderSettings
@@ -29,6 +30,7 @@ from fsgl.visibility import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, M
                              VisibilityStructure, check_visibility)
 
 ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
+_UNTIMED = Untimed()
 PIXEL_FILTERS = ("center", "box")
 _R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
 
@@ -113,7 +115,8 @@ class Renderer:
                seed: int = DEFAULT_SEED, camera: Camera | None = None,
                progress: ProgressCallback | None = None, pixel_filter: str = "center",
                visibility: str = DEFAULT_VISIBILITY, frame: int = 0, rows_per_draw: int | None = None,
-               between_draws: Callable[[], None] | None = None) -> np.ndarray:
+               between_draws: Callable[[], None] | None = None,
+               pass_timer: PassTimer | None = None) -> np.ndarray:
         """The image as (H, W, 3) float32 linear radiance.
 
         ``pixel_filter="box"`` jitters each pass's sample point over the pixel (for a
@@ -129,7 +132,10 @@ class Renderer:
         one draw each; the image is the same, bit for bit. ``between_draws`` is called
         after each draw (each band, or each pass), once the GPU has finished it: a caller
         that must stay responsive (``fsgl view``) can abandon the render there by
-        raising, since a single draw cannot be interrupted."""
+        raising, since a single draw cannot be interrupted.
+
+        ``pass_timer`` (fsgl.pass_timer) adds the seconds of the G-buffer and lighting
+        passes (GPU timer queries) and of the image's read-back to the host."""
         if pixel_filter not in PIXEL_FILTERS:
             raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
         if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
@@ -144,6 +150,7 @@ class Renderer:
         # A progressive sampler splits M into equal passes; others take M in one pass.
         pass_spp = min(total_spp, REFERENCE_PASS_SPP) if spec.progressive else total_spp
         passes = math.ceil(total_spp / pass_spp)
+        timer = pass_timer or _UNTIMED
         with _out_of_memory_as_error(self.ctx, camera), ExitStack() as owned:
             target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
             owned.callback(target_texture.release)
@@ -158,15 +165,18 @@ class Renderer:
                     if gbuffer is None or jitter != (0.0, 0.0):
                         if gbuffer is not None:
                             gbuffer.release()
-                        gbuffer = self.gbuffer_pass.render(camera, jitter)
+                        with timer.gpu("gbuffer"):
+                            gbuffer = self.gbuffer_pass.render(camera, jitter)
                     for rows in _bands(camera.height, rows_per_draw):
-                        self.lighting.render(gbuffer, camera, spec, pass_spp, settings, structure,
-                                             index, target, jitter, grid_shift(frame), rows)
+                        with timer.gpu("lighting"):
+                            self.lighting.render(gbuffer, camera, spec, pass_spp, settings, structure,
+                                                 index, target, jitter, grid_shift(frame), rows)
                         if between_draws is not None:
                             self.ctx.finish()
                             between_draws()
-                    pixels = np.frombuffer(target_texture.read(), np.float32).reshape(camera.height, camera.width, 4)
-                    accumulated += pixels[::-1, :, :3]
+                    with timer.wall("readback"):
+                        pixels = np.frombuffer(target_texture.read(), np.float32)
+                        accumulated += pixels.reshape(camera.height, camera.width, 4)[::-1, :, :3]
                     if progress is not None:
                         progress(index + 1 - frame * passes, passes)
             finally:

@@ -8,16 +8,20 @@ render per environment map, the render times, and writes side-by-side PNGs under
 (default out/mitsuba/). With --mis it compares noise instead: each fsgl sampler at M = 32
 against fsgl's `reference` (M = 4096, pixel centres), and Mitsuba's MIS with 16 emitter and
 16 BSDF samples (one pixel sample, box filter) against Mitsuba at 1024 spp; the relative
-MSE of each, averaged over --seeds renders, and their ratio fsgl / Mitsuba.
+MSE of each, averaged over --seeds renders, their ratio fsgl / Mitsuba, the median time
+of a render, and how many times sooner fsgl reaches its error than Mitsuba would (whose
+error falls as 1/samples, so that it needs t_m·e_m/e_f for error e_f); same cores.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -48,8 +52,23 @@ def compare(scene: Scene, spp: int, mitsuba_spp: int) -> dict[str, float | np.nd
             "ours": ours, "theirs": theirs}
 
 
-def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, float]:
-    """Mean relative MSE over ``seeds`` renders at M = 32: each fsgl sampler and Mitsuba's MIS."""
+def timed(render: Callable[[int], np.ndarray], seeds: int, reference: np.ndarray,
+          mask: np.ndarray) -> tuple[float, float]:
+    """(mean relative MSE, median seconds) of ``render(seed)`` over ``seeds`` seeds, after
+    an untimed first render (shader compilation, Mitsuba's JIT and thread pool)."""
+    render(seeds)
+    errors, seconds = [], []
+    for seed in range(seeds):
+        start = time.perf_counter()
+        image = render(seed)
+        seconds.append(time.perf_counter() - start)
+        errors.append(relative_mse(image, reference, mask))
+    return float(np.mean(errors)), statistics.median(seconds)
+
+
+def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, tuple[float, float]]:
+    """(mean relative MSE, median seconds) over ``seeds`` renders at M = 32: each fsgl
+    sampler and Mitsuba's MIS ("mitsuba")."""
     import mitsuba as mi
 
     from fsgl.export.mitsuba import mitsuba_scene_dict
@@ -59,16 +78,22 @@ def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, fl
     normal = gbuffer.read("normal")
     mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
     reference = renderer.render("reference", spp=4096)
-    errors = {name: float(np.mean([relative_mse(renderer.render(name, 32, seed=k), reference, mask)
-                                   for k in range(seeds)])) for name in samplers}
+    results = {name: timed(lambda seed, name=name: renderer.render(name, 32, seed=seed), seeds, reference, mask)
+               for name in samplers}
     renderer.release()
     theirs_reference = render_mitsuba(scene, 1024, seed=10_000)
     mis = mitsuba_scene_dict(scene, 1)
     mis["integrator"] = {"type": "direct", "emitter_samples": 16, "bsdf_samples": 16}
     loaded = mi.load_dict(mis)
-    errors["mitsuba"] = float(np.mean([relative_mse(render_loaded(loaded, seed=k), theirs_reference, mask)
-                                       for k in range(seeds)]))
-    return errors
+    results["mitsuba"] = timed(lambda seed: render_loaded(loaded, seed=seed), seeds, theirs_reference, mask)
+    return results
+
+
+def sooner(fsgl: tuple[float, float], mitsuba: tuple[float, float]) -> float:
+    """How many times sooner fsgl reaches its own error than Mitsuba would: Mitsuba's error
+    falls as 1/samples, so it needs t_m·e_m/e_f seconds for error e_f."""
+    (error, seconds), (mitsuba_error, mitsuba_seconds) = fsgl, mitsuba
+    return mitsuba_seconds * mitsuba_error / error / seconds
 
 
 def main() -> None:
@@ -89,13 +114,17 @@ def main() -> None:
     base = load_scene(args.scene)
     if args.mis:
         samplers = args.samplers.split(",")
-        print(f"{'map':<16} " + " ".join(f"{name:>22}" for name in samplers) + f" {'mitsuba 16+16':>14}")
+        print("per sampler: relative MSE (its ratio to Mitsuba's) seconds per render, and how many "
+              "times sooner it reaches that error than Mitsuba's 16+16 MIS would")
+        print(f"{'map':<16} " + " ".join(f"{name:>34}" for name in samplers) + f" {'mitsuba 16+16':>20}")
         for env_path in args.env:
             scene = base.with_overrides(width=args.width, height=args.height,
                                         environment=replace(base.environment, path=env_path))
-            e = compare_noise(scene, samplers, args.seeds)
-            cells = " ".join(f"{e[name]:>12.3e} ({e[name] / e['mitsuba']:5.2f}x)" for name in samplers)
-            print(f"{env_path.stem:<16} {cells} {e['mitsuba']:>14.3e}", flush=True)
+            r = compare_noise(scene, samplers, args.seeds)
+            theirs = r["mitsuba"]
+            cells = " ".join(f"{r[n][0]:>9.2e} ({r[n][0] / theirs[0]:5.2f}x) {r[n][1]:5.2f}s "
+                             f"{sooner(r[n], theirs):5.2f}x" for n in samplers)
+            print(f"{env_path.stem:<16} {cells} {theirs[0]:>9.2e} {theirs[1]:>8.2f}s", flush=True)
         return
     print(f"{'map':<16} {'relMSE':>10} {'mean ratio':>11} {'pixels':>7} {'fsgl s':>7} {'mitsuba s':>9}")
     for env_path in args.env:
