@@ -12,7 +12,8 @@ import pytest
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import load_scene
-from test_samplers_gl import ground_scene
+from fsgl.sampling.fs_mis import scan_grid
+from test_samplers_gl import assert_twin_agrees, ground_scene
 
 SEEDS = 16
 
@@ -53,3 +54,16 @@ def test_the_floor_error_has_no_shared_pattern(gl_ctx, sampler, structured):
         assert abs(mean) > 30 * standard_error, (mean, standard_error)
     else:
         assert abs(mean) < 3 * standard_error, (mean, standard_error)
+
+
+def test_scan_grid_is_four_by_four_paper_cells_and_at_least_one():
+    assert scan_grid((16, 64)) == (4, 16)
+    assert scan_grid((32, 128)) == (8, 32)
+    assert scan_grid((6, 9)) == (1, 2)
+    assert scan_grid((2, 3)) == (1, 1)
+
+
+@pytest.mark.parametrize("grid", [(8, 24), (3, 2)])
+def test_the_numpy_twin_agrees_on_other_grids(gl_ctx, grid):
+    # (8, 24): a 2 x 6 scan; (3, 2): a single cell, every grid sample in it.
+    assert_twin_agrees(gl_ctx, "fs-mis", grid, frame=1)

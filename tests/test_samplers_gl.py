@@ -73,10 +73,15 @@ def test_pixels_match_their_numpy_twin(gl_ctx, sampler, frame):
     # A smooth map: at the clear sky's sun edge (1.8e4 within a texel) the GPU's float32
     # acos/atan move a grid point's lookup by ~0.3% of a deterministic sample's value.
     # Frame 3 (as `fsgl view` accumulates): later random streams, a shifted grid.
+    assert_twin_agrees(gl_ctx, sampler, (16, 64), frame)
+
+
+def assert_twin_agrees(gl_ctx, sampler: str, grid: tuple[int, int], frame: int) -> None:
+    """60 pixels of a lit quad: the GLSL render against the numpy twin, M = 32."""
     scene = ground_scene(ASSETS_DIR / "env" / "overcast.exr")
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    image = renderer.render(sampler, spp=32, grid=(16, 64), seed=11, frame=frame)
+    image = renderer.render(sampler, spp=32, grid=grid, seed=11, frame=frame)
     renderer.release()
     twin = PixelEstimator(EnvironmentMap.load(scene.environment))
     albedo = np.array(scene.objects[0].albedo)
@@ -85,7 +90,7 @@ def test_pixels_match_their_numpy_twin(gl_ctx, sampler, frame):
     errors = []
     for j, i in zip(rows[pick], cols[pick]):
         point = ShadingPoint(np.array([0.0, 1.0, 0.0]), albedo, (int(i), int(j)))
-        ours = twin.estimate(sampler, point, 32, (16, 64), seed=11, pass_index=frame, grid_shift=grid_shift(frame))
+        ours = twin.estimate(sampler, point, 32, grid, seed=11, pass_index=frame, grid_shift=grid_shift(frame))
         errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
     errors = np.array(errors)
     # float32 directions and lookups on the GPU vs float64 here: the same cells, estimates

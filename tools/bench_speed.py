@@ -13,6 +13,8 @@ its shader, the medians over --repeats renders of (fsgl.pass_timer):
   directions, the environment lookups and the estimate;
 - readback: the image copied to the host and accumulated (wall clock);
 - x mis: the whole render over `mis`'s; x rays: the lighting pass over its rays alone.
+--budget-ms B adds a line: does the default sampler with exact visibility render a frame
+within B milliseconds (tools/bench_gpu.sh: 16 ms at 1920x1080)?
 
 The default scene (assets/scenes/default.toml). The equal-time table (the error each
 sampler reaches in a fixed time) is tools/sampler_table.py's "equal time" column. The
@@ -25,6 +27,7 @@ import argparse
 import statistics
 from pathlib import Path
 
+from fsgl.defaults import DEFAULT_SAMPLER, DEFAULT_VISIBILITY
 from fsgl.pass_timer import PassTimer
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
@@ -54,6 +57,8 @@ def main() -> None:
     parser.add_argument("--visibility", default="exact,voxel,cube", help="comma-separated modes")
     parser.add_argument("--spp", type=int, default=32)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--budget-ms", type=float, default=None,
+                        help="also say whether the default sampler with exact visibility renders within this")
     args = parser.parse_args()
     samplers = args.samplers.split(",")
     if "mis" not in samplers:
@@ -80,6 +85,11 @@ def main() -> None:
                 print(f"{mode:<10} {sampler:<14} {passes['gbuffer'] * 1e3:>10.1f} {passes['lighting'] * 1e3:>11.1f} "
                       f"{rays * 1e3:>8.1f} {no_rays * 1e3:>11.1f} {passes['readback'] * 1e3:>11.1f} "
                       f"{total * 1e3:>9.1f} {total / mis_total:>6.2f} {passes['lighting'] / rays:>6.2f}", flush=True)
+            if args.budget_ms is not None and mode == DEFAULT_VISIBILITY and DEFAULT_SAMPLER in rows:
+                frame_ms = sum(rows[DEFAULT_SAMPLER][0].values()) * 1e3
+                verdict = "within" if frame_ms <= args.budget_ms else "OVER"
+                print(f"{DEFAULT_SAMPLER} M = {args.spp}, {mode}, {width}x{height}: {frame_ms:.1f} ms a frame, "
+                      f"{verdict} the {args.budget_ms:g} ms budget")
         renderer.release()
 
 
