@@ -51,8 +51,9 @@ vec3 env_radiance(vec3 dir_world) {
 // interpolation is needed, and one fetch costs a quarter of a bilinear lookup.
 uniform sampler2D env_importance;
 
-vec3 env_importance_radiance(vec3 dir_world) {
-    vec2 uv = env_direction_to_uv(normalize(env_world_to_local * dir_world));
+// At unit direction d_local, in the map's frame (env_world_to_local * a world direction).
+vec3 env_importance_texel(vec3 d_local) {
+    vec2 uv = env_direction_to_uv(d_local);
     ivec2 size = textureSize(env_importance, 0);
     return texelFetch(env_importance, min(ivec2(uv * vec2(size)), size - 1), 0).rgb;
 }

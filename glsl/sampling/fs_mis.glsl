@@ -56,13 +56,32 @@ int fs_mis_scan_cell(int step) {
     return i1 * FS_MIS_R2 + ((i1 & 1) == 1 ? FS_MIS_R2 - 1 - j : j);
 }
 
-vec3 estimate(Surface s, uvec2 pixel) {
-    precise float total = 0.0;
-    for (int cell = 0; cell < FS_MIS_CELLS; ++cell) {
-        vec3 centre = brdf_direction(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL);
-        fs_mis_cell_importance[cell] = luminance(env_importance_radiance(centre) * s.albedo);
-        total = total + fs_mis_cell_importance[cell];
+// I of every cell (its centre's direction, the cosine warp of docs/conventions.md 6) into
+// fs_mis_cell_importance, and their sum, added row-major. The pixel's frame is turned into
+// the map's once, and the warp's trigonometry is done per row and per column, not per cell.
+float fs_mis_scan_importance(Surface s) {
+    mat3 frame_in_map = env_world_to_local * mat3(s.tangent, s.bitangent, s.normal);
+    vec2 azimuth[FS_MIS_R2];  // (cos, sin) of each column's centre
+    for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
+        float phi = TWO_PI * ((float(i2) + 0.5) * FS_MIS_CELL.y);
+        azimuth[i2] = vec2(cos(phi), sin(phi));
     }
+    precise float total = 0.0;
+    for (int i1 = 0; i1 < FS_MIS_R1; ++i1) {
+        float u1 = (float(i1) + 0.5) * FS_MIS_CELL.x;
+        float r = sqrt(u1), z = sqrt(max(0.0, 1.0 - u1));
+        for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
+            int cell = i1 * FS_MIS_R2 + i2;
+            vec3 centre = frame_in_map * vec3(r * azimuth[i2], z);
+            fs_mis_cell_importance[cell] = luminance(env_importance_texel(centre) * s.albedo);
+            total = total + fs_mis_cell_importance[cell];
+        }
+    }
+    return total;
+}
+
+vec3 estimate(Surface s, uvec2 pixel) {
+    precise float total = fs_mis_scan_importance(s);
     float ceiling = FS_MIS_CLAMP * total / float(FS_MIS_CELLS);
     total = 0.0;  // S of the clamped importance
     for (int step = 0; step < FS_MIS_CELLS; ++step) {
