@@ -59,6 +59,15 @@ def test_furnace_is_unbiased_over_seeds(furnace, sampler, spp, seeds):
     assert np.all(np.abs(per_pixel - expected) <= limit * standard_error)
 
 
+@pytest.mark.parametrize("spp", [1, 2, 3])
+def test_fs_mis_at_the_smallest_m_is_unbiased(furnace, spp):
+    # M = 1: no grid sample at all (k = 1), M = 2 and 3: one and two; 8 seeds, 1% of the mean.
+    renderer, covered = furnace
+    images = np.stack([renderer.render("fs-mis", spp=spp, seed=s)[covered] for s in range(8)])
+    assert np.isfinite(images).all()
+    np.testing.assert_allclose(images.mean(axis=(0, 1)), ALBEDO * RADIANCE, rtol=1e-2)
+
+
 def ground_scene(env_path, width=24, height=18) -> Scene:
     """A lone quad: every direction above it is unoccluded, so v = 1 exactly."""
     quad = Mesh.create(np.array([[-4, 0, -4], [4, 0, -4], [4, 0, 4], [-4, 0, 4]], float),

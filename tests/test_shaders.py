@@ -42,6 +42,14 @@ def test_error_after_include_points_back_into_parent(tmp_path, gl_ctx):
         ShaderLoader(gl_ctx, tmp_path).compute("main.comp")
 
 
+def test_the_error_is_named_not_a_warning_before_it(tmp_path, gl_ctx):
+    write(tmp_path, "main.comp", "#version 430\nlayout(local_size_x = 1) in;\n"
+                                 "float unset; float g() { float y; return y + unset; }\n"
+                                 "void main() { float x = g() + oops; }\n")
+    with pytest.raises(FsglError, match=r"main\.comp:4: .*oops"):
+        ShaderLoader(gl_ctx, tmp_path).compute("main.comp")
+
+
 def test_missing_include_and_version(tmp_path, gl_ctx):
     write(tmp_path, "a.comp", '#version 430\n#include "nowhere.glsl"\n')
     write(tmp_path, "b.comp", "void main() {}\n")

@@ -157,7 +157,7 @@ class ShaderLoader:
         # moderngl heads each stage's log with the stage's name.
         by_name = dict(zip(["vertex_shader", "fragment_shader"], stages))
         current = stages[0]
-        found: list[str] = []
+        found: list[tuple[bool, str]] = []  # (a warning, the message at its file:line)
         for raw in log.splitlines():
             text = raw.strip()
             current = by_name.get(text, current)
@@ -165,12 +165,14 @@ class ShaderLoader:
             if not match:
                 continue
             line = match.group("mesa_line") or match.group("nv_line") or match.group("amd_line")
-            found.append(f"{current.describe(int(line))}: {match.group('msg').strip()}")
+            message = match.group("msg").strip()
+            found.append((message.lower().startswith("warning"), f"{current.describe(int(line))}: {message}"))
         if not found:
             detail = " ".join(log.split())
             return FsglError(f"GLSL program {what} failed to build: {detail}")
+        found.sort(key=lambda entry: entry[0])  # the first error, not a warning before it
         more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
-        return FsglError(found[0] + more)
+        return FsglError(found[0][1] + more)
 
 
 def with_bindings(defines: Mapping[str, DefineValue] | None) -> dict[str, DefineValue]:

@@ -6,7 +6,7 @@
 #include "grid.glsl"
 
 const int FS_MIS_ENV = max(1, SPP / 2);
-const int FS_MIS_GRID = SPP - FS_MIS_ENV;
+const int FS_MIS_GRID = SPP - FS_MIS_ENV;  // 0 at M = 1
 // The scan's cells: 4 x 4 cells of the paper's grid each (fs_mis.scan_grid).
 const int FS_MIS_R1 = max(1, GRID_R1 / 4);
 const int FS_MIS_R2 = max(1, GRID_R2 / 4);
@@ -96,7 +96,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         // Choose the cells first, then sample them in one loop that every pixel runs in
         // step: a sample taken inside the scan runs once per distinct scan step of the
         // pixels that share a SIMD batch (llvmpipe: 8 lanes), ~5x the work.
-        int chosen[FS_MIS_GRID];
+        int chosen[max(1, FS_MIS_GRID)];  // GLSL has no empty arrays
         int m = 0, last = 0;
         precise float running = 0.0;
         for (int step = 0; step < FS_MIS_CELLS; ++step) {
