@@ -28,6 +28,7 @@ from fsgl.batch.jobs import Job, OutputOptions
 from fsgl.batch.manifest import MANIFEST_NAME, Manifest, file_checksum, is_finished
 from fsgl.batch.scheduler import JobQueue
 from fsgl.cli import main
+from fsgl.defaults import DEFAULT_SAMPLER
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
@@ -103,7 +104,7 @@ def test_lists_multiply_into_jobs_scenes_outermost(tmp_path):
     assert [job.id for job in load_spec(tmp_path / "spec.toml").jobs] == [job.id for job in spec.jobs]
     relative = load_spec({"batch": {"scenes": ["scenes/default.toml"], "envs": "env/night.exr"}}, base_dir=ASSETS_DIR)
     assert relative.jobs[0].settings() == {"scene": "scenes/default.toml", "env": "env/night.exr", "env_rotation": None,
-                                           "sampler": "mis", "spp": 32, "seed": 0, "width": None, "height": None,
+                                           "sampler": DEFAULT_SAMPLER, "spp": 32, "seed": 0, "width": None, "height": None,
                                            "visibility": "exact", "grid": "16x64"}
 
 
