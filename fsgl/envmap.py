@@ -13,7 +13,7 @@ import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -27,6 +27,9 @@ CONSTANT_MAP_SIZE = (8, 16)  # a constant environment is a small uniform map
 # these units, and below 1e18 sums over a grid and their squares stay finite in float32.
 MAX_RADIANCE = 1e18
 BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (48 MiB RGB)
+# Sampling tables are built in bands of about this many texels: each float64 temporary of a
+# band is 8 MiB, so a band's ~6 of them stay small next to the float32 tables themselves.
+TABLE_BAND_TEXELS = 1 << 20
 
 BLURRED_WIDTH = 64  # texels of EnvironmentMap.blurred around the equator: 5.6°, a 16x64 grid cell
 IMPORTANCE_WIDTH = 32  # EnvironmentMap.importance_map: 11.25° texels, about half a scan cell of fs-mis
@@ -102,20 +105,22 @@ class EnvironmentMap:
         not a cell centre falls on it."""
         return self.blurred(IMPORTANCE_WIDTH)
 
-    def sampling_weights(self) -> np.ndarray:
-        """(H, W) weights at the texels for the piecewise-bilinear sampling density.
+    def sampling_weights(self, first: int = 0, last: int | None = None) -> np.ndarray:
+        """(last − first, W) float64 weights of the texel rows first … last − 1 (all rows by
+        default) for the piecewise-bilinear sampling density.
 
         Texel (r, c) weighs its luminance times sin θ_r, θ_r = π r / (H − 1) the polar angle
         of its row (Mitsuba 3's envmap does the same), interpolated between the texels as
         the radiance is; so the density follows the map as the renderer sees it. The pole
         rows, where sin θ is 0, weigh sin θ of half a row instead: every texel with
         luminance keeps a positive weight, so the density is positive wherever the bilinear
-        radiance is. Zero everywhere only if the map is black.
+        radiance is. Zero everywhere only if the map is black. Each weight depends on its
+        texel alone: rows taken in bands equal the whole map's bit for bit.
         """
         h = self.height
-        theta = np.arange(h) * (math.pi / (h - 1))
-        sin_theta = np.maximum(np.sin(theta), math.sin(0.5 * math.pi / (h - 1)))
-        return luminance(self.radiance).astype(np.float64) * sin_theta[:, None]
+        theta = np.arange(h) * (math.pi / (h - 1))  # all rows, then sliced: the same sines for any band
+        sin_theta = np.maximum(np.sin(theta), math.sin(0.5 * math.pi / (h - 1)))[first:last]
+        return luminance(self.radiance[first:last]).astype(np.float64) * sin_theta[:, None]
 
 
 @dataclass(frozen=True)
@@ -126,7 +131,10 @@ class MapLimits:
     CDF, (H − 1) × (W + 1) float32 (counted as H × (W + 1)), one storage block
     (fsgl/passes/lighting.py). Beyond either, drivers fail or read zeros (llvmpipe: 16384
     wide, 128 MiB, so at most 4096 × 2048 after halving: 8192 × 4096 misses the block by
-    16 KiB).
+    16 KiB). These are the only limits on a map's size: on the host, beyond the radiance
+    itself, a map kept whole needs its float32 tables (conditional CDF and node pdf, 8
+    bytes a texel) plus bands of about TABLE_BAND_TEXELS texels (SamplingTables.of, the
+    upload in bands): 1.1 GiB for 16384 × 8192 (tools/bench_envmap_memory.py).
     """
 
     max_width: int
@@ -320,6 +328,10 @@ class SamplingTables:
     H − 1 rows of cells) and ``conditional_cdf`` (H − 1, W + 1), with probabilities their
     integrals; the point inside a cell follows its bilinear density exactly (v first, from
     its marginal, then u). A direction's solid-angle pdf is the density / (2π² sin θ).
+
+    The float64 arithmetic runs in bands of rows (from_rows), so that building the tables
+    of an H × W map holds, beyond the map, little more than these float32 arrays: 8 bytes
+    a texel (1 GiB for 16384 × 8192, not the ~9 GiB of whole-map float64 arrays).
     """
 
     marginal_cdf: np.ndarray
@@ -327,25 +339,44 @@ class SamplingTables:
     node_pdf: np.ndarray
 
     @staticmethod
-    def build(weights: np.ndarray) -> "SamplingTables":
+    def of(envmap: EnvironmentMap, band_rows: int | None = None) -> "SamplingTables":
+        """Tables for ``envmap``'s sampling weights, built in bands of rows (from_rows)."""
+        return SamplingTables.from_rows(envmap.sampling_weights, envmap.height, envmap.width, band_rows)
+
+    @staticmethod
+    def build(weights: np.ndarray, band_rows: int | None = None) -> "SamplingTables":
         """Tables for texel weights (H, W) such as EnvironmentMap.sampling_weights()."""
-        weights = np.asarray(weights, dtype=np.float64)
-        h, w = weights.shape
-        if not weights.sum() > 0:  # black map: uniform tables, and it contributes nothing anyway
-            weights = np.ones((h, w))
-        rows = weights[:-1] + weights[1:]
-        cells = 0.25 * (rows + np.roll(rows, -1, axis=1))  # (H-1, W): each cell's mean weight
-        row_sums = cells.sum(axis=1)
+        weights = np.asarray(weights)
+        return SamplingTables.from_rows(lambda first, last: weights[first:last], *weights.shape, band_rows)
+
+    @staticmethod
+    def from_rows(weight_rows: "WeightRows", height: int, width: int,
+                  band_rows: int | None = None) -> "SamplingTables":
+        """Tables for the weights that ``weight_rows(first, last)`` gives for texel rows
+        first … last − 1, taken ``band_rows`` rows at a time (about TABLE_BAND_TEXELS texels
+        by default): float64 arithmetic per band, only the float32 tables kept whole.
+
+        Every step is elementwise or along a row except the total of the row sums (for the
+        marginal CDF and the node pdf), so a second pass scales the node pdf once the total
+        is known; the tables equal those of the whole map's arrays, bit for bit, for any
+        band size (tests/test_envmap_tables.py keeps that whole-map build as the oracle).
+        """
+        band = band_rows or max(1, TABLE_BAND_TEXELS // width)
+        conditional = np.empty((height - 1, width + 1), np.float32)
+        row_sums, weight_sum = _conditional_rows(weight_rows, conditional, band)
+        if not weight_sum > 0:  # black map: uniform tables, and it contributes nothing anyway
+            def unit_rows(first: int, last: int) -> np.ndarray:
+                return np.ones((last - first, width))
+            weight_rows = unit_rows
+            row_sums, _ = _conditional_rows(weight_rows, conditional, band)
         total = row_sums.sum()
-        conditional = np.zeros((h - 1, w + 1))
-        conditional[:, 1:] = np.cumsum(cells, axis=1) / np.maximum(row_sums, 1e-300)[:, None]
-        conditional[row_sums <= 0, 1:] = np.arange(1, w + 1) / w  # unreachable rows
-        conditional[:, -1] = 1.0
         marginal = np.concatenate([[0.0], np.cumsum(row_sums) / total])
         marginal[-1] = 1.0
-        node_pdf = weights * (w * (h - 1) / total)  # cells of area 1 / (W (H − 1))
-        return SamplingTables(marginal.astype(np.float32), conditional.astype(np.float32),
-                              node_pdf.astype(np.float32))
+        node_scale = width * (height - 1) / total  # cells of area 1 / (W (H − 1))
+        node_pdf = np.empty((height, width), np.float32)
+        for first, last in _bands(height, band):
+            node_pdf[first:last] = np.asarray(weight_rows(first, last), dtype=np.float64) * node_scale
+        return SamplingTables(marginal.astype(np.float32), conditional, node_pdf)
 
     # -- numpy twin of glsl/lighting/env_sampling.glsl ------------------------------------------
     def sample_uv(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -376,6 +407,37 @@ class SamplingTables:
 
     def pdf_uv(self, uv: np.ndarray) -> np.ndarray:
         return bilinear_uv(self.node_pdf, uv[..., 0], uv[..., 1])
+
+
+WeightRows = Callable[[int, int], np.ndarray]  # (first, last) -> weights (last − first, W) of those texel rows
+
+
+def _bands(count: int, band: int) -> Iterator[tuple[int, int]]:
+    for first in range(0, count, band):
+        yield first, min(count, first + band)
+
+
+def _conditional_rows(weight_rows: WeightRows, conditional: np.ndarray, band: int) -> tuple[np.ndarray, float]:
+    """Fills ``conditional`` (H − 1, W + 1) float32 band by band; returns the float64 sums of
+    the cell rows and a sum of the weights (rows where bands meet counted twice: only whether
+    it is positive matters)."""
+    cell_rows, w = conditional.shape[0], conditional.shape[1] - 1
+    row_sums = np.empty(cell_rows)
+    weight_sum = 0.0
+    for first, last in _bands(cell_rows, band):
+        weights = np.asarray(weight_rows(first, last + 1), dtype=np.float64)  # cell row k spans texel rows k, k + 1
+        weight_sum += float(weights.sum())
+        rows = weights[:-1] + weights[1:]
+        cells = 0.25 * (rows + np.roll(rows, -1, axis=1))  # each cell's mean weight
+        sums = cells.sum(axis=1)
+        cdf = np.cumsum(cells, axis=1)
+        cdf /= np.maximum(sums, 1e-300)[:, None]
+        cdf[sums <= 0] = np.arange(1, w + 1) / w  # unreachable rows
+        cdf[:, -1] = 1.0
+        conditional[first:last, 0] = 0.0
+        conditional[first:last, 1:] = cdf
+        row_sums[first:last] = sums
+    return row_sums, weight_sum
 
 
 def uv_to_direction(uv: np.ndarray) -> np.ndarray:

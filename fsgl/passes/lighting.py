@@ -19,16 +19,21 @@ from fsgl.scene import Camera
 from fsgl.settings import RenderSettings
 from fsgl.visibility import VisibilityStructure, visibility_defines
 
+UPLOAD_BAND_TEXELS = 1 << 20  # the RGBA texture is written in bands of this many texels (16 MiB)
+
 
 class EnvironmentTextures:
-    """The map as an RGBA32F texture plus its importance-sampling tables as storage buffers."""
+    """The map as an RGBA32F texture plus its importance-sampling tables as storage buffers.
+
+    Beyond the radiance, the host holds the float32 tables and one band of RGBA texels at a
+    time (SamplingTables.of, rgba_texture): the GL calls read the numpy arrays in place."""
 
     def __init__(self, ctx: moderngl.Context, envmap: EnvironmentMap) -> None:
-        tables = SamplingTables.build(envmap.sampling_weights())
+        tables = SamplingTables.of(envmap)
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
-        self.texture = _rgba_texture(ctx, envmap.radiance, tables.node_pdf)
+        self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
         self.importance = _rgb_texture(ctx, envmap.importance_map())
-        self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array).tobytes())
+        self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array))
                         for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
                                                (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
         self.turn(envmap)
@@ -55,10 +60,22 @@ class EnvironmentTextures:
             buffer.release()
 
 
-def _rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray) -> moderngl.Texture:
-    """An RGBA32F texture of (H, W, 3) ``rgb`` and (H, W) ``alpha``, read with texelFetch."""
-    rgba = np.concatenate([rgb, alpha[..., None]], axis=2).astype(np.float32)
-    texture = ctx.texture((rgba.shape[1], rgba.shape[0]), 4, rgba.tobytes(), dtype="f4")
+def rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray,
+                 band_rows: int | None = None) -> moderngl.Texture:
+    """An RGBA32F texture of (H, W, 3) ``rgb`` and (H, W) ``alpha``, read with texelFetch.
+
+    Written ``band_rows`` rows at a time (about UPLOAD_BAND_TEXELS texels by default) from
+    one reused RGBA band, so that the RGBA texels (16 bytes each, 2 GiB for 16384 × 8192)
+    are never all in host memory."""
+    h, w = alpha.shape
+    band = band_rows or max(1, UPLOAD_BAND_TEXELS // w)
+    texture = ctx.texture((w, h), 4, dtype="f4")
+    rgba = np.empty((min(band, h), w, 4), np.float32)
+    for first in range(0, h, band):
+        rows = rgba[:min(band, h - first)]
+        rows[..., :3] = rgb[first:first + band]
+        rows[..., 3] = alpha[first:first + band]
+        texture.write(rows, viewport=(0, first, w, len(rows)))  # texture row y = array row y
     texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
     return texture
 

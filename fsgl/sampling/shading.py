@@ -42,7 +42,7 @@ class EnvironmentSampling:
     importance: np.ndarray = field(init=False)  # EnvironmentMap.importance_map (glsl: env_importance)
 
     def __post_init__(self) -> None:
-        self.tables = SamplingTables.build(self.env.sampling_weights())
+        self.tables = SamplingTables.of(self.env)
         self.importance = self.env.importance_map()
 
     def importance_radiance(self, w: np.ndarray) -> np.ndarray:
