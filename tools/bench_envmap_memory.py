@@ -1,0 +1,130 @@
+"""Host memory and time of an environment map's sampling tables and upload (EnvironmentTextures).
+
+    python tools/bench_envmap_memory.py                 # 16384x8192: 1.5 GiB of radiance
+    python tools/bench_envmap_memory.py --height 2048   # 4096x2048, what llvmpipe takes
+
+(fsgl must be importable: installed by tools/setup.sh, or PYTHONPATH=. from the checkout;
+PYTHONPATH pointing at an older checkout measures that one.)
+
+The map is synthetic float32 radiance already in memory: a smooth sky with a small sun.
+llvmpipe takes neither a 2 GiB RGBA32F texture nor a 512 MiB storage block, so the
+textures are made on a stand-in context that reports a driver keeping any map whole
+(MapLimits.of it fits) and receives the texture and buffer data as a driver does: it
+reads them where they lie and keeps nothing. What this measures is thus the host side:
+building the tables and the arrays the upload passes. Printed: the wall time, the peak of
+tracemalloc (numpy's and Python's allocations) and the growth of the resident peak
+(VmHWM of /proc/self/status, reset once the map is made; Linux), both beyond the map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench_big_mesh import memory_mib
+
+BAND_ROWS = 256  # the synthetic map is made in bands of rows: no whole-map temporaries
+
+
+class StandInTexture:
+    def __init__(self, size: tuple[int, int], components: int, data: Any = None) -> None:
+        self.size, self.components, self.bytes_written = size, components, 0
+        self.filter: tuple[int, int] | None = None
+        if data is not None:
+            self.write(data)
+
+    def write(self, data: Any, viewport: tuple[int, ...] | None = None) -> None:
+        self.bytes_written += memoryview(data).nbytes
+
+    def release(self) -> None:
+        pass
+
+
+class StandInBuffer:
+    def __init__(self, data: Any) -> None:
+        self.nbytes = memoryview(data).nbytes
+
+    def release(self) -> None:
+        pass
+
+
+class StandInContext:
+    """Where moderngl's context would hand the data to a driver without fsgl's limits."""
+
+    info = {"GL_MAX_TEXTURE_SIZE": 1 << 16, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE": 1 << 34}
+
+    def texture(self, size: tuple[int, int], components: int, data: Any = None, dtype: str = "f1") -> StandInTexture:
+        return StandInTexture(size, components, data)
+
+    def buffer(self, data: Any) -> StandInBuffer:
+        return StandInBuffer(data)
+
+
+def sky_with_sun(height: int) -> np.ndarray:
+    """(H, 2H, 3) float32: brighter towards the zenith, varying around, and a 1°-wide sun
+    of 1e5 at 40° elevation."""
+    width = 2 * height
+    radiance = np.empty((height, width, 3), np.float32)
+    u = ((np.arange(width) + 0.5) / width).astype(np.float32)
+    around = 1 + np.float32(0.2) * np.sin(np.float32(2 * math.pi) * u)
+    colour = np.array([0.4, 0.6, 1.0], np.float32)
+    sun_v, sun_u, sun_radius = 50 / 180, 0.3, 0.5 / 180
+    for first in range(0, height, BAND_ROWS):
+        v = (np.arange(first, min(height, first + BAND_ROWS)) / (height - 1)).astype(np.float32)
+        sky = (np.float32(0.2) + np.maximum(np.cos(np.float32(math.pi) * v), 0))[:, None] * around
+        radiance[first:first + len(v)] = sky[..., None] * colour
+        near = np.abs(v - sun_v) < sun_radius
+        if near.any():
+            rows = first + np.flatnonzero(near)
+            cols = np.flatnonzero(np.abs(u - sun_u) < sun_radius / 2)  # u spans 360°, v 180°
+            radiance[rows[:, None], cols[None, :]] = 1e5
+    return radiance
+
+
+def reset_peak_memory() -> bool:
+    """VmHWM back to the current resident size (Linux >= 4.0)."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        return True
+    except OSError:
+        return False
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--height", type=int, default=8192, help="map height; the width is twice that")
+    args = parser.parse_args()
+
+    from fsgl.envmap import EnvironmentMap, MapLimits
+    from fsgl.passes.lighting import EnvironmentTextures
+
+    ctx = StandInContext()
+    assert MapLimits.of(ctx).fits(args.height)
+    envmap = EnvironmentMap(sky_with_sun(args.height))
+    gib = envmap.radiance.nbytes / 2**30
+    print(f"map {envmap.width}x{envmap.height}: {gib:.2f} GiB of radiance", flush=True)
+    exact_peak = reset_peak_memory()
+    rss_before, _ = memory_mib()
+    tracemalloc.start()
+    start = time.perf_counter()
+    textures = EnvironmentTextures(ctx, envmap)  # type: ignore[arg-type]
+    seconds = time.perf_counter() - start
+    _, traced_peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    _, rss_peak = memory_mib()
+    texture = textures.texture
+    assert texture.bytes_written == envmap.width * envmap.height * 16, "the texture was not written whole"
+    buffers = sum(buffer.nbytes for buffer in textures.buffers.values()) / 2**20
+    print(f"EnvironmentTextures {seconds:6.2f} s   tracemalloc peak {traced_peak / 2**20:7.0f} MiB "
+          f"({traced_peak / envmap.radiance.nbytes:.2f}x the map)   resident peak +{rss_peak - rss_before:.0f} MiB"
+          f"{'' if exact_peak else ' (VmHWM not reset: includes making the map)'}   buffers {buffers:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
