@@ -134,7 +134,7 @@ class MapLimits:
     16 KiB). These are the only limits on a map's size: on the host, beyond the radiance
     itself, a map kept whole needs its float32 tables (conditional CDF and node pdf, 8
     bytes a texel) plus bands of about TABLE_BAND_TEXELS texels (SamplingTables.of, the
-    upload in bands): 1.1 GiB for 16384 × 8192 (tools/bench_envmap_memory.py).
+    upload in bands): 1040 MiB for 16384 × 8192 (tools/bench_envmap_memory.py).
     """
 
     max_width: int
@@ -331,7 +331,7 @@ class SamplingTables:
 
     The float64 arithmetic runs in bands of rows (from_rows), so that building the tables
     of an H × W map holds, beyond the map, little more than these float32 arrays: 8 bytes
-    a texel (1 GiB for 16384 × 8192, not the ~9 GiB of whole-map float64 arrays).
+    a texel (1 GiB for 16384 × 8192, where the whole-map float64 build peaked at 6 GiB).
     """
 
     marginal_cdf: np.ndarray
