@@ -33,7 +33,7 @@ from fsgl.renderer import Renderer
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene
 from fsgl.visibility import bvh as bvh_module
-from fsgl.visibility.bvh import TRIANGLE_BYTES as BVH_TRIANGLE_BYTES, build_bvh
+from fsgl.visibility.bvh import MAX_BLOCKS as BVH_MAX_BLOCKS, TRIANGLE_BYTES as BVH_TRIANGLE_BYTES, build_bvh
 
 from conftest import open_terminal, read_terminal
 
@@ -329,15 +329,17 @@ def test_bvh_bytes_per_triangle_match_the_renderers_check():
 
 
 def test_too_many_triangles_for_the_driver_fail_before_the_bvh_is_built(gl_ctx, monkeypatch):
-    # The 5M-triangle case at small scale: the limit is llvmpipe's 128 MiB in reality
-    # (2.8M triangles; tools/bench_big_mesh.py measures 5M: load, BVH, memory).
+    # The 12M-triangle case at small scale: the limit is llvmpipe's 128 MiB per block in
+    # reality, 4 blocks (11M triangles; tools/bench_big_mesh.py measures 5M, which fit).
     sphere = trimesh.creation.icosphere(subdivisions=2)  # 320 triangles
-    ctx = LimitedContext(gl_ctx, GL_MAX_SHADER_STORAGE_BLOCK_SIZE=200 * BVH_TRIANGLE_BYTES)
+    assert BVH_MAX_BLOCKS == 4
+    ctx = LimitedContext(gl_ctx, GL_MAX_SHADER_STORAGE_BLOCK_SIZE=50 * BVH_TRIANGLE_BYTES)
 
     def no_build(triangles: np.ndarray) -> None:
         raise AssertionError("the BVH was built before the size check")
     monkeypatch.setattr(bvh_module, "build_bvh", no_build)
-    with pytest.raises(FsglError, match="has 320 triangles; .* hold the BVH of at most 200; use fewer") as info:
+    with pytest.raises(FsglError, match="has 320 triangles; .* 4 per array, hold the BVH of at most 200 triangles; "
+                                        "use fewer") as info:
         Renderer(scene_of(sphere), ctx)  # type: ignore[arg-type]
     one_line(str(info.value))
 

@@ -88,8 +88,8 @@ def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -
     On a shared machine the CPU-time rate is the steadier one: it does not count the time
     other processes held the cores."""
     ctx = loader.ctx
-    program = loader.compute(str(KERNELS / "bvh_rays.comp"), defines={"CLOSEST_HIT": 0})
     buffers = bvh.upload(ctx)
+    program = loader.compute(str(KERNELS / "bvh_rays.comp"), defines={"CLOSEST_HIT": 0, **buffers.defines})
     ray_buffer = ctx.buffer(rays.tobytes())
     results = ctx.buffer(reserve=len(rays) * 16)
     try:

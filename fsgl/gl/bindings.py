@@ -24,6 +24,12 @@ BINDING_VOXEL_BITS = 6           # glsl/visibility/voxel_grid.glsl (fsgl/visibil
 BINDING_CUBE_OBJECTS = 7         # glsl/visibility/cube.glsl (fsgl/visibility/cube.py)
 BINDING_VOXELIZE_TRIANGLES = 8   # glsl/visibility/voxel/voxelize.comp
 BINDING_VOXELIZE_JOBS = 9        # glsl/visibility/voxel/voxelize.comp
+BINDING_BVH_NODES_1 = 10         # glsl/visibility/bvh.glsl: the further storage blocks of an
+BINDING_BVH_NODES_2 = 11         # array too big for one (fsgl/visibility/bvh.py MAX_BLOCKS)
+BINDING_BVH_NODES_3 = 12
+BINDING_BVH_TRIANGLES_1 = 13
+BINDING_BVH_TRIANGLES_2 = 14
+BINDING_BVH_TRIANGLES_3 = 15
 
 # -- texture units: the value of a sampler2D uniform ------------------------------------------
 UNIT_GBUFFER_POSITION = 0        # glsl/lighting/surface.glsl: gbuffer_<target>, in the order
@@ -39,7 +45,7 @@ UNIT_CUBE_LAYER3 = 9
 UNIT_ENV_IMPORTANCE = 10          # glsl/common/envmap.glsl: env_importance
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
-BINDING_FREE = 10                # the first storage binding that fsgl itself leaves free
+BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free
 FREE_BINDINGS = 8                # BINDING_FREE_0 .. BINDING_FREE_7 in GLSL
 
 _TABLE = dict(globals())
@@ -47,6 +53,9 @@ STORAGE_BUFFERS: dict[str, int] = {name: number for name, number in _TABLE.items
                                    if name.startswith("BINDING_") and name != "BINDING_FREE"}
 TEXTURE_UNITS: dict[str, int] = {name: number for name, number in _TABLE.items() if name.startswith("UNIT_")}
 CUBE_LAYER_UNITS = (UNIT_CUBE_LAYER0, UNIT_CUBE_LAYER1, UNIT_CUBE_LAYER2, UNIT_CUBE_LAYER3)
+BVH_NODE_BINDINGS = (BINDING_BVH_NODES, BINDING_BVH_NODES_1, BINDING_BVH_NODES_2, BINDING_BVH_NODES_3)
+BVH_TRIANGLE_BINDINGS = (BINDING_BVH_TRIANGLES, BINDING_BVH_TRIANGLES_1, BINDING_BVH_TRIANGLES_2,
+                         BINDING_BVH_TRIANGLES_3)
 
 # What ShaderLoader defines in every program, after the caller's own defines.
 GLSL_DEFINES: dict[str, int] = {**STORAGE_BUFFERS, **TEXTURE_UNITS, "BINDING_FREE": BINDING_FREE,

@@ -82,13 +82,15 @@ class LightingPass:
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
-    def _program(self, sampler: Sampler, spp: int, settings: RenderSettings) -> tuple[moderngl.Program, moderngl.VertexArray]:
+    def _program(self, sampler: Sampler, spp: int, settings: RenderSettings,
+                 visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
         grid = settings.grid
-        key = (sampler.name, spp, grid, settings.visibility, tuple(sorted(self.extra_defines.items())))
+        key = (sampler.name, spp, grid, settings.visibility, tuple(sorted(visibility.defines.items())),
+               tuple(sorted(self.extra_defines.items())))
         if key not in self._programs:
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
-                       **visibility_defines(settings.visibility),
+                       **visibility_defines(settings.visibility), **visibility.defines,
                        **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
@@ -99,7 +101,7 @@ class LightingPass:
                target: moderngl.Framebuffer, jitter: tuple[float, float] = (0.0, 0.0),
                grid_shift: tuple[float, float] = (0.0, 0.0), rows: tuple[int, int] | None = None) -> None:
         """Shade ``target``, or only its GL window rows ``rows`` = (first, count) (a scissor)."""
-        program, vao = self._program(sampler, spp, settings)
+        program, vao = self._program(sampler, spp, settings, visibility)
         for name in TARGETS:
             unit = TEXTURE_UNITS[f"UNIT_GBUFFER_{name.upper()}"]
             gbuffer.textures[name].use(unit)

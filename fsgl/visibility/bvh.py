@@ -37,8 +37,20 @@ for Möller–Trumbore::
 Degenerate triangles (``degenerate_triangles``) get zero edges: their determinant is then
 exactly 0 for every ray, and the shader rejects them.
 
+Storage blocks: a driver caps the bytes of one storage block (llvmpipe: 128 MiB,
+GL_MAX_SHADER_STORAGE_BLOCK_SIZE, i.e. 2.8M triangles or 2.1M nodes). An array larger than
+that is cut into up to ``MAX_BLOCKS`` buffers of ``per_block`` whole nodes or triangles
+each, the last one holding the rest; item i lies in block ``i // per_block``. The cut is
+compiled into the shader (``BvhBuffers.defines``: ``BVH_NODE_BLOCKS``,
+``BVH_NODES_PER_BLOCK``, ``BVH_TRIANGLE_BLOCKS``, ``BVH_TRIANGLES_PER_BLOCK``), so an array
+in one block is fetched exactly as without the cut, with no branch; node references and
+triangle indices stay global either way, and so do the images (a test checks, bit for
+bit). llvmpipe thus holds 4 x 2.8M = 11M triangles; a scene above the blocks' capacity
+is refused with a one-line error before its BVH is built (``check_triangle_count``).
+
 GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_STACK_SIZE`` and ``BVH_LEAF_COUNT_BITS``
-must equal the constants here (a test checks); the two bindings are fsgl/gl/bindings.py's.
+must equal the constants here (a test checks); the bindings are fsgl/gl/bindings.py's
+(``BVH_NODE_BINDINGS``, ``BVH_TRIANGLE_BINDINGS``: block k of each array).
 """
 
 from __future__ import annotations
@@ -51,7 +63,7 @@ import numpy as np
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import BINDING_BVH_NODES, BINDING_BVH_TRIANGLES
+from fsgl.gl.bindings import BVH_NODE_BINDINGS, BVH_TRIANGLE_BINDINGS
 from fsgl.visibility.interface import VisibilityOptions
 
 BVH_STACK_SIZE = 32       # glsl/visibility/bvh.glsl: entries of the traversal stack
@@ -69,24 +81,76 @@ MORTON_BITS = 21          # per axis: 63-bit codes in a uint64
 # is rounding noise.
 DEGENERATE_SINE = 1e-7
 TRIANGLE_BYTES = 48       # 12 float32 words per stored triangle (the module docstring; tested)
+NODE_BYTES = 64           # 16 float32 words per interior node
+MAX_BLOCKS = len(BVH_NODE_BINDINGS)  # storage blocks per array that glsl/visibility/bvh.glsl declares
+assert len(BVH_TRIANGLE_BINDINGS) == MAX_BLOCKS
+# A storage block holds at most this many bytes even where the driver allows more; None:
+# the driver's limit alone. Tests lower it to cut a small scene's arrays.
+BLOCK_BYTES_CAP: int | None = None
+
+
+def block_bytes(ctx: moderngl.Context) -> int | None:
+    """The most bytes of one BVH storage block on ``ctx`` (None: unlimited)."""
+    limits = [b for b in (int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0), BLOCK_BYTES_CAP) if b]
+    return min(limits) if limits else None
+
+
+@dataclass(frozen=True)
+class BlockSplit:
+    """An array of ``count`` items cut into storage blocks of ``per_block`` items each."""
+
+    count: int
+    per_block: int
+
+    @staticmethod
+    def of(count: int, item_bytes: int, limit: int | None) -> "BlockSplit":
+        """The fewest blocks of at most ``limit`` bytes (None: one block)."""
+        per_block = max(count, 1) if limit is None else limit // item_bytes
+        if per_block < 1:
+            raise FsglError(f"this OpenGL driver's storage blocks of {limit} bytes cannot hold the BVH")
+        return BlockSplit(count, per_block)
+
+    @property
+    def blocks(self) -> int:
+        return max(1, -(-self.count // self.per_block))
+
+    @property
+    def fits(self) -> bool:
+        return self.blocks <= MAX_BLOCKS
+
+    def slices(self) -> list[slice]:
+        return [slice(k * self.per_block, (k + 1) * self.per_block) for k in range(self.blocks)]
 
 
 @dataclass(frozen=True, eq=False)
 class BvhBuffers:
-    """The BVH's storage buffers on one GL context."""
+    """The BVH's storage buffers on one GL context: each array in one or more blocks."""
 
-    nodes: moderngl.Buffer
-    triangles: moderngl.Buffer
+    nodes: tuple[moderngl.Buffer, ...]
+    triangles: tuple[moderngl.Buffer, ...]
+    nodes_per_block: int
+    triangles_per_block: int
+
+    @property
+    def defines(self) -> dict[str, int]:
+        """What glsl/visibility/bvh.glsl must be compiled with to read these buffers."""
+        defines = {"BVH_NODE_BLOCKS": len(self.nodes), "BVH_TRIANGLE_BLOCKS": len(self.triangles)}
+        if len(self.nodes) > 1:
+            defines["BVH_NODES_PER_BLOCK"] = self.nodes_per_block
+        if len(self.triangles) > 1:
+            defines["BVH_TRIANGLES_PER_BLOCK"] = self.triangles_per_block
+        return defines
 
     def bind(self, program: moderngl.Program | None = None) -> None:
         """Bind at the fixed binding points that glsl/visibility/bvh.glsl declares
         (for any program: the BVH has no uniforms)."""
-        self.nodes.bind_to_storage_buffer(BINDING_BVH_NODES)
-        self.triangles.bind_to_storage_buffer(BINDING_BVH_TRIANGLES)
+        for buffers, bindings in ((self.nodes, BVH_NODE_BINDINGS), (self.triangles, BVH_TRIANGLE_BINDINGS)):
+            for buffer, binding in zip(buffers, bindings):
+                buffer.bind_to_storage_buffer(binding)
 
     def release(self) -> None:
-        self.nodes.release()
-        self.triangles.release()
+        for buffer in self.nodes + self.triangles:
+            buffer.release()
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,14 +186,29 @@ class Bvh:
         return self.triangles[:, 0, 3].view(np.int32)
 
     def upload(self, ctx: moderngl.Context) -> BvhBuffers:
-        """Copy both arrays into storage buffers on ``ctx``; bind them with ``bind()``."""
-        limit = ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE")
-        for name, array in (("node", self.nodes), ("triangle", self.triangles)):
-            if limit and array.nbytes > limit:
+        """Copy both arrays into storage buffers on ``ctx``, each in as few blocks as the
+        driver's block size allows; bind them with ``bind()``, compile with ``defines``."""
+        limit = block_bytes(ctx)
+        splits = []
+        for name, array, item_bytes in (("node", self.nodes, NODE_BYTES), ("triangle", self.triangles, TRIANGLE_BYTES)):
+            split = BlockSplit.of(len(array), item_bytes, limit)
+            if not split.fits:
                 raise FsglError(
-                    f"the scene's BVH {name} buffer needs {array.nbytes / 2**20:.0f} MiB, more than the "
-                    f"{limit / 2**20:.0f} MiB storage block this OpenGL driver allows; use fewer triangles")
-        return BvhBuffers(ctx.buffer(self.nodes.tobytes()), ctx.buffer(self.triangles.tobytes()))
+                    f"the scene's BVH {name} array needs {array.nbytes / 2**20:.0f} MiB, more than the "
+                    f"{MAX_BLOCKS} storage blocks of {_size(limit)} that fsgl gives it on this OpenGL driver; "
+                    f"use fewer triangles")
+            splits.append(split)
+        node_split, triangle_split = splits
+        buffers: list[moderngl.Buffer] = []
+        try:  # slices of the arrays, not copies: they are contiguous
+            for array, split in ((self.nodes, node_split), (self.triangles, triangle_split)):
+                buffers += [ctx.buffer(array[part]) for part in split.slices()]
+        except BaseException:
+            for buffer in buffers:
+                buffer.release()
+            raise
+        return BvhBuffers(tuple(buffers[:node_split.blocks]), tuple(buffers[node_split.blocks:]),
+                          node_split.per_block, triangle_split.per_block)
 
 
 def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
@@ -140,13 +219,18 @@ def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
 
 
 def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
-    """Refuse a scene whose BVH triangle buffer exceeds the driver's storage block,
-    before spending the time and memory to build it (llvmpipe: 128 MiB, 2.8M triangles)."""
-    limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0)
-    if limit and count * TRIANGLE_BYTES > limit:
-        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's {limit / 2**20:.0f} MiB "
-                        f"storage blocks hold the BVH of at most {limit // TRIANGLE_BYTES}; "
-                        f"use fewer triangles (or a GPU driver)")
+    """Refuse a scene whose BVH triangles exceed the driver's ``MAX_BLOCKS`` storage blocks,
+    before spending the time and memory to build it (llvmpipe: 4 x 128 MiB, 11M triangles)."""
+    limit = block_bytes(ctx)
+    split = BlockSplit.of(count, TRIANGLE_BYTES, limit)
+    if not split.fits:
+        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's storage blocks of "
+                        f"{_size(limit)}, {MAX_BLOCKS} per array, hold the BVH of at most "
+                        f"{MAX_BLOCKS * split.per_block} triangles; use fewer triangles (or a GPU driver)")
+
+
+def _size(limit: int | None) -> str:
+    return f"{limit / 2**20:.0f} MiB" if limit and limit >= 2**20 else f"{limit} bytes"
 
 
 def build_bvh(triangles: np.ndarray) -> Bvh:

@@ -257,6 +257,10 @@ class DistanceCube:
         return DistanceCube(atlas, ctx.buffer(records.tobytes()), len(objects), layout, placements,
                             steps, refine_steps, float(spread))
 
+    @property
+    def defines(self) -> dict[str, int]:
+        return {}  # read through uniforms only
+
     def bind(self, program: moderngl.Program) -> None:
         self.atlas.use(UNIT_CUBE_ATLAS)
         self.records.bind_to_storage_buffer(BINDING_CUBE_OBJECTS)

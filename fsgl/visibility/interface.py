@@ -23,6 +23,12 @@ DEFAULT_CUBE_FACE_SIZE = 256
 class VisibilityStructure(Protocol):
     """What a visibility mode uploads: bound before each lighting pass."""
 
+    @property
+    def defines(self) -> dict[str, int]:
+        """#defines the mode's GLSL needs to read this structure (the lighting pass
+        compiles with them; part of its program cache key)."""
+        ...
+
     def bind(self, program: moderngl.Program) -> None: ...
     def release(self) -> None: ...
 

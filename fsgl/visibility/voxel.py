@@ -164,6 +164,10 @@ class VoxelGrid:
         finally:
             program.release()
 
+    @property
+    def defines(self) -> dict[str, int]:
+        return {}  # read through uniforms only
+
     def bind(self, program: moderngl.Program | moderngl.ComputeShader) -> None:
         layout = self.layout
         self.bits.bind_to_storage_buffer(BINDING_VOXEL_BITS)

@@ -20,8 +20,78 @@ const int BVH_DONE = 0x7fffffff;  // "node" after the last pop: the traversal is
 // Nodes are read as dvec4 pairs (never used as doubles: the bits go straight through
 // unpackDouble2x32). llvmpipe fetches storage buffers lane by lane, per load instruction,
 // and a dvec4 moves 32 bytes at once: half the instructions of vec4, ~15% faster overall.
+//
+// An array too big for one storage block comes in up to 4 (BvhBuffers.defines in
+// fsgl/visibility/bvh.py): BVH_<ARRAY>_BLOCKS blocks of BVH_<ARRAY>S_PER_BLOCK items. In
+// one block (the default) the fetches below are the plain array reads, without a branch.
+#ifndef BVH_NODE_BLOCKS
+#define BVH_NODE_BLOCKS 1
+#endif
+#ifndef BVH_TRIANGLE_BLOCKS
+#define BVH_TRIANGLE_BLOCKS 1
+#endif
 layout(std430, binding = BINDING_BVH_NODES) readonly buffer BvhNodes { dvec4 bvh_nodes[]; };
+#if BVH_NODE_BLOCKS > 1
+layout(std430, binding = BINDING_BVH_NODES_1) readonly buffer BvhNodes1 { dvec4 bvh_nodes_1[]; };
+#endif
+#if BVH_NODE_BLOCKS > 2
+layout(std430, binding = BINDING_BVH_NODES_2) readonly buffer BvhNodes2 { dvec4 bvh_nodes_2[]; };
+#endif
+#if BVH_NODE_BLOCKS > 3
+layout(std430, binding = BINDING_BVH_NODES_3) readonly buffer BvhNodes3 { dvec4 bvh_nodes_3[]; };
+#endif
 layout(std430, binding = BINDING_BVH_TRIANGLES) readonly buffer BvhTriangles { vec4 bvh_triangles[]; };
+#if BVH_TRIANGLE_BLOCKS > 1
+layout(std430, binding = BINDING_BVH_TRIANGLES_1) readonly buffer BvhTriangles1 { vec4 bvh_triangles_1[]; };
+#endif
+#if BVH_TRIANGLE_BLOCKS > 2
+layout(std430, binding = BINDING_BVH_TRIANGLES_2) readonly buffer BvhTriangles2 { vec4 bvh_triangles_2[]; };
+#endif
+#if BVH_TRIANGLE_BLOCKS > 3
+layout(std430, binding = BINDING_BVH_TRIANGLES_3) readonly buffer BvhTriangles3 { vec4 bvh_triangles_3[]; };
+#endif
+
+// Word k (0 or 1) of interior node `node`: 32 bytes, both boxes of one child.
+dvec4 bvh_node_word(int node, int k) {
+#if BVH_NODE_BLOCKS == 1
+    return bvh_nodes[2 * node + k];
+#else
+    int block = node / BVH_NODES_PER_BLOCK;
+    int i = 2 * (node - block * BVH_NODES_PER_BLOCK) + k;
+    switch (block) {
+    case 0: return bvh_nodes[i];
+    case 1: return bvh_nodes_1[i];
+#if BVH_NODE_BLOCKS > 2
+    case 2: return bvh_nodes_2[i];
+#endif
+#if BVH_NODE_BLOCKS > 3
+    case 3: return bvh_nodes_3[i];
+#endif
+    }
+    return dvec4(0.0);  // not reached: node < BVH_NODE_BLOCKS * BVH_NODES_PER_BLOCK
+#endif
+}
+
+// Word k (0, 1, 2) of stored triangle j: (v0, id), (e1, 0), (e2, 0).
+vec4 bvh_triangle_word(int j, int k) {
+#if BVH_TRIANGLE_BLOCKS == 1
+    return bvh_triangles[3 * j + k];
+#else
+    int block = j / BVH_TRIANGLES_PER_BLOCK;
+    int i = 3 * (j - block * BVH_TRIANGLES_PER_BLOCK) + k;
+    switch (block) {
+    case 0: return bvh_triangles[i];
+    case 1: return bvh_triangles_1[i];
+#if BVH_TRIANGLE_BLOCKS > 2
+    case 2: return bvh_triangles_2[i];
+#endif
+#if BVH_TRIANGLE_BLOCKS > 3
+    case 3: return bvh_triangles_3[i];
+#endif
+    }
+    return vec4(0.0);  // not reached: j < BVH_TRIANGLE_BLOCKS * BVH_TRIANGLES_PER_BLOCK
+#endif
+}
 
 // Slab distances are rounded three times; widening the far end by 2*gamma(3) keeps a box
 // that the ray touches from being missed (pbrt-v4, "Robust ray-bounds intersection").
@@ -50,9 +120,9 @@ float bvh_box_entry(vec3 lo, vec3 hi, vec3 origin, vec3 inv_dir, float tmax) {
 // free because llvmpipe runs 8 rays in SIMD lanes anyway. Degenerate triangles have zero
 // edges, so det == 0 and they are rejected explicitly (not through NaN comparisons).
 float bvh_triangle_t(int j, vec3 origin, vec3 dir) {
-    vec3 v0 = bvh_triangles[3 * j].xyz;
-    vec3 e1 = bvh_triangles[3 * j + 1].xyz;
-    vec3 e2 = bvh_triangles[3 * j + 2].xyz;
+    vec3 v0 = bvh_triangle_word(j, 0).xyz;
+    vec3 e1 = bvh_triangle_word(j, 1).xyz;
+    vec3 e2 = bvh_triangle_word(j, 2).xyz;
     vec3 p = cross(dir, e2);
     float det = dot(e1, p);
     float inv_det = 1.0 / det;
@@ -88,8 +158,8 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
     while (true) {
         while (uint(node) < uint(BVH_DONE)) {
             vec4 lo0, hi0, lo1, hi1;
-            bvh_unpack(bvh_nodes[2 * node], lo0, hi0);
-            bvh_unpack(bvh_nodes[2 * node + 1], lo1, hi1);
+            bvh_unpack(bvh_node_word(node, 0), lo0, hi0);
+            bvh_unpack(bvh_node_word(node, 1), lo1, hi1);
             float near0 = bvh_box_entry(lo0.xyz, hi0.xyz, origin, inv_dir, best);
             float near1 = bvh_box_entry(lo1.xyz, hi1.xyz, origin, inv_dir, best);
             int ref0 = floatBitsToInt(lo0.w), ref1 = floatBitsToInt(lo1.w);
@@ -131,7 +201,7 @@ bool bvh_occluded(vec3 origin, vec3 dir, float tmax) {
 float bvh_closest_hit(vec3 origin, vec3 dir, float tmax, out int triangle) {
     float t;
     int j = bvh_trace(origin, dir, tmax, false, t);
-    triangle = j >= 0 ? floatBitsToInt(bvh_triangles[3 * j].w) : -1;
+    triangle = j >= 0 ? floatBitsToInt(bvh_triangle_word(j, 0).w) : -1;
     return j >= 0 ? t : -1.0;
 }
 
