@@ -1,18 +1,19 @@
 """Memory and time of a big mesh through fsgl: load, scene geometry, BVH build, upload.
 
     python tools/bench_big_mesh.py                      # 5M triangles
-    python tools/bench_big_mesh.py --triangles 2000000  # fits llvmpipe: also renders
+    python tools/bench_big_mesh.py --triangles 2000000 --png big.png
 
 (fsgl must be importable: installed by tools/setup.sh, or PYTHONPATH=. from the checkout.)
 
 The mesh is a procedural height field (a smooth wavy grid), written as binary PLY into a
 temporary folder and read back through ``fsgl.mesh.load_mesh`` as a scene file would.
 Each stage prints its wall time and the process's resident memory after it and at its
-peak (VmRSS / VmHWM of /proc/self/status; Linux only). Where the driver's storage-block
-limit is too small for the BVH (llvmpipe: 128 MiB, i.e. 2.8M triangles at 48 bytes
-each), uploading it fails with fsgl's one-line error, and the Renderer refuses the scene
-before building the BVH; the script reports both as the result of their stage. Then it
-renders 32x24 with brdf, M = 4.
+peak (VmRSS / VmHWM of /proc/self/status; Linux only). Where one storage block of the
+driver is too small for a BVH array (llvmpipe: 128 MiB, i.e. 2.8M triangles at 48 bytes
+each), the upload cuts it into up to 4 blocks (printed); beyond those (llvmpipe: 11M
+triangles) uploading fails with fsgl's one-line error, and the Renderer refuses the scene
+before building the BVH; the script reports both as the result of their stage. Then a
+Renderer renders 64x48 with brdf, M = 4 (--png: the image, exposure 0).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import numpy as np
 import trimesh
 
 from fsgl.errors import FsglError
+from fsgl.image_io import write_image
 
 T = TypeVar("T")
 
@@ -69,6 +71,7 @@ def stage(name: str, work: Callable[[], T]) -> T | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--triangles", type=int, default=5_000_000)
+    parser.add_argument("--png", type=Path, help="write the rendered image here")
     args = parser.parse_args()
 
     from fsgl.geometry import SceneGeometry
@@ -87,7 +90,7 @@ def main() -> None:
         stage("start", lambda: None)
         loaded = stage("load_mesh", lambda: load_mesh(path))
         assert loaded is not None
-        scene = Scene(framing_camera(loaded.bounds.astype(np.float64), 32, 24),
+        scene = Scene(framing_camera(loaded.bounds.astype(np.float64), 64, 48),
                       Environment(constant=(1.0, 1.0, 1.0)), (SceneObject(loaded, albedo=(0.5, 0.5, 0.5)),))
         geometry = stage("SceneGeometry", lambda: SceneGeometry.from_scene(scene))
         assert geometry is not None
@@ -100,6 +103,7 @@ def main() -> None:
               f"{ctx.info['GL_MAX_SHADER_STORAGE_BLOCK_SIZE'] / 2**20:.0f} MiB")
         buffers = stage("BVH upload", lambda: bvh.upload(ctx))
         if buffers is not None:
+            print(f"storage blocks: {len(buffers.nodes)} of nodes, {len(buffers.triangles)} of triangles")
             buffers.release()
         bvh = geometry = None  # freed before the Renderer stage
 
@@ -112,7 +116,10 @@ def main() -> None:
                 return renderer.render("brdf", 4)
             finally:
                 renderer.release()
-        stage("Renderer + render", render)
+        image = stage("Renderer + render", render)
+        if image is not None and args.png is not None:
+            write_image(args.png, image)
+            print(f"image: {args.png}")
         ctx.release()
 
 

@@ -23,6 +23,7 @@ The machine is shared: compare figures measured in one run.
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -44,9 +45,10 @@ import make_meshes  # noqa: E402  (tools/make_meshes.py: the default scene's kno
 
 
 def dense_knot_scene(scene: Scene, triangles: int) -> Scene:
-    """The scene with its object named `knot` re-tessellated to about ``triangles``."""
-    around = 128
-    make_meshes.KNOT_SEGMENTS = (max(64, triangles // (2 * around)), around)
+    """The scene with its object named `knot` re-tessellated to about ``triangles`` (at
+    least 640): 128 segments around the tube from 164k triangles on, fewer below."""
+    around = min(128, max(8, math.isqrt(triangles // 10)))
+    make_meshes.KNOT_SEGMENTS = (max(40, triangles // (2 * around)), around)
     vertices, faces, normals = make_meshes.torus_knot()
     knot = Mesh.create(vertices.astype(np.float32), faces, normals.astype(np.float32), source="dense knot")
     objects = tuple(replace(o, mesh=knot) if o.name == "knot" else o for o in scene.objects)

@@ -152,11 +152,14 @@ def torus_knot() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def check_tube_clearance(centre: np.ndarray) -> None:
     """The tube must not intersect itself: strands stay more than a diameter apart."""
     n = len(centre)
-    dist = np.linalg.norm(centre[:, None] - centre[None], axis=-1)
     index = np.arange(n)
-    gap = np.abs(index[:, None] - index[None])
-    far_along = np.minimum(gap, n - gap) > n // 8  # points of different strands
-    closest = dist[far_along].min()
+    closest = np.inf
+    for start in range(0, n, 256):  # rows of the n x n distances at a time: 20k points need no 9 GB
+        rows = slice(start, start + 256)
+        dist = np.linalg.norm(centre[rows, None] - centre[None], axis=-1)
+        gap = np.abs(index[rows, None] - index[None])
+        far_along = np.minimum(gap, n - gap) > n // 8  # points of different strands
+        closest = min(closest, float(dist[far_along].min()))
     if closest < 2.2 * KNOT_TUBE_RADIUS:
         raise SystemExit(f"torus knot tube intersects itself: strands {closest:.3f} apart")
 
