@@ -31,7 +31,8 @@ class Limit:
 LIMITS = (
     Limit("GL_MAX_TEXTURE_SIZE", "image side, environment map width, cube atlas side"),
     Limit("GL_MAX_VIEWPORT_DIMS", "image size, cube atlas"),
-    Limit("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", "BVH (48 bytes a triangle), environment CDF, voxel bits"),
+    Limit("GL_MAX_SHADER_STORAGE_BLOCK_SIZE",
+          "BVH (48 bytes a triangle; 4 blocks per array), environment CDF, voxel bits"),
     Limit("GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS", f"storage bindings 0..{BINDING_FREE + FREE_BINDINGS - 1}",
           lambda value: value >= BINDING_FREE + FREE_BINDINGS),
     Limit("GL_MAX_COMBINED_TEXTURE_IMAGE_UNITS", f"texture units 0..{max(TEXTURE_UNITS.values())}",

@@ -82,7 +82,8 @@ class Sweep:
         lines = [f"| {self.name} | {self.axis} | " + " | ".join(columns) + " |",
                  "|---|---:|" + "---:|" * len(columns)]
         for i, label in enumerate(self.labels):
-            lines.append(f"| {label} | {self.x[i]:,.0f} | " + " | ".join(_seconds(v[i]) for v in columns.values()) + " |")
+            cells = " | ".join(_seconds(values[i]) for values in columns.values())
+            lines.append(f"| {label} | {self.x[i]:,.0f} | {cells} |")
         lines.append("| exponent | | " + " | ".join(f"{power_law_exponent(self.x, v):.2f}" for v in columns.values())
                      + " |")
         return "\n".join(lines)
