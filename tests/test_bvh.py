@@ -426,8 +426,9 @@ def test_an_array_beyond_the_blocks_is_refused(gl_ctx: moderngl.Context, rng: np
     bvh = build_bvh(soup(rng))
     monkeypatch.setattr(bvh_module, "BLOCK_BYTES_CAP", cap_for_triangle_blocks(len(bvh.triangles), MAX_BLOCKS))
     check_triangle_count(gl_ctx, len(bvh.triangles))  # the triangles fit in MAX_BLOCKS blocks ...
-    with pytest.raises(FsglError, match=rf"^the scene's BVH node array needs .* more than the {MAX_BLOCKS} "
-                                        r"storage blocks of 24000 bytes .*; use fewer triangles$"):
+    with pytest.raises(FsglError, match=rf"^the scene's BVH node array needs \d+ bytes, more than this OpenGL "
+                                        rf"driver's storage blocks of 24000 bytes hold, {MAX_BLOCKS} per array; "
+                                        r"use fewer triangles$"):
         bvh.upload(gl_ctx)  # ... the nodes do not
     with pytest.raises(FsglError, match=rf"^the scene has 2001 triangles; .* of 24000 bytes, {MAX_BLOCKS} per "
                                         r"array, hold the BVH of at most 2000 triangles; use fewer triangles"):

@@ -194,9 +194,8 @@ class Bvh:
             split = BlockSplit.of(len(array), item_bytes, limit)
             if not split.fits:
                 raise FsglError(
-                    f"the scene's BVH {name} array needs {array.nbytes / 2**20:.0f} MiB, more than the "
-                    f"{MAX_BLOCKS} storage blocks of {_size(limit)} that fsgl gives it on this OpenGL driver; "
-                    f"use fewer triangles")
+                    f"the scene's BVH {name} array needs {_size(array.nbytes)}, more than this OpenGL "
+                    f"driver's storage blocks of {_size(limit)} hold, {MAX_BLOCKS} per array; use fewer triangles")
             splits.append(split)
         node_split, triangle_split = splits
         buffers: list[moderngl.Buffer] = []
@@ -229,8 +228,8 @@ def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
                         f"{MAX_BLOCKS * split.per_block} triangles; use fewer triangles (or a GPU driver)")
 
 
-def _size(limit: int | None) -> str:
-    return f"{limit / 2**20:.0f} MiB" if limit and limit >= 2**20 else f"{limit} bytes"
+def _size(size: int | None) -> str:
+    return f"{size / 2**20:.0f} MiB" if size and size >= 2**20 else f"{size} bytes"
 
 
 def build_bvh(triangles: np.ndarray) -> Bvh:
