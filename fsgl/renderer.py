@@ -21,7 +21,7 @@ from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
-from fsgl.passes.gbuffer import GBuffer, GBufferPass
+from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
 from fsgl.pass_timer import PassTimer, Untimed
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
 from fsgl.scene import Camera, Environment, Scene
@@ -81,6 +81,7 @@ class Renderer:
         # Visibility structures by mode: the BVH (`exact`) now, so that a scene too large
         # for it is refused before the passes are built; the others on first use.
         self._visibility: dict[str, VisibilityStructure] = {}
+        check_face_count(self.ctx, len(self.geometry.mesh.faces))  # the G-buffer's limit, before the BVH's
         self.visibility_structure("exact")
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)

@@ -25,15 +25,19 @@ import fsgl.renderer as renderer_module
 from fsgl.cli import main
 from fsgl.envmap import MAX_RADIANCE, EnvironmentMap, MapLimits, read_radiance, validate_radiance
 from fsgl.errors import FsglError
+from fsgl.geometry import SceneGeometry
+from fsgl.gl import ShaderLoader
 from fsgl.gl.context import check_version, create_headless_context
 from fsgl.image_io import write_image
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh
+from fsgl.passes.gbuffer import FACE_NORMAL_BYTES
 from fsgl.passes.lighting import EnvironmentTextures
 from fsgl.renderer import Renderer
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene
 from fsgl.visibility import bvh as bvh_module
 from fsgl.visibility.bvh import MAX_BLOCKS as BVH_MAX_BLOCKS, TRIANGLE_BYTES as BVH_TRIANGLE_BYTES, build_bvh
+from fsgl.visibility.voxel import TRIANGLE_BYTES as VOXEL_TRIANGLE_BYTES, VoxelGrid
 
 from conftest import open_terminal, read_terminal
 
@@ -331,17 +335,46 @@ def test_bvh_bytes_per_triangle_match_the_renderers_check():
 def test_too_many_triangles_for_the_driver_fail_before_the_bvh_is_built(gl_ctx, monkeypatch):
     # The 12M-triangle case at small scale: the limit is llvmpipe's 128 MiB per block in
     # reality, 4 blocks (11M triangles; tools/bench_big_mesh.py measures 5M, which fit).
+    # Lowered for the BVH alone: a driver's lower limit would stop the face normals first.
     sphere = trimesh.creation.icosphere(subdivisions=2)  # 320 triangles
     assert BVH_MAX_BLOCKS == 4
-    ctx = LimitedContext(gl_ctx, GL_MAX_SHADER_STORAGE_BLOCK_SIZE=50 * BVH_TRIANGLE_BYTES)
+    monkeypatch.setattr(bvh_module, "BLOCK_BYTES_CAP", 50 * BVH_TRIANGLE_BYTES)
 
     def no_build(triangles: np.ndarray) -> None:
         raise AssertionError("the BVH was built before the size check")
     monkeypatch.setattr(bvh_module, "build_bvh", no_build)
     with pytest.raises(FsglError, match="has 320 triangles; .* 4 per array, hold the BVH of at most 200 triangles; "
                                         "use fewer") as info:
-        Renderer(scene_of(sphere), ctx)  # type: ignore[arg-type]
+        Renderer(scene_of(sphere), gl_ctx)
     one_line(str(info.value))
+
+
+def test_too_many_face_normals_for_the_driver_fail_before_the_bvh_is_built(gl_ctx, monkeypatch):
+    # The G-buffer reads a 16-byte face normal per triangle from one storage block
+    # (llvmpipe: 8.4M triangles), fewer than the BVH's 4 blocks of 48-byte triangles hold.
+    sphere = trimesh.creation.icosphere(subdivisions=2)  # 320 triangles
+    ctx = LimitedContext(gl_ctx, GL_MAX_SHADER_STORAGE_BLOCK_SIZE=300 * FACE_NORMAL_BYTES)
+
+    def no_build(triangles: np.ndarray) -> None:
+        raise AssertionError("the BVH was built before the size check")
+    monkeypatch.setattr(bvh_module, "build_bvh", no_build)
+    with pytest.raises(FsglError, match="has 320 triangles; .* hold the face normals of at most 300; use fewer"):
+        Renderer(scene_of(sphere), ctx)  # type: ignore[arg-type]
+
+
+def test_the_voxeliser_marks_the_same_voxels_in_batches_of_one_storage_block(gl_ctx):
+    geometry = SceneGeometry.from_scene(scene_of(trimesh.creation.icosphere(subdivisions=3)))  # 1280 triangles
+    whole = VoxelGrid.build(gl_ctx, ShaderLoader(gl_ctx), geometry, resolution=24)
+    # 100 triangles (and 600 jobs) a batch: 13 batches; the 26^3 bits still fit a block.
+    small = LimitedContext(gl_ctx, GL_MAX_SHADER_STORAGE_BLOCK_SIZE=100 * VOXEL_TRIANGLE_BYTES)
+    batched = VoxelGrid.build(small, ShaderLoader(small), geometry, resolution=24)  # type: ignore[arg-type]
+    try:
+        assert whole.occupancy().any()
+        for level in range(whole.layout.levels):
+            np.testing.assert_array_equal(batched.occupancy(level), whole.occupancy(level))
+    finally:
+        whole.release()
+        batched.release()
 
 
 # -- scene files --------------------------------------------------------------------------------

@@ -7,12 +7,14 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FACE_NORMALS
 from fsgl.scene import Camera
 
 TARGETS = ("position", "normal", "albedo", "geometric")
+FACE_NORMAL_BYTES = 16    # a vec4 per triangle, read by gl_PrimitiveID (glsl/gbuffer/gbuffer.frag)
 
 
 @dataclass
@@ -48,8 +50,18 @@ def near_far(camera: Camera, bounds: np.ndarray) -> tuple[float, float]:
     return max(0.5 * outside, far * 1e-5), far
 
 
+def check_face_count(ctx: moderngl.Context, count: int) -> None:
+    """Refuse a scene whose face normals exceed one storage block of the driver (llvmpipe:
+    128 MiB, 8.4M triangles), which gbuffer.frag reads them from."""
+    limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0)
+    if limit and count * FACE_NORMAL_BYTES > limit:
+        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's storage blocks hold the "
+                        f"face normals of at most {limit // FACE_NORMAL_BYTES}; use fewer triangles")
+
+
 class GBufferPass:
     def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> None:
+        check_face_count(ctx, len(geometry.face_normals))
         self.ctx = ctx
         self.geometry = geometry
         self.program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")

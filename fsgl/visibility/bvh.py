@@ -45,8 +45,10 @@ compiled into the shader (``BvhBuffers.defines``: ``BVH_NODE_BLOCKS``,
 ``BVH_NODES_PER_BLOCK``, ``BVH_TRIANGLE_BLOCKS``, ``BVH_TRIANGLES_PER_BLOCK``), so an array
 in one block is fetched exactly as without the cut, with no branch; node references and
 triangle indices stay global either way, and so do the images (a test checks, bit for
-bit). llvmpipe thus holds 4 x 2.8M = 11M triangles; a scene above the blocks' capacity
-is refused with a one-line error before its BVH is built (``check_triangle_count``).
+bit). llvmpipe's blocks thus hold the BVH of 4 x 2.8M = 11M triangles; a scene above
+that is refused with a one-line error before its BVH is built (``check_triangle_count``).
+(The Renderer stops a scene at 8.4M first: the G-buffer's face normals, 16 bytes each,
+must fit one block, fsgl/passes/gbuffer.py.)
 
 GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_STACK_SIZE`` and ``BVH_LEAF_COUNT_BITS``
 must equal the constants here (a test checks); the bindings are fsgl/gl/bindings.py's

@@ -41,6 +41,8 @@ LOCAL_SIZE = 64          # both compute shaders' local_size_x
 # At most this many level-0 voxels (16 MiB of bits): a flat scene like the default one
 # (48 x 1 x 48) gets DEFAULT_VOXEL_RESOLUTION along its long sides, a cubic one 512^3.
 MAX_VOXELS = 2**27
+TRIANGLE_BYTES = 48      # voxelize.comp: 3 vec4 per triangle
+JOB_BYTES = 8            # voxelize.comp: a uvec2 per job
 NORMAL_OFFSET_VOXELS = 1.75  # one voxel diagonal (sqrt 3) and the voxeliser's slack: see the module docstring
 
 
@@ -123,20 +125,30 @@ class VoxelGrid:
     def _voxelize(self, ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> None:
         if geometry.is_empty:
             return
-        triangles = np.zeros((len(geometry.mesh.faces), 3, 4), np.float32)
-        triangles[:, :, :3] = geometry.triangles
-        jobs = self._jobs(triangles[:, :, :3])
-        buffers = [ctx.buffer(triangles.tobytes()), ctx.buffer(jobs.tobytes())]
+        # In batches whose triangles and jobs each fit one storage block of the driver
+        # (llvmpipe: 128 MiB, 2.8M triangles): marking voxels is order-independent.
+        limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0) or 2**62
+        per_batch, jobs_per_batch = limit // TRIANGLE_BYTES, limit // JOB_BYTES
         program = loader.compute("visibility/voxel/voxelize.comp")
         try:
             self.bind(program)
-            buffers[0].bind_to_storage_buffer(BINDING_VOXELIZE_TRIANGLES)
-            buffers[1].bind_to_storage_buffer(BINDING_VOXELIZE_JOBS)
-            _dispatch(ctx, program, len(jobs), "first_job", "job_count")
+            world = geometry.triangles
+            for first in range(0, len(world), per_batch):
+                batch = world[first:first + per_batch]
+                triangles = np.zeros((len(batch), 3, 4), np.float32)
+                triangles[:, :, :3] = batch
+                jobs = self._jobs(batch)
+                for job_first in range(0, len(jobs), jobs_per_batch):
+                    buffers = [ctx.buffer(triangles), ctx.buffer(jobs[job_first:job_first + jobs_per_batch])]
+                    try:
+                        buffers[0].bind_to_storage_buffer(BINDING_VOXELIZE_TRIANGLES)
+                        buffers[1].bind_to_storage_buffer(BINDING_VOXELIZE_JOBS)
+                        _dispatch(ctx, program, min(jobs_per_batch, len(jobs) - job_first), "first_job", "job_count")
+                    finally:
+                        for buffer in buffers:
+                            buffer.release()
         finally:
             program.release()
-            for buffer in buffers:
-                buffer.release()
 
     def _jobs(self, triangles: np.ndarray) -> np.ndarray:
         """(J, 2) uint32 jobs (triangle, k) for voxelize.comp: as many per triangle as
