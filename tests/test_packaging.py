@@ -108,7 +108,9 @@ def _imported_by_tests() -> set[str]:
             elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
                   and node.func.attr == "importorskip" and node.args and isinstance(node.args[0], ast.Constant)):
                 modules.add(str(node.args[0].value).partition(".")[0])
-    local = {p.stem for p in TESTS.glob("*.py")} | {"fsgl", "__future__"}
+    # The checkout's own modules: the tests' helpers and tools/ (benchmarks the tests run).
+    local = {p.stem for p in TESTS.glob("*.py")} | {p.stem for p in (ROOT / "tools").glob("*.py")}
+    local |= {"fsgl", "__future__"}
     return modules - local - set(sys.stdlib_module_names)
 
 
