@@ -16,12 +16,10 @@ error falls as 1/samples, so that it needs t_m·e_m/e_f for error e_f); same cor
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -33,6 +31,9 @@ from fsgl.renderer import Renderer  # noqa: E402
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE  # noqa: E402
 from fsgl.scene import Scene, load_scene  # noqa: E402
 from mitsuba_reference import render_loaded, render_mitsuba  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_errors import timed_errors  # noqa: E402
 
 
 def compare(scene: Scene, spp: int, mitsuba_spp: int) -> dict[str, float | np.ndarray]:
@@ -52,20 +53,6 @@ def compare(scene: Scene, spp: int, mitsuba_spp: int) -> dict[str, float | np.nd
             "ours": ours, "theirs": theirs}
 
 
-def timed(render: Callable[[int], np.ndarray], seeds: int, reference: np.ndarray,
-          mask: np.ndarray) -> tuple[float, float]:
-    """(mean relative MSE, median seconds) of ``render(seed)`` over ``seeds`` seeds, after
-    an untimed first render (shader compilation, Mitsuba's JIT and thread pool)."""
-    render(seeds)
-    errors, seconds = [], []
-    for seed in range(seeds):
-        start = time.perf_counter()
-        image = render(seed)
-        seconds.append(time.perf_counter() - start)
-        errors.append(relative_mse(image, reference, mask))
-    return float(np.mean(errors)), statistics.median(seconds)
-
-
 def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, tuple[float, float]]:
     """(mean relative MSE, median seconds) over ``seeds`` renders at M = 32: each fsgl
     sampler and Mitsuba's MIS ("mitsuba")."""
@@ -78,14 +65,14 @@ def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, tu
     normal = gbuffer.read("normal")
     mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
     reference = renderer.render("reference", spp=4096)
-    results = {name: timed(lambda seed, name=name: renderer.render(name, 32, seed=seed), seeds, reference, mask)
+    results = {name: timed_errors(lambda seed, name=name: renderer.render(name, 32, seed=seed), seeds, reference, mask)
                for name in samplers}
     renderer.release()
     theirs_reference = render_mitsuba(scene, 1024, seed=10_000)
     mis = mitsuba_scene_dict(scene, 1)
     mis["integrator"] = {"type": "direct", "emitter_samples": 16, "bsdf_samples": 16}
     loaded = mi.load_dict(mis)
-    results["mitsuba"] = timed(lambda seed: render_loaded(loaded, seed=seed), seeds, theirs_reference, mask)
+    results["mitsuba"] = timed_errors(lambda seed: render_loaded(loaded, seed=seed), seeds, theirs_reference, mask)
     return results
 
 

@@ -20,19 +20,21 @@ The machine may be shared: compare the ratios of one run, not seconds across run
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+import sys
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from fsgl.defaults import COMPARE_REFERENCE_SPP
-from fsgl.metrics import interior_mask, relative_mse
+from fsgl.metrics import interior_mask
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import load_scene
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_errors import timed_errors  # noqa: E402
 
 
 def reference_image(renderer: Renderer, cache: Path | None, key: str, spp: int) -> np.ndarray:
@@ -48,15 +50,9 @@ def reference_image(renderer: Renderer, cache: Path | None, key: str, spp: int) 
 
 def measure(renderer: Renderer, sampler: str, spp: int, seeds: int, reference: np.ndarray,
             mask: np.ndarray) -> tuple[float, float]:
-    """(mean relative MSE, median seconds) of ``seeds`` renders."""
-    renderer.render(sampler, spp=spp)  # compile, untimed
-    errors, seconds = [], []
-    for seed in range(seeds if SAMPLERS[sampler].random else 1):
-        start = time.perf_counter()
-        image = renderer.render(sampler, spp=spp, seed=seed)
-        seconds.append(time.perf_counter() - start)
-        errors.append(relative_mse(image, reference, mask))
-    return float(np.mean(errors)), statistics.median(seconds)
+    """(mean relative MSE, median seconds) of ``seeds`` renders (one if deterministic)."""
+    return timed_errors(lambda seed: renderer.render(sampler, spp=spp, seed=seed),
+                        seeds if SAMPLERS[sampler].random else 1, reference, mask)
 
 
 def main() -> None:
