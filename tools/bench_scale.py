@@ -35,6 +35,7 @@ import sys
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any, Iterable
 
 import moderngl
 import numpy as np
@@ -113,34 +114,30 @@ def render_seconds(renderer: Renderer, sampler: str, repeats: int, **settings: o
     return statistics.median(seconds)
 
 
-def sweep_image(renderer: Renderer, args: argparse.Namespace) -> Sweep:
-    sweep = Sweep("image", "pixels")
-    for width, height in args.sizes:
-        camera = replace(renderer.scene.camera, width=width, height=height)
-        sweep.add(f"{width}x{height}", width * height, {
-            sampler: render_seconds(renderer, sampler, args.repeats, spp=BASE_SPP, camera=camera)
-            for sampler in args.samplers})
+def sweep_over(renderer: Renderer, args: argparse.Namespace, name: str, axis: str,
+               points: Iterable[tuple[str, float, dict[str, Any]]]) -> Sweep:
+    """One sweep: for each (label, x, render settings), every sampler's render seconds."""
+    sweep = Sweep(name, axis)
+    for label, x, settings in points:
+        sweep.add(label, x, {sampler: render_seconds(renderer, sampler, args.repeats, **settings)
+                             for sampler in args.samplers})
         progress(sweep)
     return sweep
+
+
+def sweep_image(renderer: Renderer, args: argparse.Namespace) -> Sweep:
+    return sweep_over(renderer, args, "image", "pixels", (
+        (f"{w}x{h}", w * h, {"spp": BASE_SPP, "camera": replace(renderer.scene.camera, width=w, height=h)})
+        for w, h in args.sizes))
 
 
 def sweep_spp(renderer: Renderer, args: argparse.Namespace) -> Sweep:
-    sweep = Sweep("M", "samples per pixel")
-    for spp in args.spp:
-        sweep.add(str(spp), spp, {sampler: render_seconds(renderer, sampler, args.repeats, spp=spp)
-                                  for sampler in args.samplers})
-        progress(sweep)
-    return sweep
+    return sweep_over(renderer, args, "M", "samples per pixel", ((str(m), m, {"spp": m}) for m in args.spp))
 
 
 def sweep_grid(renderer: Renderer, args: argparse.Namespace) -> Sweep:
-    sweep = Sweep("grid", "cells")
-    for grid in args.grids:
-        sweep.add(f"{grid[0]}x{grid[1]}", grid[0] * grid[1], {
-            sampler: render_seconds(renderer, sampler, args.repeats, spp=BASE_SPP, grid=grid)
-            for sampler in args.samplers})
-        progress(sweep)
-    return sweep
+    return sweep_over(renderer, args, "grid", "cells", (
+        (f"{r1}x{r2}", r1 * r2, {"spp": BASE_SPP, "grid": (r1, r2)}) for r1, r2 in args.grids))
 
 
 def sweep_triangles(scene: Scene, ctx: moderngl.Context, args: argparse.Namespace) -> Sweep:
