@@ -395,6 +395,13 @@ class SamplingTables:
         with np.errstate(divide="ignore", invalid="ignore"):
             dv = np.where(r1 > r0, np.clip((xi[..., 1] - r0) / (r1 - r0), 0, below_one), 0.5).astype(np.float32)
             du = np.where(c1 > c0, np.clip((xi[..., 0] - c0) / (c1 - c0), 0, below_one), 0.5).astype(np.float32)
+        return self.cell_point(row, col, dv, du)
+
+    def cell_point(self, row: np.ndarray, col: np.ndarray, dv: np.ndarray,
+                   du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The point of cell (row, col) at uniforms (dv, du) that follows the cell's bilinear
+        density, as (u, v) (..., 2), and the (u, v) density there (env_cell_point in GLSL)."""
+        h, w = self.node_pdf.shape
         right = np.where(col + 1 == w, 0, col + 1)
         p00, p01 = self.node_pdf[row, col], self.node_pdf[row, right]
         p10, p11 = self.node_pdf[row + 1, col], self.node_pdf[row + 1, right]
@@ -402,7 +409,7 @@ class SamplingTables:
         left_edge, right_edge = p00 + t * (p10 - p00), p01 + t * (p11 - p01)
         s = sample_linear(du, left_edge, right_edge)
         u = np.mod((col + np.float32(0.5) + s) / np.float32(w), np.float32(1)).astype(np.float32)
-        v = ((row + t) / np.float32(rows)).astype(np.float32)
+        v = ((row + t) / np.float32(h - 1)).astype(np.float32)
         return np.stack([u, v], axis=-1), (left_edge + s * (right_edge - left_edge)).astype(np.float32)
 
     def pdf_uv(self, uv: np.ndarray) -> np.ndarray:

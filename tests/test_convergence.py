@@ -28,7 +28,7 @@ def overcast(gl_ctx):
 
 # Monte Carlo samplers: relMSE ∝ 1/M, so 16x the samples should give about 1/16 the
 # error (measured 15-17x at 48x36); require 8x.
-@pytest.mark.parametrize("sampler", ["brdf", "env", "mis", "resample", "dither", "fs-mis"])
+@pytest.mark.parametrize("sampler", ["brdf", "env", "mis", "resample", "dither", "fs-mis", "fs-product"])
 def test_error_falls_as_one_over_m(overcast, sampler):
     renderer, reference = overcast
     errors = [np.mean([relative_mse(renderer.render(sampler, spp=m, seed=s), reference) for s in range(2)])

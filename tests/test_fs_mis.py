@@ -1,5 +1,6 @@
-"""`fs-mis` (fsgl/sampling/fs_mis.py): unbiased under a map with a sun, and its error on a
-flat ground is noise, not the shared pattern of the deterministic diffusion samplers.
+"""`fs-mis` (fsgl/sampling/fs_mis.py) and `fs-product` (fsgl/sampling/fs_product.py):
+unbiased under a map with a sun, and their error on a flat ground is noise, not the shared
+pattern of the deterministic diffusion samplers.
 (Its GLSL twin, flags and furnace: test_samplers_gl.py and test_registry.py.)"""
 
 from __future__ import annotations
@@ -18,14 +19,15 @@ from test_samplers_gl import assert_twin_agrees, ground_scene
 SEEDS = 16
 
 
-def test_mean_over_seeds_equals_the_reference_under_a_sun(gl_ctx):
+@pytest.mark.parametrize("sampler", ["fs-mis", "fs-product"])
+def test_mean_over_seeds_equals_the_reference_under_a_sun(gl_ctx, sampler):
     base = load_scene(DEFAULT_SCENE)
     scene = base.with_overrides(width=48, height=36, environment=replace(
         base.environment, path=ASSETS_DIR / "env" / "clear_sky.exr"))
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
     reference = renderer.render("reference", spp=4096)[covered].mean(axis=0)
-    means = np.stack([renderer.render("fs-mis", spp=32, seed=s)[covered].mean(axis=0) for s in range(SEEDS)])
+    means = np.stack([renderer.render(sampler, spp=32, seed=s)[covered].mean(axis=0) for s in range(SEEDS)])
     renderer.release()
     standard_error = means.std(axis=0, ddof=1) / np.sqrt(SEEDS)
     assert np.all(np.abs(means.mean(axis=0) - reference) <= 3 * standard_error + 1e-4 * reference), (
@@ -43,7 +45,7 @@ def floor_error(gl_ctx, sampler: str) -> tuple[float, float]:
     return float(error.mean()), float(error.std(ddof=1) / np.sqrt(error.size))
 
 
-@pytest.mark.parametrize("sampler, structured", [("fs-mis", False), ("fs-serpentine", True)])
+@pytest.mark.parametrize("sampler, structured", [("fs-mis", False), ("fs-product", False), ("fs-serpentine", True)])
 def test_the_floor_error_has_no_shared_pattern(gl_ctx, sampler, structured):
     # Every floor pixel has the same normal: a deterministic sampler makes the same
     # choices in each, so its error is one bias (fs-serpentine: measured 369 standard

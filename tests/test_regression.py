@@ -127,7 +127,7 @@ def _drop_grid_row(renderer: Renderer) -> None:
     renderer.lighting.extra_defines["FSGL_PLANT_DROP_GRID_ROW"] = DROPPED_ROW
 
 
-TABLE_SAMPLERS = ("env", "mis", "reference", "fs-mis")  # they sample the map through its tables
+TABLE_SAMPLERS = ("env", "mis", "reference", "fs-mis", "fs-product")  # they sample the map through its tables
 
 
 def _names(maps: tuple[str, ...], samplers: tuple[str, ...]) -> frozenset[str]:

@@ -42,7 +42,7 @@ def test_furnace_is_exact_where_importance_is_proportional(furnace, sampler, spp
 
 # Samples and seeds sized so that 1e-3 is at least 3 standard errors of the image mean.
 @pytest.mark.parametrize("sampler, spp, seeds", [("dither", 512, 16), ("env", 256, 32), ("mis", 256, 32),
-                                                ("fs-mis", 256, 32)])
+                                                ("fs-mis", 256, 32), ("fs-product", 256, 32)])
 def test_furnace_is_unbiased_over_seeds(furnace, sampler, spp, seeds):
     renderer, covered = furnace
     images = np.stack([renderer.render(sampler, spp=spp, seed=s)[covered] for s in range(seeds)])
@@ -59,11 +59,13 @@ def test_furnace_is_unbiased_over_seeds(furnace, sampler, spp, seeds):
     assert np.all(np.abs(per_pixel - expected) <= limit * standard_error)
 
 
+@pytest.mark.parametrize("sampler", ["fs-mis", "fs-product"])
 @pytest.mark.parametrize("spp", [1, 2, 3])
-def test_fs_mis_at_the_smallest_m_is_unbiased(furnace, spp):
-    # M = 1: no grid sample at all (k = 1), M = 2 and 3: one and two; 8 seeds, 1% of the mean.
+def test_systematic_samplers_at_the_smallest_m_are_unbiased(furnace, sampler, spp):
+    # fs-mis at M = 1: no grid sample at all (k = 1), M = 2 and 3: one and two; fs-product:
+    # one, two and three thresholds along its serpentine. 8 seeds, 1% of the mean.
     renderer, covered = furnace
-    images = np.stack([renderer.render("fs-mis", spp=spp, seed=s)[covered] for s in range(8)])
+    images = np.stack([renderer.render(sampler, spp=spp, seed=s)[covered] for s in range(8)])
     assert np.isfinite(images).all()
     np.testing.assert_allclose(images.mean(axis=(0, 1)), ALBEDO * RADIANCE, rtol=1e-2)
 

@@ -19,6 +19,7 @@ BINDING_BVH_NODES = 0            # glsl/visibility/bvh.glsl (fsgl/visibility/bvh
 BINDING_BVH_TRIANGLES = 1        # glsl/visibility/bvh.glsl
 BINDING_ENV_MARGINAL = 2         # glsl/lighting/env_sampling.glsl (fsgl/passes/lighting.py)
 BINDING_ENV_CONDITIONAL = 3      # glsl/lighting/env_sampling.glsl
+BINDING_ENV_PRODUCT = 4          # glsl/sampling/fs_product.glsl (fsgl/product_tables.py)
 BINDING_FACE_NORMALS = 5         # glsl/gbuffer/gbuffer.frag (fsgl/passes/gbuffer.py)
 BINDING_VOXEL_BITS = 6           # glsl/visibility/voxel_grid.glsl (fsgl/visibility/voxel.py)
 BINDING_CUBE_OBJECTS = 7         # glsl/visibility/cube.glsl (fsgl/visibility/cube.py)

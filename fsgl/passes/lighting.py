@@ -9,10 +9,11 @@ import numpy as np
 
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, TEXTURE_UNITS, UNIT_ENV_IMPORTANCE,
+from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, TEXTURE_UNITS, UNIT_ENV_IMPORTANCE,
                               UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
+from fsgl.product_tables import ProductTables
 from fsgl.passes.gbuffer import TARGETS, GBuffer
 from fsgl.sampling.registry import Sampler
 from fsgl.scene import Camera
@@ -26,10 +27,14 @@ class EnvironmentTextures:
     """The map as an RGBA32F texture plus its importance-sampling tables as storage buffers.
 
     Beyond the radiance, the host holds the float32 tables and one band of RGBA texels at a
-    time (SamplingTables.of, rgba_texture): the GL calls read the numpy arrays in place."""
+    time (SamplingTables.of, rgba_texture): the GL calls read the numpy arrays in place.
+    fs-product's tables (fsgl.product_tables) are built the first time a program reads them."""
 
     def __init__(self, ctx: moderngl.Context, envmap: EnvironmentMap) -> None:
-        tables = SamplingTables.of(envmap)
+        self.ctx = ctx
+        self.tables = tables = SamplingTables.of(envmap)
+        self.radiance = envmap.radiance
+        self._product: tuple[ProductTables, moderngl.Buffer] | None = None
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
         self.importance = _rgb_texture(ctx, envmap.importance_map())
@@ -52,12 +57,23 @@ class EnvironmentTextures:
             program["env_world_to_local"].write(self.world_to_local)
         for binding, buffer in self.buffers.items():
             buffer.bind_to_storage_buffer(binding)
+        if "product_bins" in program:
+            if self._product is None:
+                product = ProductTables.of(self.tables, self.radiance)
+                self._product = product, self.ctx.buffer(product.packed())
+            product, buffer = self._product
+            buffer.bind_to_storage_buffer(BINDING_ENV_PRODUCT)
+            set_uniform(program, "product_blocks", product.blocks)
+            set_uniform(program, "product_bins", product.bins)
+            set_uniform(program, "product_row_stride", product.row_stride)
 
     def release(self) -> None:
         self.texture.release()
         self.importance.release()
         for buffer in self.buffers.values():
             buffer.release()
+        if self._product is not None:
+            self._product[1].release()
 
 
 def rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray,

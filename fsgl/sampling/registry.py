@@ -24,8 +24,8 @@ import numpy as np
 
 from fsgl.defaults import DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
-from fsgl.sampling import (brdf, dither, env, fs, fs_mis, fs_serpentine, grid_estimator, mis, reference,
-                           resample)
+from fsgl.sampling import (brdf, dither, env, fs, fs_mis, fs_product, fs_serpentine, grid_estimator, mis,
+                           reference, resample)
 from fsgl.sampling.random import STREAM_DITHER, STREAM_RESAMPLE
 from fsgl.sampling.shading import PixelPass
 
@@ -78,7 +78,9 @@ SAMPLERS: dict[str, Sampler] = {s.name: s for s in [
     # Its grid is its own (systematic samples, jittered, weighed with env's density), not
     # the shared grid estimator's: a pixel sampler in the registry's terms.
     Sampler("fs-mis", "Floyd–Steinberg along the serpentine of a coarse grid with a random start (unbiased) "
-            "+ stratified env samples, balance heuristic; the default", fs_mis, uses_grid=False, random=True),
+            "+ stratified env samples, balance heuristic", fs_mis, uses_grid=False, random=True),
+    Sampler("fs-product", "Floyd–Steinberg along the serpentine of the map's blocks weighted by L × a cosine bound "
+            "tabulated per normal bin (unbiased, no MIS); the default", fs_product, uses_grid=False, random=True),
 ]}
 
 GRID_SAMPLERS: tuple[str, ...] = tuple(name for name, s in SAMPLERS.items() if s.uses_grid)

@@ -8,12 +8,14 @@ GLSL twin (glsl/sampling/<name>.glsl) is written against glsl/lighting/.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable
 
 import numpy as np
 
 from fsgl.envmap import (EnvironmentMap, SamplingTables, direction_to_uv, solid_angle_pdf,
                          uv_to_direction)
+from fsgl.product_tables import ProductTables
 from fsgl.sampling.random import rand01_many, seed_for
 
 GOLDEN_RATIO_32 = 0x9E3779B9  # glsl/lighting/pixel_sampling.glsl: a new seed per pass
@@ -44,6 +46,11 @@ class EnvironmentSampling:
     def __post_init__(self) -> None:
         self.tables = SamplingTables.of(self.env)
         self.importance = self.env.importance_map()
+
+    @cached_property
+    def product(self) -> ProductTables:
+        """fs-product's tables (fsgl.product_tables), built when first asked for."""
+        return ProductTables.of(self.tables, self.env.radiance)
 
     def importance_radiance(self, w: np.ndarray) -> np.ndarray:
         """The importance map at world directions ``w`` (..., 3), its nearest texel: each

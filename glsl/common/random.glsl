@@ -15,6 +15,7 @@ const uint STREAM_MIS_ENV = 5u;
 const uint STREAM_REFERENCE = 6u;
 const uint STREAM_FS_MIS_GRID = 7u;
 const uint STREAM_FS_MIS_ENV = 8u;
+const uint STREAM_FS_PRODUCT = 9u;
 
 // PCG's RXS-M-XS output permutation.
 uint pcg_output(uint s) {

@@ -31,6 +31,21 @@ float env_density(ivec2 texel) {
     return texelFetch(env_texels, texel, 0).a;
 }
 
+// The point of cell (row, col) at uniforms (dv, du) that follows the cell's bilinear
+// density, as a world direction; pdf is env's solid-angle density there.
+vec3 env_cell_point(int row, int col, float dv, float du, out float pdf) {
+    ivec2 size = textureSize(env_texels, 0);
+    int right = col + 1 == size.x ? 0 : col + 1;
+    float p00 = env_density(ivec2(col, row)), p01 = env_density(ivec2(right, row));
+    float p10 = env_density(ivec2(col, row + 1)), p11 = env_density(ivec2(right, row + 1));
+    float t = env_sample_linear(dv, p00 + p01, p10 + p11);
+    float left_edge = p00 + t * (p10 - p00), right_edge = p01 + t * (p11 - p01);
+    float s = env_sample_linear(du, left_edge, right_edge);
+    vec2 uv = vec2(fract((float(col) + 0.5 + s) / float(size.x)), (float(row) + t) / float(size.y - 1));
+    pdf = env_pdf_uv_to_solid_angle(left_edge + s * (right_edge - left_edge), uv.y);
+    return transpose(env_world_to_local) * env_uv_to_direction(uv);
+}
+
 // Returns a world direction; pdf is its solid-angle density.
 vec3 env_sample(vec2 xi, out float pdf) {
     ivec2 size = textureSize(env_texels, 0);
@@ -43,15 +58,7 @@ vec3 env_sample(vec2 xi, out float pdf) {
     float c0 = env_conditional_cdf[offset + col], c1 = env_conditional_cdf[offset + col + 1];
     float dv = r1 > r0 ? clamp((xi.y - r0) / (r1 - r0), 0.0, 0.99999994) : 0.5;
     float du = c1 > c0 ? clamp((xi.x - c0) / (c1 - c0), 0.0, 0.99999994) : 0.5;
-    int right = col + 1 == size.x ? 0 : col + 1;
-    float p00 = env_density(ivec2(col, row)), p01 = env_density(ivec2(right, row));
-    float p10 = env_density(ivec2(col, row + 1)), p11 = env_density(ivec2(right, row + 1));
-    float t = env_sample_linear(dv, p00 + p01, p10 + p11);
-    float left_edge = p00 + t * (p10 - p00), right_edge = p01 + t * (p11 - p01);
-    float s = env_sample_linear(du, left_edge, right_edge);
-    vec2 uv = vec2(fract((float(col) + 0.5 + s) / float(size.x)), (float(row) + t) / float(rows));
-    pdf = env_pdf_uv_to_solid_angle(left_edge + s * (right_edge - left_edge), uv.y);
-    return transpose(env_world_to_local) * env_uv_to_direction(uv);
+    return env_cell_point(row, col, dv, du, pdf);
 }
 
 float env_pdf(vec3 dir_world) {

@@ -1,0 +1,217 @@
+"""Tables for sampling the environment times the cosine, per normal: `fs-product`'s grid.
+
+The integrand of direct light on a diffuse surface is L(ω)·max(0, n·ω) (times the albedo
+and visibility). `env` samples L alone, so half its samples fall below the surface and the
+rest ignore the cosine; the paper fills a grid with L·cos per pixel (1024 lookups). These
+tables do that once per map, for every normal at once, on a coarse grid:
+
+- Blocks: the map's W × (H − 1) interpolation cells (SamplingTables) in BR × BC blocks of
+  whole cells (BLOCK_ROWS × BLOCK_COLUMNS, fewer on a small map). Block (i, j) holds the
+  cell rows ⌊i(H − 1)/BR⌋ … ⌊(i + 1)(H − 1)/BR⌋ − 1 and cell columns ⌊jW/BC⌋ … likewise.
+  ``block_probability`` is each block's probability under the map's own density (env's).
+- Normal bins: the octahedral map of the unit sphere in the map's frame (y up at the
+  square's centre), NORMAL_BINS a side (odd, so that straight up is a bin's centre).
+- Product weight of block b for normal bin n: ½(P(b) + B(b)) · ĉ(n, b). B(b) is the
+  block's share of the map's power averaged over the red, green and blue channels: with
+  P alone (luminance) a warm sun would take nearly every sample, and the blue of the sky,
+  which comes from the sky alone, would get few. ĉ is an upper bound of
+  max(0, n'·ω) over every normal n' of the bin and every direction ω of the block, from
+  bounding cones: cos(max(0, ∠(centres) − r_bin − r_block)), 0 past 90°. An upper bound
+  makes the density positive wherever any normal of the bin sees light, so a sample's
+  weight L·cos/p is bounded (no fireflies), and the estimate is unbiased.
+- The sampled weights: a defensive mixture (_defensive) of those and of those clamped at
+  CLAMP times their mean, so that the sky that lights a sun's shadows keeps samples.
+- ``block_cdf``: per normal bin, the CDF of those weights over the blocks in serpentine
+  order (block rows top to bottom, even rows left to right, odd rows back), so that
+  systematic sampling along it is stratified over the sphere as error diffusion along the
+  paper's serpentine is. A bin that sees no light has an all-zero CDF.
+- ``row_cdf``: per block, the CDF over its cell rows of their probability within the block,
+  ``row_stride`` entries each (the most rows a block has, plus one).
+
+A sample's density is P_n(b)/P(b) times env's density at it: within its block it follows
+the map's own density. The GLSL twin reads the tables packed into one buffer
+(``packed``: block_probability, row_cdf, block_cdf, in that order).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fsgl.envmap import SamplingTables, uv_to_direction
+
+BLOCK_ROWS = 32
+BLOCK_COLUMNS = 64
+NORMAL_BINS = 65      # 3° bins: 33 (6°) loosened the cosine bound enough to double the error at a horizon
+BOUNDARY_POINTS = 16  # per edge of a block or bin, for its bounding cone
+DEFENSIVE = 0.7       # the share of a bin's samples that follow the product unclamped
+CLAMP = 4.0           # the rest follow the product clamped at this many times its mean
+
+
+def octahedral_encode(n: np.ndarray) -> np.ndarray:
+    """Unit vectors (..., 3) -> [0, 1]² of the octahedral map around +y (the map's up):
+    (x, z) / (|x| + |y| + |z|), the lower half folded over the diamond's edges."""
+    n = np.asarray(n, np.float64)
+    p = n[..., [0, 2]] / np.abs(n).sum(axis=-1, keepdims=True)
+    sign = np.where(p >= 0, 1.0, -1.0)
+    folded = (1.0 - np.abs(p[..., ::-1])) * sign
+    return np.where(n[..., 1:2] < 0, folded, p) * 0.5 + 0.5
+
+
+def octahedral_decode(e: np.ndarray) -> np.ndarray:
+    """[0, 1]² (..., 2) -> unit vectors, the inverse of octahedral_encode."""
+    p = np.asarray(e, np.float64) * 2.0 - 1.0
+    y = 1.0 - np.abs(p).sum(axis=-1)
+    sign = np.where(p >= 0, 1.0, -1.0)
+    p = np.where(y[..., None] < 0, (1.0 - np.abs(p[..., ::-1])) * sign, p)
+    v = np.stack([p[..., 0], y, p[..., 1]], axis=-1)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def normal_bin(n_local: np.ndarray, bins: int = NORMAL_BINS) -> np.ndarray:
+    """Flat bin index (row-major over the octahedral square's (x, z) cells) of map-frame normals."""
+    e = octahedral_encode(n_local).astype(np.float32)
+    cell = np.minimum((e * np.float32(bins)).astype(np.int64), bins - 1)
+    return cell[..., 0] * bins + cell[..., 1]
+
+
+def _cone(centre: np.ndarray, boundary: np.ndarray) -> np.ndarray:
+    """Half-angles of cones around ``centre`` (..., 3) that hold the regions whose outlines are
+    sampled in ``boundary`` (..., K, 3), widened by the largest gap between outline samples
+    (a point of the outline is that close to a sample)."""
+    angles = np.arccos(np.clip(np.einsum("...k,...jk->...j", centre, boundary), -1.0, 1.0))
+    gaps = np.arccos(np.clip(np.einsum("...jk,...jk->...j", boundary, np.roll(boundary, 1, axis=-2)), -1.0, 1.0))
+    return angles.max(axis=-1) + gaps.max(axis=-1)
+
+
+def _outline(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(..., 4·BOUNDARY_POINTS, 2) points around the rectangles [lo, hi] (..., 2), in order."""
+    t = np.linspace(0.0, 1.0, BOUNDARY_POINTS, endpoint=False)[:, None]
+    corners = [np.stack([lo[..., 0], lo[..., 1]], -1), np.stack([hi[..., 0], lo[..., 1]], -1),
+               np.stack([hi[..., 0], hi[..., 1]], -1), np.stack([lo[..., 0], hi[..., 1]], -1)]
+    edges = [a[..., None, :] * (1 - t) + b[..., None, :] * t for a, b in zip(corners, corners[1:] + corners[:1])]
+    return np.concatenate(edges, axis=-2)
+
+
+def bin_cones(bins: int = NORMAL_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """(bins², 3) centre normals and (bins²,) cone half-angles of the normal bins."""
+    index = np.arange(bins)
+    lo = np.stack(np.meshgrid(index, index, indexing="ij"), -1).reshape(-1, 2) / bins
+    hi = lo + 1.0 / bins
+    centres = octahedral_decode((lo + hi) / 2)
+    return centres, _cone(centres, octahedral_decode(_outline(lo, hi)))
+
+
+def block_edges(cells: int, blocks: int) -> np.ndarray:
+    """The first cell of each block and the end: ⌊i·cells/blocks⌋, i = 0 … blocks."""
+    return np.arange(blocks + 1) * cells // blocks
+
+
+def serpentine_blocks(rows: int, columns: int) -> np.ndarray:
+    """Row-major block indices in serpentine order."""
+    blocks = np.arange(rows * columns).reshape(rows, columns)
+    blocks[1::2] = blocks[1::2, ::-1]
+    return blocks.reshape(-1)
+
+
+@dataclass(frozen=True)
+class ProductTables:
+    block_probability: np.ndarray  # (BR·BC,) float32, row-major blocks
+    row_cdf: np.ndarray            # (BR·BC, row_stride) float32
+    block_cdf: np.ndarray          # (bins², BR·BC + 1) float32, serpentine order
+    blocks: tuple[int, int]        # (BR, BC)
+    bins: int
+
+    @property
+    def row_stride(self) -> int:
+        return self.row_cdf.shape[1]
+
+    @staticmethod
+    def of(tables: SamplingTables, radiance: np.ndarray, bins: int = NORMAL_BINS) -> "ProductTables":
+        """The tables of a map's radiance (H, W, 3) and its SamplingTables."""
+        h, w = tables.node_pdf.shape
+        cell_rows = h - 1
+        br, bc = min(BLOCK_ROWS, cell_rows), min(BLOCK_COLUMNS, w)
+        row_edges, col_edges = block_edges(cell_rows, br), block_edges(w, bc)
+        marginal = tables.marginal_cdf.astype(np.float64)
+        conditional = tables.conditional_cdf.astype(np.float64)
+        # Probability of the cells of row k in block column j: P(row k) · (its conditional's share).
+        row_share = np.diff(marginal)[:, None] * (conditional[:, col_edges[1:]] - conditional[:, col_edges[:-1]])
+        sums = np.add.reduceat(row_share, row_edges[:-1], axis=0)  # (br, bc)
+        stride = int(np.diff(row_edges).max()) + 1
+        row_cdf = np.zeros((br, bc, stride))
+        for i in range(br):
+            k0, k1 = row_edges[i], row_edges[i + 1]
+            cumulative = np.cumsum(row_share[k0:k1], axis=0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cdf = np.where(sums[i] > 0, cumulative / sums[i], (np.arange(1, k1 - k0 + 1) / (k1 - k0))[:, None])
+            cdf[-1] = 1.0
+            row_cdf[i, :, 1:k1 - k0 + 1] = cdf.T
+            row_cdf[i, :, k1 - k0 + 1:] = 1.0
+        probability = sums.reshape(-1)
+        share = 0.5 * (probability + _channel_shares(radiance, row_edges, col_edges))
+        weights = _defensive(share[None, :] * _cosine_bounds(row_edges / cell_rows, (col_edges + 0.5) / w, bins))
+        ordered = weights[:, serpentine_blocks(br, bc)]
+        cdf = np.zeros((bins * bins, br * bc + 1))
+        np.cumsum(ordered, axis=1, out=cdf[:, 1:])
+        totals = cdf[:, -1:].copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cdf = np.where(totals > 0, cdf / totals, 0.0)
+        cdf[totals[:, 0] > 0, -1] = 1.0
+        return ProductTables(probability.astype(np.float32), row_cdf.reshape(br * bc, stride).astype(np.float32),
+                             cdf.astype(np.float32), (br, bc), bins)
+
+    def packed(self) -> np.ndarray:
+        """One float32 buffer: block_probability, row_cdf, block_cdf (glsl/sampling/fs_product.glsl)."""
+        return np.concatenate([self.block_probability, self.row_cdf.reshape(-1), self.block_cdf.reshape(-1)])
+
+
+def _defensive(product: np.ndarray) -> np.ndarray:
+    """Per bin (row), a DEFENSIVE share of the weights as the product has them and the rest
+    clamped at CLAMP times their mean over the blocks the bin sees, each part normalised:
+    a sun keeps most samples, and the sky, all that lights the sun's shadows, keeps a
+    third of them (with the product alone, shadows under a sun were the noisiest pixels)."""
+    product = product.astype(np.float64)
+    totals = product.sum(axis=1, keepdims=True)
+    seen = np.maximum((product > 0).sum(axis=1, keepdims=True), 1)
+    clamped = np.minimum(product, CLAMP * totals / seen)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(totals > 0, DEFENSIVE * product / totals
+                        + (1 - DEFENSIVE) * clamped / clamped.sum(axis=1, keepdims=True), 0.0)
+
+
+def _channel_shares(radiance: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray) -> np.ndarray:
+    """(BR·BC,) each block's share of the map's power, the mean over the three channels: texel
+    radiance times sin θ summed over the texel rows and columns that its cells start at."""
+    h = radiance.shape[0]
+    sin_theta = np.sin(np.arange(h) * (math.pi / (h - 1)))
+    power = np.empty((len(row_edges) - 1, len(col_edges) - 1, 3))
+    for i, (k0, k1) in enumerate(zip(row_edges[:-1], row_edges[1:])):  # a block row at a time: little memory
+        rows = np.einsum("rwc,r->wc", radiance[k0:k1].astype(np.float64), sin_theta[k0:k1])
+        power[i] = np.add.reduceat(rows, col_edges[:-1], axis=0)
+    totals = power.sum(axis=(0, 1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shares = np.where(totals > 0, power / totals, 0.0)
+    return shares.mean(axis=-1).reshape(-1)
+
+
+def _cosine_bounds(v_edges: np.ndarray, u_edges: np.ndarray, bins: int) -> np.ndarray:
+    """(bins², BR·BC): the upper bound ĉ of the cosine between any normal of a bin and any
+    direction of a block whose (u, v) spans the given edges (u may pass 1: it wraps)."""
+    v_lo, u_lo = np.meshgrid(v_edges[:-1], u_edges[:-1], indexing="ij")
+    v_hi, u_hi = np.meshgrid(v_edges[1:], u_edges[1:], indexing="ij")
+    lo = np.stack([u_lo, v_lo], -1).reshape(-1, 2)
+    hi = np.stack([u_hi, v_hi], -1).reshape(-1, 2)
+    centres = uv_to_direction((lo + hi) / 2)
+    block_radius = _cone(centres, uv_to_direction(_outline(lo, hi)))
+    normals, bin_radius = bin_cones(bins)
+    # cos(θ − R) = cos θ cos R + sin θ sin R for θ > R (else 1), 0 once θ − R passes 90°:
+    # no arccos over the bins × blocks, in float32 (the cones' margins exceed its rounding).
+    cos_theta = np.clip(normals.astype(np.float32) @ centres.T.astype(np.float32), -1.0, 1.0)
+    radius = (bin_radius[:, None] + block_radius[None, :]).astype(np.float32)
+    cos_r, sin_r = np.cos(radius), np.sin(radius)
+    bound = cos_theta * cos_r + np.sqrt(1.0 - cos_theta * cos_theta) * sin_r
+    bound = np.where(cos_theta >= cos_r, np.float32(1.0), np.maximum(bound, np.float32(0.0)))
+    return np.where(radius >= math.pi / 2, np.float32(1.0), bound)

@@ -1,0 +1,105 @@
+"""`fs-product`: error diffusion over the environment times the cosine, tabulated per normal
+(numpy twin of glsl/sampling/fs_product.glsl).
+
+The paper halftones, per pixel, a grid filled with L·cos in the BRDF's primary sample
+space. `fs-product` halftones the same product, but on a grid that is the same for every
+pixel of a normal: the map's blocks weighted by L times a bound of the cosine for the
+pixel's normal bin (fsgl.product_tables, which says how and why). Per pixel and pass:
+
+- Blocks: one-dimensional error diffusion with a random start U along the blocks'
+  serpentine, i.e. systematic sampling: sample m takes the block where the bin's CDF
+  first passes (m + U)/M. Each block's expected count is exactly M times its probability,
+  so the estimate is unbiased, and the M samples are spread over the sphere as evenly as
+  the product allows (a sun gets its share of them, give or take one).
+- Inside a block: the map's own density (`env`'s), the cell row from the remainder of the
+  block's threshold (so stratified too), the cell column from a fresh random number, the
+  point in the cell as env places it (SamplingTables.cell_point).
+- Density: p(ω) = P_n(block) / P(block) · p_env(ω); each sample contributes
+  L·v·(cos θ/π) / p(ω), times the albedo, averaged over the M samples. Since P_n bounds
+  the cosine from above, L·cos/p is bounded: no sample can be a firefly.
+
+No visibility or BRDF samples are mixed in: on a diffuse surface the product is the whole
+integrand but for visibility.
+
+Random numbers: stream STREAM_FS_PRODUCT gives U, then one number per sample, in order of m,
+for its cell column.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fsgl.envmap import SamplingTables, solid_angle_pdf, uv_to_direction
+from fsgl.product_tables import ProductTables, normal_bin
+from fsgl.sampling.random import STREAM_FS_PRODUCT, rand01_many
+from fsgl.sampling.shading import PixelPass
+
+BELOW_ONE = np.float32(0.99999994)
+
+
+def _search(cdf: np.ndarray, count: int, xi: np.ndarray) -> np.ndarray:
+    """Largest i in [0, count) with cdf[i] <= xi (ENV_SEARCH in GLSL), per xi."""
+    return np.clip(np.searchsorted(cdf[1:count], xi, side="right"), 0, count - 1)
+
+
+def _remainder(xi: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(hi > lo, np.clip((xi - lo) / (hi - lo), 0, BELOW_ONE), np.float32(0.5)).astype(np.float32)
+
+
+def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, start: np.float32,
+              column_xi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """The M = len(column_xi) samples of a pixel in normal bin ``bin_index``: map (u, v)
+    (M, 2) and the sampler's (u, v) density at them; None if the bin sees no light."""
+    cdf = product.block_cdf[bin_index]
+    blocks = len(cdf) - 1
+    if not cdf[-1] > 0:
+        return None
+    spp = len(column_xi)
+    thresholds = ((np.arange(spp, dtype=np.float32) + np.float32(start)) / np.float32(spp)).astype(np.float32)
+    step = _search(cdf, blocks, thresholds)
+    remainder = _remainder(thresholds, cdf[step], cdf[step + 1])
+    br, bc = product.blocks
+    h, w = tables.node_pdf.shape
+    i, jj = step // bc, step % bc
+    j = np.where(i % 2 == 1, bc - 1 - jj, jj)
+    block = i * bc + j
+    k0, k1 = i * (h - 1) // br, (i + 1) * (h - 1) // br
+    c0, c1 = j * w // bc, (j + 1) * w // bc
+    rows = np.empty(spp, np.int64)
+    dv = np.empty(spp, np.float32)
+    cols = np.empty(spp, np.int64)
+    du = np.empty(spp, np.float32)
+    for m in range(spp):
+        row_cdf = product.row_cdf[block[m]]
+        r = _search(row_cdf, k1[m] - k0[m], remainder[m:m + 1])[0]
+        dv[m] = _remainder(remainder[m:m + 1], row_cdf[r:r + 1], row_cdf[r + 1:r + 2])[0]
+        rows[m] = k0[m] + r
+        conditional = tables.conditional_cdf[rows[m]]
+        a, b = conditional[c0[m]], conditional[c1[m]]
+        x = np.float32(a + np.float32(column_xi[m]) * np.float32(b - a))
+        col = c0[m] + _search(conditional[c0[m]:], c1[m] - c0[m], np.array([x], np.float32))[0]
+        du[m] = _remainder(np.array([x], np.float32), conditional[col:col + 1], conditional[col + 1:col + 2])[0]
+        cols[m] = col
+    uv, pdf_uv = tables.cell_point(rows, cols, dv, du)
+    ratio = (cdf[step + 1] - cdf[step]) / product.block_probability[block]
+    return uv, (pdf_uv * ratio).astype(np.float32)
+
+
+def estimate(p: PixelPass) -> np.ndarray:
+    environment = p.environment
+    draws = rand01_many(p.stream(STREAM_FS_PRODUCT), 1 + p.spp)[0]
+    n_local = environment.env.to_local(p.normal[None, :])[0]
+    result = sample_uv(environment.tables, environment.product, int(normal_bin(n_local, environment.product.bins)),
+                       draws[0], draws[1:])
+    if result is None:
+        return np.zeros(3)
+    uv, pdf_uv = result
+    w = environment.env.to_world(uv_to_direction(uv.astype(np.float64)))
+    pdf = solid_angle_pdf(pdf_uv, uv[:, 1])
+    cos = w @ p.normal
+    ok = (cos > 0) & (pdf > 0)
+    terms = p.lookup(w[ok]) * (p.visibility(w[ok]) * cos[ok] / math.pi / pdf[ok])[:, None]
+    return p.albedo * terms.sum(axis=0) / p.spp

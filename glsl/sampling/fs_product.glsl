@@ -1,0 +1,70 @@
+// `fs-product`: systematic sampling (error diffusion with a random start) along the
+// serpentine of the map's blocks weighted by L times a bound of the cosine for the pixel's
+// normal bin, then env's density inside the block (numpy twin: fsgl/sampling/fs_product.py,
+// tables: fsgl/product_tables.py, both of which say why).
+
+// ProductTables.packed: block probabilities, the blocks' row CDFs, the bins' block CDFs.
+layout(std430, binding = BINDING_ENV_PRODUCT) readonly buffer EnvProduct { float env_product[]; };
+uniform ivec2 product_blocks;   // (rows, columns) of blocks
+uniform int product_bins;       // normal bins a side of the octahedral square
+uniform int product_row_stride; // entries of a block's row CDF
+
+// Flat normal bin of a map-frame unit normal (fsgl.product_tables.normal_bin).
+int product_normal_bin(vec3 n) {
+    vec2 p = n.xz / (abs(n.x) + abs(n.y) + abs(n.z));
+    if (n.y < 0.0) {
+        p = (1.0 - abs(p.yx)) * mix(vec2(-1.0), vec2(1.0), greaterThanEqual(p, vec2(0.0)));
+    }
+    ivec2 cell = min(ivec2((p * 0.5 + 0.5) * float(product_bins)), ivec2(product_bins - 1));
+    return cell.x * product_bins + cell.y;
+}
+
+float product_remainder(float xi, float lo, float hi) {
+    return hi > lo ? clamp((xi - lo) / (hi - lo), 0.0, 0.99999994) : 0.5;
+}
+
+vec3 estimate(Surface s, uvec2 pixel) {
+    int blocks = product_blocks.x * product_blocks.y;
+    int rows_base = blocks;
+    int cdf_base = blocks + blocks * product_row_stride
+                 + product_normal_bin(env_world_to_local * s.normal) * (blocks + 1);
+    if (!(env_product[cdf_base + blocks] > 0.0)) return vec3(0.0);  // the bin sees no light
+    ivec2 size = textureSize(env_texels, 0);
+    int cell_rows = size.y - 1;
+    uint rng = pass_rng(pixel, STREAM_FS_PRODUCT);
+    float start = rand01(rng);
+    vec3 sum = vec3(0.0);
+    for (int m = 0; m < SPP; ++m) {
+        // Block: where the bin's CDF along the serpentine first passes (m + U)/M.
+        precise float threshold = (float(m) + start) / float(SPP);
+        int step;
+        ENV_SEARCH(env_product, cdf_base, blocks, threshold, step)
+        float b0 = env_product[cdf_base + step], b1 = env_product[cdf_base + step + 1];
+        float remainder = product_remainder(threshold, b0, b1);
+        int i = step / product_blocks.y, jj = step - i * product_blocks.y;
+        int j = (i & 1) == 1 ? product_blocks.y - 1 - jj : jj;
+        int block = i * product_blocks.y + j;
+        int k0 = i * cell_rows / product_blocks.x, k1 = (i + 1) * cell_rows / product_blocks.x;
+        int c0 = j * size.x / product_blocks.y, c1 = (j + 1) * size.x / product_blocks.y;
+        // Cell row from the threshold's remainder, column from a fresh number (env's tables).
+        int row_offset = rows_base + block * product_row_stride, r;
+        ENV_SEARCH(env_product, row_offset, k1 - k0, remainder, r)
+        float dv = product_remainder(remainder, env_product[row_offset + r], env_product[row_offset + r + 1]);
+        int row = k0 + r;
+        int offset = row * (size.x + 1);
+        float a = env_conditional_cdf[offset + c0], b = env_conditional_cdf[offset + c1];
+        precise float x = a + rand01(rng) * (b - a);
+        int col;
+        ENV_SEARCH(env_conditional_cdf, offset + c0, c1 - c0, x, col)
+        col += c0;
+        float du = product_remainder(x, env_conditional_cdf[offset + col], env_conditional_cdf[offset + col + 1]);
+        float pe;
+        vec3 w = env_cell_point(row, col, dv, du, pe);
+        float pdf = pe * (b1 - b0) / env_product[block];
+        float cos_w = dot(s.normal, w);
+        if (cos_w > 0.0 && pdf > 0.0) {
+            sum += env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / pdf);
+        }
+    }
+    return s.albedo * sum / float(SPP);
+}
