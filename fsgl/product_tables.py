@@ -152,34 +152,38 @@ class ProductTables:
             row_cdf[i, :, k1 - k0 + 1:] = 1.0
         probability = sums.reshape(-1)
         share = 0.5 * (probability + _channel_shares(radiance, row_edges, col_edges))
-        weights = _defensive(share[None, :] * _cosine_bounds(row_edges / cell_rows, (col_edges + 0.5) / w, bins))
-        ordered = weights[:, serpentine_blocks(br, bc)]
-        cdf = np.zeros((bins * bins, br * bc + 1))
-        np.cumsum(ordered, axis=1, out=cdf[:, 1:])
-        totals = cdf[:, -1:].copy()
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cdf = np.where(totals > 0, cdf / totals, 0.0)
-        cdf[totals[:, 0] > 0, -1] = 1.0
+        weights = _cosine_bounds(row_edges / cell_rows, (col_edges + 0.5) / w, bins)
+        weights *= share.astype(np.float32)[None, :]
+        cdf = _defensive_cdf(weights[:, serpentine_blocks(br, bc)])
         return ProductTables(probability.astype(np.float32), row_cdf.reshape(br * bc, stride).astype(np.float32),
-                             cdf.astype(np.float32), (br, bc), bins)
+                             cdf, (br, bc), bins)
 
     def packed(self) -> np.ndarray:
         """One float32 buffer: block_probability, row_cdf, block_cdf (glsl/sampling/fs_product.glsl)."""
         return np.concatenate([self.block_probability, self.row_cdf.reshape(-1), self.block_cdf.reshape(-1)])
 
 
-def _defensive(product: np.ndarray) -> np.ndarray:
-    """Per bin (row), a DEFENSIVE share of the weights as the product has them and the rest
-    clamped at CLAMP times their mean over the blocks the bin sees, each part normalised:
-    a sun keeps most samples, and the sky, all that lights the sun's shadows, keeps a
-    third of them (with the product alone, shadows under a sun were the noisiest pixels)."""
-    product = product.astype(np.float64)
-    totals = product.sum(axis=1, keepdims=True)
-    seen = np.maximum((product > 0).sum(axis=1, keepdims=True), 1)
-    clamped = np.minimum(product, CLAMP * totals / seen)
+def _defensive_cdf(product: np.ndarray) -> np.ndarray:
+    """(bins², B + 1) float32 CDFs, per bin (row), of a DEFENSIVE share of the weights as the
+    product has them and the rest clamped at CLAMP times their mean over the blocks the bin
+    sees, each part normalised: a sun keeps most samples, and the sky, all that lights the
+    sun's shadows, keeps a third of them (with the product alone, shadows under a sun were
+    the noisiest pixels). All zero for a bin that sees nothing. Overwrites ``product``."""
+    totals = product.sum(axis=1, dtype=np.float64)
+    seen = np.maximum(np.count_nonzero(product, axis=1), 1)
+    lit = totals > 0
+    clamped = np.minimum(product, (CLAMP * totals / seen).astype(np.float32)[:, None])
+    clamped_totals = clamped.sum(axis=1, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(totals > 0, DEFENSIVE * product / totals
-                        + (1 - DEFENSIVE) * clamped / clamped.sum(axis=1, keepdims=True), 0.0)
+        product *= np.where(lit, DEFENSIVE / totals, 0.0).astype(np.float32)[:, None]
+        clamped *= np.where(lit, (1 - DEFENSIVE) / clamped_totals, 0.0).astype(np.float32)[:, None]
+    product += clamped
+    cdf = np.zeros((len(product), product.shape[1] + 1))
+    np.cumsum(product, axis=1, dtype=np.float64, out=cdf[:, 1:])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cdf /= np.where(lit, cdf[:, -1], 1.0)[:, None]
+    cdf[lit, -1] = 1.0
+    return cdf.astype(np.float32)
 
 
 def _channel_shares(radiance: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray) -> np.ndarray:
@@ -207,11 +211,19 @@ def _cosine_bounds(v_edges: np.ndarray, u_edges: np.ndarray, bins: int) -> np.nd
     centres = uv_to_direction((lo + hi) / 2)
     block_radius = _cone(centres, uv_to_direction(_outline(lo, hi)))
     normals, bin_radius = bin_cones(bins)
-    # cos(θ − R) = cos θ cos R + sin θ sin R for θ > R (else 1), 0 once θ − R passes 90°:
-    # no arccos over the bins × blocks, in float32 (the cones' margins exceed its rounding).
+    # cos(θ − R) = cos θ cos R + sin θ sin R for θ > R (else 1), 0 once θ − R passes 90°,
+    # R = r_bin + r_block by the angle-sum rules: no trigonometry over the bins × blocks,
+    # float32 (the cones' margins exceed its rounding), in place.
+    a, b = bin_radius.astype(np.float32), block_radius.astype(np.float32)
+    cos_r = np.outer(np.cos(a), np.cos(b)) - np.outer(np.sin(a), np.sin(b))
+    sin_r = np.outer(np.sin(a), np.cos(b)) + np.outer(np.cos(a), np.sin(b))
     cos_theta = np.clip(normals.astype(np.float32) @ centres.T.astype(np.float32), -1.0, 1.0)
-    radius = (bin_radius[:, None] + block_radius[None, :]).astype(np.float32)
-    cos_r, sin_r = np.cos(radius), np.sin(radius)
-    bound = cos_theta * cos_r + np.sqrt(1.0 - cos_theta * cos_theta) * sin_r
-    bound = np.where(cos_theta >= cos_r, np.float32(1.0), np.maximum(bound, np.float32(0.0)))
-    return np.where(radius >= math.pi / 2, np.float32(1.0), bound)
+    near = cos_theta >= cos_r
+    near |= np.add.outer(a, b) >= math.pi / 2
+    bound = np.sqrt(np.maximum(1.0 - cos_theta * cos_theta, 0.0))
+    bound *= sin_r
+    cos_theta *= cos_r
+    bound += cos_theta
+    np.maximum(bound, 0.0, out=bound)
+    bound[near] = 1.0
+    return bound
