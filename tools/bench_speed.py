@@ -4,7 +4,8 @@
                                 [--visibility exact,voxel,cube] [--spp 32] [--repeats 3]
 
 For each image size, visibility mode and sampler, after an untimed render that compiles
-its shader, the medians over --repeats renders of (fsgl.pass_timer):
+its shader, the medians over --repeats renders of (fsgl.pass_timer), the repeats taken
+round-robin over the samplers so that a passing load on a shared machine weighs on all:
 
 - gbuffer, lighting: GPU time of the G-buffer and lighting passes (GL_TIME_ELAPSED);
 - rays: the lighting pass minus the same pass compiled without any shadow test
@@ -38,15 +39,24 @@ from fsgl.visibility import VISIBILITY_NONE
 PASSES = ("gbuffer", "lighting", "readback")
 
 
-def median_passes(renderer: Renderer, sampler: str, spp: int, visibility: str, repeats: int) -> dict[str, float]:
-    """Median seconds of each pass over ``repeats`` renders, after an untimed one."""
-    renderer.render(sampler, spp=spp, visibility=visibility)
-    runs = []
-    for seed in range(repeats):
-        timer = PassTimer(renderer.ctx)
-        renderer.render(sampler, spp=spp, seed=seed, visibility=visibility, pass_timer=timer)
-        runs.append(timer.seconds)
-    return {name: statistics.median(run[name] for run in runs) for name in PASSES}
+def interleaved_passes(renderer: Renderer, samplers: list[str], spp: int, visibility: str,
+                       repeats: int) -> dict[tuple[str, bool], dict[str, float]]:
+    """Median seconds of each pass over ``repeats`` renders of each sampler, with rays
+    (key (sampler, True)) and without (VISIBILITY_NONE, key (sampler, False)), after an
+    untimed render of each. The repeats go round-robin over all of them, so that a load
+    that comes and goes on a shared machine weighs on every sampler alike."""
+    variants = [(sampler, rays) for sampler in samplers for rays in (True, False)]
+    runs: dict[tuple[str, bool], list[dict[str, float]]] = {variant: [] for variant in variants}
+    for repeat in range(-1, repeats):  # -1: the untimed render that compiles the shader
+        for sampler, rays in variants:
+            renderer.lighting.extra_defines = {} if rays else {"VISIBILITY": VISIBILITY_NONE}
+            timer = PassTimer(renderer.ctx)
+            renderer.render(sampler, spp=spp, seed=max(repeat, 0), visibility=visibility, pass_timer=timer)
+            if repeat >= 0:
+                runs[sampler, rays].append(timer.seconds)
+    renderer.lighting.extra_defines = {}
+    return {variant: {name: statistics.median(run[name] for run in variant_runs) for name in PASSES}
+            for variant, variant_runs in runs.items()}
 
 
 def main() -> None:
@@ -72,12 +82,8 @@ def main() -> None:
         print(f"{'visibility':<10} {'sampler':<14} {'gbuffer ms':>10} {'lighting ms':>11} {'rays ms':>8} "
               f"{'sampling ms':>11} {'readback ms':>11} {'total ms':>9} {'x mis':>6} {'x rays':>6}")
         for mode in args.visibility.split(","):
-            rows = {}
-            for sampler in samplers:
-                renderer.lighting.extra_defines = {"VISIBILITY": VISIBILITY_NONE}
-                no_rays = median_passes(renderer, sampler, args.spp, mode, args.repeats)["lighting"]
-                renderer.lighting.extra_defines = {}
-                rows[sampler] = median_passes(renderer, sampler, args.spp, mode, args.repeats), no_rays
+            medians = interleaved_passes(renderer, samplers, args.spp, mode, args.repeats)
+            rows = {sampler: (medians[sampler, True], medians[sampler, False]["lighting"]) for sampler in samplers}
             mis_total = sum(rows["mis"][0].values())
             for sampler, (passes, no_rays) in rows.items():
                 total = sum(passes.values())
