@@ -1,4 +1,5 @@
-"""Host memory and time of an environment map's sampling tables and upload (EnvironmentTextures).
+"""Host memory and time of an environment map's sampling tables and upload (EnvironmentTextures),
+and of fs-product's tables (ProductTables).
 
     python tools/bench_envmap_memory.py                 # 16384x8192: 1.5 GiB of radiance
     python tools/bench_envmap_memory.py --height 2048   # 4096x2048, what llvmpipe takes
@@ -23,12 +24,13 @@ import math
 import time
 import tracemalloc
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, TypeVar
 
 import numpy as np
 
 from bench_big_mesh import memory_mib
 
+T = TypeVar("T")
 BAND_ROWS = 256  # the synthetic map is made in bands of rows: no whole-map temporaries
 
 
@@ -103,6 +105,7 @@ def main() -> None:
 
     from fsgl.envmap import EnvironmentMap, MapLimits
     from fsgl.passes.lighting import EnvironmentTextures
+    from fsgl.product_tables import ProductTables
 
     ctx = StandInContext()
     assert MapLimits.of(ctx).fits(args.height)
@@ -110,21 +113,34 @@ def main() -> None:
     gib = envmap.radiance.nbytes / 2**30
     print(f"map {envmap.width}x{envmap.height}: {gib:.2f} GiB of radiance", flush=True)
     exact_peak = reset_peak_memory()
+    textures, seconds, traced_peak, rss_growth = measured(lambda: EnvironmentTextures(ctx, envmap))  # type: ignore[arg-type]
+    texture = textures.texture
+    assert texture.bytes_written == envmap.width * envmap.height * 16, "the texture was not written whole"
+    buffers = sum(buffer.nbytes for buffer in textures.buffers.values()) / 2**20
+    note = "" if exact_peak else " (VmHWM not reset: includes making the map)"
+    print(f"EnvironmentTextures {seconds:6.2f} s   tracemalloc peak {traced_peak / 2**20:7.0f} MiB "
+          f"({traced_peak / envmap.radiance.nbytes:.2f}x the map)   resident peak +{rss_growth:.0f} MiB{note}"
+          f"   buffers {buffers:.0f} MiB")
+    # fs-product's tables, built when a program first reads them (EnvironmentTextures.bind).
+    reset_peak_memory()
+    product, seconds, traced_peak, rss_growth = measured(lambda: ProductTables.of(textures.tables, envmap.radiance))
+    print(f"ProductTables       {seconds:6.2f} s   tracemalloc peak {traced_peak / 2**20:7.0f} MiB "
+          f"({traced_peak / envmap.radiance.nbytes:.2f}x the map)   resident peak +{rss_growth:.0f} MiB{note}"
+          f"   buffer {product.packed().nbytes / 2**20:.0f} MiB")
+
+
+def measured(build: Callable[[], T]) -> tuple[T, float, int, float]:
+    """What ``build`` returns, its seconds, its tracemalloc peak (bytes) and the growth of
+    the resident peak (MiB) while it ran."""
     rss_before, _ = memory_mib()
     tracemalloc.start()
     start = time.perf_counter()
-    textures = EnvironmentTextures(ctx, envmap)  # type: ignore[arg-type]
+    result = build()
     seconds = time.perf_counter() - start
     _, traced_peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     _, rss_peak = memory_mib()
-    texture = textures.texture
-    assert texture.bytes_written == envmap.width * envmap.height * 16, "the texture was not written whole"
-    buffers = sum(buffer.nbytes for buffer in textures.buffers.values()) / 2**20
-    print(f"EnvironmentTextures {seconds:6.2f} s   tracemalloc peak {traced_peak / 2**20:7.0f} MiB "
-          f"({traced_peak / envmap.radiance.nbytes:.2f}x the map)   resident peak +{rss_peak - rss_before:.0f} MiB"
-          f"{'' if exact_peak else ' (VmHWM not reset: includes making the map)'}   buffers {buffers:.0f} MiB")
-
+    return result, seconds, traced_peak, rss_peak - rss_before
 
 if __name__ == "__main__":
     main()
