@@ -7,7 +7,7 @@ same scene and no options.
 from __future__ import annotations
 
 # Unbiased, and the lowest error at M = 32 on every map in assets/, at `mis`'s time
-# (README, "fs-product"): 0.24-0.84x fs-mis's relative MSE, 0.13-0.18x mis's, where the
+# (README, "fs-product"): 0.24-0.84x fs-mis's relative MSE, 0.05-0.18x mis's, where the
 # paper's grid samplers are biased under a sun and brdf has fireflies.
 DEFAULT_SAMPLER = "fs-product"
 DEFAULT_SPP = 32                 # M: visibility-tested samples per pixel, every sampler but reference

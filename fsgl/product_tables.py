@@ -19,7 +19,7 @@ tables do that once per map, for every normal at once, on a coarse grid:
   bounding cones: cos(max(0, ∠(centres) − r_bin − r_block)), 0 past 90°. An upper bound
   makes the density positive wherever any normal of the bin sees light, so a sample's
   weight L·cos/p is bounded (no fireflies), and the estimate is unbiased.
-- The sampled weights: a defensive mixture (_defensive) of those and of those clamped at
+- The sampled weights: a defensive mixture (_defensive_cdf) of those and of those clamped at
   CLAMP times their mean, so that the sky that lights a sun's shadows keeps samples.
 - ``block_cdf``: per normal bin, the CDF of those weights over the blocks in serpentine
   order (block rows top to bottom, even rows left to right, odd rows back), so that
@@ -167,8 +167,8 @@ def _defensive_cdf(product: np.ndarray) -> np.ndarray:
     """(bins², B + 1) float32 CDFs, per bin (row), of a DEFENSIVE share of the weights as the
     product has them and the rest clamped at CLAMP times their mean over the blocks the bin
     sees, each part normalised: a sun keeps most samples, and the sky, all that lights the
-    sun's shadows, keeps a third of them (with the product alone, shadows under a sun were
-    the noisiest pixels). All zero for a bin that sees nothing. Overwrites ``product``."""
+    sun's shadows, keeps at least about 1 − DEFENSIVE of them (with the product alone,
+    shadows under a sun were the noisiest pixels). All zero for a bin that sees nothing. Overwrites ``product``."""
     totals = product.sum(axis=1, dtype=np.float64)
     seen = np.maximum(np.count_nonzero(product, axis=1), 1)
     lit = totals > 0
