@@ -117,6 +117,25 @@ def serpentine_blocks(rows: int, columns: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class BlockSummary:
+    """What ProductTables needs of a map's SamplingTables: the marginal CDF and the
+    conditional CDFs at the block columns' edges. Small (H × 65 floats), so a renderer keeps
+    it for a lazy build instead of the whole tables (1 GiB for a 16384 × 8192 map)."""
+
+    marginal_cdf: np.ndarray          # (H,) float32
+    conditional_at_edges: np.ndarray  # (H − 1, BC + 1) float32
+    width: int                        # W, the map's cell columns
+    blocks: tuple[int, int]           # (BR, BC)
+
+    @staticmethod
+    def of(tables: SamplingTables) -> "BlockSummary":
+        h, w = tables.node_pdf.shape
+        blocks = min(BLOCK_ROWS, h - 1), min(BLOCK_COLUMNS, w)
+        edges = block_edges(w, blocks[1])
+        return BlockSummary(tables.marginal_cdf, np.ascontiguousarray(tables.conditional_cdf[:, edges]), w, blocks)
+
+
+@dataclass(frozen=True)
 class ProductTables:
     block_probability: np.ndarray  # (BR·BC,) float32, row-major blocks
     row_cdf: np.ndarray            # (BR·BC, row_stride) float32
@@ -131,14 +150,18 @@ class ProductTables:
     @staticmethod
     def of(tables: SamplingTables, radiance: np.ndarray, bins: int = NORMAL_BINS) -> "ProductTables":
         """The tables of a map's radiance (H, W, 3) and its SamplingTables."""
-        h, w = tables.node_pdf.shape
-        cell_rows = h - 1
-        br, bc = min(BLOCK_ROWS, cell_rows), min(BLOCK_COLUMNS, w)
+        return ProductTables.from_summary(BlockSummary.of(tables), radiance, bins)
+
+    @staticmethod
+    def from_summary(summary: "BlockSummary", radiance: np.ndarray, bins: int = NORMAL_BINS) -> "ProductTables":
+        """The tables from what they need of the SamplingTables (BlockSummary) and the radiance."""
+        cell_rows, w = len(summary.marginal_cdf) - 1, summary.width
+        br, bc = summary.blocks
         row_edges, col_edges = block_edges(cell_rows, br), block_edges(w, bc)
-        marginal = tables.marginal_cdf.astype(np.float64)
-        conditional = tables.conditional_cdf.astype(np.float64)
+        marginal = summary.marginal_cdf.astype(np.float64)
+        conditional = summary.conditional_at_edges.astype(np.float64)
         # Probability of the cells of row k in block column j: P(row k) · (its conditional's share).
-        row_share = np.diff(marginal)[:, None] * (conditional[:, col_edges[1:]] - conditional[:, col_edges[:-1]])
+        row_share = np.diff(marginal)[:, None] * np.diff(conditional, axis=1)
         sums = np.add.reduceat(row_share, row_edges[:-1], axis=0)  # (br, bc)
         stride = int(np.diff(row_edges).max()) + 1
         row_cdf = np.zeros((br, bc, stride))

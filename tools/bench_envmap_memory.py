@@ -123,7 +123,8 @@ def main() -> None:
           f"   buffers {buffers:.0f} MiB")
     # fs-product's tables, built when a program first reads them (EnvironmentTextures.bind).
     reset_peak_memory()
-    product, seconds, traced_peak, rss_growth = measured(lambda: ProductTables.of(textures.tables, envmap.radiance))
+    product, seconds, traced_peak, rss_growth = measured(
+        lambda: ProductTables.from_summary(textures.block_summary, envmap.radiance))
     print(f"ProductTables       {seconds:6.2f} s   tracemalloc peak {traced_peak / 2**20:7.0f} MiB "
           f"({traced_peak / envmap.radiance.nbytes:.2f}x the map)   resident peak +{rss_growth:.0f} MiB{note}"
           f"   buffer {product.packed().nbytes / 2**20:.0f} MiB")

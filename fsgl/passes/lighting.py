@@ -13,7 +13,7 @@ from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BIN
                               UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
-from fsgl.product_tables import ProductTables
+from fsgl.product_tables import BlockSummary, ProductTables
 from fsgl.passes.gbuffer import TARGETS, GBuffer
 from fsgl.sampling.registry import Sampler
 from fsgl.scene import Camera
@@ -32,8 +32,9 @@ class EnvironmentTextures:
 
     def __init__(self, ctx: moderngl.Context, envmap: EnvironmentMap) -> None:
         self.ctx = ctx
-        self.tables = tables = SamplingTables.of(envmap)
+        tables = SamplingTables.of(envmap)
         self.radiance = envmap.radiance
+        self.block_summary = BlockSummary.of(tables)  # all fs-product's tables need of these
         self._product: tuple[ProductTables, moderngl.Buffer] | None = None
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
@@ -59,7 +60,7 @@ class EnvironmentTextures:
             buffer.bind_to_storage_buffer(binding)
         if "product_bins" in program:
             if self._product is None:
-                product = ProductTables.of(self.tables, self.radiance)
+                product = ProductTables.from_summary(self.block_summary, self.radiance)
                 self._product = product, self.ctx.buffer(product.packed())
             product, buffer = self._product
             buffer.bind_to_storage_buffer(BINDING_ENV_PRODUCT)
