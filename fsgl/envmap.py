@@ -30,6 +30,7 @@ BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (
 # Sampling tables are built in bands of about this many texels: each float64 temporary of a
 # band is 8 MiB, so a band's ~6 of them stay small next to the float32 tables themselves.
 TABLE_BAND_TEXELS = 1 << 20
+BELOW_ONE = np.float32(0.99999994)  # the largest float32 below 1
 
 BLURRED_WIDTH = 64  # texels of EnvironmentMap.blurred around the equator: 5.6°, a 16x64 grid cell
 IMPORTANCE_WIDTH = 32  # EnvironmentMap.importance_map: 11.25° texels, about half a scan cell of fs-mis
@@ -304,6 +305,18 @@ def bilinear_uv(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return (top * (1 - fy) + bottom * fy).astype(np.float32)
 
 
+def cdf_search(cdf: np.ndarray, count: int, xi: np.ndarray) -> np.ndarray:
+    """Largest i in [0, count) with cdf[i] <= xi, per xi: the GLSL binary search (ENV_SEARCH)."""
+    return np.clip(np.searchsorted(cdf[1:count], xi, side="right"), 0, count - 1)
+
+
+def cdf_remainder(xi: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """float32 (xi − lo)/(hi − lo) in [0, 1) where the step lo..hi has width, else ½:
+    where xi lies in the step it fell in (env_remainder in GLSL)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(hi > lo, np.clip((xi - lo) / (hi - lo), 0, BELOW_ONE), np.float32(0.5)).astype(np.float32)
+
+
 def sample_linear(xi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x in [0, 1) with density ∝ (1 − x)·a + x·b (a, b ≥ 0) for uniform ``xi``, float32.
 
@@ -384,18 +397,13 @@ class SamplingTables:
         xi = np.asarray(xi, dtype=np.float32)
         h, w = self.node_pdf.shape
         rows = h - 1
-        # Largest row with cdf[row] <= xi (the GLSL binary search).
-        row = np.clip(np.searchsorted(self.marginal_cdf[1:rows], xi[..., 1], side="right"), 0, rows - 1)
+        row = cdf_search(self.marginal_cdf, rows, xi[..., 1])
         cond = self.conditional_cdf[row]
         col = np.clip((cond[..., 1:w] <= xi[..., :1]).sum(axis=-1), 0, w - 1)
         r0, r1 = self.marginal_cdf[row], self.marginal_cdf[row + 1]
         c0 = np.take_along_axis(cond, col[..., None], -1)[..., 0]
         c1 = np.take_along_axis(cond, col[..., None] + 1, -1)[..., 0]
-        below_one = np.float32(0.99999994)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dv = np.where(r1 > r0, np.clip((xi[..., 1] - r0) / (r1 - r0), 0, below_one), 0.5).astype(np.float32)
-            du = np.where(c1 > c0, np.clip((xi[..., 0] - c0) / (c1 - c0), 0, below_one), 0.5).astype(np.float32)
-        return self.cell_point(row, col, dv, du)
+        return self.cell_point(row, col, cdf_remainder(xi[..., 1], r0, r1), cdf_remainder(xi[..., 0], c0, c1))
 
     def cell_point(self, row: np.ndarray, col: np.ndarray, dv: np.ndarray,
                    du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -107,8 +107,8 @@ def test_pixels_of_a_sphere_match_the_numpy_twin(gl_ctx):
 
     from conftest import flat_shaded
     from fsgl.renderer import Renderer
-    from fsgl.sampling.pixel import PixelEstimator
     from test_gl_render import furnace_scene
+    from test_samplers_gl import twin_errors
 
     scene = furnace_scene(flat_shaded(trimesh.creation.icosphere(subdivisions=2)))
     scene = replace(scene, environment=Environment(path=ASSETS_DIR / "env" / "clear_sky.exr"))
@@ -118,17 +118,12 @@ def test_pixels_of_a_sphere_match_the_numpy_twin(gl_ctx):
     normals = gbuffer.read("normal")[..., :3]
     image = renderer.render("fs-product", spp=32, seed=7)
     renderer.release()
-    twin = PixelEstimator(EnvironmentMap.load(scene.environment))
-    albedo = np.array(scene.objects[0].albedo)
     rows, cols = np.nonzero(covered)
     pick = np.random.default_rng(3).choice(len(rows), 80, replace=False)
-    errors = []
-    for j, i in zip(rows[pick], cols[pick]):
-        n = normals[j, i].astype(np.float64)
-        point = ShadingPoint(n / np.linalg.norm(n), albedo, (int(i), int(j)))
-        ours = twin.estimate("fs-product", point, 32, (16, 64), seed=7, pass_index=0, grid_shift=(0.0, 0.0))
-        errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
-    errors = np.array(errors)
+    pixels = list(zip(rows[pick], cols[pick]))
+    picked = [normals[j, i].astype(np.float64) for j, i in pixels]
+    unit = [n / np.linalg.norm(n) for n in picked]
+    errors = twin_errors(scene, image, "fs-product", pixels, unit, (16, 64), 7, 0)
     assert len(set(normal_bin(normals[rows[pick], cols[pick]].astype(np.float64)))) > 20
     assert np.median(errors) < 1e-3
     assert np.mean(errors < 5e-3) >= 0.95

@@ -94,20 +94,28 @@ def assert_twin_agrees(gl_ctx, sampler: str, grid: tuple[int, int], frame: int) 
     covered = renderer.gbuffer().read("position")[..., 3] > 0
     image = renderer.render(sampler, spp=32, grid=grid, seed=11, frame=frame)
     renderer.release()
-    twin = PixelEstimator(EnvironmentMap.load(scene.environment))
-    albedo = np.array(scene.objects[0].albedo)
     rows, cols = np.nonzero(covered)
     pick = np.random.default_rng(0).choice(len(rows), 60, replace=False)
-    errors = []
-    for j, i in zip(rows[pick], cols[pick]):
-        point = ShadingPoint(np.array([0.0, 1.0, 0.0]), albedo, (int(i), int(j)))
-        ours = twin.estimate(sampler, point, 32, grid, seed=11, pass_index=frame, grid_shift=grid_shift(frame))
-        errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
-    errors = np.array(errors)
+    pixels = list(zip(rows[pick], cols[pick]))
+    errors = twin_errors(scene, image, sampler, pixels, [np.array([0.0, 1.0, 0.0])] * len(pixels), grid, 11, frame)
     # float32 directions and lookups on the GPU vs float64 here: the same cells, estimates
     # equal to float precision; a near-tie in a grid decision may flip a rare pixel.
     assert np.median(errors) < 2e-5
     assert np.mean(errors < 1e-4) >= 0.95
+
+
+def twin_errors(scene: Scene, image: np.ndarray, sampler: str, pixels: list[tuple[int, int]],
+                normals: list[np.ndarray], grid: tuple[int, int], seed: int, frame: int) -> np.ndarray:
+    """Per (row, column) pixel of a render at M = 32: the largest channel difference from
+    the numpy twin's estimate with that pixel's unit normal, over the twin's largest channel."""
+    twin = PixelEstimator(EnvironmentMap.load(scene.environment))
+    albedo = np.array(scene.objects[0].albedo)
+    errors = []
+    for (j, i), normal in zip(pixels, normals):
+        point = ShadingPoint(normal, albedo, (int(i), int(j)))
+        ours = twin.estimate(sampler, point, 32, grid, seed=seed, pass_index=frame, grid_shift=grid_shift(frame))
+        errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
+    return np.array(errors)
 
 
 def test_dark_hemisphere_gives_zero_not_nan(gl_ctx, tmp_path):

@@ -31,23 +31,10 @@ import math
 
 import numpy as np
 
-from fsgl.envmap import SamplingTables, solid_angle_pdf, uv_to_direction
-from fsgl.product_tables import ProductTables, normal_bin
+from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, solid_angle_pdf, uv_to_direction
+from fsgl.product_tables import ProductTables, block_edges, normal_bin, serpentine_blocks
 from fsgl.sampling.random import STREAM_FS_PRODUCT, rand01_many
 from fsgl.sampling.shading import PixelPass
-
-BELOW_ONE = np.float32(0.99999994)
-
-
-def _search(cdf: np.ndarray, count: int, xi: np.ndarray) -> np.ndarray:
-    """Largest i in [0, count) with cdf[i] <= xi (ENV_SEARCH in GLSL), per xi."""
-    return np.clip(np.searchsorted(cdf[1:count], xi, side="right"), 0, count - 1)
-
-
-def _remainder(xi: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(hi > lo, np.clip((xi - lo) / (hi - lo), 0, BELOW_ONE), np.float32(0.5)).astype(np.float32)
-
 
 def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, start: np.float32,
               column_xi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -59,29 +46,28 @@ def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, st
         return None
     spp = len(column_xi)
     thresholds = ((np.arange(spp, dtype=np.float32) + np.float32(start)) / np.float32(spp)).astype(np.float32)
-    step = _search(cdf, blocks, thresholds)
-    remainder = _remainder(thresholds, cdf[step], cdf[step + 1])
+    step = cdf_search(cdf, blocks, thresholds)
+    remainder = cdf_remainder(thresholds, cdf[step], cdf[step + 1])
     br, bc = product.blocks
     h, w = tables.node_pdf.shape
-    i, jj = step // bc, step % bc
-    j = np.where(i % 2 == 1, bc - 1 - jj, jj)
-    block = i * bc + j
-    k0, k1 = i * (h - 1) // br, (i + 1) * (h - 1) // br
-    c0, c1 = j * w // bc, (j + 1) * w // bc
+    block = serpentine_blocks(br, bc)[step]
+    i, j = block // bc, block % bc
+    row_edges, col_edges = block_edges(h - 1, br), block_edges(w, bc)
+    k0, k1, c0, c1 = row_edges[i], row_edges[i + 1], col_edges[j], col_edges[j + 1]
     rows = np.empty(spp, np.int64)
     dv = np.empty(spp, np.float32)
     cols = np.empty(spp, np.int64)
     du = np.empty(spp, np.float32)
     for m in range(spp):
         row_cdf = product.row_cdf[block[m]]
-        r = _search(row_cdf, k1[m] - k0[m], remainder[m:m + 1])[0]
-        dv[m] = _remainder(remainder[m:m + 1], row_cdf[r:r + 1], row_cdf[r + 1:r + 2])[0]
+        r = int(cdf_search(row_cdf, k1[m] - k0[m], remainder[m]))
+        dv[m] = cdf_remainder(remainder[m], row_cdf[r], row_cdf[r + 1])
         rows[m] = k0[m] + r
         conditional = tables.conditional_cdf[rows[m]]
         a, b = conditional[c0[m]], conditional[c1[m]]
         x = np.float32(a + np.float32(column_xi[m]) * np.float32(b - a))
-        col = c0[m] + _search(conditional[c0[m]:], c1[m] - c0[m], np.array([x], np.float32))[0]
-        du[m] = _remainder(np.array([x], np.float32), conditional[col:col + 1], conditional[col + 1:col + 2])[0]
+        col = c0[m] + int(cdf_search(conditional[c0[m]:], c1[m] - c0[m], x))
+        du[m] = cdf_remainder(x, conditional[col], conditional[col + 1])
         cols[m] = col
     uv, pdf_uv = tables.cell_point(rows, cols, dv, du)
     ratio = (cdf[step + 1] - cdf[step]) / product.block_probability[block]

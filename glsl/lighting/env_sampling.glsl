@@ -15,6 +15,11 @@ layout(std430, binding = BINDING_ENV_CONDITIONAL) readonly buffer EnvConditional
     }                                                                   \
     RESULT = lo_; }
 
+// Where xi lies in the CDF step lo..hi it fell in, in [0, 1); 0.5 for a step of no width.
+float env_remainder(float xi, float lo, float hi) {
+    return hi > lo ? clamp((xi - lo) / (hi - lo), 0.0, 0.99999994) : 0.5;
+}
+
 float env_pdf_uv_to_solid_angle(float pdf_uv, float v) {
     float sin_theta = sin(PI * v);
     return sin_theta > 0.0 ? pdf_uv / (2.0 * PI * PI * sin_theta) : 0.0;
@@ -56,9 +61,7 @@ vec3 env_sample(vec2 xi, out float pdf) {
     ENV_SEARCH(env_conditional_cdf, offset, size.x, xi.x, col)
     float r0 = env_marginal_cdf[row], r1 = env_marginal_cdf[row + 1];
     float c0 = env_conditional_cdf[offset + col], c1 = env_conditional_cdf[offset + col + 1];
-    float dv = r1 > r0 ? clamp((xi.y - r0) / (r1 - r0), 0.0, 0.99999994) : 0.5;
-    float du = c1 > c0 ? clamp((xi.x - c0) / (c1 - c0), 0.0, 0.99999994) : 0.5;
-    return env_cell_point(row, col, dv, du, pdf);
+    return env_cell_point(row, col, env_remainder(xi.y, r0, r1), env_remainder(xi.x, c0, c1), pdf);
 }
 
 float env_pdf(vec3 dir_world) {

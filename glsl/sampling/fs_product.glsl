@@ -19,10 +19,6 @@ int product_normal_bin(vec3 n) {
     return cell.x * product_bins + cell.y;
 }
 
-float product_remainder(float xi, float lo, float hi) {
-    return hi > lo ? clamp((xi - lo) / (hi - lo), 0.0, 0.99999994) : 0.5;
-}
-
 vec3 estimate(Surface s, uvec2 pixel) {
     int blocks = product_blocks.x * product_blocks.y;
     int rows_base = blocks;
@@ -40,7 +36,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         int step;
         ENV_SEARCH(env_product, cdf_base, blocks, threshold, step)
         float b0 = env_product[cdf_base + step], b1 = env_product[cdf_base + step + 1];
-        float remainder = product_remainder(threshold, b0, b1);
+        float remainder = env_remainder(threshold, b0, b1);
         int i = step / product_blocks.y, jj = step - i * product_blocks.y;
         int j = (i & 1) == 1 ? product_blocks.y - 1 - jj : jj;
         int block = i * product_blocks.y + j;
@@ -49,7 +45,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         // Cell row from the threshold's remainder, column from a fresh number (env's tables).
         int row_offset = rows_base + block * product_row_stride, r;
         ENV_SEARCH(env_product, row_offset, k1 - k0, remainder, r)
-        float dv = product_remainder(remainder, env_product[row_offset + r], env_product[row_offset + r + 1]);
+        float dv = env_remainder(remainder, env_product[row_offset + r], env_product[row_offset + r + 1]);
         int row = k0 + r;
         int offset = row * (size.x + 1);
         float a = env_conditional_cdf[offset + c0], b = env_conditional_cdf[offset + c1];
@@ -57,7 +53,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         int col;
         ENV_SEARCH(env_conditional_cdf, offset + c0, c1 - c0, x, col)
         col += c0;
-        float du = product_remainder(x, env_conditional_cdf[offset + col], env_conditional_cdf[offset + col + 1]);
+        float du = env_remainder(x, env_conditional_cdf[offset + col], env_conditional_cdf[offset + col + 1]);
         float pe;
         vec3 w = env_cell_point(row, col, dv, du, pe);
         float pdf = pe * (b1 - b0) / env_product[block];
