@@ -159,8 +159,19 @@ def test_random_scene_dicts(folder, data):
 
 
 # -- maps ----------------------------------------------------------------------------------------
-texels = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=32),
-                   st.sampled_from([0.0, -0.0, -1e-3, 1e-40, 1e18, 1e19, 3e38]))
+# Edge values of a map: signed zeros, a small negative, a subnormal, radiances past the
+# limit. Each is rounded to the array's dtype first: hypothesis refuses an element that the
+# dtype cannot hold exactly (-1e-3 is no float32).
+EDGE_TEXELS = (0.0, -0.0, -1e-3, 1e-40, 1e18, 1e19, 3e38)
+
+
+def texels(dtype: type[np.floating]) -> st.SearchStrategy[float]:
+    """Any float of ``dtype``'s width, NaN and infinities included, or an edge value."""
+    width = np.finfo(dtype).bits
+    return st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=width),
+                     st.sampled_from([float(dtype(v)) for v in EDGE_TEXELS]))
+
+
 shapes = st.tuples(st.integers(0, 6), st.integers(0, 12), st.integers(0, 5))
 
 
@@ -178,7 +189,7 @@ def valid_or_fails_cleanly(make: Any) -> None:
 
 
 @FUZZ
-@given(pixels=hnp.arrays(np.float64, shapes, elements=texels),
+@given(pixels=hnp.arrays(np.float64, shapes, elements=texels(np.float64)),
        dtype=st.sampled_from([np.float16, np.float32, np.float64]),
        scale=st.one_of(st.just(1.0), st.floats(0, 1e30)))
 def test_random_radiance_arrays(pixels, dtype, scale):
@@ -198,7 +209,7 @@ def test_radiance_arrays_of_other_types(pixels):
        data=st.data())
 def test_random_map_files(folder, h, channels, fmt, data):
     w = data.draw(st.sampled_from([2 * h, 2 * h + 1, h]))
-    pixels = data.draw(hnp.arrays(np.float32, (h, w, channels), elements=texels))
+    pixels = data.draw(hnp.arrays(np.float32, (h, w, channels), elements=texels(np.float32)))
     path = folder / "fuzz.exr"
     out = oiio.ImageOutput.create(str(path))
     assert out.open(str(path), oiio.ImageSpec(w, h, channels, fmt))
