@@ -20,6 +20,7 @@ a failure report, the compare extras (flip-evaluator, matplotlib).
 from __future__ import annotations
 
 import datetime
+import hashlib
 import html
 import json
 import math
@@ -64,6 +65,15 @@ MANIFEST = "manifest.json"
 TIGHT_RTOL = 1e-4
 TIGHT_ATOL = 1e-6
 TIGHT_MAX_OUTLIERS = 3   # 0.1 % of the 3072 pixels
+
+# The tight rule holds between machines whose GLSL built-ins give the same bits: llvmpipe
+# evaluates sin, exp, log, ... as polynomials, with fused multiply-adds where the CPU has
+# them (x86-64 since 2013: AVX2 and FMA) and without elsewhere, which moves the last bit of
+# most results, and a grid sampler's threshold decisions with them. Vector width (128 or
+# 256 bits) and AVX-512 do not change them. A golden records the fingerprint of the
+# built-ins it was rendered with; where this machine's differs, the tight test does not
+# apply (the statistical test does).
+FINGERPRINT_INPUTS = 1024
 
 # Statistical comparison (other seeds). The false-alarm rate of one case, split evenly
 # between the per-pixel family and the three channel sums: 1e-3 per case keeps the whole
@@ -127,6 +137,24 @@ def check_manifest(manifest: dict[str, Any]) -> list[str]:
     if missing:
         problems.append(f"no goldens for {', '.join(missing)}")
     return problems
+
+
+def builtin_fingerprint(ctx: moderngl.Context) -> str:
+    """12 hex digits of the bits of GLSL's sin, cos, exp, log, pow and atan on fixed
+    arguments (tests/glsl/builtin_fingerprint.comp) under ``ctx``'s driver."""
+    from fsgl.gl import ShaderLoader
+    from fsgl.gl.bindings import BINDING_FREE
+
+    program = ShaderLoader(ctx).compute(str(Path(__file__).resolve().parent / "glsl" / "builtin_fingerprint.comp"),
+                                        {"FINGERPRINT_INPUTS": FINGERPRINT_INPUTS})
+    results = ctx.buffer(reserve=6 * 4 * FINGERPRINT_INPUTS)
+    try:
+        results.bind_to_storage_buffer(BINDING_FREE)
+        program.run(FINGERPRINT_INPUTS // 64)
+        return hashlib.sha256(results.read()).hexdigest()[:12]
+    finally:
+        results.release()
+        program.release()
 
 
 # -- rendering -----------------------------------------------------------------------------------

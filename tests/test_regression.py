@@ -3,7 +3,10 @@
 Every sampler × visibility mode × map of the default scene at 64×48:
 
 - `test_tight`: the GOLDEN_SEED render against its golden, per pixel within
-  1e-4·|g| + 1e-6 in every channel, at most 3 pixels excepted;
+  1e-4·|g| + 1e-6 in every channel, at most 3 pixels excepted. It guarantees that the same
+  code renders the same image on any machine whose GLSL built-ins give the golden's bits
+  (the fingerprint the manifest records: llvmpipe with fused multiply-adds, any x86-64
+  CPU with AVX2 and FMA, any vector width); on another it is skipped, saying why;
 - `test_statistical` (random samplers): 4 renders with other seeds against the mean and
   variance of 32 golden renders, a two-sample t test per pixel and channel (Bonferroni)
   plus a z test of each channel's sum, at a false-alarm rate of 1e-3 per case;
@@ -64,6 +67,20 @@ def pool(gl_ctx) -> Iterator[rg.RendererPool]:
 
 
 @pytest.fixture(scope="session")
+def builtins(gl_ctx) -> str:
+    return rg.builtin_fingerprint(gl_ctx)
+
+
+def require_golden_builtins(case: rg.Case, builtins: str) -> None:
+    """Skip a same-seed comparison where the golden's built-ins gave other bits."""
+    recorded = MANIFEST.get("cases", {}).get(case.name, {}).get("builtins")
+    if recorded != builtins:
+        pytest.skip(f"{case.name}: the golden was rendered where GLSL's built-ins give other bits "
+                    f"(fingerprint {recorded}, here {builtins}), across which the tight rule does not hold "
+                    "(tests/regression.py); the statistical test applies")
+
+
+@pytest.fixture(scope="session")
 def report() -> rg.FailureReport:
     return rg.FailureReport(rg.default_report_dir())
 
@@ -83,10 +100,13 @@ def expect_pass(verdict: rg.Verdict, image: np.ndarray, golden: np.ndarray, repo
 def test_manifest_matches_suite() -> None:
     assert MANIFEST, f"no {rg.GOLDEN_DIR / rg.MANIFEST}: run python tools/update_goldens.py"
     assert rg.check_manifest(MANIFEST) == []
+    unrecorded = [name for name, info in MANIFEST["cases"].items() if not info.get("builtins")]
+    assert not unrecorded, f"no built-ins fingerprint for {unrecorded}: run python tools/update_goldens.py"
 
 
 @pytest.mark.parametrize("case", CASES, ids=_ids(CASES))
-def test_tight(case: rg.Case, pool: rg.RendererPool, report: rg.FailureReport) -> None:
+def test_tight(case: rg.Case, pool: rg.RendererPool, report: rg.FailureReport, builtins: str) -> None:
+    require_golden_builtins(case, builtins)
     golden = rg.read_golden(case)
     image = rg.render_case(pool.get(case), case, rg.GOLDEN_SEED)
     expect_pass(rg.compare_tight(case, image, golden.image), image, golden.image, report, case)
@@ -166,11 +186,12 @@ EXPECTATIONS = [
 
 
 @pytest.mark.parametrize("expectation", EXPECTATIONS, ids=[e.plant.name for e in EXPECTATIONS])
-def test_planted_regression_is_caught(expectation: Expectation, pool: rg.RendererPool) -> None:
+def test_planted_regression_is_caught(expectation: Expectation, pool: rg.RendererPool, builtins: str) -> None:
     """Each planted fault fails the tight test wherever it reaches and the statistical
     test where it exceeds the noise; the margins (statistic / threshold) are printed."""
     wrong = []
     for case in PLANT_CASES:
+        require_golden_builtins(case, builtins)
         golden = rg.read_golden(case)
         renderer = pool.get(case, expectation.plant)
         tight = rg.compare_tight(case, rg.render_case(renderer, case, rg.GOLDEN_SEED), golden.image)

@@ -19,6 +19,9 @@ if [ ${#missing[@]} -gt 0 ]; then
     "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
+# Every pip install, build isolation included, takes the pinned versions
+# (tools/constraints.txt; tools/update_constraints.sh moves them forward).
+export PIP_CONSTRAINT="$PWD/tools/constraints.txt"
 .venv/bin/python -m pip install -q --upgrade pip
 extras="${1:-}"
 if [ -n "$extras" ]; then

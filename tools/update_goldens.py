@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))  # the
 
 from fsgl.errors import FsglError  # noqa: E402
 from fsgl.gl import create_headless_context  # noqa: E402
-from regression import (GOLDEN_DIR, STAT_SEEDS, Case, Golden, RendererPool, cases,
+from regression import (GOLDEN_DIR, STAT_SEEDS, Case, Golden, RendererPool, builtin_fingerprint, cases,
                              compare_tight, iter_cases, read_golden, read_manifest, render_golden,
                              suite_settings, write_golden, write_manifest)
 
@@ -89,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     ctx = create_headless_context()
     pool = RendererPool(ctx)
+    fingerprint = builtin_fingerprint(ctx)
     changed = 0
     try:
         for case in selected:
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                 write_golden(new, case, args.golden_dir)
                 files = sorted(p.name for p in case.golden_paths(args.golden_dir).values() if p.is_file())
                 case_info[case.name] = {"random": new.random, "spp": case.spp, "files": files,
-                                        "driver": ctx.info["GL_RENDERER"]}
+                                        "driver": ctx.info["GL_RENDERER"], "builtins": fingerprint}
         if not args.check:
             write_manifest(args.golden_dir, case_info)
     finally:

@@ -42,6 +42,7 @@ STREAM_REFERENCE = 6
 STREAM_FS_MIS_GRID = 7
 STREAM_FS_MIS_ENV = 8
 STREAM_FS_PRODUCT = 9
+STREAM_SHADOW_RAYS = 10  # the per-query variation of a visibility mode (the cube march's jitter)
 
 
 def _u32(x: ArrayLike) -> NDArray[np.uint32]:

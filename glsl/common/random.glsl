@@ -16,6 +16,7 @@ const uint STREAM_REFERENCE = 6u;
 const uint STREAM_FS_MIS_GRID = 7u;
 const uint STREAM_FS_MIS_ENV = 8u;
 const uint STREAM_FS_PRODUCT = 9u;
+const uint STREAM_SHADOW_RAYS = 10u;
 
 // PCG's RXS-M-XS output permutation.
 uint pcg_output(uint s) {

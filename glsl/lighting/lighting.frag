@@ -37,5 +37,7 @@ void main() {
         color = vec4(env_radiance(normalize(d)), 1.0);
         return;
     }
+    // Not from the seed: a deterministic sampler (fs) stays so; passes and frames differ.
+    shadow_rays_begin(seed_for(pixel, pass_index * GOLDEN_RATIO_32, STREAM_SHADOW_RAYS));
     color = vec4(estimate(s, pixel), 1.0);
 }

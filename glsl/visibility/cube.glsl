@@ -114,12 +114,20 @@ bool cube_march(vec3 q0, vec3 dq, float ta, float tb, int steps, float jitter, v
     return false;
 }
 
-// A number in [0, 1) from the ray's bits (PCG-style hash): the same ray, the same steps.
-float cube_jitter(vec3 origin, vec3 w) {
-    uvec3 a = floatBitsToUint(origin), b = floatBitsToUint(w);
-    uint h = a.x ^ (a.y * 0x9E3779B9u) ^ (a.z * 0x85EBCA6Bu) ^ (b.x * 0xC2B2AE35u) ^ (b.y * 0x27D4EB2Fu) ^ (b.z * 0x165667B1u);
-    h = h * 747796405u + 2891336453u;
-    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+// The march's jitter comes from a stream of its own per pixel (shadow_rays_begin in
+// visibility.glsl), one number per query, never from the ray's float bits: their last
+// bits differ between CPUs (llvmpipe's normalize differs between AMD and Intel, FMA or
+// not), and a hash of them would march a grazing ray differently on every machine.
+uint cube_ray_state = 0u;
+
+void cube_rays_begin(uint key) {
+    cube_ray_state = key;
+}
+
+// A number in [0, 1) for the next query: one PCG step and its output permutation.
+float cube_next_jitter() {
+    cube_ray_state = cube_ray_state * 747796405u + 2891336453u;
+    uint h = ((cube_ray_state >> ((cube_ray_state >> 28u) + 4u)) ^ cube_ray_state) * 277803737u;
     h = (h >> 22u) ^ h;
     return float(h >> 8) * (1.0 / 16777216.0);
 }
@@ -178,7 +186,7 @@ bool cube_object_occluded(int k, vec3 origin, vec3 w, float jitter) {
 }
 
 bool cube_occluded(vec3 origin, vec3 w) {
-    float jitter = cube_jitter(origin, w);
+    float jitter = cube_next_jitter();
     for (int k = 0; k < cube_object_count; ++k) {
         if (cube_object_occluded(k, origin, w, jitter)) return true;
     }

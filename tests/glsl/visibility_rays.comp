@@ -13,5 +13,6 @@ uniform int ray_count;
 void main() {
     int i = int(gl_GlobalInvocationID.x);
     if (i >= ray_count) return;
+    shadow_rays_begin(uint(i));
     results[i] = occluded(rays[3 * i].xyz, rays[3 * i + 1].xyz, rays[3 * i + 2].xyz) ? 1u : 0u;
 }
