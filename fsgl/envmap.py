@@ -17,6 +17,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
+from fsgl import colour
 from fsgl.errors import FsglError
 from fsgl.image_io import ImageReader
 from fsgl.scene import Environment
@@ -158,9 +159,11 @@ class MapLimits:
 def read_radiance(path: Path, limits: MapLimits | None = None) -> np.ndarray:
     """Validated (H, W, 3) float32 radiance of an equirect map file, read in bands.
 
-    A map too big for ``limits`` is averaged down (box filter over blocks of texels, which
-    keeps the mean radiance) to the first halving that fits, with a warning; the full-size
-    map is never held in memory.
+    A file with other primaries than Rec.709 (an EXR ``chromaticities`` attribute) is
+    converted to Rec.709 band by band, as Mitsuba 3 reads it (fsgl/colour.py). A map too
+    big for ``limits`` is averaged down (box filter over blocks of texels, which keeps the
+    mean radiance) to the first halving that fits, with a warning; the full-size map is
+    never held in memory.
     """
     with ImageReader(path) as image:
         if not image.is_float:
@@ -171,7 +174,8 @@ def read_radiance(path: Path, limits: MapLimits | None = None) -> np.ndarray:
         row_edges = np.arange(height + 1) * image.height // height
         col_edges = np.arange(2 * height + 1) * image.width // (2 * height)
         rows_per_band = max(1, BAND_TEXELS // (image.width * (row_edges[1] - row_edges[0])))
-        repair = _Repair()
+        to_rec709 = colour.to_rec709(image.chromaticities, str(path))
+        repair = _Repair(to_rec709 if image.channels >= 3 else None)  # gray is luminance in any primaries
         radiance = np.empty((height, 2 * height, 3), np.float32)
         for first in range(0, height, rows_per_band):
             last = min(height, first + rows_per_band)
@@ -213,9 +217,16 @@ def _check_shape(height: int, width: int, source: str) -> None:
 
 
 class _Repair:
-    """Texel repairs, counted over all bands of one map so that each gets one warning."""
+    """Texel repairs, counted over all bands of one map so that each gets one warning.
 
-    def __init__(self) -> None:
+    With a ``to_rec709`` matrix (fsgl/colour.py) the texels are converted between the two
+    repairs: NaN and Inf channels are zeroed first, so that one does not spoil a texel's
+    other channels; negative results (colours outside Rec.709's gamut) are then clamped to 0
+    as negative file texels are. Mitsuba 3 keeps them; they are where the two differ.
+    """
+
+    def __init__(self, to_rec709: np.ndarray | None = None) -> None:
+        self.to_rec709 = to_rec709
         self.non_finite = 0
         self.negative = 0
         self.most_negative = 0.0
@@ -228,19 +239,25 @@ class _Repair:
                 rgb = np.repeat(pixels[..., :1].astype(np.float32), 3, axis=-1)
             else:  # alpha and further channels are not radiance
                 rgb = np.array(pixels[..., :3], dtype=np.float32, copy=None if in_place else True)
+        if self.to_rec709 is not None:
+            self._zero_non_finite(rgb)
+            colour.convert(rgb, self.to_rec709)
         low, high = float(rgb.min()), float(rgb.max())  # NaN propagates: one pass, no masks
         if low >= 0 and math.isfinite(high):
             return rgb
-        bad = ~np.isfinite(rgb)
-        if bad.any():
-            self.non_finite += int(bad.any(axis=-1).sum())
-            rgb[bad] = 0.0
+        self._zero_non_finite(rgb)
         negative = rgb < 0
         if negative.any():
             self.negative += int(negative.any(axis=-1).sum())
             self.most_negative = min(self.most_negative, float(rgb.min()))
             rgb[negative] = 0.0
         return rgb
+
+    def _zero_non_finite(self, rgb: np.ndarray) -> None:
+        bad = ~np.isfinite(rgb)
+        if bad.any():
+            self.non_finite += int(bad.any(axis=-1).sum())
+            rgb[bad] = 0.0
 
     def warn(self, source: str) -> None:
         if self.non_finite:

@@ -37,6 +37,9 @@ class ImageReader:
         self.is_float = spec.format.basetype in (oiio.HALF, oiio.FLOAT, oiio.DOUBLE)
         self._origin = (int(spec.x), int(spec.y))
         self._tile_height = int(spec.tile_height) if spec.tile_width else 0
+        # The file's primaries (rx ry gx gy bx by wx wy) as OpenImageIO reports them, None if
+        # it names none: EXR's chromaticities; OpenImageIO 3.2 reports no Radiance PRIMARIES.
+        self.chromaticities: object = spec.getattribute("chromaticities")
 
     def __enter__(self) -> "ImageReader":
         return self

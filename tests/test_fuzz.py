@@ -210,9 +210,15 @@ def test_radiance_arrays_of_other_types(pixels):
 def test_random_map_files(folder, h, channels, fmt, data):
     w = data.draw(st.sampled_from([2 * h, 2 * h + 1, h]))
     pixels = data.draw(hnp.arrays(np.float32, (h, w, channels), elements=texels(np.float32)))
+    # Any primaries, also malformed ones: converted, or a one-line error (fsgl/colour.py).
+    chromaticities = data.draw(st.none() | st.lists(st.floats(width=32), min_size=1, max_size=9)
+                               | st.lists(st.floats(-1, 2, width=32), min_size=8, max_size=8))
     path = folder / "fuzz.exr"
     out = oiio.ImageOutput.create(str(path))
-    assert out.open(str(path), oiio.ImageSpec(w, h, channels, fmt))
+    spec = oiio.ImageSpec(w, h, channels, fmt)
+    if chromaticities is not None:
+        spec.attribute("chromaticities", oiio.TypeDesc(f"float[{len(chromaticities)}]"), tuple(chromaticities))
+    assert out.open(str(path), spec)
     out.write_image(pixels)
     out.close()
     valid_or_fails_cleanly(lambda: EnvironmentMap.load(Environment(path=path)).radiance)

@@ -50,10 +50,13 @@ SPP = {name: 128 if name == "reference" else 8 for name in SAMPLERS}  # referenc
 
 # -- helpers ------------------------------------------------------------------------------------
 def write_oiio(path: Path, pixels: np.ndarray, fmt: str = "float", tiles: int = 0,
-               compression: str | None = None) -> Path:
-    """Any channel count, pixel type and layout (write_image writes RGB only)."""
+               compression: str | None = None, chromaticities: tuple[float, ...] | None = None) -> Path:
+    """Any channel count, pixel type, layout and primaries (write_image writes RGB only);
+    ``chromaticities`` of any length, as a float[n] attribute."""
     h, w, c = pixels.shape
     spec = oiio.ImageSpec(w, h, c, fmt)
+    if chromaticities is not None:
+        spec.attribute("chromaticities", oiio.TypeDesc(f"float[{len(chromaticities)}]"), tuple(chromaticities))
     if tiles:
         spec.tile_width = spec.tile_height = tiles
     if compression:
