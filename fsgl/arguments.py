@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from dataclasses import replace
 from pathlib import Path
 
 from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
-from fsgl.model import MODEL_SUFFIXES, load_scene
+from fsgl.errors import FsglError
+from fsgl.model import DEFAULT_UP, MODEL_SUFFIXES, UP_ROTATIONS, is_model_file, load_scene, up_rotation
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.gl.context import BACKENDS, DEVICE_VARIABLE, GL_VARIABLE
 from fsgl.sampling import SAMPLERS
-from fsgl.scene import Scene
+from fsgl.scene import Environment, Scene
 from fsgl.scene_writer import save_scene
 from fsgl.visibility import MODES
 
@@ -30,6 +32,18 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"fsgl: {message} (see {self.prog} --help)\n")
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        """As argparse's, with ``--up -z`` read as ``--up=-z``: argparse takes any value that
+        starts with '-' and is not a number for an option of its own."""
+        args = list(sys.argv[1:] if args is None else args)
+        attached: list[str] = []
+        for arg in args:
+            if attached and attached[-1] == "--up" and arg.lower() in UP_ROTATIONS:
+                attached[-1] = f"--up={arg}"
+            else:
+                attached.append(arg)
+        return super().parse_known_args(attached, namespace)
 
 
 # -- value parsers (argparse types) --------------------------------------------------------------
@@ -84,38 +98,66 @@ def parse_spp_list(text: str) -> tuple[int, ...]:
     return tuple(sorted(set(values)))
 
 
+def parse_up(text: str) -> str:
+    """An up axis name (fsgl.model.UP_ROTATIONS), refused while the options are parsed,
+    before any output folder is made."""
+    try:
+        up_rotation(text)
+    except FsglError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text.strip().lower()
+
+
 # -- options shared by render, view and compare ---------------------------------------------------
 def add_scene_argument(parser: argparse.ArgumentParser) -> None:
-    """SCENE (a scene file or a model), ``--no-ground`` and ``--save-scene``; load_scene_argument
-    reads them."""
+    """SCENE (a scene file or a model), ``--no-ground``, ``--up`` and ``--save-scene``;
+    load_scene_argument reads them. ``--up`` is checked by fsgl.model.up_rotation, so that
+    the API and the command line refuse the same names with the same one line."""
     parser.add_argument("scene", nargs="?", type=Path, default=None, metavar="SCENE",
                         help=f"a scene file (.toml) or a model ({' '.join(MODEL_SUFFIXES)}), framed "
                              f"automatically on a ground (default: the embedded default scene)")
     parser.add_argument("--no-ground", action="store_true", help="a model without the ground under it")
+    parser.add_argument("--up", type=parse_up, default=DEFAULT_UP, metavar="|".join(UP_ROTATIONS),
+                        help=f"the model's up axis, turned to +Y before framing (default {DEFAULT_UP}, "
+                             f"glTF's; most STL and CAD files are +z)")
     parser.add_argument("--save-scene", type=Path, metavar="OUT.toml",
                         help="write the scene used (the model's, with every option applied) as a "
                              "scene file, to edit and render again")
 
 
-def load_scene_argument(args: argparse.Namespace, environment: bool = True) -> Scene:
-    """The scene that add_scene_argument's options name, with ``--width``/``--height`` and,
-    if ``environment``, ``--env``/``--env-rotation``/``--env-scale`` applied; saved to
-    ``--save-scene`` if given. One function for render, view and compare."""
+def load_scene_argument(args: argparse.Namespace, env: Path | None = None) -> Scene:
+    """The scene that add_scene_argument's options name, with ``--width``/``--height``, the
+    map ``env`` (render and view pass ``--env``; compare the first of its maps, so that its
+    rows and its saved scene follow the same rule) and ``--env-rotation``/``--env-scale``
+    applied (given_environment); saved to ``--save-scene`` if given. One function for
+    render, view and compare."""
     scene = load_scene(args.scene or DEFAULT_SCENE, ground=not args.no_ground,
-                       width=getattr(args, "width", None), height=getattr(args, "height", None))
-    if environment:
-        env = scene.environment
-        if getattr(args, "env", None) is not None:
-            env = replace(env, path=args.env, constant=None)
-        if getattr(args, "env_rotation", None) is not None:
-            env = replace(env, rotation_deg=args.env_rotation)
-        if getattr(args, "env_scale", None) is not None:
-            env = replace(env, scale=args.env_scale)
-        scene = replace(scene, environment=env)
+                       width=getattr(args, "width", None), height=getattr(args, "height", None), up=args.up)
+    environment = given_environment(scene.environment, is_model_file(args.scene), env,
+                                    getattr(args, "env_rotation", None), getattr(args, "env_scale", None))
+    scene = replace(scene, environment=environment)
     if args.save_scene is not None:
         for written in save_scene(scene, args.save_scene):
             print(f"wrote {written}")
     return scene
+
+
+def given_environment(environment: Environment, model: bool, env: Path | None,
+                      rotation: float | None, scale: float | None) -> Environment:
+    """``environment`` (the scene's) with the map ``env`` and the ``rotation`` and ``scale``
+    given (None: not given).
+
+    On a model the map comes at rotation 0 and scale 1: the default sky's scale 0.3 is
+    chosen for that sky and is no part of the model, so a user's map keeps its radiance. A
+    scene file's map is the file's choice: ``env`` replaces only its path (or constant).
+    """
+    if env is not None:
+        environment = Environment(path=env) if model else replace(environment, path=env, constant=None)
+    if rotation is not None:
+        environment = replace(environment, rotation_deg=rotation)
+    if scale is not None:
+        environment = replace(environment, scale=scale)
+    return environment
 
 
 def add_sampler_option(parser: argparse.ArgumentParser, what: str = "sampler",

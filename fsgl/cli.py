@@ -120,7 +120,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility).checked()
 
     def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray]:
-        scene = load_scene_argument(args)
+        scene = load_scene_argument(args, args.env)
         ctx = create_headless_context(args.gl, args.device)
         try:
             renderer = Renderer(scene, ctx, **_visibility_options(args))
@@ -223,7 +223,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     script = load_script(args.script) if args.script is not None else None
     for name in (args.sampler, args.split_sampler):
         RenderSettings(name, args.spp, args.grid, args.seed, args.visibility).checked()
-    options = ViewerOptions(load_scene_argument(args), sampler=args.sampler, split_sampler=args.split_sampler,
+    options = ViewerOptions(load_scene_argument(args, args.env), sampler=args.sampler, split_sampler=args.split_sampler,
                             split=args.split, spp=args.spp, grid=args.grid, seed=args.seed,
                             visibility=args.visibility, exposure=args.exposure, scale=args.scale,
                             drag_scale=args.drag_scale,

@@ -3,12 +3,14 @@
 `fsgl render | view | compare | export` and ``fsgl.load_scene`` take a scene file or a
 model file alike; ``load_scene`` here tells them apart by the suffix. The framing rule is
 fsgl.scene.framing_camera (docs/conventions.md 4, "Framing"); README "Models" says what
-is read from each format.
+is read from each format. A model whose up axis is not +Y (``up``, `--up`) is turned to
+stand on +Y first (UP_ROTATIONS, docs/conventions.md 5).
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -31,43 +33,81 @@ GROUND_SIDE = 40.0
 # Just below the model's lowest point, so that a face lying on the ground does not
 # fight it for the depth test.
 GROUND_DROP = 1e-3
+DEFAULT_UP = "+y"  # glTF's convention, and fsgl's world (docs/conventions.md 2)
+# The proper rotation (det +1) that takes each up axis to +Y, as rows of new (x, y, z) in
+# the model's (x, y, z): +-z and -y turn about X (x stays right; +z as Blender's glTF
+# exporter, (x, y, z) -> (x, z, -y), so that a Z-up model's front, -Y, faces +Z), +-x
+# turn about Z (z stays the front). Entries 0 and +-1 only: applied in float64 they
+# permute and negate coordinates exactly, and fsgl.scene.object_matrix rebuilds them
+# exactly from the quarter turns that --save-scene writes.
+UP_ROTATIONS: dict[str, tuple[tuple[int, int, int], ...]] = {
+    "+y": ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    "-y": ((1, 0, 0), (0, -1, 0), (0, 0, -1)),
+    "+z": ((1, 0, 0), (0, 0, 1), (0, -1, 0)),
+    "-z": ((1, 0, 0), (0, 0, -1), (0, 1, 0)),
+    "+x": ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+    "-x": ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
+}
+
+
+def is_model_file(source: str | Path | Mapping[str, Any] | None) -> bool:
+    """Whether ``source`` names a model file (by its suffix), which load_scene makes a scene."""
+    return source is not None and not isinstance(source, Mapping) and Path(source).suffix.lower() in MODEL_SUFFIXES
 
 
 def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None, *,
-               ground: bool = True, width: int | None = None, height: int | None = None) -> Scene:
+               ground: bool = True, width: int | None = None, height: int | None = None,
+               up: str = DEFAULT_UP) -> Scene:
     """A scene from a .toml scene file, a dict of the same structure (fsgl.scene.load_scene)
-    or a model file (MODEL_SUFFIXES: scene_from_model, ``ground`` under it).
+    or a model file (MODEL_SUFFIXES: scene_from_model, ``ground`` under it, ``up`` its up axis).
 
     ``width`` and ``height`` replace the camera's image size; a model is framed for them.
     """
     if isinstance(source, Mapping) or Path(source).suffix.lower() == SCENE_SUFFIX:
         if not ground:
             raise FsglError("no ground (--no-ground) is for a model file: a scene file lists its own objects")
+        if up_rotation(up) != UP_ROTATIONS[DEFAULT_UP]:
+            raise FsglError(f"up {up} (--up) is for a model file: a scene file places its own objects (rotate_deg)")
         return load_scene_file(source, base_dir).with_overrides(width=width, height=height)
     path = Path(source)
-    if path.suffix.lower() in MODEL_SUFFIXES:
-        return scene_from_model(path, ground=ground, width=width, height=height)
+    if is_model_file(path):
+        return scene_from_model(path, ground=ground, width=width, height=height, up=up)
     raise FsglError(f"{path}: neither a scene file ({SCENE_SUFFIX}) nor a model "
                     f"({' '.join(MODEL_SUFFIXES)})")
 
 
 def scene_from_model(path: str | Path, ground: bool = True, width: int | None = None,
-                     height: int | None = None, environment: Environment | None = None) -> Scene:
+                     height: int | None = None, environment: Environment | None = None,
+                     up: str = DEFAULT_UP) -> Scene:
     """The model in ``path`` as a scene: each of its meshes an object (a glTF's nodes with
-    their transforms and base colours), the camera of the framing rule for a ``width`` x
-    ``height`` image (default: the default camera's size), a ground under it unless
-    ``ground`` is False, and ``environment`` (default: the default scene's)."""
+    their transforms and base colours), turned so that its axis ``up`` (UP_ROTATIONS) points
+    along +Y, the camera of the framing rule for a ``width`` x ``height`` image (default:
+    the default camera's size), a ground under it unless ``ground`` is False, and
+    ``environment`` (default: the default scene's).
+
+    The turn comes first, so that the framing and the ground see the model standing."""
+    rotation = np.eye(4)
+    rotation[:3, :3] = up_rotation(up)
     defaults = Camera()
     width, height = width or defaults.width, height or defaults.height
     path = Path(path)
-    if path.suffix.lower() not in MODEL_SUFFIXES:
+    if not is_model_file(path):
         raise FsglError(f"{path}: not a model file ({' '.join(MODEL_SUFFIXES)})")
-    objects = model_objects(path)
+    objects = tuple(replace(obj, matrix=rotation @ obj.matrix) for obj in model_objects(path))
     vertices = np.concatenate([obj.world_mesh().vertices for obj in objects])
     camera = framing_camera(vertices, width, height)
     if ground:
         objects += (ground_under(vertices),)
     return Scene(camera, environment or load_environment(DEFAULT_SCENE), objects)
+
+
+def up_rotation(up: str) -> tuple[tuple[int, int, int], ...]:
+    """The rows of the rotation that takes the axis ``up`` ("+z", ...) to +Y; one-line
+    FsglError for any other name."""
+    try:
+        return UP_ROTATIONS[up.strip().lower() if isinstance(up, str) else up]
+    except (KeyError, TypeError):
+        raise FsglError(f"unknown up axis {up!r}: expected one of {', '.join(UP_ROTATIONS)}") from None
 
 
 def model_objects(path: Path) -> tuple[SceneObject, ...]:

@@ -260,15 +260,26 @@ def framing_camera(points: np.ndarray, width: int = 512, height: int = 384) -> C
 def object_matrix(translate: Sequence[float], rotate_deg: Sequence[float],
                   scale: float | Sequence[float]) -> np.ndarray:
     """M = T · Rz · Ry · Rx · S (column vectors: scale first)."""
-    ax, ay, az = (math.radians(a) for a in rotate_deg)
-    rx = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)], [0, math.sin(ax), math.cos(ax)]])
-    ry = np.array([[math.cos(ay), 0, math.sin(ay)], [0, 1, 0], [-math.sin(ay), 0, math.cos(ay)]])
-    rz = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0], [0, 0, 1]])
+    (cx, sx), (cy, sy), (cz, sz) = (_cos_sin(a) for a in rotate_deg)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
     s = np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,))
     m = np.eye(4)
     m[:3, :3] = rz @ ry @ rx @ np.diag(s)
     m[:3, 3] = translate
     return m
+
+
+def _cos_sin(degrees: float) -> tuple[float, float]:
+    """cos and sin of an angle in degrees, exact at whole quarter turns: math.cos(π/2) is
+    6e-17, which would turn a saved `--up` rotation (a quarter turn) into a matrix that
+    moves vertices off the exact zeros of the model's own."""
+    quarters = float(degrees) / 90.0
+    if quarters.is_integer():
+        return ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[int(quarters) % 4]
+    radians = math.radians(degrees)
+    return math.cos(radians), math.sin(radians)
 
 
 # -- TOML ------------------------------------------------------------------------------------

@@ -74,6 +74,8 @@ def test_same_seed_same_bits(tmp_path):
     (["render", "/no/such/scene.toml"], "scene file not found"),
     (["render", "--env", "/no/such/map.exr"], "image file not found"),
     (["render", "--visibility", "rays"], "invalid choice: 'rays'"),
+    (["render", "--up", "sideways"], "unknown up axis 'sideways': expected one of +y, -y, +z, -z, +x, -x"),
+    (["render", "--up", "+z"], "is for a model file"),  # the default scene is a scene file
     (["render", "--visibility", "voxel", "--voxel-resolution", "5000"], "voxel resolution must be a whole number"),
     (["render", "--visibility", "cube", "--cube-face-size", "4"], "cube face size must be a whole number"),
 ])

@@ -20,7 +20,7 @@ import fsgl
 from fsgl.cli import build_parser, main
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image
-from fsgl.model import MODEL_SUFFIXES, load_scene, scene_from_model
+from fsgl.model import MODEL_SUFFIXES, UP_ROTATIONS, load_scene, scene_from_model
 from fsgl.scene import FRAMING_MARGIN, Camera, Environment, framing_camera
 from fsgl.scene_writer import save_scene
 from test_viewer import fsgl_view, xdisplay  # noqa: F401 (xdisplay: the Xvfb fixture, used by name)
@@ -196,16 +196,95 @@ def test_no_ground_leaves_it_out(tmp_path, gl_ctx):
     assert (bottom_with < 0.61).all()               # the ground: albedo 0.6, partly shadowed
 
 
+def scene_of(*argv: str) -> fsgl.Scene:
+    """The scene that `fsgl render ARGV` renders (and saves, with --save-scene), without rendering it."""
+    from fsgl.arguments import load_scene_argument
+    args = build_parser().parse_args(["render", *argv])
+    return load_scene_argument(args, args.env)
+
+
 def test_default_environment_unless_env_is_given(tmp_path):
+    """A model: the default sky as the default scene has it (scale 0.3), but a map given
+    with --env at scale 1 and rotation 0 unless --env-scale / --env-rotation say otherwise;
+    a scene file keeps its own scale and rotation under --env."""
     path = model_file(tmp_path, trimesh.creation.box(), ".stl")
     scene = load_scene(path)
     default = fsgl.load_scene(ROOT / "assets" / "scenes" / "default.toml").environment
+    assert default.scale == 0.3
     assert (Path(os.path.normpath(scene.environment.path)), scene.environment.scale) == \
         (Path(os.path.normpath(default.path)), default.scale)
-    args = build_parser().parse_args(["render", str(path), "--env", "sky.exr", "--env-scale", "2"])
-    from fsgl.arguments import load_scene_argument
-    env = load_scene_argument(args).environment
-    assert (env.path, env.scale) == (Path("sky.exr"), 2.0)
+    overcast, saved = ROOT / "assets" / "env" / "overcast.exr", tmp_path / "s.toml"
+    env = scene_of(str(path), "--env", str(overcast), "--save-scene", str(saved)).environment
+    assert env == Environment(path=overcast)  # scale 1, rotation 0
+    assert fsgl.load_scene(saved).environment == env  # and so --save-scene writes it
+    env = scene_of(str(path), "--env", "sky.exr", "--env-scale", "2", "--env-rotation", "30").environment
+    assert (env.path, env.scale, env.rotation_deg) == (Path("sky.exr"), 2.0, 30.0)
+    assert scene_of(str(path), "--env-scale", "2").environment == replace(scene.environment, scale=2.0)
+    for scene_file in ([], [str(ROOT / "assets" / "scenes" / "default.toml")]):  # the embedded default too
+        env = scene_of(*scene_file, "--env", "sky.exr").environment
+        assert env == replace(default, path=Path("sky.exr"))
+        assert scene_of(*scene_file, "--env", "sky.exr", "--env-scale", "2").environment.scale == 2.0
+
+
+# -- --up ----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("up", list(UP_ROTATIONS))
+def test_each_up_axis_is_turned_to_plus_y_by_a_rotation(tmp_path, up):
+    rotation = np.array(UP_ROTATIONS[up], dtype=np.float64)
+    axis = np.zeros(3)
+    axis["xyz".index(up[1])] = 1.0 if up[0] == "+" else -1.0
+    np.testing.assert_array_equal(rotation @ axis, [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(rotation @ rotation.T, np.eye(3))
+    assert np.linalg.det(rotation) == 1.0  # no mirror
+    for model in (two_mesh_gltf(tmp_path), model_file(tmp_path, trimesh.creation.box(), ".obj")):
+        plain, turned = scene_from_model(model, ground=False), scene_from_model(model, ground=False, up=up)
+        for before, after in zip(plain.objects, turned.objects):  # every object, before its own placement
+            np.testing.assert_array_equal(after.matrix[:3], np.c_[rotation, np.zeros(3)] @ before.matrix)
+    if up == "+z":  # Blender's glTF exporter: (x, y, z) -> (x, z, -y)
+        np.testing.assert_array_equal(rotation @ [1.0, 2.0, 3.0], [1.0, 3.0, -2.0])
+
+
+def torus_knot_turned(folder: Path, up: str) -> Path:
+    """assets/meshes/torus_knot.ply (Y-up) turned so that its +Y lies along ``up``."""
+    knot = trimesh.load(ROOT / "assets" / "meshes" / "torus_knot.ply", process=False)
+    inverse = np.array(UP_ROTATIONS[up], dtype=np.float64).T
+    path = folder / f"knot{up}.ply"
+    trimesh.Trimesh(knot.vertices @ inverse.T, knot.faces, vertex_normals=knot.vertex_normals @ inverse.T,
+                    process=False).export(path)
+    return path
+
+
+@pytest.mark.parametrize("up", [u for u in UP_ROTATIONS if u != "+y"])
+def test_a_turned_copy_with_up_renders_as_the_y_up_model(tmp_path, gl_ctx, up):
+    """Under the default sky, ground included: the same vertices and camera, bit for bit
+    (the turn only permutes and negates coordinates), and the same image within float32
+    rounding, since the normals are renormalised with their squares summed in another
+    order (on llvmpipe the images come out bit-identical)."""
+    original = scene_from_model(ROOT / "assets" / "meshes" / "torus_knot.ply", width=32, height=24)
+    copy = torus_knot_turned(tmp_path, up)
+    turned = fsgl.load_scene(copy, width=32, height=24, up=up)
+    assert turned.camera == original.camera
+    for before, after in zip(original.objects, turned.objects):
+        np.testing.assert_array_equal(before.world_mesh().vertices, after.world_mesh().vertices)
+        np.testing.assert_allclose(before.world_mesh().normals, after.world_mesh().normals, rtol=0, atol=1e-6)
+    expected = fsgl.render(original, "brdf", spp=4, ctx=gl_ctx)
+    np.testing.assert_allclose(fsgl.render(turned, "brdf", spp=4, ctx=gl_ctx), expected, rtol=0, atol=1e-6)
+    lying = fsgl.render(scene_from_model(copy, width=32, height=24), "brdf", spp=4, ctx=gl_ctx)
+    assert np.abs(lying - expected).max() > 0.05  # without --up it lies on its side (or upside down)
+
+
+def test_unknown_up_is_a_one_line_error(tmp_path, capsys):
+    path = model_file(tmp_path, trimesh.creation.box(), ".obj")
+    with pytest.raises(FsglError, match=r"unknown up axis 'sideways': expected one of \+y, -y, \+z, -z, \+x, -x"):
+        scene_from_model(path, up="sideways")
+    with pytest.raises(FsglError, match="for a model file"):
+        fsgl.load_scene(ROOT / "assets" / "scenes" / "default.toml", up="+z")
+    assert build_parser().parse_args(["render", str(path), "--up", "-Z"]).up == "-z"  # not taken for an option
+    with pytest.raises(SystemExit) as exited:
+        main(["render", str(path), "--up", "z+", *SMALL])
+    err = capsys.readouterr().err
+    assert exited.value.code == 2 and err.startswith("fsgl: ") and err.count("\n") == 1
+    assert "unknown up axis 'z+'" in err
 
 
 @pytest.mark.parametrize("name, content, message", [
@@ -234,21 +313,25 @@ def test_no_ground_with_a_scene_file_is_an_error(capsys):
 
 # -- --save-scene --------------------------------------------------------------------------------
 
+@pytest.mark.parametrize("up", ["+y", "+z"])
 @pytest.mark.parametrize("model", ["box.obj", "two.glb"])
-def test_saved_scene_renders_the_same_image(tmp_path, capsys, model):
+def test_saved_scene_renders_the_same_image(tmp_path, capsys, model, up):
     path = (two_mesh_gltf(tmp_path) if model == "two.glb"
             else model_file(tmp_path, trimesh.creation.box(extents=(2.0, 1.0, 0.5)), ".obj"))
     saved, first, second = tmp_path / "out" / "scene.toml", tmp_path / "a.exr", tmp_path / "b.exr"
     saved.parent.mkdir()
-    assert main(["render", str(path), "-o", str(first), "--save-scene", str(saved), *SMALL]) == 0
+    assert main(["render", str(path), "-o", str(first), "--save-scene", str(saved), "--up", up, *SMALL]) == 0
     assert main(["render", str(saved), "-o", str(second), "--spp", "4", "--quiet"]) == 0
     np.testing.assert_array_equal(read_image(first), read_image(second))
     written = sorted(p.name for p in saved.parent.iterdir())
     # A mesh the file holds whole is referred to; the glTF's nodes are written beside.
     assert written == (["scene.blue.ply", "scene.red.ply", "scene.toml"] if model == "two.glb" else ["scene.toml"])
     loaded = fsgl.load_scene(saved)
-    assert loaded.camera == load_scene(path, width=48, height=36).camera
+    assert loaded.camera == load_scene(path, width=48, height=36, up=up).camera
     assert [o.name for o in loaded.objects][-1] == "ground"
+    if model == "box.obj":  # the file and the turn, exactly: a quarter turn about x for +z
+        assert ("rotate_deg = [-90.0, 0.0, 0.0]" in saved.read_text()) == (up == "+z")
+        np.testing.assert_array_equal(loaded.objects[0].matrix, load_scene(path, up=up).objects[0].matrix)
 
 
 def test_save_scene_of_a_scene_file_and_of_a_placed_mesh(tmp_path):
@@ -285,7 +368,10 @@ def test_compare_takes_a_model(tmp_path):
                  "--spp", "2", "--reference-spp", "4", "--width", "24", "--height", "18", "--out-dir", str(out),
                  "--quiet", "--save-scene", str(tmp_path / "s.toml")]) == 0
     assert (out / "compare.json").is_file()
-    assert fsgl.load_scene(tmp_path / "s.toml").camera == load_scene(path, width=24, height=18).camera
+    saved = fsgl.load_scene(tmp_path / "s.toml")
+    assert saved.camera == load_scene(path, width=24, height=18).camera
+    # The model's map at scale 1, as `fsgl render --env` gives it: the first row's scene.
+    assert saved.environment == Environment(path=ROOT / "assets" / "env" / "overcast.exr")
 
 
 def test_view_takes_a_model(xdisplay, tmp_path, gl_ctx):

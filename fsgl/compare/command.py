@@ -71,7 +71,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     samplers = parse_sampler_list(args.samplers) if args.samplers is not None else default_samplers()
     env_paths = check_environments(args.env or DEFAULT_ENVIRONMENTS)
     out_dir = create_folder(args.out_dir)
-    scene = load_scene_argument(args, environment=False)  # --env here lists the maps of the rows
+    # --env here lists the maps of the rows: the scene takes the first, as render takes its --env.
+    scene = load_scene_argument(args, env_paths[0] if args.env else None)
     renders = len(env_paths) * len(samplers) * (1 + len(args.convergence or ())) + len(env_paths)  # + references
     ctx = create_headless_context(args.gl, args.device)  # one context for the comparison and the convergence runs
     try:
