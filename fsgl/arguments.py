@@ -13,7 +13,9 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+from fsgl.aovs import check_aovs
 from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.errors import FsglError
 from fsgl.model import MODEL_SUFFIXES, load_scene
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.gl.context import BACKENDS, DEVICE_VARIABLE, GL_VARIABLE
@@ -82,6 +84,14 @@ def parse_spp_list(text: str) -> tuple[int, ...]:
     if not values or min(values) < 1:
         raise argparse.ArgumentTypeError(f"expected sample counts of at least 1, got {text!r}")
     return tuple(sorted(set(values)))
+
+
+def parse_aov_list(text: str) -> tuple[str, ...]:
+    """``"depth,normal"`` -> ("depth", "normal"): names of fsgl.aovs.AOVS, each once."""
+    try:
+        return check_aovs(text)
+    except FsglError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 # -- options shared by render, view and compare ---------------------------------------------------

@@ -18,7 +18,8 @@ from fsgl import __version__
 from fsgl.arguments import (Parser, add_environment_options, add_exposure_option, add_gl_options, add_grid_option,
                             add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
                             add_spp_option, add_visibility_option, finite_float, load_scene_argument,
-                            positive_int)
+                            parse_aov_list, positive_int)
+from fsgl.aovs import AOVS, exr_channels
 from fsgl.atomic import check_writable_folder
 from fsgl.batch.command import add_batch_parser, cmd_batch
 from fsgl.compare.command import add_compare_parser, cmd_compare
@@ -26,7 +27,7 @@ from fsgl.defaults import DEFAULT_DRAG_SCALE, DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
 from fsgl.export.mitsuba import DEFAULT_SPP as MITSUBA_SPP, export_mitsuba
 from fsgl.gl import create_headless_context
-from fsgl.image_io import write_image
+from fsgl.image_io import check_channels_output, write_image
 from fsgl.info import add_info_parser, cmd_info
 from fsgl.model import load_scene
 from fsgl.progress import Progress
@@ -51,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_scene_argument(render)
     render.add_argument("-o", "--out", type=Path, action="append",
                         help="output .exr (linear) or .png (tonemapped); repeatable (default fsgl.png)")
+    render.add_argument("--aov", type=parse_aov_list, default=(), metavar="NAMES",
+                        help=f"also write these G-buffer AOVs as named channels of the .exr outputs, "
+                             f"comma-separated: {','.join(AOVS)} (README, AOVs)")
     add_sampler_option(render)
     add_spp_option(render, None, f"M, visibility-tested samples per pixel (default {DEFAULT_SPP}; "
                                  f"reference {REFERENCE_SPP})")
@@ -116,10 +120,12 @@ def cmd_render(args: argparse.Namespace) -> int:
     for out in outputs:  # fail before rendering, not after
         if out.suffix.lower() not in OUTPUT_SUFFIXES:
             raise FsglError(f"{out}: unknown output format; use .exr or .png")
+        if args.aov:
+            check_channels_output(out)
         check_writable_folder(out)
     RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility).checked()
 
-    def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray]:
+    def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray, dict[str, np.ndarray]]:
         scene = load_scene_argument(args)
         ctx = create_headless_context(args.gl, args.device)
         try:
@@ -130,20 +136,21 @@ def cmd_render(args: argparse.Namespace) -> int:
                         progress.update(done, total)
                         if stop.is_set():  # interrupted: end after this pass, releasing the context
                             raise KeyboardInterrupt
-                    return scene, renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=on_pass,
-                                                  visibility=args.visibility)
+                    image = renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=on_pass,
+                                            visibility=args.visibility)
+                return scene, image, renderer.aovs(args.aov)
             finally:
                 renderer.release()
         finally:
             ctx.release()
 
     start = time.perf_counter()
-    scene, image = _in_worker(load_and_render)
+    scene, image, aovs = _in_worker(load_and_render)
     seconds = time.perf_counter() - start
     # Written here, in the main thread: an interrupt during a write still removes the
     # temporary file (fsgl.atomic), so an output is whole or absent.
     for out in outputs:
-        write_image(out, image, args.exposure)
+        write_image(out, image, args.exposure, exr_channels(aovs))
         print(f"wrote {out} ({scene.camera.width}x{scene.camera.height}, {args.sampler}, "
               f"{args.visibility} visibility, {seconds:.2f} s)")
     return 0

@@ -55,5 +55,13 @@ class SceneGeometry:
             return np.array([[-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]])
         return self.mesh.bounds.astype(np.float64)
 
+    @cached_property
+    def face_objects(self) -> np.ndarray:
+        """(F,) int32: the index in scene.objects of each face's object (the `object` AOV)."""
+        objects = np.zeros(len(self.mesh.faces), np.int32)
+        for index, faces in enumerate(self.object_faces):
+            objects[faces] = index
+        return objects
+
     def shadow_offset(self) -> float:
         return SHADOW_OFFSET_RELATIVE * max(float(np.linalg.norm(np.ptp(self.bounds, axis=0))), 1e-3)

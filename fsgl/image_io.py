@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 import OpenImageIO as oiio
@@ -81,13 +82,32 @@ def tonemap(hdr: np.ndarray, exposure: float = 0.0) -> np.ndarray:
     return np.round(encoded * 255.0).astype(np.uint8)
 
 
-def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
-    """EXR/HDR: linear float32 RGB; PNG/JPEG: tonemapped. Atomic: temp file, then rename."""
+def check_channels_output(path: Path) -> None:
+    """Refuse to write named extra channels (AOVs) into anything but an EXR: PNG, JPEG and
+    HDR hold RGB only, and dropping the channels silently would lose what was asked for."""
+    if path.suffix.lower() != ".exr":
+        raise FsglError(f"{path}: AOVs are written only into EXR files; use an .exr output or drop the AOVs")
+
+
+def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0,
+                channels: Mapping[str, np.ndarray] | None = None) -> None:
+    """EXR/HDR: linear float32 RGB; PNG/JPEG: tonemapped. Atomic: temp file, then rename.
+
+    ``channels`` (EXR only): channel name -> (H, W) array, written as float32 after R, G, B
+    (the AOVs of fsgl/aovs.py: ``Z``, ``N.X``, ...). OpenEXR keeps channels sorted by name;
+    readers find them by name (OpenImageIO puts R, G, B, then Z first)."""
     suffix = path.suffix.lower()
     if suffix not in LDR_SUFFIXES | HDR_SUFFIXES:
         raise FsglError(f"{path}: unknown output format {suffix or '(none)'}; use .exr or .png")
+    if channels:
+        check_channels_output(path)
     check_writable_folder(path)
     pixels = np.ascontiguousarray(hdr[..., :3], dtype=np.float32)
+    names = ["R", "G", "B"]
+    if channels:
+        names += list(channels)
+        pixels = np.ascontiguousarray(np.dstack([pixels, *(np.asarray(plane, np.float32)
+                                                            for plane in channels.values())]))
     if suffix in LDR_SUFFIXES:
         pixels, fmt = tonemap(pixels, exposure), oiio.UINT8
     else:
@@ -97,7 +117,9 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0) -> None:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
             raise FsglError(f"cannot write {path}: {_oiio_error()}")
-        spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], 3, fmt)
+        spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], len(names), fmt)
+        if channels:
+            spec.channelnames = tuple(names)
         spec.attribute("DateTime", "")  # no time stamp: the same render gives the same bytes
         spec.attribute("Software", "fsgl")
         if suffix == ".exr":

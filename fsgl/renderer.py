@@ -2,6 +2,7 @@
 
     renderer = Renderer(scene)               # uploads geometry, BVH and environment once
     image = renderer.render(sampler="fs", spp=32)   # (H, W, 3) float32, row 0 = top
+    aovs = renderer.aovs(["depth", "object"])       # G-buffer AOVs (fsgl/aovs.py), a dict of arrays
 
 ``fsgl.render(scene, ...)`` is the one-call form.
 """
@@ -11,11 +12,12 @@ from __future__ import annotations
 import math
 from contextlib import ExitStack, contextmanager
 from dataclasses import replace
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Sequence
 
 import moderngl
 import numpy as np
 
+from fsgl.aovs import check_aovs, render_aovs
 from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, REFERENCE_PASS_SPP
 from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.errors import FsglError
@@ -105,6 +107,17 @@ class Renderer:
     def gbuffer(self, camera: Camera | None = None) -> GBuffer:
         return self.gbuffer_pass.render(camera or self.scene.camera)
 
+    def aovs(self, names: str | Sequence[str], camera: Camera | None = None,
+             jitters: Sequence[tuple[float, float]] = ((0.0, 0.0),)) -> dict[str, np.ndarray]:
+        """The AOVs ``names`` (fsgl.aovs.AOVS: depth, normal, albedo, position, object) as
+        arrays, row 0 = top. One G-buffer pass per sub-pixel jitter, so that a caller that
+        jitters its colour passes can pass the same offsets: continuous AOVs are averaged
+        over them, `object` is the first jitter's. The default: pixel centres, as render's."""
+        camera = camera or self.scene.camera
+        self._check_image_size(camera)
+        with _out_of_memory_as_error(self.ctx, camera):
+            return render_aovs(self.gbuffer_pass.render, camera, names, jitters)
+
     def visibility_structure(self, mode: str) -> VisibilityStructure:
         """The structure that answers mode ``mode``'s shadow queries, built on first use."""
         if mode not in self._visibility:
@@ -145,12 +158,10 @@ class Renderer:
                                           or rows_per_draw < 1):
             raise FsglError(f"rows_per_draw must be a whole number >= 1, got {rows_per_draw!r}")
         settings = RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked()
-        spec, total_spp = settings.spec, settings.spp
+        spec = settings.spec
         camera = camera or self.scene.camera
         self._check_image_size(camera)
-        # A progressive sampler splits M into equal passes; others take M in one pass.
-        pass_spp = min(total_spp, REFERENCE_PASS_SPP) if spec.progressive else total_spp
-        passes = math.ceil(total_spp / pass_spp)
+        pass_spp, passes = _pass_split(settings)
         timer = pass_timer or _UNTIMED
         with _out_of_memory_as_error(self.ctx, camera), ExitStack() as owned:
             target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
@@ -214,6 +225,14 @@ class Renderer:
         self._visibility.clear()
 
 
+def _pass_split(settings: RenderSettings) -> tuple[int, int]:
+    """(M per pass, passes) of checked settings: a progressive sampler splits M into equal
+    passes; others take M in one pass."""
+    total_spp = settings.resolved_spp()
+    pass_spp = min(total_spp, REFERENCE_PASS_SPP) if settings.spec.progressive else total_spp
+    return pass_spp, math.ceil(total_spp / pass_spp)
+
+
 def _bands(height: int, rows_per_draw: int | None) -> Iterator[tuple[int, int] | None]:
     """GL window rows (first, count) of each band from the image top; None: all in one."""
     if rows_per_draw is None or rows_per_draw >= height:
@@ -259,11 +278,21 @@ def _out_of_memory_as_error(ctx: moderngl.Context, camera: Camera) -> Iterator[N
 def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
            grid: tuple[int, int] = DEFAULT_GRID, seed: int = DEFAULT_SEED,
            ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None,
-           pixel_filter: str = "center", visibility: str = DEFAULT_VISIBILITY) -> np.ndarray:
-    """Render ``scene`` once: (H, W, 3) float32 linear radiance."""
+           pixel_filter: str = "center", visibility: str = DEFAULT_VISIBILITY,
+           aovs: str | Sequence[str] | None = None) -> np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Render ``scene`` once: (H, W, 3) float32 linear radiance; with ``aovs`` (names of
+    fsgl.aovs.AOVS), ``(image, {name: array})``, the AOVs at the colour passes' sample
+    points (pixel centres, or the box filter's jitters)."""
+    names = check_aovs(aovs) if aovs is not None else None  # a bad name fails before rendering
     renderer = Renderer(scene, ctx)
     try:
-        return renderer.render(sampler, spp, grid, seed, progress=progress, pixel_filter=pixel_filter,
-                               visibility=visibility)
+        image = renderer.render(sampler, spp, grid, seed, progress=progress, pixel_filter=pixel_filter,
+                                visibility=visibility)
+        if names is None:
+            return image
+        passes = _pass_split(RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked())[1]
+        # Each distinct sample point once: `center` passes all share (0, 0).
+        jitters = list(dict.fromkeys(pass_jitter(pixel_filter, k) for k in range(passes)))
+        return image, renderer.aovs(names, jitters=jitters)
     finally:
         renderer.release()

@@ -49,13 +49,17 @@ class Job:
     # The spec's folder: paths in the settings (and so the id) are relative to it, so a
     # project moved as a whole keeps its job ids.
     base_dir: Path = field(default=Path("."), compare=False)
+    aovs: tuple[str, ...] = ()  # AOV channels of the job's EXR (fsgl/aovs.py); the PNG stays colour only
 
     def settings(self) -> dict[str, Any]:
         """The settings as JSON values: the manifest records them, the id hashes them."""
-        return {"scene": self._relative(self.scene), "env": self._relative(self.env),
-                "env_rotation": self.env_rotation, "sampler": self.sampler, "spp": self.spp, "seed": self.seed,
-                "width": self.width, "height": self.height, "visibility": self.visibility,
-                "grid": f"{self.grid[0]}x{self.grid[1]}"}
+        settings = {"scene": self._relative(self.scene), "env": self._relative(self.env),
+                    "env_rotation": self.env_rotation, "sampler": self.sampler, "spp": self.spp,
+                    "seed": self.seed, "width": self.width, "height": self.height,
+                    "visibility": self.visibility, "grid": f"{self.grid[0]}x{self.grid[1]}"}
+        if self.aovs:  # only then: the ids of jobs without AOVs stay what they were
+            settings["aovs"] = list(self.aovs)
+        return settings
 
     @property
     def id(self) -> str:

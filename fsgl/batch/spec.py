@@ -11,6 +11,7 @@
     height = 48
     visibility = "exact"
     grid = "16x64"
+    aovs = ["depth", "object"]     # not multiplied: AOV channels in every job's EXR (README, AOVs)
     png = true                     # not multiplied: also write DIR/<id>.png ...
     exposure = 0.0                 # ... at this exposure (stops)
 
@@ -20,6 +21,7 @@
     env = "sky.exr"
     env_rotation = 45
     sampler = "fs-mis"
+    aovs = ["normal"]              # this job's AOVs (default none)
 
 Relative paths resolve against the spec file's folder (a dict: ``base_dir`` or the working
 directory). Every value is checked, and every scene and map must exist, before anything renders.
@@ -35,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+from fsgl.aovs import check_aovs
 from fsgl.arguments import parse_grid
 from fsgl.batch.jobs import JOB_NAME, Job, OutputOptions
 from fsgl.batch.scenes import check_scene_file
@@ -119,6 +122,18 @@ FIELDS: dict[str, tuple[str, Parse, Any]] = {
     "grid": ("grid", _grid, DEFAULT_GRID),
 }
 OUTPUT_KEYS = ("png", "exposure")
+# A list that is not multiplied: every job of [batch] gets the same AOVs (and a [[job]] its own).
+AOV_KEY = "aovs"
+
+
+def _aovs(container: dict[str, Any], where: str) -> tuple[str, ...]:
+    value = container.get(AOV_KEY, [])
+    if not isinstance(value, list) or not all(isinstance(name, str) for name in value):
+        raise FsglError(f"{where} {AOV_KEY}: expected a list of AOV names such as [\"depth\"], got {value!r}")
+    try:
+        return check_aovs(value)
+    except FsglError as exc:
+        raise FsglError(f"{where} {AOV_KEY}: {exc}") from None
 
 
 # -- tables -----------------------------------------------------------------------------------------
@@ -163,12 +178,13 @@ def _product(table: dict[str, Any], base: Path, where: str) -> list[Job]:
     """The jobs of [batch]: every combination of its lists, scenes outermost (so that jobs
     of one scene, and then of one map, are neighbours)."""
     keys = {key: name for name, (key, _, _) in FIELDS.items()}
-    unknown = sorted(set(table) - set(keys) - set(OUTPUT_KEYS))
+    unknown = sorted(set(table) - set(keys) - set(OUTPUT_KEYS) - {AOV_KEY})
     if unknown:
         raise FsglError(f"{where}: [batch]: unknown key {unknown[0]!r} "
-                        f"(known: {', '.join([*keys, *OUTPUT_KEYS])})")
+                        f"(known: {', '.join([*keys, AOV_KEY, *OUTPUT_KEYS])})")
+    aovs = _aovs(table, f"{where}: [batch]")
     if "scenes" not in table:
-        if set(table) - set(OUTPUT_KEYS):
+        if set(table) - set(OUTPUT_KEYS) - {AOV_KEY}:
             raise FsglError(f"{where}: [batch] needs scenes = [...]")
         return []
     choices: dict[str, list[Any]] = {}
@@ -184,14 +200,14 @@ def _product(table: dict[str, Any], base: Path, where: str) -> list[Job]:
     count = math.prod(len(values) for values in choices.values())
     if count > MAX_JOBS:
         raise FsglError(f"{where}: [batch] multiplies into {count} jobs, more than {MAX_JOBS}")
-    return [_job(dict(zip(choices, combination)), base, f"{where}: [batch]")
+    return [_job(dict(zip(choices, combination)), base, f"{where}: [batch]", aovs=aovs)
             for combination in itertools.product(*choices.values())]
 
 
 def _single(entry: dict[str, Any], base: Path, where: str) -> Job:
-    unknown = sorted(set(entry) - set(FIELDS) - {"id"})
+    unknown = sorted(set(entry) - set(FIELDS) - {"id", AOV_KEY})
     if unknown:
-        raise FsglError(f"{where}: unknown key {unknown[0]!r} (known: id, {', '.join(FIELDS)})")
+        raise FsglError(f"{where}: unknown key {unknown[0]!r} (known: id, {', '.join(FIELDS)}, {AOV_KEY})")
     if "scene" not in entry:
         raise FsglError(f"{where}: needs scene = \"...\"")
     name = entry.get("id")
@@ -203,10 +219,11 @@ def _single(entry: dict[str, Any], base: Path, where: str) -> Job:
             values[field] = parse(entry[field], base) if field in entry else default
         except ValueError as exc:
             raise FsglError(f"{where}: {field}: {exc}") from None
-    return _job(values, base, where, name)
+    return _job(values, base, where, name, _aovs(entry, f"{where}:"))
 
 
-def _job(values: dict[str, Any], base: Path, where: str, name: str | None = None) -> Job:
+def _job(values: dict[str, Any], base: Path, where: str, name: str | None = None,
+         aovs: tuple[str, ...] = ()) -> Job:
     try:
         settings = RenderSettings(values["sampler"], values["spp"], values["grid"], values["seed"],
                                   values["visibility"]).checked()
@@ -214,4 +231,4 @@ def _job(values: dict[str, Any], base: Path, where: str, name: str | None = None
         raise FsglError(f"{where}: {values['sampler']}: {exc}") from None
     assert settings.spp is not None
     return Job(values["scene"], settings.sampler, settings.spp, settings.seed, settings.grid, settings.visibility,
-               values["env"], values["env_rotation"], values["width"], values["height"], name, base)
+               values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fsgl.aovs import exr_channels
 from fsgl.batch.jobs import Job, OutputOptions
 from fsgl.batch.scenes import job_camera, load_batch_scene
 from fsgl.errors import FsglError
@@ -66,7 +67,7 @@ class RenderWorker:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                files = self._encode(self._render(job))
+                files = self._encode(*self._render(job))
                 error, retryable = None, False
             except FsglError as exc:
                 files, error, retryable = {}, str(exc), False
@@ -76,11 +77,13 @@ class RenderWorker:
                           {suffix: hashlib.sha256(data).hexdigest() for suffix, data in files.items()},
                           error, retryable, tuple(dict.fromkeys(str(w.message) for w in caught)))
 
-    def _render(self, job: Job) -> np.ndarray:
+    def _render(self, job: Job) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """The job's image and the EXR channels of its AOVs (none if it asks for none)."""
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
         camera = job_camera(scene, job.scene, job.width, job.height)
-        return renderer.render(job.sampler, job.spp, job.grid, job.seed, camera=camera, visibility=job.visibility)
+        image = renderer.render(job.sampler, job.spp, job.grid, job.seed, camera=camera, visibility=job.visibility)
+        return image, exr_channels(renderer.aovs(job.aovs, camera))
 
     def _renderer(self, job: Job) -> tuple[Scene, Renderer]:
         if job.scene in self._scenes:
@@ -100,12 +103,13 @@ class RenderWorker:
             self._scenes.popitem(last=False)[1][1].release()
         return scene, renderer
 
-    def _encode(self, image: np.ndarray) -> dict[str, bytes]:
-        """The job's files as fsgl render writes them, by suffix (through a private folder)."""
+    def _encode(self, image: np.ndarray, channels: dict[str, np.ndarray]) -> dict[str, bytes]:
+        """The job's files as fsgl render writes them, by suffix (through a private folder);
+        the AOV ``channels`` go into the EXR, the PNG is the colour alone."""
         files = {}
         for suffix in self.outputs.suffixes:
             path = Path(self._scratch.name) / f"image{suffix}"
-            write_image(path, image, self.outputs.exposure)
+            write_image(path, image, self.outputs.exposure, channels if suffix == ".exr" else None)
             files[suffix] = path.read_bytes()
             path.unlink()
         return files

@@ -1,4 +1,4 @@
-"""G-buffer pass: world position, shading normal (+ view depth), albedo, geometric normal."""
+"""G-buffer pass: world position, shading normal (+ view depth), albedo, geometric normal (+ object index)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,10 @@ from fsgl.gl.bindings import BINDING_FACE_NORMALS
 from fsgl.scene import Camera
 
 TARGETS = ("position", "normal", "albedo", "geometric")
-FACE_NORMAL_BYTES = 16    # a vec4 per triangle, read by gl_PrimitiveID (glsl/gbuffer/gbuffer.frag)
+# A vec4 per triangle, read by gl_PrimitiveID (glsl/gbuffer/gbuffer.frag): xyz its geometric
+# normal, w its object's index (exact in float32 below 2^24 objects), which the fragment
+# shader writes to the geometric target's w for the `object` AOV (fsgl/aovs.py).
+FACE_NORMAL_BYTES = 16
 
 
 @dataclass
@@ -74,6 +77,7 @@ class GBufferPass:
             ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
             normals = np.zeros((len(geometry.face_normals), 4), np.float32)
             normals[:, :3] = geometry.face_normals
+            normals[:, 3] = geometry.face_objects
             self.face_normals = ctx.buffer(normals.tobytes())
             self._buffers = [vbo, ibo, self.face_normals]
             self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 3f", "in_position", "in_normal",

@@ -3,7 +3,8 @@
 // Surfaces are two-sided: both normals are flipped toward the viewer (docs/conventions.md 5).
 uniform vec3 eye;
 
-// One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx).
+// One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx);
+// w holds the triangle's object index (fsgl/passes/gbuffer.py).
 layout(std430, binding = BINDING_FACE_NORMALS) readonly buffer FaceNormals { vec4 face_normals[]; };
 
 in vec3 v_position;
@@ -14,16 +15,17 @@ in float v_view_depth;
 layout(location = 0) out vec4 out_position;        // xyz world position, w = 1
 layout(location = 1) out vec4 out_normal;          // xyz shading normal, w = view depth
 layout(location = 2) out vec4 out_albedo;          // rgb albedo
-layout(location = 3) out vec4 out_geometric;       // xyz geometric normal
+layout(location = 3) out vec4 out_geometric;       // xyz geometric normal, w = object index
 
 void main() {
     vec3 to_eye = eye - v_position;
-    vec3 ng = face_normals[gl_PrimitiveID].xyz;
+    vec4 face = face_normals[gl_PrimitiveID];
+    vec3 ng = face.xyz;
     if (dot(ng, to_eye) < 0.0) ng = -ng;
     vec3 ns = normalize(v_normal);
     if (dot(ns, to_eye) < 0.0) ns = -ns;
     out_position = vec4(v_position, 1.0);
     out_normal = vec4(ns, v_view_depth);
     out_albedo = vec4(v_albedo, 1.0);
-    out_geometric = vec4(ng, 0.0);
+    out_geometric = vec4(ng, face.w);
 }

@@ -1,0 +1,111 @@
+"""AOVs (arbitrary output variables): depth, normal, albedo, position and object beside the colour.
+
+Everything about them is here: their names, their arrays, how each comes from the G-buffer's
+targets (fsgl/passes/gbuffer.py), how sub-pixel jitters combine, and their EXR channels
+(docs/conventions.md 8). The G-buffer already holds them all, so an AOV costs one G-buffer
+pass per jitter and a read-back, never a lighting pass.
+
+    aovs = renderer.aovs(["depth", "object"])    # {"depth": (H, W) float32, "object": (H, W) int32}
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from fsgl.errors import FsglError
+from fsgl.passes.gbuffer import GBuffer
+from fsgl.scene import Camera
+
+Reads = Mapping[str, np.ndarray]  # G-buffer target -> (H, W, 4) float32, row 0 = top
+BACKGROUND_OBJECT = -1
+
+
+@dataclass(frozen=True)
+class Aov:
+    name: str
+    channels: tuple[str, ...]  # its EXR channels, in order
+    summary: str
+    targets: tuple[str, ...]   # the G-buffer targets it reads
+    compute: Callable[[Reads], np.ndarray]
+    # Continuous AOVs are averaged over the jitters, as the colour is; an index is not a
+    # quantity to average, so `object` keeps the first jitter's (exact under any filter).
+    continuous: bool = True
+
+
+def _covered(reads: Reads) -> np.ndarray:
+    return reads["position"][..., 3] > 0  # w = 1 where a triangle was rasterised, 0 cleared
+
+
+def _object(reads: Reads) -> np.ndarray:
+    index = np.rint(reads["geometric"][..., 3]).astype(np.int32)
+    return np.where(_covered(reads), index, np.int32(BACKGROUND_OBJECT))
+
+
+# Background pixels hold the targets' clear value, 0, in every continuous AOV.
+AOVS: dict[str, Aov] = {aov.name: aov for aov in (
+    Aov("depth", ("Z",), "distance along the camera's view axis; 0 on the background",
+        ("normal",), lambda reads: reads["normal"][..., 3]),
+    Aov("normal", ("N.X", "N.Y", "N.Z"), "world-space shading normal, facing the camera",
+        ("normal",), lambda reads: reads["normal"][..., :3]),
+    Aov("albedo", ("albedo.R", "albedo.G", "albedo.B"), "the object's albedo",
+        ("albedo",), lambda reads: reads["albedo"][..., :3]),
+    Aov("position", ("P.X", "P.Y", "P.Z"), "world-space position",
+        ("position",), lambda reads: reads["position"][..., :3]),
+    Aov("object", ("object.id",), "the [[object]] index, -1 on the background",
+        ("position", "geometric"), _object, continuous=False),
+)}
+
+
+def check_aovs(names: str | Iterable[str]) -> tuple[str, ...]:
+    """The AOV names asked for (a list, or one comma-separated string), each once, in the
+    order given; a one-line FsglError naming the valid ones for any other name."""
+    listed = [part.strip() for part in names.split(",")] if isinstance(names, str) else list(names)
+    for name in listed:
+        if name not in AOVS:
+            raise FsglError(f"unknown AOV {name!r}; choose from {', '.join(AOVS)}")
+    return tuple(dict.fromkeys(listed))
+
+
+def render_aovs(render_gbuffer: Callable[[Camera, tuple[float, float]], GBuffer], camera: Camera,
+                names: str | Iterable[str],
+                jitters: Sequence[tuple[float, float]] = ((0.0, 0.0),)) -> dict[str, np.ndarray]:
+    """The AOVs ``names`` of one G-buffer pass per sub-pixel jitter (``render_gbuffer(camera,
+    jitter)``, e.g. GBufferPass.render): continuous ones the mean over the jitters (the
+    pixel filter the colour passes use), `object` the first jitter's. Arrays as the image:
+    row 0 = top; depth and object (H, W), the others (H, W, 3)."""
+    aovs = [AOVS[name] for name in check_aovs(names)]
+    if not aovs:
+        return {}
+    if not jitters:
+        raise FsglError("AOVs need at least one sub-pixel jitter")
+    targets = sorted({target for aov in aovs for target in aov.targets})
+    sums: dict[str, np.ndarray] = {}
+    firsts: dict[str, np.ndarray] = {}
+    for jitter in jitters:
+        gbuffer = render_gbuffer(camera, tuple(jitter))
+        try:
+            reads = {target: gbuffer.read(target) for target in targets}
+        finally:
+            gbuffer.release()
+        for aov in aovs:
+            if aov.continuous:
+                value = aov.compute(reads).astype(np.float64)
+                sums[aov.name] = value if aov.name not in sums else sums[aov.name] + value
+            elif aov.name not in firsts:
+                firsts[aov.name] = aov.compute(reads)
+    return {aov.name: (sums[aov.name] / len(jitters)).astype(np.float32) if aov.continuous
+            else firsts[aov.name] for aov in aovs}
+
+
+def exr_channels(aovs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """EXR channel name -> (H, W) float32 for write_image: the AOVs in the order given,
+    each's channels in order (`object` as float32, exact for indices below 2^24)."""
+    channels: dict[str, np.ndarray] = {}
+    for name, array in aovs.items():
+        planes = array.reshape(*array.shape[:2], -1)
+        for k, channel in enumerate(AOVS[name].channels):
+            channels[channel] = planes[..., k].astype(np.float32)
+    return channels
