@@ -14,6 +14,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from fsgl.aovs import check_aovs
 from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
 from fsgl.errors import FsglError
 from fsgl.model import DEFAULT_UP, MODEL_SUFFIXES, UP_ROTATIONS, is_model_file, load_scene, up_rotation
@@ -106,6 +107,14 @@ def parse_up(text: str) -> str:
     except FsglError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
     return text.strip().lower()
+
+
+def parse_aov_list(text: str) -> tuple[str, ...]:
+    """``"depth,normal"`` -> ("depth", "normal"): names of fsgl.aovs.AOVS, each once."""
+    try:
+        return check_aovs(text)
+    except FsglError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 # -- options shared by render, view and compare ---------------------------------------------------
