@@ -125,13 +125,19 @@ def add_scene_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scene", nargs="?", type=Path, default=None, metavar="SCENE",
                         help=f"a scene file (.toml) or a model ({' '.join(MODEL_SUFFIXES)}), framed "
                              f"automatically on a ground (default: the embedded default scene)")
+    add_model_options(parser)
+    parser.add_argument("--save-scene", type=Path, metavar="OUT.toml",
+                        help="write the scene used (the model's, with every option applied) as a "
+                             "scene file, to edit and render again")
+
+
+def add_model_options(parser: argparse.ArgumentParser) -> None:
+    """``--no-ground`` and ``--up``: how a model file becomes a scene (render, view, compare
+    through add_scene_argument, and export)."""
     parser.add_argument("--no-ground", action="store_true", help="a model without the ground under it")
     parser.add_argument("--up", type=parse_up, default=DEFAULT_UP, metavar="|".join(UP_ROTATIONS),
                         help=f"the model's up axis, turned to +Y before framing (default {DEFAULT_UP}, "
                              f"glTF's; most STL and CAD files are +z)")
-    parser.add_argument("--save-scene", type=Path, metavar="OUT.toml",
-                        help="write the scene used (the model's, with every option applied) as a "
-                             "scene file, to edit and render again")
 
 
 def load_scene_argument(args: argparse.Namespace, env: Path | None = None) -> Scene:

@@ -16,7 +16,7 @@ import numpy as np
 
 from fsgl import __version__
 from fsgl.arguments import (Parser, add_environment_options, add_exposure_option, add_gl_options, add_grid_option,
-                            add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
+                            add_model_options, add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
                             add_spp_option, add_visibility_option, finite_float, load_scene_argument,
                             parse_aov_list, positive_int)
 from fsgl.aovs import AOVS, exr_channels
@@ -104,6 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("format", choices=["mitsuba"])
     export.add_argument("scene", type=Path, help="a scene file (.toml) or a model")
     export.add_argument("out", type=Path, help="output .xml (meshes are written beside it)")
+    add_model_options(export)
     export.add_argument("--spp", type=positive_int, default=MITSUBA_SPP,
                         help=f"samples per pixel of the Mitsuba render (default {MITSUBA_SPP})")
 
@@ -240,7 +241,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    export_mitsuba(load_scene(args.scene), args.out, spp=args.spp)
+    export_mitsuba(load_scene(args.scene, ground=not args.no_ground, up=args.up), args.out, spp=args.spp)
     print(f"wrote {args.out}")
     return 0
 

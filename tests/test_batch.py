@@ -34,6 +34,7 @@ from fsgl.image_io import read_image
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 
 ENV = ASSETS_DIR / "env"
+MODEL = ASSETS_DIR / "meshes" / "torus_knot.ply"
 SMALL = {"width": 32, "height": 24, "spp": 4}
 # Jobs long enough (0.2 s and more each here) that a kill lands in mid-job; the same program as SMALL.
 SLOW = {"width": 128, "height": 96, "spp": 4}
@@ -108,6 +109,54 @@ def test_lists_multiply_into_jobs_scenes_outermost(tmp_path):
                                            "visibility": "exact", "grid": "16x64"}
 
 
+def test_ids_of_jobs_without_the_newer_keys_stay_what_they_were():
+    # Pinned before env_scale and up existed (and aovs): a rerun of an old spec skips its done jobs.
+    spec = load_spec({"batch": {"scenes": ["scenes/default.toml", "meshes/torus_knot.ply"], "envs": "env/night.exr",
+                                "env_rotations": [90], "samplers": "mis", "spp": 4, "width": 32, "height": 24},
+                      "job": [{"scene": "meshes/torus_knot.ply", "sampler": "mis", "spp": 4, "aovs": ["depth"]}]},
+                     base_dir=ASSETS_DIR)
+    assert [job.id for job in spec.jobs] == ["default-night-r90-mis-m4-s0-32x24-9773b219",
+                                             "torus_knot-night-r90-mis-m4-s0-32x24-fb6a5076",
+                                             "torus_knot-mis-m4-s0-fe1f5623"]
+    assert all("up" not in job.settings() and "env_scale" not in job.settings() for job in spec.jobs)
+    turned = load_spec({"batch": {"scenes": ["scenes/default.toml", "meshes/torus_knot.ply"], "up": "+Z",
+                                  "env_scales": [2]}}, base_dir=ASSETS_DIR).jobs
+    assert [job.up for job in turned] == ["+y", "+z"]  # [batch] up turns its models only
+    assert [job.settings().get("up") for job in turned] == [None, "+z"]
+    assert [job.settings()["env_scale"] for job in turned] == [2.0, 2.0]
+    assert turned[1].id.startswith("torus_knot-x2-up_z-")
+
+
+def test_a_map_on_a_model_comes_at_scale_1_as_fsgl_render_gives_it(tmp_path):
+    from fsgl.arguments import load_scene_argument
+    from fsgl.batch.scenes import load_batch_scene
+    from fsgl.batch.worker import job_environment
+    from fsgl.cli import build_parser
+
+    spec = load_spec(write_spec(tmp_path, {"scenes": [MODEL, DEFAULT_SCENE], "envs": [ENV / "night.exr"]},
+                                [{"id": "scaled", "scene": MODEL, "env": ENV / "night.exr", "env_scale": 2.0,
+                                  "env_rotation": 30}]))
+    for job, options, scale in ((spec.jobs[0], [], 1.0), (spec.jobs[1], [], 0.3),
+                                (spec.jobs[2], ["--env-scale", "2", "--env-rotation", "30"], 2.0)):
+        environment = job_environment(load_batch_scene(job.scene, job.up).environment, job)
+        args = build_parser().parse_args(["render", str(job.scene), "--env", str(ENV / "night.exr"), *options])
+        assert environment == load_scene_argument(args, args.env).environment, job.id
+        assert (environment.path, environment.scale) == (ENV / "night.exr", scale), job.id
+
+
+def test_up_turns_a_model_as_fsgl_render_up_does(tmp_path, capsys):
+    spec = write_spec(tmp_path, {}, [{"id": "standing", "scene": MODEL, "up": "+z", "env": ENV / "overcast.exr",
+                                      **SMALL}])
+    out = tmp_path / "out"
+    assert main(["batch", str(spec), "--out-dir", str(out), "--workers", "1"]) == 0
+    assert manifest_lines(out)[0]["settings"]["up"] == "+z"
+    reference = tmp_path / "reference.exr"
+    assert main(["render", str(MODEL), "--up", "+z", "--env", str(ENV / "overcast.exr"), "--quiet", "--width", "32",
+                 "--height", "24", "--spp", "4", "-o", str(reference)]) == 0
+    assert (out / "standing.exr").read_bytes() == reference.read_bytes()
+    capsys.readouterr()
+
+
 @pytest.mark.parametrize("batch, jobs, message", [
     ({}, [], "no jobs"),
     ({"scenes": [str(DEFAULT_SCENE)], "sampler": ["mis"]}, [], "unknown key 'sampler'"),
@@ -126,6 +175,11 @@ def test_lists_multiply_into_jobs_scenes_outermost(tmp_path):
     ({}, [{"scene": str(DEFAULT_SCENE), "envs": "x"}], "job 1: unknown key 'envs'"),
     ({}, [{"sampler": "mis"}], "job 1: needs scene"),
     ({}, [{"scene": str(DEFAULT_SCENE)}] * 2, "is listed twice"),
+    ({"scenes": [str(MODEL)], "up": "z"}, [],
+     r"\[batch\] up: unknown up axis 'z': expected one of \+y, -y, \+z, -z, \+x, -x$"),
+    ({}, [{"scene": str(MODEL), "up": 3}], "job 1: up: unknown up axis 3"),
+    ({}, [{"scene": str(DEFAULT_SCENE), "up": "+z"}], r"job 1: up \+z is for a model file"),
+    ({"scenes": [str(DEFAULT_SCENE)], "env_scales": [True]}, [], "env_scales: expected a finite number"),
 ])
 def test_bad_specs_are_one_line_errors(tmp_path, batch, jobs, message):
     with pytest.raises(FsglError, match=message) as info:

@@ -108,6 +108,29 @@ def test_export_mitsuba_writes_a_loadable_scene(tmp_path):
     assert len(loaded.shapes()) == 4
 
 
+def test_export_mitsuba_up_turns_a_model_and_no_ground_drops_the_ground(tmp_path, capsys):
+    from fsgl.mesh import load_mesh
+    from fsgl.model import load_scene
+    from fsgl.resources import ASSETS_DIR
+    model = ASSETS_DIR / "meshes" / "torus_knot.ply"
+    for name, options in (("plain", []), ("turned", ["--up", "+z"]), ("bare", ["--up", "+z", "--no-ground"])):
+        assert main(["export", "mitsuba", str(model), str(tmp_path / f"{name}.xml"), "--spp", "4", *options]) == 0
+    capsys.readouterr()
+    turned = load_scene(model, up="+z")
+    written = load_mesh(tmp_path / "turned_files" / "object00_torus_knot.ply")
+    np.testing.assert_allclose(written.vertices, turned.objects[0].world_mesh().vertices, atol=1e-6)
+    plain = load_mesh(tmp_path / "plain_files" / "object00_torus_knot.ply")
+    assert np.abs(plain.vertices - written.vertices).max() > 0.1  # --up was not ignored
+    assert sorted(p.name for p in (tmp_path / "turned_files").glob("*.ply")) == ["object00_torus_knot.ply",
+                                                                                 "object01_ground.ply"]
+    assert [p.name for p in (tmp_path / "bare_files").glob("*.ply")] == ["object00_torus_knot.ply"]
+    assert "ground" not in (tmp_path / "bare.xml").read_text()
+    with pytest.raises(SystemExit) as info:  # the render command's parser: the same one-line error
+        main(["export", "mitsuba", str(model), str(tmp_path / "x.xml"), "--up", "z"])
+    assert info.value.code == 2 and "unknown up axis 'z'" in capsys.readouterr().err
+    assert not (tmp_path / "x.xml").exists()
+
+
 def test_render_view_and_compare_share_the_defaults():
     """No options: the same sampler, M, grid, seed and visibility as fsgl/defaults.py, and
     the same as the API each command calls."""

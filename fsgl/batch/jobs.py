@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from fsgl.defaults import DEFAULT_VISIBILITY
+from fsgl.model import DEFAULT_UP
 
 # A name given in the spec (`[[job]] id = ...`) becomes a file name: plain characters only.
 JOB_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,119}")
@@ -32,8 +33,11 @@ class OutputOptions:
 
 @dataclass(frozen=True)
 class Job:
-    """One render. ``env`` and ``env_rotation`` None: the scene's own; ``width`` and
-    ``height`` None: the scene camera's. ``spp`` is resolved (the sampler's default filled in)."""
+    """One render. ``env``, ``env_rotation`` and ``env_scale`` None: as `fsgl render` without
+    --env, --env-rotation, --env-scale (a map on a model comes at rotation 0, scale 1);
+    ``width`` and ``height`` None: the scene camera's. ``spp`` is resolved (the sampler's
+    default filled in). ``up``: a model's up axis (fsgl.model.UP_ROTATIONS); a scene file's
+    job keeps DEFAULT_UP."""
 
     scene: Path
     sampler: str
@@ -50,6 +54,8 @@ class Job:
     # project moved as a whole keeps its job ids.
     base_dir: Path = field(default=Path("."), compare=False)
     aovs: tuple[str, ...] = ()  # AOV channels of the job's EXR (fsgl/aovs.py); the PNG stays colour only
+    env_scale: float | None = None
+    up: str = DEFAULT_UP
 
     def settings(self) -> dict[str, Any]:
         """The settings as JSON values: the manifest records them, the id hashes them."""
@@ -57,8 +63,13 @@ class Job:
                     "env_rotation": self.env_rotation, "sampler": self.sampler, "spp": self.spp,
                     "seed": self.seed, "width": self.width, "height": self.height,
                     "visibility": self.visibility, "grid": f"{self.grid[0]}x{self.grid[1]}"}
-        if self.aovs:  # only then: the ids of jobs without AOVs stay what they were
+        # Each only where given: the ids of jobs without them stay what they were.
+        if self.aovs:
             settings["aovs"] = list(self.aovs)
+        if self.env_scale is not None:
+            settings["env_scale"] = self.env_scale
+        if self.up != DEFAULT_UP:
+            settings["up"] = self.up
         return settings
 
     @property
@@ -72,6 +83,10 @@ class Job:
             parts.append(self.env.stem)
         if self.env_rotation is not None:
             parts.append(f"r{self.env_rotation:g}")
+        if self.env_scale is not None:
+            parts.append(f"x{self.env_scale:g}")
+        if self.up != DEFAULT_UP:
+            parts.append(f"up{self.up}")
         parts += [self.sampler, f"m{self.spp}", f"s{self.seed}"]
         if self.width is not None or self.height is not None:
             parts.append(f"{self.width}x{self.height}" if self.width and self.height

@@ -1,7 +1,8 @@
 """What a batch job's scene can be, and the functions that load it and place its camera.
 
 A scene file (.toml, docs/conventions.md 5) or a model file (fsgl.model.MODEL_SUFFIXES),
-made a scene as `fsgl render MODEL` makes it: framed by the framing rule, on a ground.
+made a scene as `fsgl render MODEL --up UP` makes it: stood on +Y, framed by the framing
+rule, on a ground.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from fsgl.errors import FsglError
-from fsgl.model import MODEL_SUFFIXES, load_scene, scene_from_model
+from fsgl.model import DEFAULT_UP, MODEL_SUFFIXES, load_scene, scene_from_model
 from fsgl.scene import SCENE_SUFFIX, Camera, Scene
 
 SCENE_SUFFIXES = (SCENE_SUFFIX, *MODEL_SUFFIXES)
@@ -26,18 +27,20 @@ def check_scene_file(path: Path) -> Path:
     return path
 
 
-def load_batch_scene(path: Path) -> Scene:
-    return load_scene(check_scene_file(path))
+def load_batch_scene(path: Path, up: str = DEFAULT_UP) -> Scene:
+    """The scene of ``path``; a model turned so that its axis ``up`` points along +Y."""
+    return load_scene(check_scene_file(path), up=up)
 
 
-def job_camera(scene: Scene, path: Path, width: int | None, height: int | None) -> Camera:
-    """The camera of a job on ``scene`` (loaded from ``path``) at its image size: a scene
-    file's own camera resized, a model's framed again (the framing depends on the aspect)."""
+def job_camera(scene: Scene, path: Path, width: int | None, height: int | None,
+               up: str = DEFAULT_UP) -> Camera:
+    """The camera of a job on ``scene`` (loaded from ``path`` with ``up``) at its image size:
+    a scene file's own camera resized, a model's framed again (the framing depends on the aspect)."""
     if path.suffix.lower() in MODEL_SUFFIXES and (width or height):
-        return _model_camera(path, width, height)
+        return _model_camera(path, width, height, up)
     return scene.with_overrides(width=width, height=height).camera
 
 
 @lru_cache(maxsize=16)
-def _model_camera(path: Path, width: int | None, height: int | None) -> Camera:
-    return scene_from_model(path, width=width, height=height).camera
+def _model_camera(path: Path, width: int | None, height: int | None, up: str) -> Camera:
+    return scene_from_model(path, width=width, height=height, up=up).camera

@@ -4,6 +4,7 @@
     scenes = ["scene.toml"]        # scene files; needed unless there are [[job]] tables
     envs = ["a.exr", "b.exr"]      # maps replacing the scene's (default: each scene's own)
     env_rotations = [0, 90, 180]   # degrees (default: the scene's)
+    env_scales = [1.0, 2.0]        # (default: the scene's; a map on a model: 1, as fsgl render)
     samplers = ["mis", "fs"]       # default fs-mis (fsgl.defaults)
     spp = [8, 32]                  # M (default: the sampler's)
     seeds = [0, 1]                 # default 0
@@ -12,6 +13,7 @@
     visibility = "exact"
     grid = "16x64"
     aovs = ["depth", "object"]     # not multiplied: AOV channels in every job's EXR (README, AOVs)
+    up = "+z"                      # not multiplied: the models' up axis (fsgl render --up; default +y)
     png = true                     # not multiplied: also write DIR/<id>.png ...
     exposure = 0.0                 # ... at this exposure (stops)
 
@@ -22,6 +24,7 @@
     env_rotation = 45
     sampler = "fs-mis"
     aovs = ["normal"]              # this job's AOVs (default none)
+    up = "+z"                      # a model's up axis (an error with a scene file)
 
 Relative paths resolve against the spec file's folder (a dict: ``base_dir`` or the working
 directory). Every value is checked, and every scene and map must exist, before anything renders.
@@ -41,6 +44,7 @@ from fsgl.aovs import check_aovs
 from fsgl.arguments import parse_grid
 from fsgl.batch.jobs import JOB_NAME, Job, OutputOptions
 from fsgl.batch.scenes import check_scene_file
+from fsgl.model import DEFAULT_UP, is_model_file, up_rotation
 from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
 from fsgl.errors import FsglError
 from fsgl.sampling import SAMPLERS
@@ -113,6 +117,7 @@ FIELDS: dict[str, tuple[str, Parse, Any]] = {
     "scene": ("scenes", _scene, None),
     "env": ("envs", _map, None),
     "env_rotation": ("env_rotations", _number, None),
+    "env_scale": ("env_scales", _number, None),
     "sampler": ("samplers", _name(SAMPLERS, "sampler"), DEFAULT_SAMPLER),
     "spp": ("spp", lambda v, b: _integer(v, b, 1), None),
     "seed": ("seeds", _integer, DEFAULT_SEED),
@@ -124,6 +129,8 @@ FIELDS: dict[str, tuple[str, Parse, Any]] = {
 OUTPUT_KEYS = ("png", "exposure")
 # A list that is not multiplied: every job of [batch] gets the same AOVs (and a [[job]] its own).
 AOV_KEY = "aovs"
+# Not multiplied either: the up axis of every model of [batch] (its scene files keep theirs).
+UP_KEY = "up"
 
 
 def _aovs(container: dict[str, Any], where: str) -> tuple[str, ...]:
@@ -134,6 +141,16 @@ def _aovs(container: dict[str, Any], where: str) -> tuple[str, ...]:
         return check_aovs(value)
     except FsglError as exc:
         raise FsglError(f"{where} {AOV_KEY}: {exc}") from None
+
+
+def _up(container: dict[str, Any], where: str) -> str:
+    """The up axis named in ``container`` (fsgl.model.up_rotation's one-line error), normalised."""
+    value = container.get(UP_KEY, DEFAULT_UP)
+    try:
+        up_rotation(value)
+    except FsglError as exc:
+        raise FsglError(f"{where} {UP_KEY}: {exc}") from None
+    return value.strip().lower()
 
 
 # -- tables -----------------------------------------------------------------------------------------
@@ -178,11 +195,12 @@ def _product(table: dict[str, Any], base: Path, where: str) -> list[Job]:
     """The jobs of [batch]: every combination of its lists, scenes outermost (so that jobs
     of one scene, and then of one map, are neighbours)."""
     keys = {key: name for name, (key, _, _) in FIELDS.items()}
-    unknown = sorted(set(table) - set(keys) - set(OUTPUT_KEYS) - {AOV_KEY})
+    unknown = sorted(set(table) - set(keys) - set(OUTPUT_KEYS) - {AOV_KEY, UP_KEY})
     if unknown:
         raise FsglError(f"{where}: [batch]: unknown key {unknown[0]!r} "
-                        f"(known: {', '.join([*keys, AOV_KEY, *OUTPUT_KEYS])})")
+                        f"(known: {', '.join([*keys, AOV_KEY, UP_KEY, *OUTPUT_KEYS])})")
     aovs = _aovs(table, f"{where}: [batch]")
+    up = _up(table, f"{where}: [batch]")
     if "scenes" not in table:
         if set(table) - set(OUTPUT_KEYS) - {AOV_KEY}:
             raise FsglError(f"{where}: [batch] needs scenes = [...]")
@@ -200,14 +218,14 @@ def _product(table: dict[str, Any], base: Path, where: str) -> list[Job]:
     count = math.prod(len(values) for values in choices.values())
     if count > MAX_JOBS:
         raise FsglError(f"{where}: [batch] multiplies into {count} jobs, more than {MAX_JOBS}")
-    return [_job(dict(zip(choices, combination)), base, f"{where}: [batch]", aovs=aovs)
+    return [_job(dict(zip(choices, combination)), base, f"{where}: [batch]", aovs=aovs, up=up)
             for combination in itertools.product(*choices.values())]
 
 
 def _single(entry: dict[str, Any], base: Path, where: str) -> Job:
-    unknown = sorted(set(entry) - set(FIELDS) - {"id", AOV_KEY})
+    unknown = sorted(set(entry) - set(FIELDS) - {"id", AOV_KEY, UP_KEY})
     if unknown:
-        raise FsglError(f"{where}: unknown key {unknown[0]!r} (known: id, {', '.join(FIELDS)}, {AOV_KEY})")
+        raise FsglError(f"{where}: unknown key {unknown[0]!r} (known: id, {', '.join(FIELDS)}, {AOV_KEY}, {UP_KEY})")
     if "scene" not in entry:
         raise FsglError(f"{where}: needs scene = \"...\"")
     name = entry.get("id")
@@ -219,16 +237,21 @@ def _single(entry: dict[str, Any], base: Path, where: str) -> Job:
             values[field] = parse(entry[field], base) if field in entry else default
         except ValueError as exc:
             raise FsglError(f"{where}: {field}: {exc}") from None
-    return _job(values, base, where, name, _aovs(entry, f"{where}:"))
+    up = _up(entry, f"{where}:")
+    if up != DEFAULT_UP and not is_model_file(values["scene"]):
+        raise FsglError(f"{where}: up {up} is for a model file: a scene file places its own objects (rotate_deg)")
+    return _job(values, base, where, name, _aovs(entry, f"{where}:"), up)
 
 
 def _job(values: dict[str, Any], base: Path, where: str, name: str | None = None,
-         aovs: tuple[str, ...] = ()) -> Job:
+         aovs: tuple[str, ...] = (), up: str = DEFAULT_UP) -> Job:
     try:
         settings = RenderSettings(values["sampler"], values["spp"], values["grid"], values["seed"],
                                   values["visibility"]).checked()
     except FsglError as exc:
         raise FsglError(f"{where}: {values['sampler']}: {exc}") from None
     assert settings.spp is not None
+    up = up if is_model_file(values["scene"]) else DEFAULT_UP  # [batch] up: its models only
     return Job(values["scene"], settings.sampler, settings.spp, settings.seed, settings.grid, settings.visibility,
-               values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs)
+               values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs,
+               values["env_scale"], up)

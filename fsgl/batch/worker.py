@@ -15,7 +15,7 @@ import tempfile
 import time
 import warnings
 from collections import OrderedDict
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,9 +23,11 @@ import numpy as np
 from fsgl.aovs import exr_channels
 from fsgl.batch.jobs import Job, OutputOptions
 from fsgl.batch.scenes import job_camera, load_batch_scene
+from fsgl.arguments import given_environment
 from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
 from fsgl.image_io import write_image
+from fsgl.model import is_model_file
 from fsgl.renderer import Renderer
 from fsgl.scene import Environment, Scene
 
@@ -58,8 +60,9 @@ class RenderWorker:
         self.ctx = create_headless_context()
         self.device = str(self.ctx.info.get("GL_RENDERER", "unknown"))
         self.name = f"{socket.gethostname()}:{os.getpid()}"
-        self._scenes: OrderedDict[Path, tuple[Scene, Renderer]] = OrderedDict()
-        self._broken: dict[Path, str] = {}  # scenes that failed to load: the same error again
+        # By (scene file, up): a model turned another way is another scene.
+        self._scenes: OrderedDict[tuple[Path, str], tuple[Scene, Renderer]] = OrderedDict()
+        self._broken: dict[tuple[Path, str], str] = {}  # scenes that failed to load: the same error again
         self._scratch = tempfile.TemporaryDirectory(prefix="fsgl-batch-")
 
     def run(self, job: Job) -> JobOutcome:
@@ -81,24 +84,25 @@ class RenderWorker:
         """The job's image and the EXR channels of its AOVs (none if it asks for none)."""
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
-        camera = job_camera(scene, job.scene, job.width, job.height)
+        camera = job_camera(scene, job.scene, job.width, job.height, job.up)
         image = renderer.render(job.sampler, job.spp, job.grid, job.seed, camera=camera, visibility=job.visibility)
         return image, exr_channels(renderer.aovs(job.aovs, camera))
 
     def _renderer(self, job: Job) -> tuple[Scene, Renderer]:
-        if job.scene in self._scenes:
-            self._scenes.move_to_end(job.scene)
-            return self._scenes[job.scene]
-        if job.scene in self._broken:
-            raise FsglError(self._broken[job.scene])
+        key = (job.scene, job.up)
+        if key in self._scenes:
+            self._scenes.move_to_end(key)
+            return self._scenes[key]
+        if key in self._broken:
+            raise FsglError(self._broken[key])
         try:
-            scene = load_batch_scene(job.scene)  # the meshes too: a bad one fails here
+            scene = load_batch_scene(job.scene, job.up)  # the meshes too: a bad one fails here
         except FsglError as exc:
-            self._broken[job.scene] = str(exc)
+            self._broken[key] = str(exc)
             raise
         # Built under the job's map: the scene's own is not loaded only to be replaced.
         renderer = Renderer(scene.with_overrides(environment=job_environment(scene.environment, job)), self.ctx)
-        self._scenes[job.scene] = (scene, renderer)
+        self._scenes[key] = (scene, renderer)
         while len(self._scenes) > MAX_RENDERERS:
             self._scenes.popitem(last=False)[1][1].release()
         return scene, renderer
@@ -123,11 +127,7 @@ class RenderWorker:
 
 
 def job_environment(scene_environment: Environment, job: Job) -> Environment:
-    """The scene's environment with the job's map and rotation, where it gives them (as
-    `fsgl render --env --env-rotation` does: the scene's scale stays)."""
-    environment = scene_environment
-    if job.env is not None:
-        environment = replace(environment, path=job.env, constant=None)
-    if job.env_rotation is not None:
-        environment = replace(environment, rotation_deg=job.env_rotation)
-    return environment
+    """The scene's environment with the job's map, rotation and scale, where it gives them,
+    by `fsgl render --env --env-rotation --env-scale`'s rule (fsgl.arguments.given_environment):
+    a map on a model comes at rotation 0 and scale 1, a scene file's keeps the file's."""
+    return given_environment(scene_environment, is_model_file(job.scene), job.env, job.env_rotation, job.env_scale)
