@@ -15,7 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from fsgl.aovs import check_aovs
-from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
 from fsgl.errors import FsglError
 from fsgl.model import DEFAULT_UP, MODEL_SUFFIXES, UP_ROTATIONS, is_model_file, load_scene, up_rotation
 from fsgl.resources import DEFAULT_SCENE
@@ -186,6 +186,13 @@ def add_grid_option(parser: argparse.ArgumentParser) -> None:
 def add_visibility_option(parser: argparse.ArgumentParser, what: str = "shadow test") -> None:
     parser.add_argument("--visibility", default=DEFAULT_VISIBILITY, choices=list(MODES),
                         help=f"{what} (default {DEFAULT_VISIBILITY})")
+
+
+def add_aa_option(parser: argparse.ArgumentParser, how: str = "edge pixels are box-filtered over N "
+                                                                   "sub-pixel positions") -> None:
+    """``--aa N``: anti-aliasing's sub-pixel positions (checked by fsgl.settings.check_aa)."""
+    parser.add_argument("--aa", type=int, default=DEFAULT_AA, metavar="N",
+                        help=f"anti-aliasing: {how}; 1 shades pixel centres only (default {DEFAULT_AA})")
 
 
 def add_seed_option(parser: argparse.ArgumentParser) -> None:

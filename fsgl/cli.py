@@ -15,7 +15,7 @@ from typing import Any, Callable, Sequence, TypeVar
 import numpy as np
 
 from fsgl import __version__
-from fsgl.arguments import (Parser, add_environment_options, add_exposure_option, add_gl_options, add_grid_option,
+from fsgl.arguments import (Parser, add_aa_option, add_environment_options, add_exposure_option, add_gl_options, add_grid_option,
                             add_sampler_option, add_scene_argument, add_seed_option, add_size_options,
                             add_spp_option, add_visibility_option, finite_float, load_scene_argument,
                             parse_aov_list, positive_int)
@@ -31,9 +31,9 @@ from fsgl.image_io import check_channels_output, write_image
 from fsgl.info import add_info_parser, cmd_info
 from fsgl.model import load_scene
 from fsgl.progress import Progress
-from fsgl.renderer import Renderer
+from fsgl.renderer import Renderer, aa_positions
 from fsgl.scene import Scene
-from fsgl.settings import RenderSettings
+from fsgl.settings import RenderSettings, check_aa
 
 DEFAULT_OUTPUT = Path("fsgl.png")
 OUTPUT_SUFFIXES = (".exr", ".png", ".hdr")
@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--cube-face-size", type=positive_int, default=None,
                         help="texels along a distance cube face for --visibility cube (default 256)")
     add_seed_option(render)
+    add_aa_option(render)
     add_size_options(render)
     add_exposure_option(render, "PNG exposure")
     add_environment_options(render)
@@ -82,6 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_grid_option(view)
     add_visibility_option(view)
     add_seed_option(view)
+    add_aa_option(view, "edge pixels are box-filtered over N sub-pixel positions per frame, and "
+                        "accumulated frames move every pixel's sample over its box")
     add_size_options(view, "window")
     view.add_argument("--scale", type=finite_float, default=None,
                       help="render size / window size (default 0.5 on llvmpipe and other software "
@@ -124,6 +127,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             check_channels_output(out)
         check_writable_folder(out)
     RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility).checked()
+    check_aa(args.aa)
 
     def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray, dict[str, np.ndarray]]:
         scene = load_scene_argument(args, args.env)
@@ -137,8 +141,8 @@ def cmd_render(args: argparse.Namespace) -> int:
                         if stop.is_set():  # interrupted: end after this pass, releasing the context
                             raise KeyboardInterrupt
                     image = renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=on_pass,
-                                            visibility=args.visibility)
-                return scene, image, renderer.aovs(args.aov)
+                                            visibility=args.visibility, aa=args.aa)
+                return scene, image, renderer.aovs(args.aov, jitters=aa_positions(args.aa))
             finally:
                 renderer.release()
         finally:
@@ -230,9 +234,10 @@ def cmd_view(args: argparse.Namespace) -> int:
     script = load_script(args.script) if args.script is not None else None
     for name in (args.sampler, args.split_sampler):
         RenderSettings(name, args.spp, args.grid, args.seed, args.visibility).checked()
+    check_aa(args.aa)
     options = ViewerOptions(load_scene_argument(args, args.env), sampler=args.sampler, split_sampler=args.split_sampler,
                             split=args.split, spp=args.spp, grid=args.grid, seed=args.seed,
-                            visibility=args.visibility, exposure=args.exposure, scale=args.scale,
+                            visibility=args.visibility, aa=args.aa, exposure=args.exposure, scale=args.scale,
                             drag_scale=args.drag_scale,
                             max_frames=args.max_frames, script=script, screenshot_dir=args.screenshot_dir,
                             inline=args.inline, gl=args.gl, device=args.device)

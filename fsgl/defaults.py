@@ -14,6 +14,11 @@ DEFAULT_SPP = 32                 # M: visibility-tested samples per pixel, every
 DEFAULT_GRID = (16, 64)          # R1 x R2 cells of the grid samplers (the paper's)
 DEFAULT_VISIBILITY = "exact"     # the BVH: the truth, and the fastest on llvmpipe (README)
 DEFAULT_SEED = 0
+# Sub-pixel positions per pixel (Renderer.render(aa=N), docs/conventions.md 4): edge pixels
+# are box-filtered over N positions, 1 shades pixel centres only. 4 halves the error of
+# edge pixels at M = 32 on the default scene at no cost to interior ones (README, "Anti-aliasing").
+DEFAULT_AA = 4
+MAX_AA = 64
 
 # M of `reference` where it renders an image of its own (fsgl render --sampler reference):
 # converged enough for the checks of the test suite.

@@ -18,8 +18,9 @@ import moderngl
 import numpy as np
 
 from fsgl.aovs import check_aovs, render_aovs
-from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, REFERENCE_PASS_SPP
+from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, REFERENCE_PASS_SPP
 from fsgl.envmap import EnvironmentMap, MapLimits
+from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
@@ -27,7 +28,7 @@ from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
 from fsgl.pass_timer import PassTimer, Untimed
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
 from fsgl.scene import Camera, Environment, Scene
-from fsgl.settings import RenderSettings
+from fsgl.settings import RenderSettings, check_aa
 from fsgl.visibility import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, MODES, VisibilityOptions,
                              VisibilityStructure, check_visibility)
 
@@ -43,6 +44,9 @@ _R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
 HOST_BYTES_PER_PIXEL = 24 + 16 + 12 + 24
 DEVICE_BYTES_PER_PIXEL = 4 * 16 + 4 + 16
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
+# pass_index of the edge passes (aa > 1) starts here: random streams (and the reference's
+# sequence) of their own, apart from the centre passes' of any frame.
+EDGE_PASS_BASE = 1 << 24
 
 
 def r2_offset(k: int) -> tuple[float, float]:
@@ -55,6 +59,22 @@ def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
     stratified R2 sequence over the pixel, so that the passes together integrate the
     pixel footprint as a box reconstruction filter does (Mitsuba's `box`)."""
     return (0.0, 0.0) if pixel_filter == "center" else r2_offset(pass_index + 1)
+
+
+def aa_positions(aa: int, frame: int = 0) -> list[tuple[float, float]]:
+    """Sub-pixel positions of frame ``frame`` under anti-aliasing (Renderer.render(aa=...)):
+    first the centre passes' position, R2 point ``frame`` (the centre in frame 0, so that
+    frames move every pixel over its box), then the edge passes', R2 points frame·aa + 1 ..
+    frame·aa + aa − 1. Frame 0 takes R2 points 0..aa−1."""
+    return [r2_offset(frame)] + [r2_offset(frame * aa + k) for k in range(1, aa)]
+
+
+def sample_positions(pixel_filter: str, aa: int, passes: int) -> list[tuple[float, float]]:
+    """Each distinct sample point of a frame-0 render once, for its AOVs: the box filter's
+    jitters (`center` passes all share (0, 0)), else the anti-aliasing positions."""
+    if pixel_filter == "box":
+        return list(dict.fromkeys(pass_jitter(pixel_filter, k) for k in range(passes)))
+    return aa_positions(aa)
 
 
 def grid_shift(frame: int) -> tuple[float, float]:
@@ -130,17 +150,24 @@ class Renderer:
                progress: ProgressCallback | None = None, pixel_filter: str = "center",
                visibility: str = DEFAULT_VISIBILITY, frame: int = 0, rows_per_draw: int | None = None,
                between_draws: Callable[[], None] | None = None,
-               pass_timer: PassTimer | None = None) -> np.ndarray:
+               pass_timer: PassTimer | None = None, aa: int = DEFAULT_AA) -> np.ndarray:
         """The image as (H, W, 3) float32 linear radiance.
 
-        ``pixel_filter="box"`` jitters each pass's sample point over the pixel (for a
-        progressive sampler, a box-filtered image like Mitsuba's); the default shades
-        pixel centres. ``visibility`` picks the shadow test (fsgl.visibility).
+        ``aa`` (anti-aliasing, docs/conventions.md 4): with N > 1 sub-pixel positions
+        (aa_positions), pixels whose N G-buffer samples disagree (fsgl.edges) are shaded
+        at each position with ceil(M/N) samples and averaged, a box-filtered pixel; the
+        other pixels keep the centre render. ``aa=1`` shades pixel centres only.
+
+        ``pixel_filter="box"`` instead jitters each pass's sample point over the pixel, every
+        pixel (for a progressive sampler, a box-filtered image like Mitsuba's); ``aa`` then
+        adds nothing and is only checked. ``visibility`` picks the shadow test (fsgl.visibility).
 
         ``frame`` numbers renders that are to be averaged (``fsgl view`` accumulates
         frames 0, 1, 2, ...): frame k continues the random streams and the reference's
         sequence after the passes of frames 0..k-1, and moves the grid points by
-        ``grid_shift(k)``. Frame 0 is the plain render.
+        ``grid_shift(k)``; with aa > 1 it moves the centre passes to R2 point k and the
+        edge passes to the next aa positions, so frames integrate every pixel's box.
+        Frame 0 is the plain render.
 
         ``rows_per_draw`` splits each lighting pass into bands of that many image rows,
         one draw each; the image is the same, bit for bit. ``between_draws`` is called
@@ -157,44 +184,86 @@ class Renderer:
         if rows_per_draw is not None and (isinstance(rows_per_draw, bool) or not isinstance(rows_per_draw, int)
                                           or rows_per_draw < 1):
             raise FsglError(f"rows_per_draw must be a whole number >= 1, got {rows_per_draw!r}")
+        aa = check_aa(aa)
         settings = RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked()
+        edge_settings = replace(settings, spp=math.ceil(settings.resolved_spp() / aa))
         spec = settings.spec
         camera = camera or self.scene.camera
         self._check_image_size(camera)
         pass_spp, passes = _pass_split(settings)
+        edge_spp, edge_passes = _pass_split(edge_settings)
+        anti_aliased = aa > 1 and pixel_filter == "center"
+        total = passes + ((aa - 1) * edge_passes if anti_aliased else 0)
         timer = pass_timer or _UNTIMED
+        structure = self.visibility_structure(settings.visibility)
         with _out_of_memory_as_error(self.ctx, camera), ExitStack() as owned:
             target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
             owned.callback(target_texture.release)
             target = self.ctx.framebuffer([target_texture])
             owned.callback(target.release)
+
+            def shade(gbuffer: GBuffer, pass_settings: RenderSettings, pass_spp: int, index: int,
+                      jitter: tuple[float, float], mask: moderngl.Texture | None) -> np.ndarray:
+                """One lighting pass, in bands, read back: (H, W, 3) float32, row 0 = top."""
+                for rows in _bands(camera.height, rows_per_draw):
+                    with timer.gpu("lighting"):
+                        self.lighting.render(gbuffer, camera, spec, pass_spp, pass_settings, structure,
+                                             index, target, jitter, grid_shift(frame), rows, mask)
+                    if between_draws is not None:
+                        self.ctx.finish()
+                        between_draws()
+                with timer.wall("readback"):
+                    pixels = np.frombuffer(target_texture.read(), np.float32)
+                    return pixels.reshape(camera.height, camera.width, 4)[::-1, :, :3]
+
+            held: list[GBuffer] = []
+            owned.callback(lambda: held and held.pop().release())
+
+            def gbuffer_at(jitter: tuple[float, float]) -> GBuffer:
+                """The G-buffer at ``jitter``, the one before released: one in memory at a time."""
+                if held:
+                    held.pop().release()
+                with timer.gpu("gbuffer"):
+                    held.append(self.gbuffer_pass.render(camera, jitter))
+                return held[0]
+
             accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
             gbuffer: GBuffer | None = None
-            structure = self.visibility_structure(settings.visibility)
-            try:
-                for index in range(frame * passes, (frame + 1) * passes):
-                    jitter = pass_jitter(pixel_filter, index)
-                    if gbuffer is None or jitter != (0.0, 0.0):
-                        if gbuffer is not None:
-                            gbuffer.release()
-                        with timer.gpu("gbuffer"):
-                            gbuffer = self.gbuffer_pass.render(camera, jitter)
-                    for rows in _bands(camera.height, rows_per_draw):
-                        with timer.gpu("lighting"):
-                            self.lighting.render(gbuffer, camera, spec, pass_spp, settings, structure,
-                                                 index, target, jitter, grid_shift(frame), rows)
-                        if between_draws is not None:
-                            self.ctx.finish()
-                            between_draws()
-                    with timer.wall("readback"):
-                        pixels = np.frombuffer(target_texture.read(), np.float32)
-                        accumulated += pixels.reshape(camera.height, camera.width, 4)[::-1, :, :3]
-                    if progress is not None:
-                        progress(index + 1 - frame * passes, passes)
-            finally:
-                if gbuffer is not None:
-                    gbuffer.release()
-        image = (accumulated / passes).astype(np.float32)
+            used = (0.0, 0.0)
+            samples = []  # the G-buffer samples of the edge mask, the centre passes' first
+            for done, index in enumerate(range(frame * passes, (frame + 1) * passes), 1):
+                jitter = aa_positions(aa, frame)[0] if anti_aliased else pass_jitter(pixel_filter, index)
+                if gbuffer is None or jitter != used:
+                    gbuffer, used = gbuffer_at(jitter), jitter
+                    if anti_aliased:
+                        samples.append({target: gbuffer.read(target) for target in EDGE_TARGETS})
+                accumulated += shade(gbuffer, settings, pass_spp, index, jitter, None)
+                if progress is not None:
+                    progress(done, total)
+            image = accumulated / passes
+            if anti_aliased:
+                # Position 0 is the centre passes' (M samples); positions 1..N-1 add an edge
+                # pass each (ceil(M/N) samples), and each position weighs 1/N: the box filter.
+                positions = aa_positions(aa, frame)
+                for jitter in positions[1:]:
+                    gbuffer = gbuffer_at(jitter)
+                    samples.append({target: gbuffer.read(target) for target in EDGE_TARGETS})
+                edges = edge_mask(samples)
+                mask = self.ctx.texture((camera.width, camera.height), 1, edges[::-1].astype(np.uint8).tobytes(),
+                                        dtype="f1")
+                owned.callback(mask.release)
+                edge_sum = np.zeros((int(edges.sum()), 3), np.float64)
+                for done, k in enumerate(reversed(range(1, aa))):  # the last position's G-buffer is held
+                    if edges.any() and k != aa - 1:
+                        gbuffer = gbuffer_at(positions[k])
+                    for p in range(edge_passes):
+                        index = EDGE_PASS_BASE + (frame * aa + k) * edge_passes + p
+                        if edges.any():
+                            edge_sum += shade(gbuffer, edge_settings, edge_spp, index, positions[k], mask)[edges]
+                        if progress is not None:
+                            progress(passes + done * edge_passes + p + 1, total)
+                image[edges] = (image[edges] + edge_sum / edge_passes) / aa
+        image = image.astype(np.float32)
         bad = ~np.isfinite(image)
         if bad.any():  # a renderer bug, never a silent NaN image
             raise FsglError(f"internal error: {int(bad.any(axis=2).sum())} pixels are not finite "
@@ -279,20 +348,19 @@ def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
            grid: tuple[int, int] = DEFAULT_GRID, seed: int = DEFAULT_SEED,
            ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None,
            pixel_filter: str = "center", visibility: str = DEFAULT_VISIBILITY,
-           aovs: str | Sequence[str] | None = None) -> np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]:
+           aovs: str | Sequence[str] | None = None,
+           aa: int = DEFAULT_AA) -> np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]:
     """Render ``scene`` once: (H, W, 3) float32 linear radiance; with ``aovs`` (names of
     fsgl.aovs.AOVS), ``(image, {name: array})``, the AOVs at the colour passes' sample
-    points (pixel centres, or the box filter's jitters)."""
+    points (sample_positions: the anti-aliasing positions, or the box filter's jitters)."""
     names = check_aovs(aovs) if aovs is not None else None  # a bad name fails before rendering
     renderer = Renderer(scene, ctx)
     try:
         image = renderer.render(sampler, spp, grid, seed, progress=progress, pixel_filter=pixel_filter,
-                                visibility=visibility)
+                                visibility=visibility, aa=aa)
         if names is None:
             return image
         passes = _pass_split(RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked())[1]
-        # Each distinct sample point once: `center` passes all share (0, 0).
-        jitters = list(dict.fromkeys(pass_jitter(pixel_filter, k) for k in range(passes)))
-        return image, renderer.aovs(names, jitters=jitters)
+        return image, renderer.aovs(names, jitters=sample_positions(pixel_filter, aa, passes))
     finally:
         renderer.release()

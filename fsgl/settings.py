@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, MAX_AA
 from fsgl.errors import FsglError
 from fsgl.sampling.registry import Sampler, get_sampler
 from fsgl.visibility import check_visibility
@@ -23,6 +23,13 @@ def check_spp(spp: int) -> int:
     if isinstance(spp, bool) or not isinstance(spp, int) or not 1 <= spp <= MAX_SPP:
         raise FsglError(f"--spp must be a whole number from 1 to {MAX_SPP}, got {spp!r}")
     return spp
+
+
+def check_aa(aa: int) -> int:
+    """Sub-pixel positions of anti-aliasing (Renderer.render(aa=...)): a whole number 1..MAX_AA."""
+    if isinstance(aa, bool) or not isinstance(aa, int) or not 1 <= aa <= MAX_AA:
+        raise FsglError(f"--aa must be a whole number from 1 to {MAX_AA}, got {aa!r}")
+    return aa
 
 
 def check_grid(grid: tuple[int, int]) -> tuple[int, int]:

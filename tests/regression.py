@@ -200,8 +200,13 @@ class RendererPool:
         self._renderers.clear()
 
 
+# Anti-aliasing of every case, explicit so that the goldens do not follow the default:
+# 1 (pixel centres) keeps the goldens rendered before anti-aliasing valid.
+REGRESSION_AA = 1
+
+
 def render_case(renderer: Renderer, case: Case, seed: int) -> np.ndarray:
-    return renderer.render(case.sampler, case.spp, seed=seed, visibility=case.visibility)
+    return renderer.render(case.sampler, case.spp, seed=seed, visibility=case.visibility, aa=REGRESSION_AA)
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ def furnace(gl_ctx):
 @pytest.mark.parametrize("spp", [1, 5, 32])
 def test_furnace_is_exact_where_importance_is_proportional(furnace, sampler, spp):
     renderer, covered = furnace
-    image = renderer.render(sampler, spp=spp, grid=(16, 64), seed=3)
+    image = renderer.render(sampler, spp=spp, grid=(16, 64), seed=3, aa=1)
     np.testing.assert_allclose(image[covered], np.broadcast_to(ALBEDO * RADIANCE, image[covered].shape),
                                rtol=1e-3)
 
@@ -92,7 +92,7 @@ def assert_twin_agrees(gl_ctx, sampler: str, grid: tuple[int, int], frame: int) 
     scene = ground_scene(ASSETS_DIR / "env" / "overcast.exr")
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    image = renderer.render(sampler, spp=32, grid=grid, seed=11, frame=frame)
+    image = renderer.render(sampler, spp=32, grid=grid, seed=11, frame=frame, aa=1)
     renderer.release()
     rows, cols = np.nonzero(covered)
     pick = np.random.default_rng(0).choice(len(rows), 60, replace=False)

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fsgl.defaults import DEFAULT_VISIBILITY
+from fsgl.defaults import DEFAULT_AA, DEFAULT_VISIBILITY
 
 # A name given in the spec (`[[job]] id = ...`) becomes a file name: plain characters only.
 JOB_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,119}")
@@ -50,6 +50,7 @@ class Job:
     # project moved as a whole keeps its job ids.
     base_dir: Path = field(default=Path("."), compare=False)
     aovs: tuple[str, ...] = ()  # AOV channels of the job's EXR (fsgl/aovs.py); the PNG stays colour only
+    aa: int = DEFAULT_AA        # anti-aliasing's sub-pixel positions (Renderer.render(aa=...))
 
     def settings(self) -> dict[str, Any]:
         """The settings as JSON values: the manifest records them, the id hashes them."""
@@ -59,6 +60,8 @@ class Job:
                     "visibility": self.visibility, "grid": f"{self.grid[0]}x{self.grid[1]}"}
         if self.aovs:  # only then: the ids of jobs without AOVs stay what they were
             settings["aovs"] = list(self.aovs)
+        if self.aa != DEFAULT_AA:  # likewise: the default keeps the ids
+            settings["aa"] = self.aa
         return settings
 
     @property

@@ -11,6 +11,7 @@
     height = 48
     visibility = "exact"
     grid = "16x64"
+    aa = 4                         # anti-aliasing's sub-pixel positions (1: pixel centres)
     aovs = ["depth", "object"]     # not multiplied: AOV channels in every job's EXR (README, AOVs)
     png = true                     # not multiplied: also write DIR/<id>.png ...
     exposure = 0.0                 # ... at this exposure (stops)
@@ -41,7 +42,7 @@ from fsgl.aovs import check_aovs
 from fsgl.arguments import parse_grid
 from fsgl.batch.jobs import JOB_NAME, Job, OutputOptions
 from fsgl.batch.scenes import check_scene_file
-from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
+from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, MAX_AA
 from fsgl.errors import FsglError
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import MAX_IMAGE_SIDE, read_toml
@@ -120,6 +121,7 @@ FIELDS: dict[str, tuple[str, Parse, Any]] = {
     "height": ("height", lambda v, b: _integer(v, b, 1, MAX_IMAGE_SIDE), None),
     "visibility": ("visibility", _name(MODES, "visibility mode"), DEFAULT_VISIBILITY),
     "grid": ("grid", _grid, DEFAULT_GRID),
+    "aa": ("aa", lambda v, b: _integer(v, b, 1, MAX_AA), DEFAULT_AA),
 }
 OUTPUT_KEYS = ("png", "exposure")
 # A list that is not multiplied: every job of [batch] gets the same AOVs (and a [[job]] its own).
@@ -231,4 +233,4 @@ def _job(values: dict[str, Any], base: Path, where: str, name: str | None = None
         raise FsglError(f"{where}: {values['sampler']}: {exc}") from None
     assert settings.spp is not None
     return Job(values["scene"], settings.sampler, settings.spp, settings.seed, settings.grid, settings.visibility,
-               values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs)
+               values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs, values["aa"])

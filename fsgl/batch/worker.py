@@ -26,7 +26,7 @@ from fsgl.batch.scenes import job_camera, load_batch_scene
 from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
 from fsgl.image_io import write_image
-from fsgl.renderer import Renderer
+from fsgl.renderer import Renderer, aa_positions
 from fsgl.scene import Environment, Scene
 
 # Renderers kept per worker (geometry, BVH, programs): the jobs of a scene go to the
@@ -82,8 +82,9 @@ class RenderWorker:
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
         camera = job_camera(scene, job.scene, job.width, job.height)
-        image = renderer.render(job.sampler, job.spp, job.grid, job.seed, camera=camera, visibility=job.visibility)
-        return image, exr_channels(renderer.aovs(job.aovs, camera))
+        image = renderer.render(job.sampler, job.spp, job.grid, job.seed, camera=camera, visibility=job.visibility,
+                                aa=job.aa)
+        return image, exr_channels(renderer.aovs(job.aovs, camera, aa_positions(job.aa)))
 
     def _renderer(self, job: Job) -> tuple[Scene, Renderer]:
         if job.scene in self._scenes:

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from fsgl.arguments import (add_exposure_option, add_gl_options, add_grid_option, add_scene_argument,
-                            add_seed_option, add_size_options, add_spp_option, add_visibility_option,
+                            add_aa_option, add_seed_option, add_size_options, add_spp_option, add_visibility_option,
                             load_scene_argument,
                             parse_spp_list, positive_int)
 from fsgl.atomic import create_folder
@@ -46,6 +46,7 @@ def add_compare_parser(subparsers: Any) -> None:
     add_spp_option(parser, DEFAULT_SPP, f"M, samples per pixel of every sampler (default {DEFAULT_SPP})")
     add_grid_option(parser)
     add_visibility_option(parser, "shadow test of every render, the reference's too")
+    add_aa_option(parser, "edge pixels of every render, the reference's too, are box-filtered over N positions")
     parser.add_argument("--reference-spp", type=positive_int, default=COMPARE_REFERENCE_SPP,
                         help=f"samples per pixel of the reference (default {COMPARE_REFERENCE_SPP})")
     add_size_options(parser)
@@ -78,7 +79,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     try:
         with Progress("compare", "render", renders, quiet=args.quiet) as progress:
             common = dict(grid=args.grid, reference_spp=args.reference_spp, seed=args.seed,
-                          warmup=not args.no_warmup, progress=progress.advance, visibility=args.visibility)
+                          warmup=not args.no_warmup, progress=progress.advance, visibility=args.visibility,
+                          aa=args.aa)
             result = compare(scene, samplers, env_paths, args.spp, ctx=ctx, **common)
             curves = (convergence(scene, samplers, env_paths, args.convergence, ctx=ctx,
                                   references=result.references(), **common)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 import fsgl
+from fsgl.defaults import DEFAULT_AA
 from fsgl.metrics import RELATIVE_MSE_EPSILON
 
 REFERENCE = "reference"  # the sampler every other one is measured against
@@ -42,6 +43,7 @@ class CompareSettings:
     environment_scale: float         # the scene's, applied to every map
     environment_rotation_deg: float
     warmup: bool
+    aa: int = DEFAULT_AA               # anti-aliasing of every render, the reference's too
 
     def to_dict(self) -> dict[str, Any]:
         return {"fsgl_version": fsgl.__version__, "samplers": list(self.samplers),
@@ -50,7 +52,7 @@ class CompareSettings:
                 "width": self.width,
                 "height": self.height, "environment_scale": self.environment_scale,
                 "environment_rotation_deg": self.environment_rotation_deg,
-                "pixel_filter": PIXEL_FILTER, "warmup": self.warmup,
+                "pixel_filter": PIXEL_FILTER, "aa": self.aa, "warmup": self.warmup,
                 "relative_mse_epsilon": RELATIVE_MSE_EPSILON}
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from fsgl.compare.extras import extra
 from fsgl.compare.results import (PIXEL_FILTER, REFERENCE, CompareSettings, ComparisonResult, ConvergenceResult,
                                   MapComparison, MapConvergence, Measurement, Metrics, SamplerResult)
-from fsgl.defaults import (COMPARE_REFERENCE_SPP, DEFAULT_GRID, DEFAULT_SEED, DEFAULT_SPP, DEFAULT_VISIBILITY,
+from fsgl.defaults import (COMPARE_REFERENCE_SPP, DEFAULT_AA, DEFAULT_GRID, DEFAULT_SEED, DEFAULT_SPP, DEFAULT_VISIBILITY,
                            REFERENCE_PASS_SPP)
 from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
@@ -27,7 +27,7 @@ from fsgl.metrics import flip, flip_parameters, relative_mse, rmse
 from fsgl.renderer import Renderer
 from fsgl.sampling import SAMPLERS, get_sampler
 from fsgl.scene import Scene
-from fsgl.settings import check_grid, check_spp
+from fsgl.settings import check_aa, check_grid, check_spp
 from fsgl.visibility import check_visibility
 
 PREVIEW_ROWS = 128  # the environment map's thumbnail in the figure
@@ -87,7 +87,7 @@ def _render(renderer: Renderer, sampler: str, spp: int, settings: CompareSetting
     compile-time constants) and lets the driver JIT it: on llvmpipe that costs more than the
     render itself, and only a render of the same size triggers all of it. A progressive
     sampler warms up with a single pass, which uses the same shader."""
-    options = dict(pixel_filter=PIXEL_FILTER, visibility=settings.visibility)
+    options = dict(pixel_filter=PIXEL_FILTER, visibility=settings.visibility, aa=settings.aa)
     if settings.warmup:
         warm_spp = min(spp, REFERENCE_PASS_SPP) if get_sampler(sampler).progressive else spp
         renderer.render(sampler, warm_spp, settings.grid, settings.seed, **options)
@@ -160,14 +160,15 @@ def compare(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path | st
             reference_spp: int = COMPARE_REFERENCE_SPP, seed: int = DEFAULT_SEED,
             renderer_factory: RendererFactory = Renderer, *, ctx: moderngl.Context | None = None,
             warmup: bool = True, progress: Progress | None = None,
-            visibility: str = DEFAULT_VISIBILITY) -> ComparisonResult:
+            visibility: str = DEFAULT_VISIBILITY, aa: int = DEFAULT_AA) -> ComparisonResult:
     """Render ``scene`` under each map with the reference and each sampler at M = ``spp``
     and measure each sampler's errors against the reference.
 
     ``renderer_factory(scene, ctx)`` builds the Renderer of a map (a test seam); ``warmup``
     compiles each shader before its render is timed (see _render); ``progress`` receives a
     line per render."""
-    settings = _settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup, visibility)
+    settings = replace(_settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup, visibility),
+                       aa=check_aa(aa))
     spp = check_spp(spp)
 
     def one_map(path: Path, renderer: Renderer) -> MapComparison:
@@ -193,12 +194,13 @@ def convergence(scene: Scene, samplers: Sequence[str], env_paths: Sequence[Path 
                 renderer_factory: RendererFactory = Renderer, *, ctx: moderngl.Context | None = None,
                 warmup: bool = True, progress: Progress | None = None,
                 references: dict[Path, np.ndarray] | None = None,
-                visibility: str = DEFAULT_VISIBILITY) -> ConvergenceResult:
+                visibility: str = DEFAULT_VISIBILITY, aa: int = DEFAULT_AA) -> ConvergenceResult:
     """Errors of each sampler at each M in ``spp_values`` under each map.
 
     ``references`` (e.g. ``ComparisonResult.references()``) supplies reference images by
     map path so they are not rendered again; images are not kept, only Measurements."""
-    settings = _settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup, visibility)
+    settings = replace(_settings(scene, samplers, env_paths, grid, reference_spp, seed, warmup, visibility),
+                       aa=check_aa(aa))
     values = tuple(sorted({check_spp(m) for m in spp_values}))
     if not values:
         raise FsglError("no sample counts for the convergence plot")

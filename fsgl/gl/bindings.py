@@ -44,6 +44,7 @@ UNIT_CUBE_LAYER1 = 7             # UNIT_CUBE_LAYER0 + k, read by the next layer'
 UNIT_CUBE_LAYER2 = 8             # (face.frag: previous_layer) and by pack.frag (layer<k>)
 UNIT_CUBE_LAYER3 = 9
 UNIT_ENV_IMPORTANCE = 10          # glsl/common/envmap.glsl: env_importance
+UNIT_EDGE_MASK = 11               # glsl/lighting/lighting.frag: edge_mask (fsgl/edges.py)
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free

@@ -9,8 +9,8 @@ import numpy as np
 
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, TEXTURE_UNITS, UNIT_ENV_IMPORTANCE,
-                              UNIT_ENV_TEXELS)
+from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, TEXTURE_UNITS, UNIT_EDGE_MASK,
+                              UNIT_ENV_IMPORTANCE, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
 from fsgl.product_tables import BlockSummary, ProductTables
@@ -117,15 +117,17 @@ class LightingPass:
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
     def _program(self, sampler: Sampler, spp: int, settings: RenderSettings,
-                 visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
+                 visibility: VisibilityStructure, masked: bool) -> tuple[moderngl.Program, moderngl.VertexArray]:
         grid = settings.grid
         key = (sampler.name, spp, grid, settings.visibility, tuple(sorted(visibility.defines.items())),
-               tuple(sorted(self.extra_defines.items())))
+               tuple(sorted(self.extra_defines.items())), masked)
         if key not in self._programs:
+            # EDGE_MASK only where masked, so that an unmasked pass compiles today's source.
+            mask_define = {"EDGE_MASK": 1} if masked else {}
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
                        **visibility_defines(settings.visibility), **visibility.defines,
-                       **self.extra_defines}
+                       **mask_define, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._programs[key]
@@ -133,9 +135,14 @@ class LightingPass:
     def render(self, gbuffer: GBuffer, camera: Camera, sampler: Sampler, spp: int,
                settings: RenderSettings, visibility: VisibilityStructure, pass_index: int,
                target: moderngl.Framebuffer, jitter: tuple[float, float] = (0.0, 0.0),
-               grid_shift: tuple[float, float] = (0.0, 0.0), rows: tuple[int, int] | None = None) -> None:
-        """Shade ``target``, or only its GL window rows ``rows`` = (first, count) (a scissor)."""
-        program, vao = self._program(sampler, spp, settings, visibility)
+               grid_shift: tuple[float, float] = (0.0, 0.0), rows: tuple[int, int] | None = None,
+               mask: moderngl.Texture | None = None) -> None:
+        """Shade ``target``, or only its GL window rows ``rows`` = (first, count) (a scissor);
+        with ``mask`` (one channel, GL rows), only the pixels where it is non-zero."""
+        program, vao = self._program(sampler, spp, settings, visibility, mask is not None)
+        if mask is not None:
+            mask.use(UNIT_EDGE_MASK)
+            set_uniform(program, "edge_mask", UNIT_EDGE_MASK)
         for name in TARGETS:
             unit = TEXTURE_UNITS[f"UNIT_GBUFFER_{name.upper()}"]
             gbuffer.textures[name].use(unit)

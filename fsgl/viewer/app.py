@@ -34,13 +34,13 @@ import moderngl
 import numpy as np
 
 from fsgl.atomic import check_writable_folder, write_atomically
-from fsgl.defaults import (DEFAULT_DRAG_SCALE, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_SPP,
+from fsgl.defaults import (DEFAULT_AA, DEFAULT_DRAG_SCALE, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_SPP,
                            DEFAULT_VISIBILITY)
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
 from fsgl.gl.window import Window
 from fsgl.scene import Scene
-from fsgl.settings import check_grid, check_spp
+from fsgl.settings import check_aa, check_grid, check_spp
 from fsgl.viewer.backend import FrameCancelled, FrameJob, FrameResult, InlineBackend, ProcessBackend
 from fsgl.viewer.display import ImageDisplay
 from fsgl.viewer.keys import binding_for, help_rows
@@ -72,6 +72,7 @@ class ViewerOptions:
     grid: tuple[int, int] = DEFAULT_GRID
     seed: int = DEFAULT_SEED
     visibility: str = DEFAULT_VISIBILITY
+    aa: int = DEFAULT_AA            # anti-aliasing's sub-pixel positions (Renderer.render(aa=...))
     exposure: float = 0.0
     scale: float | None = None      # render size / framebuffer size; None: see module doc
     drag_scale: float = DEFAULT_DRAG_SCALE  # times scale while an orbit or pan drag goes on
@@ -98,14 +99,15 @@ class Screenshot:
     key: RenderKey
     frames: int
     exposure: float
+    aa: int = DEFAULT_AA
 
     def settings(self) -> dict:
         """What reproduces the image: the mean over frames 0..frames-1 of
         ``Renderer(scene).render(sampler, spp, grid, seed, camera=Camera(**camera),
-        visibility=visibility, frame=k)``. Floats are exact (JSON keeps float64)."""
+        visibility=visibility, frame=k, aa=aa)``. Floats are exact (JSON keeps float64)."""
         k, c = self.key, self.key.camera
         return {"sampler": self.sampler, "spp": k.spp, "grid": list(k.grid), "seed": k.seed,
-                "visibility": k.visibility, "frames": self.frames, "exposure": self.exposure,
+                "visibility": k.visibility, "aa": self.aa, "frames": self.frames, "exposure": self.exposure,
                 "camera": {"eye": list(c.eye), "target": list(c.target), "up": list(c.up), "fov_y": c.fov_y,
                            "width": c.width, "height": c.height},
                 "exr": self.exr.name, "png": self.png.name}
@@ -128,6 +130,7 @@ class Viewer:
         check_spp(o.spp)
         check_grid(tuple(o.grid))
         check_visibility(o.visibility)
+        check_aa(o.aa)
         if o.scale is not None and not 0.0 < o.scale <= 4.0:
             raise FsglError(f"--scale must be above 0 and at most 4, got {o.scale}")
         if not 0.0 < o.drag_scale <= 1.0:
@@ -253,7 +256,7 @@ class Viewer:
         if self.error is not None or self.accumulation.frames >= self.options.max_frames:
             return
         job = FrameJob(self._next_job, key.samplers, key.spp, key.grid, key.seed, key.visibility, key.camera,
-                       frame=self.accumulation.frames, rows_per_draw=self._rows_per_draw(key))
+                       frame=self.accumulation.frames, rows_per_draw=self._rows_per_draw(key), aa=self.options.aa)
         self._next_job += 1
         self._pending = (job, key)
         self._submitted_at = time.perf_counter()
@@ -488,7 +491,7 @@ class Viewer:
             image = acc.mean(sampler)
             write_image(exr, image)
             write_image(png, image, self.state.exposure)
-            shot = Screenshot(exr, png, sampler, key, acc.frames, self.state.exposure)
+            shot = Screenshot(exr, png, sampler, key, acc.frames, self.state.exposure, self.options.aa)
             text = json.dumps(shot.settings(), indent=2) + "\n"
             write_atomically(settings, lambda tmp: tmp.write_text(text, encoding="utf-8"))
             w, h = key.camera.width, key.camera.height

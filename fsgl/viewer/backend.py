@@ -34,6 +34,7 @@ from typing import Any, Callable
 import moderngl
 import numpy as np
 
+from fsgl.defaults import DEFAULT_AA
 from fsgl.errors import FsglError
 from fsgl.scene import Camera, Scene
 
@@ -51,6 +52,7 @@ class FrameJob:
     camera: Camera
     frame: int
     rows_per_draw: int | None = None   # bands of the lighting passes; None: one draw each
+    aa: int = DEFAULT_AA               # anti-aliasing's sub-pixel positions: frames move through them
 
 
 @dataclass
@@ -81,7 +83,7 @@ def render_job(renderer: Any, job: FrameJob, between_draws: Callable[[], None] |
             start = time.perf_counter()
             images[sampler] = renderer.render(sampler, job.spp, job.grid, job.seed, camera=job.camera,
                                               visibility=job.visibility, frame=job.frame,
-                                              rows_per_draw=job.rows_per_draw, between_draws=between_draws)
+                                              rows_per_draw=job.rows_per_draw, aa=job.aa, between_draws=between_draws)
             seconds[sampler] = time.perf_counter() - start
     except FsglError as exc:
         return FrameResult(job.job_id, {}, seconds, str(exc))

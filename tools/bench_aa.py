@@ -1,0 +1,110 @@
+"""Anti-aliasing (Renderer.render(aa=N)) against a box-filtered reference, as ratios measured in one run.
+
+    python tools/bench_aa.py [--size 256x192] [--samplers fs-product,mis] [--spp 32] [--aa 4]
+                             [--reference-spp 2048] [--repeats 3]
+
+The default scene (assets/scenes/default.toml). The reference is the `reference` sampler
+with pixel_filter="box" (every pass jittered over the pixel: each pixel's box integral).
+Pixels are *edge* pixels where a 4x4 stratified grid of G-buffer samples disagrees
+(fsgl.edges.edge_mask, an independent set of positions from the renderer's R2 ones), the
+others interior. For each sampler, the relative MSE (fsgl.metrics) on both sets and the
+render time (median over --repeats, taken round-robin after an untimed warm-up) of:
+
+- aa=1: centre shading (today's image);
+- aa=N: the default, edge pixels shaded at N positions with ceil(M/N) samples each;
+- split: every pixel shaded at N positions with ceil(M/N) samples each (the edge mask
+  forced to all pixels), the alternative to MSAA-style edge supersampling.
+
+Ratios are over aa=1's. The machine may be shared: compare ratios of one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from contextlib import contextmanager, nullcontext
+from typing import Iterator
+
+import numpy as np
+
+import fsgl.renderer
+from fsgl.arguments import parse_grid
+from fsgl.defaults import DEFAULT_AA
+from fsgl.edges import EDGE_TARGETS, edge_mask
+from fsgl.metrics import relative_mse
+from fsgl.model import load_scene
+from fsgl.renderer import Renderer
+from fsgl.resources import DEFAULT_SCENE
+
+GRID_4X4 = [((i + 0.5) / 4 - 0.5, (j + 0.5) / 4 - 0.5) for j in range(4) for i in range(4)]
+
+
+@contextmanager
+def split_everywhere() -> Iterator[None]:
+    """Renders in which every pixel counts as an edge: M split over the positions everywhere."""
+    original = fsgl.renderer.edge_mask
+    fsgl.renderer.edge_mask = lambda samples: np.ones(samples[0]["position"].shape[:2], bool)
+    try:
+        yield
+    finally:
+        fsgl.renderer.edge_mask = original
+
+
+def supersampled_edges(renderer: Renderer) -> np.ndarray:
+    """(H, W) bool: pixels whose 4x4 grid of G-buffer samples disagrees."""
+    samples = []
+    for jitter in GRID_4X4:
+        gbuffer = renderer.gbuffer_pass.render(renderer.scene.camera, jitter)
+        try:
+            samples.append({target: gbuffer.read(target) for target in EDGE_TARGETS})
+        finally:
+            gbuffer.release()
+    return edge_mask(samples)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--size", type=parse_grid, default=(256, 192))
+    parser.add_argument("--samplers", default="fs-product,mis")
+    parser.add_argument("--spp", type=int, default=32)
+    parser.add_argument("--aa", type=int, default=DEFAULT_AA)
+    parser.add_argument("--reference-spp", type=int, default=2048)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    scene = load_scene(DEFAULT_SCENE, width=args.size[0], height=args.size[1])
+    renderer = Renderer(scene)
+    reference = renderer.render("reference", args.reference_spp, pixel_filter="box", aa=1)
+    edges = supersampled_edges(renderer)
+    interior = ~edges
+    print(f"{args.size[0]}x{args.size[1]}, M = {args.spp}, N = {args.aa}, reference M = {args.reference_spp} "
+          f"(box); edge pixels {edges.mean():.1%} (4x4 G-buffer)")
+    variants = {"aa=1": (1, False), f"aa={args.aa}": (args.aa, False), "split": (args.aa, True)}
+
+    def run(sampler: str, aa: int, split: bool) -> tuple[np.ndarray, float]:
+        with split_everywhere() if split else nullcontext():
+            start = time.perf_counter()
+            image = renderer.render(sampler, args.spp, aa=aa)
+            return image, time.perf_counter() - start
+
+    for sampler in args.samplers.split(","):
+        images = {name: run(sampler, *variant)[0] for name, variant in variants.items()}  # warm-up
+        times: dict[str, list[float]] = {name: [] for name in variants}
+        for _ in range(args.repeats):
+            for name, variant in variants.items():
+                times[name].append(run(sampler, *variant)[1])
+        base = {"edge": relative_mse(images["aa=1"], reference, edges),
+                "interior": relative_mse(images["aa=1"], reference, interior),
+                "time": statistics.median(times["aa=1"])}
+        print(f"\n{sampler}: aa=1 relMSE edge {base['edge']:.4g}, interior {base['interior']:.4g}, "
+              f"{base['time']:.3f} s")
+        print(f"  {'variant':8} {'edge x':>8} {'interior x':>11} {'time x':>8}")
+        for name in variants:
+            edge = relative_mse(images[name], reference, edges) / base["edge"]
+            inner = relative_mse(images[name], reference, interior) / base["interior"]
+            seconds = statistics.median(times[name]) / base["time"]
+            print(f"  {name:8} {edge:8.3f} {inner:11.3f} {seconds:8.3f}")
+
+
+if __name__ == "__main__":
+    main()
