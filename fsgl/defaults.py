@@ -15,9 +15,11 @@ DEFAULT_GRID = (16, 64)          # R1 x R2 cells of the grid samplers (the paper
 DEFAULT_VISIBILITY = "exact"     # the BVH: the truth, and the fastest on llvmpipe (README)
 DEFAULT_SEED = 0
 # Sub-pixel positions per pixel (Renderer.render(aa=N), docs/conventions.md 4): edge pixels
-# are box-filtered over N positions, 1 shades pixel centres only. 4 halves the error of
-# edge pixels at M = 32 on the default scene at no cost to interior ones (README, "Anti-aliasing").
-DEFAULT_AA = 4
+# are box-filtered over N positions, 1 shades pixel centres only. aa=4 gives edge pixels
+# 0.31x the error at M = 32 on the default scene at no cost to interior ones, but takes
+# 1.37x the time of aa=1 (fs-product, 256x192; README, "Anti-aliasing"): it becomes the
+# default once within 1.25x and the suite's centre-shading tests say aa=1 themselves.
+DEFAULT_AA = 1
 MAX_AA = 64
 
 # M of `reference` where it renders an image of its own (fsgl render --sampler reference):
