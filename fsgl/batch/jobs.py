@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fsgl.defaults import DEFAULT_VISIBILITY
+from fsgl.defaults import DEFAULT_AA, DEFAULT_VISIBILITY
 from fsgl.model import DEFAULT_UP
 
 # A name given in the spec (`[[job]] id = ...`) becomes a file name: plain characters only.
@@ -56,6 +56,7 @@ class Job:
     aovs: tuple[str, ...] = ()  # AOV channels of the job's EXR (fsgl/aovs.py); the PNG stays colour only
     env_scale: float | None = None
     up: str = DEFAULT_UP
+    aa: int = DEFAULT_AA        # anti-aliasing's sub-pixel positions (Renderer.render(aa=...))
 
     def settings(self) -> dict[str, Any]:
         """The settings as JSON values: the manifest records them, the id hashes them."""
@@ -70,6 +71,8 @@ class Job:
             settings["env_scale"] = self.env_scale
         if self.up != DEFAULT_UP:
             settings["up"] = self.up
+        if self.aa != DEFAULT_AA:  # likewise: the default keeps the ids
+            settings["aa"] = self.aa
         return settings
 
     @property
