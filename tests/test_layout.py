@@ -1,6 +1,6 @@
-"""README "Layout" is the tree: one line per folder and module, nothing missing, nothing stale.
+"""docs/layout.md is the tree: one line per folder and module, nothing missing, nothing stale.
 
-The lines of the section's code block start with a path (a folder ends in "/"). Every
+The lines of its code block start with a path (a folder ends in "/"). Every
 Python module and folder of fsgl/, every folder of glsl/ and tests/ (the goldens' own
 subfolders aside) and every top-level folder must have its line, and every line must
 name something that exists.
@@ -8,7 +8,6 @@ name something that exists.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -16,10 +15,8 @@ TOP_LEVEL = ("assets/", "docs/", "fsgl/", "glsl/", "tests/", "tools/")
 
 
 def documented_paths() -> list[str]:
-    readme = (ROOT / "README.md").read_text()
-    section = re.search(r"^## Layout\n(.*?)(?=^## |\Z)", readme, re.MULTILINE | re.DOTALL)
-    assert section, "README has no '## Layout' section"
-    block = [line for line in section.group(1).splitlines() if line.startswith("    ") and line.strip()]
+    page = (ROOT / "docs" / "layout.md").read_text()
+    block = [line for line in page.splitlines() if line.startswith("    ") and line.strip()]
     return [line.split()[0] for line in block]
 
 
@@ -38,10 +35,10 @@ def tree_paths() -> set[str]:
     return paths
 
 
-def test_readme_layout_lists_every_folder_and_module():
+def test_docs_layout_lists_every_folder_and_module():
     listed = documented_paths()
     assert len(listed) == len(set(listed)), "a path is listed twice"
     missing = sorted(tree_paths() - set(listed))
     stale = sorted(p for p in listed if not (ROOT / p.rstrip("/")).exists())
-    assert not missing, f"README Layout lacks: {missing}"
-    assert not stale, f"README Layout names what does not exist: {stale}"
+    assert not missing, f"docs/layout.md lacks: {missing}"
+    assert not stale, f"docs/layout.md names what does not exist: {stale}"

@@ -437,6 +437,6 @@ def test_short_out_option():
     assert args.out == [Path("a.png"), Path("b.exr")] and args.scene == Path("m.obj")
 
 
-def test_readme_lists_the_model_suffixes():
-    readme = (ROOT / "README.md").read_text()
-    assert all(f"`{suffix}`" in readme for suffix in MODEL_SUFFIXES)
+def test_docs_list_the_model_suffixes():
+    page = (ROOT / "docs" / "guide" / "models.md").read_text()
+    assert all(f"`{suffix}`" in page for suffix in MODEL_SUFFIXES)

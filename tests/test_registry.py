@@ -1,6 +1,6 @@
 """Every registered sampler has every part (fsgl/sampling/registry.py, CONTRIBUTING.md):
 its numpy twin, its GLSL twin with the one signature of its kind, each naming the other,
-flags that match what the twins do, and its row in the README and the viewer's keys.
+flags that match what the twins do, and its row in the docs' sampler table (docs/guide/samplers.md) and the viewer's keys.
 The GLSL twins are run against the numpy ones in tests/test_samplers_gl.py (every
 sampler, whole pixels) and tests/test_sampling_glsl.py (every grid sampler, cell by cell),
 both parametrised by the registry.
@@ -42,10 +42,10 @@ def test_every_sampler_has_a_numpy_and_a_glsl_twin_that_name_each_other(name):
     assert f"`{name}`" in glsl and f"`{name}`" in spec.twin.__doc__
 
 
-def test_the_readme_table_is_the_registry():
-    readme = (ROOT / "README.md").read_text()
+def test_the_docs_sampler_table_is_the_registry():
+    page = (ROOT / "docs" / "guide" / "samplers.md").read_text()
     from fsgl.sampling.registry import readme_table
-    assert readme_table() in readme, "README's sampler table differs from fsgl/sampling/registry.py readme_table()"
+    assert readme_table() in page, "docs/guide/samplers.md's sampler table differs from fsgl/sampling/registry.py readme_table()"
 
 
 def test_the_viewer_has_a_key_for_each_of_the_first_ten_samplers():

@@ -146,10 +146,8 @@ def test_help_lists_every_key():
             assert f"{binding.key} {binding.argument}" in text
 
 
-def test_readme_mirrors_the_key_table():
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = readme[readme.index("## `fsgl view`"):]
-    section = section[:section.index("\n## ")]
+def test_docs_mirror_the_key_table():
+    section = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "viewer.md").read_text(encoding="utf-8")
     for label, _ in help_rows():
         if label:
             assert f"`{label}`" in section, label
