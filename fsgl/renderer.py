@@ -91,6 +91,27 @@ def grid_shift(frame: int) -> tuple[float, float]:
 
 
 class Renderer:
+    """A scene uploaded to the GPU once and rendered many times (samplers, cameras, frames).
+
+    Building one loads the meshes and the environment map, builds the BVH (`exact`
+    visibility; the other modes on first use), uploads the map's sampling tables and
+    compiles the passes: seconds for a large scene, so keep the Renderer and call
+    ``render`` again rather than ``fsgl.render`` in a loop. Call ``release`` when done
+    (or let the GL context go).
+
+        renderer = Renderer(fsgl.load_scene("assets/scenes/default.toml"))
+        image = renderer.render("fs-product", spp=32)
+        reference = renderer.render("reference", spp=4096, pixel_filter="box")
+        renderer.release()
+
+    Args:
+        scene: what to render: camera, environment, objects (fsgl.Scene).
+        ctx: a moderngl context to render on; default: a new headless one
+            (fsgl.gl.create_headless_context: EGL, else OSMesa).
+        voxel_resolution: voxels along the scene's longest side for `voxel` visibility.
+        cube_face_size: texels of a face of the `cube` visibility's distance maps.
+    """
+
     def __init__(self, scene: Scene, ctx: moderngl.Context | None = None,
                  voxel_resolution: int = DEFAULT_VOXEL_RESOLUTION,
                  cube_face_size: int = DEFAULT_CUBE_FACE_SIZE) -> None:
@@ -125,6 +146,7 @@ class Renderer:
         self.scene = replace(self.scene, environment=environment)
 
     def gbuffer(self, camera: Camera | None = None) -> GBuffer:
+        """The G-buffer pass's textures for ``camera`` (default: the scene's)."""
         return self.gbuffer_pass.render(camera or self.scene.camera)
 
     def aovs(self, names: str | Sequence[str], camera: Camera | None = None,
@@ -176,7 +198,33 @@ class Renderer:
         raising, since a single draw cannot be interrupted.
 
         ``pass_timer`` (fsgl.pass_timer) adds the seconds of the G-buffer and lighting
-        passes (GPU timer queries) and of the image's read-back to the host."""
+        passes (GPU timer queries) and of the image's read-back to the host.
+
+        Args:
+            sampler: a registered sampler's name (fsgl.sampling.registry.SAMPLERS);
+                default `fs-product`.
+            spp: M, the visibility-tested samples per pixel; default: the sampler's
+                (32; `reference` 1024, rendered in passes of 64).
+            grid: the importance grid, (rows, columns), of the grid samplers; default 16x64.
+            seed: the random numbers' seed; the same seed gives the same image.
+            camera: the view; default the scene's.
+            progress: called as ``progress(done, total)`` after each pass.
+            pixel_filter: ``"center"`` (pixel centres) or ``"box"`` (each pass jittered
+                over the pixel).
+            visibility: the shadow test: ``"exact"``, ``"voxel"`` or ``"cube"``.
+            frame: the index of this render among frames to be averaged; 0 is the plain render.
+            rows_per_draw: image rows per lighting draw; default: the whole image.
+            between_draws: called after each draw, once the GPU has finished it.
+            pass_timer: collects the seconds of each pass (fsgl.pass_timer.PassTimer).
+            aa: sub-pixel positions of anti-aliased edge pixels; 1 (the default) turns it off.
+
+        Returns:
+            The image, (H, W, 3) float32 linear radiance, row 0 = top.
+
+        Raises:
+            FsglError: a bad setting (unknown sampler or mode, M too large for the grid,
+                an image too large for the driver), in one line that says what to change.
+        """
         if pixel_filter not in PIXEL_FILTERS:
             raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
         if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
@@ -286,6 +334,7 @@ class Renderer:
                             f"{available / 2**30:.1f} GiB are available; use a smaller --width/--height")
 
     def release(self) -> None:
+        """Free the GL objects: passes, environment textures, visibility structures."""
         self.lighting.release()
         self.gbuffer_pass.release()
         self.environment.release()
@@ -352,7 +401,30 @@ def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
            aa: int = DEFAULT_AA) -> np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]:
     """Render ``scene`` once: (H, W, 3) float32 linear radiance; with ``aovs`` (names of
     fsgl.aovs.AOVS), ``(image, {name: array})``, the AOVs at the colour passes' sample
-    points (sample_positions: the anti-aliasing positions, or the box filter's jitters)."""
+    points (sample_positions: the anti-aliasing positions, or the box filter's jitters).
+
+    One Renderer is built, used and released: to render a scene more than once, keep a
+    Renderer instead.
+
+        image = fsgl.render(fsgl.load_scene("assets/scenes/default.toml"), spp=32)
+        image, aovs = fsgl.render(scene, aovs="depth,object")
+
+    Args:
+        scene: what to render (fsgl.load_scene makes one from a file, a dict or a model).
+        sampler: a registered sampler's name; default `fs-product`.
+        spp: M, the visibility-tested samples per pixel; default the sampler's.
+        grid: the importance grid, (rows, columns), of the grid samplers; default 16x64.
+        seed: the random numbers' seed.
+        ctx: a moderngl context to render on; default a new headless one.
+        progress: called as ``progress(done, total)`` after each pass.
+        pixel_filter: ``"center"`` or ``"box"`` (Renderer.render).
+        visibility: the shadow test: ``"exact"``, ``"voxel"`` or ``"cube"``.
+        aovs: AOV names (a list or ``"depth,object"``): depth, normal, albedo, position, object.
+        aa: sub-pixel positions of anti-aliased edge pixels; 1 turns it off.
+
+    Returns:
+        The image; with ``aovs``, the pair ``(image, {name: array})``.
+    """
     names = check_aovs(aovs) if aovs is not None else None  # a bad name fails before rendering
     renderer = Renderer(scene, ctx)
     try:

@@ -32,6 +32,17 @@ SCENE_SUFFIX = ".toml"  # a scene file's; fsgl.model tells them from model files
 
 @dataclass(frozen=True)
 class Camera:
+    """A pinhole camera with a vertical field of view (docs/conventions.md 4).
+
+    Attributes:
+        eye: where the camera is, world space.
+        target: the point it looks at.
+        up: the direction that is up in the image (any vector across the view direction).
+        fov_y: the vertical field of view, degrees, in (0.01, 179).
+        width: the image's width in pixels, 1 to 16384.
+        height: the image's height in pixels, 1 to 16384.
+    """
+
     eye: tuple[float, float, float] = (0.0, 1.6, 3.6)
     target: tuple[float, float, float] = (0.0, 0.35, 0.0)
     up: tuple[float, float, float] = (0.0, 1.0, 0.0)
@@ -107,7 +118,17 @@ class Camera:
 
 @dataclass(frozen=True)
 class Environment:
-    """An equirect HDR map (``path``) or, for tests and furnaces, a constant radiance."""
+    """An equirect HDR map (``path``) or, for tests and furnaces, a constant radiance.
+
+        Environment(path="assets/env/overcast.exr", rotation_deg=90, scale=0.5)
+        Environment(constant=(1, 1, 1))          # a white furnace
+
+    Attributes:
+        path: an .exr or .hdr, linear Rec.709 (other EXR primaries are converted on load).
+        constant: a uniform radiance, RGB; exactly one of ``path`` and ``constant``.
+        rotation_deg: the map turned about +Y, degrees (Mitsuba's convention).
+        scale: a factor on the radiance, >= 0.
+    """
 
     path: Path | None = None
     constant: tuple[float, float, float] | None = None
@@ -127,6 +148,16 @@ class Environment:
 
 @dataclass(frozen=True)
 class SceneObject:
+    """A mesh placed in the scene, with a diffuse albedo.
+
+    Attributes:
+        mesh: the triangles (fsgl.mesh.Mesh), in the object's own space.
+        matrix: the 4x4 object-to-world matrix (M = T·Rz·Ry·Rx·S from a scene file).
+        albedo: the diffuse reflectance, RGB in [0, 1].
+        name: the object's name (scene files, errors, AOV ``object`` ids are in file order).
+        source: the file that holds exactly this mesh, whole, if any.
+    """
+
     mesh: Mesh
     matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
     albedo: tuple[float, float, float] = DEFAULT_ALBEDO
@@ -151,17 +182,30 @@ class SceneObject:
                             f"±{MAX_COORDINATE:g}; scale or translate it less")
 
     def world_mesh(self) -> Mesh:
+        """The mesh placed by ``matrix``, in world space."""
         return self.mesh.transformed(self.matrix)
 
 
 @dataclass(frozen=True)
 class Scene:
+    """What fsgl renders: a camera, the environment that lights everything, and objects.
+
+    Make one with fsgl.load_scene (a scene file, a dict, a model file), fsgl.scene_from_model,
+    Scene.from_trimesh or Scene.from_pyrender, or directly; fsgl.save_scene writes it.
+
+    Attributes:
+        camera: the view and the image size.
+        environment: the HDR map (or constant radiance) that lights the scene.
+        objects: the placed meshes.
+    """
+
     camera: Camera
     environment: Environment
     objects: tuple[SceneObject, ...] = ()
 
     def with_overrides(self, *, width: int | None = None, height: int | None = None,
                        environment: Environment | None = None) -> "Scene":
+        """The same scene at another image size and/or under another environment."""
         camera = replace(self.camera, width=width or self.camera.width,
                          height=height or self.camera.height)
         return replace(self, camera=camera, environment=environment or self.environment)

@@ -14,6 +14,19 @@ PLAIN_INTERVAL_S = 10.0  # a progress line this often into a log file
 
 @dataclass
 class BatchSummary:
+    """What run_batch did.
+
+    Attributes:
+        total: the spec's jobs.
+        skipped: jobs done by an earlier run (outputs and checksums in the manifest).
+        rendered: jobs rendered by this run.
+        failed: the ids of the jobs that failed.
+        seconds: this run's wall time.
+        workers: the workers it ran on.
+        devices: their GL renderers.
+        manifest: DIR/manifest.jsonl.
+    """
+
     total: int                    # the spec's jobs
     skipped: int                  # done by an earlier run: outputs and checksums in the manifest
     rendered: int = 0
@@ -25,6 +38,7 @@ class BatchSummary:
 
     @property
     def left(self) -> int:
+        """Jobs neither done nor failed (an interrupted run)."""
         return self.total - self.skipped - self.rendered - len(self.failed)
 
     @property

@@ -5,7 +5,7 @@
     envs = ["a.exr", "b.exr"]      # maps replacing the scene's (default: each scene's own)
     env_rotations = [0, 90, 180]   # degrees (default: the scene's)
     env_scales = [1.0, 2.0]        # (default: the scene's; a map on a model: 1, as fsgl render)
-    samplers = ["mis", "fs"]       # default fs-mis (fsgl.defaults)
+    samplers = ["mis", "fs"]       # default fs-product (fsgl.defaults)
     spp = [8, 32]                  # M (default: the sampler's)
     seeds = [0, 1]                 # default 0
     width = 64                     # these too take one value or a list
@@ -60,6 +60,14 @@ Parse = Callable[[Any, Path], Any]  # (TOML value, spec folder) -> Job field val
 
 @dataclass(frozen=True)
 class BatchSpec:
+    """A checked batch spec (load_spec makes one).
+
+    Attributes:
+        jobs: every job, the [batch] lists multiplied out and the [[job]] tables.
+        outputs: what every job writes besides its EXR (PNG, exposure).
+        source: the spec's file, for messages.
+    """
+
     jobs: tuple[Job, ...]
     outputs: OutputOptions = OutputOptions()
     source: str = "batch spec"

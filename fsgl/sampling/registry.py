@@ -1,6 +1,6 @@
 """The samplers: one record each, from which everything else that lists samplers derives.
 
-A record names the sampler (the same in the API, the CLI, the README and the GLSL) and
+A record names the sampler (the same in the API, the CLI, the docs and the GLSL) and
 its numpy twin, the module fsgl/sampling/<module>.py; its GLSL twin is
 glsl/sampling/<module>.glsl. Two kinds, one GLSL signature each:
 
@@ -32,8 +32,22 @@ from fsgl.sampling.shading import PixelPass
 
 @dataclass(frozen=True)
 class Sampler:
+    """One sampler: its name, its numpy twin and the flags its GLSL and tests go by.
+
+    Attributes:
+        name: the name in the API, the CLI, the docs and the GLSL.
+        summary: one line, for the docs' sampler table and ``--help``.
+        twin: the numpy module, fsgl/sampling/<module>.py; glsl/sampling/<module>.glsl is its twin.
+        uses_grid: chooses cells of the per-pixel importance grid.
+        random: the image depends on the seed.
+        stream: grid samplers: the random stream ``select`` draws from.
+        at_most_once_per_cell: M may not exceed the grid's cells.
+        progressive: renders M in passes of REFERENCE_PASS_SPP.
+        default_spp: M when none is given.
+    """
+
     name: str
-    summary: str                        # one line: the README table, --help
+    summary: str                        # one line: the docs' table, --help
     twin: ModuleType                    # fsgl/sampling/<module>.py, numpy
     uses_grid: bool                     # chooses cells of the per-pixel importance grid
     random: bool                        # the image depends on the seed
@@ -44,6 +58,7 @@ class Sampler:
 
     @property
     def module(self) -> str:
+        """The twin's module name, also the GLSL file's stem."""
         return self.twin.__name__.rsplit(".", 1)[1]
 
     @property
@@ -82,12 +97,15 @@ SAMPLERS: dict[str, Sampler] = {s.name: s for s in [
     Sampler("fs-product", "Floyd–Steinberg along the serpentine of the map's blocks weighted by L × a cosine bound "
             "tabulated per normal bin (unbiased, no MIS); the default", fs_product, uses_grid=False, random=True),
 ]}
+"""Every sampler by name, in the order of the docs' table and the viewer's digit keys
+(1 `brdf` ... 0 `fs-product`)."""
 
 GRID_SAMPLERS: tuple[str, ...] = tuple(name for name, s in SAMPLERS.items() if s.uses_grid)
 RANDOM_SAMPLERS: frozenset[str] = frozenset(name for name, s in SAMPLERS.items() if s.random)
 
 
 def get_sampler(name: str) -> Sampler:
+    """The record of sampler ``name``; FsglError naming the choices for an unknown one."""
     try:
         return SAMPLERS[name]
     except KeyError:
@@ -95,7 +113,8 @@ def get_sampler(name: str) -> Sampler:
 
 
 def readme_table() -> str:
-    """The README's sampler table, made from the records (tests/test_registry.py keeps it in step)."""
+    """The sampler table of docs/guide/samplers.md, made from the records (tests/test_registry.py
+    keeps the page in step)."""
     rows = ["| name | what it is |", "|---|---|"]
     rows += [f"| `{s.name}` | {s.summary} |" for s in SAMPLERS.values()]
     return "\n".join(rows)
