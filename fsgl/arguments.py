@@ -13,6 +13,7 @@ import math
 import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from fsgl.aovs import check_aovs
 from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY
@@ -28,8 +29,52 @@ from fsgl.visibility import MODES
 GRID_TEXT = f"{DEFAULT_GRID[0]}x{DEFAULT_GRID[1]}"
 
 
+# The examples that end each command's --help (Parser's ``examples``): what to type next.
+EXAMPLES = {
+    "fsgl": """\
+  fsgl render                                   # the default scene to fsgl.png
+  fsgl render assets/meshes/torus_knot.ply -o knot.png --sampler mis
+  fsgl render --help                            # a command's options and examples
+
+`fsgl` alone is `fsgl render`. The guide: docs/index.md (`pip install -e '.[docs]'` and
+`mkdocs serve` to read it as a site).""",
+    "render": """\
+  fsgl render                                   # the default scene, fs-product M = 32, to fsgl.png
+  fsgl render assets/meshes/torus_knot.ply --sampler mis --spp 64 -o knot.png -o knot.exr
+  fsgl render assets/scenes/default.toml --env assets/env/overcast.exr --aov depth,normal -o frame.exr""",
+    "view": """\
+  fsgl view                                     # the default scene; H lists the keys
+  fsgl view assets/meshes/torus_knot.ply --split --split-sampler brdf
+  xvfb-run -a fsgl view --script session.txt    # scripted, without a display""",
+    "export": """\
+  fsgl export mitsuba assets/scenes/default.toml default.xml   # and its meshes, beside it
+  fsgl export mitsuba assets/meshes/torus_knot.ply knot.xml --spp 1024 --no-ground""",
+    "compare": """\
+  fsgl compare --samplers mis,fs,fs-product --width 256 --height 192
+  fsgl compare assets/meshes/torus_knot.ply --env assets/env/night.exr --spp 8 --reference-spp 1024
+  fsgl compare --width 256 --height 192 --convergence 8,32,128 --out-dir out/fig1   # the docs' Figure 1""",
+    "info": """\
+  fsgl info                                     # EGL (or OSMesa), the device, the driver's limits
+  fsgl info --gl osmesa
+  CUDA_VISIBLE_DEVICES=1 fsgl info              # which EGL device a GPU job would use""",
+    "batch": """\
+  fsgl batch sweep.toml --out-dir out/sweep     # local worker processes, one per core
+  fsgl batch sweep.toml --out-dir out/sweep --png --workers 2   # run again: finishes what is left
+  fsgl batch sweep.toml --ray --out-dir out/sweep               # Ray actors (pip install 'fsgl[ray]')""",
+}
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with fsgl's one-line errors instead of a usage dump."""
+    """argparse with fsgl's one-line errors instead of a usage dump, and ``examples``: text
+    printed as it is (not re-wrapped) at the end of --help."""
+
+    def __init__(self, *args: Any, examples: str | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.examples = examples
+
+    def format_help(self) -> str:
+        text = super().format_help()
+        return f"{text}\nexamples:\n{self.examples}\n" if self.examples else text
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"fsgl: {message} (see {self.prog} --help)\n")

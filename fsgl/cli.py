@@ -15,7 +15,7 @@ from typing import Any, Callable, Sequence, TypeVar
 import numpy as np
 
 from fsgl import __version__
-from fsgl.arguments import (Parser, add_aa_option, add_environment_options, add_exposure_option, add_gl_options,
+from fsgl.arguments import (EXAMPLES, Parser, add_aa_option, add_environment_options, add_exposure_option, add_gl_options,
                             add_grid_option, add_model_options, add_sampler_option, add_scene_argument,
                             add_seed_option, add_size_options,
                             add_spp_option, add_visibility_option, finite_float, load_scene_argument,
@@ -45,17 +45,21 @@ T = TypeVar("T")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = Parser(prog="fsgl", description=__doc__)
+    parser = Parser(prog="fsgl", examples=EXAMPLES["fsgl"], description=(
+        "Render diffuse scenes lit by an HDR environment map, with shadows, using the "
+        "Floyd-Steinberg importance sampler of Szirmay-Kalos and Szecsi, \"Importance sampling "
+        "with Floyd-Steinberg halftoning\" (Eurographics 2009), and its rivals."))
     parser.add_argument("--version", action="version", version=f"fsgl {__version__}")
     commands = parser.add_subparsers(dest="command", parser_class=Parser)
 
-    render = commands.add_parser("render", help="render a scene offscreen to EXR and/or PNG")
+    render = commands.add_parser("render", help="render a scene offscreen to EXR and/or PNG",
+                                 examples=EXAMPLES["render"])
     add_scene_argument(render)
     render.add_argument("-o", "--out", type=Path, action="append",
                         help="output .exr (linear) or .png (tonemapped); repeatable (default fsgl.png)")
     render.add_argument("--aov", type=parse_aov_list, default=(), metavar="NAMES",
                         help=f"also write these G-buffer AOVs as named channels of the .exr outputs, "
-                             f"comma-separated: {','.join(AOVS)} (README, AOVs)")
+                             f"comma-separated: {','.join(AOVS)} (docs: AOVs)")
     add_sampler_option(render)
     add_spp_option(render, None, f"M, visibility-tested samples per pixel (default {DEFAULT_SPP}; "
                                  f"reference {REFERENCE_SPP})")
@@ -74,7 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_gl_options(render)
     render.add_argument("--quiet", action="store_true", help="no progress (a bar on a terminal, else a final line)")
 
-    view = commands.add_parser("view", help="interactive window: samplers one key apart, split view, accumulation")
+    view = commands.add_parser("view", help="interactive window: samplers one key apart, split view, accumulation",
+                               examples=EXAMPLES["view"])
     add_scene_argument(view)
     add_sampler_option(view, "sampler shown, the left one in split view")
     add_sampler_option(view, "right-hand sampler of the split view", "--split-sampler", "brdf")
@@ -99,12 +104,12 @@ def build_parser() -> argparse.ArgumentParser:
                       help="stop accumulating after this many frames (default 1024)")
     view.add_argument("--screenshot-dir", type=Path, default=Path("."),
                       help="folder for screenshots (default: the working directory)")
-    view.add_argument("--script", type=Path, help="input commands to run (see README, fsgl view)")
+    view.add_argument("--script", type=Path, help="input commands to run, one a line (docs/guide/viewer.md)")
     view.add_argument("--inline", action="store_true",
                       help="render on the window's context between events instead of in a worker process")
     add_gl_options(view, "the render process's headless context (not with --inline)")
 
-    export = commands.add_parser("export", help="write the scene for another renderer")
+    export = commands.add_parser("export", help="write the scene for another renderer", examples=EXAMPLES["export"])
     export.add_argument("format", choices=["mitsuba"])
     export.add_argument("scene", type=Path, help="a scene file (.toml) or a model")
     export.add_argument("out", type=Path, help="output .xml (meshes are written beside it)")

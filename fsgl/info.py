@@ -10,7 +10,7 @@ from typing import Any, Callable
 
 import moderngl
 
-from fsgl.arguments import add_gl_options
+from fsgl.arguments import EXAMPLES, add_gl_options
 from fsgl.errors import FsglError
 from fsgl.gl.bindings import BINDING_FREE, FREE_BINDINGS, TEXTURE_UNITS
 from fsgl.gl.context import DEVICE_VARIABLE, GL_VARIABLE, create_headless_context, headless_of
@@ -46,7 +46,8 @@ LIMITS = (
 
 
 def add_info_parser(subparsers: Any) -> None:
-    parser = subparsers.add_parser("info", help="the GL backend and device fsgl uses, the driver and its limits")
+    parser = subparsers.add_parser("info", help="the GL backend and device fsgl uses, the driver and its limits",
+                                   examples=EXAMPLES["info"])
     add_gl_options(parser)
 
 

@@ -157,3 +157,15 @@ def test_render_view_and_compare_share_the_defaults():
     api = inspect.signature(compare).parameters
     for name in ("spp", "grid", "reference_spp", "seed", "visibility"):
         assert getattr(comparison, name) == api[name].default, name
+
+
+@pytest.mark.parametrize("command", [[], ["render"], ["view"], ["export"], ["compare"], ["info"], ["batch"]])
+def test_help_ends_with_examples(command, capsys):
+    """`fsgl --help` and each command's --help end with two or three examples of it."""
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([*command, "--help"])
+    text = capsys.readouterr().out
+    assert "\nexamples:\n" in text
+    examples = [line for line in text.split("\nexamples:\n", 1)[1].splitlines() if line.startswith("  ")]
+    name = command[0] if command else "render"
+    assert 2 <= len(examples) <= 3 and all(f"fsgl {name}" in line for line in examples), examples

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fsgl.arguments import non_negative_int, positive_int
+from fsgl.arguments import EXAMPLES, non_negative_int, positive_int
 from fsgl.batch.progress import BatchReport
 from fsgl.batch.run import DEFAULT_RETRY, run_batch
 from fsgl.errors import FsglError
@@ -17,6 +17,7 @@ def add_batch_parser(subparsers: Any) -> None:
     """Add ``batch`` and its options to an argparse subparsers object."""
     parser = subparsers.add_parser(
         "batch", help="many renders from one spec: scenes x maps x samplers, resumable, local or on Ray",
+        examples=EXAMPLES["batch"],
         description="Render the jobs of a batch spec (TOML: a [batch] table whose lists multiply into "
                     "jobs, and/or [[job]] tables) into DIR/<job id>.exr, with DIR/manifest.jsonl "
                     "recording each finished or failed job. Run it again to finish an interrupted batch.")

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from fsgl.arguments import (add_exposure_option, add_gl_options, add_grid_option, add_scene_argument,
+from fsgl.arguments import (EXAMPLES, add_exposure_option, add_gl_options, add_grid_option, add_scene_argument,
                             add_aa_option, add_seed_option, add_size_options, add_spp_option, add_visibility_option,
                             load_scene_argument,
                             parse_spp_list, positive_int)
@@ -33,7 +33,7 @@ def add_compare_parser(subparsers: Any) -> None:
     """Add ``compare`` and its options to an argparse subparsers object."""
     default_envs = " ".join(p.name for p in DEFAULT_ENVIRONMENTS)
     parser = subparsers.add_parser(
-        "compare", help="samplers against the reference at equal M: figure, table, JSON",
+        "compare", help="samplers against the reference at equal M: figure, table, JSON", examples=EXAMPLES["compare"],
         description="Render a scene with the reference and several samplers at equal M under "
                     "several environment maps; write a figure (compare.png), metrics "
                     "(compare.json, printed as a table) and optionally a convergence plot.")
