@@ -14,7 +14,7 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 python3 -m venv "$work/venv"
 "$work/venv/bin/python" -m pip install -q --upgrade pip
-"$work/venv/bin/python" -m pip install -q ".[test]"
+"$work/venv/bin/python" -m pip install -q ".[test,docs]"
 {
     echo "# Pinned versions for tools/setup.sh and .ci/run (pip install -c). Written by"
     echo "# tools/update_constraints.sh on $(date -u +%Y-%m-%d) with $("$work/venv/bin/python" --version);"
