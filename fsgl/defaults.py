@@ -7,17 +7,17 @@ same scene and no options.
 from __future__ import annotations
 
 # Unbiased, and the lowest error at M = 32 on every map in assets/, at `mis`'s time
-# (README, "fs-product"): 0.24-0.84x fs-mis's relative MSE, 0.05-0.18x mis's, where the
+# (docs/guide/samplers.md, "fs-product"): 0.24-0.84x fs-mis's relative MSE, 0.05-0.18x mis's, where the
 # paper's grid samplers are biased under a sun and brdf has fireflies.
 DEFAULT_SAMPLER = "fs-product"
 DEFAULT_SPP = 32                 # M: visibility-tested samples per pixel, every sampler but reference
 DEFAULT_GRID = (16, 64)          # R1 x R2 cells of the grid samplers (the paper's)
-DEFAULT_VISIBILITY = "exact"     # the BVH: the truth, and the fastest on llvmpipe (README)
+DEFAULT_VISIBILITY = "exact"     # the BVH: the truth, and the fastest on llvmpipe (docs/guide/visibility.md)
 DEFAULT_SEED = 0
 # Sub-pixel positions per pixel (Renderer.render(aa=N), docs/conventions.md 4): edge pixels
 # are box-filtered over N positions, 1 shades pixel centres only. aa=4 gives edge pixels
 # 0.31x the error at M = 32 on the default scene at no cost to interior ones, but takes
-# 1.37x the time of aa=1 (fs-product, 256x192; README, "Anti-aliasing"): it becomes the
+# 1.37x the time of aa=1 (fs-product, 256x192; docs/guide/benchmarks.md, "Anti-aliasing"): it becomes the
 # default once within 1.25x and the suite's centre-shading tests say aa=1 themselves.
 DEFAULT_AA = 1
 MAX_AA = 64

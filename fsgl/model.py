@@ -2,7 +2,7 @@
 
 `fsgl render | view | compare | export` and ``fsgl.load_scene`` take a scene file or a
 model file alike; ``load_scene`` here tells them apart by the suffix. The framing rule is
-fsgl.scene.framing_camera (docs/conventions.md 4, "Framing"); README "Models" says what
+fsgl.scene.framing_camera (docs/conventions.md 4, "Framing"); docs/guide/models.md says what
 is read from each format. A model whose up axis is not +Y (``up``, `--up`) is turned to
 stand on +Y first (UP_ROTATIONS, docs/conventions.md 5).
 """

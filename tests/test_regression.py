@@ -15,7 +15,7 @@ Every sampler × visibility mode × map of the default scene at 64×48:
 
 A failure writes the render, the golden, |difference|, FLIP and the score under
 out/regression/<timestamp>/ ($FSGL_REGRESSION_OUT), with index.html showing them all.
-If a change is intended: python tools/update_goldens.py (see README, "Regression tests").
+If a change is intended: python tools/update_goldens.py (see docs/guide/testing.md, "Regression tests").
 """
 
 from __future__ import annotations

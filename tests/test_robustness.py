@@ -1,6 +1,6 @@
 """Bad input and broken environments: one-line errors, announced repairs, nothing lost.
 
-One test (or one parameter) per item of README "What fsgl checks and repairs". Renders
+One test (or one parameter) per item of docs/guide/checks.md, "What fsgl checks and repairs". Renders
 are 32x24 on the session's headless context; the CLI runs in-process where it can.
 """
 

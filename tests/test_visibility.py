@@ -1,6 +1,6 @@
 """The visibility modes (fsgl/visibility/): exact answers where they exist, and the fast
 modes' agreement with `exact` on the default scene within the measured error
-(tools/bench_visibility.py; README "Visibility modes")."""
+(tools/bench_visibility.py; docs/guide/visibility.md and benchmarks.md)."""
 
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def test_a_point_under_a_closed_box_sees_nothing(gl_ctx, mode):
     floor = np.abs(position[..., 1]) < 1e-4
     assert floor.sum() > 500
     assert image[floor].max() == 0.0
-    if mode != "cube":  # cube leaks a little at the inner corners of the walls (README)
+    if mode != "cube":  # cube leaks a little at the inner corners of the walls (docs/guide/visibility.md)
         assert image.max() == 0.0
 
 
@@ -138,7 +138,7 @@ def test_voxel_resolution_is_checked(gl_ctx):
 
 # -- agreement with exact ------------------------------------------------------------------------
 # Measured at 96x72 with mis, M = 32, seed 0 (the same samples in both, so the
-# difference is visibility alone; tools/bench_visibility.py, README "Visibility modes"):
+# difference is visibility alone; tools/bench_visibility.py, docs/guide/visibility.md and benchmarks.md):
 # voxel 1.33e-2 and 6.2% of pixels changed by more than 5%, cube 9.8e-3 and 0.6%.
 AGREEMENT = {"voxel": {"relative_mse": 0.02, "changed": 0.09},
              "cube": {"relative_mse": 0.015, "changed": 0.012}}

@@ -16,7 +16,7 @@ the renders need fsgl's `compare` extra.) The steps and the figures they write:
 - crop: no rendering; from compare_default_m32.png and its JSON, the reference, `mis`
   and the default sampler (fsgl.defaults.DEFAULT_SAMPLER; `fs-mis` if the figure predates
   `fs-product`) side by side with their error images and the colour bars ->
-  figure1_crop.png, the README's picture.
+  figure1_crop.png, the picture of the README and the docs' home page.
 
 The crop finds the panels from the figure itself (columns of background between them),
 so it follows the samplers the JSON lists, whatever their number.

@@ -7,7 +7,7 @@ heuristic, as `mis` combines `brdf` and `env`.
 
 - Scan grid: cells of 4 × 4 cells of the paper's R1 × R2 grid (scan_grid), N_c of them
   (4 × 16 by default): a sixteenth of the paper's lookups; finer grids and a descent
-  inside the cells measured no better (README "fs-mis").
+  inside the cells measured no better (docs/tried/fs-mis.md).
 - Importance: I = luminance(Lenv_c · albedo) at the cell centre, Lenv_c the map
   box-averaged to 32 texels around (EnvironmentMap.importance_map, its nearest texel), so
   a sun counts in the texel it lies in, not only where a centre falls on it. Then clamped

@@ -1,5 +1,5 @@
 """The viewer's key table: the one list that the key handler, the help overlay, the
-``--script`` ``key`` command and the README's table are made from, so they cannot drift.
+``--script`` ``key`` command and the docs' table (docs/guide/viewer.md) are made from, so they cannot drift.
 
 A binding names a glfw key (and whether Shift is held), the action of
 fsgl.viewer.state.ViewerState (or of the app: ``screenshot``, ``quit``) it runs, the
