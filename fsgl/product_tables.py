@@ -35,7 +35,9 @@ the map's own density. The GLSL twin reads the tables packed into one buffer
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -184,6 +186,29 @@ class ProductTables:
     def packed(self) -> np.ndarray:
         """One float32 buffer: block_probability, row_cdf, block_cdf (glsl/sampling/fs_product.glsl)."""
         return np.concatenate([self.block_probability, self.row_cdf.reshape(-1), self.block_cdf.reshape(-1)])
+
+
+# The tables of the maps rendered last, per process: building them takes 1-3 s on 2 cores,
+# and a process that makes many Renderers of one map (fsgl batch over scenes, the tests)
+# would pay that for each. Keyed by a digest of the radiance (scale and repairs applied), so
+# that a changed map is never served stale tables; each entry holds ~34 MB.
+CACHED_MAPS = 2
+_cache: "OrderedDict[tuple[bytes, int], ProductTables]" = OrderedDict()
+
+
+def cached_product_tables(summary: "BlockSummary", radiance: np.ndarray, bins: int = NORMAL_BINS) -> ProductTables:
+    """ProductTables.from_summary, built once per map (of the CACHED_MAPS seen last) in a process."""
+    digest = hashlib.blake2b(np.ascontiguousarray(radiance).view(np.uint8).reshape(-1), digest_size=16)
+    digest.update(repr(radiance.shape).encode())
+    key = (digest.digest(), bins)
+    if key in _cache:
+        _cache.move_to_end(key)
+        return _cache[key]
+    tables = ProductTables.from_summary(summary, radiance, bins)
+    _cache[key] = tables
+    while len(_cache) > CACHED_MAPS:
+        _cache.popitem(last=False)
+    return tables
 
 
 def _defensive_cdf(product: np.ndarray) -> np.ndarray:

@@ -264,27 +264,24 @@ class Renderer:
                     pixels = np.frombuffer(target_texture.read(), np.float32)
                     return pixels.reshape(camera.height, camera.width, 4)[::-1, :, :3]
 
-            held: list[GBuffer] = []
-            owned.callback(lambda: held and held.pop().release())
+            kept: list[GBuffer] = []  # released when the render ends, however it ends
+            owned.callback(lambda: [g.release() for g in kept])
 
             def gbuffer_at(jitter: tuple[float, float]) -> GBuffer:
-                """The G-buffer at ``jitter``, the one before released: one in memory at a time."""
-                if held:
-                    held.pop().release()
                 with timer.gpu("gbuffer"):
-                    held.append(self.gbuffer_pass.render(camera, jitter))
-                return held[0]
+                    kept.append(self.gbuffer_pass.render(camera, jitter))
+                return kept[-1]
 
             accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
             gbuffer: GBuffer | None = None
             used = (0.0, 0.0)
-            samples = []  # the G-buffer samples of the edge mask, the centre passes' first
             for done, index in enumerate(range(frame * passes, (frame + 1) * passes), 1):
                 jitter = aa_positions(aa, frame)[0] if anti_aliased else pass_jitter(pixel_filter, index)
                 if gbuffer is None or jitter != used:
+                    if gbuffer is not None:  # the box filter's passes: one G-buffer at a time
+                        kept.remove(gbuffer)
+                        gbuffer.release()
                     gbuffer, used = gbuffer_at(jitter), jitter
-                    if anti_aliased:
-                        samples.append({target: gbuffer.read(target) for target in EDGE_TARGETS})
                 accumulated += shade(gbuffer, settings, pass_spp, index, jitter, None)
                 if progress is not None:
                     progress(done, total)
@@ -292,24 +289,23 @@ class Renderer:
             if anti_aliased:
                 # Position 0 is the centre passes' (M samples); positions 1..N-1 add an edge
                 # pass each (ceil(M/N) samples), and each position weighs 1/N: the box filter.
+                # Their G-buffers are kept from the edge mask to the edge passes: rendering
+                # one is mostly vertex work, as dear at 256x192 as the edge passes themselves.
+                assert gbuffer is not None
                 positions = aa_positions(aa, frame)
-                for jitter in positions[1:]:
-                    gbuffer = gbuffer_at(jitter)
-                    samples.append({target: gbuffer.read(target) for target in EDGE_TARGETS})
-                edges = edge_mask(samples)
+                gbuffers = [gbuffer] + [gbuffer_at(jitter) for jitter in positions[1:]]
+                edges = edge_mask([{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers])
                 mask = self.ctx.texture((camera.width, camera.height), 1, edges[::-1].astype(np.uint8).tobytes(),
                                         dtype="f1")
                 owned.callback(mask.release)
                 edge_sum = np.zeros((int(edges.sum()), 3), np.float64)
-                for done, k in enumerate(reversed(range(1, aa))):  # the last position's G-buffer is held
-                    if edges.any() and k != aa - 1:
-                        gbuffer = gbuffer_at(positions[k])
+                for k in range(1, aa):
                     for p in range(edge_passes):
                         index = EDGE_PASS_BASE + (frame * aa + k) * edge_passes + p
                         if edges.any():
-                            edge_sum += shade(gbuffer, edge_settings, edge_spp, index, positions[k], mask)[edges]
+                            edge_sum += shade(gbuffers[k], edge_settings, edge_spp, index, positions[k], mask)[edges]
                         if progress is not None:
-                            progress(passes + done * edge_passes + p + 1, total)
+                            progress(passes + (k - 1) * edge_passes + p + 1, total)
                 image[edges] = (image[edges] + edge_sum / edge_passes) / aa
         image = image.astype(np.float32)
         bad = ~np.isfinite(image)

@@ -127,3 +127,20 @@ def test_pixels_of_a_sphere_match_the_numpy_twin(gl_ctx):
     assert len(set(normal_bin(normals[rows[pick], cols[pick]].astype(np.float64)))) > 20
     assert np.median(errors) < 1e-3
     assert np.mean(errors < 5e-3) >= 0.95
+
+
+def test_product_tables_are_built_once_per_map_in_a_process():
+    """cached_product_tables serves the same map's tables again, equal to a fresh build,
+    and builds anew for a map that differs in one texel."""
+    from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
+
+    radiance = np.random.default_rng(3).random((16, 32, 3)).astype(np.float32) + 0.1
+    summary = BlockSummary.of(SamplingTables.build(radiance.mean(axis=2)))
+    first = cached_product_tables(summary, radiance)
+    assert cached_product_tables(summary, radiance.copy()) is first
+    fresh = ProductTables.from_summary(summary, radiance)
+    assert np.array_equal(first.packed(), fresh.packed())
+    changed = radiance.copy()
+    changed[3, 4, 1] += 1.0
+    other_summary = BlockSummary.of(SamplingTables.build(changed.mean(axis=2)))
+    assert cached_product_tables(other_summary, changed) is not first

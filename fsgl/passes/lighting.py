@@ -13,7 +13,7 @@ from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BIN
                               UNIT_ENV_IMPORTANCE, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
-from fsgl.product_tables import BlockSummary, ProductTables
+from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
 from fsgl.passes.gbuffer import TARGETS, GBuffer
 from fsgl.sampling.registry import Sampler
 from fsgl.scene import Camera
@@ -60,7 +60,7 @@ class EnvironmentTextures:
             buffer.bind_to_storage_buffer(binding)
         if "product_bins" in program:
             if self._product is None:
-                product = ProductTables.from_summary(self.block_summary, self.radiance)
+                product = cached_product_tables(self.block_summary, self.radiance)
                 self._product = product, self.ctx.buffer(product.packed())
             product, buffer = self._product
             buffer.bind_to_storage_buffer(BINDING_ENV_PRODUCT)
