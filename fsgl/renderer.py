@@ -40,9 +40,12 @@ _R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
 # Size checks before allocating (see Renderer._check_image_size). Estimates per pixel:
 # the host holds the float64 accumulator, a float32 RGBA read-back and the float32 image
 # (plus a float64 temporary); the passes hold 4 RGBA32F G-buffer targets, a depth
-# buffer and the RGBA32F lighting target, in system memory on a software renderer.
+# buffer and the RGBA32F lighting target, in system memory on a software renderer;
+# anti-aliasing keeps aa - 1 more G-buffers and reads back EDGE_TARGETS of each.
 HOST_BYTES_PER_PIXEL = 24 + 16 + 12 + 24
-DEVICE_BYTES_PER_PIXEL = 4 * 16 + 4 + 16
+GBUFFER_BYTES_PER_PIXEL = 4 * 16 + 4
+DEVICE_BYTES_PER_PIXEL = GBUFFER_BYTES_PER_PIXEL + 16
+EDGE_READ_BYTES_PER_PIXEL = len(EDGE_TARGETS) * 16
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
 # pass_index of the edge passes (aa > 1) starts here: random streams (and the reference's
 # sequence) of their own, apart from the centre passes' of any frame.
@@ -237,7 +240,7 @@ class Renderer:
         edge_settings = replace(settings, spp=math.ceil(settings.resolved_spp() / aa))
         spec = settings.spec
         camera = camera or self.scene.camera
-        self._check_image_size(camera)
+        self._check_image_size(camera, aa)
         pass_spp, passes = _pass_split(settings)
         edge_spp, edge_passes = _pass_split(edge_settings)
         anti_aliased = aa > 1 and pixel_filter == "center"
@@ -314,7 +317,7 @@ class Renderer:
                             f"with sampler {spec.name}")
         return image
 
-    def _check_image_size(self, camera: Camera) -> None:
+    def _check_image_size(self, camera: Camera, aa: int = 1) -> None:
         """Refuse an image the driver cannot render, or that would not fit in memory."""
         w, h = camera.width, camera.height
         info = self.ctx.info
@@ -323,7 +326,9 @@ class Renderer:
             raise FsglError(f"a {w}x{h} image is larger than this OpenGL driver renders "
                             f"({side} pixels a side); use a smaller --width/--height")
         software = any(name in str(info.get("GL_RENDERER", "")).lower() for name in SOFTWARE_RENDERERS)
-        need = w * h * (HOST_BYTES_PER_PIXEL + (DEVICE_BYTES_PER_PIXEL if software else 0))
+        kept = (aa - 1) * GBUFFER_BYTES_PER_PIXEL if software else 0
+        need = w * h * (HOST_BYTES_PER_PIXEL + (DEVICE_BYTES_PER_PIXEL if software else 0) + kept
+                        + (aa * EDGE_READ_BYTES_PER_PIXEL if aa > 1 else 0))
         available = available_memory()
         if available is not None and need > available:
             raise FsglError(f"a {w}x{h} image needs about {need / 2**30:.1f} GiB of memory and "
