@@ -1,7 +1,10 @@
 #version 430
 // Float render targets; w of the position target marks covered pixels.
-// Surfaces are two-sided: both normals are flipped toward the viewer (docs/conventions.md 5).
+// Surfaces are two-sided: the geometric normal faces the viewer, the shading normal lies in its
+// hemisphere (shading_normal.glsl, docs/conventions.md 5).
 uniform vec3 eye;
+
+#include "shading_normal.glsl"
 
 // One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx);
 // w holds the triangle's object index (fsgl/passes/gbuffer.py).
@@ -20,10 +23,8 @@ layout(location = 3) out vec4 out_geometric;       // xyz geometric normal, w = 
 void main() {
     vec3 to_eye = eye - v_position;
     vec4 face = face_normals[gl_PrimitiveID];
-    vec3 ng = face.xyz;
-    if (dot(ng, to_eye) < 0.0) ng = -ng;
-    vec3 ns = normalize(v_normal);
-    if (dot(ns, to_eye) < 0.0) ns = -ns;
+    vec3 ng = facing_geometric(face.xyz, to_eye);
+    vec3 ns = shading_normal(v_normal, ng, to_eye);
     out_position = vec4(v_position, 1.0);
     out_normal = vec4(ns, v_view_depth);
     out_albedo = vec4(v_albedo, 1.0);

@@ -7,7 +7,7 @@ uniform sampler2D gbuffer_geometric;  // xyz geometric normal
 
 struct Surface {
     vec3 position;
-    vec3 normal;      // shading normal, toward the viewer
+    vec3 normal;      // shading normal, in the geometric normal's hemisphere
     vec3 geometric;   // geometric normal, toward the viewer
     vec3 albedo;
     vec3 tangent, bitangent;
