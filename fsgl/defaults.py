@@ -16,10 +16,9 @@ DEFAULT_VISIBILITY = "exact"     # the BVH: the truth, and the fastest on llvmpi
 DEFAULT_SEED = 0
 # Sub-pixel positions per pixel (Renderer.render(aa=N), docs/conventions.md 4): edge pixels
 # are box-filtered over N positions, 1 shades pixel centres only. aa=4 gives edge pixels
-# 0.31x the error at M = 32 on the default scene at no cost to interior ones, but takes
-# 1.37x the time of aa=1 (fs-product, 256x192; docs/guide/benchmarks.md, "Anti-aliasing"): it becomes the
-# default once within 1.25x and the suite's centre-shading tests say aa=1 themselves.
-DEFAULT_AA = 1
+# about 0.32x aa=1's relative MSE at M = 32 on the default scene, interior pixels the same,
+# at 1.08x the time (fs-product, 512x384; mis 1.20x; docs/guide/benchmarks.md).
+DEFAULT_AA = 4
 MAX_AA = 64
 
 # M of `reference` where it renders an image of its own (fsgl render --sampler reference):

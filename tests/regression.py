@@ -36,6 +36,7 @@ from scipy import stats
 
 import fsgl
 from fsgl.atomic import write_atomically
+from fsgl.defaults import DEFAULT_AA
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image, write_image
 from fsgl.renderer import Renderer
@@ -124,7 +125,7 @@ def suite_settings() -> dict[str, Any]:
     return {"width": WIDTH, "height": HEIGHT, "scene": DEFAULT_SCENE.name, "maps": list(MAPS),
             "visibility_modes": list(VISIBILITY_MODES), "samplers": list(SAMPLERS),
             "spp": {name: Case(name, MAPS[0]).spp for name in SAMPLERS},
-            "golden_seed": GOLDEN_SEED, "stat_seeds": list(STAT_SEEDS)}
+            "golden_seed": GOLDEN_SEED, "stat_seeds": list(STAT_SEEDS), "aa": REGRESSION_AA}
 
 
 def check_manifest(manifest: dict[str, Any]) -> list[str]:
@@ -200,9 +201,9 @@ class RendererPool:
         self._renderers.clear()
 
 
-# Anti-aliasing of every case, explicit so that the goldens do not follow the default:
-# 1 (pixel centres) keeps the goldens rendered before anti-aliasing valid.
-REGRESSION_AA = 1
+# Anti-aliasing of every case: the default's, so that the goldens hold the images users
+# get; recorded in the manifest's settings, so that a new default asks for new goldens.
+REGRESSION_AA = DEFAULT_AA
 
 
 def render_case(renderer: Renderer, case: Case, seed: int) -> np.ndarray:

@@ -12,7 +12,7 @@ import pytest
 pytest.importorskip("flip_evaluator")  # the optional `compare` dependencies
 pytest.importorskip("matplotlib")
 
-from fsgl.arguments import parse_spp_list
+from fsgl.arguments import Parser, parse_spp_list
 from fsgl.compare import (DEFAULT_ENVIRONMENTS, ComparisonResult, add_compare_parser, cmd_compare,
                           compare, convergence, default_samplers, format_table, parse_sampler_list,
                           plot_convergence, write_figure, write_json)
@@ -142,7 +142,7 @@ def test_spp_list_parsing():
 
 
 def _parse(*argv: str) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="fsgl")
+    parser = Parser(prog="fsgl")  # fsgl's parser class: its subcommands take ``examples``
     add_compare_parser(parser.add_subparsers(dest="command"))
     return parser.parse_args(["compare", *argv])
 

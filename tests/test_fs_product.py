@@ -116,7 +116,7 @@ def test_pixels_of_a_sphere_match_the_numpy_twin(gl_ctx):
     gbuffer = renderer.gbuffer()
     covered = gbuffer.read("position")[..., 3] > 0
     normals = gbuffer.read("normal")[..., :3]
-    image = renderer.render("fs-product", spp=32, seed=7)
+    image = renderer.render("fs-product", spp=32, seed=7, aa=1)
     renderer.release()
     rows, cols = np.nonzero(covered)
     pick = np.random.default_rng(3).choice(len(rows), 80, replace=False)

@@ -34,7 +34,7 @@ def test_white_furnace_brdf_is_exact_for_any_spp(gl_ctx, shape):
     assert covered.sum() > 300
     expected = np.array([0.7 * 1.0, 0.5 * 0.5, 0.3 * 2.0], np.float32)
     for spp in (1, 7, 32):
-        image = renderer.render("brdf", spp=spp, seed=spp)
+        image = renderer.render("brdf", spp=spp, seed=spp, aa=1)  # per pixel: centres
         np.testing.assert_allclose(image[covered], np.broadcast_to(expected, image[covered].shape),
                                    rtol=1e-3, atol=0)
         np.testing.assert_allclose(image[~covered], np.broadcast_to([1.0, 0.5, 2.0], image[~covered].shape),
@@ -50,7 +50,7 @@ def test_background_is_the_map_by_the_design_convention(gl_ctx, rotation):
     renderer = Renderer(scene, gl_ctx)
     background = renderer.gbuffer().read("position")[..., 3] == 0
     assert background.sum() > 500
-    image = renderer.render("brdf", spp=1)
+    image = renderer.render("brdf", spp=1, aa=1)
     expected = EnvironmentMap.load(scene.environment).lookup(scene.camera.ray_directions())
     np.testing.assert_allclose(image[background], expected[background], rtol=1e-3, atol=1e-4)
     renderer.release()

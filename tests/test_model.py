@@ -77,8 +77,9 @@ def ndc(camera: Camera, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def white_render(scene, ctx) -> np.ndarray:
-    """Under a white constant sky: background 1, an unshadowed surface its albedo."""
-    return fsgl.render(replace(scene, environment=WHITE), "brdf", spp=4, ctx=ctx)
+    """Under a white constant sky: background 1, an unshadowed surface its albedo (pixel
+    centres: anti-aliasing would blend an edge pixel with the background)."""
+    return fsgl.render(replace(scene, environment=WHITE), "brdf", spp=4, ctx=ctx, aa=1)
 
 
 # -- the framing rule ---------------------------------------------------------------------------
@@ -267,8 +268,10 @@ def test_a_turned_copy_with_up_renders_as_the_y_up_model(tmp_path, gl_ctx, up):
     for before, after in zip(original.objects, turned.objects):
         np.testing.assert_array_equal(before.world_mesh().vertices, after.world_mesh().vertices)
         np.testing.assert_allclose(before.world_mesh().normals, after.world_mesh().normals, rtol=0, atol=1e-6)
-    expected = fsgl.render(original, "brdf", spp=4, ctx=gl_ctx)
-    np.testing.assert_allclose(fsgl.render(turned, "brdf", spp=4, ctx=gl_ctx), expected, rtol=0, atol=1e-6)
+    # Pixel centres: anti-aliasing's edge test (a 20 degree normal turn) may decide a
+    # pixel the other way for normals 1e-6 apart.
+    expected = fsgl.render(original, "brdf", spp=4, ctx=gl_ctx, aa=1)
+    np.testing.assert_allclose(fsgl.render(turned, "brdf", spp=4, ctx=gl_ctx, aa=1), expected, rtol=0, atol=1e-6)
     lying = fsgl.render(scene_from_model(copy, width=32, height=24), "brdf", spp=4, ctx=gl_ctx)
     assert np.abs(lying - expected).max() > 0.05  # without --up it lies on its side (or upside down)
 

@@ -79,7 +79,7 @@ def test_the_wheel_leaves_the_harness_out(names):
 def test_the_wheel_has_the_command_and_the_extras(wheel):
     (entry_points,) = [n for n in wheel.namelist() if n.endswith(".dist-info/entry_points.txt")]
     assert "fsgl = fsgl.cli:main" in wheel.read(entry_points).decode("utf-8")
-    assert set(_metadata(wheel).get_all("Provides-Extra")) == {"compare", "ray", "test"}
+    assert set(_metadata(wheel).get_all("Provides-Extra")) == {"compare", "docs", "ray", "test"}
 
 
 def _required(requirements: list[Requirement], extras: set[str]) -> set[str]:

@@ -16,7 +16,7 @@ from fsgl.progress import Progress
 from conftest import open_terminal, read_terminal
 
 # `reference` at M = 128 renders two passes of 64.
-TWO_PASSES = ["render", "--sampler", "reference", "--spp", "128", "--width", "24", "--height", "18"]
+TWO_PASSES = ["render", "--sampler", "reference", "--spp", "128", "--width", "24", "--height", "18", "--aa", "1"]
 
 
 def run_render(tmp_path, *args: str, stderr=subprocess.PIPE) -> subprocess.CompletedProcess:

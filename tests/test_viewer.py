@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fsgl.defaults import DEFAULT_AA
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image, tonemap
 from fsgl.metrics import relative_mse
@@ -191,7 +192,11 @@ def test_frames_in_bands_equal_whole_frames(offscreen):
     """The viewer renders a frame's lighting passes in bands of rows, to abandon it between
     two; the image is the same bit for bit, and an abandoned frame leaves nothing behind."""
     before = offscreen.render("mis", 32, frame=1)
-    for sampler, spp, passes in (("mis", 32, 1), ("fs", 32, 1), ("reference", 128, 2)):
+    # Draws per frame: the centre passes, and with anti-aliasing one edge pass per further
+    # sub-pixel position (ceil(M / aa) samples: one pass of `reference` here).
+    edge_passes = DEFAULT_AA - 1
+    for sampler, spp, passes in (("mis", 32, 1 + edge_passes), ("fs", 32, 1 + edge_passes),
+                                 ("reference", 128, 2 + edge_passes)):
         calls = []
         banded = offscreen.render(sampler, spp, frame=1, rows_per_draw=5, between_draws=lambda: calls.append(1))
         np.testing.assert_array_equal(banded, offscreen.render(sampler, spp, frame=1), err_msg=sampler)

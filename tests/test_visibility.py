@@ -44,7 +44,7 @@ def test_an_unoccluded_point_sees_everything(gl_ctx, mode, shape):
     renderer = Renderer(Scene(camera, Environment(constant=(1.0, 0.5, 2.0)), (obj,)), gl_ctx)
     try:
         covered = renderer.gbuffer().read("position")[..., 3] > 0
-        image = renderer.render("brdf", spp=32, visibility=mode)
+        image = renderer.render("brdf", spp=32, visibility=mode, aa=1)
     finally:
         renderer.release()
     assert covered.sum() > 200
@@ -61,7 +61,7 @@ def test_a_point_under_a_closed_box_sees_nothing(gl_ctx, mode):
     renderer = Renderer(Scene(camera, Environment(constant=(1.0, 1.0, 1.0)), objects), gl_ctx)
     try:
         position = renderer.gbuffer().read("position")
-        image = renderer.render("brdf", spp=32, visibility=mode)
+        image = renderer.render("brdf", spp=32, visibility=mode, aa=1)
     finally:
         renderer.release()
     assert (position[..., 3] > 0).all()

@@ -1,6 +1,6 @@
 """Anti-aliasing (Renderer.render(aa=N)) against a box-filtered reference, as ratios measured in one run.
 
-    python tools/bench_aa.py [--size 256x192] [--samplers fs-product,mis] [--spp 32] [--aa 4]
+    python tools/bench_aa.py [--size 512x384] [--samplers fs-product,mis] [--spp 32] [--aa 4]
                              [--reference-spp 2048] [--repeats 3]
 
 The default scene (assets/scenes/default.toml). The reference is the `reference` sampler
@@ -65,7 +65,7 @@ def supersampled_edges(renderer: Renderer) -> np.ndarray:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--size", type=parse_grid, default=(256, 192))
+    parser.add_argument("--size", type=parse_grid, default=(512, 384))  # the default scene's own
     parser.add_argument("--samplers", default="fs-product,mis")
     parser.add_argument("--spp", type=int, default=32)
     parser.add_argument("--aa", type=int, default=DEFAULT_AA)
