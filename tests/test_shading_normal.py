@@ -121,7 +121,7 @@ def test_smooth_convex_furnace_has_no_black_pixels(gl_ctx, shape):
     gbuffer = renderer.gbuffer()
     covered = gbuffer.read("position")[..., 3] > 0
     ns, ng = gbuffer.read("normal")[covered][:, :3], gbuffer.read("geometric")[covered][:, :3]
-    image = renderer.render("brdf", spp=spp, seed=3)[covered]
+    image = renderer.render("brdf", spp=spp, seed=3, aa=1)[covered]  # the centres the G-buffer read
     renderer.release()
     assert covered.sum() > 2000
     cos = (ns * ng).sum(-1)
