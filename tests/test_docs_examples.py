@@ -186,7 +186,7 @@ def test_small_rewriting():
 
 
 def test_every_block_is_classified():
-    markdown = pytest.importorskip("markdown")
+    import markdown  # the test extra installs it (pyproject.toml)
     problems = []
     for page in PAGES:
         blocks, rest = fenced_blocks(page)

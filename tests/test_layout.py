@@ -16,8 +16,8 @@ TOP_LEVEL = ("assets/", "docs/", "fsgl/", "glsl/", "tests/", "tools/")
 
 def documented_paths() -> list[str]:
     page = (ROOT / "docs" / "layout.md").read_text()
-    block = [line for line in page.splitlines() if line.startswith("    ") and line.strip()]
-    return [line.split()[0] for line in block]
+    block = page.split("```text\n", 1)[1].split("```", 1)[0]  # the page's one listing
+    return [line.split()[0] for line in block.splitlines() if line.strip()]
 
 
 def tree_paths() -> set[str]:
