@@ -1,7 +1,7 @@
 """AOVs (arbitrary output variables): depth, normal, albedo, position and object beside the colour.
 
 Everything about them is here: their names, their arrays, how each comes from the G-buffer's
-targets (fsgl/passes/gbuffer.py), how sub-pixel jitters combine, and their EXR channels
+targets (fsgl/passes/gbuffer_layout.py), how sub-pixel jitters combine, and their EXR channels
 (docs/conventions.md 8). The G-buffer already holds them all, so an AOV costs one G-buffer
 pass per jitter and a read-back, never a lighting pass.
 
@@ -17,6 +17,7 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.passes.gbuffer import GBuffer
+from fsgl.passes.gbuffer_layout import coverage, object_index, view_depth
 from fsgl.scene import Camera
 
 Reads = Mapping[str, np.ndarray]  # G-buffer target -> (H, W, 4) float32, row 0 = top
@@ -36,18 +37,18 @@ class Aov:
 
 
 def _covered(reads: Reads) -> np.ndarray:
-    return reads["position"][..., 3] > 0  # w = 1 where a triangle was rasterised, 0 cleared
+    return coverage(reads) > 0  # position.w = 1 where a triangle was rasterised, 0 cleared
 
 
 def _object(reads: Reads) -> np.ndarray:
-    index = np.rint(reads["geometric"][..., 3]).astype(np.int32)
+    index = np.rint(object_index(reads)).astype(np.int32)
     return np.where(_covered(reads), index, np.int32(BACKGROUND_OBJECT))
 
 
 # Background pixels hold the targets' clear value, 0, in every continuous AOV.
 AOVS: dict[str, Aov] = {aov.name: aov for aov in (
     Aov("depth", ("Z",), "distance along the camera's view axis; 0 on the background",
-        ("normal",), lambda reads: reads["normal"][..., 3]),
+        ("normal",), view_depth),
     Aov("normal", ("N.X", "N.Y", "N.Z"), "world-space shading normal, facing the camera",
         ("normal",), lambda reads: reads["normal"][..., :3]),
     Aov("albedo", ("albedo.R", "albedo.G", "albedo.B"), "the object's albedo",

@@ -14,6 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from fsgl.aovs import Reads
+from fsgl.passes.gbuffer_layout import coverage, object_index, view_depth
 
 # A pixel is an edge where any sample k differs from sample 0 by: coverage; object index;
 # a shading-normal turn beyond EDGE_NORMAL_DEGREES (a crease, or a silhouette's grazing
@@ -30,16 +31,16 @@ def edge_mask(samples: Sequence[Reads]) -> np.ndarray:
     """(H, W) bool: the pixels whose G-buffer samples (EDGE_TARGETS of each sub-pixel position,
     row 0 = top) disagree; all False for one sample."""
     first = samples[0]
-    covered0 = first["position"][..., 3] > 0
-    object0 = first["geometric"][..., 3]
+    covered0 = coverage(first) > 0
+    object0 = object_index(first)
     normal0 = first["normal"][..., :3]
-    depth0 = first["normal"][..., 3]
+    depth0 = view_depth(first)
     edges = np.zeros(covered0.shape, bool)
     for reads in samples[1:]:
-        covered = reads["position"][..., 3] > 0
-        depth = reads["normal"][..., 3]
+        covered = coverage(reads) > 0
+        depth = view_depth(reads)
         both = covered & covered0
         turned = np.einsum("hwc,hwc->hw", reads["normal"][..., :3], normal0) < _COS_NORMAL
         jumped = np.abs(depth - depth0) > EDGE_DEPTH_RATIO * np.minimum(depth, depth0)
-        edges |= (covered != covered0) | (both & ((reads["geometric"][..., 3] != object0) | turned | jumped))
+        edges |= (covered != covered0) | (both & ((object_index(reads) != object0) | turned | jumped))
     return edges

@@ -17,7 +17,7 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
-from fsgl import colour
+from fsgl import colour, shared_constants
 from fsgl.errors import FsglError
 from fsgl.image_io import ImageReader
 from fsgl.scene import Environment
@@ -31,7 +31,7 @@ BAND_TEXELS = 1 << 22  # a map file is read in bands of about this many texels (
 # Sampling tables are built in bands of about this many texels: each float64 temporary of a
 # band is 8 MiB, so a band's ~6 of them stay small next to the float32 tables themselves.
 TABLE_BAND_TEXELS = 1 << 20
-BELOW_ONE = np.float32(0.99999994)  # the largest float32 below 1
+BELOW_ONE = np.float32(shared_constants.BELOW_ONE)  # the largest float32 below 1
 
 BLURRED_WIDTH = 64  # texels of EnvironmentMap.blurred around the equator: 5.6°, a 16x64 grid cell
 IMPORTANCE_WIDTH = 32  # EnvironmentMap.importance_map: 11.25° texels, about half a scan cell of fs-mis
@@ -343,7 +343,7 @@ def sample_linear(xi: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     root = np.sqrt((np.float32(1) - xi) * a * a + xi * b * b)
     with np.errstate(divide="ignore", invalid="ignore"):
         x = np.where(a + root > 0, xi * (a + b) / (a + root), xi)
-    return np.minimum(np.where(a == b, xi, x), np.float32(0.99999994)).astype(np.float32)
+    return np.minimum(np.where(a == b, xi, x), BELOW_ONE).astype(np.float32)
 
 
 @dataclass(frozen=True)

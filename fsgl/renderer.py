@@ -24,6 +24,7 @@ from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
+from fsgl.passes import gbuffer_layout
 from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
 from fsgl.pass_timer import PassTimer, Untimed
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
@@ -39,13 +40,14 @@ _R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
 
 # Size checks before allocating (see Renderer._check_image_size). Estimates per pixel:
 # the host holds the float64 accumulator, a float32 RGBA read-back and the float32 image
-# (plus a float64 temporary); the passes hold 4 RGBA32F G-buffer targets, a depth
-# buffer and the RGBA32F lighting target, in system memory on a software renderer;
+# (plus a float64 temporary); the passes hold the G-buffer's RGBA32F targets and depth
+# buffer (fsgl/passes/gbuffer_layout.py) and the RGBA32F lighting target, in system
+# memory on a software renderer;
 # anti-aliasing keeps aa - 1 more G-buffers and reads back EDGE_TARGETS of each.
 HOST_BYTES_PER_PIXEL = 24 + 16 + 12 + 24
-GBUFFER_BYTES_PER_PIXEL = 4 * 16 + 4
+GBUFFER_BYTES_PER_PIXEL = gbuffer_layout.BYTES_PER_PIXEL
 DEVICE_BYTES_PER_PIXEL = GBUFFER_BYTES_PER_PIXEL + 16
-EDGE_READ_BYTES_PER_PIXEL = len(EDGE_TARGETS) * 16
+EDGE_READ_BYTES_PER_PIXEL = len(EDGE_TARGETS) * gbuffer_layout.BYTES_PER_TARGET
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
 # pass_index of the edge passes (aa > 1) starts here: random streams (and the reference's
 # sequence) of their own, apart from the centre passes' of any frame.

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-MIN_COS = np.float32(1e-3)  # SHADING_NORMAL_MIN_COS
+from fsgl.shared_constants import SHADING_NORMAL_MIN_COS
+
+MIN_COS = np.float32(SHADING_NORMAL_MIN_COS)  # fsgl/shared_constants.py
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:

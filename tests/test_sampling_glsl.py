@@ -19,6 +19,7 @@ from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FREE
 from fsgl.gl.shaders import IncludeFile
 from fsgl.sampling import GRID_SAMPLERS, RANDOM_SAMPLERS, SAMPLERS, pcg_hash, rand01_many, sample_many, seed_for
+from fsgl.shared_constants import GOLDEN_RATIO_32
 from conftest import KERNELS
 
 SIZES = [(16, 64, 32), (8, 8, 5), (4, 32, 17), (16, 64, 1), (3, 5, 2)]  # R1, R2, M
@@ -134,7 +135,7 @@ def test_glsl_random_numbers_match_numpy(gl_ctx, loader):
     hashes, seeds = (np.frombuffer(b.read(), np.uint32) for b in buffers[1:3])
     values = np.frombuffer(buffers[3].read(), np.float32).reshape(words.size, draws)
     np.testing.assert_array_equal(hashes, pcg_hash(words))
-    pixels = np.stack([words, words ^ np.uint32(0x9E3779B9)], -1)
+    pixels = np.stack([words, words ^ np.uint32(GOLDEN_RATIO_32)], -1)
     np.testing.assert_array_equal(seeds, seed_for(pixels, words * np.uint32(7), words % 3))
     np.testing.assert_array_equal(values, rand01_many(words, draws)[0])  # bit for bit
     for buffer in buffers:

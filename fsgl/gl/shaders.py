@@ -23,10 +23,21 @@ import moderngl
 
 from fsgl.errors import FsglError
 from fsgl.gl.bindings import GLSL_DEFINES as BINDING_DEFINES
+from fsgl.passes.gbuffer_layout import GLSL_DEFINES as GBUFFER_DEFINES
 from fsgl.resources import GLSL_DIR
+from fsgl.shared_constants import GLSL_DEFINES as SHARED_DEFINES
 
 MAX_INCLUDE_DEPTH = 16
 LINE_BASE = 100_000  # lines per file slot in the #line encoding
+
+# The tables whose names every program gets as #defines, by the file that writes them.
+TABLES: dict[str, Mapping[str, int | float | str]] = {
+    "fsgl/gl/bindings.py": BINDING_DEFINES,
+    "fsgl/passes/gbuffer_layout.py": GBUFFER_DEFINES,
+    "fsgl/shared_constants.py": SHARED_DEFINES,
+}
+TABLE_DEFINES: dict[str, int | float | str] = {name: value for table in TABLES.values()
+                                               for name, value in table.items()}
 
 
 class IncludeFile(str):
@@ -75,7 +86,9 @@ class ShaderSource:
 
 class ShaderLoader:
     """Builds moderngl programs from files under ``root`` (default: the shipped glsl/);
-    every program gets the binding numbers of fsgl/gl/bindings.py as #defines."""
+    every program gets the names of ``TABLES`` as #defines: the binding numbers of
+    fsgl/gl/bindings.py, the G-buffer locations of fsgl/passes/gbuffer_layout.py and the
+    constants of fsgl/shared_constants.py."""
 
     def __init__(self, ctx: moderngl.Context, root: Path = GLSL_DIR) -> None:
         self.ctx = ctx
@@ -176,14 +189,15 @@ class ShaderLoader:
 
 
 def with_bindings(defines: Mapping[str, DefineValue] | None) -> dict[str, DefineValue]:
-    """The caller's defines, then the binding numbers of fsgl/gl/bindings.py that every
-    program gets (``BINDING_BVH_NODES``, ``UNIT_CUBE_ATLAS``, ...); those names are the
-    table's alone."""
+    """The caller's defines, then the names of ``TABLES`` that every program gets
+    (``BINDING_BVH_NODES``, ``GBUFFER_LOCATION_NORMAL``, ``STREAM_ENV``, ...); those names
+    are the tables' alone."""
     given = dict(defines or {})
-    taken = sorted(given.keys() & BINDING_DEFINES.keys())
-    if taken:
-        raise FsglError(f"{', '.join(taken)}: defined by fsgl/gl/bindings.py for every program, not by a caller")
-    return {**given, **BINDING_DEFINES}
+    for source, table in TABLES.items():
+        taken = sorted(given.keys() & table.keys())
+        if taken:
+            raise FsglError(f"{', '.join(taken)}: defined by {source} for every program, not by a caller")
+    return {**given, **TABLE_DEFINES}
 
 
 def _read(path: Path) -> str:

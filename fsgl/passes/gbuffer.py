@@ -1,4 +1,6 @@
-"""G-buffer pass: world position, shading normal (+ view depth), albedo, geometric normal (+ object index)."""
+"""G-buffer pass: world position, shading normal (+ view depth), albedo, geometric normal (+ object index).
+
+The targets, their locations and channels: fsgl/passes/gbuffer_layout.py."""
 
 from __future__ import annotations
 
@@ -11,9 +13,9 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FACE_NORMALS
+from fsgl.passes.gbuffer_layout import CHANNELS, TARGETS
 from fsgl.scene import Camera
 
-TARGETS = ("position", "normal", "albedo", "geometric")
 # A vec4 per triangle, read by gl_PrimitiveID (glsl/gbuffer/gbuffer.frag): xyz its geometric
 # normal, w its object's index (exact in float32 below 2^24 objects), which the fragment
 # shader writes to the geometric target's w for the `object` AOV (fsgl/aovs.py).
@@ -34,7 +36,7 @@ class GBuffer:
         """(H, W, 4) float32 of one target, row 0 at the image top."""
         texture = self.textures[name]
         w, h = texture.size
-        data = np.frombuffer(texture.read(), dtype=np.float32).reshape(h, w, 4)
+        data = np.frombuffer(texture.read(), dtype=np.float32).reshape(h, w, CHANNELS)
         return data[::-1].copy()
 
     def release(self) -> None:
@@ -85,7 +87,7 @@ class GBufferPass:
 
     def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0)) -> GBuffer:
         size = (camera.width, camera.height)
-        textures = {name: self.ctx.texture(size, 4, dtype="f4") for name in TARGETS}
+        textures = {name: self.ctx.texture(size, CHANNELS, dtype="f4") for name in TARGETS}
         for texture in textures.values():
             texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         depth = self.ctx.depth_texture(size)

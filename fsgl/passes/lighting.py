@@ -14,7 +14,8 @@ from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BIN
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.uniforms import set_uniform
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
-from fsgl.passes.gbuffer import TARGETS, GBuffer
+from fsgl.passes.gbuffer import GBuffer
+from fsgl.passes.gbuffer_layout import LAYOUT
 from fsgl.sampling.registry import Sampler
 from fsgl.scene import Camera
 from fsgl.settings import RenderSettings
@@ -143,10 +144,10 @@ class LightingPass:
         if mask is not None:
             mask.use(UNIT_EDGE_MASK)
             set_uniform(program, "edge_mask", UNIT_EDGE_MASK)
-        for name in TARGETS:
-            unit = TEXTURE_UNITS[f"UNIT_GBUFFER_{name.upper()}"]
-            gbuffer.textures[name].use(unit)
-            set_uniform(program, f"gbuffer_{name}", unit)
+        for gtarget in LAYOUT:
+            unit = TEXTURE_UNITS[gtarget.unit_name]
+            gbuffer.textures[gtarget.name].use(unit)
+            set_uniform(program, f"gbuffer_{gtarget.name}", unit)
         self.environment.bind(program)
         visibility.bind(program)
         right, up, forward = camera.basis()

@@ -47,6 +47,7 @@ from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
 from fsgl.sampling.grid import cell_centres
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
 from fsgl.sampling.shading import PixelPass
+from fsgl.shared_constants import INV_2_32
 
 CLAMP = np.float32(4.0)  # a cell's importance is at most this many times the mean
 
@@ -63,7 +64,7 @@ def shifted_hammersley(count: int, shift: np.ndarray) -> np.ndarray:
     reversed_bits = np.zeros(count, np.uint32)
     for bit in range(32):
         reversed_bits |= ((j >> np.uint32(bit)) & np.uint32(1)) << np.uint32(31 - bit)
-    points = np.stack([reversed_bits.astype(np.float32) * np.float32(2.3283064e-10),
+    points = np.stack([reversed_bits.astype(np.float32) * np.float32(INV_2_32),
                        j.astype(np.float32) / np.float32(count)], -1) + shift.astype(np.float32)
     return (points - np.floor(points)).astype(np.float32)
 

@@ -21,28 +21,22 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from fsgl import shared_constants as shared
 from fsgl.errors import FsglError
+from fsgl.shared_constants import (STREAM_BRDF, STREAM_DITHER, STREAM_ENV, STREAM_FS_MIS_ENV,  # noqa: F401
+                                   STREAM_FS_MIS_GRID, STREAM_FS_PRODUCT, STREAM_MIS_BRDF, STREAM_MIS_ENV,
+                                   STREAM_REFERENCE, STREAM_RESAMPLE, STREAM_SHADOW_RAYS)
 
 U32 = np.uint32
-PCG_MULTIPLIER = U32(747796405)
-PCG_INCREMENT = U32(2891336453)
-_PCG_OUTPUT_MULTIPLIER = U32(277803737)
-_PCG4D_MULTIPLIER = U32(1664525)
-_PCG4D_INCREMENT = U32(1013904223)
-_INV_2_24 = np.float32(1.0 / 16777216.0)  # 2^-24, exact
+PCG_MULTIPLIER = U32(shared.PCG_MULTIPLIER)
+PCG_INCREMENT = U32(shared.PCG_INCREMENT)
+_PCG_OUTPUT_MULTIPLIER = U32(shared.PCG_OUTPUT_MULTIPLIER)
+_PCG4D_MULTIPLIER = U32(shared.PCG4D_MULTIPLIER)
+_PCG4D_INCREMENT = U32(shared.PCG4D_INCREMENT)
+_INV_2_24 = np.float32(shared.INV_2_24)  # 2^-24, exact
 
-# Stream numbers for seed_for: one per consumer, so their random numbers are independent.
-STREAM_BRDF = 0
-STREAM_DITHER = 1
-STREAM_RESAMPLE = 2
-STREAM_ENV = 3
-STREAM_MIS_BRDF = 4
-STREAM_MIS_ENV = 5
-STREAM_REFERENCE = 6
-STREAM_FS_MIS_GRID = 7
-STREAM_FS_MIS_ENV = 8
-STREAM_FS_PRODUCT = 9
-STREAM_SHADOW_RAYS = 10  # the per-query variation of a visibility mode (the cube march's jitter)
+# The stream numbers for seed_for (one per consumer) live in fsgl/shared_constants.py, which
+# GLSL gets them from too; re-exported here for the samplers.
 
 
 def _u32(x: ArrayLike) -> NDArray[np.uint32]:

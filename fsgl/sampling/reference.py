@@ -13,14 +13,15 @@ import numpy as np
 from fsgl.sampling.mis import brdf_terms, env_terms
 from fsgl.sampling.random import STREAM_REFERENCE, pcg_next, seed_for
 from fsgl.sampling.shading import PixelPass
+from fsgl.shared_constants import INV_2_24, R2_STEP_X, R2_STEP_Y
 
-R2_STEP = np.array([3242174889, 2447445413], dtype=np.uint64)  # R2 in 0.32 fixed point
+R2_STEP = np.array([R2_STEP_X, R2_STEP_Y], dtype=np.uint64)  # R2 in 0.32 fixed point
 
 
 def r2_points(k: np.ndarray, shift: list[int]) -> np.ndarray:
     """Points ``k`` of the shifted R2 sequence as float32 (the top 24 bits)."""
     x = (np.asarray(shift, np.uint64)[None, :] + k[:, None] * R2_STEP[None, :]) & np.uint64(0xFFFFFFFF)
-    return ((x >> np.uint64(8)).astype(np.float32) * np.float32(1.0 / 16777216.0)).astype(np.float32)
+    return ((x >> np.uint64(8)).astype(np.float32) * np.float32(INV_2_24)).astype(np.float32)
 
 
 def estimate(p: PixelPass) -> np.ndarray:

@@ -17,8 +17,8 @@ from fsgl.envmap import (EnvironmentMap, SamplingTables, direction_to_uv, solid_
                          uv_to_direction)
 from fsgl.product_tables import ProductTables
 from fsgl.sampling.random import rand01_many, seed_for
+from fsgl.shared_constants import GOLDEN_RATIO_32  # a new seed per pass, as in glsl/lighting/pixel_sampling.glsl
 
-GOLDEN_RATIO_32 = 0x9E3779B9  # glsl/lighting/pixel_sampling.glsl: a new seed per pass
 Visibility = Callable[[np.ndarray], np.ndarray]  # (K, 3) world directions -> (K,) in {0, 1}
 
 

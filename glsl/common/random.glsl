@@ -2,25 +2,12 @@
 // Pure uint32 arithmetic plus one exact int->float conversion, so every conformant
 // driver returns the same values as numpy.
 
-const uint PCG_MULTIPLIER = 747796405u;
-const uint PCG_INCREMENT = 2891336453u;
-
-// Stream numbers for seed_for(), one per consumer (same values as random.py).
-const uint STREAM_BRDF = 0u;
-const uint STREAM_DITHER = 1u;
-const uint STREAM_RESAMPLE = 2u;
-const uint STREAM_ENV = 3u;
-const uint STREAM_MIS_BRDF = 4u;
-const uint STREAM_MIS_ENV = 5u;
-const uint STREAM_REFERENCE = 6u;
-const uint STREAM_FS_MIS_GRID = 7u;
-const uint STREAM_FS_MIS_ENV = 8u;
-const uint STREAM_FS_PRODUCT = 9u;
-const uint STREAM_SHADOW_RAYS = 10u;
+// PCG_MULTIPLIER, PCG_INCREMENT, PCG_OUTPUT_MULTIPLIER, PCG4D_*, the stream numbers
+// STREAM_* for seed_for() and INV_2_24 are defines of every program (fsgl/shared_constants.py).
 
 // PCG's RXS-M-XS output permutation.
 uint pcg_output(uint s) {
-    uint word = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
+    uint word = ((s >> ((s >> 28u) + 4u)) ^ s) * PCG_OUTPUT_MULTIPLIER;
     return (word >> 22u) ^ word;
 }
 
@@ -31,7 +18,7 @@ uint pcg_hash(uint v) {
 
 // Jarzynski & Olano 2020 "pcg4d": four words in, four mixed words out.
 uvec4 pcg4d(uvec4 v) {
-    v = v * 1664525u + 1013904223u;
+    v = v * PCG4D_MULTIPLIER + PCG4D_INCREMENT;
     v.x += v.y * v.w; v.y += v.z * v.x; v.z += v.x * v.y; v.w += v.y * v.z;
     v ^= v >> 16u;
     v.x += v.y * v.w; v.y += v.z * v.x; v.z += v.x * v.y; v.w += v.y * v.z;
@@ -51,5 +38,5 @@ uint pcg_next(inout uint state) {
 
 // Uniform float in [0, 1) from the top 24 bits: exact in float32, identical to numpy.
 float rand01(inout uint state) {
-    return float(pcg_next(state) >> 8u) * (1.0 / 16777216.0);
+    return float(pcg_next(state) >> 8u) * INV_2_24;
 }

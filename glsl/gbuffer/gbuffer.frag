@@ -15,10 +15,11 @@ in vec3 v_normal;
 in vec3 v_albedo;
 in float v_view_depth;
 
-layout(location = 0) out vec4 out_position;        // xyz world position, w = 1
-layout(location = 1) out vec4 out_normal;          // xyz shading normal, w = view depth
-layout(location = 2) out vec4 out_albedo;          // rgb albedo
-layout(location = 3) out vec4 out_geometric;       // xyz geometric normal, w = object index
+// The targets' locations and channels: fsgl/passes/gbuffer_layout.py (GBUFFER_LOCATION_*).
+layout(location = GBUFFER_LOCATION_POSITION) out vec4 out_position;    // xyz world position, w = 1 (coverage)
+layout(location = GBUFFER_LOCATION_NORMAL) out vec4 out_normal;        // xyz shading normal, w = view depth
+layout(location = GBUFFER_LOCATION_ALBEDO) out vec4 out_albedo;        // rgb albedo
+layout(location = GBUFFER_LOCATION_GEOMETRIC) out vec4 out_geometric;  // xyz geometric normal, w = object index
 
 void main() {
     vec3 to_eye = eye - v_position;

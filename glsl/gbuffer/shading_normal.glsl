@@ -4,8 +4,8 @@
 // silhouettes, where visibility() then blocked nearly every direction drawn about ns.
 
 // The least cosine between the shading and the geometric normal: below it ns is bent
-// toward ng, so that the hemisphere about ns is never mostly below the surface.
-const float SHADING_NORMAL_MIN_COS = 1e-3;
+// toward ng, so that the hemisphere about ns is never mostly below the surface: the
+// define SHADING_NORMAL_MIN_COS of every program (fsgl/shared_constants.py).
 
 // The geometric normal on the eye's side.
 vec3 facing_geometric(vec3 ng, vec3 to_eye) {

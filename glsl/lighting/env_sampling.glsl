@@ -17,7 +17,7 @@ layout(std430, binding = BINDING_ENV_CONDITIONAL) readonly buffer EnvConditional
 
 // Where xi lies in the CDF step lo..hi it fell in, in [0, 1); 0.5 for a step of no width.
 float env_remainder(float xi, float lo, float hi) {
-    return hi > lo ? clamp((xi - lo) / (hi - lo), 0.0, 0.99999994) : 0.5;
+    return hi > lo ? clamp((xi - lo) / (hi - lo), 0.0, BELOW_ONE) : 0.5;
 }
 
 float env_pdf_uv_to_solid_angle(float pdf_uv, float v) {
@@ -29,7 +29,7 @@ float env_pdf_uv_to_solid_angle(float pdf_uv, float v) {
 float env_sample_linear(float xi, float a, float b) {
     float root = sqrt((1.0 - xi) * a * a + xi * b * b);
     float x = a + root > 0.0 ? xi * (a + b) / (a + root) : xi;
-    return min(a == b ? xi : x, 0.99999994);
+    return min(a == b ? xi : x, BELOW_ONE);
 }
 
 float env_density(ivec2 texel) {

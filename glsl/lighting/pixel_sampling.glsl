@@ -2,7 +2,7 @@
 // cosine-weighted direction of a primary sample. `seed` and `pass_index` are the
 // lighting pass's uniforms. Needs surface.glsl, common/hemisphere.glsl, common/random.glsl.
 
-const uint GOLDEN_RATIO_32 = 0x9E3779B9u;
+// GOLDEN_RATIO_32 (2^32 / phi) is a define of every program (fsgl/shared_constants.py).
 
 // Per-pixel random stream for `stream`; a new one in every pass.
 uint pass_rng(uvec2 pixel, uint stream) {

@@ -1,9 +1,10 @@
 // The shading point read from the G-buffer, and its visibility query.
-// Needs visibility/visibility.glsl (occluded).
+// Needs visibility/visibility.glsl (occluded). The targets and their channels:
+// fsgl/passes/gbuffer_layout.py; their texture units: fsgl/gl/bindings.py.
 uniform sampler2D gbuffer_position;   // xyz, w = 1 where covered
 uniform sampler2D gbuffer_normal;     // xyz shading normal, w = view depth
-uniform sampler2D gbuffer_albedo;
-uniform sampler2D gbuffer_geometric;  // xyz geometric normal
+uniform sampler2D gbuffer_albedo;     // rgb albedo
+uniform sampler2D gbuffer_geometric;  // xyz geometric normal, w = object index
 
 struct Surface {
     vec3 position;

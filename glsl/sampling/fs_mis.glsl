@@ -123,7 +123,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         // Hammersley points shifted by one random offset (Cranley-Patterson): each point is
         // uniform, so unbiased, and together they stratify the map's rows: a sun gets its
         // share of the k samples, give or take one, not a binomial count.
-        vec2 xi = fract(vec2(float(bitfieldReverse(uint(k))) * 2.3283064e-10, float(k) / float(FS_MIS_ENV)) + shift);
+        vec2 xi = fract(vec2(float(bitfieldReverse(uint(k))) * INV_2_32, float(k) / float(FS_MIS_ENV)) + shift);
         float pe;
         vec3 w = env_sample(xi, pe);
         int cell = fs_mis_cell_of(fs_mis_primary(s, w));

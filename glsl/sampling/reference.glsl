@@ -7,8 +7,8 @@
 // R2 low-discrepancy sequence (Roberts 2018) in 0.32 fixed point, so that index k is
 // exact for any k; a per-pixel random shift (Cranley-Patterson) keeps it unbiased.
 vec2 r2_point(uint k, uvec2 shift) {
-    uvec2 x = shift + k * uvec2(3242174889u, 2447445413u);
-    return vec2(x >> 8u) * (1.0 / 16777216.0);
+    uvec2 x = shift + k * uvec2(R2_STEP_X, R2_STEP_Y);
+    return vec2(x >> 8u) * INV_2_24;
 }
 
 vec3 estimate(Surface s, uvec2 pixel) {

@@ -126,10 +126,10 @@ void cube_rays_begin(uint key) {
 
 // A number in [0, 1) for the next query: one PCG step and its output permutation.
 float cube_next_jitter() {
-    cube_ray_state = cube_ray_state * 747796405u + 2891336453u;
-    uint h = ((cube_ray_state >> ((cube_ray_state >> 28u) + 4u)) ^ cube_ray_state) * 277803737u;
+    cube_ray_state = cube_ray_state * PCG_MULTIPLIER + PCG_INCREMENT;
+    uint h = ((cube_ray_state >> ((cube_ray_state >> 28u) + 4u)) ^ cube_ray_state) * PCG_OUTPUT_MULTIPLIER;
     h = (h >> 22u) ^ h;
-    return float(h >> 8) * (1.0 / 16777216.0);
+    return float(h >> 8) * INV_2_24;
 }
 
 // Entry and exit t of the ray q0 + t dq through box [lo, hi] (entry > exit: a miss).

@@ -1,6 +1,6 @@
 #version 430
 // Test harness for glsl/common/random.glsl (tests/test_sampling_glsl.py): per input word v
-// it writes pcg_hash(v), seed_for(uvec2(v, v ^ 0x9e3779b9u), v * 7u, v % 3u) and DRAWS
+// it writes pcg_hash(v), seed_for(uvec2(v, v ^ GOLDEN_RATIO_32), v * 7u, v % 3u) and DRAWS
 // successive rand01 draws of a stream started at v (the draws as raw float bits).
 
 layout(local_size_x = 64) in;
@@ -21,7 +21,7 @@ void main() {
     }
     uint v = words[i];
     hashes[i] = pcg_hash(v);
-    seeds[i] = seed_for(uvec2(v, v ^ 0x9e3779b9u), v * 7u, v % 3u);
+    seeds[i] = seed_for(uvec2(v, v ^ GOLDEN_RATIO_32), v * 7u, v % 3u);
     uint state = v;
     for (int k = 0; k < DRAWS; ++k) {
         draws[i * DRAWS + k] = rand01(state);
