@@ -140,16 +140,20 @@ class ShaderLoader:
         stages = {"vertex_shader": self.source(vertex, defines),
                   "fragment_shader": self.source(fragment, defines)}
         try:
-            return self.ctx.program(**{k: s.text for k, s in stages.items()})
+            program = self.ctx.program(**{k: s.text for k, s in stages.items()})
         except moderngl.Error as exc:
             raise self._error(str(exc), list(stages.values()), f"{vertex} + {fragment}") from None
+        program.extra = f"{vertex} + {fragment}"  # its label in errors (fsgl.gl.uniforms)
+        return program
 
     def compute(self, name: str, defines: Mapping[str, DefineValue] | None = None) -> moderngl.ComputeShader:
         src = self.source(name, with_bindings(defines))
         try:
-            return self.ctx.compute_shader(src.text)
+            program = self.ctx.compute_shader(src.text)
         except moderngl.Error as exc:
             raise self._error(str(exc), [src], name) from None
+        program.extra = name  # its label in errors (fsgl.gl.uniforms)
+        return program
 
     @staticmethod
     def _error(log: str, stages: list[ShaderSource], what: str) -> FsglError:

@@ -18,7 +18,7 @@ from fsgl.passes.gbuffer import TARGETS, GBuffer
 from fsgl.sampling.registry import Sampler
 from fsgl.scene import Camera
 from fsgl.settings import RenderSettings
-from fsgl.visibility import VisibilityStructure, visibility_defines
+from fsgl.visibility import VISIBILITY_NONE, VisibilityStructure, visibility_defines
 
 UPLOAD_BAND_TEXELS = 1 << 20  # the RGBA texture is written in bands of this many texels (16 MiB)
 
@@ -53,7 +53,7 @@ class EnvironmentTextures:
         self.texture.use(UNIT_ENV_TEXELS)
         set_uniform(program, "env_texels", UNIT_ENV_TEXELS)
         self.importance.use(UNIT_ENV_IMPORTANCE)
-        set_uniform(program, "env_importance", UNIT_ENV_IMPORTANCE)
+        set_uniform(program, "env_importance", UNIT_ENV_IMPORTANCE, optional=True)  # only fs-mis reads it
         if "env_world_to_local" in program:
             program["env_world_to_local"].write(self.world_to_local)
         for binding, buffer in self.buffers.items():
@@ -148,7 +148,10 @@ class LightingPass:
             gbuffer.textures[name].use(unit)
             set_uniform(program, f"gbuffer_{name}", unit)
         self.environment.bind(program)
-        visibility.bind(program)
+        # The tools' timings without a shadow test (VISIBILITY_NONE) read no structure.
+        shadowless = self.extra_defines.get("VISIBILITY") == VISIBILITY_NONE
+        if not shadowless:
+            visibility.bind(program)
         right, up, forward = camera.basis()
         t = math.tan(math.radians(camera.fov_y) / 2.0)
         for name, value in (("camera_right", right), ("camera_up", up), ("camera_forward", forward)):
@@ -156,10 +159,14 @@ class LightingPass:
         set_uniform(program, "camera_tan", (t * camera.aspect, t))
         set_uniform(program, "image_size", (camera.width, camera.height))
         set_uniform(program, "pixel_jitter", (jitter[0], -jitter[1]))  # GL window y points up
-        set_uniform(program, "seed", settings.seed & 0xFFFFFFFF)
-        set_uniform(program, "pass_index", pass_index)
-        set_uniform(program, "grid_shift", grid_shift)
-        set_uniform(program, "shadow_offset", self.shadow_offset)
+        # Required where every variant reads them: a sampler that is not random (fs,
+        # fs-serpentine) reads no seed, nor a pass index but with cube visibility; one that
+        # uses no grid no grid shift; voxel visibility, or none, no shadow offset.
+        set_uniform(program, "seed", settings.seed & 0xFFFFFFFF, optional=not sampler.random)
+        set_uniform(program, "pass_index", pass_index, optional=not sampler.random)
+        set_uniform(program, "grid_shift", grid_shift, optional=not sampler.uses_grid)
+        set_uniform(program, "shadow_offset", self.shadow_offset,
+                    optional=settings.visibility == "voxel" or shadowless)
         target.scissor = None if rows is None else (0, rows[0], camera.width, rows[1])
         target.use()
         self.ctx.enable_only(moderngl.NOTHING)  # no blending, depth test or culling, whoever set them

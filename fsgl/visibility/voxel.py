@@ -44,6 +44,12 @@ MAX_VOXELS = 2**27
 TRIANGLE_BYTES = 48      # voxelize.comp: 3 vec4 per triangle
 JOB_BYTES = 8            # voxelize.comp: a uvec2 per job
 NORMAL_OFFSET_VOXELS = 1.75  # one voxel diagonal (sqrt 3) and the voxeliser's slack: see the module docstring
+# The layout's uniforms (glsl/visibility/voxel_grid.glsl, voxel.glsl) that each program
+# reads, all of them required: a program that queries the grid (the lighting pass) reads
+# every one; the build passes read only these.
+QUERY_UNIFORMS = ("voxel_origin", "voxel_size", "voxel_dims", "voxel_levels", "voxel_normal_offset")
+VOXELIZE_UNIFORMS = ("voxel_origin", "voxel_size", "voxel_dims")
+DOWNSAMPLE_UNIFORMS = ("voxel_dims",)
 
 
 def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
@@ -131,7 +137,7 @@ class VoxelGrid:
         per_batch, jobs_per_batch = limit // TRIANGLE_BYTES, limit // JOB_BYTES
         program = loader.compute("visibility/voxel/voxelize.comp")
         try:
-            self.bind(program)
+            self.bind(program, VOXELIZE_UNIFORMS)
             world = geometry.triangles
             for first in range(0, len(world), per_batch):
                 batch = world[first:first + per_batch]
@@ -169,7 +175,7 @@ class VoxelGrid:
     def _build_pyramid(self, ctx: moderngl.Context, loader: ShaderLoader) -> None:
         program = loader.compute("visibility/voxel/downsample.comp")
         try:
-            self.bind(program)
+            self.bind(program, DOWNSAMPLE_UNIFORMS)
             for level in range(1, self.layout.levels):
                 program["level"].value = level
                 _dispatch(ctx, program, level_words(self.layout.dims, level), "first_word", "word_count")
@@ -180,14 +186,16 @@ class VoxelGrid:
     def defines(self) -> dict[str, int]:
         return {}  # read through uniforms only
 
-    def bind(self, program: moderngl.Program | moderngl.ComputeShader) -> None:
+    def bind(self, program: moderngl.Program | moderngl.ComputeShader,
+             uniforms: tuple[str, ...] = QUERY_UNIFORMS) -> None:
+        """Bind the occupancy bits and set the layout's ``uniforms``, each of which the
+        program must have: by default those of a program that queries the grid."""
         layout = self.layout
         self.bits.bind_to_storage_buffer(BINDING_VOXEL_BITS)
-        set_uniform(program, "voxel_origin", layout.origin)
-        set_uniform(program, "voxel_size", layout.size)
-        set_uniform(program, "voxel_dims", layout.dims)
-        set_uniform(program, "voxel_levels", layout.levels)
-        set_uniform(program, "voxel_normal_offset", NORMAL_OFFSET_VOXELS)
+        values = {"voxel_origin": layout.origin, "voxel_size": layout.size, "voxel_dims": layout.dims,
+                  "voxel_levels": layout.levels, "voxel_normal_offset": NORMAL_OFFSET_VOXELS}
+        for name in uniforms:
+            set_uniform(program, name, values[name])
         if "voxel_level_offset" in program:
             offsets = np.zeros(MAX_LEVELS, np.uint32)
             offsets[:layout.levels] = layout.level_offsets

@@ -1,0 +1,86 @@
+"""set_uniform: a uniform the program must have is an error when absent; an optional one is skipped."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import fsgl
+from fsgl.errors import FsglError
+from fsgl.gl import ShaderLoader
+from fsgl.gl.uniforms import set_uniform
+from fsgl.renderer import Renderer
+from fsgl.resources import DEFAULT_SCENE
+from fsgl.sampling.registry import SAMPLERS
+from fsgl.visibility import MODES, VISIBILITY_NONE
+
+KERNEL = """#version 430
+layout(local_size_x = 1) in;
+layout(std430, binding = 0) buffer Out { float result; };
+uniform float scale;
+uniform float unused;  // read by nothing: the compiler removes it
+void main() { result = 2.0 * scale; }
+"""
+
+
+@pytest.fixture(scope="module")
+def kernel(gl_ctx, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("uniforms")
+    (folder / "scale.comp").write_text(KERNEL)
+    program = ShaderLoader(gl_ctx, folder).compute("scale.comp")
+    yield program
+    program.release()
+
+
+def test_a_misspelt_required_uniform_is_an_internal_error(kernel):
+    assert "unused" not in kernel  # the premise: compiled away
+    with pytest.raises(FsglError, match=r"^internal error: program scale\.comp has no uniform scael$"):
+        set_uniform(kernel, "scael", 1.0)
+    with pytest.raises(FsglError, match="has no uniform unused"):
+        set_uniform(kernel, "unused", 1.0)  # absent is absent, however it came about
+
+
+def test_a_present_uniform_is_set_and_an_absent_optional_one_skipped(gl_ctx, kernel):
+    set_uniform(kernel, "scale", 1.5)
+    set_uniform(kernel, "unused", 3.0, optional=True)
+    set_uniform(kernel, "scale_typo", 3.0, optional=True)  # optional: the caller's word for it
+    out = gl_ctx.buffer(reserve=4)
+    try:
+        out.bind_to_storage_buffer(0)
+        kernel.run(1)
+        assert np.frombuffer(out.read(), np.float32)[0] == 3.0
+    finally:
+        out.release()
+
+
+@pytest.fixture(scope="module")
+def tiny_renderer(gl_ctx):
+    scene = fsgl.load_scene(DEFAULT_SCENE)
+    scene = replace(scene, camera=replace(scene.camera, width=32, height=24))
+    renderer = Renderer(scene, ctx=gl_ctx)
+    yield renderer
+    renderer.release()
+
+
+@pytest.mark.parametrize("mode", list(MODES))
+def test_every_variant_has_its_required_uniforms(tiny_renderer, mode):
+    """Every sampler's lighting program for ``mode``, unmasked (aa=1) and masked (aa=4's
+    edge passes), and the mode's build passes: a required uniform missing would raise."""
+    for sampler in SAMPLERS:
+        for aa in (1, 4):
+            image = tiny_renderer.render(sampler, spp=4, visibility=mode, aa=aa)
+            assert image.shape == (24, 32, 3)
+
+
+def test_the_tools_shadowless_variants_have_theirs(tiny_renderer):
+    """tools/bench_speed.py and bench_visibility.py compile out the shadow test
+    (VISIBILITY_NONE): such a program reads no structure and no shadow offset."""
+    tiny_renderer.lighting.extra_defines = {"VISIBILITY": VISIBILITY_NONE}
+    try:
+        for mode in MODES:
+            for sampler in ("brdf", "fs"):  # random without a grid; a grid, not random
+                tiny_renderer.render(sampler, spp=4, visibility=mode)
+    finally:
+        tiny_renderer.lighting.extra_defines = {}
