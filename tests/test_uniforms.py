@@ -66,12 +66,13 @@ def tiny_renderer(gl_ctx):
 
 @pytest.mark.parametrize("mode", list(MODES))
 def test_every_variant_has_its_required_uniforms(tiny_renderer, mode):
-    """Every sampler's lighting program for ``mode``, unmasked (aa=1) and masked (aa=4's
-    edge passes), and the mode's build passes: a required uniform missing would raise."""
+    """Every sampler's unmasked lighting program (aa=1) for ``mode``, and the mode's build
+    passes: a required uniform missing would raise. The masked variants (aa=4's edge
+    passes) are the regression suite's, which renders every sampler x mode with them
+    (tests/test_regression.py): compiling them twice would cost the suite ~25 s."""
     for sampler in SAMPLERS:
-        for aa in (1, 4):
-            image = tiny_renderer.render(sampler, spp=4, visibility=mode, aa=aa)
-            assert image.shape == (24, 32, 3)
+        image = tiny_renderer.render(sampler, spp=4, visibility=mode, aa=1)
+        assert image.shape == (24, 32, 3)
 
 
 def test_the_tools_shadowless_variants_have_theirs(tiny_renderer):
