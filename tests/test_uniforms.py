@@ -10,6 +10,7 @@ import pytest
 import fsgl
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
+from fsgl.gl.bindings import BINDING_FREE
 from fsgl.gl.uniforms import set_uniform
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
@@ -18,7 +19,7 @@ from fsgl.visibility import MODES, VISIBILITY_NONE
 
 KERNEL = """#version 430
 layout(local_size_x = 1) in;
-layout(std430, binding = 0) buffer Out { float result; };
+layout(std430, binding = BINDING_FREE_0) buffer Out { float result; };
 uniform float scale;
 uniform float unused;  // read by nothing: the compiler removes it
 void main() { result = 2.0 * scale; }
@@ -48,7 +49,7 @@ def test_a_present_uniform_is_set_and_an_absent_optional_one_skipped(gl_ctx, ker
     set_uniform(kernel, "scale_typo", 3.0, optional=True)  # optional: the caller's word for it
     out = gl_ctx.buffer(reserve=4)
     try:
-        out.bind_to_storage_buffer(0)
+        out.bind_to_storage_buffer(BINDING_FREE)
         kernel.run(1)
         assert np.frombuffer(out.read(), np.float32)[0] == 3.0
     finally:
