@@ -116,8 +116,8 @@ bool cube_march(vec3 q0, vec3 dq, float ta, float tb, int steps, float jitter, v
 
 // The march's jitter comes from a stream of its own per pixel (shadow_rays_begin in
 // visibility.glsl), one number per query, never from the ray's float bits: their last
-// bits differ between CPUs (llvmpipe's normalize differs between AMD and Intel, FMA or
-// not), and a hash of them would march a grazing ray differently on every machine.
+// bits can differ between machines (an AMD EPYC and the goldens' machine did), and a hash
+// of them would march a grazing ray differently on each.
 uint cube_ray_state = 0u;
 
 void cube_rays_begin(uint key) {
