@@ -277,11 +277,12 @@ class Renderer:
                     kept.append(self.gbuffer_pass.render(camera, jitter))
                 return kept[-1]
 
+            positions = aa_positions(aa, frame) if anti_aliased else []
             accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
             gbuffer: GBuffer | None = None
             used = (0.0, 0.0)
             for done, index in enumerate(range(frame * passes, (frame + 1) * passes), 1):
-                jitter = aa_positions(aa, frame)[0] if anti_aliased else pass_jitter(pixel_filter, index)
+                jitter = positions[0] if anti_aliased else pass_jitter(pixel_filter, index)
                 if gbuffer is None or jitter != used:
                     if gbuffer is not None:  # the box filter's passes: one G-buffer at a time
                         kept.remove(gbuffer)
@@ -297,7 +298,6 @@ class Renderer:
                 # Their G-buffers are kept from the edge mask to the edge passes: rendering
                 # one is mostly vertex work, as dear at 256x192 as the edge passes themselves.
                 assert gbuffer is not None
-                positions = aa_positions(aa, frame)
                 gbuffers = [gbuffer] + [gbuffer_at(jitter) for jitter in positions[1:]]
                 edges = edge_mask([{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers])
                 mask = self.ctx.texture((camera.width, camera.height), 1, edges[::-1].astype(np.uint8).tobytes(),
