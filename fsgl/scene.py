@@ -15,6 +15,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from fsgl.errors import FsglError
+from fsgl.materials import Diffuse, Material
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh
 
 if sys.version_info >= (3, 11):
@@ -148,12 +149,13 @@ class Environment:
 
 @dataclass(frozen=True)
 class SceneObject:
-    """A mesh placed in the scene, with a diffuse albedo.
+    """A mesh placed in the scene, with its material.
 
     Attributes:
         mesh: the triangles (fsgl.mesh.Mesh), in the object's own space.
         matrix: the 4x4 object-to-world matrix (M = T·Rz·Ry·Rx·S from a scene file).
-        albedo: the diffuse reflectance, RGB in [0, 1].
+        albedo: the diffuse reflectance, RGB in [0, 1], where ``material`` is None.
+        material: a fsgl.materials Diffuse, Conductor or Pbr; None: Diffuse(albedo).
         name: the object's name (scene files, errors, AOV ``object`` ids are in file order).
         source: the file that holds exactly this mesh, whole, if any.
     """
@@ -165,6 +167,12 @@ class SceneObject:
     # The file that holds exactly this mesh, whole (a scene file refers to it); None for a
     # mesh made in memory or one part of a file (fsgl.scene_writer writes it out).
     source: Path | None = None
+    material: Material | None = None
+
+    @property
+    def bsdf(self) -> Material:
+        """What the surface is made of: ``material``, or a Diffuse of ``albedo``."""
+        return self.material if self.material is not None else Diffuse(self.albedo)
 
     def __post_init__(self) -> None:
         a = np.asarray(self.albedo, dtype=np.float64)

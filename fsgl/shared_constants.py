@@ -39,6 +39,13 @@ INV_2_24 = 1.0 / 16777216.0         # 2^-24: the top 24 bits of a word as a floa
 INV_2_32 = 2.0 ** -32               # 2^-32: a 0.32 fixed-point word (a bit-reversed index) as a float
 BELOW_ONE = 0.99999994              # the largest float32 below 1: where [0, 1) clamps
 SHADING_NORMAL_MIN_COS = 1e-3       # the least cosine of a shading normal with n_g (fsgl/shading_normal.py)
+VIEW_MIN_COS = 1e-3                 # the least cosine of the view direction with n_s (fsgl/materials/bsdf.py)
+DIELECTRIC_F0 = 0.04                # glTF's dielectric Fresnel at normal incidence (ior 1.5)
+
+# -- material kinds, the G-buffer's codes (fsgl/materials/material.py) ---------------------------
+MATERIAL_DIFFUSE = 0
+MATERIAL_CONDUCTOR = 1
+MATERIAL_PBR = 2
 
 _TABLE = dict(globals())
 UINTS: dict[str, int] = {name: value for name, value in _TABLE.items()

@@ -1,0 +1,215 @@
+"""What a surface is made of: the materials of docs/conventions.md 5, as data.
+
+Three kinds, each a frozen dataclass with the same small interface (``kind``, ``gpu``): the
+lighting pass and the numpy twins see only the BSDF parameters that ``gpu`` reduces a material
+to (:class:`BsdfParams`), never the kind's own fields, and fsgl/materials/bsdf.py (numpy) and
+glsl/materials/bsdf.glsl evaluate and sample them.
+
+- :class:`Diffuse`: Lambertian, ``albedo``.
+- :class:`Conductor`: a GGX (Trowbridge-Reitz) microfacet conductor with Fresnel 1:
+  ``specular`` reflectance and GGX ``alpha`` (Mitsuba 3's ``roughconductor``).
+- :class:`Pbr`: glTF 2.0 metallic-roughness (the specification's Appendix B BRDF) with
+  its textures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Union
+
+import numpy as np
+
+from fsgl.errors import FsglError
+from fsgl.shared_constants import MATERIAL_CONDUCTOR, MATERIAL_DIFFUSE, MATERIAL_PBR
+
+RGB = tuple[float, float, float]
+
+# The kinds' codes in the G-buffer (MATERIAL_<KIND> in GLSL).
+DIFFUSE, CONDUCTOR, PBR = MATERIAL_DIFFUSE, MATERIAL_CONDUCTOR, MATERIAL_PBR
+ALPHA_MIN, ALPHA_MAX = 1e-3, 1.0  # GGX alpha: below 1e-3 a float32 D overflows its use
+DEFAULT_ALBEDO: RGB = (0.8, 0.8, 0.8)
+DEFAULT_CONDUCTOR_ALPHA = 0.2
+DEFAULT_SPECULAR: RGB = (0.9, 0.9, 0.9)
+WRAP_MODES = ("repeat", "clamp_to_edge", "mirrored_repeat")  # glTF's sampler wrapS/wrapT
+
+
+def _rgb(value: object, what: str, low: float = 0.0, high: float | None = 1.0) -> RGB:
+    a = np.asarray(value, dtype=np.float64) if not isinstance(value, str) else np.zeros(0)
+    if a.shape != (3,) or not np.isfinite(a).all() or (a < low).any() or (high is not None and (a > high).any()):
+        span = f"in [{low:g}, {high:g}]" if high is not None else f">= {low:g}"
+        raise FsglError(f"{what} must be three finite numbers {span}, got {value!r}")
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def _unit(value: object, what: str, low: float = 0.0, high: float = 1.0) -> float:
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise FsglError(f"{what} must be a number in [{low:g}, {high:g}], got {value!r}") from None
+    if not (low <= x <= high):
+        raise FsglError(f"{what} must be a number in [{low:g}, {high:g}], got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class BsdfParams:
+    """A material reduced to what the lighting pass evaluates (the G-buffer's material
+    channels): the kind's code, a colour, metallic, GGX alpha and emitted radiance.
+
+    - diffuse: ``color`` the albedo; metallic, alpha unused.
+    - conductor: ``color`` the specular reflectance, Fresnel 1; ``alpha``.
+    - pbr: ``color`` the base colour, ``metallic``, ``alpha`` = roughness².
+    """
+
+    kind: int
+    color: RGB
+    metallic: float = 0.0
+    alpha: float = 1.0
+    emission: RGB = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Texture:
+    """An image a material samples with texture coordinate set 0 (glTF: u right, v down
+    from the image's top row).
+
+    Attributes:
+        pixels: (H, W, C) uint8 (or uint16/float32), C of 1 to 4, row 0 the image's top.
+        source: the file it was read from, if any (``--save-scene`` copies or writes it).
+        wrap: the (s, t) wrap modes, each one of WRAP_MODES.
+    """
+
+    pixels: np.ndarray
+    source: Path | None = None
+    wrap: tuple[str, str] = ("repeat", "repeat")
+
+    def __post_init__(self) -> None:
+        p = self.pixels
+        if p.ndim == 2:
+            object.__setattr__(self, "pixels", p[..., None])
+            p = self.pixels
+        if p.ndim != 3 or not (1 <= p.shape[2] <= 4) or p.shape[0] < 1 or p.shape[1] < 1:
+            raise FsglError(f"texture {self.source or ''}: expected an (H, W, 1-4) image, got shape {p.shape}".replace(" :", ":"))
+        if p.dtype.kind == "f" and not np.isfinite(p).all():
+            raise FsglError(f"texture {self.source or ''}: it holds NaN or Inf".replace("  ", " "))
+        for mode in self.wrap:
+            if mode not in WRAP_MODES:
+                raise FsglError(f"texture wrap mode {mode!r}: expected one of {', '.join(WRAP_MODES)}")
+
+    @property
+    def nbytes(self) -> int:
+        """Its size on the GPU: RGBA8 with a full mip chain (4/3 of the base level)."""
+        return int(self.pixels.shape[0] * self.pixels.shape[1] * 4 * 4 // 3)
+
+    def rgba8(self) -> np.ndarray:
+        """(H, W, 4) uint8, row 0 the image's top: grey to RGB, alpha 255 where absent."""
+        p = self.pixels
+        if p.dtype == np.uint8:
+            values = p
+        elif p.dtype.kind in "ui":
+            values = np.round(p.astype(np.float64) * (255.0 / np.iinfo(p.dtype).max)).astype(np.uint8)
+        else:
+            values = np.round(np.clip(p.astype(np.float64), 0.0, 1.0) * 255.0).astype(np.uint8)
+        channels = values.shape[2]
+        if channels in (1, 2):
+            rgb = np.repeat(values[..., :1], 3, axis=2)
+            alpha = values[..., 1:2] if channels == 2 else np.full_like(values[..., :1], 255)
+            return np.ascontiguousarray(np.concatenate([rgb, alpha], axis=2))
+        if channels == 3:
+            return np.ascontiguousarray(np.concatenate([values, np.full_like(values[..., :1], 255)], axis=2))
+        return np.ascontiguousarray(values)
+
+
+@dataclass(frozen=True)
+class Diffuse:
+    """Lambertian reflection, f = albedo / pi; ``albedo_texture`` (sRGB) multiplies the
+    albedo (an OBJ's ``map_Kd``)."""
+
+    albedo: RGB = DEFAULT_ALBEDO
+    albedo_texture: Texture | None = None
+    kind: str = field(default="diffuse", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "albedo", _rgb(self.albedo, "albedo"))
+
+    def gpu(self) -> BsdfParams:
+        return BsdfParams(DIFFUSE, self.albedo)
+
+    def gpu_textures(self) -> dict[str, Texture]:
+        return {} if self.albedo_texture is None else {"color": self.albedo_texture}
+
+
+@dataclass(frozen=True)
+class Conductor:
+    """A GGX microfacet conductor, Fresnel 1, Smith shadowing (separable), two-sided:
+    f = specular · D(h) G1(wo) G1(wi) / (4 cos_o cos_i)."""
+
+    alpha: float = DEFAULT_CONDUCTOR_ALPHA
+    specular: RGB = DEFAULT_SPECULAR
+    kind: str = field(default="conductor", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "alpha", _unit(self.alpha, "alpha", ALPHA_MIN, ALPHA_MAX))
+        object.__setattr__(self, "specular", _rgb(self.specular, "specular"))
+
+    def gpu(self) -> BsdfParams:
+        return BsdfParams(CONDUCTOR, self.specular, 1.0, self.alpha)
+
+    def gpu_textures(self) -> dict[str, Texture]:
+        return {}
+
+
+@dataclass(frozen=True)
+class Pbr:
+    """glTF 2.0 metallic-roughness (its specification's Appendix B): a Lambertian base
+    under a dielectric GGX layer (F0 0.04), mixed by ``metallic`` with a GGX conductor of
+    Schlick Fresnel F0 = base colour; alpha = roughness².
+
+    Textures multiply their factors as glTF says: ``base_color_texture`` and
+    ``emissive_texture`` sRGB-encoded, ``metallic_roughness_texture`` linear (B metallic,
+    G roughness), ``normal_texture`` a tangent-space normal map (linear).
+    """
+
+    base_color: RGB = DEFAULT_ALBEDO
+    metallic: float = 0.0
+    roughness: float = 0.5
+    emissive: RGB = (0.0, 0.0, 0.0)
+    base_color_texture: Texture | None = None
+    metallic_roughness_texture: Texture | None = None
+    normal_texture: Texture | None = None
+    emissive_texture: Texture | None = None
+    normal_scale: float = 1.0
+    kind: str = field(default="pbr", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "base_color", _rgb(self.base_color, "base_color"))
+        object.__setattr__(self, "metallic", _unit(self.metallic, "metallic"))
+        object.__setattr__(self, "roughness", _unit(self.roughness, "roughness"))
+        object.__setattr__(self, "emissive", _rgb(self.emissive, "emissive", high=None))
+        scale = float(self.normal_scale)
+        if not np.isfinite(scale):
+            raise FsglError(f"normal_scale must be a finite number, got {self.normal_scale!r}")
+        object.__setattr__(self, "normal_scale", scale)
+
+    @property
+    def alpha(self) -> float:
+        return max(ALPHA_MIN, self.roughness * self.roughness)
+
+    def gpu(self) -> BsdfParams:
+        return BsdfParams(PBR, self.base_color, self.metallic, self.alpha, self.emissive)
+
+    def gpu_textures(self) -> dict[str, Texture]:
+        """The textures it has, by G-buffer slot (TEXTURE_SLOTS)."""
+        slots = {"color": self.base_color_texture, "metallic_roughness": self.metallic_roughness_texture,
+                 "normal": self.normal_texture, "emission": self.emissive_texture}
+        return {slot: texture for slot, texture in slots.items() if texture is not None}
+
+
+Material = Union[Diffuse, Conductor, Pbr]
+MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr}
+# The G-buffer pass's texture slots (glsl/gbuffer/material.glsl) and whether each is
+# sRGB-encoded (glTF 2.0, section 3.9): colour multiplies the albedo / base colour,
+# metallic_roughness (B metallic, G roughness) their factors, emission the emissive factor;
+# normal is a tangent-space normal map. Every material's ``gpu_textures()`` is keyed by them.
+TEXTURE_SLOTS: dict[str, bool] = {"color": True, "metallic_roughness": False, "normal": False, "emission": True}
