@@ -7,6 +7,8 @@ from functools import cached_property
 
 import numpy as np
 
+from fsgl.materials import Material
+from fsgl.materials.material import DIFFUSE
 from fsgl.mesh import Mesh, concatenate
 from fsgl.scene import Scene
 
@@ -16,10 +18,10 @@ SHADOW_OFFSET_RELATIVE = 1e-4  # shadow-ray origin offset, as a fraction of the 
 @dataclass(frozen=True)
 class SceneGeometry:
     mesh: Mesh                # all objects, world space
-    albedo: np.ndarray        # (V, 3) float32, per vertex
     face_normals: np.ndarray  # (F, 3) float32 unit geometric normals (0 for degenerate faces)
     # Each scene object's faces: mesh.faces[start:stop], in the order of scene.objects.
     object_faces: tuple[slice, ...] = ()
+    materials: tuple[Material, ...] = ()  # each scene object's, in the same order
 
     @staticmethod
     def from_scene(scene: Scene) -> "SceneGeometry":
@@ -27,9 +29,7 @@ class SceneGeometry:
         if not meshes:
             empty = Mesh(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
                          np.zeros((0, 3), np.int32))
-            return SceneGeometry(empty, np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32))
-        albedo = np.concatenate([np.broadcast_to(np.asarray(o.albedo, np.float32), (len(m.vertices), 3))
-                                 for o, m in zip(scene.objects, meshes)])
+            return SceneGeometry(empty, np.zeros((0, 3), np.float32))
         mesh = concatenate(meshes)
         tri = mesh.vertices[mesh.faces].astype(np.float64)
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -37,7 +37,13 @@ class SceneGeometry:
         face_normals = np.where(length > 0, cross / np.maximum(length, 1e-300), 0.0)
         stops = np.cumsum([len(m.faces) for m in meshes])
         object_faces = tuple(slice(int(stop - len(m.faces)), int(stop)) for m, stop in zip(meshes, stops))
-        return SceneGeometry(mesh, albedo.astype(np.float32), face_normals.astype(np.float32), object_faces)
+        return SceneGeometry(mesh, face_normals.astype(np.float32), object_faces,
+                             tuple(o.bsdf for o in scene.objects))
+
+    @property
+    def glossy(self) -> bool:
+        """Whether any object is other than diffuse (the lighting pass's GLOSSY_MATERIALS)."""
+        return any(m.gpu().kind != DIFFUSE for m in self.materials)
 
     @property
     def triangles(self) -> np.ndarray:

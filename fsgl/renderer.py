@@ -133,7 +133,8 @@ class Renderer:
         self.visibility_structure("exact")
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
-        self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset())
+        self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset(),
+                                     glossy=self.geometry.glossy)
 
     def set_environment(self, environment: Environment) -> None:
         """Light the scene by ``environment`` from now on, keeping the geometry, the visibility

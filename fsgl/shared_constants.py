@@ -40,6 +40,7 @@ INV_2_32 = 2.0 ** -32               # 2^-32: a 0.32 fixed-point word (a bit-reve
 BELOW_ONE = 0.99999994              # the largest float32 below 1: where [0, 1) clamps
 SHADING_NORMAL_MIN_COS = 1e-3       # the least cosine of a shading normal with n_g (fsgl/shading_normal.py)
 VIEW_MIN_COS = 1e-3                 # the least cosine of the view direction with n_s (fsgl/materials/bsdf.py)
+GGX_ALPHA_MIN = 1e-3                # the least GGX alpha (fsgl/materials/material.py)
 DIELECTRIC_F0 = 0.04                # glTF's dielectric Fresnel at normal incidence (ior 1.5)
 
 # -- material kinds, the G-buffer's codes (fsgl/materials/material.py) ---------------------------

@@ -37,6 +37,8 @@ UNIT_GBUFFER_POSITION = 0        # glsl/lighting/surface.glsl: gbuffer_<target>,
 UNIT_GBUFFER_NORMAL = 1          # of fsgl/passes/gbuffer.py's TARGETS
 UNIT_GBUFFER_ALBEDO = 2
 UNIT_GBUFFER_GEOMETRIC = 3
+UNIT_GBUFFER_MATERIAL = 12
+UNIT_GBUFFER_EMISSION = 13
 UNIT_ENV_TEXELS = 4              # glsl/common/envmap.glsl: env_texels
 UNIT_CUBE_ATLAS = 5              # glsl/visibility/cube.glsl: cube_atlas
 UNIT_CUBE_LAYER0 = 6             # glsl/visibility/cube/: layer k of the atlas build at
@@ -45,6 +47,10 @@ UNIT_CUBE_LAYER2 = 8             # (face.frag: previous_layer) and by pack.frag 
 UNIT_CUBE_LAYER3 = 9
 UNIT_ENV_IMPORTANCE = 10          # glsl/common/envmap.glsl: env_importance
 UNIT_EDGE_MASK = 11               # glsl/lighting/lighting.frag: edge_mask (fsgl/edges.py)
+UNIT_TEXTURE_COLOR = 14           # glsl/gbuffer/material.glsl: material_<slot>, the textures
+UNIT_TEXTURE_METALLIC_ROUGHNESS = 15  # of the object being drawn (fsgl.materials.TEXTURE_SLOTS)
+UNIT_TEXTURE_NORMAL = 16
+UNIT_TEXTURE_EMISSION = 17
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free

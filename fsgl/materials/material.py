@@ -21,13 +21,13 @@ from typing import Union
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.shared_constants import MATERIAL_CONDUCTOR, MATERIAL_DIFFUSE, MATERIAL_PBR
+from fsgl.shared_constants import GGX_ALPHA_MIN, MATERIAL_CONDUCTOR, MATERIAL_DIFFUSE, MATERIAL_PBR
 
 RGB = tuple[float, float, float]
 
 # The kinds' codes in the G-buffer (MATERIAL_<KIND> in GLSL).
 DIFFUSE, CONDUCTOR, PBR = MATERIAL_DIFFUSE, MATERIAL_CONDUCTOR, MATERIAL_PBR
-ALPHA_MIN, ALPHA_MAX = 1e-3, 1.0  # GGX alpha: below 1e-3 a float32 D overflows its use
+ALPHA_MIN, ALPHA_MAX = GGX_ALPHA_MIN, 1.0  # GGX alpha
 DEFAULT_ALBEDO: RGB = (0.8, 0.8, 0.8)
 DEFAULT_CONDUCTOR_ALPHA = 0.2
 DEFAULT_SPECULAR: RGB = (0.9, 0.9, 0.9)

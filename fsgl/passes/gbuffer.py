@@ -1,4 +1,5 @@
-"""G-buffer pass: world position, shading normal (+ view depth), albedo, geometric normal (+ object index).
+"""G-buffer pass: world position, shading normal (+ view depth), the material's colour, geometric
+normal (+ object index), material parameters, emission; one draw per object.
 
 The targets, their locations and channels: fsgl/passes/gbuffer_layout.py."""
 
@@ -11,9 +12,12 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
+from fsgl.mesh import Mesh
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FACE_NORMALS
+from fsgl.gl.uniforms import set_uniform
 from fsgl.passes.gbuffer_layout import CHANNELS, TARGETS
+from fsgl.passes.gbuffer_materials import MaterialDraws
 from fsgl.scene import Camera
 
 # A vec4 per triangle, read by gl_PrimitiveID (glsl/gbuffer/gbuffer.frag): xyz its geometric
@@ -64,6 +68,18 @@ def check_face_count(ctx: moderngl.Context, count: int) -> None:
                         f"face normals of at most {limit // FACE_NORMAL_BYTES}; use fewer triangles")
 
 
+def vertex_uvs(mesh: Mesh) -> np.ndarray:
+    """(V, 2) texture coordinates, zeros where the mesh has none."""
+    uvs = getattr(mesh, "uvs", None)
+    return np.zeros((len(mesh.vertices), 2), np.float32) if uvs is None else uvs
+
+
+def vertex_tangents(mesh: Mesh) -> np.ndarray:
+    """(V, 4) tangents with handedness, zeros (no normal mapping) where the mesh has none."""
+    tangents = getattr(mesh, "tangents", None)
+    return np.zeros((len(mesh.vertices), 4), np.float32) if tangents is None else tangents
+
+
 class GBufferPass:
     def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> None:
         check_face_count(ctx, len(geometry.face_normals))
@@ -72,18 +88,21 @@ class GBufferPass:
         self.program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")
         self.vao: moderngl.VertexArray | None = None
         self._buffers: list[moderngl.Buffer] = []
+        self.materials = MaterialDraws(ctx, geometry.materials)
         if not geometry.is_empty:
             mesh = geometry.mesh
-            vertices = np.hstack([mesh.vertices, mesh.normals, geometry.albedo]).astype(np.float32)
-            vbo = ctx.buffer(vertices.tobytes())
+            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), vertex_tangents(mesh)])
+            vbo = ctx.buffer(vertices.astype(np.float32).tobytes())
             ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
             normals = np.zeros((len(geometry.face_normals), 4), np.float32)
             normals[:, :3] = geometry.face_normals
             normals[:, 3] = geometry.face_objects
             self.face_normals = ctx.buffer(normals.tobytes())
             self._buffers = [vbo, ibo, self.face_normals]
-            self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 3f", "in_position", "in_normal",
-                                                        "in_albedo")], index_buffer=ibo)
+            self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f 4f", "in_position", "in_normal",
+                                                        "in_uv", "in_tangent")], index_buffer=ibo)
+            self.has_tangents = [bool(np.any(vertex_tangents(mesh)[mesh.faces[faces].ravel(), 3] != 0))
+                                 for faces in geometry.object_faces]
 
     def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0)) -> GBuffer:
         size = (camera.width, camera.height)
@@ -105,11 +124,15 @@ class GBufferPass:
             # Every pass sets all of its state: a context shared with other code (pyrender,
             # a window's overlay) may come with blending or culling on.
             self.ctx.enable_only(moderngl.DEPTH_TEST)  # no culling: surfaces are two-sided
-            self.vao.render(moderngl.TRIANGLES)
+            for index, faces in enumerate(self.geometry.object_faces):
+                self.materials.bind(self.program, index, self.has_tangents[index])
+                set_uniform(self.program, "primitive_base", faces.start)
+                self.vao.render(moderngl.TRIANGLES, vertices=3 * (faces.stop - faces.start), first=3 * faces.start)
             self.ctx.enable_only(moderngl.NOTHING)
         return GBuffer(textures, depth, framebuffer)
 
     def release(self) -> None:
+        self.materials.release()
         for obj in (*self._buffers, self.vao, self.program):
             if obj is not None:
                 obj.release()

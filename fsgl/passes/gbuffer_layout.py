@@ -36,9 +36,12 @@ LAYOUT: tuple[Target, ...] = (
     Target("position", 0, "world position", "coverage: 1 where a triangle was rasterised, 0 cleared"),
     Target("normal", 1, "shading normal, in the geometric normal's hemisphere",
            "view depth: distance along the camera's view axis"),
-    Target("albedo", 2, "albedo (rgb)", "1 where covered"),
+    Target("albedo", 2, "the material's colour: albedo, conductor specular or pbr base colour (rgb)",
+           "1 where covered"),
     Target("geometric", 3, "geometric normal, toward the viewer",
            "object index: the [[object]] index (exact in float32 below 2^24 objects)"),
+    Target("material", 4, "metallic, GGX alpha, the kind's code (MATERIAL_<KIND>)", "unused"),
+    Target("emission", 5, "emitted radiance (rgb)", "unused"),
 )
 TARGETS: tuple[str, ...] = tuple(target.name for target in LAYOUT)  # in location order
 BY_NAME: dict[str, Target] = {target.name: target for target in LAYOUT}

@@ -107,8 +107,11 @@ def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> moderngl.Texture:
 
 class LightingPass:
     def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, environment: EnvironmentTextures,
-                 shadow_offset: float) -> None:
+                 shadow_offset: float, glossy: bool = False) -> None:
         self.ctx = ctx
+        # GLOSSY_MATERIALS = 0 compiles the Lambertian BSDF alone (glsl/materials/bsdf.glsl):
+        # a scene of diffuse objects pays nothing for the other kinds.
+        self.glossy = glossy
         self.loader = loader
         self.environment = environment
         self.shadow_offset = shadow_offset
@@ -127,6 +130,7 @@ class LightingPass:
             mask_define = {"EDGE_MASK": 1} if masked else {}
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
+                       "GLOSSY_MATERIALS": int(self.glossy),
                        **visibility_defines(settings.visibility), **visibility.defines,
                        **mask_define, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
@@ -147,7 +151,8 @@ class LightingPass:
         for gtarget in LAYOUT:
             unit = TEXTURE_UNITS[gtarget.unit_name]
             gbuffer.textures[gtarget.name].use(unit)
-            set_uniform(program, f"gbuffer_{gtarget.name}", unit)
+            # A diffuse-only program (GLOSSY_MATERIALS 0) reads no material parameters.
+            set_uniform(program, f"gbuffer_{gtarget.name}", unit, optional=gtarget.name == "material" and not self.glossy)
         self.environment.bind(program)
         # The tools' timings without a shadow test (VISIBILITY_NONE) read no structure.
         shadowless = self.extra_defines.get("VISIBILITY") == VISIBILITY_NONE
@@ -158,6 +163,7 @@ class LightingPass:
         for name, value in (("camera_right", right), ("camera_up", up), ("camera_forward", forward)):
             set_uniform(program, name, tuple(float(x) for x in value))
         set_uniform(program, "camera_tan", (t * camera.aspect, t))
+        set_uniform(program, "eye", tuple(float(x) for x in camera.eye), optional=not self.glossy)  # the view direction
         set_uniform(program, "image_size", (camera.width, camera.height))
         set_uniform(program, "pixel_jitter", (jitter[0], -jitter[1]))  # GL window y points up
         # Required where every variant reads them: a sampler that is not random (fs,

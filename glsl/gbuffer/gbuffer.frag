@@ -3,8 +3,10 @@
 // Surfaces are two-sided: the geometric normal faces the viewer, the shading normal lies in its
 // hemisphere (shading_normal.glsl, docs/conventions.md 5).
 uniform vec3 eye;
+uniform int primitive_base;  // the draw's first triangle: gl_PrimitiveID restarts per draw
 
 #include "shading_normal.glsl"
+#include "material.glsl"
 
 // One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx);
 // w holds the triangle's object index (fsgl/passes/gbuffer.py).
@@ -12,22 +14,28 @@ layout(std430, binding = BINDING_FACE_NORMALS) readonly buffer FaceNormals { vec
 
 in vec3 v_position;
 in vec3 v_normal;
-in vec3 v_albedo;
+in vec2 v_uv;
+in vec4 v_tangent;
 in float v_view_depth;
 
 // The targets' locations and channels: fsgl/passes/gbuffer_layout.py (GBUFFER_LOCATION_*).
 layout(location = GBUFFER_LOCATION_POSITION) out vec4 out_position;    // xyz world position, w = 1 (coverage)
 layout(location = GBUFFER_LOCATION_NORMAL) out vec4 out_normal;        // xyz shading normal, w = view depth
-layout(location = GBUFFER_LOCATION_ALBEDO) out vec4 out_albedo;        // rgb albedo
+layout(location = GBUFFER_LOCATION_ALBEDO) out vec4 out_albedo;        // rgb the material's colour
 layout(location = GBUFFER_LOCATION_GEOMETRIC) out vec4 out_geometric;  // xyz geometric normal, w = object index
+layout(location = GBUFFER_LOCATION_MATERIAL) out vec4 out_material;    // metallic, alpha, kind
+layout(location = GBUFFER_LOCATION_EMISSION) out vec4 out_emission;    // rgb emitted radiance
 
 void main() {
     vec3 to_eye = eye - v_position;
-    vec4 face = face_normals[gl_PrimitiveID];
+    vec4 face = face_normals[primitive_base + gl_PrimitiveID];
     vec3 ng = facing_geometric(face.xyz, to_eye);
-    vec3 ns = shading_normal(v_normal, ng, to_eye);
+    vec3 ns = shading_normal(mapped_normal(v_normal, v_tangent, v_uv), ng, to_eye);
+    MaterialSample m = material_at(v_uv);
     out_position = vec4(v_position, 1.0);
     out_normal = vec4(ns, v_view_depth);
-    out_albedo = vec4(v_albedo, 1.0);
+    out_albedo = vec4(m.color, 1.0);
     out_geometric = vec4(ng, face.w);
+    out_material = vec4(m.metallic, m.alpha, float(material_kind), 0.0);
+    out_emission = vec4(m.emission, 0.0);
 }

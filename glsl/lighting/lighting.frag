@@ -8,6 +8,8 @@
 #include "../visibility/visibility.glsl"
 #include "env_sampling.glsl"
 #include "surface.glsl"
+#include "../materials/ggx.glsl"
+#include "../materials/bsdf.glsl"
 
 uniform vec3 camera_right, camera_up, camera_forward;
 uniform vec2 camera_tan;   // (tan(fov_y/2) * aspect, tan(fov_y/2))
@@ -47,5 +49,5 @@ void main() {
     }
     // Not from the seed: a deterministic sampler (fs) stays so; passes and frames differ.
     shadow_rays_begin(seed_for(pixel, pass_index * GOLDEN_RATIO_32, STREAM_SHADOW_RAYS));
-    color = vec4(estimate(s, pixel), 1.0);
+    color = vec4(s.emission + estimate(s, pixel), 1.0);
 }

@@ -3,16 +3,38 @@
 // fsgl/passes/gbuffer_layout.py; their texture units: fsgl/gl/bindings.py.
 uniform sampler2D gbuffer_position;   // xyz, w = 1 where covered
 uniform sampler2D gbuffer_normal;     // xyz shading normal, w = view depth
-uniform sampler2D gbuffer_albedo;     // rgb albedo
+uniform sampler2D gbuffer_albedo;     // rgb the material's colour
 uniform sampler2D gbuffer_geometric;  // xyz geometric normal, w = object index
+uniform sampler2D gbuffer_material;   // metallic, GGX alpha, kind
+uniform sampler2D gbuffer_emission;   // rgb emitted radiance
+uniform vec3 eye;                     // the camera's position: the view direction
 
 struct Surface {
     vec3 position;
     vec3 normal;      // shading normal, in the geometric normal's hemisphere
     vec3 geometric;   // geometric normal, toward the viewer
-    vec3 albedo;
     vec3 tangent, bitangent;
+    vec3 wo;          // to the eye, at least VIEW_MIN_COS with the shading normal
+    // The material (fsgl.materials.BsdfParams), evaluated by materials/bsdf.glsl.
+    int kind;         // MATERIAL_DIFFUSE, _CONDUCTOR or _PBR
+    vec3 color;       // albedo, conductor specular or pbr base colour
+    float metallic;
+    float alpha;      // GGX alpha
+    vec3 emission;
+    float diffuse_probability;  // of the Lambertian lobe in BSDF sampling
 };
+
+// The view direction bent toward n to a cosine of at least VIEW_MIN_COS: an interpolated or
+// mapped shading normal may face away from the eye (fsgl.materials.bsdf.Bsdf.at).
+vec3 view_direction(vec3 to_eye, vec3 n) {
+    vec3 wo = normalize(to_eye);
+    float c = dot(wo, n);
+    return c < VIEW_MIN_COS ? normalize(wo + (VIEW_MIN_COS - c) * n) : wo;
+}
+
+#if GLOSSY_MATERIALS
+float bsdf_diffuse_probability(Surface s);  // materials/bsdf.glsl
+#endif
 
 bool read_surface(ivec2 texel, out Surface s) {
     vec4 p = texelFetch(gbuffer_position, texel, 0);
@@ -21,8 +43,19 @@ bool read_surface(ivec2 texel, out Surface s) {
     s.normal = normalize(texelFetch(gbuffer_normal, texel, 0).xyz);
     vec3 g = texelFetch(gbuffer_geometric, texel, 0).xyz;
     s.geometric = dot(g, g) > 0.0 ? g : s.normal;  // degenerate triangle: trust the shading normal
-    s.albedo = texelFetch(gbuffer_albedo, texel, 0).rgb;
     orthonormal_frame(s.normal, s.tangent, s.bitangent);
+    s.wo = view_direction(eye - s.position, s.normal);
+    s.color = texelFetch(gbuffer_albedo, texel, 0).rgb;
+    vec4 m = texelFetch(gbuffer_material, texel, 0);
+    s.metallic = m.x;
+    s.alpha = m.y;
+    s.kind = int(m.z);
+    s.emission = texelFetch(gbuffer_emission, texel, 0).rgb;
+#if GLOSSY_MATERIALS
+    s.diffuse_probability = bsdf_diffuse_probability(s);
+#else
+    s.diffuse_probability = 1.0;
+#endif
     return true;
 }
 

@@ -8,8 +8,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         vec2 u = vec2(rand01(rng), rand01(rng));
         float pe;
         vec3 w = env_sample(u, pe);
-        float cos_w = dot(s.normal, w);
-        if (cos_w > 0.0 && pe > 0.0) sum += env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / pe);
+        if (pe > 0.0) sum += bsdf_eval(s, w) * env_radiance(w) * (visibility(s, w) / pe);
     }
-    return s.albedo * sum / float(SPP);
+    return sum / float(SPP);
 }

@@ -2,8 +2,10 @@
 // sampling, unbiased) over a coarse grid, a uniform point in each chosen cell, combined
 // with stratified environment samples by the balance heuristic (numpy twin:
 // fsgl/sampling/fs_mis.py, which says why).
-// N_g = SPP - k grid samples, k environment samples.
+// N_g = SPP - k grid samples, k environment samples. Its grid lies in the cosine warp's
+// primary space: a glossy pixel takes `mis`'s estimate instead (unbiased; docs/conventions.md 6).
 #include "grid.glsl"
+#include "mis_terms.glsl"
 
 const int FS_MIS_ENV = max(1, SPP / 2);
 const int FS_MIS_GRID = SPP - FS_MIS_ENV;  // 0 at M = 1
@@ -73,7 +75,7 @@ float fs_mis_scan_importance(Surface s) {
         for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
             int cell = i1 * FS_MIS_R2 + i2;
             vec3 centre = frame_in_map * vec3(r * azimuth[i2], z);
-            fs_mis_cell_importance[cell] = luminance(env_importance_texel(centre) * s.albedo);
+            fs_mis_cell_importance[cell] = luminance(env_importance_texel(centre) * s.color);
             total = total + fs_mis_cell_importance[cell];
         }
     }
@@ -81,6 +83,9 @@ float fs_mis_scan_importance(Surface s) {
 }
 
 vec3 estimate(Surface s, uvec2 pixel) {
+#if GLOSSY_MATERIALS
+    if (s.kind != MATERIAL_DIFFUSE) return mis_estimate(s, pixel);
+#endif
     precise float total = fs_mis_scan_importance(s);
     float ceiling = FS_MIS_CLAMP * total / float(FS_MIS_CELLS);
     total = 0.0;  // S of the clamped importance
@@ -129,5 +134,5 @@ vec3 estimate(Surface s, uvec2 pixel) {
         int cell = fs_mis_cell_of(fs_mis_primary(s, w));
         sum += fs_mis_term(s, w, fs_mis_cell_importance[cell], total, pe);
     }
-    return s.albedo * sum;
+    return s.color * sum;
 }

@@ -1,7 +1,9 @@
 // `fs-product`: systematic sampling (error diffusion with a random start) along the
 // serpentine of the map's blocks weighted by L times a bound of the cosine for the pixel's
 // normal bin, then env's density inside the block (numpy twin: fsgl/sampling/fs_product.py,
-// tables: fsgl/product_tables.py, both of which say why).
+// tables: fsgl/product_tables.py, both of which say why). The table bounds the cosine
+// lobe only: a glossy pixel takes `mis`'s estimate instead (unbiased; docs/conventions.md 6).
+#include "mis_terms.glsl"
 
 // ProductTables.packed: block probabilities, the blocks' row CDFs, the bins' block CDFs.
 layout(std430, binding = BINDING_ENV_PRODUCT) readonly buffer EnvProduct { float env_product[]; };
@@ -20,6 +22,9 @@ int product_normal_bin(vec3 n) {
 }
 
 vec3 estimate(Surface s, uvec2 pixel) {
+#if GLOSSY_MATERIALS
+    if (s.kind != MATERIAL_DIFFUSE) return mis_estimate(s, pixel);
+#endif
     int blocks = product_blocks.x * product_blocks.y;
     int rows_base = blocks;
     int cdf_base = blocks + blocks * product_row_stride
@@ -62,5 +67,5 @@ vec3 estimate(Surface s, uvec2 pixel) {
             sum += env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / pdf);
         }
     }
-    return s.albedo * sum / float(SPP);
+    return s.color * sum / float(SPP);
 }

@@ -22,5 +22,5 @@ vec3 estimate(Surface s, uvec2 pixel) {
         sum += mis_brdf_term(s, r2_point(index, shift_brdf), float(pairs), float(pairs));
         sum += mis_env_term(s, r2_point(index, shift_env), float(pairs), float(pairs));
     }
-    return s.albedo * sum;
+    return sum;
 }

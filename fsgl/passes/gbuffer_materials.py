@@ -1,0 +1,85 @@
+"""The G-buffer pass's materials: per object, the uniforms of its BSDF parameters and its
+textures on their units (glsl/gbuffer/material.glsl reads them).
+
+Textures are uploaded once each (a texture shared by objects, once), RGBA8 with a full
+mip chain, trilinear and anisotropic where the driver has it; the colour and emission
+slots as sRGB textures, so that the driver decodes them before filtering (glTF's rule).
+A slot an object lacks reads a 1x1 white texture: its factor alone remains.
+"""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from fsgl.gl.bindings import TEXTURE_UNITS
+from fsgl.gl.uniforms import set_uniform
+from fsgl.materials import TEXTURE_SLOTS, Material, Pbr, Texture
+
+GL_SRGB8_ALPHA8 = 0x8C43
+GL_RGBA8 = 0x8058
+MAX_ANISOTROPY = 16.0
+
+
+def slot_unit(slot: str) -> int:
+    return TEXTURE_UNITS[f"UNIT_TEXTURE_{slot.upper()}"]
+
+
+class MaterialDraws:
+    """Binds object ``i``'s material for its draw."""
+
+    def __init__(self, ctx: moderngl.Context, materials: tuple[Material, ...]) -> None:
+        self.ctx = ctx
+        self.materials = materials
+        self._textures: dict[tuple[int, bool], moderngl.Texture] = {}
+        white = np.full((1, 1, 4), 255, np.uint8)
+        self._white = {srgb: self._upload(Texture(white), srgb) for srgb in (False, True)}
+
+    def _upload(self, texture: Texture, srgb: bool) -> moderngl.Texture:
+        key = (id(texture), srgb)
+        if key not in self._textures:
+            rgba = texture.rgba8()
+            height, width = rgba.shape[:2]
+            # Row 0 of the image is the texture's row t = 0: glTF's uv (0, 0) is its top left.
+            gl_texture = self.ctx.texture((width, height), 4, rgba.tobytes(),
+                                          internal_format=GL_SRGB8_ALPHA8 if srgb else GL_RGBA8)
+            gl_texture.build_mipmaps()
+            gl_texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            gl_texture.anisotropy = min(MAX_ANISOTROPY, float(self.ctx.max_anisotropy or 1.0))
+            # moderngl sets GL_REPEAT or GL_CLAMP_TO_EDGE; mirrored_repeat is clamped here and
+            # mirrored in the shader (material_mirrored), exact: a mirror's edge repeats its
+            # edge texel, as clamping does.
+            gl_texture.repeat_x = texture.wrap[0] == "repeat"
+            gl_texture.repeat_y = texture.wrap[1] == "repeat"
+            self._textures[key] = gl_texture
+        return self._textures[key]
+
+    def bind(self, program: moderngl.Program, index: int, has_tangents: bool) -> None:
+        material = self.materials[index]
+        params = material.gpu()
+        textures = material.gpu_textures()
+        set_uniform(program, "material_kind", params.kind)
+        set_uniform(program, "material_color", params.color)
+        set_uniform(program, "material_metallic", params.metallic)
+        set_uniform(program, "material_alpha", params.alpha)
+        set_uniform(program, "material_emission", params.emission)
+        pbr = isinstance(material, Pbr)
+        set_uniform(program, "material_roughness", material.roughness if pbr else 1.0)
+        set_uniform(program, "material_normal_scale", material.normal_scale if pbr else 1.0)
+        set_uniform(program, "material_has_roughness_texture", pbr and "metallic_roughness" in textures)
+        set_uniform(program, "material_has_normal_texture", has_tangents and "normal" in textures)
+        mirrored = 0
+        for k, (slot, srgb) in enumerate(TEXTURE_SLOTS.items()):
+            texture = textures.get(slot)
+            if texture is not None:
+                mirrored |= sum(1 << (2 * k + axis) for axis in (0, 1) if texture.wrap[axis] == "mirrored_repeat")
+            gl_texture = self._white[srgb] if texture is None else self._upload(texture, srgb)
+            unit = slot_unit(slot)
+            gl_texture.use(unit)
+            set_uniform(program, f"material_{slot}_texture", unit)
+        set_uniform(program, "material_mirrored", mirrored)
+
+    def release(self) -> None:
+        for texture in {*self._textures.values()}:
+            texture.release()
+        self._textures.clear()

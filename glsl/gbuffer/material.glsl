@@ -1,0 +1,61 @@
+// The material of the object being drawn (fsgl/passes/gbuffer_materials.py): its BSDF
+// parameters (fsgl.materials.BsdfParams) times its textures, sampled at the fragment's
+// texture coordinates (glTF's: (0, 0) the image's top left), and its normal map.
+uniform int material_kind;
+uniform vec3 material_color;
+uniform float material_metallic;
+uniform float material_alpha;       // GGX alpha where no texture changes the roughness
+uniform float material_roughness;   // pbr: the factor a metallic-roughness texture multiplies
+uniform vec3 material_emission;
+uniform float material_normal_scale;
+uniform bool material_has_roughness_texture;
+uniform bool material_has_normal_texture;
+uniform uint material_mirrored;     // bit 2 slot + axis: that axis wraps mirrored
+// The slots of fsgl.materials.TEXTURE_SLOTS, in order; sRGB ones are decoded by the driver.
+uniform sampler2D material_color_texture;
+uniform sampler2D material_metallic_roughness_texture;
+uniform sampler2D material_normal_texture;
+uniform sampler2D material_emission_texture;
+
+// A slot's texel at uv, mirrored where its wrap mode says (the texture itself clamps there).
+vec4 material_texture(sampler2D image, int slot, vec2 uv) {
+    bvec2 mirror = bvec2((material_mirrored >> uint(2 * slot)) & 1u, (material_mirrored >> uint(2 * slot + 1)) & 1u);
+    vec2 folded = 1.0 - abs(mod(uv, 2.0) - 1.0);
+    return textureGrad(image, mix(uv, folded, mirror), dFdx(uv), dFdy(uv));
+}
+
+struct MaterialSample {
+    vec3 color;
+    float metallic;
+    float alpha;
+    vec3 emission;
+};
+
+MaterialSample material_at(vec2 uv) {
+    MaterialSample m;
+    m.color = material_color * material_texture(material_color_texture, 0, uv).rgb;
+    m.metallic = material_metallic;
+    m.alpha = material_alpha;
+    if (material_has_roughness_texture) {
+        vec4 mr = material_texture(material_metallic_roughness_texture, 1, uv);
+        float roughness = material_roughness * mr.g;
+        m.metallic = material_metallic * mr.b;
+        m.alpha = max(GGX_ALPHA_MIN, roughness * roughness);
+    }
+    m.emission = material_emission * material_texture(material_emission_texture, 3, uv).rgb;
+    return m;
+}
+
+// The interpolated vertex normal n turned by the normal map (tangent space, glTF's: +y
+// along the bitangent w·cross(n, t)); n itself without a map or a usable tangent.
+vec3 mapped_normal(vec3 n, vec4 tangent, vec2 uv) {
+    if (!material_has_normal_texture) return n;
+    vec3 t = tangent.xyz - dot(n, tangent.xyz) * n;
+    if (dot(t, t) < 1e-12 || dot(n, n) < 1e-12) return n;
+    n = normalize(n);
+    t = normalize(t);
+    vec3 b = (tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, t);
+    vec3 m = material_texture(material_normal_texture, 2, uv).xyz * 2.0 - 1.0;
+    m.xy *= material_normal_scale;
+    return m.x * t + m.y * b + m.z * n;
+}
