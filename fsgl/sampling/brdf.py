@@ -1,17 +1,17 @@
-"""`brdf`: cosine-weighted hemisphere sampling (numpy twin of glsl/sampling/brdf.glsl).
-
-With the cosine warp J·cos/π = 1, so every sample's weight is the albedo exactly.
+"""`brdf`: BSDF sampling (numpy twin of glsl/sampling/brdf.glsl): on a diffuse surface the
+cosine warp, J·cos/π = 1, so every sample's weight is the albedo exactly; on a glossy one
+the lobe mixture of fsgl.materials.bsdf.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from fsgl.hemisphere import hemisphere_directions
 from fsgl.sampling.random import STREAM_BRDF
 from fsgl.sampling.shading import PixelPass
 
 
 def estimate(p: PixelPass) -> np.ndarray:
-    w = hemisphere_directions(p.normal, p.pairs(STREAM_BRDF, p.spp))
-    return p.albedo * (p.lookup(w) * p.visibility(w)[:, None]).mean(axis=0)
+    w, weight, pdf = p.bsdf.sample(p.pairs(STREAM_BRDF, p.spp))
+    ok = pdf > 0
+    return (weight[ok] * p.lookup(w[ok]) * p.visibility(w[ok])[:, None]).sum(axis=0) / p.spp

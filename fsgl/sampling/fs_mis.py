@@ -46,6 +46,7 @@ from fsgl.envmap import luminance
 from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
 from fsgl.sampling.grid import cell_centres
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
+from fsgl.sampling import mis
 from fsgl.sampling.shading import PixelPass
 from fsgl.shared_constants import INV_2_32
 
@@ -125,6 +126,8 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def estimate(p: PixelPass) -> np.ndarray:
+    if p.glossy:  # its grid is the cosine lobe's: a glossy pixel takes `mis` (unbiased)
+        return mis.estimate(p)
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
     k = environment_samples(p.spp)

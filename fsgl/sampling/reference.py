@@ -1,6 +1,6 @@
 """`reference`: converged ground truth (numpy twin of glsl/sampling/reference.glsl).
 
-One cosine and one environment sample per pair, balance heuristic, on Roberts' R2
+One BSDF and one environment sample per pair, balance heuristic, on Roberts' R2
 low-discrepancy sequence in 0.32 fixed point (exact for any index) with a per-pixel
 Cranley–Patterson shift that is the same in every pass, so that pass k continues the
 sequence where pass k−1 ended.
@@ -32,5 +32,5 @@ def estimate(p: PixelPass) -> np.ndarray:
         shifts.append(int(word))
     pairs = max(1, p.spp // 2)
     k = np.arange(p.pass_index * pairs, (p.pass_index + 1) * pairs, dtype=np.uint64)
-    return p.albedo * (brdf_terms(p, r2_points(k, shifts[0:2]), pairs, pairs)
-                       + env_terms(p, r2_points(k, shifts[2:4]), pairs, pairs))
+    return (brdf_terms(p, r2_points(k, shifts[0:2]), pairs, pairs)
+            + env_terms(p, r2_points(k, shifts[2:4]), pairs, pairs))

@@ -15,6 +15,9 @@ import numpy as np
 
 from fsgl.envmap import (EnvironmentMap, SamplingTables, direction_to_uv, solid_angle_pdf,
                          uv_to_direction)
+from fsgl.materials import BsdfParams
+from fsgl.materials.bsdf import Bsdf
+from fsgl.materials.material import DIFFUSE
 from fsgl.product_tables import ProductTables
 from fsgl.sampling.random import rand01_many, seed_for
 from fsgl.shared_constants import GOLDEN_RATIO_32  # a new seed per pass, as in glsl/lighting/pixel_sampling.glsl
@@ -25,9 +28,18 @@ Visibility = Callable[[np.ndarray], np.ndarray]  # (K, 3) world directions -> (K
 @dataclass
 class ShadingPoint:
     normal: np.ndarray      # unit shading normal
-    albedo: np.ndarray      # (3,)
+    albedo: np.ndarray      # (3,): a Lambertian surface's, where ``material`` is None
     pixel: tuple[int, int]  # (i right, j down)
     geometric: np.ndarray | None = None  # defaults to the shading normal
+    material: BsdfParams | None = None   # the surface's BSDF (fsgl.materials); None: Lambertian albedo
+    wo: np.ndarray | None = None         # unit direction to the eye; None: along the normal
+
+    @property
+    def bsdf(self) -> Bsdf:
+        """The BSDF seen from the eye (fsgl.materials.bsdf, twin of glsl/materials/bsdf.glsl)."""
+        params = self.material or BsdfParams(DIFFUSE, tuple(float(a) for a in self.albedo))
+        return Bsdf.at(params, np.asarray(self.normal, np.float64),
+                       np.asarray(self.normal if self.wo is None else self.wo, np.float64))
 
     def visibility_of_surface(self, w: np.ndarray) -> np.ndarray:
         """Nothing but the surface itself occludes: directions below it are blocked."""
@@ -92,7 +104,17 @@ class PixelPass:
 
     @property
     def albedo(self) -> np.ndarray:
-        return np.asarray(self.point.albedo, np.float64)
+        """The Lambertian colour of a diffuse point (the samplers that factor it out)."""
+        return np.asarray(self.bsdf.color, np.float64)
+
+    @cached_property
+    def bsdf(self) -> Bsdf:
+        return self.point.bsdf
+
+    @property
+    def glossy(self) -> bool:
+        """Whether the point is other than diffuse (fs-mis and fs-product take `mis` there)."""
+        return self.bsdf.params.kind != DIFFUSE
 
     def lookup(self, w: np.ndarray) -> np.ndarray:
         return self.environment.env.lookup(w)
