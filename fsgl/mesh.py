@@ -1,4 +1,10 @@
-"""Triangle meshes: loading through trimesh, vertex normals, transforms."""
+"""Triangle meshes: loading through trimesh, vertex normals, texture coordinates and
+tangents, transforms.
+
+Texture coordinates are glTF's (docs/conventions.md, "Materials"): (0, 0) the image's
+top-left corner, u right, v down. trimesh's are OpenGL's (v up from the bottom: it flips a
+glTF's on load and keeps an OBJ's ``vt``), so they are flipped once, here, on the way in.
+"""
 
 from __future__ import annotations
 
@@ -15,20 +21,32 @@ from fsgl.errors import FsglError
 
 @dataclass(frozen=True)
 class Mesh:
-    """An indexed triangle mesh: float32 positions and unit normals, int32 faces."""
+    """An indexed triangle mesh: float32 positions and unit normals, int32 faces; optional
+    texture coordinates (glTF's: (0, 0) the image's top-left) and tangents.
+
+    ``tangents`` (V, 4): xyz a unit tangent along +u, orthogonal to the normal; w = ±1 the
+    handedness, bitangent = w · cross(normal, tangent), along -v (towards the image's top
+    row: glTF's TANGENT, a normal map's +Y). A mesh made by ``concatenate``
+    of parts with and without texture coordinates has zeros for the latter's.
+    """
 
     vertices: np.ndarray  # (V, 3) float32
     normals: np.ndarray   # (V, 3) float32, unit length
     faces: np.ndarray     # (F, 3) int32
+    uvs: np.ndarray | None = None       # (V, 2) float32
+    tangents: np.ndarray | None = None  # (V, 4) float32
 
     @staticmethod
     def create(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray | None = None,
-               source: str = "mesh") -> "Mesh":
-        """Validate arrays; compute smooth area-weighted normals where none are given.
+               source: str = "mesh", uvs: np.ndarray | None = None,
+               tangents: np.ndarray | None = None) -> "Mesh":
+        """Validate arrays; compute smooth area-weighted normals where none are given, and
+        tangents from the texture coordinates where there are some and no tangents.
 
         Degenerate (zero-area) triangles are kept: they cover no pixel and shadow rays
         never hit them (fsgl/visibility/bvh.py). Unusable normals (zero, NaN, Inf, or not one
-        per vertex) are replaced by smooth ones, with a warning.
+        per vertex) are replaced by smooth ones, with a warning; unusable texture coordinates
+        are dropped and unusable tangents recomputed, with a warning.
         """
         vertices = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
         faces = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -61,17 +79,36 @@ class Mesh:
                 normals = np.where(usable, normals / np.where(usable, length, 1.0), smooth)
             else:
                 normals = normals / length
-        return Mesh(vertices.astype(np.float32), normals.astype(np.float32), faces.astype(np.int32))
+        uvs = _usable_uvs(uvs, len(vertices), source)
+        if uvs is None:
+            tangents = None
+        else:
+            tangents = _usable_tangents(tangents, normals, source)
+            if tangents is None:
+                tangents = tangents_from_uvs(vertices, normals, uvs, faces)
+        return Mesh(vertices.astype(np.float32), normals.astype(np.float32), faces.astype(np.int32),
+                    None if uvs is None else uvs.astype(np.float32),
+                    None if tangents is None else tangents.astype(np.float32))
 
     def transformed(self, matrix: np.ndarray) -> "Mesh":
-        """This mesh under a 4×4 object-to-world matrix (normals by the inverse transpose)."""
+        """This mesh under a 4×4 object-to-world matrix (normals by the inverse transpose,
+        tangents by the matrix itself, kept orthogonal to the new normals; a mirror flips
+        the tangents' handedness, as it flips the bitangent against cross(n, t))."""
         m = np.asarray(matrix, dtype=np.float64)
-        v = self.vertices.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
-        normal_matrix = np.linalg.inv(m[:3, :3]).T
+        linear = m[:3, :3]
+        v = self.vertices.astype(np.float64) @ linear.T + m[:3, 3]
+        normal_matrix = np.linalg.inv(linear).T
         n = self.normals.astype(np.float64) @ normal_matrix.T
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
-        faces = self.faces if np.linalg.det(m[:3, :3]) > 0 else self.faces[:, ::-1]
-        return Mesh(v.astype(np.float32), n.astype(np.float32), np.ascontiguousarray(faces))
+        det = np.linalg.det(linear)
+        faces = self.faces if det > 0 else self.faces[:, ::-1]
+        tangents = None
+        if self.tangents is not None:
+            t = self.tangents[:, :3].astype(np.float64) @ linear.T
+            w = self.tangents[:, 3:].astype(np.float64) * np.sign(det)
+            tangents = np.hstack([_orthonormal_tangents(t, n), w]).astype(np.float32)
+        return Mesh(v.astype(np.float32), n.astype(np.float32), np.ascontiguousarray(faces),
+                    self.uvs, tangents)
 
     @property
     def bounds(self) -> np.ndarray:
@@ -91,6 +128,114 @@ def area_weighted_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray
     return np.where(length > 1e-30, acc / np.maximum(length, 1e-30), fallback)
 
 
+def tangents_from_uvs(vertices: np.ndarray, normals: np.ndarray, uvs: np.ndarray,
+                      faces: np.ndarray) -> np.ndarray:
+    """(V, 4) per-vertex tangents from texture coordinates (glTF's), as MikkTSpace in the
+    usual simplified sense: each triangle's tangent (+u) and bitangent (-v, towards the
+    image's top) from its position
+    and uv deltas, summed per vertex weighted by the triangle's area, Gram–Schmidt against
+    the vertex normal; w = sign(dot(cross(n, t), bitangent)). Vertices without a usable
+    tangent (all their triangles' uvs degenerate) get any unit one orthogonal to n, w = 1."""
+    p = np.asarray(vertices, dtype=np.float64)[faces]
+    t = np.asarray(uvs, dtype=np.float64)[faces]
+    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    d1, d2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    usable = np.abs(det) > 1e-20
+    inverse = np.where(usable, 1.0 / np.where(usable, det, 1.0), 0.0)[:, None]
+    face_t = (e1 * d2[:, 1:] - e2 * d1[:, 1:]) * inverse
+    # The bitangent towards the image's top, -v: glTF's normal maps have +Y up in the image
+    # (MikkTSpace run on OpenGL's v-up coordinates), so their green channel is along it.
+    face_b = (e1 * d2[:, :1] - e2 * d1[:, :1]) * inverse
+    # Unit directions weighted by area: a triangle's uv scale must not weigh it.
+    area = np.linalg.norm(np.cross(e1, e2), axis=1, keepdims=True)
+    face_t = _unit_rows(face_t) * area
+    face_b = _unit_rows(face_b) * area
+    n = np.asarray(normals, dtype=np.float64)
+    tangent = _orthonormal_tangents(_sum_per_vertex(face_t, faces, len(n)), n)
+    bitangent = _sum_per_vertex(face_b, faces, len(n))
+    w = np.where(np.einsum("ij,ij->i", np.cross(n, tangent), bitangent) < 0.0, -1.0, 1.0)
+    return np.hstack([tangent, w[:, None]])
+
+
+def _sum_per_vertex(per_face: np.ndarray, faces: np.ndarray, count: int) -> np.ndarray:
+    corners = faces.ravel()
+    return np.stack([np.bincount(corners, np.repeat(per_face[:, axis], 3), minlength=count)
+                     for axis in range(3)], axis=1)
+
+
+def _unit_rows(a: np.ndarray) -> np.ndarray:
+    length = np.linalg.norm(a, axis=1, keepdims=True)
+    return np.where(length > 1e-30, a / np.maximum(length, 1e-30), 0.0)
+
+
+def _orthonormal_tangents(t: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``t`` made orthogonal to the unit normals ``n`` and unit; where nothing of it is left,
+    any unit vector orthogonal to n."""
+    t = t - n * np.einsum("ij,ij->i", t, n)[:, None]
+    length = np.linalg.norm(t, axis=1, keepdims=True)
+    # The axis least along n gives a well-conditioned cross product.
+    axis = np.where(np.abs(n[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    fallback = _unit_rows(np.cross(n, np.cross(axis, n)))
+    ok = length > 1e-12 * np.maximum(1.0, np.abs(t).max(axis=1, keepdims=True))
+    return np.where(ok, t / np.where(ok, length, 1.0), fallback)
+
+
+def _usable_uvs(uvs: np.ndarray | None, count: int, source: str) -> np.ndarray | None:
+    """(V, 2) float64 texture coordinates, or None where there are none or they cannot be
+    used (a warning: the mesh is drawn untextured)."""
+    if uvs is None:
+        return None
+    a = np.asarray(uvs, dtype=np.float64)
+    if a.ndim == 2 and a.shape[1] > 2 and a.shape[0] == count:
+        a = a[:, :2]  # some writers store (u, v, w)
+    if a.shape != (count, 2):
+        warnings.warn(f"{source}: {a.shape[0] if a.ndim else 0} texture coordinates for {count} "
+                      f"vertices; dropped (the mesh is drawn untextured)", stacklevel=3)
+        return None
+    if not np.isfinite(a).all():
+        warnings.warn(f"{source}: texture coordinates contain NaN or Inf; dropped (the mesh is "
+                      f"drawn untextured)", stacklevel=3)
+        return None
+    return a
+
+
+def _usable_tangents(tangents: np.ndarray | None, normals: np.ndarray, source: str) -> np.ndarray | None:
+    """The given (V, 4) tangents made orthonormal to the normals, or None (computed from the
+    uvs instead: a warning where some were given but cannot be used)."""
+    if tangents is None:
+        return None
+    a = np.asarray(tangents, dtype=np.float64)
+    usable = (a.shape == (len(normals), 4) and np.isfinite(a).all()
+              and bool(np.isin(a[:, 3], (-1.0, 1.0)).all()))
+    if usable:
+        along = np.abs(np.einsum("ij,ij->i", _unit_rows(a[:, :3]), normals))
+        usable = bool((np.linalg.norm(a[:, :3], axis=1) > 1e-12).all() and (along < 1 - 1e-6).all())
+    if not usable:
+        warnings.warn(f"{source}: unusable tangents (not (V, 4), not finite, w not ±1 or along "
+                      f"the normal); computed from the texture coordinates", stacklevel=3)
+        return None
+    return np.hstack([_orthonormal_tangents(a[:, :3], normals), a[:, 3:]])
+
+
+def _file_uvs(geometry: trimesh.Trimesh) -> np.ndarray | None:
+    """The texture coordinates trimesh read, made glTF's (v down from the image's top row):
+    trimesh's have v up from the bottom row (it flips a glTF's; an OBJ's are so)."""
+    visual = getattr(geometry, "visual", None)
+    uv = getattr(visual, "uv", None) if isinstance(visual, trimesh.visual.TextureVisuals) else None
+    if uv is None:
+        return None
+    uv = np.array(uv, dtype=np.float64)
+    if uv.ndim == 2 and uv.shape[1] >= 2:
+        uv[:, 1] = 1.0 - uv[:, 1]
+    return uv
+
+
+def _from_trimesh(geometry: trimesh.Trimesh, source: str) -> Mesh:
+    return Mesh.create(geometry.vertices, geometry.faces, _file_normals(geometry), source,
+                       uvs=_file_uvs(geometry))
+
+
 def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
     # trimesh keeps normals read from the file in its cache; reading the
     # `vertex_normals` property would silently compute angle-weighted ones instead.
@@ -102,7 +247,7 @@ def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
 def from_trimesh_geometry(geometry: trimesh.Trimesh | trimesh.Scene, source: str = "mesh") -> Mesh:
     """One Mesh from a trimesh Trimesh or Scene (scene nodes flattened with their transforms)."""
     if isinstance(geometry, trimesh.Trimesh):
-        return Mesh.create(geometry.vertices, geometry.faces, _file_normals(geometry), source)
+        return _from_trimesh(geometry, source)
     if isinstance(geometry, trimesh.Scene):
         return concatenate([part.mesh.transformed(part.transform) for part in scene_parts(geometry, source)])
     kind = "only points" if isinstance(geometry, trimesh.PointCloud) else type(geometry).__name__
@@ -127,7 +272,7 @@ def scene_parts(scene: trimesh.Scene, source: str = "mesh") -> list[ScenePart]:
         transform, name = scene.graph[node]
         part = scene.geometry[name]
         if isinstance(part, trimesh.Trimesh) and len(part.faces):
-            mesh = Mesh.create(part.vertices, part.faces, _file_normals(part), f"{source}: {node}")
+            mesh = _from_trimesh(part, f"{source}: {node}")
             parts.append(ScenePart(str(node), mesh, np.asarray(transform, dtype=np.float64), part))
     if not parts:
         raise FsglError(f"{source}: the file holds no triangle meshes")
@@ -135,10 +280,20 @@ def scene_parts(scene: trimesh.Scene, source: str = "mesh") -> list[ScenePart]:
 
 
 def concatenate(parts: list[Mesh]) -> Mesh:
+    """One mesh of ``parts``; it has uvs (tangents) if any part has, zeros for the others'."""
     offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
     return Mesh(np.concatenate([p.vertices for p in parts]),
                 np.concatenate([p.normals for p in parts]),
-                np.concatenate([p.faces + o for p, o in zip(parts, offsets)]).astype(np.int32))
+                np.concatenate([p.faces + o for p, o in zip(parts, offsets)]).astype(np.int32),
+                _concatenate_optional([p.uvs for p in parts], [len(p.vertices) for p in parts], 2),
+                _concatenate_optional([p.tangents for p in parts], [len(p.vertices) for p in parts], 4))
+
+
+def _concatenate_optional(arrays: list[np.ndarray | None], counts: list[int], width: int) -> np.ndarray | None:
+    if all(a is None for a in arrays):
+        return None
+    return np.concatenate([np.zeros((n, width), np.float32) if a is None else a
+                           for a, n in zip(arrays, counts)]).astype(np.float32)
 
 
 def load_mesh(path: Path) -> Mesh:

@@ -16,10 +16,12 @@ from typing import Any, Mapping
 
 import numpy as np
 import trimesh
-from trimesh.visual.material import PBRMaterial
+from trimesh.visual.material import PBRMaterial, SimpleMaterial
 
 from fsgl.errors import FsglError
-from fsgl.mesh import from_trimesh_geometry, load_mesh, read_geometry, scene_parts
+from fsgl.materials import Diffuse, Material, Pbr
+from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
+from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, read_geometry, scene_parts
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import (DEFAULT_ALBEDO, SCENE_SUFFIX, Camera, Environment, Scene, SceneObject,
                         framing_camera, load_environment, load_scene as load_scene_file, object_matrix)
@@ -80,7 +82,7 @@ def scene_from_model(path: str | Path, ground: bool = True, width: int | None = 
                      height: int | None = None, environment: Environment | None = None,
                      up: str = DEFAULT_UP) -> Scene:
     """The model in ``path`` as a scene: each of its meshes an object (a glTF's nodes with
-    their transforms and base colours), turned so that its axis ``up`` (UP_ROTATIONS) points
+    their transforms and materials), turned so that its axis ``up`` (UP_ROTATIONS) points
     along +Y, the camera of the framing rule for a ``width`` x ``height`` image (default:
     the default camera's size), a ground under it unless ``ground`` is False, and
     ``environment`` (default: the default scene's).
@@ -111,12 +113,13 @@ def up_rotation(up: str) -> tuple[tuple[int, int, int], ...]:
 
 
 def model_objects(path: Path) -> tuple[SceneObject, ...]:
-    """The objects of a model file: one per mesh it places, albedo from its base colour."""
+    """The objects of a model file: one per mesh it places, each with its material
+    (model_material)."""
     geometry = read_geometry(path)
     if isinstance(geometry, trimesh.Scene):
         parts = scene_parts(geometry, str(path))
         if len(parts) > 1:
-            return tuple(SceneObject(part.mesh, part.transform, _albedo(part.geometry), name=part.node)
+            return tuple(_object(part.mesh, part.geometry, path, name=part.node, matrix=part.transform)
                          for part in parts)
         geometry_with_material = parts[0].geometry
     else:
@@ -124,21 +127,83 @@ def model_objects(path: Path) -> tuple[SceneObject, ...]:
     # One mesh: the file itself is the object (placed as the file places it, as a scene
     # file's `mesh` would be), so that a saved scene refers to the file.
     mesh = from_trimesh_geometry(geometry, source=str(path))
-    return (SceneObject(mesh, albedo=_albedo(geometry_with_material), name=path.stem,
-                        source=Path(os.path.abspath(path))),)
+    return (_object(mesh, geometry_with_material, path, name=path.stem,
+                    source=Path(os.path.abspath(path))),)
 
 
-def _albedo(geometry: Any) -> tuple[float, float, float]:
-    """A glTF material's base colour factor (RGB, linear, as albedo); else the default.
+def _object(mesh: Mesh, geometry: Any, path: Path, **fields: Any) -> SceneObject:
+    what = f"{path}: {fields['name']}"
+    material = model_material(geometry, what, path.parent)
+    if material is None:
+        return SceneObject(mesh, **fields)
+    material = without_unusable_textures(material, mesh.uvs is not None, what)
+    # albedo stays the surface's colour for the code that reads only it.
+    return SceneObject(mesh, albedo=material.gpu().color, material=material, **fields)
 
-    trimesh keeps the factor as 8-bit RGBA, so it arrives rounded to 1/255.
-    """
+
+def model_material(geometry: Any, what: str, folder: Path) -> Material | None:
+    """The material trimesh read with ``geometry`` (docs/guide/models.md): a glTF's
+    metallic-roughness material as Pbr, an OBJ's MTL (Kd, map_Kd) as Diffuse; None (the
+    default Diffuse) where the file gives none. ``folder``: where an MTL's images lie."""
     material = getattr(getattr(geometry, "visual", None), "material", None)
-    factor = getattr(material, "baseColorFactor", None) if isinstance(material, PBRMaterial) else None
-    if factor is None:
-        return DEFAULT_ALBEDO
-    rgb = np.clip(np.asarray(factor, dtype=np.float64)[:3] / 255.0, 0.0, 1.0)
-    return (float(rgb[0]), float(rgb[1]), float(rgb[2]))
+    if isinstance(material, PBRMaterial):
+        return _pbr(material, what)
+    if isinstance(material, SimpleMaterial):
+        return _diffuse(material, what, folder)
+    return None
+
+
+def _pbr(material: PBRMaterial, what: str) -> Pbr:
+    """glTF's defaults where a factor is absent (trimesh gives None): base colour 1,
+    metallic 1, roughness 1, emissive 0. trimesh keeps the base colour factor as 8-bit
+    RGBA, so it arrives rounded to 1/255."""
+    base = material.baseColorFactor
+    base_color = (1.0, 1.0, 1.0) if base is None else _clipped_rgb(np.asarray(base, np.float64)[:3] / 255.0)
+    emissive = material.emissiveFactor
+    textures, by_image = {}, {}  # one Texture per image: a glTF's textures may share one
+    for key, attribute in _GLTF_TEXTURES.items():
+        image = getattr(material, attribute, None)
+        if image is not None:
+            if id(image) not in by_image:
+                by_image[id(image)] = texture_from_pil(image, f"{what}: {attribute}")
+            textures[key] = by_image[id(image)]
+    return Pbr(base_color=base_color,
+               metallic=1.0 if material.metallicFactor is None else float(np.clip(material.metallicFactor, 0, 1)),
+               roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),
+               emissive=(0.0, 0.0, 0.0) if emissive is None else tuple(float(max(e, 0.0)) for e in np.ravel(emissive)[:3]),
+               **textures)
+
+
+# Pbr's texture fields and the PBRMaterial attributes trimesh reads them into.
+_GLTF_TEXTURES = {"base_color_texture": "baseColorTexture", "metallic_roughness_texture": "metallicRoughnessTexture",
+                  "normal_texture": "normalTexture", "emissive_texture": "emissiveTexture"}
+
+
+def _diffuse(material: SimpleMaterial, what: str, folder: Path) -> Diffuse | None:
+    """An MTL's Kd (the exact numbers: trimesh keeps them beside its 8-bit colour) and
+    map_Kd. The image is read again from its file where it can be, so that the texture
+    has a source (--save-scene refers to it) and the pixels a scene file's reader gives."""
+    kd = material.kwargs.get("kd") if isinstance(material.kwargs, dict) else None
+    image = material.image
+    if kd is None and image is None:
+        return None
+    kd = np.asarray(kd if kd is not None else DEFAULT_ALBEDO, np.float64).ravel()
+    albedo = _clipped_rgb(np.resize(kd, 3)) if len(kd) in (1, 3) else DEFAULT_ALBEDO  # "Kd 0.5": grey
+    texture = None
+    if image is not None:
+        file_path = getattr(image, "info", {}).get("file_path")
+        candidate = folder / file_path if isinstance(file_path, str) else None
+        try:
+            texture = read_texture(candidate) if candidate is not None and candidate.is_file() else None
+        except FsglError:
+            texture = None  # PIL read it, OpenImageIO cannot: keep PIL's pixels
+        texture = texture or texture_from_pil(image, f"{what}: map_Kd")
+    return Diffuse(albedo, texture)
+
+
+def _clipped_rgb(rgb: np.ndarray) -> tuple[float, float, float]:
+    c = np.clip(np.nan_to_num(rgb, nan=0.0), 0.0, 1.0)
+    return (float(c[0]), float(c[1]), float(c[2]))
 
 
 def ground_under(vertices: np.ndarray) -> SceneObject:

@@ -8,14 +8,16 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.materials import Diffuse, Material
+from fsgl.materials import MATERIALS, Diffuse, Material, Texture
+from fsgl.materials.material import WRAP_MODES
+from fsgl.materials.textures import read_texture, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh
 
 if sys.version_info >= (3, 11):
@@ -341,8 +343,18 @@ _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "environment": {"path": str, "constant": list, "rotation_deg": (int, float),
                     "scale": (int, float)},
     "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
-               "albedo": list, "name": str},
+               "name": str, "material": str,
+               # the material kinds' keys (MATERIAL_KEYS): their fields' names
+               "albedo": list, "albedo_texture": (str, dict), "alpha": (int, float), "specular": list,
+               "base_color": list, "metallic": (int, float), "roughness": (int, float), "emissive": list,
+               "base_color_texture": (str, dict), "metallic_roughness_texture": (str, dict),
+               "normal_texture": (str, dict), "emissive_texture": (str, dict),
+               "normal_scale": (int, float)},
 }
+# Each material kind's keys in an [[object]]: the fields of its class (fsgl/materials).
+MATERIAL_KEYS: dict[str, tuple[str, ...]] = {
+    name: tuple(f.name for f in fields(kind) if f.init) for name, kind in MATERIALS.items()}
+DEFAULT_MATERIAL = "diffuse"
 
 
 def _quoted(name: Any) -> str:
@@ -454,6 +466,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
     if not isinstance(tables, list):
         raise FsglError(f"{where}: objects are written [[object]] (an array of tables)")
     objects = []
+    textures: dict[tuple[Path, tuple[str, str]], Texture] = {}
     for i, table in enumerate(tables):
         table = _check_table(table, "object")
         if "mesh" not in table:
@@ -466,7 +479,71 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         matrix = object_matrix(_vec3(table, "translate", "object", (0, 0, 0)),
                                _vec3(table, "rotate_deg", "object", (0, 0, 0)), scale)
         mesh_path = _scene_path(base, table["mesh"], "mesh", "object")
-        objects.append(SceneObject(load_mesh(mesh_path), matrix,
-                                   _vec3(table, "albedo", "object", DEFAULT_ALBEDO),
-                                   name=table.get("name", mesh_path.stem), source=mesh_path))
+        name = table.get("name", mesh_path.stem)
+        mesh = load_mesh(mesh_path)
+        material = _material(table, base, textures, f"{where}: object {_quoted(name)}")
+        if material is None:
+            albedo = _vec3(table, "albedo", "object", DEFAULT_ALBEDO)
+        else:
+            material = without_unusable_textures(material, mesh.uvs is not None, f"{where}: object {_quoted(name)}")
+            albedo = material.gpu().color  # the surface's colour, for the code that reads only it
+        objects.append(SceneObject(mesh, matrix, albedo, name=name, source=mesh_path, material=material))
     return Scene(camera, environment, tuple(objects))
+
+
+def _material(table: dict[str, Any], base: Path, textures: dict[tuple[Path, tuple[str, str]], Texture],
+              what: str) -> Material | None:
+    """The material an [[object]] table gives (MATERIAL_KEYS), or None where it names none
+    (``albedo`` alone, as scene files did before materials: Diffuse(albedo)). ``textures``:
+    those read so far, so that objects sharing an image share one Texture."""
+    kind = table.get("material")
+    if kind is not None and kind not in MATERIALS:
+        raise FsglError(f"{what}: unknown material {_quoted(kind)} (known: {', '.join(MATERIALS)})")
+    keys = MATERIAL_KEYS[kind or DEFAULT_MATERIAL]
+    others = sorted(set(table) & set().union(*MATERIAL_KEYS.values()) - set(keys))
+    if others:
+        named = f'material "{kind}"' if kind else f'material "{DEFAULT_MATERIAL}" (the default)'
+        raise FsglError(f"{what}: {', '.join(others)} {'is not a key' if len(others) == 1 else 'are not keys'} "
+                        f"of {named}; its keys: {', '.join(keys)}")
+    if kind is None and not any(key.endswith("_texture") for key in table):
+        return None
+    values: dict[str, Any] = {}
+    for key in keys:
+        if key not in table:
+            continue
+        value = table[key]
+        if key.endswith("_texture"):
+            values[key] = _texture(value, key, base, textures)
+        elif isinstance(value, list):
+            values[key] = _vec3(table, key, "object", (0, 0, 0))
+        else:
+            values[key] = _float(value, key, "object")
+    try:
+        return MATERIALS[kind or DEFAULT_MATERIAL](**values)
+    except FsglError as exc:
+        raise FsglError(f"{what}: {exc}") from None
+
+
+_TEXTURE_KEYS = ("path", "wrap")
+
+
+def _texture(value: str | dict[str, Any], key: str, base: Path,
+             textures: dict[tuple[Path, tuple[str, str]], Texture]) -> Texture:
+    """A texture key: a file name (relative to the scene file, wrap repeat) or a table
+    {path = "...", wrap = [s, t]}."""
+    if isinstance(value, dict):
+        unknown = sorted(_quoted(k) for k in set(value) - set(_TEXTURE_KEYS))
+        if unknown or not isinstance(value.get("path"), str):
+            raise FsglError(f"[object] {key}: expected a file name or {{path = \"...\", wrap = [s, t]}}"
+                            + (f"; unknown key {', '.join(unknown)}" if unknown else "; it has no path"))
+        wrap = value.get("wrap", ["repeat", "repeat"])
+        if (not isinstance(wrap, list) or len(wrap) != 2
+                or not all(isinstance(mode, str) and mode in WRAP_MODES for mode in wrap)):
+            raise FsglError(f"[object] {key}: wrap must be two of {', '.join(WRAP_MODES)}, got {wrap!r}")
+        path_text, wrap_modes = value["path"], (wrap[0], wrap[1])
+    else:
+        path_text, wrap_modes = value, ("repeat", "repeat")
+    path = _scene_path(base, path_text, key, "object")
+    if (path, wrap_modes) not in textures:
+        textures[(path, wrap_modes)] = read_texture(path, wrap_modes)
+    return textures[(path, wrap_modes)]

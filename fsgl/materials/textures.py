@@ -1,0 +1,156 @@
+"""Texture images: read from files (OpenImageIO) or from what trimesh read (PIL), written
+back for --save-scene, and the limits on their size (docs/conventions.md, "Materials").
+
+The G-buffer pass uploads every texture as RGBA8 with a full mip chain
+(``Texture.nbytes``); ``check_texture_memory`` refuses a scene whose distinct textures
+would not fit MAX_TEXTURE_BYTES, before anything is uploaded.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import fields, replace
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import OpenImageIO as oiio
+
+from fsgl.atomic import write_atomically
+from fsgl.errors import FsglError
+from fsgl.image_io import _oiio_error
+from fsgl.materials.material import Material, Texture
+
+# All of a scene's textures together, as uploaded (RGBA8 + mips): 2 GiB leaves most of
+# an 8 GiB card to the G-buffer and the lighting pass.
+MAX_TEXTURE_BYTES = 2 << 30
+# The side OpenGL 4.x guarantees nowhere, but every current desktop GPU takes (and a
+# 16384² RGBA8 image with mips is already 1.4 GiB).
+MAX_TEXTURE_SIDE = 16384
+# The pixel types a texture keeps, by OpenImageIO base type; anything else is read as float.
+_READ_TYPES = {oiio.UINT8: (np.uint8, "uint8"), oiio.UINT16: (np.uint16, "uint16")}
+
+
+def read_texture(path: Path, wrap: tuple[str, str] = ("repeat", "repeat")) -> Texture:
+    """The image in ``path`` (any format OpenImageIO reads: PNG, JPEG, EXR, ...) as a
+    Texture: uint8 or uint16 as the file stores them, else float32; its first 4 channels."""
+    path = Path(path)
+    if not os.path.isfile(path):
+        raise FsglError(f"texture file not found: {path}")
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise FsglError(f"cannot read texture {path}: {_oiio_error()}")
+    try:
+        spec = inp.spec()
+        width, height, channels = int(spec.width), int(spec.height), min(int(spec.nchannels), 4)
+        _check_side(width, height, str(path))
+        dtype, name = _READ_TYPES.get(spec.format.basetype, (np.float32, "float"))
+        pixels = inp.read_image(0, 0, 0, channels, name)
+        if pixels is None or inp.has_error:
+            raise FsglError(f"cannot read texture {path}: {_oiio_error(inp)} (truncated or corrupt file?)")
+    finally:
+        inp.close()
+    pixels = np.asarray(pixels, dtype=dtype).reshape(height, width, channels)
+    return Texture(np.ascontiguousarray(pixels), source=path, wrap=wrap)
+
+
+def texture_from_pil(image: Any, what: str, source: Path | None = None) -> Texture:
+    """A Texture of a PIL image (what trimesh gives for a glTF's or an OBJ's textures):
+    8-bit modes as uint8, 16-bit as uint16, float as float32; palettes expanded."""
+    mode = image.mode
+    if mode == "P":
+        image = image.convert("RGBA" if "transparency" in image.info else "RGB")
+    elif mode in ("1", "CMYK", "YCbCr", "LAB", "HSV", "PA", "La", "RGBa", "RGBX"):
+        image = image.convert("RGBA" if "A" in mode or "a" in mode else "RGB")
+    try:
+        pixels = np.asarray(image)
+    except Exception as exc:  # PIL decodes lazily: a damaged image fails only here
+        raise FsglError(f"{what}: cannot decode the texture image: {' '.join(str(exc).split())}") from None
+    if pixels.dtype == np.bool_:
+        pixels = pixels.astype(np.uint8) * 255
+    elif pixels.dtype.kind in "iu" and pixels.dtype != np.uint8:
+        pixels = np.clip(pixels, 0, 65535).astype(np.uint16)  # modes I;16 and I
+    elif pixels.dtype.kind == "f":
+        pixels = pixels.astype(np.float32)
+    if pixels.ndim == 3:
+        pixels = pixels[..., :4]
+    if pixels.ndim >= 2:
+        _check_side(pixels.shape[1], pixels.shape[0], what)
+    return Texture(np.ascontiguousarray(pixels), source=source)
+
+
+def write_texture(path: Path, texture: Texture) -> None:
+    """``texture`` into ``path`` losslessly, atomically: 8- or 16-bit PNG, or a float EXR
+    (the suffix must suit the pixels: texture_suffix)."""
+    pixels = np.ascontiguousarray(texture.pixels)
+    fmt = {np.dtype(np.uint8): oiio.UINT8, np.dtype(np.uint16): oiio.UINT16}.get(pixels.dtype, oiio.FLOAT)
+    if fmt == oiio.FLOAT:
+        pixels = pixels.astype(np.float32)
+
+    def write(tmp: Path) -> None:
+        out = oiio.ImageOutput.create(str(tmp))
+        if out is None:
+            raise FsglError(f"cannot write {path}: {_oiio_error()}")
+        spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
+        spec.attribute("DateTime", "")  # the same texture gives the same bytes
+        spec.attribute("Software", "fsgl")
+        if fmt == oiio.FLOAT:
+            spec.attribute("compression", "zip")
+        ok = out.open(str(tmp), spec) and out.write_image(pixels) and not out.has_error
+        ok = out.close() and ok and not out.has_error
+        if not ok:
+            raise FsglError(f"cannot write {path}: {_oiio_error(out).replace(str(tmp), str(path))}")
+
+    write_atomically(path, write)
+
+
+def texture_suffix(texture: Texture) -> str:
+    """The file type write_texture keeps ``texture`` exactly in: PNG (8/16 bit) or EXR."""
+    return ".png" if texture.pixels.dtype in (np.uint8, np.uint16) else ".exr"
+
+
+def without_unusable_textures(material: Material, has_uvs: bool, what: str) -> Material:
+    """``material`` as it can be drawn on a mesh: its textures dropped, with a warning,
+    where the mesh has no texture coordinates."""
+    if has_uvs:
+        return material
+    textured = [f.name for f in fields(material) if isinstance(getattr(material, f.name), Texture)]
+    if not textured:
+        return material
+    warnings.warn(f"{what}: the mesh has no texture coordinates; {', '.join(textured)} dropped",
+                  stacklevel=2)
+    return replace(material, **{name: None for name in textured})
+
+
+def distinct_textures(objects: Iterable[Any]) -> list[Texture]:
+    """The textures of the objects' materials (``bsdf.gpu_textures()``), each once (by identity)."""
+    seen: dict[int, Texture] = {}
+    for obj in objects:
+        for texture in obj.bsdf.gpu_textures().values():
+            seen.setdefault(id(texture), texture)
+    return list(seen.values())
+
+
+def check_texture_memory(objects: Iterable[Any], limit: int = MAX_TEXTURE_BYTES) -> int:
+    """The bytes the objects' distinct textures take on the GPU (Texture.nbytes); a one-line
+    FsglError past ``limit`` or where one is larger than MAX_TEXTURE_SIDE."""
+    textures = distinct_textures(objects)
+    for texture in textures:
+        _check_side(texture.pixels.shape[1], texture.pixels.shape[0], str(texture.source or "a texture"))
+    total = sum(texture.nbytes for texture in textures)
+    if total > limit:
+        raise FsglError(f"the scene's {len(textures)} textures need {_gib(total)} of GPU memory "
+                        f"(RGBA8 with mipmaps), more than the limit of {_gib(limit)}; use smaller "
+                        f"or fewer texture images")
+    return total
+
+
+def _check_side(width: int, height: int, what: str) -> None:
+    if max(width, height) > MAX_TEXTURE_SIDE:
+        raise FsglError(f"texture {what}: {width}x{height} pixels, larger than the "
+                        f"{MAX_TEXTURE_SIDE}x{MAX_TEXTURE_SIDE} a texture may be; scale it down")
+
+
+def _gib(n: int) -> str:
+    return f"{n / (1 << 30):.2f} GiB"

@@ -1,0 +1,79 @@
+"""Tiny glTF and OBJ files written byte by byte, so that what the file says (TEXCOORD_0,
+factors, images) is known independently of trimesh's reader: the tests of
+test_mesh_uv.py and test_textures.py check what fsgl makes of them."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+# A unit quad in the z = 0 plane, facing +z, the image upright on it: glTF's uv (0, 0) is
+# the image's top-left corner, at the quad's top-left vertex (0, 1, 0).
+QUAD_POSITIONS = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], np.float32)
+QUAD_UVS = np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32)  # glTF's: v down
+QUAD_FACES = np.array([[0, 1, 2], [0, 2, 3]], np.uint16)
+# 2x2 RGB, row 0 the top: red, green / blue, white.
+CHECKER = np.array([[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 255]]], np.uint8)
+
+
+def png_bytes(pixels: np.ndarray) -> bytes:
+    buffer = io.BytesIO()
+    Image.fromarray(pixels).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def _data_uri(data: bytes, mime: str) -> str:
+    return f"data:{mime};base64,{base64.b64encode(data).decode()}"
+
+
+def quad_gltf(path: Path, material: dict | None, images: list[np.ndarray] = (),
+              uvs: np.ndarray | None = QUAD_UVS) -> Path:
+    """A .gltf of the quad (with TEXCOORD_0 ``uvs`` unless None) and ``material`` (glTF
+    JSON; its textures' "index" i is image i), all in data URIs."""
+    blobs = [QUAD_POSITIONS.tobytes(), QUAD_FACES.tobytes()] + ([] if uvs is None else [uvs.astype(np.float32).tobytes()])
+    views, offset = [], 0
+    for blob in blobs:
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(blob)})
+        offset += (len(blob) + 3) // 4 * 4
+    data = b"".join(blob + b"\0" * ((4 - len(blob) % 4) % 4) for blob in blobs)
+    accessors = [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+                  "min": [0, 0, 0], "max": [1, 1, 0]},
+                 {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}]
+    attributes = {"POSITION": 0}
+    if uvs is not None:
+        accessors.append({"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"})
+        attributes["TEXCOORD_0"] = 2
+    primitive = {"attributes": attributes, "indices": 1}
+    gltf = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+            "nodes": [{"mesh": 0, "name": "quad"}], "meshes": [{"primitives": [primitive]}],
+            "buffers": [{"uri": _data_uri(data, "application/octet-stream"), "byteLength": len(data)}],
+            "bufferViews": views, "accessors": accessors}
+    if material is not None:
+        primitive["material"] = 0
+        gltf["materials"] = [material]
+    if images:
+        gltf["images"] = [{"uri": _data_uri(png_bytes(p), "image/png")} for p in images]
+        gltf["textures"] = [{"source": i} for i in range(len(images))]
+    path.write_text(json.dumps(gltf))
+    return path
+
+
+def quad_obj(folder: Path, mtl: str | None, image: np.ndarray | None = None) -> Path:
+    """The quad as an OBJ (vt: v up from the image's bottom, OBJ's convention) with an MTL
+    ``mtl`` (its material is "m") and ``image`` as tex.png beside it."""
+    lines = ["mtllib quad.mtl"] if mtl is not None else []
+    lines += [f"v {x:g} {y:g} {z:g}" for x, y, z in QUAD_POSITIONS]
+    lines += [f"vt {u:g} {1 - v:g}" for u, v in QUAD_UVS]
+    lines += ["usemtl m"] if mtl is not None else []
+    lines += ["f " + " ".join(f"{i + 1}/{i + 1}" for i in face) for face in QUAD_FACES]
+    (folder / "quad.obj").write_text("\n".join(lines) + "\n")
+    if mtl is not None:
+        (folder / "quad.mtl").write_text(mtl)
+    if image is not None:
+        (folder / "tex.png").write_bytes(png_bytes(image))
+    return folder / "quad.obj"
