@@ -1,10 +1,13 @@
 """save_scene: a Scene written as a TOML scene file (docs/conventions.md 5) that loads back.
 
 An object whose mesh a file holds whole (SceneObject.source) refers to that file; any
-other mesh (made in memory, one node of a glTF) is written beside the scene file as PLY.
+other mesh (made in memory, one node of a glTF) is written beside the scene file as PLY,
+with its texture coordinates (tangents are recomputed on loading, deterministically).
 An object matrix is written as translate, rotate_deg and scale where it is one, else the
-mesh is written already placed. Paths inside the scene file's folder are relative, others
-absolute.
+mesh is written already placed. A material is written as its kind's keys (every value:
+the scene loads back the same); a texture read from a file refers to it, any other (a
+glb's) is written beside the scene file, losslessly (fsgl.materials.textures.write_texture).
+Paths inside the scene file's folder are relative, others absolute.
 """
 
 from __future__ import annotations
@@ -21,17 +24,20 @@ import trimesh
 
 from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
+from fsgl.materials import Material, Texture
+from fsgl.materials.textures import texture_suffix, write_texture
 from fsgl.mesh import Mesh
-from fsgl.scene import SCENE_SUFFIX, Scene, object_matrix
+from fsgl.scene import MATERIAL_KEYS, SCENE_SUFFIX, Scene, SceneObject, object_matrix
 
 Placement = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
 IDENTITY: Placement = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
 
 
 def save_scene(scene: Scene, path: str | Path) -> list[Path]:
-    """Write ``scene`` to ``path`` (.toml) and the meshes it needs beside it; the files written.
+    """Write ``scene`` to ``path`` (.toml) and the meshes and textures it needs beside it;
+    the files written.
 
-    The mesh files are written first, so the scene file never names a missing one.
+    The mesh and texture files are written first, so the scene file never names a missing one.
     """
     path = Path(path)
     if path.suffix.lower() != SCENE_SUFFIX:
@@ -51,6 +57,8 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
     lines += [f"rotation_deg = {_number(env.rotation_deg)}", f"scale = {_number(env.scale)}"]
 
     meshes: dict[Path, Mesh] = {}
+    # By identity: a shared image is written once. (file, the texture to write there or None)
+    textures: dict[int, tuple[Path, Texture | None]] = {}
     for obj in scene.objects:
         placement = _placement(obj.matrix)
         if obj.source is not None and placement is not None:
@@ -58,21 +66,66 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
         else:
             mesh = obj.mesh if placement is not None else obj.world_mesh()
             placement = placement or IDENTITY
-            mesh_file = _free_name(folder, f"{path.stem}.{_file_stem(obj.name)}", meshes)
+            mesh_file = _free_name(folder, f"{path.stem}.{_file_stem(obj.name)}", ".ply", _taken(meshes, textures))
             meshes[mesh_file] = mesh
         translate, rotate_deg, scale = placement
         name = obj.name if obj.name.isprintable() else _file_stem(obj.name)  # for messages only
         lines += ["", "[[object]]", f"name = {_string(name)}",
                   f"mesh = {_string(_path_text(mesh_file, folder))}",
                   f"translate = {_numbers(translate)}", f"rotate_deg = {_numbers(rotate_deg)}",
-                  f"scale = {_number(scale[0]) if len(set(scale)) == 1 else _numbers(scale)}",
-                  f"albedo = {_numbers(obj.albedo)}"]
+                  f"scale = {_number(scale[0]) if len(set(scale)) == 1 else _numbers(scale)}"]
+        lines += _material_lines(obj, folder, path.stem, meshes, textures)
     text = "\n".join(lines) + "\n"
     for mesh_file, mesh in meshes.items():
         data = _ply_bytes(mesh)
         write_atomically(mesh_file, lambda tmp: tmp.write_bytes(data))
+    to_write = {file: texture for file, texture in textures.values() if texture is not None}
+    for file, texture in to_write.items():
+        write_texture(file, texture)
     write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
-    return [*meshes, path]
+    return [*meshes, *to_write, path]
+
+
+def _material_lines(obj: SceneObject, folder: Path, stem: str, meshes: dict[Path, Mesh],
+                    textures: dict[int, tuple[Path, Texture | None]]) -> list[str]:
+    """The object's material as [[object]] keys: ``albedo`` alone where it has none, else
+    ``material`` and every key of its kind (MATERIAL_KEYS)."""
+    material: Material | None = obj.material
+    if material is None:
+        return [f"albedo = {_numbers(obj.albedo)}"]
+    lines = [f"material = {_string(material.kind)}"]
+    for key in MATERIAL_KEYS[material.kind]:
+        value = getattr(material, key)
+        if isinstance(value, Texture):
+            slot = key.removesuffix("_texture")
+            value_text = _texture_value(value, folder, f"{stem}.{_file_stem(obj.name)}.{slot}", meshes, textures)
+            lines.append(f"{key} = {value_text}")
+        elif value is not None:
+            lines.append(f"{key} = {_number(value) if isinstance(value, float) else _numbers(value)}")
+    return lines
+
+
+def _texture_value(texture: Texture, folder: Path, stem: str, meshes: dict[Path, Mesh],
+                   textures: dict[int, tuple[Path, Texture | None]]) -> str:
+    """A texture key's value: its file, and its wrap modes where they are not the default.
+
+    A texture with a source file refers to it; any other (a glb's, or its file gone) gets
+    ``folder/stem.png`` (or .exr), entered in ``textures`` to be written."""
+    if id(texture) not in textures:
+        source = Path(os.path.abspath(texture.source)) if texture.source is not None else None
+        if source is not None and source.is_file():
+            textures[id(texture)] = (source, None)
+        else:
+            file = _free_name(folder, stem, texture_suffix(texture), _taken(meshes, textures))
+            textures[id(texture)] = (file, texture)
+    file_text = _string(_path_text(textures[id(texture)][0], folder))
+    if tuple(texture.wrap) == ("repeat", "repeat"):
+        return file_text
+    return f"{{path = {file_text}, wrap = [{', '.join(_string(mode) for mode in texture.wrap)}]}}"
+
+
+def _taken(meshes: dict[Path, Mesh], textures: dict[int, tuple[Path, Texture | None]]) -> set[Path]:
+    return set(meshes) | {file for file, _ in textures.values()}
 
 
 def _placement(matrix: np.ndarray) -> Placement | None:
@@ -103,17 +156,22 @@ def _placement(matrix: np.ndarray) -> Placement | None:
 
 
 def _ply_bytes(mesh: Mesh) -> bytes:
-    """Binary PLY with the mesh's own normals (the loader keeps a file's normals)."""
+    """Binary PLY with the mesh's own normals (the loader keeps a file's normals) and its
+    texture coordinates as float64 s, t in trimesh's convention (t = 1 - v: fsgl.mesh
+    flips them back exactly; float64 holds 1 - v of a float32 v exactly)."""
     geometry = trimesh.Trimesh(mesh.vertices, mesh.faces, vertex_normals=mesh.normals, process=False)
+    if mesh.uvs is not None:
+        uv = mesh.uvs.astype(np.float64)
+        geometry.visual = trimesh.visual.TextureVisuals(uv=np.column_stack([uv[:, 0], 1.0 - uv[:, 1]]))
     return trimesh.exchange.ply.export_ply(geometry, encoding="binary", vertex_normal=True)
 
 
-def _free_name(folder: Path, stem: str, taken: dict[Path, Mesh]) -> Path:
-    """``folder/stem.ply``, or ``stem-2.ply``, ``stem-3.ply``... when this save took it."""
-    candidate, n = folder / f"{stem}.ply", 1
+def _free_name(folder: Path, stem: str, suffix: str, taken: set[Path]) -> Path:
+    """``folder/stem.suffix``, or ``stem-2.suffix``, ``stem-3.suffix``... when this save took it."""
+    candidate, n = folder / f"{stem}{suffix}", 1
     while candidate in taken:
         n += 1
-        candidate = folder / f"{stem}-{n}.ply"
+        candidate = folder / f"{stem}-{n}{suffix}"
     return candidate
 
 
