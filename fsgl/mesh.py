@@ -79,16 +79,19 @@ class Mesh:
                 normals = np.where(usable, normals / np.where(usable, length, 1.0), smooth)
             else:
                 normals = normals / length
+        # Tangents from the float32 values kept: a mesh written and read back (--save-scene)
+        # gets the same ones, bit for bit.
+        vertices, normals = vertices.astype(np.float32), normals.astype(np.float32)
         uvs = _usable_uvs(uvs, len(vertices), source)
         if uvs is None:
             tangents = None
         else:
-            tangents = _usable_tangents(tangents, normals, source)
+            uvs = uvs.astype(np.float32)
+            tangents = _usable_tangents(tangents, normals.astype(np.float64), source)
             if tangents is None:
                 tangents = tangents_from_uvs(vertices, normals, uvs, faces)
-        return Mesh(vertices.astype(np.float32), normals.astype(np.float32), faces.astype(np.int32),
-                    None if uvs is None else uvs.astype(np.float32),
-                    None if tangents is None else tangents.astype(np.float32))
+            tangents = tangents.astype(np.float32)
+        return Mesh(vertices, normals, faces.astype(np.int32), uvs, tangents)
 
     def transformed(self, matrix: np.ndarray) -> "Mesh":
         """This mesh under a 4×4 object-to-world matrix (normals by the inverse transpose,

@@ -16,7 +16,7 @@ from typing import Any, Mapping
 
 import numpy as np
 import trimesh
-from trimesh.visual.material import PBRMaterial, SimpleMaterial
+from trimesh.visual.material import PBRMaterial, SimpleMaterial, color_image
 
 from fsgl.errors import FsglError
 from fsgl.materials import Diffuse, Material, Pbr
@@ -185,7 +185,7 @@ def _diffuse(material: SimpleMaterial, what: str, folder: Path) -> Diffuse | Non
     has a source (--save-scene refers to it) and the pixels a scene file's reader gives."""
     kd = material.kwargs.get("kd") if isinstance(material.kwargs, dict) else None
     image = material.image
-    if kd is None and image is None:
+    if kd is None and (image is None or _is_placeholder(image)):
         return None
     kd = np.asarray(kd if kd is not None else DEFAULT_ALBEDO, np.float64).ravel()
     albedo = _clipped_rgb(np.resize(kd, 3)) if len(kd) in (1, 3) else DEFAULT_ALBEDO  # "Kd 0.5": grey
@@ -199,6 +199,13 @@ def _diffuse(material: SimpleMaterial, what: str, folder: Path) -> Diffuse | Non
             texture = None  # PIL read it, OpenImageIO cannot: keep PIL's pixels
         texture = texture or texture_from_pil(image, f"{what}: map_Kd")
     return Diffuse(albedo, texture)
+
+
+def _is_placeholder(image: Any) -> bool:
+    """Whether ``image`` is the one-colour image trimesh gives uvs that come without a
+    material (an OBJ's vt without an MTL): no texture of the file's."""
+    placeholder = color_image()
+    return image.size == placeholder.size and np.array_equal(np.asarray(image), np.asarray(placeholder))
 
 
 def _clipped_rgb(rgb: np.ndarray) -> tuple[float, float, float]:

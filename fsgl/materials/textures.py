@@ -28,6 +28,10 @@ MAX_TEXTURE_BYTES = 2 << 30
 # The side OpenGL 4.x guarantees nowhere, but every current desktop GPU takes (and a
 # 16384² RGBA8 image with mips is already 1.4 GiB).
 MAX_TEXTURE_SIDE = 16384
+# Alpha as the file stores it: OpenImageIO would premultiply a PNG's colour by it (glTF's
+# alpha is straight, and colour under alpha 0 must survive a --save-scene round trip).
+_UNASSOCIATED = oiio.ImageSpec()
+_UNASSOCIATED.attribute("oiio:UnassociatedAlpha", 1)
 # The pixel types a texture keeps, by OpenImageIO base type; anything else is read as float.
 _READ_TYPES = {oiio.UINT8: (np.uint8, "uint8"), oiio.UINT16: (np.uint16, "uint16")}
 
@@ -38,7 +42,7 @@ def read_texture(path: Path, wrap: tuple[str, str] = ("repeat", "repeat")) -> Te
     path = Path(path)
     if not os.path.isfile(path):
         raise FsglError(f"texture file not found: {path}")
-    inp = oiio.ImageInput.open(str(path))
+    inp = oiio.ImageInput.open(str(path), _UNASSOCIATED)
     if inp is None:
         raise FsglError(f"cannot read texture {path}: {_oiio_error()}")
     try:
@@ -93,6 +97,7 @@ def write_texture(path: Path, texture: Texture) -> None:
         if out is None:
             raise FsglError(f"cannot write {path}: {_oiio_error()}")
         spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
+        spec.attribute("oiio:UnassociatedAlpha", 1)  # the pixels as they are, not un-premultiplied
         spec.attribute("DateTime", "")  # the same texture gives the same bytes
         spec.attribute("Software", "fsgl")
         if fmt == oiio.FLOAT:
