@@ -23,6 +23,7 @@ from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
+from fsgl.materials.textures import check_texture_memory
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes import gbuffer_layout
 from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
@@ -130,6 +131,7 @@ class Renderer:
         # for it is refused before the passes are built; the others on first use.
         self._visibility: dict[str, VisibilityStructure] = {}
         check_face_count(self.ctx, len(self.geometry.mesh.faces))  # the G-buffer's limit, before the BVH's
+        check_texture_memory(scene.objects)
         self.visibility_structure("exact")
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
