@@ -40,8 +40,11 @@ def cylinder(axis: int, length: float = 10.0, radius: float = 0.15) -> trimesh.T
 
 
 def coloured(mesh: trimesh.Trimesh, rgb: tuple[float, float, float]) -> trimesh.Trimesh:
+    """``mesh`` with a glTF material of base colour ``rgb``, metallic 0 and roughness 1 written
+    out: without them glTF's defaults (metallic 1, roughness 1) make it a coloured metal."""
     mesh = mesh.copy()
-    mesh.visual = trimesh.visual.TextureVisuals(material=PBRMaterial(baseColorFactor=[*rgb, 1.0]))
+    material = PBRMaterial(baseColorFactor=[*rgb, 1.0], metallicFactor=0.0, roughnessFactor=1.0)
+    mesh.visual = trimesh.visual.TextureVisuals(material=material)
     return mesh
 
 
@@ -175,15 +178,20 @@ def test_gltf_keeps_its_meshes_node_transforms_and_base_colours(tmp_path):
 
 
 def test_gltf_colours_come_through_to_the_pixels(tmp_path, gl_ctx):
-    """Under a white sky a pixel is albedo x visibility: its chromaticity is its mesh's."""
+    """glTF's dielectric (metallic 0) is a Lambertian lobe of the base colour under a grey
+    specular one (F0 0.04, Schlick: the same in r, g and b), so under a white sky a pixel is
+    a * base colour + b * white, a > 0 and b >= 0, for its own mesh's colour and not the other's."""
     scene = scene_from_model(two_mesh_gltf(tmp_path), ground=False, width=64, height=48)
     image = white_render(scene, gl_ctx).reshape(-1, 3).astype(np.float64)
     model = (image.max(axis=1) < 0.95) & (image.max(axis=1) > 0)  # black: every sample shadowed
-    chroma = image[model] / image[model].sum(axis=1, keepdims=True)
     counts = []
     for rgb in (RED, BLUE):
-        target = np.asarray(rgb) / sum(rgb)
-        counts.append(int((np.abs(chroma - target).max(axis=1) < 0.01).sum()))
+        # Columns: the base colour as trimesh keeps it (8 bits; half to even, as numpy), white.
+        basis = np.array([np.round(np.asarray(rgb) * 255.0) / 255.0, (1.0, 1.0, 1.0)]).T
+        (a, b), *_ = np.linalg.lstsq(basis, image[model].T, rcond=None)
+        residual = np.linalg.norm(image[model] - (basis @ np.array([a, b])).T, axis=1)
+        fits = (residual < 1e-4 * np.linalg.norm(image[model], axis=1)) & (a > 0) & (b > -1e-6)
+        counts.append(int(fits.sum()))
     assert min(counts) > 50 and sum(counts) == model.sum()  # both meshes, each pixel one of them
 
 
