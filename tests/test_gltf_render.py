@@ -24,7 +24,7 @@ from fsgl.image_io import write_image
 from fsgl.materials import Diffuse, Pbr
 from fsgl.model import model_objects
 from fsgl.renderer import Renderer
-from fsgl.scene import Camera, Environment, Scene
+from fsgl.scene import Camera, Environment, Scene, SceneObject
 from fsgl.shared_constants import GGX_ALPHA_MIN
 from gltf_files import QUAD_POSITIONS, QUAD_UVS, quad_gltf, quad_obj
 
@@ -150,22 +150,22 @@ def renderer_of(gl_ctx):
         renderer.release()
 
 
-def checked_albedo(renderer: Renderer, cells: np.ndarray, name: str) -> None:
-    """The albedo AOV holds each cell's sRGB-decoded colour wherever filtering sees that cell
-    alone (every cell seen), and cells[0, 0] (uv (0, 0)) is the image's top-left."""
+def checked_albedo(renderer: Renderer, cells: np.ndarray, name: str, factor: tuple[float, float, float]) -> None:
+    """The albedo AOV holds ``factor`` x each cell's sRGB-decoded colour wherever filtering
+    sees that cell alone (every cell seen), and cells[0, 0] (uv (0, 0)) is the image's top-left."""
     albedo = renderer.aovs(["albedo"])["albedo"].astype(np.float64)
     save(name, albedo)
     uv, covered = pixel_uvs(renderer)
     row, col, clear = inside(uv, cells.shape[:2])
     clear &= covered
-    expected = srgb_decode(cells)[row, col]
+    expected = np.asarray(factor) * srgb_decode(cells)[row, col]
     error = np.abs(albedo - expected).max(axis=-1)
     assert error[clear].max() < 1e-2, f"albedo off by {error[clear].max():.4f}"
     seen = np.zeros(cells.shape[:2], bool)
     seen[row[clear], col[clear]] = True
     assert seen.all()
     # The corner's colour in the image itself: its top-left quarter, nowhere else.
-    corner = np.abs(albedo - srgb_decode(cells[0, 0])).max(axis=-1) < 1e-2
+    corner = np.abs(albedo - np.asarray(factor) * srgb_decode(cells[0, 0])).max(axis=-1) < 1e-2
     ys, xs = np.nonzero(corner)
     assert corner.sum() > 20 and ys.max() < SIZE // 2 and xs.max() < SIZE // 2
 
@@ -173,17 +173,20 @@ def checked_albedo(renderer: Renderer, cells: np.ndarray, name: str) -> None:
 # -- base colour --------------------------------------------------------------------------
 
 def test_base_colour_texture_reaches_the_albedo_decoded_from_srgb_and_upright(tmp_path, renderer_of):
-    scene = quad_scene(tmp_path, pbr(baseColorTexture={"index": 0}), [blocks(CHECKER_CELLS)], WHITE)
-    checked_albedo(renderer_of(scene), CHECKER_CELLS, "base_colour")
+    """baseColorFactor x the sRGB-decoded texture (the factor as trimesh keeps it: 8 bits)."""
+    factor = (1.0, 0.5, 0.8)
+    material = pbr(baseColorFactor=[*factor, 1.0], baseColorTexture={"index": 0})
+    scene = quad_scene(tmp_path, material, [blocks(CHECKER_CELLS)], WHITE)
+    checked_albedo(renderer_of(scene), CHECKER_CELLS, "base_colour", factor)
 
 
 def test_obj_map_kd_reaches_the_albedo_decoded_from_srgb_and_upright(tmp_path, renderer_of):
-    """OBJ's vt has v up from the image's bottom: fsgl flips it, so the image stands upright
-    here too."""
-    path = quad_obj(tmp_path, "newmtl m\nKd 1 1 1\nmap_Kd tex.png\n", blocks(CHECKER_CELLS))
+    """Kd x the sRGB-decoded map_Kd. OBJ's vt has v up from the image's bottom: fsgl flips
+    it, so the image stands upright here too."""
+    path = quad_obj(tmp_path, "newmtl m\nKd 0.9 1 0.7\nmap_Kd tex.png\n", blocks(CHECKER_CELLS))
     objects = model_objects(path)
     assert isinstance(objects[0].material, Diffuse) and objects[0].material.albedo_texture is not None
-    checked_albedo(renderer_of(Scene(CAMERA, WHITE, objects)), CHECKER_CELLS, "obj_map_kd")
+    checked_albedo(renderer_of(Scene(CAMERA, WHITE, objects)), CHECKER_CELLS, "obj_map_kd", (0.9, 1.0, 0.7))
 
 
 # -- metallic-roughness --------------------------------------------------------------------
@@ -239,22 +242,65 @@ def test_emissive_patch_is_the_only_light_under_a_black_sky(tmp_path, renderer_o
 
 # -- normal map ----------------------------------------------------------------------------
 
+def about_centre(linear: np.ndarray) -> np.ndarray:
+    """The 4x4 object matrix applying the 3x3 ``linear`` about the quad's centre, which
+    keeps it in CAMERA's view."""
+    centre = np.array([0.5, 0.5, 0.0])
+    matrix = np.eye(4)
+    matrix[:3, :3], matrix[:3, 3] = linear, centre - linear @ centre
+    return matrix
+
+
+# Placements keeping the quad facing +z: a quarter turn about z (+u becomes +y, the image's
+# top -x) and a mirror in x (+u becomes -x, the top stays +y: the tangents' w flips).
+PLACEMENTS = {"as written": np.eye(3), "turned": np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]]),
+              "mirrored": np.diag([-1.0, 1.0, 1.0])}
+
+
+def mapped_normals(folder: Path, renderer_of, code: tuple[int, int, int], linear: np.ndarray,
+                   name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The `normal` AOV on the quad (placed by ``linear`` about its centre) under a constant
+    normal map ``code``, one row per covered pixel, and the normal glTF's tangent frame
+    gives: T the world direction of +u, B of the image's top (-v), N the face's, +z."""
+    scene = quad_scene(folder, pbr(normalTexture={"index": 0}), [constant_image(code)], WHITE)
+    scene = Scene(scene.camera, scene.environment,
+                  tuple(SceneObject(o.mesh, about_centre(linear), o.albedo, o.name, o.source, o.material)
+                        for o in scene.objects))
+    renderer = renderer_of(scene)
+    normal = renderer.aovs(["normal"])["normal"].astype(np.float64)
+    save(name, normal * 0.5 + 0.5)
+    _, covered = pixel_uvs(renderer)
+    m = decoded_normal(code)
+    expected = m[0] * (linear @ [1.0, 0.0, 0.0]) + m[1] * (linear @ [0.0, 1.0, 0.0]) + m[2] * np.array([0, 0, 1.0])
+    return normal[covered], expected / np.linalg.norm(expected)
+
+
+def angles_deg(normals: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    cosines = normals @ direction / np.linalg.norm(normals, axis=1) / np.linalg.norm(direction)
+    return np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)))
+
+
 @pytest.mark.parametrize("axis, world", [(0, (1.0, 0.0, 0.0)), (1, (0.0, 1.0, 0.0))], ids=["red +u", "green up"])
 def test_normal_map_tilts_the_normal_toward_its_tangent_axis(tmp_path, renderer_of, axis, world):
     """A constant map tilted TILT_DEG toward +x (red) turns the normal toward increasing u
     (+x on the quad); toward +y (green) toward the image's top (+y): glTF's green up."""
     code = encoded_normal(tilted(TILT_DEG, axis))
-    scene = quad_scene(tmp_path, pbr(normalTexture={"index": 0}), [constant_image(code)], WHITE)
-    renderer = renderer_of(scene)
-    normal = renderer.aovs(["normal"])["normal"].astype(np.float64)
-    save(f"normal_{'xy'[axis]}", normal * 0.5 + 0.5)
-    _, covered = pixel_uvs(renderer)
-    # The tangent frame of the quad: T = +x (u right), B = +y (v up the image), N = +z.
-    expected = decoded_normal(code)
-    cosines = np.clip(normal[covered] @ expected / np.linalg.norm(normal[covered], axis=1), -1, 1)
-    assert np.degrees(np.arccos(cosines)).max() < 2.0
-    toward = normal[covered] @ np.asarray(world)
-    assert (np.abs(np.degrees(np.arcsin(np.clip(toward, -1, 1))) - TILT_DEG) < 2.0).all()
+    normals, expected = mapped_normals(tmp_path, renderer_of, code, PLACEMENTS["as written"], f"normal_{'xy'[axis]}")
+    assert len(normals) > 0.7 * SIZE * SIZE
+    assert angles_deg(normals, expected).max() < 2.0
+    # By the encoded angle, from +z toward the world axis.
+    assert (np.abs(90.0 - angles_deg(normals, np.asarray(world)) - TILT_DEG) < 2.0).all()
+
+
+@pytest.mark.parametrize("placement", ["turned", "mirrored"])
+def test_a_placed_quads_normal_map_turns_with_it(tmp_path, renderer_of, placement):
+    """The object matrix moves the tangent frame: a map tilted toward +u and the image's top
+    tilts the normal toward where they went (a mirror flips the bitangent's handedness)."""
+    linear = PLACEMENTS[placement]
+    code = encoded_normal((0.4, 0.25, 0.88))
+    normals, expected = mapped_normals(tmp_path, renderer_of, code, linear, f"normal_{placement}")
+    assert len(normals) > 0.7 * SIZE * SIZE
+    assert angles_deg(normals, expected).max() < 2.0
 
 
 def test_a_normal_map_never_makes_a_black_pixel_in_a_white_furnace(tmp_path, renderer_of):
