@@ -1,7 +1,7 @@
 """Export a Scene to Mitsuba 3: an XML scene file, or a dict for ``mitsuba.load_dict``.
 
 The exported scene computes what fsgl computes (docs/conventions.md section 6): direct lighting from
-the environment on two-sided Lambertian surfaces, with the `direct` integrator (Mitsuba's
+the environment on two-sided surfaces, with the `direct` integrator (Mitsuba's
 defaults: one emitter and one BSDF sample per camera sample, combined by MIS with the power
 heuristic; fsgl's `mis` sampler is a different estimator of the same integral). Both forms
 come from one description (``_describe``) and differ only in how meshes and the map travel:
@@ -32,6 +32,27 @@ tests/test_mitsuba_export.py:
     a positive angle turns the map counter-clockwise seen from above (right-hand rule about
     +Y), so what the unrotated map shows towards −Z appears towards −X after +90°. The
     opposite sign fails check (b).
+(d) Texture coordinates: PLY ``u, v`` reach Mitsuba unchanged and its ``bitmap`` puts v = 0
+    at the image's top row, as glTF does: neither the UVs nor the images are flipped.
+(e) Normal maps: Mitsuba's ``normalmap`` reads the map in the shading frame (s, t, n) with
+    s along dp/du and t = n × s, which is the image's up for an unmirrored UV layout: glTF's
+    +Y-up convention. Mirrored UV islands (glTF tangent w = −1) bend the wrong way in
+    Mitsuba, whose t is always n × s.
+
+Materials (``SceneObject.bsdf``), one entry of ``_SURFACES`` each, inside ``twosided``:
+
+- diffuse: ``diffuse`` of the albedo (its texture as an sRGB ``bitmap``).
+- conductor: ``roughconductor`` (ggx, alpha, material "none" = Fresnel 1,
+  specular_reflectance, sample_visible): the same BSDF as fsgl/materials/bsdf.py
+  (tests/test_bsdf.py compares their eval and pdf).
+- pbr: ``principled`` (base_color, metallic, roughness, specular 0.5 = F0 0.04), an
+  approximation: its diffuse lobe is Disney's (retro-reflection), not glTF's Lambertian
+  one. Textures become PNG files with the factors baked in (Mitsuba cannot multiply a
+  bitmap): base colour sRGB, metallic (B) and roughness (G) as separate grey images, the
+  normal map (normal_scale applied) raw under a ``normalmap`` wrapper. A wrap mode is
+  Mitsuba's one per texture: glTF's s mode. Emission becomes an ``area`` emitter of the
+  emissive radiance (× the emissive texture, as a linear EXR); Mitsuba's area lights emit
+  on the front side only.
 """
 
 from __future__ import annotations
@@ -41,15 +62,15 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Callable, Union
 
 import numpy as np
-import trimesh
 
 from fsgl.atomic import write_atomically
 from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import write_image
+from fsgl.materials import Conductor, Diffuse, Material, Pbr, Texture
 from fsgl.mesh import Mesh
 from fsgl.scene import Scene
 
@@ -83,6 +104,16 @@ class _Radiance:
 
 
 @dataclass(frozen=True)
+class _Image:
+    """A texture's linear values (H, W, C) as Mitsuba should read them: a file ``name`` in
+    the XML form (``encoding`` "srgb" or "raw" PNG, or "exr"), a Bitmap in the dict form."""
+
+    name: str
+    pixels: np.ndarray
+    encoding: str
+
+
+@dataclass(frozen=True)
 class _Plugin:
     category: str  # the XML tag: integrator, sensor, film, emitter, shape, bsdf, ...
     type: str
@@ -95,9 +126,10 @@ class _Geometry:
 
     mesh: Mesh
     bsdf: _Plugin
+    emitter: _Plugin | None = None
 
 
-_Value = Union[bool, int, float, str, _Rgb, _LookAt, _RotateY, _Radiance, _Plugin]
+_Value = Union[bool, int, float, str, _Rgb, _LookAt, _RotateY, _Radiance, _Image, _Plugin]
 
 
 def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
@@ -122,12 +154,82 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
             "to_world": _RotateY(float(env.rotation_deg))}),
     }
     for i, obj in enumerate(scene.objects):
-        diffuse = _Plugin("bsdf", "diffuse", {"reflectance": _Rgb(tuple(map(float, obj.albedo)))})
-        # Two-sided, as fsgl's surfaces are (docs/conventions.md section 5).
-        bsdf = _Plugin("bsdf", "twosided", {"material": diffuse})
         slug = re.sub(r"[^A-Za-z0-9_-]+", "_", obj.name).strip("_") or "object"
-        tree[f"object{i:02d}_{slug}"] = _Geometry(obj.world_mesh(), bsdf)
+        key = f"object{i:02d}_{slug}"
+        material = obj.bsdf
+        surface = _SURFACES.get(material.kind)
+        if surface is None:
+            raise FsglError(f"{obj.name}: Mitsuba export knows no material kind {material.kind!r}")
+        bsdf, emitter = surface(material, key)
+        # Two-sided, as fsgl's surfaces are (docs/conventions.md section 5).
+        tree[key] = _Geometry(obj.world_mesh(), _Plugin("bsdf", "twosided", {"material": bsdf}), emitter)
     return tree
+
+
+# -- materials: kind -> (the BSDF plugin, an area emitter or None) --------------------------
+_Surface = tuple[_Plugin, Union[_Plugin, None]]
+WRAP_MODES = {"repeat": "repeat", "clamp_to_edge": "clamp", "mirrored_repeat": "mirror"}
+
+
+def _diffuse(material: Diffuse, key: str) -> _Surface:
+    reflectance = (_Rgb(material.albedo) if material.albedo_texture is None else
+                   _bitmap(material.albedo_texture, f"{key}_albedo", _srgb_decode(material.albedo_texture)
+                           * np.asarray(material.albedo, np.float32), "srgb"))
+    return _Plugin("bsdf", "diffuse", {"reflectance": reflectance}), None
+
+
+def _conductor(material: Conductor, key: str) -> _Surface:
+    return _Plugin("bsdf", "roughconductor", {
+        "distribution": "ggx", "alpha": float(material.alpha), "material": "none",
+        "specular_reflectance": _Rgb(material.specular), "sample_visible": True}), None
+
+
+def _pbr(material: Pbr, key: str) -> _Surface:
+    props: dict[str, _Value] = {"base_color": _Rgb(material.base_color), "metallic": float(material.metallic),
+                                "roughness": float(material.roughness), "specular": 0.5}
+    if material.base_color_texture is not None:
+        linear = _srgb_decode(material.base_color_texture) * np.asarray(material.base_color, np.float32)
+        props["base_color"] = _bitmap(material.base_color_texture, f"{key}_base_color", linear, "srgb")
+    texture = material.metallic_roughness_texture
+    if texture is not None:  # glTF: B metallic, G roughness; Mitsuba reads no single channel
+        values = texture.rgba8().astype(np.float32) / 255.0
+        props["metallic"] = _bitmap(texture, f"{key}_metallic", values[..., 2:3] * material.metallic, "raw")
+        props["roughness"] = _bitmap(texture, f"{key}_roughness", values[..., 1:2] * material.roughness, "raw")
+    bsdf = _Plugin("bsdf", "principled", props)
+    if material.normal_texture is not None:
+        bsdf = _Plugin("bsdf", "normalmap", {"normalmap": _bitmap(
+            material.normal_texture, f"{key}_normal", _scaled_normals(material), "raw"), "bsdf": bsdf})
+    emitter = None
+    if max(material.emissive) > 0.0:
+        radiance: _Value = _Rgb(material.emissive)
+        if material.emissive_texture is not None:  # HDR (the factor may exceed 1): an EXR
+            linear = _srgb_decode(material.emissive_texture) * np.asarray(material.emissive, np.float32)
+            radiance = _bitmap(material.emissive_texture, f"{key}_emission", linear, "exr")
+        emitter = _Plugin("emitter", "area", {"radiance": radiance})
+    return bsdf, emitter
+
+
+_SURFACES: dict[str, Callable[[Any, str], _Surface]] = {"diffuse": _diffuse, "conductor": _conductor, "pbr": _pbr}
+
+
+def _bitmap(texture: Texture, name: str, linear: np.ndarray, encoding: str) -> _Plugin:
+    return _Plugin("texture", "bitmap", {
+        "filename": _Image(name, np.ascontiguousarray(linear, np.float32), encoding),
+        "raw": encoding != "srgb", "wrap_mode": WRAP_MODES[texture.wrap[0]]})
+
+
+def _srgb_decode(texture: Texture) -> np.ndarray:
+    """(H, W, 3) linear float32 of an sRGB-encoded texture."""
+    return _srgb_to_linear(texture.rgba8()[..., :3].astype(np.float32) / 255.0)
+
+
+def _scaled_normals(material: Pbr) -> np.ndarray:
+    """The normal map with glTF's normal_scale applied to x and y, re-encoded in [0, 1]."""
+    assert material.normal_texture is not None
+    n = material.normal_texture.rgba8()[..., :3].astype(np.float32) / 255.0 * 2.0 - 1.0
+    n[..., :2] *= material.normal_scale
+    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    return 0.5 * (n + 1.0)
 
 
 # -- the XML form ---------------------------------------------------------------------------
@@ -149,9 +251,10 @@ def export_mitsuba(scene: Scene, out_xml: Path | str, spp: int = DEFAULT_SPP) ->
         files.mkdir(exist_ok=True)
     except OSError as exc:
         raise FsglError(f"cannot create {files}: {exc.strerror or exc}") from None
-    meshes = {f"{key}.ply" for key, node in tree.items() if isinstance(node, _Geometry)}
-    for stale in files.glob("object*.ply"):  # left by an earlier export of more objects
-        if stale.name not in meshes:
+    written = {f"{key}.ply" for key, node in tree.items() if isinstance(node, _Geometry)}
+    written |= {_image_file(image) for image in _images(tree)}
+    for stale in files.glob("object*"):  # left by an earlier export of more objects or textures
+        if stale.suffix in (".ply", ".png", ".exr") and stale.name not in written:
             stale.unlink()
     root = ET.Element("scene", version=XML_VERSION)
     for key, node in tree.items():
@@ -161,6 +264,8 @@ def export_mitsuba(scene: Scene, out_xml: Path | str, spp: int = DEFAULT_SPP) ->
             shape = ET.SubElement(root, "shape", type="ply", id=key)
             _xml_property(shape, "filename", ply.relative_to(folder).as_posix(), files)
             _xml_plugin(shape, node.bsdf, files)
+            if node.emitter is not None:
+                _xml_plugin(shape, node.emitter, files)
         else:
             _xml_plugin(root, node, files, plugin_id=key)
     ET.indent(root)
@@ -182,6 +287,8 @@ def _xml_property(parent: ET.Element, name: str, value: _Value, files: Path) -> 
 
     if isinstance(value, _Plugin):
         _xml_plugin(parent, value, files)
+        if value.category == "texture":  # a texture is a named parameter of its parent
+            parent[-1].set("name", name)
     elif isinstance(value, bool):  # before int: bool is an int
         ET.SubElement(parent, "boolean", name=name, value=str(value).lower())
     elif isinstance(value, int):
@@ -204,15 +311,58 @@ def _xml_property(parent: ET.Element, name: str, value: _Value, files: Path) -> 
         write_image(exr, value.pixels)  # float32, lossless
         ET.SubElement(parent, "string", name="filename",
                       value=exr.relative_to(files.parent).as_posix())
+    elif isinstance(value, _Image):
+        path = files / _image_file(value)
+        # write_image sRGB-encodes PNGs: raw values are decoded first, so they come back.
+        pixels = np.repeat(value.pixels, 3, axis=2) if value.pixels.shape[2] == 1 else value.pixels
+        write_image(path, _srgb_to_linear(pixels) if value.encoding == "raw" else pixels)
+        ET.SubElement(parent, "string", name=name, value=path.relative_to(files.parent).as_posix())
     else:  # pragma: no cover - _describe builds only the types above
         raise TypeError(f"cannot write {type(value).__name__} to Mitsuba XML")
 
 
+def _image_file(image: _Image) -> str:
+    return f"{image.name}.{'exr' if image.encoding == 'exr' else 'png'}"
+
+
+def _images(tree: dict[str, _Plugin | _Geometry]) -> list[_Image]:
+    """Every _Image under the tree's plugins."""
+    found: list[_Image] = []
+
+    def walk(value: object) -> None:
+        if isinstance(value, _Image):
+            found.append(value)
+        elif isinstance(value, _Plugin):
+            for v in value.props.values():
+                walk(v)
+        elif isinstance(value, _Geometry):
+            walk(value.bsdf)
+            walk(value.emitter)
+
+    for node in tree.values():
+        walk(node)
+    return found
+
+
+def _srgb_to_linear(encoded: np.ndarray) -> np.ndarray:
+    return np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
 def _write_ply(path: Path, mesh: Mesh) -> None:
-    tm = trimesh.Trimesh(vertices=mesh.vertices, faces=mesh.faces, vertex_normals=mesh.normals,
-                         process=False)
+    """Binary PLY: positions, normals and, where the mesh has them, texture coordinates
+    ``u, v`` in glTF's convention, which is Mitsuba's (docstring, (d))."""
+    uvs = getattr(mesh, "uvs", None)
+    columns = [mesh.vertices, mesh.normals] + ([] if uvs is None else [uvs])
+    names = ["x", "y", "z", "nx", "ny", "nz"] + ([] if uvs is None else ["u", "v"])
+    vertices = np.ascontiguousarray(np.concatenate([np.asarray(c, "<f4").reshape(len(mesh.vertices), -1)
+                                                    for c in columns], axis=1))
+    faces = np.zeros(len(mesh.faces), dtype=[("count", "u1"), ("index", "<i4", (3,))])
+    faces["count"], faces["index"] = 3, mesh.faces
+    header = ["ply", "format binary_little_endian 1.0", f"element vertex {len(vertices)}",
+              *(f"property float {name}" for name in names), f"element face {len(faces)}",
+              "property list uchar int vertex_indices", "end_header", ""]
     try:
-        path.write_bytes(tm.export(file_type="ply", encoding="binary", vertex_normal=True))
+        path.write_bytes("\n".join(header).encode("ascii") + vertices.tobytes() + faces.tobytes())
     except OSError as exc:
         raise FsglError(f"cannot write {path}: {exc.strerror or exc}") from None
 
@@ -247,7 +397,7 @@ def _mitsuba() -> Any:
 def _dict_plugin(mi: Any, plugin: _Plugin) -> dict[str, Any]:
     result: dict[str, Any] = {"type": plugin.type}
     for name, value in plugin.props.items():
-        if isinstance(value, _Radiance):
+        if isinstance(value, (_Radiance, _Image)):  # float32: Mitsuba takes it as linear
             result["bitmap"] = mi.Bitmap(np.ascontiguousarray(value.pixels, dtype=np.float32))
         else:
             result[name] = _dict_value(mi, value)
@@ -271,12 +421,16 @@ def _mi_mesh(mi: Any, name: str, geometry: _Geometry) -> Any:
     mesh = geometry.mesh
     props = mi.Properties()
     props["bsdf"] = mi.load_dict(_dict_plugin(mi, geometry.bsdf))
+    if geometry.emitter is not None:
+        props["emitter"] = mi.load_dict(_dict_plugin(mi, geometry.emitter))
+    uvs = getattr(mesh, "uvs", None)
     shape = mi.Mesh(name, len(mesh.vertices), len(mesh.faces), props=props,
-                    has_vertex_normals=True)
+                    has_vertex_normals=True, has_vertex_texcoords=uvs is not None)
     params = mi.traverse(shape)
+    buffers = [("vertex_positions", mesh.vertices), ("vertex_normals", mesh.normals),
+               ("faces", mesh.faces.astype(np.uint32))] + ([] if uvs is None else [("vertex_texcoords", uvs)])
     # The buffer types depend on the variant (a dynamic array in scalar modes).
-    for key, data in (("vertex_positions", mesh.vertices), ("vertex_normals", mesh.normals),
-                      ("faces", mesh.faces.astype(np.uint32))):
-        params[key] = type(params[key])(np.ascontiguousarray(data).ravel())
+    for key, data in buffers:
+        params[key] = type(params[key])(np.ascontiguousarray(data, dtype=np.float32 if key != "faces" else None).ravel())
     params.update()
     return shape
