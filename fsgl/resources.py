@@ -17,3 +17,4 @@ def _data_dir(name: str) -> Path:
 GLSL_DIR = _data_dir("glsl")
 ASSETS_DIR = _data_dir("assets")
 DEFAULT_SCENE = ASSETS_DIR / "scenes" / "default.toml"
+GLOSSY_SCENE = ASSETS_DIR / "scenes" / "glossy.toml"  # the default scene in metal and plastic (materials)

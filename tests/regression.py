@@ -40,7 +40,7 @@ from fsgl.defaults import DEFAULT_AA
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image, write_image
 from fsgl.renderer import Renderer
-from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
+from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE, GLOSSY_SCENE
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import Scene, load_scene
 from fsgl.visibility import MODES
@@ -85,17 +85,25 @@ STAT_VARIANCE_FLOOR_RTOL = TIGHT_RTOL
 STAT_VARIANCE_FLOOR_ATOL = TIGHT_ATOL
 
 
+# The scenes of the suite: the default (every visibility mode) and its glossy variant
+# (conductors and pbr, exact visibility), by the name a case and its golden folder carry.
+SCENES: dict[str, Path] = {"default": DEFAULT_SCENE, "glossy": GLOSSY_SCENE}
+GLOSSY_VISIBILITY_MODES = ("exact",)
+
+
 @dataclass(frozen=True)
 class Case:
-    """One regression case: a sampler under one visibility mode and map."""
+    """One regression case: a sampler under one visibility mode and map, in one of SCENES."""
 
     sampler: str
     environment: str
     visibility: str = "exact"
+    scene: str = "default"
 
     @property
     def name(self) -> str:
-        return f"{self.visibility}-{self.environment}-{self.sampler}"
+        prefix = "" if self.scene == "default" else f"{self.scene}-"
+        return f"{prefix}{self.visibility}-{self.environment}-{self.sampler}"
 
     @property
     def spp(self) -> int:
@@ -103,15 +111,17 @@ class Case:
 
     def golden_paths(self, golden_dir: Path) -> dict[str, Path]:
         """``image`` (GOLDEN_SEED), ``mean`` and ``var`` (random samplers only)."""
-        folder = golden_dir / self.visibility / self.environment
+        folder = (golden_dir if self.scene == "default" else golden_dir / self.scene) / self.visibility / self.environment
         return {kind: folder / f"{self.sampler}{suffix}.exr"
                 for kind, suffix in (("image", ""), ("mean", ".mean"), ("var", ".var"))}
 
 
 def cases() -> list[Case]:
-    """Every visibility mode × map × sampler, in that nesting order."""
-    return [Case(sampler, env, visibility)
-            for visibility, env, sampler in product(VISIBILITY_MODES, MAPS, SAMPLERS)]
+    """Every visibility mode × map × sampler of the default scene, in that nesting order, then
+    the glossy scene's."""
+    return ([Case(sampler, env, visibility) for visibility, env, sampler in product(VISIBILITY_MODES, MAPS, SAMPLERS)]
+            + [Case(sampler, env, visibility, "glossy")
+               for visibility, env, sampler in product(GLOSSY_VISIBILITY_MODES, MAPS, SAMPLERS)])
 
 
 def iter_cases(pattern: str | None = None) -> Iterator[Case]:
@@ -122,7 +132,9 @@ def iter_cases(pattern: str | None = None) -> Iterator[Case]:
 def suite_settings() -> dict[str, Any]:
     """What a golden depends on besides the code; the manifest records it and the tests
     refuse goldens made under other settings."""
-    return {"width": WIDTH, "height": HEIGHT, "scene": DEFAULT_SCENE.name, "maps": list(MAPS),
+    return {"width": WIDTH, "height": HEIGHT, "scene": DEFAULT_SCENE.name,
+            "scenes": {name: path.name for name, path in SCENES.items()},
+            "glossy_visibility_modes": list(GLOSSY_VISIBILITY_MODES), "maps": list(MAPS),
             "visibility_modes": list(VISIBILITY_MODES), "samplers": list(SAMPLERS),
             "spp": {name: Case(name, MAPS[0]).spp for name in SAMPLERS},
             "golden_seed": GOLDEN_SEED, "stat_seeds": list(STAT_SEEDS), "aa": REGRESSION_AA}
@@ -170,9 +182,9 @@ class Plant:
 
 
 def case_scene(case: Case, plant: Plant | None = None) -> Scene:
-    """The default scene at WIDTH × HEIGHT lit by the case's map (the scene's own scale and
+    """The case's scene at WIDTH × HEIGHT lit by the case's map (the scene's own scale and
     rotation), with the plant's change if any."""
-    scene = load_scene(DEFAULT_SCENE)
+    scene = load_scene(SCENES[case.scene])
     environment = replace(scene.environment, path=ASSETS_DIR / "env" / f"{case.environment}.exr")
     scene = scene.with_overrides(width=WIDTH, height=HEIGHT, environment=environment)
     return plant.change_scene(scene) if plant is not None and plant.change_scene else scene
@@ -184,10 +196,10 @@ class RendererPool:
 
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
-        self._renderers: dict[tuple[str, str, str], Renderer] = {}
+        self._renderers: dict[tuple[str, str, str, str], Renderer] = {}
 
     def get(self, case: Case, plant: Plant | None = None) -> Renderer:
-        key = (case.environment, case.visibility, plant.name if plant is not None else "")
+        key = (case.scene, case.environment, case.visibility, plant.name if plant is not None else "")
         if key not in self._renderers:
             renderer = Renderer(case_scene(case, plant), self.ctx)
             if plant is not None and plant.change_renderer is not None:

@@ -8,14 +8,19 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import trimesh
 
+from conftest import flat_shaded
 from fsgl.envmap import EnvironmentMap
 from fsgl.materials import Conductor, Material, Pbr
+from fsgl.materials.albedo import directional_albedo
+from fsgl.materials.bsdf import Bsdf
 from fsgl.renderer import Renderer, grid_shift
 from fsgl.resources import ASSETS_DIR
 from fsgl.sampling import SAMPLERS
 from fsgl.sampling.pixel import PixelEstimator, ShadingPoint
 from fsgl.scene import Scene
+from test_gl_render import furnace_scene
 from test_samplers_gl import ground_scene
 
 GLOSSY: dict[str, Material] = {
@@ -87,3 +92,43 @@ def test_unbiased_samplers_converge_to_reference_under_a_sun(sunlit, sampler, ma
     standard_error = means.std(axis=0, ddof=1) / np.sqrt(len(means))
     summary = f"{sampler} on {material}: |mean - reference| {error} vs 3 SE {3 * standard_error}"
     assert np.all(error <= 3 * standard_error + 1e-4 * reference.mean()), summary
+
+
+FURNACE: dict[str, Material] = {
+    "conductor-0.1": Conductor(alpha=0.1, specular=(1.0, 1.0, 1.0)),
+    "conductor-0.5": Conductor(alpha=0.5, specular=(1.0, 1.0, 1.0)),
+    "pbr-dielectric": Pbr(base_color=(1.0, 1.0, 1.0), metallic=0.0, roughness=0.5),
+    "pbr-metal": Pbr(base_color=(1.0, 1.0, 1.0), metallic=1.0, roughness=0.3),
+}
+
+
+@pytest.mark.parametrize("material", list(FURNACE))
+def test_white_furnace_equals_the_directional_albedo(gl_ctx, material):
+    """A lone flat-shaded convex object under a constant environment 1: every pixel's
+    radiance is the BSDF's directional albedo for its view direction (a numpy quadrature,
+    fsgl.materials.albedo). The pbr BSDF of glTF's appendix is not energy-conserving: at
+    grazing views its albedo exceeds 1, and so must the pixel."""
+    scene = furnace_scene(flat_shaded(trimesh.creation.icosphere(subdivisions=2)), radiance=(1.0, 1.0, 1.0))
+    scene = with_material(scene.with_overrides(width=96, height=72), FURNACE[material])
+    renderer = Renderer(scene, gl_ctx)
+    gbuffer = renderer.gbuffer()
+    position, normal = gbuffer.read("position"), gbuffer.read("normal")
+    gbuffer.release()
+    image = renderer.render("reference", spp=2048, aa=1)
+    renderer.release()
+    covered = position[..., 3] > 0
+    to_eye = np.asarray(scene.camera.eye) - position[covered][:, :3]
+    cos_o = np.einsum("ij,ij->i", to_eye / np.linalg.norm(to_eye, axis=1, keepdims=True), normal[covered][:, :3])
+    # The albedo depends on cos_o alone (isotropic lobes): tabulated, then interpolated.
+    table_cos = np.linspace(0.0, 1.0, 65)
+    params = FURNACE[material].gpu()
+    table = np.array([directional_albedo(Bsdf.at(params, np.array([0.0, 0.0, 1.0]),
+                                                 np.array([np.sqrt(1.0 - c * c), 0.0, c])), 128)
+                      for c in table_cos])
+    expected = np.stack([np.interp(cos_o, table_cos, table[:, k]) for k in range(3)], axis=1)
+    error = np.abs(image[covered] - expected) / expected
+    assert covered.sum() > 1500
+    assert np.median(error) < 2e-3, np.percentile(error, [50, 99, 100])
+    assert error.max() < 1e-2, np.percentile(error, [50, 99, 100])  # measured: at most 3.6e-3
+    if material.startswith("conductor"):
+        assert image[covered].max() <= 1.0 + 1e-3  # Fresnel 1, specular 1: energy can only be lost

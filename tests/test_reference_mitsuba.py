@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import pytest
 
+from fsgl.materials import Conductor
 from fsgl.metrics import interior_mask, mean_ratio, relative_mse
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
@@ -39,6 +40,30 @@ def test_reference_agrees_with_mitsuba_on_interior_pixels(gl_ctx, env_name):
     theirs = mitsuba_reference.render_mitsuba(scene, spp=1024)
     error, ratio = relative_mse(ours, theirs, mask), mean_ratio(ours, theirs, mask)
     summary = f"{env_name}: relMSE {error:.3e}, mean ratio {ratio:.4f} over {int(mask.sum())} pixels"
+    assert mask.sum() > 4000, summary
+    assert error <= MAX_RELATIVE_MSE, summary
+    assert abs(ratio - 1.0) <= MAX_BIAS, summary
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.2, 0.6])
+def test_conductor_reference_agrees_with_mitsuba(gl_ctx, alpha):
+    """Every surface of the default scene a GGX conductor (Mitsuba's twosided roughconductor,
+    visible-normal sampling) under the clear sky's sun."""
+    base = load_scene(DEFAULT_SCENE)
+    metals = (Conductor(alpha, (0.95, 0.64, 0.54)), Conductor(alpha, (0.9, 0.9, 0.9)))
+    objects = tuple(replace(obj, material=metals[k % 2]) for k, obj in enumerate(base.objects))
+    scene = replace(base, objects=objects).with_overrides(width=128, height=96)
+    renderer = Renderer(scene, gl_ctx)
+    gbuffer = renderer.gbuffer()
+    normal = gbuffer.read("normal")
+    mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
+    gbuffer.release()
+    ours = renderer.render("reference", spp=1024, pixel_filter="box")
+    renderer.release()
+    theirs = mitsuba_reference.render_mitsuba(scene, spp=1024)
+    error, ratio = relative_mse(ours, theirs, mask), mean_ratio(ours, theirs, mask)
+    summary = f"conductor alpha {alpha}: relMSE {error:.3e}, mean ratio {ratio:.4f} over {int(mask.sum())} pixels"
+    print(summary)
     assert mask.sum() > 4000, summary
     assert error <= MAX_RELATIVE_MSE, summary
     assert abs(ratio - 1.0) <= MAX_BIAS, summary
