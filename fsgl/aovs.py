@@ -51,7 +51,7 @@ AOVS: dict[str, Aov] = {aov.name: aov for aov in (
         ("normal",), view_depth),
     Aov("normal", ("N.X", "N.Y", "N.Z"), "world-space shading normal, facing the camera",
         ("normal",), lambda reads: reads["normal"][..., :3]),
-    Aov("albedo", ("albedo.R", "albedo.G", "albedo.B"), "the object's albedo",
+    Aov("albedo", ("albedo.R", "albedo.G", "albedo.B"), "the material's colour: albedo, conductor specular or pbr base colour (textures applied)",
         ("albedo",), lambda reads: reads["albedo"][..., :3]),
     Aov("position", ("P.X", "P.Y", "P.Z"), "world-space position",
         ("position",), lambda reads: reads["position"][..., :3]),
