@@ -18,7 +18,7 @@ from scipy import stats
 from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
 from fsgl.materials import Conductor, Diffuse, Pbr
 from fsgl.materials.albedo import directional_albedo
-from fsgl.materials.bsdf import Bsdf
+from fsgl.materials.bsdf import Bsdf, primary_preimages
 from fsgl.materials.material import Material
 
 NORMAL = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])  # not +z: the frame matters
@@ -203,6 +203,24 @@ def test_sample_weight_is_eval_over_pdf(material: Material, cos_o: float) -> Non
         a2 = material.alpha ** 2
         g1 = 2.0 * cos_i / (cos_i + np.sqrt(a2 + (1.0 - a2) * cos_i ** 2))
         np.testing.assert_allclose(weight[ok], g1[:, None] * np.array(material.specular), rtol=1e-9)
+
+
+@pytest.mark.parametrize("material", [Conductor(0.05), Conductor(0.5), Pbr((0.8, 0.6, 0.4), 0.3, 0.4)],
+                         ids=["conductor-0.05", "conductor-0.5", "pbr"])
+@pytest.mark.parametrize("cos_o", VIEWS)
+def test_preimages_invert_sample(material: Material, cos_o: float) -> None:
+    """primary_preimages (fs-mis's grid density on glossy pixels) undoes sample: the drawing
+    lobe's preimage is the primary sample itself, and the lobes' densities sum to the pdf."""
+    b = bsdf_of(material, cos_o)
+    u = np.random.default_rng(5).random((4096, 2))
+    wi, _, pdf = b.sample(u)
+    pre = primary_preimages(b, wi)
+    own = np.where((u[:, 0] < b.diffuse_probability)[:, None], pre.diffuse, pre.glossy)
+    ok = pdf > 0.0
+    difference = np.abs(own - u)[ok]
+    difference[:, 1] = np.minimum(difference[:, 1], 1.0 - difference[:, 1])  # u2 wraps around
+    assert difference.max() < 1e-9
+    np.testing.assert_allclose((pre.diffuse_density + pre.glossy_density)[ok], pdf[ok], rtol=1e-12)
 
 
 def test_diffuse_sample_is_the_cosine_warp_with_weight_the_albedo() -> None:

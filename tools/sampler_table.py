@@ -2,8 +2,9 @@
 
     python tools/sampler_table.py [--width 128 --height 96 --spp 8,32,128 --seeds 4]
                                   [--samplers ...] [--maps clear_sky,interior,...] [--cache DIR]
+                                  [--scene assets/scenes/glossy.toml]
 
-The default scene under each map in assets/env (or --maps); the error is fsgl.metrics'
+The default scene (or --scene, e.g. the glossy one) under each map in assets/env (or --maps); the error is fsgl.metrics'
 relative MSE over the interior pixels against `reference` at --reference-spp, averaged
 over --seeds seeds (one for the deterministic samplers); the time is the median wall time
 of those renders (after an untimed first render compiles the shader). Columns:
@@ -65,13 +66,14 @@ def main() -> None:
     parser.add_argument("--maps", default=",".join(sorted(p.stem for p in (ASSETS_DIR / "env").glob("*.exr"))))
     parser.add_argument("--reference-spp", type=int, default=COMPARE_REFERENCE_SPP)
     parser.add_argument("--cache", type=Path, default=None, help="folder for the reference images")
+    parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE, help="the scene file (default: the default scene)")
     args = parser.parse_args()
     samplers = args.samplers.split(",")
     if "mis" not in samplers:
         samplers.insert(0, "mis")  # the ratios' denominator
     spps = [int(m) for m in args.spp.split(",")]
-    base = load_scene(DEFAULT_SCENE).with_overrides(width=args.width, height=args.height)
-    print(f"default scene {args.width}x{args.height}, reference M = {args.reference_spp}, "
+    base = load_scene(args.scene).with_overrides(width=args.width, height=args.height)
+    print(f"{args.scene.stem} scene {args.width}x{args.height}, reference M = {args.reference_spp}, "
           f"{args.seeds} seeds per random sampler")
     print(f"{'map':<10} {'M':>4} {'sampler':<14} {'rel MSE':>9} {'seconds':>8} {'x mis':>7} {'equal time':>10}")
     for name in args.maps.split(","):
@@ -80,7 +82,7 @@ def main() -> None:
         gbuffer = renderer.gbuffer()
         normal = gbuffer.read("normal")
         mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
-        reference = reference_image(renderer, args.cache, f"{name}-{args.width}x{args.height}", args.reference_spp)
+        reference = reference_image(renderer, args.cache, f"{args.scene.stem}-{name}-{args.width}x{args.height}", args.reference_spp)
         for spp in spps:
             rows = {s: measure(renderer, s, spp, args.seeds, reference, mask) for s in samplers}
             mis_error, mis_seconds = rows["mis"]

@@ -161,6 +161,40 @@ class Bsdf:
         return wi, weight, pdf
 
 
+@dataclass(frozen=True)
+class Preimages:
+    """Where BSDF sampling's primary square maps to given directions, lobe by lobe: the
+    Lambertian lobe's point ``diffuse`` (K, 2) with its share of the density of ω,
+    ``diffuse_density`` = p_d · cos/π, and the GGX lobe's ``glossy``, ``glossy_density`` =
+    (1 − p_d) · pdf_ggx (0 where the lobe cannot reach ω). A sampler whose density over the
+    square is q(u) draws ω with density Σ q(u_lobe) · density_lobe (fs-mis's grid)."""
+
+    diffuse: np.ndarray
+    diffuse_density: np.ndarray
+    glossy: np.ndarray
+    glossy_density: np.ndarray
+
+
+def primary_preimages(bsdf: Bsdf, wi: np.ndarray) -> Preimages:
+    """Bsdf.sample inverted, for world directions ``wi`` (K, 3)."""
+    wi = np.asarray(wi, np.float64).reshape(-1, 3)
+    p_d = bsdf.diffuse_probability
+    li = bsdf.local(wi)
+    cos_i = li[:, 2]
+    azimuth = np.mod(np.arctan2(li[:, 1], li[:, 0]) / (2.0 * np.pi), 1.0)
+    diffuse = np.stack([p_d * np.clip(1.0 - cos_i * cos_i, 0.0, 1.0), azimuth], axis=1)
+    diffuse_density = np.where(cos_i > 0.0, p_d * np.maximum(cos_i, 0.0) / np.pi, 0.0)
+    glossy = np.zeros_like(diffuse)
+    glossy_density = np.zeros(len(wi))
+    if p_d < 1.0:
+        lo = bsdf.local(bsdf.wo)
+        h = ggx.half_vector(lo, li)
+        u = ggx.visible_normal_primary(lo, h, bsdf.params.alpha)
+        glossy = np.stack([p_d + (1.0 - p_d) * u[:, 0], u[:, 1]], axis=1)
+        glossy_density = np.where(cos_i > 0.0, (1.0 - p_d) * ggx.reflection_pdf(bsdf.cos_o, h[:, 2], bsdf.params.alpha), 0.0)
+    return Preimages(diffuse, diffuse_density, glossy, glossy_density)
+
+
 def schlick_weight(cos_d: np.ndarray) -> np.ndarray:
     """(1 - cos)^5, Schlick's Fresnel weight."""
     x = 1.0 - np.clip(cos_d, 0.0, 1.0)

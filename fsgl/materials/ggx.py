@@ -67,3 +67,23 @@ def reflection_pdf(cos_o: float, cos_h: np.ndarray, alpha: float) -> np.ndarray:
     """The solid-angle density of a reflection drawn through sample_visible_normal:
     G1(wo) D(h) / (4 cos_o)."""
     return smith_g1(np.float64(cos_o), alpha) * ndf(cos_h, alpha) / (4.0 * cos_o)
+
+
+def visible_normal_primary(wo: np.ndarray, h: np.ndarray, alpha: float) -> np.ndarray:
+    """(K, 2) the primary samples u that sample_visible_normal maps to microfacet normals
+    ``h`` (K, 3) seen from local ``wo`` (3,): its inverse, for normals visible from wo."""
+    wo = np.asarray(wo, np.float64)
+    h = np.asarray(h, np.float64)
+    vh = np.array([alpha * wo[0], alpha * wo[1], wo[2]])
+    vh /= np.linalg.norm(vh)
+    length2 = vh[0] ** 2 + vh[1] ** 2
+    t1 = np.array([-vh[1], vh[0], 0.0]) / np.sqrt(length2) if length2 > 0.0 else np.array([1.0, 0.0, 0.0])
+    t2 = np.cross(vh, t1)
+    nh = np.stack([h[:, 0] / alpha, h[:, 1] / alpha, h[:, 2]], axis=1)  # the stretch undone
+    nh /= np.linalg.norm(nh, axis=1, keepdims=True)
+    p1 = nh @ t1
+    s = 0.5 * (1.0 + vh[2])
+    p2 = (nh @ t2 - (1.0 - s) * np.sqrt(np.maximum(0.0, 1.0 - p1 * p1))) / s
+    u1 = np.clip(p1 * p1 + p2 * p2, 0.0, 1.0)
+    u2 = np.mod(np.arctan2(p2, p1) / (2.0 * np.pi), 1.0)
+    return np.stack([u1, u2], axis=1)

@@ -44,9 +44,9 @@ import numpy as np
 
 from fsgl.envmap import luminance
 from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
+from fsgl.materials.bsdf import primary_preimages
 from fsgl.sampling.grid import cell_centres
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
-from fsgl.sampling import mis
 from fsgl.sampling.shading import PixelPass
 from fsgl.shared_constants import INV_2_32
 
@@ -115,9 +115,14 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(clamped I per scan cell, the scan order, the running float32 sum of I along it)."""
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
-    centres = hemisphere_directions(p.normal, cell_centres(grid).reshape(-1, 2))
+    u = cell_centres(grid).reshape(-1, 2)
+    if p.glossy:  # the centres' directions and weights a = f·cos/pdf of BSDF sampling
+        centres, weight, pdf = p.bsdf.sample(u)
+        weight = np.where((pdf > 0)[:, None], weight, 0.0)
+    else:
+        centres, weight = hemisphere_directions(p.normal, u), p.albedo
     radiance = p.environment.importance_radiance(centres).astype(np.float64)
-    importance = luminance((radiance * p.albedo).astype(np.float32)).astype(np.float32)
+    importance = luminance((radiance * weight).astype(np.float32)).astype(np.float32)
     order = serpentine_order(grid)
     total = np.add.accumulate(importance, dtype=np.float32)[-1]  # row-major, as the GLSL adds
     ceiling = np.float32(np.float32(CLAMP * total) / np.float32(n))
@@ -125,9 +130,27 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return importance, order, np.add.accumulate(importance[order], dtype=np.float32)
 
 
+def glossy_terms(p: PixelPass, w: np.ndarray, pe: np.ndarray, importance: np.ndarray, total: np.float32,
+                 n_grid: int, k: int) -> np.ndarray:
+    """Σ f·cos·Lenv·v / (N_g p_g + k p_e) on a glossy pixel, whose grid lies in the primary
+    square of BSDF sampling: p_g sums the grid's density at each lobe's preimage of ω
+    (fsgl.materials.bsdf.primary_preimages)."""
+    grid = scan_grid(p.grid)
+    n = grid[0] * grid[1]
+    pre = primary_preimages(p.bsdf, w)
+    diffuse_cell = cell_of(grid, np.nan_to_num(pre.diffuse))
+    glossy_cell = cell_of(grid, np.nan_to_num(pre.glossy))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pg = np.where(total > 0, n * (importance[diffuse_cell] * pre.diffuse_density
+                                      + importance[glossy_cell] * pre.glossy_density) / total, 0.0)
+        f = p.bsdf.eval(w)
+        denominator = n_grid * pg + k * pe
+        ok = (denominator > 0) & (f.max(axis=1) > 0)
+        terms = f[ok] * p.lookup(w[ok]) * (p.visibility(w[ok]) / denominator[ok])[:, None]
+    return terms.sum(axis=0)
+
+
 def estimate(p: PixelPass) -> np.ndarray:
-    if p.glossy:  # its grid is the cosine lobe's: a glossy pixel takes `mis` (unbiased)
-        return mis.estimate(p)
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
     k = environment_samples(p.spp)
@@ -138,9 +161,11 @@ def estimate(p: PixelPass) -> np.ndarray:
     cells = systematic_cells(importance, order, running, n_grid, draws[0])
     r1, r2 = grid
     u_grid = (np.stack([cells // r2, cells % r2], -1) + draws[1:1 + 2 * len(cells)].reshape(-1, 2)) / [r1, r2]
-    w_grid = hemisphere_directions(p.normal, u_grid)
+    w_grid = p.bsdf.sample(u_grid)[0] if p.glossy else hemisphere_directions(p.normal, u_grid)
     w_env, pe_env = p.environment.sample(shifted_hammersley(k, p.pairs(STREAM_FS_MIS_ENV, 1)[0]))
     w = np.concatenate([w_grid, w_env])
+    if p.glossy:
+        return glossy_terms(p, w, np.concatenate([p.environment.pdf(w_grid), pe_env]), importance, total, n_grid, k)
     cos = w @ p.normal
     pe = np.concatenate([p.environment.pdf(w_grid), pe_env])
     cell = np.concatenate([cells, cell_of(grid, primary_coordinates(p, w_env))])  # a grid sample's own cell

@@ -34,7 +34,7 @@ import numpy as np
 from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, solid_angle_pdf, uv_to_direction
 from fsgl.product_tables import ProductTables, block_edges, normal_bin, serpentine_blocks
 from fsgl.sampling.random import STREAM_FS_PRODUCT, rand01_many
-from fsgl.sampling import mis
+from fsgl.sampling import fs_mis
 from fsgl.sampling.shading import PixelPass
 
 def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, start: np.float32,
@@ -76,8 +76,8 @@ def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, st
 
 
 def estimate(p: PixelPass) -> np.ndarray:
-    if p.glossy:  # its grid is the cosine lobe's: a glossy pixel takes `mis` (unbiased)
-        return mis.estimate(p)
+    if p.glossy:  # its tables bound the cosine lobe: a glossy pixel takes fs-mis's estimate
+        return fs_mis.estimate(p)
     environment = p.environment
     draws = rand01_many(p.stream(STREAM_FS_PRODUCT), 1 + p.spp)[0]
     n_local = environment.env.to_local(p.normal[None, :])[0]

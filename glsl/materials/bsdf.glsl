@@ -74,6 +74,30 @@ float bsdf_pdf(Surface s, vec3 wi) {
     return density;
 }
 
+#if GLOSSY_MATERIALS
+// bsdf_sample inverted, lobe by lobe (numpy twin: fsgl.materials.bsdf.primary_preimages):
+// the Lambertian lobe's primary sample of wi and its share of wi's density, p_d cos/pi,
+// and the GGX lobe's, (1 - p_d) pdf_ggx (0 where it cannot reach wi).
+void bsdf_preimages(Surface s, vec3 wi, out vec2 u_diffuse, out float diffuse_density,
+                    out vec2 u_glossy, out float glossy_density) {
+    vec3 li = vec3(dot(wi, s.tangent), dot(wi, s.bitangent), dot(wi, s.normal));
+    float p_d = s.diffuse_probability;
+    float azimuth = atan(li.y, li.x) / TWO_PI;
+    u_diffuse = vec2(p_d * clamp(1.0 - li.z * li.z, 0.0, 1.0), azimuth < 0.0 ? azimuth + 1.0 : azimuth);
+    diffuse_density = li.z > 0.0 ? p_d * li.z * INV_PI : 0.0;
+    u_glossy = vec2(0.0);
+    glossy_density = 0.0;
+    if (p_d < 1.0 && li.z > 0.0) {
+        vec3 lo = vec3(dot(s.wo, s.tangent), dot(s.wo, s.bitangent), dot(s.wo, s.normal));
+        vec3 h = bsdf_half_vector(s, wi);
+        vec3 lh = vec3(dot(h, s.tangent), dot(h, s.bitangent), dot(h, s.normal));
+        vec2 u = ggx_visible_normal_primary(lo, lh, s.alpha);
+        u_glossy = vec2(p_d + (1.0 - p_d) * u.x, u.y);
+        glossy_density = (1.0 - p_d) * ggx_reflection_pdf(lo.z, lh.z, s.alpha);
+    }
+}
+#endif
+
 // The direction wi of primary sample u in [0, 1)^2 and its pdf; returns f·cos/pdf (the
 // albedo exactly for a diffuse surface, whose wi is the cosine warp of u), 0 where pdf = 0.
 vec3 bsdf_sample(Surface s, vec2 u, out vec3 wi, out float pdf) {

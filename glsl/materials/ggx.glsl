@@ -34,3 +34,18 @@ vec3 ggx_sample_visible_normal(vec3 wo, vec2 u, float alpha) {
 float ggx_reflection_pdf(float cos_o, float cos_h, float alpha) {
     return ggx_g1(cos_o, alpha) * ggx_ndf(cos_h, alpha) / (4.0 * cos_o);
 }
+
+// ggx_sample_visible_normal inverted: the primary sample that gives microfacet normal h
+// (local, visible from wo); numpy twin: fsgl.materials.ggx.visible_normal_primary.
+vec2 ggx_visible_normal_primary(vec3 wo, vec3 h, float alpha) {
+    vec3 vh = normalize(vec3(alpha * wo.x, alpha * wo.y, wo.z));
+    float length2 = vh.x * vh.x + vh.y * vh.y;
+    vec3 t1 = length2 > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(length2) : vec3(1.0, 0.0, 0.0);
+    vec3 t2 = cross(vh, t1);
+    vec3 nh = normalize(vec3(h.x / alpha, h.y / alpha, h.z));  // the stretch undone
+    float p1 = dot(nh, t1);
+    float s = 0.5 * (1.0 + vh.z);
+    float p2 = (dot(nh, t2) - (1.0 - s) * sqrt(max(0.0, 1.0 - p1 * p1))) / s;
+    float u2 = atan(p2, p1) / TWO_PI;
+    return vec2(clamp(p1 * p1 + p2 * p2, 0.0, 1.0), u2 < 0.0 ? u2 + 1.0 : u2);
+}

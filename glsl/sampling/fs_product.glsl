@@ -1,9 +1,11 @@
 // `fs-product`: systematic sampling (error diffusion with a random start) along the
 // serpentine of the map's blocks weighted by L times a bound of the cosine for the pixel's
 // normal bin, then env's density inside the block (numpy twin: fsgl/sampling/fs_product.py,
-// tables: fsgl/product_tables.py, both of which say why). The table bounds the cosine
-// lobe only: a glossy pixel takes `mis`'s estimate instead (unbiased; docs/conventions.md 6).
-#include "mis_terms.glsl"
+// tables: fsgl/product_tables.py, both of which say why). The tables bound the cosine
+// lobe only: a glossy pixel takes fs-mis's estimate instead (docs/conventions.md 6).
+#if GLOSSY_MATERIALS
+#include "fs_mis_estimator.glsl"
+#endif
 
 // ProductTables.packed: block probabilities, the blocks' row CDFs, the bins' block CDFs.
 layout(std430, binding = BINDING_ENV_PRODUCT) readonly buffer EnvProduct { float env_product[]; };
@@ -23,7 +25,7 @@ int product_normal_bin(vec3 n) {
 
 vec3 estimate(Surface s, uvec2 pixel) {
 #if GLOSSY_MATERIALS
-    if (s.kind != MATERIAL_DIFFUSE) return mis_estimate(s, pixel);
+    if (s.kind != MATERIAL_DIFFUSE) return fs_mis_estimate(s, pixel);
 #endif
     int blocks = product_blocks.x * product_blocks.y;
     int rows_base = blocks;

@@ -1,0 +1,197 @@
+// The estimator of `fs-mis`, and of `fs-product` on glossy pixels: error diffusion along
+// the serpentine scan with a random start (systematic sampling, unbiased) over a coarse grid, a uniform point in each chosen cell, combined
+// with stratified environment samples by the balance heuristic (numpy twin:
+// fsgl/sampling/fs_mis.py, which says why).
+// N_g = SPP - k grid samples, k environment samples. Its grid lies in the primary square of
+// BSDF sampling: the cosine warp's on a diffuse pixel, the lobe mixture's on a glossy one
+// (fs_mis_glossy_*, docs/conventions.md 6).
+#include "grid.glsl"
+
+const int FS_MIS_ENV = max(1, SPP / 2);
+const int FS_MIS_GRID = SPP - FS_MIS_ENV;  // 0 at M = 1
+// The scan's cells: 4 x 4 cells of the paper's grid each (fs_mis.scan_grid).
+const int FS_MIS_R1 = max(1, GRID_R1 / 4);
+const int FS_MIS_R2 = max(1, GRID_R2 / 4);
+const int FS_MIS_CELLS = FS_MIS_R1 * FS_MIS_R2;
+const vec2 FS_MIS_CELL = vec2(1.0 / float(FS_MIS_R1), 1.0 / float(FS_MIS_R2));
+const float FS_MIS_CLAMP = 4.0;  // a cell's importance is at most this many times the mean
+
+float fs_mis_cell_importance[FS_MIS_CELLS];
+
+vec2 fs_mis_cell_corner(int cell) {
+    int i1 = cell / FS_MIS_R2;
+    return vec2(float(i1), float(cell - i1 * FS_MIS_R2)) * FS_MIS_CELL;
+}
+
+// Lenv v cos/pi / (N_g p_g + k p_e) for direction w, p_g the grid's density there: that
+// of w's cell with a uniform point in it.
+vec3 fs_mis_term(Surface s, vec3 w, float importance, float total, float pe) {
+    float cos_w = dot(s.normal, w);
+    if (cos_w <= 0.0) return vec3(0.0);
+    float pg = total > 0.0 ? float(FS_MIS_CELLS) * importance / total * cos_w * INV_PI : 0.0;
+    float denominator = float(FS_MIS_GRID) * pg + float(FS_MIS_ENV) * pe;
+    if (!(denominator > 0.0)) return vec3(0.0);
+    return env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / denominator);
+}
+
+// Primary sample-space coordinates of direction w (the cosine warp inverted).
+vec2 fs_mis_primary(Surface s, vec3 w) {
+    float z = dot(s.normal, w);
+    float u2 = atan(dot(s.bitangent, w), dot(s.tangent, w)) / TWO_PI;
+    return vec2(clamp(1.0 - z * z, 0.0, 1.0), u2 < 0.0 ? u2 + 1.0 : u2);
+}
+
+int fs_mis_cell_of(vec2 u) {
+    return min(int(u.x * float(FS_MIS_R1)), FS_MIS_R1 - 1) * FS_MIS_R2 + min(int(u.y * float(FS_MIS_R2)), FS_MIS_R2 - 1);
+}
+
+// A grid sample: a uniform point of `cell`; two rand01 of rng.
+vec3 fs_mis_grid_sample(Surface s, int cell, float total, inout uint rng) {
+    float xi1 = rand01(rng);
+    float xi2 = rand01(rng);
+    vec3 w = brdf_direction(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2));
+    return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, env_pdf(w));
+}
+
+int fs_mis_scan_cell(int step) {
+    int i1 = step / FS_MIS_R2, j = step - i1 * FS_MIS_R2;
+    return i1 * FS_MIS_R2 + ((i1 & 1) == 1 ? FS_MIS_R2 - 1 - j : j);
+}
+
+// I of every cell (its centre's direction, the cosine warp of docs/conventions.md 6) into
+// fs_mis_cell_importance, and their sum, added row-major. The pixel's frame is turned into
+// the map's once, and the warp's trigonometry is done per row and per column, not per cell.
+float fs_mis_scan_importance(Surface s) {
+    mat3 frame_in_map = env_world_to_local * mat3(s.tangent, s.bitangent, s.normal);
+    vec2 azimuth[FS_MIS_R2];  // (cos, sin) of each column's centre
+    for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
+        float phi = TWO_PI * ((float(i2) + 0.5) * FS_MIS_CELL.y);
+        azimuth[i2] = vec2(cos(phi), sin(phi));
+    }
+    precise float total = 0.0;
+    for (int i1 = 0; i1 < FS_MIS_R1; ++i1) {
+        float u1 = (float(i1) + 0.5) * FS_MIS_CELL.x;
+        float r = sqrt(u1), z = sqrt(max(0.0, 1.0 - u1));
+        for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
+            int cell = i1 * FS_MIS_R2 + i2;
+            vec3 centre = frame_in_map * vec3(r * azimuth[i2], z);
+            fs_mis_cell_importance[cell] = luminance(env_importance_texel(centre) * s.color);
+            total = total + fs_mis_cell_importance[cell];
+        }
+    }
+    return total;
+}
+
+#if GLOSSY_MATERIALS
+// A glossy pixel's I per cell: at its centre's direction of BSDF sampling, times its weight.
+float fs_mis_glossy_scan_importance(Surface s) {
+    precise float total = 0.0;
+    for (int cell = 0; cell < FS_MIS_CELLS; ++cell) {
+        vec3 w;
+        float pdf;
+        vec3 weight = bsdf_sample(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL, w, pdf);
+        fs_mis_cell_importance[cell] = pdf > 0.0 ? luminance(env_importance_texel(env_world_to_local * w) * weight) : 0.0;
+        total = total + fs_mis_cell_importance[cell];
+    }
+    return total;
+}
+
+// f·cos·Lenv·v / (N_g p_g + k p_e) on a glossy pixel: p_g sums the grid's density at each
+// lobe's preimage of w (bsdf_preimages).
+vec3 fs_mis_glossy_term(Surface s, vec3 w, float total, float pe) {
+    vec3 f = bsdf_eval(s, w);
+    if (max(f.r, max(f.g, f.b)) <= 0.0) return vec3(0.0);
+    vec2 u_diffuse, u_glossy;
+    float diffuse_density, glossy_density;
+    bsdf_preimages(s, w, u_diffuse, diffuse_density, u_glossy, glossy_density);
+    float pg = total > 0.0 ? float(FS_MIS_CELLS) / total
+        * (fs_mis_cell_importance[fs_mis_cell_of(u_diffuse)] * diffuse_density
+           + fs_mis_cell_importance[fs_mis_cell_of(u_glossy)] * glossy_density) : 0.0;
+    float denominator = float(FS_MIS_GRID) * pg + float(FS_MIS_ENV) * pe;
+    if (!(denominator > 0.0)) return vec3(0.0);
+    return f * env_radiance(w) * (visibility(s, w) / denominator);
+}
+#endif
+
+// A grid sample of a glossy pixel: a uniform point of `cell` through BSDF sampling.
+vec3 fs_mis_sample_term(Surface s, int cell, float total, inout uint rng) {
+#if GLOSSY_MATERIALS
+    if (s.kind != MATERIAL_DIFFUSE) {
+        float xi1 = rand01(rng);
+        float xi2 = rand01(rng);
+        vec3 w;
+        float pdf;
+        bsdf_sample(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2), w, pdf);
+        return pdf > 0.0 ? fs_mis_glossy_term(s, w, total, env_pdf(w)) : vec3(0.0);
+    }
+#endif
+    return fs_mis_grid_sample(s, cell, total, rng);
+}
+
+// An environment sample's term, whichever kind the pixel is (a diffuse pixel's without its
+// albedo, as fs_mis_sample_term's: fs_mis_estimate multiplies the sum by it).
+vec3 fs_mis_env_term(Surface s, vec3 w, float total, float pe) {
+#if GLOSSY_MATERIALS
+    if (s.kind != MATERIAL_DIFFUSE) return fs_mis_glossy_term(s, w, total, pe);
+#endif
+    int cell = fs_mis_cell_of(fs_mis_primary(s, w));
+    return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, pe);
+}
+
+// fs-mis's estimate for any pixel (also fs-product's on glossy pixels).
+vec3 fs_mis_estimate(Surface s, uvec2 pixel) {
+#if GLOSSY_MATERIALS
+    bool glossy = s.kind != MATERIAL_DIFFUSE;
+    precise float total = glossy ? fs_mis_glossy_scan_importance(s) : fs_mis_scan_importance(s);
+#else
+    const bool glossy = false;
+    precise float total = fs_mis_scan_importance(s);
+#endif
+    float ceiling = FS_MIS_CLAMP * total / float(FS_MIS_CELLS);
+    total = 0.0;  // S of the clamped importance
+    for (int step = 0; step < FS_MIS_CELLS; ++step) {
+        int cell = fs_mis_scan_cell(step);
+        fs_mis_cell_importance[cell] = min(fs_mis_cell_importance[cell], ceiling);
+        total = total + fs_mis_cell_importance[cell];
+    }
+    uint rng = pass_rng(pixel, STREAM_FS_MIS_GRID);
+    float start = rand01(rng);
+    vec3 sum = vec3(0.0);
+    if (total > 0.0) {
+        // Choose the cells first, then sample them in one loop that every pixel runs in
+        // step: a sample taken inside the scan runs once per distinct scan step of the
+        // pixels that share a SIMD batch (llvmpipe: 8 lanes), ~5x the work.
+        int chosen[max(1, FS_MIS_GRID)];  // GLSL has no empty arrays
+        int m = 0, last = 0;
+        precise float running = 0.0;
+        for (int step = 0; step < FS_MIS_CELLS; ++step) {
+            int cell = fs_mis_scan_cell(step);
+            running = running + fs_mis_cell_importance[cell];
+            if (fs_mis_cell_importance[cell] > 0.0) last = cell;
+            precise float reached = running * float(FS_MIS_GRID);
+            for (; m < FS_MIS_GRID; ++m) {  // sample m where C·N_g first exceeds (m + U)·S
+                precise float threshold = (float(m) + start) * total;
+                if (!(threshold < reached)) break;
+                chosen[m] = cell;
+            }
+        }
+        for (; m < FS_MIS_GRID; ++m) {  // a threshold rounded past the end: the last cell
+            chosen[m] = last;
+        }
+        for (int i = 0; i < FS_MIS_GRID; ++i) {
+            sum += fs_mis_sample_term(s, chosen[i], total, rng);
+        }
+    }
+    uint rng_env = pass_rng(pixel, STREAM_FS_MIS_ENV);
+    vec2 shift = vec2(rand01(rng_env), rand01(rng_env));
+    for (int k = 0; k < FS_MIS_ENV; ++k) {
+        // Hammersley points shifted by one random offset (Cranley-Patterson): each point is
+        // uniform, so unbiased, and together they stratify the map's rows: a sun gets its
+        // share of the k samples, give or take one, not a binomial count.
+        vec2 xi = fract(vec2(float(bitfieldReverse(uint(k))) * INV_2_32, float(k) / float(FS_MIS_ENV)) + shift);
+        float pe;
+        vec3 w = env_sample(xi, pe);
+        sum += fs_mis_env_term(s, w, total, pe);
+    }
+    return glossy ? sum : s.color * sum;
+}
