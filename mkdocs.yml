@@ -78,3 +78,4 @@ nav:
       - Changelog: changelog.md
       - "What was tried: fs-product": tried/fs-product.md
       - "What was tried: fs-mis": tried/fs-mis.md
+      - "What was tried: glossy pixels": tried/glossy.md

@@ -2,7 +2,7 @@
 
     python tools/sampler_table.py [--width 128 --height 96 --spp 8,32,128 --seeds 4]
                                   [--samplers ...] [--maps clear_sky,interior,...] [--cache DIR]
-                                  [--scene assets/scenes/glossy.toml]
+                                  [--scene assets/scenes/glossy.toml] [--by-object]
 
 The default scene (or --scene, e.g. the glossy one) under each map in assets/env (or --maps); the error is fsgl.metrics'
 relative MSE over the interior pixels against `reference` at --reference-spp, averaged
@@ -10,6 +10,8 @@ over --seeds seeds (one for the deterministic samplers); the time is the median 
 of those renders (after an untimed first render compiles the shader). Columns:
 
 - ``x mis``: the error over `mis`'s at the same M;
+- with --by-object, one row per object of the scene (its interior pixels) after the
+  whole image's, e.g. per material of the glossy scene;
 - ``equal time``: the error it would reach in `mis`'s time at that M, over `mis`'s,
   (err · t) / (err_mis · t_mis): an unbiased sampler's error falls as 1/time; blank for
   the deterministic samplers, whose error is mostly bias and does not fall.
@@ -35,7 +37,7 @@ from fsgl.sampling import SAMPLERS
 from fsgl.scene import load_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_errors import timed_errors  # noqa: E402
+from bench_errors import timed_errors_by_mask  # noqa: E402
 
 
 def reference_image(renderer: Renderer, cache: Path | None, key: str, spp: int) -> np.ndarray:
@@ -50,10 +52,10 @@ def reference_image(renderer: Renderer, cache: Path | None, key: str, spp: int) 
 
 
 def measure(renderer: Renderer, sampler: str, spp: int, seeds: int, reference: np.ndarray,
-            mask: np.ndarray) -> tuple[float, float]:
-    """(mean relative MSE, median seconds) of ``seeds`` renders (one if deterministic)."""
-    return timed_errors(lambda seed: renderer.render(sampler, spp=spp, seed=seed),
-                        seeds if SAMPLERS[sampler].random else 1, reference, mask)
+            masks: dict[str, np.ndarray]) -> tuple[dict[str, float], float]:
+    """(mean relative MSE per mask, median seconds) of ``seeds`` renders (one if deterministic)."""
+    return timed_errors_by_mask(lambda seed: renderer.render(sampler, spp=spp, seed=seed),
+                                seeds if SAMPLERS[sampler].random else 1, reference, masks)
 
 
 def main() -> None:
@@ -67,6 +69,7 @@ def main() -> None:
     parser.add_argument("--reference-spp", type=int, default=COMPARE_REFERENCE_SPP)
     parser.add_argument("--cache", type=Path, default=None, help="folder for the reference images")
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE, help="the scene file (default: the default scene)")
+    parser.add_argument("--by-object", action="store_true", help="also a row per object (its interior pixels)")
     args = parser.parse_args()
     samplers = args.samplers.split(",")
     if "mis" not in samplers:
@@ -82,15 +85,22 @@ def main() -> None:
         gbuffer = renderer.gbuffer()
         normal = gbuffer.read("normal")
         mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
+        masks = {"": mask}
+        if args.by_object:
+            objects = gbuffer.read("geometric")[..., 3]
+            masks.update({obj.name: mask & (objects == k) for k, obj in enumerate(scene.objects)})
         reference = reference_image(renderer, args.cache, f"{args.scene.stem}-{name}-{args.width}x{args.height}", args.reference_spp)
         for spp in spps:
-            rows = {s: measure(renderer, s, spp, args.seeds, reference, mask) for s in samplers}
-            mis_error, mis_seconds = rows["mis"]
-            for sampler, (error, seconds) in rows.items():
-                equal_time = (f"{error * seconds / (mis_error * mis_seconds):>10.2f}"
-                              if SAMPLERS[sampler].random else f"{'':>10}")
-                print(f"{name:<10} {spp:>4} {sampler:<14} {error:>9.2e} {seconds:>8.2f} "
-                      f"{error / mis_error:>7.2f} {equal_time}", flush=True)
+            rows = {s: measure(renderer, s, spp, args.seeds, reference, masks) for s in samplers}
+            mis_errors, mis_seconds = rows["mis"]
+            for part in masks:
+                for sampler, (errors, seconds) in rows.items():
+                    error, mis_error = errors[part], mis_errors[part]
+                    equal_time = (f"{error * seconds / (mis_error * mis_seconds):>10.2f}"
+                                  if SAMPLERS[sampler].random else f"{'':>10}")
+                    label = sampler if not part else f"{sampler} ({part})"
+                    print(f"{name:<10} {spp:>4} {label:<14} {error:>9.2e} {seconds:>8.2f} "
+                          f"{error / mis_error:>7.2f} {equal_time}", flush=True)
         renderer.release()
 
 

@@ -32,6 +32,12 @@ heuristic, as `mis` combines `brdf` and `env`.
   Unbiased wherever N_g p_g + k p_e > 0, i.e. wherever the map has radiance (p_e > 0
   there), up to float32 rounding of the running sums.
 
+On a glossy pixel (docs/conventions.md 6) the grid lies in the primary square of BSDF
+sampling (fsgl.materials.bsdf): I = luminance(Lenv · a) at each centre's direction, a its
+sample weight and Lenv the map itself (a glossy lobe is narrower than the importance map's
+box); grid samples are uniform points of their cells mapped by BSDF sampling, and p_g
+sums the cell density at each lobe's preimage of ω (glossy_terms).
+
 Random numbers: stream STREAM_FS_MIS_GRID gives U, then per grid sample in the order of m
 the two coordinates of its point; STREAM_FS_MIS_ENV gives the environment points' shift
 (rand01, rand01).
@@ -116,12 +122,13 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
     u = cell_centres(grid).reshape(-1, 2)
-    if p.glossy:  # the centres' directions and weights a = f·cos/pdf of BSDF sampling
+    if p.glossy:  # the map at the centres' directions of BSDF sampling, times their weights
         centres, weight, pdf = p.bsdf.sample(u)
         weight = np.where((pdf > 0)[:, None], weight, 0.0)
+        radiance = p.lookup(centres).astype(np.float64)
     else:
         centres, weight = hemisphere_directions(p.normal, u), p.albedo
-    radiance = p.environment.importance_radiance(centres).astype(np.float64)
+        radiance = p.environment.importance_radiance(centres).astype(np.float64)
     importance = luminance((radiance * weight).astype(np.float32)).astype(np.float32)
     order = serpentine_order(grid)
     total = np.add.accumulate(importance, dtype=np.float32)[-1]  # row-major, as the GLSL adds

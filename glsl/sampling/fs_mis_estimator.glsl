@@ -83,14 +83,17 @@ float fs_mis_scan_importance(Surface s) {
 }
 
 #if GLOSSY_MATERIALS
-// A glossy pixel's I per cell: at its centre's direction of BSDF sampling, times its weight.
+// A glossy pixel's I per cell: the map at its centre's direction of BSDF sampling, times its
+// weight. The map itself, not the box-averaged importance map of a diffuse pixel: a glossy
+// lobe is narrower than the box (docs/tried/glossy.md: 0.34x mis's error against 0.43x on
+// the night map).
 float fs_mis_glossy_scan_importance(Surface s) {
     precise float total = 0.0;
     for (int cell = 0; cell < FS_MIS_CELLS; ++cell) {
         vec3 w;
         float pdf;
         vec3 weight = bsdf_sample(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL, w, pdf);
-        fs_mis_cell_importance[cell] = pdf > 0.0 ? luminance(env_importance_texel(env_world_to_local * w) * weight) : 0.0;
+        fs_mis_cell_importance[cell] = pdf > 0.0 ? luminance(env_radiance(w) * weight) : 0.0;
         total = total + fs_mis_cell_importance[cell];
     }
     return total;
