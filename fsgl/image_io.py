@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 import OpenImageIO as oiio
@@ -116,16 +116,25 @@ def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0,
     else:
         fmt = oiio.FLOAT
 
+    write_pixels(path, pixels, fmt, names if channels else None)
+
+
+def write_pixels(path: Path, pixels: np.ndarray, fmt: Any, names: list[str] | None = None,
+                 attributes: Mapping[str, int] | None = None) -> None:
+    """(H, W, C) ``pixels`` into ``path`` as OpenImageIO format ``fmt``, atomically (a temp
+    file, then a rename); ``names`` the channels' names, ``attributes`` more of the spec's."""
     def write(tmp: Path) -> None:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
             raise FsglError(f"cannot write {path}: {_oiio_error()}")
-        spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], len(names), fmt)
-        if channels:
+        spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
+        if names:
             spec.channelnames = tuple(names)
-        spec.attribute("DateTime", "")  # no time stamp: the same render gives the same bytes
+        for name, value in (attributes or {}).items():
+            spec.attribute(name, value)
+        spec.attribute("DateTime", "")  # no time stamp: the same image gives the same bytes
         spec.attribute("Software", "fsgl")
-        if suffix == ".exr":
+        if fmt == oiio.FLOAT and path.suffix.lower() == ".exr":
             spec.attribute("compression", "zip")
         # A failed write (a full disk) can leave write_image returning True with only the
         # error state set (PNG), and close can fail too: all three are checked.

@@ -28,17 +28,23 @@ def smith_g1(cos_w: np.ndarray, alpha: float) -> np.ndarray:
         return np.where(cos_w > 0.0, 2.0 * c / (c + root), 0.0)
 
 
-def sample_visible_normal(wo: np.ndarray, u: np.ndarray, alpha: float) -> np.ndarray:
-    """Microfacet normals (K, 3) with the density of the normals visible from local ``wo``
-    (3,) (cos_o > 0), for primary samples ``u`` (K, 2) (Heitz 2018, "Sampling the GGX
-    distribution of visible normals")."""
+def visible_frame(wo: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The view direction in the stretched (alpha = 1) configuration and an orthonormal
+    frame (t1, t2) across it: where visible-normal sampling works."""
     wo = np.asarray(wo, np.float64)
-    u = np.asarray(u, np.float64)
     vh = np.array([alpha * wo[0], alpha * wo[1], wo[2]])
     vh /= np.linalg.norm(vh)
     length2 = vh[0] ** 2 + vh[1] ** 2
     t1 = np.array([-vh[1], vh[0], 0.0]) / np.sqrt(length2) if length2 > 0.0 else np.array([1.0, 0.0, 0.0])
-    t2 = np.cross(vh, t1)
+    return vh, t1, np.cross(vh, t1)
+
+
+def sample_visible_normal(wo: np.ndarray, u: np.ndarray, alpha: float) -> np.ndarray:
+    """Microfacet normals (K, 3) with the density of the normals visible from local ``wo``
+    (3,) (cos_o > 0), for primary samples ``u`` (K, 2) (Heitz 2018, "Sampling the GGX
+    distribution of visible normals")."""
+    vh, t1, t2 = visible_frame(wo, alpha)
+    u = np.asarray(u, np.float64)
     r = np.sqrt(u[:, 0])
     phi = 2.0 * np.pi * u[:, 1]
     p1 = r * np.cos(phi)
@@ -72,13 +78,8 @@ def reflection_pdf(cos_o: float, cos_h: np.ndarray, alpha: float) -> np.ndarray:
 def visible_normal_primary(wo: np.ndarray, h: np.ndarray, alpha: float) -> np.ndarray:
     """(K, 2) the primary samples u that sample_visible_normal maps to microfacet normals
     ``h`` (K, 3) seen from local ``wo`` (3,): its inverse, for normals visible from wo."""
-    wo = np.asarray(wo, np.float64)
+    vh, t1, t2 = visible_frame(wo, alpha)
     h = np.asarray(h, np.float64)
-    vh = np.array([alpha * wo[0], alpha * wo[1], wo[2]])
-    vh /= np.linalg.norm(vh)
-    length2 = vh[0] ** 2 + vh[1] ** 2
-    t1 = np.array([-vh[1], vh[0], 0.0]) / np.sqrt(length2) if length2 > 0.0 else np.array([1.0, 0.0, 0.0])
-    t2 = np.cross(vh, t1)
     nh = np.stack([h[:, 0] / alpha, h[:, 1] / alpha, h[:, 2]], axis=1)  # the stretch undone
     nh /= np.linalg.norm(nh, axis=1, keepdims=True)
     p1 = nh @ t1

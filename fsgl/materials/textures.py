@@ -17,9 +17,8 @@ from typing import Any, Iterable
 import numpy as np
 import OpenImageIO as oiio
 
-from fsgl.atomic import write_atomically
 from fsgl.errors import FsglError
-from fsgl.image_io import _oiio_error
+from fsgl.image_io import _oiio_error, write_pixels
 from fsgl.materials.material import Material, Texture
 
 # All of a scene's textures together, as uploaded (RGBA8 + mips): 2 GiB leaves most of
@@ -92,22 +91,8 @@ def write_texture(path: Path, texture: Texture) -> None:
     if fmt == oiio.FLOAT:
         pixels = pixels.astype(np.float32)
 
-    def write(tmp: Path) -> None:
-        out = oiio.ImageOutput.create(str(tmp))
-        if out is None:
-            raise FsglError(f"cannot write {path}: {_oiio_error()}")
-        spec = oiio.ImageSpec(pixels.shape[1], pixels.shape[0], pixels.shape[2], fmt)
-        spec.attribute("oiio:UnassociatedAlpha", 1)  # the pixels as they are, not un-premultiplied
-        spec.attribute("DateTime", "")  # the same texture gives the same bytes
-        spec.attribute("Software", "fsgl")
-        if fmt == oiio.FLOAT:
-            spec.attribute("compression", "zip")
-        ok = out.open(str(tmp), spec) and out.write_image(pixels) and not out.has_error
-        ok = out.close() and ok and not out.has_error
-        if not ok:
-            raise FsglError(f"cannot write {path}: {_oiio_error(out).replace(str(tmp), str(path))}")
-
-    write_atomically(path, write)
+    # oiio:UnassociatedAlpha: the pixels as they are, not un-premultiplied.
+    write_pixels(path, pixels, fmt, attributes={"oiio:UnassociatedAlpha": 1})
 
 
 def texture_suffix(texture: Texture) -> str:

@@ -17,11 +17,17 @@ float ggx_g1(float cos_w, float alpha) {
 }
 
 // A microfacet normal with the density of those visible from wo (local, wo.z > 0).
-vec3 ggx_sample_visible_normal(vec3 wo, vec2 u, float alpha) {
-    vec3 vh = normalize(vec3(alpha * wo.x, alpha * wo.y, wo.z));
+// The view direction in the stretched (alpha = 1) configuration and a frame across it.
+void ggx_visible_frame(vec3 wo, float alpha, out vec3 vh, out vec3 t1, out vec3 t2) {
+    vh = normalize(vec3(alpha * wo.x, alpha * wo.y, wo.z));
     float length2 = vh.x * vh.x + vh.y * vh.y;
-    vec3 t1 = length2 > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(length2) : vec3(1.0, 0.0, 0.0);
-    vec3 t2 = cross(vh, t1);
+    t1 = length2 > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(length2) : vec3(1.0, 0.0, 0.0);
+    t2 = cross(vh, t1);
+}
+
+vec3 ggx_sample_visible_normal(vec3 wo, vec2 u, float alpha) {
+    vec3 vh, t1, t2;
+    ggx_visible_frame(wo, alpha, vh, t1, t2);
     float r = sqrt(u.x), phi = TWO_PI * u.y;
     float p1 = r * cos(phi), p2 = r * sin(phi);
     float s = 0.5 * (1.0 + vh.z);
@@ -38,10 +44,8 @@ float ggx_reflection_pdf(float cos_o, float cos_h, float alpha) {
 // ggx_sample_visible_normal inverted: the primary sample that gives microfacet normal h
 // (local, visible from wo); numpy twin: fsgl.materials.ggx.visible_normal_primary.
 vec2 ggx_visible_normal_primary(vec3 wo, vec3 h, float alpha) {
-    vec3 vh = normalize(vec3(alpha * wo.x, alpha * wo.y, wo.z));
-    float length2 = vh.x * vh.x + vh.y * vh.y;
-    vec3 t1 = length2 > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(length2) : vec3(1.0, 0.0, 0.0);
-    vec3 t2 = cross(vh, t1);
+    vec3 vh, t1, t2;
+    ggx_visible_frame(wo, alpha, vh, t1, t2);
     vec3 nh = normalize(vec3(h.x / alpha, h.y / alpha, h.z));  // the stretch undone
     float p1 = dot(nh, t1);
     float s = 0.5 * (1.0 + vh.z);
