@@ -73,6 +73,7 @@ nav:
           - fsgl: api/fsgl.md
           - Batch: api/batch.md
           - Sampler registry: api/registry.md
+          - Materials: api/materials.md
       - Source layout: layout.md
   - History:
       - Changelog: changelog.md

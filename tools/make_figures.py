@@ -11,6 +11,9 @@ the renders need fsgl's `compare` extra.) The steps and the figures they write:
   registered sampler against `reference` at M = 4096, the overcast and clear-sky maps)
   -> compare_default_m32.png (the paper's Figure 1 layout), compare_default_m32.json
   (its numbers) and convergence_default.png (error against M). Shown on the samplers page.
+- glossy: ``fsgl compare assets/scenes/glossy.toml --samplers brdf,env,mis,fs-mis,fs-product``
+  at the same size and M (the glossy row: conductors and pbr) -> compare_glossy_m32.png,
+  compare_glossy_m32.json and convergence_glossy.png. Shown on the samplers page.
 - scale: ``python tools/bench_scale.py --plot docs/figures/scale.png`` -> scale.png
   (render time against image size, M, grid and triangles). Shown on the benchmarks page.
 - crop: no rendering; from compare_default_m32.png and its JSON, the reference, `mis`
@@ -35,7 +38,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ROOT / "docs" / "figures"
 COMPARE_ARGS = ["--width", "256", "--height", "192", "--convergence", "8,32,128"]
-STEPS = ("compare", "scale", "crop")
+GLOSSY_ARGS = ["assets/scenes/glossy.toml", "--samplers", "brdf,env,mis,fs-mis,fs-product"]
+STEPS = ("compare", "glossy", "scale", "crop")
 
 
 def run(command: list[str], dry_run: bool) -> None:
@@ -44,14 +48,24 @@ def run(command: list[str], dry_run: bool) -> None:
         subprocess.run(command, check=True, cwd=ROOT)
 
 
-def make_compare(dry_run: bool) -> None:
+def compare_into(scene_args: list[str], name: str, dry_run: bool) -> None:
+    """`fsgl compare` of ``scene_args``; its figure, numbers and convergence plot kept as
+    compare_<name>_m32.png/.json and convergence_<name>.png."""
     with tempfile.TemporaryDirectory() as tmp:
-        run([sys.executable, "-m", "fsgl", "compare", *COMPARE_ARGS, "--out-dir", tmp], dry_run)
-        for made, kept in (("compare.png", "compare_default_m32.png"), ("compare.json", "compare_default_m32.json"),
-                           ("convergence.png", "convergence_default.png")):
+        run([sys.executable, "-m", "fsgl", "compare", *scene_args, *COMPARE_ARGS, "--out-dir", tmp], dry_run)
+        for made, kept in (("compare.png", f"compare_{name}_m32.png"), ("compare.json", f"compare_{name}_m32.json"),
+                           ("convergence.png", f"convergence_{name}.png")):
             print(f"  {made} -> docs/figures/{kept}")
             if not dry_run:
                 shutil.copyfile(Path(tmp) / made, FIGURES / kept)
+
+
+def make_compare(dry_run: bool) -> None:
+    compare_into([], "default", dry_run)
+
+
+def make_glossy(dry_run: bool) -> None:
+    compare_into(GLOSSY_ARGS, "glossy", dry_run)
 
 
 def make_scale(dry_run: bool) -> None:
@@ -120,6 +134,8 @@ def main() -> None:
     steps = args.only or list(STEPS)
     if "compare" in steps:
         make_compare(args.dry_run)
+    if "glossy" in steps:
+        make_glossy(args.dry_run)
     if "scale" in steps:
         make_scale(args.dry_run)
     if "crop" in steps:

@@ -10,7 +10,7 @@ over --seeds seeds (one for the deterministic samplers); the time is the median 
 of those renders (after an untimed first render compiles the shader). Columns:
 
 - ``x mis``: the error over `mis`'s at the same M;
-- with --by-object, one row per object of the scene (its interior pixels) after the
+- with --by-object, one row per object of the scene (all its covered pixels) after the
   whole image's, e.g. per material of the glossy scene;
 - ``equal time``: the error it would reach in `mis`'s time at that M, over `mis`'s,
   (err · t) / (err_mis · t_mis): an unbiased sampler's error falls as 1/time; blank for
@@ -69,7 +69,7 @@ def main() -> None:
     parser.add_argument("--reference-spp", type=int, default=COMPARE_REFERENCE_SPP)
     parser.add_argument("--cache", type=Path, default=None, help="folder for the reference images")
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE, help="the scene file (default: the default scene)")
-    parser.add_argument("--by-object", action="store_true", help="also a row per object (its interior pixels)")
+    parser.add_argument("--by-object", action="store_true", help="also a row per object (its covered pixels)")
     args = parser.parse_args()
     samplers = args.samplers.split(",")
     if "mis" not in samplers:
@@ -87,8 +87,10 @@ def main() -> None:
         mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
         masks = {"": mask}
         if args.by_object:
-            objects = gbuffer.read("geometric")[..., 3]
-            masks.update({obj.name: mask & (objects == k) for k, obj in enumerate(scene.objects)})
+            # Every covered pixel of the object: a thin one (the knot at 128x96) has almost no
+            # interior pixels, and anti-aliasing keeps its edges from dominating.
+            covered, objects = gbuffer.read("position")[..., 3] > 0, gbuffer.read("geometric")[..., 3]
+            masks.update({obj.name: covered & (objects == k) for k, obj in enumerate(scene.objects)})
         reference = reference_image(renderer, args.cache, f"{args.scene.stem}-{name}-{args.width}x{args.height}", args.reference_spp)
         for spp in spps:
             rows = {s: measure(renderer, s, spp, args.seeds, reference, masks) for s in samplers}
