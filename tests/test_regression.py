@@ -52,7 +52,9 @@ MANIFEST = _manifest()
 RANDOM_CASES = [c for c in CASES if MANIFEST.get("cases", {}).get(c.name, {}).get("random", True)]
 # The planted regressions test the comparisons themselves, on the `exact` cases: the other
 # modes' goldens are compared in the same way, and their shadow rays start elsewhere.
-PLANT_CASES = [c for c in CASES if c.visibility == "exact"]
+# The self-test plants its faults in the default scene's exact cases: the glossy scene's go
+# through the same harness and would only repeat them.
+PLANT_CASES = [c for c in CASES if c.visibility == "exact" and c.scene == "default"]
 
 
 def _ids(cases: list[rg.Case]) -> list[str]:
