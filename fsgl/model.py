@@ -19,7 +19,8 @@ import trimesh
 from trimesh.visual.material import PBRMaterial, SimpleMaterial, color_image
 
 from fsgl.errors import FsglError
-from fsgl.materials import Diffuse, Material, Pbr
+from fsgl.gltf_json import GltfMaterials, read_materials
+from fsgl.materials import Diffuse, Material, Pbr, Texture
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, read_geometry, scene_parts
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
@@ -116,10 +117,12 @@ def model_objects(path: Path) -> tuple[SceneObject, ...]:
     """The objects of a model file: one per mesh it places, each with its material
     (model_material)."""
     geometry = read_geometry(path)
+    # What trimesh's glTF reader drops (wrap modes, normal scale, exact factors).
+    gltf = read_materials(path) if path.suffix.lower() in (".glb", ".gltf") else None
     if isinstance(geometry, trimesh.Scene):
         parts = scene_parts(geometry, str(path))
         if len(parts) > 1:
-            return tuple(_object(part.mesh, part.geometry, path, name=part.node, matrix=part.transform)
+            return tuple(_object(part.mesh, part.geometry, path, gltf, name=part.node, matrix=part.transform)
                          for part in parts)
         geometry_with_material = parts[0].geometry
     else:
@@ -127,13 +130,13 @@ def model_objects(path: Path) -> tuple[SceneObject, ...]:
     # One mesh: the file itself is the object (placed as the file places it, as a scene
     # file's `mesh` would be), so that a saved scene refers to the file.
     mesh = from_trimesh_geometry(geometry, source=str(path))
-    return (_object(mesh, geometry_with_material, path, name=path.stem,
+    return (_object(mesh, geometry_with_material, path, gltf, name=path.stem,
                     source=Path(os.path.abspath(path))),)
 
 
-def _object(mesh: Mesh, geometry: Any, path: Path, **fields: Any) -> SceneObject:
+def _object(mesh: Mesh, geometry: Any, path: Path, gltf: GltfMaterials | None, **fields: Any) -> SceneObject:
     what = f"{path}: {fields['name']}"
-    material = model_material(geometry, what, path.parent)
+    material = model_material(geometry, what, path.parent, gltf)
     if material is None:
         return SceneObject(mesh, **fields)
     material = without_unusable_textures(material, mesh.uvs is not None, what)
@@ -141,39 +144,57 @@ def _object(mesh: Mesh, geometry: Any, path: Path, **fields: Any) -> SceneObject
     return SceneObject(mesh, albedo=material.gpu().color, material=material, **fields)
 
 
-def model_material(geometry: Any, what: str, folder: Path) -> Material | None:
+def model_material(geometry: Any, what: str, folder: Path, gltf: GltfMaterials | None = None) -> Material | None:
     """The material trimesh read with ``geometry`` (docs/guide/models.md): a glTF's
     metallic-roughness material as Pbr, an OBJ's MTL (Kd, map_Kd) as Diffuse; None (the
-    default Diffuse) where the file gives none. ``folder``: where an MTL's images lie."""
+    default Diffuse) where the file gives none. ``folder``: where an MTL's images lie;
+    ``gltf``: the glTF's own materials (fsgl.gltf_json), which refine trimesh's where
+    one matches it."""
     material = getattr(getattr(geometry, "visual", None), "material", None)
     if isinstance(material, PBRMaterial):
-        return _pbr(material, what)
+        return _pbr(material, what, gltf)
     if isinstance(material, SimpleMaterial):
         return _diffuse(material, what, folder)
     return None
 
 
-def _pbr(material: PBRMaterial, what: str) -> Pbr:
+def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) -> Pbr:
     """glTF's defaults where a factor is absent (trimesh gives None): base colour 1,
-    metallic 1, roughness 1, emissive 0. trimesh keeps the base colour factor as 8-bit
-    RGBA, so it arrives rounded to 1/255."""
+    metallic 1, roughness 1, emissive 0. Where the glTF's own material matches trimesh's
+    (GltfMaterials.matching), its factors are the file's floats and its textures keep
+    their samplers' wrap modes and the normal scale; elsewhere the base colour is
+    trimesh's 8-bit one (1/255), wraps repeat and the normal scale 1."""
+    own = gltf.matching(material) if gltf is not None else None
     base = material.baseColorFactor
-    base_color = (1.0, 1.0, 1.0) if base is None else _clipped_rgb(np.asarray(base, np.float64)[:3] / 255.0)
+    if own is not None and own.base_color is not None:
+        base_color = _clipped_rgb(np.asarray(own.base_color, np.float64)[:3])
+    else:
+        base_color = (1.0, 1.0, 1.0) if base is None else _clipped_rgb(np.asarray(base, np.float64)[:3] / 255.0)
     emissive = material.emissiveFactor
-    textures, by_image = {}, {}  # one Texture per image: a glTF's textures may share one
+    # One Texture per image and wrap: a glTF's textures may share an image, and textures
+    # that share one with the same sampler share one on the GPU.
+    textures: dict[str, Texture] = {}
+    decoded: dict[int, Texture] = {}
+    wrapped: dict[tuple[int, tuple[str, str]], Texture] = {}
     for key, attribute in _GLTF_TEXTURES.items():
         image = getattr(material, attribute, None)
         if image is not None:
-            if id(image) not in by_image:
-                by_image[id(image)] = texture_from_pil(image, f"{what}: {attribute}")
-            textures[key] = by_image[id(image)]
+            wrap = own.wraps.get(key, REPEAT) if own is not None else REPEAT
+            if id(image) not in decoded:
+                decoded[id(image)] = texture_from_pil(image, f"{what}: {attribute}")
+            if (id(image), wrap) not in wrapped:
+                texture = decoded[id(image)]
+                wrapped[(id(image), wrap)] = texture if texture.wrap == wrap else replace(texture, wrap=wrap)
+            textures[key] = wrapped[(id(image), wrap)]
     return Pbr(base_color=base_color,
                metallic=1.0 if material.metallicFactor is None else float(np.clip(material.metallicFactor, 0, 1)),
                roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),
                emissive=(0.0, 0.0, 0.0) if emissive is None else tuple(float(max(e, 0.0)) for e in np.ravel(emissive)[:3]),
+               normal_scale=own.normal_scale if own is not None else 1.0,
                **textures)
 
 
+REPEAT = ("repeat", "repeat")  # glTF's wrap where no sampler says otherwise
 # Pbr's texture fields and the PBRMaterial attributes trimesh reads them into.
 _GLTF_TEXTURES = {"base_color_texture": "baseColorTexture", "metallic_roughness_texture": "metallicRoughnessTexture",
                   "normal_texture": "normalTexture", "emissive_texture": "emissiveTexture"}

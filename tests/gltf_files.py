@@ -7,6 +7,7 @@ from __future__ import annotations
 import base64
 import io
 import json
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +33,20 @@ def _data_uri(data: bytes, mime: str) -> str:
 
 
 def quad_gltf(path: Path, material: dict | None, images: list[np.ndarray] = (),
-              uvs: np.ndarray | None = QUAD_UVS) -> Path:
+              uvs: np.ndarray | None = QUAD_UVS, samplers: list[dict] = (),
+              texture_samplers: list[int | None] = ()) -> Path:
     """A .gltf of the quad (with TEXCOORD_0 ``uvs`` unless None) and ``material`` (glTF
-    JSON; its textures' "index" i is image i), all in data URIs."""
+    JSON; its textures' "index" i is image i, whose sampler is ``texture_samplers[i]``
+    where given), all in data URIs."""
+    return quads_gltf(path, [material], images, uvs, samplers, texture_samplers)
+
+
+def quads_gltf(path: Path, materials: list[dict | None], images: list[np.ndarray] = (),
+               uvs: np.ndarray | None = QUAD_UVS, samplers: list[dict] = (),
+               texture_samplers: list[int | None] = ()) -> Path:
+    """quad_gltf with one node and mesh of the quad per material (node i "quad" for one,
+    "quad<i>" for several; mesh i has material i, none where it is None). A .glb where
+    ``path``'s suffix says so: the buffer in its BIN chunk, images in data URIs."""
     blobs = [QUAD_POSITIONS.tobytes(), QUAD_FACES.tobytes()] + ([] if uvs is None else [uvs.astype(np.float32).tobytes()])
     views, offset = [], 0
     for blob in blobs:
@@ -48,19 +60,39 @@ def quad_gltf(path: Path, material: dict | None, images: list[np.ndarray] = (),
     if uvs is not None:
         accessors.append({"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"})
         attributes["TEXCOORD_0"] = 2
-    primitive = {"attributes": attributes, "indices": 1}
-    gltf = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-            "nodes": [{"mesh": 0, "name": "quad"}], "meshes": [{"primitives": [primitive]}],
-            "buffers": [{"uri": _data_uri(data, "application/octet-stream"), "byteLength": len(data)}],
-            "bufferViews": views, "accessors": accessors}
-    if material is not None:
-        primitive["material"] = 0
-        gltf["materials"] = [material]
+    glb = path.suffix.lower() == ".glb"
+    buffer = {"byteLength": len(data)} if glb else {"uri": _data_uri(data, "application/octet-stream"),
+                                                      "byteLength": len(data)}
+    names = ["quad"] if len(materials) == 1 else [f"quad{i}" for i in range(len(materials))]
+    meshes = [{"primitives": [{"attributes": attributes, "indices": 1, **({} if m is None else {"material": i})}]}
+              for i, m in enumerate(materials)]
+    gltf = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": list(range(len(materials)))}],
+            "nodes": [{"mesh": i, "name": name} for i, name in enumerate(names)], "meshes": meshes,
+            "buffers": [buffer], "bufferViews": views, "accessors": accessors}
+    if any(m is not None for m in materials):
+        gltf["materials"] = [m if m is not None else {} for m in materials]
     if images:
         gltf["images"] = [{"uri": _data_uri(png_bytes(p), "image/png")} for p in images]
         gltf["textures"] = [{"source": i} for i in range(len(images))]
-    path.write_text(json.dumps(gltf))
+        for texture, sampler in zip(gltf["textures"], texture_samplers):
+            if sampler is not None:
+                texture["sampler"] = sampler
+    if samplers:
+        gltf["samplers"] = list(samplers)
+    if glb:
+        path.write_bytes(glb_bytes(json.dumps(gltf).encode(), data))
+    else:
+        path.write_text(json.dumps(gltf))
     return path
+
+
+def glb_bytes(json_data: bytes, binary: bytes) -> bytes:
+    """A .glb: the 12-byte header, the JSON chunk (space-padded to 4 bytes), the BIN chunk."""
+    json_data += b" " * ((4 - len(json_data) % 4) % 4)
+    binary += b"\0" * ((4 - len(binary) % 4) % 4)
+    chunks = (struct.pack("<II", len(json_data), 0x4E4F534A) + json_data
+              + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    return b"glTF" + struct.pack("<II", 2, 12 + len(chunks)) + chunks
 
 
 def quad_obj(folder: Path, mtl: str | None, image: np.ndarray | None = None) -> Path:

@@ -1,0 +1,173 @@
+"""What a glTF's own JSON says of its materials that trimesh's reader drops.
+
+trimesh (5.2.5) reads a glTF's materials into PBRMaterial but keeps no texture sampler
+(wrapS/wrapT), no ``normalTexture.scale`` and the base colour factor only to 8 bits.
+fsgl/model.py reads the JSON again here (a .gltf's text, a .glb's JSON chunk) and refines
+the Pbr it builds from trimesh's material with these values. It is a refinement only:
+trimesh has parsed the file already, so anything here that cannot be read or matched
+gives None, and the material stays as trimesh gave it (docs/guide/models.md).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+from trimesh.visual.color import to_rgba
+
+# glTF's sampler wrapS / wrapT: the GL enums (glTF 2.0, 5.26); absent is repeat.
+GL_WRAP_MODES = {10497: "repeat", 33071: "clamp_to_edge", 33648: "mirrored_repeat"}
+GLB_MAGIC = b"glTF"
+GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"
+# Pbr's texture fields and where a glTF material keeps each texture's info.
+TEXTURE_INFOS = {"base_color_texture": ("pbrMetallicRoughness", "baseColorTexture"),
+                 "metallic_roughness_texture": ("pbrMetallicRoughness", "metallicRoughnessTexture"),
+                 "normal_texture": (None, "normalTexture"),
+                 "emissive_texture": (None, "emissiveTexture")}
+
+
+@dataclass(frozen=True)
+class GltfMaterial:
+    """One glTF material as its JSON says it; a factor is None where the file gives none.
+
+    ``wraps``: the (s, t) wrap modes of each texture it has, by Pbr texture field."""
+
+    name: str | None
+    base_color: tuple[float, ...] | None
+    metallic: float | None
+    roughness: float | None
+    emissive: tuple[float, float, float] | None
+    normal_scale: float
+    wraps: dict[str, tuple[str, str]]
+
+    def agrees_with(self, material: Any) -> bool:
+        """Whether trimesh's PBRMaterial holds this material's factors (the base colour as
+        trimesh rounds it): a guard that the match is this material and that no extension
+        (specular-glossiness, say) made trimesh's values from other fields."""
+        try:
+            base = None if self.base_color is None else to_rgba(np.asarray(self.base_color, np.float64))
+            return (_same(material.baseColorFactor, base) and _same(material.metallicFactor, self.metallic)
+                    and _same(material.roughnessFactor, self.roughness)
+                    and _same(material.emissiveFactor, self.emissive))
+        except Exception:  # a shape or type trimesh and numpy disagree on: no match
+            return False
+
+
+@dataclass(frozen=True)
+class GltfMaterials:
+    """A file's materials in order: each one's name, and its values (None where unreadable)."""
+
+    names: tuple[str | None, ...]
+    materials: tuple[GltfMaterial | None, ...]
+
+    def matching(self, material: Any) -> GltfMaterial | None:
+        """The glTF material trimesh's PBRMaterial ``material`` was read from: the file's only
+        material, or the one material of its name, and only where the factors agree; None
+        where that is ambiguous (unnamed materials, a shared name) or unreadable."""
+        if len(self.materials) == 1:
+            found = self.materials[0]
+        else:
+            name = getattr(material, "name", None)
+            # trimesh keeps no material index: the name is the only key it keeps.
+            indices = [i for i, n in enumerate(self.names) if name is not None and n == name]
+            found = self.materials[indices[0]] if len(indices) == 1 else None
+        return found if found is not None and found.agrees_with(material) else None
+
+
+def read_materials(path: str | Path) -> GltfMaterials | None:
+    """The materials of the .gltf or .glb ``path``; None where its JSON cannot be read."""
+    header = read_json(path)
+    if header is None or not isinstance(header.get("materials", []), list):
+        return None
+    raw = header.get("materials", [])
+    names = tuple(m.get("name") if isinstance(m, dict) and isinstance(m.get("name"), str) else None for m in raw)
+    return GltfMaterials(names, tuple(_material(m, header) for m in raw))
+
+
+def read_json(path: str | Path) -> dict | None:
+    """A glTF's JSON: a .gltf's text, or a .glb's first chunk (12-byte header, then the
+    chunk's length and type, u32 little-endian); None where it is not readable as such."""
+    try:
+        with open(path, "rb") as file:
+            head = file.read(20)
+            if head[:4] == GLB_MAGIC:
+                if len(head) < 20:
+                    return None
+                length, kind = struct.unpack("<II", head[12:20])
+                if kind != GLB_JSON_CHUNK:
+                    return None
+                text = file.read(length)
+                if len(text) != length:
+                    return None
+            else:
+                text = head + file.read()
+        header = json.loads(text.decode("utf-8-sig"))
+    except (OSError, ValueError, RecursionError):  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        return None
+    return header if isinstance(header, dict) else None
+
+
+def _material(material: Any, header: dict) -> GltfMaterial | None:
+    """One material's values; None where any of them is malformed (a refinement must not
+    guess)."""
+    try:
+        pbr = material.get("pbrMetallicRoughness", {})
+        wraps = {}
+        for key, (parent, info_key) in TEXTURE_INFOS.items():
+            info = (material if parent is None else pbr).get(info_key)
+            if info is not None:
+                wraps[key] = _wrap(header, info["index"])
+        normal = material.get("normalTexture") or {}
+        return GltfMaterial(
+            name=material.get("name") if isinstance(material.get("name"), str) else None,
+            base_color=_numbers(pbr.get("baseColorFactor"), (3, 4)),
+            metallic=_number(pbr.get("metallicFactor")),
+            roughness=_number(pbr.get("roughnessFactor")),
+            emissive=_numbers(material.get("emissiveFactor"), (3,)),
+            normal_scale=1.0 if normal.get("scale") is None else _number(normal["scale"]),
+            wraps=wraps)
+    except (AttributeError, KeyError, IndexError, TypeError, ValueError):
+        return None
+
+
+def _wrap(header: dict, texture_index: Any) -> tuple[str, str]:
+    texture = header["textures"][_index(texture_index)]
+    sampler_index = texture.get("sampler")
+    if sampler_index is None:
+        return ("repeat", "repeat")  # glTF: no sampler is repeat with automatic filtering
+    sampler = header["samplers"][_index(sampler_index)]
+    return (GL_WRAP_MODES[sampler.get("wrapS", 10497)], GL_WRAP_MODES[sampler.get("wrapT", 10497)])
+
+
+def _index(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(value)
+    return value
+
+
+def _number(value: Any) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(value)
+    return float(value)
+
+
+def _numbers(value: Any, lengths: Sequence[int]) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    if not isinstance(value, list) or len(value) not in lengths:
+        raise ValueError(value)
+    return tuple(_number(v) for v in value)  # type: ignore[misc]
+
+
+def _same(trimesh_value: Any, value: Any) -> bool:
+    if trimesh_value is None or value is None:
+        return trimesh_value is None and value is None
+    a, b = np.asarray(trimesh_value), np.asarray(value)
+    return a.shape == b.shape and bool(np.array_equal(a, b))
