@@ -1,7 +1,7 @@
 """Regenerate every figure the docs show, into docs/figures/.
 
     python tools/make_figures.py                 # everything: hours on llvmpipe (2 cores)
-    python tools/make_figures.py --only crop     # one step (repeatable): compare, scale, crop
+    python tools/make_figures.py --only crop     # one step (repeatable): compare, glossy, scale, crop
     python tools/make_figures.py --dry-run       # print the commands, run nothing
 
 (fsgl must be importable: installed by tools/setup.sh, or PYTHONPATH=. from the checkout;
