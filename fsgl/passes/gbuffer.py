@@ -70,14 +70,12 @@ def check_face_count(ctx: moderngl.Context, count: int) -> None:
 
 def vertex_uvs(mesh: Mesh) -> np.ndarray:
     """(V, 2) texture coordinates, zeros where the mesh has none."""
-    uvs = getattr(mesh, "uvs", None)
-    return np.zeros((len(mesh.vertices), 2), np.float32) if uvs is None else uvs
+    return np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs is None else mesh.uvs
 
 
 def vertex_tangents(mesh: Mesh) -> np.ndarray:
     """(V, 4) tangents with handedness, zeros (no normal mapping) where the mesh has none."""
-    tangents = getattr(mesh, "tangents", None)
-    return np.zeros((len(mesh.vertices), 4), np.float32) if tangents is None else tangents
+    return np.zeros((len(mesh.vertices), 4), np.float32) if mesh.tangents is None else mesh.tangents
 
 
 class GBufferPass:
@@ -91,7 +89,8 @@ class GBufferPass:
         self.materials = MaterialDraws(ctx, geometry.materials)
         if not geometry.is_empty:
             mesh = geometry.mesh
-            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), vertex_tangents(mesh)])
+            tangents = vertex_tangents(mesh)
+            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), tangents])
             vbo = ctx.buffer(vertices.astype(np.float32).tobytes())
             ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
             normals = np.zeros((len(geometry.face_normals), 4), np.float32)
@@ -101,7 +100,7 @@ class GBufferPass:
             self._buffers = [vbo, ibo, self.face_normals]
             self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f 4f", "in_position", "in_normal",
                                                         "in_uv", "in_tangent")], index_buffer=ibo)
-            self.has_tangents = [bool(np.any(vertex_tangents(mesh)[mesh.faces[faces].ravel(), 3] != 0))
+            self.has_tangents = [bool(np.any(tangents[mesh.faces[faces].ravel(), 3] != 0))
                                  for faces in geometry.object_faces]
 
     def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0)) -> GBuffer:
