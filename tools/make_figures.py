@@ -16,10 +16,11 @@ the renders need fsgl's `compare` extra.) The steps and the figures they write:
   compare_glossy_m32.json and convergence_glossy.png. Shown on the samplers page.
 - scale: ``python tools/bench_scale.py --plot docs/figures/scale.png`` -> scale.png
   (render time against image size, M, grid and triangles). Shown on the benchmarks page.
-- crop: no rendering; from compare_default_m32.png and its JSON, the reference, `mis`
-  and the default sampler (fsgl.defaults.DEFAULT_SAMPLER; `fs-mis` if the figure predates
-  `fs-product`) side by side with their error images and the colour bars ->
-  figure1_crop.png, the picture of the README and the docs' home page.
+- crop: no rendering; from compare_default_m32.png and compare_glossy_m32.png with their
+  JSON, the reference, `mis` and the default sampler (fsgl.defaults.DEFAULT_SAMPLER;
+  `fs-mis` if a figure predates `fs-product`) side by side with their error images and the
+  colour bars, the diffuse scene's rows above the glossy scene's -> figure1_crop.png, the
+  picture of the README and the docs' home page.
 
 The crop finds the panels from the figure itself (columns of background between them),
 so it follows the samplers the JSON lists, whatever their number.
@@ -84,9 +85,26 @@ def panel_spans(occupied: list[bool]) -> list[tuple[int, int]]:
     return spans
 
 
-def crop_figure1(figure: Path, results: Path, out: Path) -> list[str]:
-    """Crop the reference, `mis` and the default sampler's columns out of `fsgl compare`'s
-    figure into ``out``; returns the samplers shown."""
+def crop_figure1(figures: list[tuple[Path, Path]], out: Path) -> None:
+    """Figure 1 of the README: each (figure, its JSON) of `fsgl compare` cropped to the
+    reference, `mis` and the default sampler (crop_columns), stacked top to bottom into ``out``."""
+    from PIL import Image
+
+    crops = [crop_columns(figure, results) for figure, results in figures]
+    gap = 16
+    stacked = Image.new("RGB", (max(c.width for c in crops), sum(c.height for c in crops) + gap * (len(crops) - 1)),
+                        "white")
+    y = 0
+    for crop in crops:
+        stacked.paste(crop, (0, y))
+        y += crop.height + gap
+    stacked.save(out, optimize=True)
+    print(f"  -> {out.relative_to(ROOT)}")
+
+
+def crop_columns(figure: Path, results: Path) -> "Image.Image":
+    """The reference, `mis` and the default sampler's columns of `fsgl compare`'s figure,
+    side by side with the row labels and the colour bars."""
     import numpy as np
     from PIL import Image
 
@@ -97,10 +115,14 @@ def crop_figure1(figure: Path, results: Path, out: Path) -> list[str]:
     shown = [name for name in ("mis", best) if name in samplers]
     image = Image.open(figure).convert("RGB")
     gray = np.asarray(image.convert("L"))
-    # Skip the title (the first run of text rows), then split the width into panels: runs
-    # of columns holding anything darker than the white background, at least 100 pixels wide.
+    # Skip the title (the leading runs of text rows that are centred: they start right of
+    # the first fifth, where the panels' labels start at the left), then split the width
+    # into panels: runs of columns holding anything darker than the white background, at
+    # least 100 pixels wide.
     rows = panel_spans(list((gray < 250).any(axis=1)))
-    top = rows[1][0] - 4 if len(rows) > 1 and rows[0][1] < gray.shape[0] // 10 else 0
+    first_label = next((k for k, (a, b) in enumerate(rows)
+                        if (gray[a:b] < 250).any(axis=0).argmax() < gray.shape[1] // 5), 0)
+    top = max(0, rows[first_label][0] - 4)
     body = gray[top:]
     spans = [s for s in panel_spans(list((body < 250).any(axis=0))) if s[1] - s[0] >= 100]
     if len(spans) != len(samplers) + 1:
@@ -120,9 +142,8 @@ def crop_figure1(figure: Path, results: Path, out: Path) -> list[str]:
     for a, b in columns:
         crop.paste(image.crop((a, top, b, image.height)), (x, 0))
         x += b - a + gap
-    crop.save(out, optimize=True)
-    print(f"  {figure.name}: reference, {', '.join(shown)} -> {out.relative_to(ROOT)}")
-    return shown
+    print(f"  {figure.name}: reference, {', '.join(shown)}")
+    return crop
 
 
 def main() -> None:
@@ -139,10 +160,10 @@ def main() -> None:
     if "scale" in steps:
         make_scale(args.dry_run)
     if "crop" in steps:
-        print("+ crop docs/figures/compare_default_m32.png -> docs/figures/figure1_crop.png")
+        print("+ crop docs/figures/compare_{default,glossy}_m32.png -> docs/figures/figure1_crop.png")
         if not args.dry_run:
-            crop_figure1(FIGURES / "compare_default_m32.png", FIGURES / "compare_default_m32.json",
-                         FIGURES / "figure1_crop.png")
+            crop_figure1([(FIGURES / f"compare_{name}_m32.png", FIGURES / f"compare_{name}_m32.json")
+                          for name in ("default", "glossy")], FIGURES / "figure1_crop.png")
 
 
 if __name__ == "__main__":

@@ -57,6 +57,11 @@ from fsgl.sampling.shading import PixelPass
 from fsgl.shared_constants import INV_2_32
 
 CLAMP = np.float32(4.0)  # a cell's importance is at most this many times the mean
+# A glossy pixel's cells all get this many times the mean (before the clamp) on top: a
+# defensive share of plain BSDF sampling (a third of the grid samples when nothing is
+# clamped), for the directions that the centres misjudge -- an occluder in front of a light,
+# a small light between two centres. docs/tried/glossy.md has the shares measured.
+GLOSSY_FLOOR = np.float32(0.5)
 
 
 def environment_samples(spp: int) -> int:
@@ -133,7 +138,8 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     order = serpentine_order(grid)
     total = np.add.accumulate(importance, dtype=np.float32)[-1]  # row-major, as the GLSL adds
     ceiling = np.float32(np.float32(CLAMP * total) / np.float32(n))
-    importance = np.minimum(importance, ceiling)
+    floor_share = np.float32(np.float32(GLOSSY_FLOOR * total) / np.float32(n)) if p.glossy else np.float32(0)
+    importance = (np.minimum(importance, ceiling) + floor_share).astype(np.float32)
     return importance, order, np.add.accumulate(importance[order], dtype=np.float32)
 
 

@@ -15,6 +15,10 @@ const int FS_MIS_R2 = max(1, GRID_R2 / 4);
 const int FS_MIS_CELLS = FS_MIS_R1 * FS_MIS_R2;
 const vec2 FS_MIS_CELL = vec2(1.0 / float(FS_MIS_R1), 1.0 / float(FS_MIS_R2));
 const float FS_MIS_CLAMP = 4.0;  // a cell's importance is at most this many times the mean
+// A glossy pixel's cells all get this many times the mean on top (fs_mis.GLOSSY_FLOOR): a
+// defensive share of plain BSDF sampling, for the directions the centres misjudge -- an
+// occluder in front of the light, a small light between two centres.
+const float FS_MIS_GLOSSY_FLOOR = 0.5;
 
 float fs_mis_cell_importance[FS_MIS_CELLS];
 
@@ -151,10 +155,11 @@ vec3 fs_mis_estimate(Surface s, uvec2 pixel) {
     precise float total = fs_mis_scan_importance(s);
 #endif
     float ceiling = FS_MIS_CLAMP * total / float(FS_MIS_CELLS);
+    float floor_share = glossy ? FS_MIS_GLOSSY_FLOOR * total / float(FS_MIS_CELLS) : 0.0;
     total = 0.0;  // S of the clamped importance
     for (int step = 0; step < FS_MIS_CELLS; ++step) {
         int cell = fs_mis_scan_cell(step);
-        fs_mis_cell_importance[cell] = min(fs_mis_cell_importance[cell], ceiling);
+        fs_mis_cell_importance[cell] = min(fs_mis_cell_importance[cell], ceiling) + floor_share;
         total = total + fs_mis_cell_importance[cell];
     }
     uint rng = pass_rng(pixel, STREAM_FS_MIS_GRID);
