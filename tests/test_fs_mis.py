@@ -13,7 +13,10 @@ import pytest
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import load_scene
-from fsgl.sampling.fs_mis import scan_grid
+from fsgl.envmap import EnvironmentMap
+from fsgl.materials import Conductor
+from fsgl.sampling.fs_mis import GLOSSY_FLOOR, cell_importance, scan_grid
+from fsgl.sampling.shading import EnvironmentSampling, PixelPass, ShadingPoint
 from test_samplers_gl import assert_twin_agrees, ground_scene
 
 SEEDS = 16
@@ -69,3 +72,27 @@ def test_scan_grid_is_four_by_four_paper_cells_and_at_least_one():
 def test_the_numpy_twin_agrees_on_other_grids(gl_ctx, grid):
     # (8, 24): a 2 x 6 scan; (3, 2): a single cell, every grid sample in it.
     assert_twin_agrees(gl_ctx, "fs-mis", grid, frame=1)
+
+
+def test_every_cell_of_a_glossy_grid_keeps_a_share_of_bsdf_sampling():
+    """Under a sky that is black but for a faint half and one small light far from the
+    lobe, half the cell centres of a sharp conductor see nothing, yet each cell keeps at least a third of the mean
+    importance (GLOSSY_FLOOR: half the mean on top of the clamped value): grid samples
+    still cover the whole lobe, for the lights that the centres misjudge. A diffuse pixel's
+    grid has no such floor."""
+    radiance = np.zeros((64, 128, 3), np.float32)
+    radiance[10:12, 40:42] = 500.0  # a small light
+    radiance[:, :64] = 0.01         # a faint half of the sky: the lobe (around u = 0) straddles its edge
+    environment = EnvironmentSampling(EnvironmentMap(radiance))
+    wo = np.array([0.0, 0.6, 0.8])
+    for material, floored in ((Conductor(alpha=0.05, specular=(0.9, 0.9, 0.9)).gpu(), True), (None, False)):
+        point = ShadingPoint(np.array([0.0, 1.0, 0.0]), np.full(3, 0.8), (0, 0), material=material, wo=wo)
+        p = PixelPass(environment, point, 32, (16, 64), 0, 0, point.visibility_of_surface, (0.0, 0.0))
+        importance, _, running = cell_importance(p)
+        assert running[-1] > 0
+        share = importance.min() / importance.mean()
+        if floored:
+            # min >= F·S0/N and mean <= (1 + F)·S0/N (the clamp only lowers): F/(1 + F)
+            assert share > 0 and share >= GLOSSY_FLOOR / (1 + GLOSSY_FLOOR) - 1e-6, share
+        else:
+            assert share == 0.0  # the cells whose centres see the black half
