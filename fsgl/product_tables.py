@@ -29,8 +29,16 @@ tables do that once per map, for every normal at once, on a coarse grid:
   ``row_stride`` entries each (the most rows a block has, plus one).
 
 A sample's density is P_n(b)/P(b) times env's density at it: within its block it follows
-the map's own density. The GLSL twin reads the tables packed into one buffer
-(``packed``: block_probability, row_cdf, block_cdf, in that order).
+the map's own density.
+
+- Light blocks, for glossy pixels (fsgl/sampling/fs_mis.py): the PRODUCT_LIGHT_BLOCKS
+  blocks of the largest P(b) (a sun, lamps, windows), in block order, and each one's
+  direction (``light_directions``, the map's frame): the mean of its texels' directions
+  weighted by their power, i.e. where its light is. A glossy pixel weighs each by its
+  lobe there, which the cosine bound of a normal bin cannot do.
+
+The GLSL twin reads the tables packed into one buffer (``packed``: block_probability,
+row_cdf, block_cdf, light_blocks, light_directions, in that order).
 """
 
 from __future__ import annotations
@@ -42,7 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsgl.envmap import SamplingTables, uv_to_direction
+from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, luminance, uv_to_direction
+from fsgl.shared_constants import PRODUCT_LIGHT_BLOCKS
 
 BLOCK_ROWS = 32
 BLOCK_COLUMNS = 64
@@ -144,6 +153,9 @@ class ProductTables:
     block_cdf: np.ndarray          # (bins², BR·BC + 1) float32, serpentine order
     blocks: tuple[int, int]        # (BR, BC)
     bins: int
+    light_blocks: np.ndarray       # (K,) int64, the most probable blocks, ascending
+    light_directions: np.ndarray   # (K, 3) float32, where each one's light is (map frame)
+    power: float                   # ∫ luminance(L) dω over the map, the texels' sum
 
     @property
     def row_stride(self) -> int:
@@ -180,12 +192,57 @@ class ProductTables:
         weights = _cosine_bounds(row_edges / cell_rows, (col_edges + 0.5) / w, bins)
         weights *= share.astype(np.float32)[None, :]
         cdf = _defensive_cdf(weights[:, serpentine_blocks(br, bc)])
-        return ProductTables(probability.astype(np.float32), row_cdf.reshape(br * bc, stride).astype(np.float32),
-                             cdf, (br, bc), bins)
+        probability = probability.astype(np.float32)
+        lights = np.sort(np.argsort(-probability, kind="stable")[:min(PRODUCT_LIGHT_BLOCKS, br * bc)])
+        return ProductTables(probability, row_cdf.reshape(br * bc, stride).astype(np.float32), cdf, (br, bc), bins,
+                             lights, _light_directions(radiance, lights, row_edges, col_edges, bc),
+                             _power(radiance))
+
+    def block_points(self, tables: SamplingTables, block: np.ndarray, remainder: np.ndarray,
+                     column_xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points of ``block`` (row-major, per point) by env's density restricted to it: the
+        cell row from the block's row CDF at ``remainder``, the column from env's conditional
+        CDF of that row restricted to the block's columns at ``column_xi``, the point in the
+        cell as env places it. (u, v) (n, 2) and env's (u, v) density there
+        (product_block_point in glsl/sampling/fs_product.glsl)."""
+        h, w = tables.node_pdf.shape
+        br, bc = self.blocks
+        i, j = block // bc, block % bc
+        row_edges, col_edges = block_edges(h - 1, br), block_edges(w, bc)
+        k0, k1, c0, c1 = row_edges[i], row_edges[i + 1], col_edges[j], col_edges[j + 1]
+        n = len(block)
+        rows, cols = np.empty(n, np.int64), np.empty(n, np.int64)
+        dv, du = np.empty(n, np.float32), np.empty(n, np.float32)
+        for m in range(n):
+            row_cdf = self.row_cdf[block[m]]
+            r = int(cdf_search(row_cdf, k1[m] - k0[m], remainder[m]))
+            dv[m] = cdf_remainder(remainder[m], row_cdf[r], row_cdf[r + 1])
+            rows[m] = k0[m] + r
+            conditional = tables.conditional_cdf[rows[m]]
+            a, b = conditional[c0[m]], conditional[c1[m]]
+            x = np.float32(a + np.float32(column_xi[m]) * np.float32(b - a))
+            col = c0[m] + int(cdf_search(conditional[c0[m]:], c1[m] - c0[m], x))
+            du[m] = cdf_remainder(x, conditional[col], conditional[col + 1])
+            cols[m] = col
+        return tables.cell_point(rows, cols, dv, du)
+
+    def block_of(self, tables: SamplingTables, uv: np.ndarray) -> np.ndarray:
+        """The block (row-major) of each map (u, v) (n, 2): its interpolation cell's, as
+        cell_point places points (x = u·W − ½, y = v·(H − 1))."""
+        h, w = tables.node_pdf.shape
+        br, bc = self.blocks
+        row = np.clip((uv[:, 1].astype(np.float32) * np.float32(h - 1)).astype(np.int64), 0, h - 2)
+        col = np.floor(uv[:, 0].astype(np.float32) * np.float32(w) - np.float32(0.5)).astype(np.int64)
+        col = np.where(col < 0, col + w, np.minimum(col, w - 1))
+        # the block whose first row (column) is the last one at or before the cell's
+        return ((row + 1) * br - 1) // (h - 1) * bc + ((col + 1) * bc - 1) // w
 
     def packed(self) -> np.ndarray:
-        """One float32 buffer: block_probability, row_cdf, block_cdf (glsl/sampling/fs_product.glsl)."""
-        return np.concatenate([self.block_probability, self.row_cdf.reshape(-1), self.block_cdf.reshape(-1)])
+        """One float32 buffer: block_probability, row_cdf, block_cdf, light_blocks (exact as
+        float32), light_directions (glsl/sampling/fs_product.glsl)."""
+        return np.concatenate([self.block_probability, self.row_cdf.reshape(-1), self.block_cdf.reshape(-1),
+                               self.light_blocks.astype(np.float32), self.light_directions.reshape(-1),
+                               np.array([self.power], np.float32)])
 
 
 # The tables of the maps rendered last, per process: building them takes 1-3 s on 2 cores,
@@ -232,6 +289,33 @@ def _defensive_cdf(product: np.ndarray) -> np.ndarray:
         cdf /= np.where(lit, cdf[:, -1], 1.0)[:, None]
     cdf[lit, -1] = 1.0
     return cdf.astype(np.float32)
+
+
+def _power(radiance: np.ndarray) -> float:
+    """∫ luminance(L) dω: the texels' luminance times their solid angle, summed."""
+    h, w = radiance.shape[:2]
+    sin_theta = np.sin(np.arange(h) * (math.pi / (h - 1)))
+    rows = luminance(radiance).astype(np.float64).sum(axis=1)
+    return float(rows @ sin_theta * (2 * math.pi / w) * (math.pi / (h - 1)))
+
+
+def _light_directions(radiance: np.ndarray, blocks: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray,
+                      columns: int) -> np.ndarray:
+    """(K, 3) float32: for each block, the mean direction of the texels its cells start at,
+    weighted by luminance times sin θ (the block's centre where it holds no light)."""
+    h, w = radiance.shape[:2]
+    out = np.empty((len(blocks), 3))
+    for n, block in enumerate(blocks):
+        i, j = divmod(int(block), columns)
+        rows, cols = np.arange(row_edges[i], row_edges[i + 1]), np.arange(col_edges[j], col_edges[j + 1])
+        uv = np.stack(np.meshgrid((cols + 0.5) / w, rows / (h - 1), indexing="xy"), -1)
+        power = luminance(radiance[rows][:, cols]) * np.sin(math.pi * uv[..., 1])
+        mean = np.einsum("rc,rcd->d", power.astype(np.float64), uv_to_direction(uv))
+        if not np.linalg.norm(mean) > 1e-12:
+            centre = np.array([(col_edges[j] + col_edges[j + 1]) / 2 / w, (row_edges[i] + row_edges[i + 1]) / 2 / (h - 1)])
+            mean = uv_to_direction(centre)
+        out[n] = mean / np.linalg.norm(mean)
+    return out.astype(np.float32)
 
 
 def _channel_shares(radiance: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray) -> np.ndarray:

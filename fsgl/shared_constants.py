@@ -28,6 +28,7 @@ STREAM_FS_MIS_GRID = 7
 STREAM_FS_MIS_ENV = 8
 STREAM_FS_PRODUCT = 9
 STREAM_SHADOW_RAYS = 10  # the per-query variation of a visibility mode (the cube march's jitter)
+STREAM_FS_PRODUCT_LIGHTS = 11  # fs-product's light-block samples on a glossy pixel
 
 # -- sequences ---------------------------------------------------------------------------------
 GOLDEN_RATIO_32 = 0x9E3779B9        # 2^32 / phi: a new seed per pass (glsl/lighting/pixel_sampling.glsl)
@@ -42,6 +43,9 @@ SHADING_NORMAL_MIN_COS = 1e-3       # the least cosine of a shading normal with 
 VIEW_MIN_COS = 1e-3                 # the least cosine of the view direction with n_s (fsgl/materials/bsdf.py)
 GGX_ALPHA_MIN = 1e-3                # the least GGX alpha (fsgl/materials/material.py)
 DIELECTRIC_F0 = 0.04                # glTF's dielectric Fresnel at normal incidence (ior 1.5)
+
+# -- fs-product's light blocks (fsgl/product_tables.py) -----------------------------------------
+PRODUCT_LIGHT_BLOCKS = 48           # the map's most probable blocks, weighted per glossy pixel by its lobe
 
 # -- material kinds, the G-buffer's codes (fsgl/materials/material.py) ---------------------------
 MATERIAL_DIFFUSE = 0

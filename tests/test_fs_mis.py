@@ -88,7 +88,7 @@ def test_every_cell_of_a_glossy_grid_keeps_a_share_of_bsdf_sampling():
     for material, floored in ((Conductor(alpha=0.05, specular=(0.9, 0.9, 0.9)).gpu(), True), (None, False)):
         point = ShadingPoint(np.array([0.0, 1.0, 0.0]), np.full(3, 0.8), (0, 0), material=material, wo=wo)
         p = PixelPass(environment, point, 32, (16, 64), 0, 0, point.visibility_of_surface, (0.0, 0.0))
-        importance, _, running = cell_importance(p)
+        importance, _, running, _ = cell_importance(p)
         assert running[-1] > 0
         share = importance.min() / importance.mean()
         if floored:

@@ -18,7 +18,10 @@ from fsgl.materials.bsdf import Bsdf
 from fsgl.renderer import Renderer, grid_shift
 from fsgl.resources import ASSETS_DIR
 from fsgl.sampling import SAMPLERS
+from fsgl.sampling.fs_mis import cell_importance, environment_samples, scan_grid
+from fsgl.sampling.light_blocks import LightBlocks
 from fsgl.sampling.pixel import PixelEstimator, ShadingPoint
+from fsgl.sampling.shading import PixelPass
 from fsgl.scene import Scene
 from test_gl_render import furnace_scene
 from test_samplers_gl import ground_scene
@@ -33,12 +36,11 @@ def with_material(scene: Scene, material: Material) -> Scene:
     return replace(scene, objects=tuple(replace(o, material=material) for o in scene.objects))
 
 
-@pytest.mark.parametrize("material", list(GLOSSY))
-@pytest.mark.parametrize("sampler", list(SAMPLERS))
-def test_glossy_pixels_match_their_numpy_twin(gl_ctx, sampler, material):
-    """60 pixels of a lit glossy quad, M = 32: the GLSL render against the numpy twin with
-    each pixel's own view direction."""
-    scene = with_material(ground_scene(ASSETS_DIR / "env" / "overcast.exr"), GLOSSY[material])
+def glossy_twin_errors(gl_ctx, sampler: str, material: str, map_name: str) -> tuple[np.ndarray, list[PixelPass]]:
+    """60 pixels of a lit glossy quad under ``map_name``, M = 32: each pixel's relative
+    difference between the GLSL render and the numpy twin with the pixel's own view
+    direction, and the twin's pixels."""
+    scene = with_material(ground_scene(ASSETS_DIR / "env" / f"{map_name}.exr"), GLOSSY[material])
     renderer = Renderer(scene, gl_ctx)
     gbuffer = renderer.gbuffer()
     position = gbuffer.read("position")
@@ -49,18 +51,46 @@ def test_glossy_pixels_match_their_numpy_twin(gl_ctx, sampler, material):
     pick = np.random.default_rng(1).choice(len(rows), 60, replace=False)
     twin = PixelEstimator(EnvironmentMap.load(scene.environment))
     params = GLOSSY[material].gpu()
-    errors = []
+    errors, passes = [], []
     for j, i in zip(rows[pick], cols[pick]):
         to_eye = np.asarray(scene.camera.eye, np.float64) - position[j, i, :3]
         point = ShadingPoint(np.array([0.0, 1.0, 0.0]), np.zeros(3), (int(i), int(j)), material=params,
                              wo=to_eye / np.linalg.norm(to_eye))
         ours = twin.estimate(sampler, point, 32, (16, 64), seed=5, pass_index=1, grid_shift=grid_shift(1))
         errors.append(np.abs(image[j, i] - ours).max() / max(ours.max(), 1e-6))
-    errors = np.array(errors)
+        passes.append(PixelPass(twin.environment, point, 32, (16, 64), 5, 1, point.visibility_of_surface,
+                                grid_shift(1)))
+    return np.array(errors), passes
+
+
+def assert_twin_errors_small(errors: np.ndarray, typical: float = 1e-4) -> None:
     # float32 on the GPU vs float64 here (the GGX lobe amplifies rounding near its peak);
     # a near-tie in a grid decision may flip a rare pixel.
-    assert np.median(errors) < 1e-4, np.sort(errors)[-5:]
-    assert np.mean(errors < 1e-3) >= 0.9, np.sort(errors)[-5:]
+    assert np.median(errors) < typical, np.sort(errors)[-5:]
+    assert np.mean(errors < 10 * typical) >= 0.9, np.sort(errors)[-5:]
+
+
+@pytest.mark.parametrize("material", list(GLOSSY))
+@pytest.mark.parametrize("sampler", list(SAMPLERS))
+def test_glossy_pixels_match_their_numpy_twin(gl_ctx, sampler, material):
+    """60 pixels of a lit glossy quad, M = 32: the GLSL render against the numpy twin."""
+    assert_twin_errors_small(glossy_twin_errors(gl_ctx, sampler, material, "overcast")[0])
+
+
+@pytest.mark.parametrize("material", list(GLOSSY))
+def test_light_block_samples_match_their_numpy_twin(gl_ctx, material):
+    """fs-product's light-block samples (fsgl/sampling/light_blocks.py) under the night
+    map's small lights, where most of the pixels take some: GLSL against the numpy twin."""
+    errors, passes = glossy_twin_errors(gl_ctx, "fs-product", material, "night")
+    counts = []
+    for p in passes:
+        _, _, _, unclamped = cell_importance(p)
+        cells = int(np.prod(scan_grid(p.grid)))
+        counts.append(LightBlocks.at(p, p.environment.product).samples(environment_samples(32), unclamped, cells))
+    assert np.mean(np.array(counts) > 0) >= 0.5, counts
+    # The night map's lights are a few texels of 1e3-1e4: float32 lookups near them differ
+    # from float64 more than on overcast, for every sampler (env and mis: median 3.7e-4).
+    assert_twin_errors_small(errors, typical=1e-3)
 
 
 @pytest.fixture(scope="module")

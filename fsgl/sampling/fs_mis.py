@@ -46,6 +46,8 @@ the two coordinates of its point; STREAM_FS_MIS_ENV gives the environment points
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from fsgl.envmap import luminance
@@ -55,6 +57,9 @@ from fsgl.sampling.grid import cell_centres
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
 from fsgl.sampling.shading import PixelPass
 from fsgl.shared_constants import INV_2_32
+
+if TYPE_CHECKING:
+    from fsgl.sampling.light_blocks import LightBlocks
 
 CLAMP = np.float32(4.0)  # a cell's importance is at most this many times the mean
 # A glossy pixel's cells all get this many times the mean (before the clamp) on top: a
@@ -122,8 +127,9 @@ def cell_of(grid: tuple[int, int], u: np.ndarray) -> np.ndarray:
             + np.minimum((u[:, 1] * r2).astype(np.int64), r2 - 1))
 
 
-def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(clamped I per scan cell, the scan order, the running float32 sum of I along it)."""
+def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.float32]:
+    """(clamped I per scan cell, the scan order, the running float32 sum of I along it, the
+    sum S₀ of I before the clamp)."""
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
     u = cell_centres(grid).reshape(-1, 2)
@@ -140,14 +146,15 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ceiling = np.float32(np.float32(CLAMP * total) / np.float32(n))
     floor_share = np.float32(np.float32(GLOSSY_FLOOR * total) / np.float32(n)) if p.glossy else np.float32(0)
     importance = (np.minimum(importance, ceiling) + floor_share).astype(np.float32)
-    return importance, order, np.add.accumulate(importance[order], dtype=np.float32)
+    return importance, order, np.add.accumulate(importance[order], dtype=np.float32), total
 
 
 def glossy_terms(p: PixelPass, w: np.ndarray, pe: np.ndarray, importance: np.ndarray, total: np.float32,
-                 n_grid: int, k: int) -> np.ndarray:
-    """Σ f·cos·Lenv·v / (N_g p_g + k p_e) on a glossy pixel, whose grid lies in the primary
-    square of BSDF sampling: p_g sums the grid's density at each lobe's preimage of ω
-    (fsgl.materials.bsdf.primary_preimages)."""
+                 n_grid: int, k: int, lights: "LightBlocks | None" = None, n_lights: int = 0) -> np.ndarray:
+    """Σ f·cos·Lenv·v / (N_g p_g + k p_e + n p_l) on a glossy pixel, whose grid lies in the
+    primary square of BSDF sampling: p_g sums the grid's density at each lobe's preimage of
+    ω (fsgl.materials.bsdf.primary_preimages); p_l is the n light samples' density
+    (fsgl.sampling.light_blocks; `fs-product` only)."""
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
     pre = primary_preimages(p.bsdf, w)
@@ -158,18 +165,24 @@ def glossy_terms(p: PixelPass, w: np.ndarray, pe: np.ndarray, importance: np.nda
                                       + importance[glossy_cell] * pre.glossy_density) / total, 0.0)
         f = p.bsdf.eval(w)
         denominator = n_grid * pg + k * pe
+        if n_lights:
+            denominator = denominator + n_lights * lights.density(p, w, pe)
         ok = (denominator > 0) & (f.max(axis=1) > 0)
         terms = f[ok] * p.lookup(w[ok]) * (p.visibility(w[ok]) / denominator[ok])[:, None]
     return terms.sum(axis=0)
 
 
-def estimate(p: PixelPass) -> np.ndarray:
+def estimate(p: PixelPass, lights: "LightBlocks | None" = None) -> np.ndarray:
+    """The pixel's estimate; ``lights``: `fs-product`'s light blocks on a glossy pixel, whose
+    samples then take some of the k environment samples (fsgl.sampling.light_blocks)."""
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
     k = environment_samples(p.spp)
     n_grid = p.spp - k
-    importance, order, running = cell_importance(p)
+    importance, order, running, unclamped = cell_importance(p)
     total = running[-1]
+    n_lights = lights.samples(k, unclamped, n) if lights is not None and p.glossy else 0
+    k -= n_lights
     draws = rand01_many(p.stream(STREAM_FS_MIS_GRID), 1 + 2 * n_grid)[0]
     cells = systematic_cells(importance, order, running, n_grid, draws[0])
     r1, r2 = grid
@@ -178,7 +191,11 @@ def estimate(p: PixelPass) -> np.ndarray:
     w_env, pe_env = p.environment.sample(shifted_hammersley(k, p.pairs(STREAM_FS_MIS_ENV, 1)[0]))
     w = np.concatenate([w_grid, w_env])
     if p.glossy:
-        return glossy_terms(p, w, np.concatenate([p.environment.pdf(w_grid), pe_env]), importance, total, n_grid, k)
+        pe = np.concatenate([p.environment.pdf(w_grid), pe_env])
+        if n_lights:
+            w_lights, pe_lights = lights.sample(p, n_lights)
+            w, pe = np.concatenate([w, w_lights]), np.concatenate([pe, pe_lights])
+        return glossy_terms(p, w, pe, importance, total, n_grid, k, lights, n_lights)
     cos = w @ p.normal
     pe = np.concatenate([p.environment.pdf(w_grid), pe_env])
     cell = np.concatenate([cells, cell_of(grid, primary_coordinates(p, w_env))])  # a grid sample's own cell

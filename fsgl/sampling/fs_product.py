@@ -32,9 +32,10 @@ import math
 import numpy as np
 
 from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, solid_angle_pdf, uv_to_direction
-from fsgl.product_tables import ProductTables, block_edges, normal_bin, serpentine_blocks
+from fsgl.product_tables import ProductTables, normal_bin, serpentine_blocks
 from fsgl.sampling.random import STREAM_FS_PRODUCT, rand01_many
 from fsgl.sampling import fs_mis
+from fsgl.sampling.light_blocks import LightBlocks
 from fsgl.sampling.shading import PixelPass
 
 def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, start: np.float32,
@@ -50,34 +51,15 @@ def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, st
     step = cdf_search(cdf, blocks, thresholds)
     remainder = cdf_remainder(thresholds, cdf[step], cdf[step + 1])
     br, bc = product.blocks
-    h, w = tables.node_pdf.shape
     block = serpentine_blocks(br, bc)[step]
-    i, j = block // bc, block % bc
-    row_edges, col_edges = block_edges(h - 1, br), block_edges(w, bc)
-    k0, k1, c0, c1 = row_edges[i], row_edges[i + 1], col_edges[j], col_edges[j + 1]
-    rows = np.empty(spp, np.int64)
-    dv = np.empty(spp, np.float32)
-    cols = np.empty(spp, np.int64)
-    du = np.empty(spp, np.float32)
-    for m in range(spp):
-        row_cdf = product.row_cdf[block[m]]
-        r = int(cdf_search(row_cdf, k1[m] - k0[m], remainder[m]))
-        dv[m] = cdf_remainder(remainder[m], row_cdf[r], row_cdf[r + 1])
-        rows[m] = k0[m] + r
-        conditional = tables.conditional_cdf[rows[m]]
-        a, b = conditional[c0[m]], conditional[c1[m]]
-        x = np.float32(a + np.float32(column_xi[m]) * np.float32(b - a))
-        col = c0[m] + int(cdf_search(conditional[c0[m]:], c1[m] - c0[m], x))
-        du[m] = cdf_remainder(x, conditional[col], conditional[col + 1])
-        cols[m] = col
-    uv, pdf_uv = tables.cell_point(rows, cols, dv, du)
+    uv, pdf_uv = product.block_points(tables, block, remainder, column_xi)
     ratio = (cdf[step + 1] - cdf[step]) / product.block_probability[block]
     return uv, (pdf_uv * ratio).astype(np.float32)
 
 
 def estimate(p: PixelPass) -> np.ndarray:
-    if p.glossy:  # its tables bound the cosine lobe: a glossy pixel takes fs-mis's estimate
-        return fs_mis.estimate(p)
+    if p.glossy:  # its tables bound the cosine lobe: fs-mis's estimate, with the light blocks
+        return fs_mis.estimate(p, LightBlocks.at(p, p.environment.product))
     environment = p.environment
     draws = rand01_many(p.stream(STREAM_FS_PRODUCT), 1 + p.spp)[0]
     n_local = environment.env.to_local(p.normal[None, :])[0]

@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 from fsgl import shared_constants as shared
 from fsgl.errors import FsglError
 from fsgl.shared_constants import (STREAM_BRDF, STREAM_DITHER, STREAM_ENV, STREAM_FS_MIS_ENV,  # noqa: F401
-                                   STREAM_FS_MIS_GRID, STREAM_FS_PRODUCT, STREAM_MIS_BRDF, STREAM_MIS_ENV,
+                                   STREAM_FS_MIS_GRID, STREAM_FS_PRODUCT, STREAM_FS_PRODUCT_LIGHTS, STREAM_MIS_BRDF,
+                                   STREAM_MIS_ENV,
                                    STREAM_REFERENCE, STREAM_RESAMPLE, STREAM_SHADOW_RAYS)
 
 U32 = np.uint32

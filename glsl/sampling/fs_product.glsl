@@ -2,10 +2,8 @@
 // serpentine of the map's blocks weighted by L times a bound of the cosine for the pixel's
 // normal bin, then env's density inside the block (numpy twin: fsgl/sampling/fs_product.py,
 // tables: fsgl/product_tables.py, both of which say why). The tables bound the cosine
-// lobe only: a glossy pixel takes fs-mis's estimate instead (docs/conventions.md 6).
-#if GLOSSY_MATERIALS
-#include "fs_mis_estimator.glsl"
-#endif
+// lobe only: a glossy pixel takes fs-mis's estimate instead, with the tables' light blocks
+// as a third kind of sample (docs/conventions.md 6).
 
 // ProductTables.packed: block probabilities, the blocks' row CDFs, the bins' block CDFs.
 layout(std430, binding = BINDING_ENV_PRODUCT) readonly buffer EnvProduct { float env_product[]; };
@@ -23,17 +21,44 @@ int product_normal_bin(vec3 n) {
     return cell.x * product_bins + cell.y;
 }
 
+// A point of `block` (row-major) by env's density restricted to it: its cell row from the
+// block's row CDF at `remainder`, its column from env's conditional CDF of that row
+// restricted to the block's columns at `column_xi`, the point in the cell as env places it.
+// pe: env's solid-angle density at the point.
+vec3 product_block_point(int block, float remainder, float column_xi, out float pe) {
+    ivec2 size = textureSize(env_texels, 0);
+    int cell_rows = size.y - 1;
+    int blocks = product_blocks.x * product_blocks.y;
+    int i = block / product_blocks.y, j = block - i * product_blocks.y;
+    int k0 = i * cell_rows / product_blocks.x, k1 = (i + 1) * cell_rows / product_blocks.x;
+    int c0 = j * size.x / product_blocks.y, c1 = (j + 1) * size.x / product_blocks.y;
+    int row_offset = blocks + block * product_row_stride, r;
+    ENV_SEARCH(env_product, row_offset, k1 - k0, remainder, r)
+    float dv = env_remainder(remainder, env_product[row_offset + r], env_product[row_offset + r + 1]);
+    int row = k0 + r;
+    int offset = row * (size.x + 1);
+    float a = env_conditional_cdf[offset + c0], b = env_conditional_cdf[offset + c1];
+    precise float x = a + column_xi * (b - a);
+    int col;
+    ENV_SEARCH(env_conditional_cdf, offset + c0, c1 - c0, x, col)
+    col += c0;
+    float du = env_remainder(x, env_conditional_cdf[offset + col], env_conditional_cdf[offset + col + 1]);
+    return env_cell_point(row, col, dv, du, pe);
+}
+
+#if GLOSSY_MATERIALS
+#define FS_MIS_LIGHT_BLOCKS
+#include "fs_mis_estimator.glsl"
+#endif
+
 vec3 estimate(Surface s, uvec2 pixel) {
 #if GLOSSY_MATERIALS
     if (s.kind != MATERIAL_DIFFUSE) return fs_mis_estimate(s, pixel);
 #endif
     int blocks = product_blocks.x * product_blocks.y;
-    int rows_base = blocks;
     int cdf_base = blocks + blocks * product_row_stride
                  + product_normal_bin(env_world_to_local * s.normal) * (blocks + 1);
     if (!(env_product[cdf_base + blocks] > 0.0)) return vec3(0.0);  // the bin sees no light
-    ivec2 size = textureSize(env_texels, 0);
-    int cell_rows = size.y - 1;
     uint rng = pass_rng(pixel, STREAM_FS_PRODUCT);
     float start = rand01(rng);
     vec3 sum = vec3(0.0);
@@ -47,22 +72,9 @@ vec3 estimate(Surface s, uvec2 pixel) {
         int i = step / product_blocks.y, jj = step - i * product_blocks.y;
         int j = (i & 1) == 1 ? product_blocks.y - 1 - jj : jj;
         int block = i * product_blocks.y + j;
-        int k0 = i * cell_rows / product_blocks.x, k1 = (i + 1) * cell_rows / product_blocks.x;
-        int c0 = j * size.x / product_blocks.y, c1 = (j + 1) * size.x / product_blocks.y;
         // Cell row from the threshold's remainder, column from a fresh number (env's tables).
-        int row_offset = rows_base + block * product_row_stride, r;
-        ENV_SEARCH(env_product, row_offset, k1 - k0, remainder, r)
-        float dv = env_remainder(remainder, env_product[row_offset + r], env_product[row_offset + r + 1]);
-        int row = k0 + r;
-        int offset = row * (size.x + 1);
-        float a = env_conditional_cdf[offset + c0], b = env_conditional_cdf[offset + c1];
-        precise float x = a + rand01(rng) * (b - a);
-        int col;
-        ENV_SEARCH(env_conditional_cdf, offset + c0, c1 - c0, x, col)
-        col += c0;
-        float du = env_remainder(x, env_conditional_cdf[offset + col], env_conditional_cdf[offset + col + 1]);
         float pe;
-        vec3 w = env_cell_point(row, col, dv, du, pe);
+        vec3 w = product_block_point(block, remainder, rand01(rng), pe);
         float pdf = pe * (b1 - b0) / env_product[block];
         float cos_w = dot(s.normal, w);
         if (cos_w > 0.0 && pdf > 0.0) {
