@@ -19,7 +19,9 @@ pixel's normal bin (fsgl.product_tables, which says how and why). Per pixel and 
   the cosine from above, L·cos/p is bounded: no sample can be a firefly.
 
 No visibility or BRDF samples are mixed in: on a diffuse surface the product is the whole
-integrand but for visibility.
+integrand but for visibility. A glossy pixel takes fs-mis's estimate (its grid in BSDF
+sampling's primary square) with the tables' light blocks as a third kind of sample
+(fsgl.sampling.light_blocks).
 
 Random numbers: stream STREAM_FS_PRODUCT gives U, then one number per sample, in order of m,
 for its cell column.
