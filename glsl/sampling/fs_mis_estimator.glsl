@@ -4,7 +4,9 @@
 // fsgl/sampling/fs_mis.py, which says why).
 // N_g = SPP - k grid samples, k environment samples. Its grid lies in the primary square of
 // BSDF sampling: the cosine warp's on a diffuse pixel, the lobe mixture's on a glossy one
-// (fs_mis_glossy_*, docs/conventions.md 6).
+// (fs_mis_glossy_*, docs/conventions.md 6). Included by fs-product with FS_MIS_LIGHT_BLOCKS,
+// a glossy pixel's environment samples are split between the map and its tables' light
+// blocks (fs_mis_light_*, twin: fsgl/sampling/light_blocks.py).
 #include "grid.glsl"
 
 const int FS_MIS_ENV = max(1, SPP / 2);
@@ -127,7 +129,8 @@ float fs_mis_scan_lights(Surface s) {
 
 // How many of the k environment samples go to the light blocks: half of k times the share
 // of the pixel's light that they hold, estimated as the map's power times their weight over
-// the grid's mean importance (fs_mis.split_environment); at most k - 1. A pixel that no
+// the grid's mean importance (LightBlocks.samples in fsgl/sampling/light_blocks.py); at
+// most k - 1. A pixel that no
 // light block shines on keeps all k for the whole map.
 void fs_mis_split_environment(float grid_total) {
     float power = env_product[fs_mis_lights_base() + 4 * fs_mis_light_blocks()];
