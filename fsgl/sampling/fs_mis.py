@@ -46,20 +46,16 @@ the two coordinates of its point; STREAM_FS_MIS_ENV gives the environment points
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from fsgl.envmap import luminance
 from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
 from fsgl.materials.bsdf import primary_preimages
-from fsgl.sampling.grid import cell_centres
+from fsgl.sampling.grid import cell_centres, systematic_cells
+from fsgl.sampling.light_blocks import LightBlocks
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
 from fsgl.sampling.shading import PixelPass
 from fsgl.shared_constants import INV_2_32
-
-if TYPE_CHECKING:
-    from fsgl.sampling.light_blocks import LightBlocks
 
 CLAMP = np.float32(4.0)  # a cell's importance is at most this many times the mean
 # A glossy pixel's cells all get this many times the mean (before the clamp) on top: a
@@ -99,20 +95,6 @@ def serpentine_order(grid: tuple[int, int]) -> np.ndarray:
     return cells.reshape(-1)
 
 
-def systematic_cells(importance: np.ndarray, order: np.ndarray, running: np.ndarray, count: int,
-                     start: np.float32) -> np.ndarray:
-    """The cells of ``count`` systematic samples along ``order`` with random start ``start``;
-    ``running`` is the float32 running sum of ``importance`` in that order (its last, S)."""
-    total = running[-1]
-    if count == 0 or not total > 0:
-        return np.zeros(0, np.int64)
-    thresholds = ((np.arange(count, dtype=np.float32) + np.float32(start)) * total).astype(np.float32)
-    reached = (running * np.float32(count)).astype(np.float32)
-    steps = np.searchsorted(reached, thresholds, side="right")  # first step with C·N_g > (m + U)·S
-    last = int(np.flatnonzero(importance[order] > 0)[-1])
-    return order[np.minimum(steps, last)]  # a threshold rounded past the end: the last cell
-
-
 def primary_coordinates(p: PixelPass, w: np.ndarray) -> np.ndarray:
     """(K, 2) primary-sample coordinates of directions ``w`` (the cosine warp inverted)."""
     t, b = orthonormal_frame(p.normal)
@@ -150,7 +132,7 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
 
 
 def glossy_terms(p: PixelPass, w: np.ndarray, pe: np.ndarray, importance: np.ndarray, total: np.float32,
-                 n_grid: int, k: int, lights: "LightBlocks | None" = None, n_lights: int = 0) -> np.ndarray:
+                 n_grid: int, k: int, lights: LightBlocks | None = None, n_lights: int = 0) -> np.ndarray:
     """Σ f·cos·Lenv·v / (N_g p_g + k p_e + n p_l) on a glossy pixel, whose grid lies in the
     primary square of BSDF sampling: p_g sums the grid's density at each lobe's preimage of
     ω (fsgl.materials.bsdf.primary_preimages); p_l is the n light samples' density
@@ -172,7 +154,7 @@ def glossy_terms(p: PixelPass, w: np.ndarray, pe: np.ndarray, importance: np.nda
     return terms.sum(axis=0)
 
 
-def estimate(p: PixelPass, lights: "LightBlocks | None" = None) -> np.ndarray:
+def estimate(p: PixelPass, lights: LightBlocks | None = None) -> np.ndarray:
     """The pixel's estimate; ``lights``: `fs-product`'s light blocks on a glossy pixel, whose
     samples then take some of the k environment samples (fsgl.sampling.light_blocks)."""
     grid = scan_grid(p.grid)

@@ -187,3 +187,17 @@ def _per_cell(values: NDArray, shape: tuple[int, ...], lead: int = 0) -> NDArray
     if body[:1] == (n,):
         return values
     raise FsglError(f"values of shape {values.shape} do not cover a grid of shape {shape}")
+
+
+def systematic_cells(importance: np.ndarray, order: np.ndarray, running: np.ndarray, count: int,
+                     start: np.float32) -> np.ndarray:
+    """The cells of ``count`` systematic samples along ``order`` with random start ``start``;
+    ``running`` is the float32 running sum of ``importance`` in that order (its last, S)."""
+    total = running[-1]
+    if count == 0 or not total > 0:
+        return np.zeros(0, np.int64)
+    thresholds = ((np.arange(count, dtype=np.float32) + np.float32(start)) * total).astype(np.float32)
+    reached = (running * np.float32(count)).astype(np.float32)
+    steps = np.searchsorted(reached, thresholds, side="right")  # first step with C·N_g > (m + U)·S
+    last = int(np.flatnonzero(importance[order] > 0)[-1])
+    return order[np.minimum(steps, last)]  # a threshold rounded past the end: the last cell

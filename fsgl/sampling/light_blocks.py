@@ -14,7 +14,7 @@ gets a sample or none, and the grid's 64 cell centres step over it. Here:
   The count depends on the pixel alone, not on random numbers: the estimate stays unbiased.
 - Blocks: systematic sampling along the blocks in their order, with a random start U:
   sample m takes the first block whose running weight times n exceeds (m + U)·ΣW (float32,
-  fs_mis.systematic_cells); the point in it by env's density restricted to the block
+  fsgl.sampling.grid.systematic_cells); the point in it by env's density restricted to the block
   (ProductTables.block_points), the cell row from the threshold's remainder, the column
   from a fresh number.
 - Density: p_l(ω) = W_b/ΣW · p_env(ω)/P(b) inside a light block b, 0 elsewhere, in the
@@ -32,7 +32,7 @@ import numpy as np
 
 from fsgl.envmap import direction_to_uv, luminance, solid_angle_pdf, uv_to_direction
 from fsgl.product_tables import ProductTables
-from fsgl.sampling.fs_mis import systematic_cells
+from fsgl.sampling.grid import systematic_cells
 from fsgl.sampling.random import STREAM_FS_PRODUCT_LIGHTS, rand01_many
 from fsgl.sampling.shading import PixelPass
 from fsgl.shared_constants import BELOW_ONE
