@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsgl.envmap import direction_to_uv, luminance, solid_angle_pdf, uv_to_direction
+from fsgl.envmap import cdf_remainder, direction_to_uv, luminance, solid_angle_pdf, uv_to_direction
 from fsgl.product_tables import ProductTables
 from fsgl.sampling.grid import systematic_cells
 from fsgl.sampling.random import STREAM_FS_PRODUCT_LIGHTS, rand01_many
@@ -44,15 +44,19 @@ class LightBlocks:
 
     product: ProductTables
     weights: np.ndarray  # (K,) float32, W_b in the order of product.light_blocks
-    total: np.float32    # ΣW, added in that order
+    running: np.ndarray  # (K,) float32, their running sum in that order (the GLSL's additions)
+
+    @property
+    def total(self) -> np.float32:
+        """ΣW."""
+        return self.running[-1] if len(self.running) else np.float32(0)
 
     @staticmethod
     def at(p: PixelPass, product: ProductTables) -> "LightBlocks":
         directions = p.environment.env.to_world(product.light_directions.astype(np.float64))
         lobe = luminance(p.bsdf.eval(directions))
         weights = (product.block_probability[product.light_blocks] * lobe).astype(np.float32)
-        total = np.add.accumulate(weights, dtype=np.float32)[-1] if len(weights) else np.float32(0)
-        return LightBlocks(product, weights, np.float32(total))
+        return LightBlocks(product, weights, np.add.accumulate(weights, dtype=np.float32))
 
     def samples(self, environment_samples: int, grid_total: np.float32, cells: int) -> int:
         """n of the k environment samples (module docstring), from the grid's unclamped ΣI."""
@@ -67,15 +71,12 @@ class LightBlocks:
         if count == 0 or not self.total > 0:
             return np.zeros((0, 3)), np.zeros(0)
         draws = rand01_many(p.stream(STREAM_FS_PRODUCT_LIGHTS), 1 + count)[0]
-        running = np.add.accumulate(self.weights, dtype=np.float32)
-        slots = systematic_cells(self.weights, np.arange(len(self.weights)), running, count, draws[0])
+        slots = systematic_cells(self.weights, np.arange(len(self.weights)), self.running, count, draws[0])
         thresholds = ((np.arange(count, dtype=np.float32) + np.float32(draws[0])) * self.total).astype(np.float32)
-        reached = (running * np.float32(count)).astype(np.float32)
+        reached = (self.running * np.float32(count)).astype(np.float32)
         before = np.where(slots > 0, reached[np.maximum(slots - 1, 0)], np.float32(0))
-        past_end = ~(thresholds < reached[-1])  # rounded past the end: the last light, at its end
-        with np.errstate(divide="ignore", invalid="ignore"):
-            remainder = np.clip((thresholds - before) / (reached[slots] - before), 0, BELOW_ONE).astype(np.float32)
-        remainder[past_end] = np.float32(BELOW_ONE)
+        remainder = cdf_remainder(thresholds, before, reached[slots])
+        remainder[~(thresholds < reached[-1])] = np.float32(BELOW_ONE)  # rounded past the end: the last light, at its end
         tables = p.environment.tables
         uv, pdf_uv = self.product.block_points(tables, self.product.light_blocks[slots], remainder, draws[1:])
         w = p.environment.env.to_world(uv_to_direction(uv.astype(np.float64)))

@@ -255,7 +255,7 @@ vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total) {
             precise float threshold = (float(m) + start) * fs_mis_light_total;
             if (!(threshold < reached)) break;
             chosen[m] = slot;
-            remainder[m] = clamp((threshold - before) / (reached - before), 0.0, BELOW_ONE);
+            remainder[m] = env_remainder(threshold, before, reached);
         }
     }
     for (; m < fs_mis_lights; ++m) {  // a threshold rounded past the end: the last light
