@@ -31,14 +31,14 @@ tables do that once per map, for every normal at once, on a coarse grid:
 A sample's density is P_n(b)/P(b) times env's density at it: within its block it follows
 the map's own density.
 
-- Light blocks, for glossy pixels (fsgl/sampling/fs_mis.py): the PRODUCT_LIGHT_BLOCKS
+- Light blocks, for glossy pixels (fsgl/sampling/light_blocks.py): the PRODUCT_LIGHT_BLOCKS
   blocks of the largest P(b) (a sun, lamps, windows), in block order, and each one's
   direction (``light_directions``, the map's frame): the mean of its texels' directions
   weighted by their power, i.e. where its light is. A glossy pixel weighs each by its
   lobe there, which the cosine bound of a normal bin cannot do.
 
 The GLSL twin reads the tables packed into one buffer (``packed``: block_probability,
-row_cdf, block_cdf, light_blocks, light_directions, in that order).
+row_cdf, block_cdf, light_blocks, light_directions and the map's power, in that order).
 """
 
 from __future__ import annotations
@@ -239,7 +239,7 @@ class ProductTables:
 
     def packed(self) -> np.ndarray:
         """One float32 buffer: block_probability, row_cdf, block_cdf, light_blocks (exact as
-        float32), light_directions (glsl/sampling/fs_product.glsl)."""
+        float32), light_directions, power (glsl/sampling/fs_product.glsl)."""
         return np.concatenate([self.block_probability, self.row_cdf.reshape(-1), self.block_cdf.reshape(-1),
                                self.light_blocks.astype(np.float32), self.light_directions.reshape(-1),
                                np.array([self.power], np.float32)])

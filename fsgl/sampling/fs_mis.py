@@ -35,8 +35,9 @@ heuristic, as `mis` combines `brdf` and `env`.
 On a glossy pixel (docs/conventions.md 6) the grid lies in the primary square of BSDF
 sampling (fsgl.materials.bsdf): I = luminance(Lenv · a) at each centre's direction, a its
 sample weight and Lenv the map itself (a glossy lobe is narrower than the importance map's
-box), clamped and then raised by GLOSSY_FLOOR times the mean; grid samples are uniform points of their cells mapped by BSDF sampling, and p_g
-sums the cell density at each lobe's preimage of ω (glossy_terms).
+box), clamped and then raised by GLOSSY_FLOOR times the mean; grid samples are uniform
+points of their cells mapped by BSDF sampling, and p_g sums the cell density at each
+lobe's preimage of ω (glossy_terms).
 
 Random numbers: stream STREAM_FS_MIS_GRID gives U, then per grid sample in the order of m
 the two coordinates of its point; STREAM_FS_MIS_ENV gives the environment points' shift
