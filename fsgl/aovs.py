@@ -70,35 +70,53 @@ def check_aovs(names: str | Iterable[str]) -> tuple[str, ...]:
     return tuple(dict.fromkeys(listed))
 
 
+class AovSum:
+    """The AOVs ``names`` summed over G-buffers at a pixel's sub-pixel positions: continuous
+    ones their mean (the pixel filter the colour passes use), `object` the first G-buffer's.
+    With no names, it reads nothing."""
+
+    def __init__(self, names: str | Iterable[str]) -> None:
+        self.aovs = [AOVS[name] for name in check_aovs(names)]
+        self.targets = sorted({target for aov in self.aovs for target in aov.targets})
+        self.sums: dict[str, np.ndarray] = {}
+        self.firsts: dict[str, np.ndarray] = {}
+        self.count = 0
+
+    def add(self, gbuffer: GBuffer) -> None:
+        if not self.aovs:
+            return
+        reads = {target: gbuffer.read(target) for target in self.targets}
+        for aov in self.aovs:
+            if aov.continuous:
+                value = aov.compute(reads).astype(np.float64)
+                self.sums[aov.name] = value if aov.name not in self.sums else self.sums[aov.name] + value
+            elif aov.name not in self.firsts:
+                self.firsts[aov.name] = aov.compute(reads)
+        self.count += 1
+
+    def result(self) -> dict[str, np.ndarray]:
+        """Arrays as the image: row 0 = top; depth and object (H, W), the others (H, W, 3)."""
+        if self.aovs and not self.count:
+            raise FsglError("AOVs need at least one sub-pixel jitter")
+        return {aov.name: (self.sums[aov.name] / self.count).astype(np.float32) if aov.continuous
+                else self.firsts[aov.name] for aov in self.aovs}
+
+
 def render_aovs(render_gbuffer: Callable[[Camera, tuple[float, float]], GBuffer], camera: Camera,
                 names: str | Iterable[str],
                 jitters: Sequence[tuple[float, float]] = ((0.0, 0.0),)) -> dict[str, np.ndarray]:
     """The AOVs ``names`` of one G-buffer pass per sub-pixel jitter (``render_gbuffer(camera,
-    jitter)``, e.g. GBufferPass.render): continuous ones the mean over the jitters (the
-    pixel filter the colour passes use), `object` the first jitter's. Arrays as the image:
-    row 0 = top; depth and object (H, W), the others (H, W, 3)."""
-    aovs = [AOVS[name] for name in check_aovs(names)]
-    if not aovs:
+    jitter)``, e.g. GBufferPass.render), by AovSum's rule."""
+    total = AovSum(names)
+    if not total.aovs:
         return {}
-    if not jitters:
-        raise FsglError("AOVs need at least one sub-pixel jitter")
-    targets = sorted({target for aov in aovs for target in aov.targets})
-    sums: dict[str, np.ndarray] = {}
-    firsts: dict[str, np.ndarray] = {}
     for jitter in jitters:
         gbuffer = render_gbuffer(camera, tuple(jitter))
         try:
-            reads = {target: gbuffer.read(target) for target in targets}
+            total.add(gbuffer)
         finally:
             gbuffer.release()
-        for aov in aovs:
-            if aov.continuous:
-                value = aov.compute(reads).astype(np.float64)
-                sums[aov.name] = value if aov.name not in sums else sums[aov.name] + value
-            elif aov.name not in firsts:
-                firsts[aov.name] = aov.compute(reads)
-    return {aov.name: (sums[aov.name] / len(jitters)).astype(np.float32) if aov.continuous
-            else firsts[aov.name] for aov in aovs}
+    return total.result()
 
 
 def exr_channels(aovs: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

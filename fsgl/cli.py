@@ -32,7 +32,8 @@ from fsgl.image_io import check_channels_output, write_image
 from fsgl.info import add_info_parser, cmd_info
 from fsgl.model import load_scene
 from fsgl.progress import Progress
-from fsgl.renderer import Renderer, aa_positions
+from fsgl.renderer import Renderer
+from fsgl.render_hooks import RenderHooks
 from fsgl.scene import Scene
 from fsgl.settings import RenderSettings, check_aa
 
@@ -133,8 +134,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         if args.aov:
             check_channels_output(out)
         check_writable_folder(out)
-    RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility).checked()
-    check_aa(args.aa)
+    settings = RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility, aa=args.aa).checked()
 
     def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray, dict[str, np.ndarray]]:
         scene = load_scene_argument(args, args.env)
@@ -147,9 +147,8 @@ def cmd_render(args: argparse.Namespace) -> int:
                         progress.update(done, total)
                         if stop.is_set():  # interrupted: end after this pass, releasing the context
                             raise KeyboardInterrupt
-                    image = renderer.render(args.sampler, args.spp, args.grid, args.seed, progress=on_pass,
-                                            visibility=args.visibility, aa=args.aa)
-                return scene, image, renderer.aovs(args.aov, jitters=aa_positions(args.aa))
+                    image, aovs = renderer.render_with_aovs(args.aov, settings, hooks=RenderHooks(progress=on_pass))
+                return scene, image, aovs
             finally:
                 renderer.release()
         finally:

@@ -1,4 +1,4 @@
-"""Seconds per pass of a render (Renderer.render(..., pass_timer=...)), for `tools/bench_speed.py`.
+"""Seconds per pass of a render (RenderHooks(pass_timer=...) of Renderer.render), for `tools/bench_speed.py`.
 
 GPU work is timed with GL timer queries (GL_TIME_ELAPSED, what the driver measured between
 the begin and the end of the pass, not the Python around it; a pass too long for the

@@ -1,24 +1,26 @@
 """Renderer: runs the passes for a Scene and returns a linear HDR image.
 
     renderer = Renderer(scene)               # uploads geometry, BVH and environment once
-    image = renderer.render(sampler="fs", spp=32)   # (H, W, 3) float32, row 0 = top
-    aovs = renderer.aovs(["depth", "object"])       # G-buffer AOVs (fsgl/aovs.py), a dict of arrays
+    image = renderer.render("fs", spp=32)    # (H, W, 3) float32, row 0 = top
+    image = renderer.render(RenderSettings("mis", 32, aa=1))  # the same, as data
+    image, aovs = renderer.render_with_aovs(["depth", "object"], "fs", spp=32)  # + G-buffer AOVs
 
-``fsgl.render(scene, ...)`` is the one-call form.
+``fsgl.render(scene, ...)`` is the one-call form. What a render runs is planned once
+(fsgl.pass_plan.PassPlan); the settings that decide the image are fsgl.settings.RenderSettings,
+what a caller hears of it fsgl.render_hooks.RenderHooks.
 """
 
 from __future__ import annotations
 
-import math
 from contextlib import ExitStack, contextmanager
 from dataclasses import replace
-from typing import Callable, Iterator, Sequence
+from typing import Any, Iterator, Sequence
 
 import moderngl
 import numpy as np
 
-from fsgl.aovs import check_aovs, render_aovs
-from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, REFERENCE_PASS_SPP
+from fsgl.aovs import AovSum, check_aovs, render_aovs
+from fsgl.defaults import DEFAULT_SAMPLER
 from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
@@ -27,17 +29,17 @@ from fsgl.materials.textures import check_texture_memory
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.passes import gbuffer_layout
 from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
+from fsgl.pass_plan import LightingPassPlan, PassPlan
 from fsgl.pass_timer import PassTimer, Untimed
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
+from fsgl.render_hooks import RenderHooks
 from fsgl.scene import Camera, Environment, Scene
-from fsgl.settings import RenderSettings, check_aa
-from fsgl.visibility import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, MODES, VisibilityOptions,
-                             VisibilityStructure, check_visibility)
+from fsgl.settings import RenderSettings
+from fsgl.visibility import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, MODES, NO_VISIBILITY,
+                             VisibilityOptions, VisibilityStructure, check_visibility)
 
-ProgressCallback = Callable[[int, int], None]  # (passes done, passes in all)
 _UNTIMED = Untimed()
-PIXEL_FILTERS = ("center", "box")
-_R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
+_NO_HOOKS = RenderHooks()
 
 # Size checks before allocating (see Renderer._check_image_size). Estimates per pixel:
 # the host holds the float64 accumulator, a float32 RGBA read-back and the float32 image
@@ -50,50 +52,17 @@ GBUFFER_BYTES_PER_PIXEL = gbuffer_layout.BYTES_PER_PIXEL
 DEVICE_BYTES_PER_PIXEL = GBUFFER_BYTES_PER_PIXEL + 16
 EDGE_READ_BYTES_PER_PIXEL = len(EDGE_TARGETS) * gbuffer_layout.BYTES_PER_TARGET
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
-# pass_index of the edge passes (aa > 1) starts here: random streams (and the reference's
-# sequence) of their own, apart from the centre passes' of any frame.
-EDGE_PASS_BASE = 1 << 24
 
 
-def r2_offset(k: int) -> tuple[float, float]:
-    """Point k of Roberts' R2 sequence, centred: in [-1/2, 1/2)^2, (0, 0) at k = 0."""
-    return ((0.5 + k * _R2[0]) % 1.0 - 0.5, (0.5 + k * _R2[1]) % 1.0 - 0.5)
-
-
-def pass_jitter(pixel_filter: str, pass_index: int) -> tuple[float, float]:
-    """Sub-pixel sample offset of a pass: 0 for `center` (docs/conventions.md 4); for `box`, a
-    stratified R2 sequence over the pixel, so that the passes together integrate the
-    pixel footprint as a box reconstruction filter does (Mitsuba's `box`)."""
-    return (0.0, 0.0) if pixel_filter == "center" else r2_offset(pass_index + 1)
-
-
-def aa_positions(aa: int, frame: int = 0) -> list[tuple[float, float]]:
-    """Sub-pixel positions of frame ``frame`` under anti-aliasing (Renderer.render(aa=...)):
-    first the centre passes' position, R2 point ``frame`` (the centre in frame 0, so that
-    frames move every pixel over its box), then the edge passes', R2 points frame·aa + 1 ..
-    frame·aa + aa − 1. Frame 0 takes R2 points 0..aa−1."""
-    return [r2_offset(frame)] + [r2_offset(frame * aa + k) for k in range(1, aa)]
-
-
-def sample_positions(pixel_filter: str, aa: int, passes: int) -> list[tuple[float, float]]:
-    """Each distinct sample point of a frame-0 render once, for its AOVs: the box filter's
-    jitters (`center` passes all share (0, 0)), else the anti-aliasing positions."""
-    if pixel_filter == "box":
-        return list(dict.fromkeys(pass_jitter(pixel_filter, k) for k in range(passes)))
-    return aa_positions(aa)
-
-
-def grid_shift(frame: int) -> tuple[float, float]:
-    """Where frame ``frame`` puts the grid samplers' grid points inside their cells, in
-    cell units from the centre: (0, 0) in frame 0 (docs/conventions.md 6), then the R2 sequence.
-
-    A deterministic sampler (fs, fs-serpentine) renders the same image for the same grid,
-    so an accumulation of frames (``fsgl view``) would never improve; with the grid
-    points moving through their cells on a low-discrepancy sequence, the average over
-    frames is a stratified estimate of the integral rather than of one grid quadrature,
-    and approaches ``reference``. A point stays inside its own cell: u in [i/R, (i+1)/R).
-    """
-    return r2_offset(frame)
+def settings_of(settings: RenderSettings | str, spp: int | None, options: dict[str, Any]) -> RenderSettings:
+    """``settings`` as given, or a sampler's name with ``spp`` and the other RenderSettings
+    fields by keyword (``render("mis", 32, seed=3, aa=1)``), checked."""
+    if isinstance(settings, RenderSettings):
+        if spp is not None or options:
+            raise TypeError("give a RenderSettings or a sampler's name with options, not both")
+        return settings.checked()
+    fields: dict[str, Any] = {"sampler": settings, "spp": spp, **options}  # sampler= by keyword too
+    return RenderSettings(**fields).checked()
 
 
 class Renderer:
@@ -137,6 +106,9 @@ class Renderer:
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset(),
                                      glossy=self.geometry.glossy)
+        # False: no shadow test at all (fsgl.visibility.none), for the tools that time the
+        # visibility work as the difference.
+        self.shadow_test = True
 
     def set_environment(self, environment: Environment) -> None:
         """Light the scene by ``environment`` from now on, keeping the geometry, the visibility
@@ -175,152 +147,83 @@ class Renderer:
                 self.ctx, self.loader, self.geometry, self.visibility_options)
         return self._visibility[mode]
 
-    def render(self, sampler: str = DEFAULT_SAMPLER, spp: int | None = None, grid: tuple[int, int] = DEFAULT_GRID,
-               seed: int = DEFAULT_SEED, camera: Camera | None = None,
-               progress: ProgressCallback | None = None, pixel_filter: str = "center",
-               visibility: str = DEFAULT_VISIBILITY, frame: int = 0, rows_per_draw: int | None = None,
-               between_draws: Callable[[], None] | None = None,
-               pass_timer: PassTimer | None = None, aa: int = DEFAULT_AA) -> np.ndarray:
-        """The image as (H, W, 3) float32 linear radiance.
+    def render(self, settings: RenderSettings | str = DEFAULT_SAMPLER, spp: int | None = None, *,
+               camera: Camera | None = None, hooks: RenderHooks | None = None, **options: Any) -> np.ndarray:
+        """The image as (H, W, 3) float32 linear radiance, row 0 = top.
 
-        ``aa`` (anti-aliasing, docs/conventions.md 4): with N > 1 sub-pixel positions
-        (aa_positions), pixels whose N G-buffer samples disagree (fsgl.edges) are shaded
-        at each position with ceil(M/N) samples and averaged, a box-filtered pixel; the
-        other pixels keep the centre render. ``aa=1`` shades pixel centres only.
+        ``settings``: a RenderSettings (fsgl.settings, which says what each field does), or
+        a sampler's name with ``spp`` and any other RenderSettings field by keyword:
+        ``render("fs-product", 32, seed=3, aa=1, visibility="voxel")``. ``camera``: the
+        view (default the scene's). ``hooks`` (fsgl.render_hooks): progress, draws cut
+        into bands with a callback between them, pass timings; none changes the image.
 
-        ``pixel_filter="box"`` instead jitters each pass's sample point over the pixel, every
-        pixel (for a progressive sampler, a box-filtered image like Mitsuba's); ``aa`` then
-        adds nothing and is only checked. ``visibility`` picks the shadow test (fsgl.visibility).
-
-        ``frame`` numbers renders that are to be averaged (``fsgl view`` accumulates
-        frames 0, 1, 2, ...): frame k continues the random streams and the reference's
-        sequence after the passes of frames 0..k-1, and moves the grid points by
-        ``grid_shift(k)``; with aa > 1 it moves the centre passes to R2 point k and the
-        edge passes to the next aa positions, so frames integrate every pixel's box.
-        Frame 0 is the plain render.
-
-        ``rows_per_draw`` splits each lighting pass into bands of that many image rows,
-        one draw each; the image is the same, bit for bit. ``between_draws`` is called
-        after each draw (each band, or each pass), once the GPU has finished it: a caller
-        that must stay responsive (``fsgl view``) can abandon the render there by
-        raising, since a single draw cannot be interrupted.
-
-        ``pass_timer`` (fsgl.pass_timer) adds the seconds of the G-buffer and lighting
-        passes (GPU timer queries) and of the image's read-back to the host.
-
-        Args:
-            sampler: a registered sampler's name (fsgl.sampling.registry.SAMPLERS);
-                default `fs-product`.
-            spp: M, the visibility-tested samples per pixel; default: the sampler's
-                (32; `reference` 1024, rendered in passes of 64).
-            grid: the importance grid, (rows, columns), of the grid samplers; default 16x64.
-            seed: the random numbers' seed; the same seed gives the same image.
-            camera: the view; default the scene's.
-            progress: called as ``progress(done, total)`` after each pass.
-            pixel_filter: ``"center"`` (pixel centres) or ``"box"`` (each pass jittered
-                over the pixel).
-            visibility: the shadow test: ``"exact"``, ``"voxel"`` or ``"cube"``.
-            frame: the index of this render among frames to be averaged; 0 is the plain render.
-            rows_per_draw: image rows per lighting draw; default: the whole image.
-            between_draws: called after each draw, once the GPU has finished it.
-            pass_timer: collects the seconds of each pass (fsgl.pass_timer.PassTimer).
-            aa: sub-pixel positions of anti-aliased edge pixels; 1 (the default) turns it off.
-
-        Returns:
-            The image, (H, W, 3) float32 linear radiance, row 0 = top.
+        With aa = N > 1 (docs/conventions.md 4) pixels whose N G-buffer samples disagree
+        (fsgl.edges) are shaded at each position with ceil(M/N) samples and averaged, a
+        box-filtered pixel; the other pixels keep the centre render. ``pixel_filter="box"``
+        instead jitters each pass over the pixel (fsgl.pass_plan). ``frame`` k continues
+        the random streams and the reference's sequence after the passes of frames
+        0..k-1, and moves the grid points by ``grid_shift(k)`` and the sub-pixel positions
+        along the R2 sequence: frames to be averaged (``fsgl view``).
 
         Raises:
             FsglError: a bad setting (unknown sampler or mode, M too large for the grid,
                 an image too large for the driver), in one line that says what to change.
         """
-        if pixel_filter not in PIXEL_FILTERS:
-            raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
-        if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
-            raise FsglError(f"frame must be a whole number >= 0, got {frame!r}")
-        if rows_per_draw is not None and (isinstance(rows_per_draw, bool) or not isinstance(rows_per_draw, int)
-                                          or rows_per_draw < 1):
-            raise FsglError(f"rows_per_draw must be a whole number >= 1, got {rows_per_draw!r}")
-        aa = check_aa(aa)
-        settings = RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked()
-        edge_settings = replace(settings, spp=math.ceil(settings.resolved_spp() / aa))
-        spec = settings.spec
-        camera = camera or self.scene.camera
-        self._check_image_size(camera, aa)
-        pass_spp, passes = _pass_split(settings)
-        edge_spp, edge_passes = _pass_split(edge_settings)
-        anti_aliased = aa > 1 and pixel_filter == "center"
-        total = passes + ((aa - 1) * edge_passes if anti_aliased else 0)
-        timer = pass_timer or _UNTIMED
-        structure = self.visibility_structure(settings.visibility)
-        with _out_of_memory_as_error(self.ctx, camera), ExitStack() as owned:
-            target_texture = self.ctx.texture((camera.width, camera.height), 4, dtype="f4")
-            owned.callback(target_texture.release)
-            target = self.ctx.framebuffer([target_texture])
-            owned.callback(target.release)
+        return self._render(settings_of(settings, spp, options), camera or self.scene.camera, hooks, ())[0]
 
-            def shade(gbuffer: GBuffer, pass_settings: RenderSettings, pass_spp: int, index: int,
-                      jitter: tuple[float, float], mask: moderngl.Texture | None) -> np.ndarray:
-                """One lighting pass, in bands, read back: (H, W, 3) float32, row 0 = top."""
-                for rows in _bands(camera.height, rows_per_draw):
-                    with timer.gpu("lighting"):
-                        self.lighting.render(gbuffer, camera, spec, pass_spp, pass_settings, structure,
-                                             index, target, jitter, grid_shift(frame), rows, mask)
-                    if between_draws is not None:
-                        self.ctx.finish()
-                        between_draws()
-                with timer.wall("readback"):
-                    pixels = np.frombuffer(target_texture.read(), np.float32)
-                    return pixels.reshape(camera.height, camera.width, 4)[::-1, :, :3]
+    def render_with_aovs(self, aovs: str | Sequence[str], settings: RenderSettings | str = DEFAULT_SAMPLER,
+                         spp: int | None = None, *, camera: Camera | None = None,
+                         hooks: RenderHooks | None = None,
+                         **options: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """``render``'s image and the AOVs ``aovs`` (fsgl.aovs.AOVS) of the G-buffers it
+        rendered: the mean over its sub-pixel positions (PassPlan.positions), `object` the
+        first position's."""
+        names = check_aovs(aovs)  # a bad name fails before rendering
+        return self._render(settings_of(settings, spp, options), camera or self.scene.camera, hooks, names)
 
-            kept: list[GBuffer] = []  # released when the render ends, however it ends
-            owned.callback(lambda: [g.release() for g in kept])
-
-            def gbuffer_at(jitter: tuple[float, float]) -> GBuffer:
-                with timer.gpu("gbuffer"):
-                    kept.append(self.gbuffer_pass.render(camera, jitter))
-                return kept[-1]
-
-            positions = aa_positions(aa, frame) if anti_aliased else []
+    def _render(self, settings: RenderSettings, camera: Camera, hooks: RenderHooks | None,
+                aov_names: tuple[str, ...]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        plan = PassPlan.of(settings)
+        hooks = hooks or _NO_HOOKS
+        self._check_image_size(camera, settings.aa)
+        structure = self.visibility_structure(settings.visibility) if self.shadow_test else NO_VISIBILITY
+        aovs = AovSum(aov_names)
+        with _out_of_memory_as_error(self.ctx, camera), _LightingRun(self, camera, plan, structure, hooks) as run:
             accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
             gbuffer: GBuffer | None = None
-            used = (0.0, 0.0)
-            for done, index in enumerate(range(frame * passes, (frame + 1) * passes), 1):
-                jitter = positions[0] if anti_aliased else pass_jitter(pixel_filter, index)
-                if gbuffer is None or jitter != used:
+            used = plan.centre[0].jitter
+            for done, lighting in enumerate(plan.centre, 1):
+                if gbuffer is None or lighting.jitter != used:
                     if gbuffer is not None:  # the box filter's passes: one G-buffer at a time
-                        kept.remove(gbuffer)
-                        gbuffer.release()
-                    gbuffer, used = gbuffer_at(jitter), jitter
-                accumulated += shade(gbuffer, settings, pass_spp, index, jitter, None)
-                if progress is not None:
-                    progress(done, total)
-            image = accumulated / passes
-            if anti_aliased:
-                # Position 0 is the centre passes' (M samples); positions 1..N-1 add an edge
-                # pass each (ceil(M/N) samples), and each position weighs 1/N: the box filter.
+                        run.drop(gbuffer)
+                    gbuffer, used = run.gbuffer(lighting.jitter, aovs), lighting.jitter
+                accumulated += run.shade(gbuffer, plan.settings, lighting)
+                run.advanced(done)
+            image = accumulated / len(plan.centre)
+            if plan.anti_aliased:
+                # Position 0 is the centre passes' (M samples); positions 1..N-1 add their edge
+                # passes (ceil(M/N) samples), and each position weighs 1/N: the box filter.
                 # Their G-buffers are kept from the edge mask to the edge passes: rendering
                 # one is mostly vertex work, as dear at 256x192 as the edge passes themselves.
                 assert gbuffer is not None
-                gbuffers = [gbuffer] + [gbuffer_at(jitter) for jitter in positions[1:]]
+                gbuffers = [gbuffer] + [run.gbuffer(passes[0].jitter, aovs) for passes in plan.edges]
                 edges = edge_mask([{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers])
-                mask = self.ctx.texture((camera.width, camera.height), 1, edges[::-1].astype(np.uint8).tobytes(),
-                                        dtype="f1")
-                owned.callback(mask.release)
+                mask = run.mask(edges)
                 edge_sum = np.zeros((int(edges.sum()), 3), np.float64)
-                for k in range(1, aa):
-                    for p in range(edge_passes):
-                        index = EDGE_PASS_BASE + (frame * aa + k) * edge_passes + p
+                done = len(plan.centre)
+                for g, passes in zip(gbuffers[1:], plan.edges):
+                    for lighting in passes:
                         if edges.any():
-                            edge_sum += shade(gbuffers[k], edge_settings, edge_spp, index, positions[k], mask)[edges]
-                        if progress is not None:
-                            progress(passes + (k - 1) * edge_passes + p + 1, total)
-                image[edges] = (image[edges] + edge_sum / edge_passes) / aa
+                            edge_sum += run.shade(g, plan.edge_settings, lighting, mask)[edges]
+                        done += 1
+                        run.advanced(done)
+                image[edges] = (image[edges] + edge_sum / len(plan.edges[0])) / settings.aa
         image = image.astype(np.float32)
         bad = ~np.isfinite(image)
         if bad.any():  # a renderer bug, never a silent NaN image
             raise FsglError(f"internal error: {int(bad.any(axis=2).sum())} pixels are not finite "
-                            f"with sampler {spec.name}")
-        return image
+                            f"with sampler {settings.sampler}")
+        return image, aovs.result()
 
     def _check_image_size(self, camera: Camera, aa: int = 1) -> None:
         """Refuse an image the driver cannot render, or that would not fit in memory."""
@@ -349,12 +252,67 @@ class Renderer:
         self._visibility.clear()
 
 
-def _pass_split(settings: RenderSettings) -> tuple[int, int]:
-    """(M per pass, passes) of checked settings: a progressive sampler splits M into equal
-    passes; others take M in one pass."""
-    total_spp = settings.resolved_spp()
-    pass_spp = min(total_spp, REFERENCE_PASS_SPP) if settings.spec.progressive else total_spp
-    return pass_spp, math.ceil(total_spp / pass_spp)
+class _LightingRun:
+    """The GL objects of one render -- its lighting target, the G-buffers it keeps, the edge
+    mask -- released when it ends, however it ends; and its passes, shaded and read back."""
+
+    def __init__(self, renderer: Renderer, camera: Camera, plan: PassPlan, structure: VisibilityStructure,
+                 hooks: RenderHooks) -> None:
+        self.renderer, self.camera, self.plan, self.structure, self.hooks = renderer, camera, plan, structure, hooks
+        self.timer: PassTimer = hooks.pass_timer or _UNTIMED
+        self.owned = ExitStack()
+
+    def __enter__(self) -> "_LightingRun":
+        ctx, camera = self.renderer.ctx, self.camera
+        with ExitStack() as setup:
+            self.target_texture = ctx.texture((camera.width, camera.height), 4, dtype="f4")
+            setup.callback(self.target_texture.release)
+            self.target = ctx.framebuffer([self.target_texture])
+            setup.callback(self.target.release)
+            self.owned = setup.pop_all()
+        self.kept: list[GBuffer] = []
+        self.owned.callback(lambda: [g.release() for g in self.kept])
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.owned.close()
+
+    def gbuffer(self, jitter: tuple[float, float], aovs: AovSum) -> GBuffer:
+        """A G-buffer at ``jitter``, kept until ``drop`` or the end; its AOVs go into ``aovs``."""
+        with self.timer.gpu("gbuffer"):
+            self.kept.append(self.renderer.gbuffer_pass.render(self.camera, jitter))
+        aovs.add(self.kept[-1])
+        return self.kept[-1]
+
+    def drop(self, gbuffer: GBuffer) -> None:
+        self.kept.remove(gbuffer)
+        gbuffer.release()
+
+    def mask(self, edges: np.ndarray) -> moderngl.Texture:
+        """The edge mask as a one-channel texture (GL rows), released at the end."""
+        mask = self.renderer.ctx.texture((self.camera.width, self.camera.height), 1,
+                                         edges[::-1].astype(np.uint8).tobytes(), dtype="f1")
+        self.owned.callback(mask.release)
+        return mask
+
+    def shade(self, gbuffer: GBuffer, settings: RenderSettings, lighting: LightingPassPlan,
+              mask: moderngl.Texture | None = None) -> np.ndarray:
+        """One lighting pass, in bands, read back: (H, W, 3) float32, row 0 = top."""
+        camera, hooks = self.camera, self.hooks
+        for rows in _bands(camera.height, hooks.rows_per_draw):
+            with self.timer.gpu("lighting"):
+                self.renderer.lighting.render(gbuffer, camera, settings, lighting, self.structure, self.target,
+                                              rows, mask)
+            if hooks.between_draws is not None:
+                self.renderer.ctx.finish()
+                hooks.between_draws()
+        with self.timer.wall("readback"):
+            pixels = np.frombuffer(self.target_texture.read(), np.float32)
+            return pixels.reshape(camera.height, camera.width, 4)[::-1, :, :3]
+
+    def advanced(self, done: int) -> None:
+        if self.hooks.progress is not None:
+            self.hooks.progress(done, self.plan.total)
 
 
 def _bands(height: int, rows_per_draw: int | None) -> Iterator[tuple[int, int] | None]:
@@ -399,15 +357,13 @@ def _out_of_memory_as_error(ctx: moderngl.Context, camera: Camera) -> Iterator[N
         raise FsglError(message)
 
 
-def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
-           grid: tuple[int, int] = DEFAULT_GRID, seed: int = DEFAULT_SEED,
-           ctx: moderngl.Context | None = None, progress: ProgressCallback | None = None,
-           pixel_filter: str = "center", visibility: str = DEFAULT_VISIBILITY,
+def render(scene: Scene, settings: RenderSettings | str = DEFAULT_SAMPLER, spp: int | None = None, *,
+           ctx: moderngl.Context | None = None, hooks: RenderHooks | None = None,
            aovs: str | Sequence[str] | None = None,
-           aa: int = DEFAULT_AA) -> np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]:
+           **options: Any) -> np.ndarray | tuple[np.ndarray, dict[str, np.ndarray]]:
     """Render ``scene`` once: (H, W, 3) float32 linear radiance; with ``aovs`` (names of
-    fsgl.aovs.AOVS), ``(image, {name: array})``, the AOVs at the colour passes' sample
-    points (sample_positions: the anti-aliasing positions, or the box filter's jitters).
+    fsgl.aovs.AOVS), ``(image, {name: array})``, the AOVs of the G-buffers the colour passes
+    rendered (Renderer.render_with_aovs).
 
     One Renderer is built, used and released: to render a scene more than once, keep a
     Renderer instead.
@@ -417,28 +373,23 @@ def render(scene: Scene, sampler: str = DEFAULT_SAMPLER, spp: int | None = None,
 
     Args:
         scene: what to render (fsgl.load_scene makes one from a file, a dict or a model).
-        sampler: a registered sampler's name; default `fs-product`.
+        settings: a RenderSettings, or a sampler's name (default `fs-product`) with ``spp``
+            and the other RenderSettings fields by keyword (seed, grid, visibility,
+            pixel_filter, aa, frame), as Renderer.render takes them.
         spp: M, the visibility-tested samples per pixel; default the sampler's.
-        grid: the importance grid, (rows, columns), of the grid samplers; default 16x64.
-        seed: the random numbers' seed.
         ctx: a moderngl context to render on; default a new headless one.
-        progress: called as ``progress(done, total)`` after each pass.
-        pixel_filter: ``"center"`` or ``"box"`` (Renderer.render).
-        visibility: the shadow test: ``"exact"``, ``"voxel"`` or ``"cube"``.
+        hooks: progress and the other RenderHooks (fsgl.render_hooks).
         aovs: AOV names (a list or ``"depth,object"``): depth, normal, albedo, position, object.
-        aa: sub-pixel positions of anti-aliased edge pixels; 1 turns it off.
 
     Returns:
         The image; with ``aovs``, the pair ``(image, {name: array})``.
     """
     names = check_aovs(aovs) if aovs is not None else None  # a bad name fails before rendering
+    checked = settings_of(settings, spp, options)
     renderer = Renderer(scene, ctx)
     try:
-        image = renderer.render(sampler, spp, grid, seed, progress=progress, pixel_filter=pixel_filter,
-                                visibility=visibility, aa=aa)
         if names is None:
-            return image
-        passes = _pass_split(RenderSettings(sampler, spp, tuple(grid), seed, visibility).checked())[1]
-        return image, renderer.aovs(names, jitters=sample_positions(pixel_filter, aa, passes))
+            return renderer.render(checked, hooks=hooks)
+        return renderer.render_with_aovs(names, checked, hooks=hooks)
     finally:
         renderer.release()

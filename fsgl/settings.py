@@ -1,4 +1,6 @@
-"""What a render is asked for, checked: sampler, M, grid, seed and visibility mode.
+"""What a render is asked for, checked: sampler, M, grid, seed, visibility mode, pixel
+filter, anti-aliasing and frame -- everything that decides the image but the scene and
+the camera.
 
 `fsgl render`, `fsgl view`, `fsgl compare` and the API all check their options here,
 before anything is loaded, with the defaults of fsgl/defaults.py.
@@ -6,9 +8,9 @@ before anything is loaded, with the defaults of fsgl/defaults.py.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from fsgl.defaults import DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, MAX_AA
+from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, MAX_AA
 from fsgl.errors import FsglError
 from fsgl.sampling.registry import Sampler, get_sampler
 from fsgl.visibility import check_visibility
@@ -17,6 +19,7 @@ from fsgl.visibility import check_visibility
 # llvmpipe (Mesa 22.3) silently returns zeros for the fs samplers (measured at 16384).
 MAX_GRID_CELLS = 8192
 MAX_SPP = 2**31 - 1  # the shaders count samples (and M·R1·R2) in 32-bit ints
+PIXEL_FILTERS = ("center", "box")
 
 
 def check_spp(spp: int) -> int:
@@ -30,6 +33,18 @@ def check_aa(aa: int) -> int:
     if isinstance(aa, bool) or not isinstance(aa, int) or not 1 <= aa <= MAX_AA:
         raise FsglError(f"--aa must be a whole number from 1 to {MAX_AA}, got {aa!r}")
     return aa
+
+
+def check_pixel_filter(pixel_filter: str) -> str:
+    if pixel_filter not in PIXEL_FILTERS:
+        raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
+    return pixel_filter
+
+
+def check_frame(frame: int) -> int:
+    if isinstance(frame, bool) or not isinstance(frame, int) or frame < 0:
+        raise FsglError(f"frame must be a whole number >= 0, got {frame!r}")
+    return frame
 
 
 def check_grid(grid: tuple[int, int]) -> tuple[int, int]:
@@ -63,11 +78,31 @@ def check_spp_for_grid(sampler: Sampler, spp: int, grid: tuple[int, int]) -> Non
 
 @dataclass(frozen=True)
 class RenderSettings:
+    """A render's settings (Renderer.render): the same settings, scene and camera give the
+    same image, bit for bit.
+
+    Attributes:
+        sampler: a registered sampler's name (fsgl.sampling.registry.SAMPLERS).
+        spp: M, the visibility-tested samples per pixel; None: the sampler's default
+            (32; `reference` 1024, rendered in passes of 64).
+        grid: the importance grid, (rows, columns), of the grid samplers.
+        seed: the random numbers' seed.
+        visibility: the shadow test: ``"exact"``, ``"voxel"`` or ``"cube"``.
+        pixel_filter: ``"center"`` (pixel centres; ``aa`` box-filters edge pixels) or
+            ``"box"`` (each pass jittered over the pixel; ``aa`` adds nothing).
+        aa: sub-pixel positions of anti-aliased edge pixels (docs/conventions.md 4); 1 turns it off.
+        frame: the index of this render among frames to be averaged (``fsgl view``); 0 is
+            the plain render.
+    """
+
     sampler: str = DEFAULT_SAMPLER
     spp: int | None = None             # M; None: the sampler's default
     grid: tuple[int, int] = DEFAULT_GRID
     seed: int = DEFAULT_SEED
     visibility: str = DEFAULT_VISIBILITY
+    pixel_filter: str = "center"
+    aa: int = DEFAULT_AA
+    frame: int = 0
 
     @property
     def spec(self) -> Sampler:
@@ -78,7 +113,9 @@ class RenderSettings:
 
     def checked(self) -> "RenderSettings":
         """These settings with M resolved, every option checked (one-line FsglErrors)."""
+        pixel_filter, frame, aa = check_pixel_filter(self.pixel_filter), check_frame(self.frame), check_aa(self.aa)
         grid = check_grid(tuple(self.grid))
         spp = self.resolved_spp()
         check_spp_for_grid(self.spec, spp, grid)
-        return RenderSettings(self.sampler, spp, grid, self.seed, check_visibility(self.visibility))
+        return replace(self, spp=spp, grid=grid, visibility=check_visibility(self.visibility),
+                       pixel_filter=pixel_filter, aa=aa, frame=frame)

@@ -64,7 +64,7 @@ def shadow_queries(renderer: Renderer, mode: str, positions: np.ndarray, normals
         program.run(group_x=(len(positions) + 63) // 64)
         return np.frombuffer(result_buffer.read(), np.uint32).astype(bool)
     finally:
-        for obj in (program, ray_buffer, result_buffer):
+        for obj in (ray_buffer, result_buffer):
             obj.release()
 
 

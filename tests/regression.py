@@ -167,7 +167,6 @@ def builtin_fingerprint(ctx: moderngl.Context) -> str:
         return hashlib.sha256(results.read()).hexdigest()[:12]
     finally:
         results.release()
-        program.release()
 
 
 # -- rendering -----------------------------------------------------------------------------------

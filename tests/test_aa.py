@@ -9,7 +9,8 @@ from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
 from fsgl.metrics import relative_mse
 from fsgl.model import load_scene
-from fsgl.renderer import Renderer, aa_positions
+from fsgl.pass_plan import aa_positions
+from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 
 

@@ -332,21 +332,55 @@ def test_a_worker_killed_in_mid_job_loses_that_job_only(tmp_path, retry):
     assert len({p.name for p in out.glob("*.exr")}) == 6
 
 
+def worker_processes(batch_pid: int) -> list[int]:
+    """The pids of a batch's worker processes (multiprocessing's spawned children; not its
+    resource tracker)."""
+    children = Path(f"/proc/{batch_pid}/task/{batch_pid}/children").read_text().split()
+    return [int(pid) for pid in children
+            if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()]
+
+
+def pending_signals(pid: int) -> int:
+    """The signals waiting for process ``pid`` (its own and its thread group's), as a mask."""
+    status = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines())
+    return int(status["SigPnd"], 16) | int(status["ShdPnd"], 16)
+
+
+def wait_until(condition, what: str, timeout: float = 120) -> None:
+    """Poll ``condition`` until it holds; ``timeout`` only guards against a hang."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, f"{what} after {timeout} s"
+        time.sleep(0.02)
+
+
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_an_interrupted_batch_keeps_what_it_finished_and_a_rerun_completes_it(tmp_path, signum, code):
-    spec = write_spec(tmp_path, {"scenes": [DEFAULT_SCENE], "seeds": list(range(8)), **SLOW})
+    """By state, not by the clock: once two jobs are done the workers are stopped (SIGSTOP),
+    so that no job can finish however slow or fast the machine; the interrupt must then end
+    the batch while its jobs are under way. A worker is let go only once the batch has sent
+    it SIGTERM (pending in /proc), so that it dies before it runs on."""
+    jobs = 16
+    spec = write_spec(tmp_path, {"scenes": [DEFAULT_SCENE], "seeds": list(range(jobs)), **SLOW})
     out = tmp_path / "out"
     # Its own session: SIGINT goes to the whole process group, as Ctrl-C at a terminal does.
     process = run_cli(str(spec), "--out-dir", str(out), "--workers", "2", start_new_session=True)
     try:
         done = wait_for_lines(out, 2, process)
+        workers = worker_processes(process.pid)
+        assert len(workers) == 2
+        for pid in workers:
+            os.kill(pid, signal.SIGSTOP)
+        kept = len(manifest_lines(out))  # from here on only a result already sent can be written
+        assert kept < jobs
         if signum == signal.SIGINT:
-            os.killpg(process.pid, signum)
+            os.killpg(process.pid, signum)  # the workers ignore SIGINT (fsgl/batch/local.py)
         else:
             process.send_signal(signum)
-        sent = time.monotonic()
-        _, err = process.communicate(timeout=30)
-        assert time.monotonic() - sent < 15
+        for pid in workers:
+            wait_until(lambda: pending_signals(pid) & (1 << (signal.SIGTERM - 1)), f"no SIGTERM for worker {pid}")
+            os.kill(pid, signal.SIGCONT)
+        _, err = process.communicate(timeout=120)
     finally:
         if process.poll() is None:
             process.kill()
@@ -357,10 +391,12 @@ def test_an_interrupted_batch_keeps_what_it_finished_and_a_rerun_completes_it(tm
     for record in done:  # the workers are gone with the batch
         assert not Path(f"/proc/{worker_pid(record)}").exists()
     finished = len(manifest_lines(out))
-    assert 2 <= finished < 8
+    # A stopped worker may have sent two results that the batch had not written yet (it is
+    # given its next job before its last one is written).
+    assert kept <= finished <= kept + 2 * len(workers)
     summary = run_batch(spec, out, workers=2)
-    assert (summary.skipped, summary.rendered, summary.failed) == (finished, 8 - finished, [])
-    assert len(manifest_lines(out)) == 8
+    assert (summary.skipped, summary.rendered, summary.failed) == (finished, jobs - finished, [])
+    assert len(manifest_lines(out)) == jobs
     assert_consistent(out)
 
 

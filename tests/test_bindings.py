@@ -65,6 +65,6 @@ def test_every_program_gets_the_table_and_callers_cannot_redefine_it(tmp_path, g
                                      "layout(std430, binding = BINDING_FREE_1) buffer B { uint b[]; };\n"
                                      "void main() { b[0] = uint(BINDING_CUBE_OBJECTS + UNIT_CUBE_ATLAS); }\n")
     loader = ShaderLoader(gl_ctx, tmp_path)
-    loader.compute("a.comp").release()
+    loader.compute("a.comp")
     with pytest.raises(FsglError, match="BINDING_FREE: defined by fsgl/gl/bindings.py"):
         loader.compute("a.comp", {"BINDING_FREE": 3})

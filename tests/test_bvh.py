@@ -145,9 +145,7 @@ class Hits:
 
 @pytest.fixture(scope="module")
 def kernel(gl_ctx: moderngl.Context) -> moderngl.ComputeShader:
-    program = ShaderLoader(gl_ctx).compute(str(KERNELS / "bvh_rays.comp"))
-    yield program
-    program.release()
+    return ShaderLoader(gl_ctx).compute(str(KERNELS / "bvh_rays.comp"))
 
 
 def trace_gpu(ctx: moderngl.Context, kernel: moderngl.ComputeShader | None, bvh: Bvh, rays: Rays) -> Hits:
@@ -158,7 +156,6 @@ def trace_gpu(ctx: moderngl.Context, kernel: moderngl.ComputeShader | None, bvh:
     buffers = bvh.upload(ctx)
     ray_buffer = ctx.buffer(packed.tobytes())
     results = ctx.buffer(reserve=len(packed) * 16)
-    own_kernel = kernel is None
     try:
         if kernel is None:
             kernel = ShaderLoader(ctx).compute(str(KERNELS / "bvh_rays.comp"), buffers.defines)
@@ -171,8 +168,6 @@ def trace_gpu(ctx: moderngl.Context, kernel: moderngl.ComputeShader | None, bvh:
     finally:
         for resource in (buffers, ray_buffer, results):
             resource.release()
-        if own_kernel and kernel is not None:
-            kernel.release()
     return Hits(out[:, 0] > 0.5, out[:, 1].astype(np.float64), out[:, 2].astype(np.int64))
 
 

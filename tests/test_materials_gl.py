@@ -15,7 +15,8 @@ from fsgl.envmap import EnvironmentMap
 from fsgl.materials import Conductor, Material, Pbr
 from fsgl.materials.albedo import directional_albedo
 from fsgl.materials.bsdf import Bsdf
-from fsgl.renderer import Renderer, grid_shift
+from fsgl.pass_plan import grid_shift
+from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR
 from fsgl.sampling import SAMPLERS
 from fsgl.sampling.fs_mis import cell_importance, environment_samples, scan_grid

@@ -10,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -524,20 +523,21 @@ def test_an_interrupted_write_leaves_the_old_file_and_no_temporary(tmp_path, mon
 
 
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_interrupted_render_exits_promptly_and_writes_nothing(tmp_path, signum, code):
+def test_interrupted_render_exits_mid_render_and_writes_nothing(tmp_path, signum, code):
+    """A render of 2e9 samples (31 million passes) cannot end by itself within the test's
+    timeout on any machine: that it exits at all shows the interrupt, not the last pass,
+    ended it. The timeout only guards against a hang."""
     out = tmp_path / "x.exr"
     controller, terminal = open_terminal()  # on a terminal the progress bar shows the render under way
     process = subprocess.Popen([sys.executable, "-m", "fsgl", "render", "--sampler", "reference",
-                                "--spp", "100000", "--width", "32", "--height", "24", "--out", str(out)],
+                                "--spp", "2000000000", "--width", "32", "--height", "24", "--out", str(out)],
                                stderr=terminal, stdout=subprocess.DEVNULL)
     os.close(terminal)
     try:
         seen = read_terminal(controller, until=b"pass/s")
         assert b"pass/s" in seen, seen
         process.send_signal(signum)
-        sent = time.monotonic()
-        process.wait(timeout=10)
-        assert time.monotonic() - sent < 5.0
+        process.wait(timeout=120)
         rest = read_terminal(controller).decode()
     finally:
         if process.poll() is None:

@@ -10,7 +10,8 @@ import trimesh
 from conftest import flat_shaded
 from fsgl.envmap import EnvironmentMap
 from fsgl.mesh import Mesh
-from fsgl.renderer import Renderer, grid_shift
+from fsgl.pass_plan import grid_shift
+from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR
 from fsgl.sampling import SAMPLERS
 from fsgl.sampling.pixel import PixelEstimator, ShadingPoint

@@ -71,3 +71,28 @@ def test_include_cycle_is_bounded(tmp_path, gl_ctx):
 def test_shipped_programs_compile(gl_ctx):
     loader = ShaderLoader(gl_ctx)
     loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")
+
+
+def test_a_program_is_built_once_per_context_and_source(tmp_path, gl_ctx):
+    write(tmp_path, "main.comp", "#version 430\nlayout(local_size_x = 1) in;\n"
+                                 "layout(std430, binding = BINDING_FREE) buffer Out { float v; };\n"
+                                 "void main() { v = VALUE; }\n")
+    first = ShaderLoader(gl_ctx, tmp_path).compute("main.comp", {"VALUE": 1.5})
+    assert ShaderLoader(gl_ctx, tmp_path).compute("main.comp", {"VALUE": 1.5}) is first  # another loader, one cache
+    other = ShaderLoader(gl_ctx, tmp_path).compute("main.comp", {"VALUE": 2.5})
+    assert other is not first  # other defines, another program
+    write(tmp_path, "main.comp", "#version 430\nlayout(local_size_x = 1) in;\n"
+                                 "layout(std430, binding = BINDING_FREE) buffer Out { float v; };\n"
+                                 "void main() { v = VALUE + 1.0; }\n")
+    assert ShaderLoader(gl_ctx, tmp_path).compute("main.comp", {"VALUE": 1.5}) is not first  # an edited file
+
+
+def test_another_context_builds_its_own(gl_ctx):
+    class OtherContext:  # another context object, which compiles on gl_ctx (one GL context stays current)
+        def __getattr__(self, name: str):
+            return getattr(gl_ctx, name)
+
+    program = ShaderLoader(gl_ctx).program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")
+    other = ShaderLoader(OtherContext()).program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")  # type: ignore[arg-type]
+    assert other is not program
+    assert ShaderLoader(gl_ctx).program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag") is program

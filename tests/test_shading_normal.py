@@ -62,7 +62,7 @@ def gpu_shading_normals(ctx, n, ng, to_eye) -> tuple[np.ndarray, np.ndarray]:
         out = np.frombuffer(results.read(), np.float32).reshape(len(n), 2, 4)[..., :3]
         return out[:, 0], out[:, 1]
     finally:
-        for obj in (program, inputs, results):
+        for obj in (inputs, results):
             obj.release()
 
 

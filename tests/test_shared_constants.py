@@ -104,7 +104,7 @@ def test_every_program_gets_them_and_callers_cannot_redefine_them(tmp_path, gl_c
     assert words == [*shared_constants.UINTS.values(), gbuffer_layout.BY_NAME["geometric"].location]
     values = np.frombuffer(f_buffer.read(), np.float32)
     assert values.tobytes() == np.float32(list(shared_constants.FLOATS.values())).tobytes()
-    for obj in (program, u_buffer, f_buffer):
+    for obj in (u_buffer, f_buffer):
         obj.release()
     with pytest.raises(FsglError, match="STREAM_ENV: defined by fsgl/shared_constants.py"):
         loader.compute("a.comp", {"STREAM_ENV": 3})

@@ -15,7 +15,7 @@ from fsgl.gl.uniforms import set_uniform
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.sampling.registry import SAMPLERS
-from fsgl.visibility import MODES, VISIBILITY_NONE
+from fsgl.visibility import MODES
 
 KERNEL = """#version 430
 layout(local_size_x = 1) in;
@@ -30,9 +30,7 @@ void main() { result = 2.0 * scale; }
 def kernel(gl_ctx, tmp_path_factory):
     folder = tmp_path_factory.mktemp("uniforms")
     (folder / "scale.comp").write_text(KERNEL)
-    program = ShaderLoader(gl_ctx, folder).compute("scale.comp")
-    yield program
-    program.release()
+    return ShaderLoader(gl_ctx, folder).compute("scale.comp")
 
 
 def test_a_misspelt_required_uniform_is_an_internal_error(kernel):
@@ -78,11 +76,12 @@ def test_every_variant_has_its_required_uniforms(tiny_renderer, mode):
 
 def test_the_tools_shadowless_variants_have_theirs(tiny_renderer):
     """tools/bench_speed.py and bench_visibility.py compile out the shadow test
-    (VISIBILITY_NONE): such a program reads no structure and no shadow offset."""
-    tiny_renderer.lighting.extra_defines = {"VISIBILITY": VISIBILITY_NONE}
+    (Renderer.shadow_test = False: fsgl.visibility.none): such a program reads no structure
+    and no shadow offset."""
+    tiny_renderer.shadow_test = False
     try:
         for mode in MODES:
             for sampler in ("brdf", "fs"):  # random without a grid; a grid, not random
                 tiny_renderer.render(sampler, spp=4, visibility=mode)
     finally:
-        tiny_renderer.lighting.extra_defines = {}
+        tiny_renderer.shadow_test = True

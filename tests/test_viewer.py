@@ -23,6 +23,7 @@ from fsgl.defaults import DEFAULT_AA
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image, tonemap
 from fsgl.metrics import relative_mse
+from fsgl.render_hooks import RenderHooks
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.scene import Camera, load_scene
 from fsgl.viewer.keys import BINDINGS, binding_for, help_rows, parse_key
@@ -198,7 +199,8 @@ def test_frames_in_bands_equal_whole_frames(offscreen):
     for sampler, spp, passes in (("mis", 32, 1 + edge_passes), ("fs", 32, 1 + edge_passes),
                                  ("reference", 128, 2 + edge_passes)):
         calls = []
-        banded = offscreen.render(sampler, spp, frame=1, rows_per_draw=5, between_draws=lambda: calls.append(1))
+        hooks = RenderHooks(rows_per_draw=5, between_draws=lambda: calls.append(1))
+        banded = offscreen.render(sampler, spp, frame=1, hooks=hooks)
         np.testing.assert_array_equal(banded, offscreen.render(sampler, spp, frame=1), err_msg=sampler)
         assert len(calls) == passes * math.ceil(48 / 5)
 
@@ -212,10 +214,10 @@ def test_frames_in_bands_equal_whole_frames(offscreen):
 
     calls = []
     with pytest.raises(Stop):
-        offscreen.render("fs", 32, rows_per_draw=5, between_draws=stop_at_third)
+        offscreen.render("fs", 32, hooks=RenderHooks(rows_per_draw=5, between_draws=stop_at_third))
     np.testing.assert_array_equal(offscreen.render("mis", 32, frame=1), before)  # no scissor left behind
     with pytest.raises(FsglError, match="rows_per_draw must be a whole number >= 1"):
-        offscreen.render("mis", 32, rows_per_draw=0)
+        offscreen.render("mis", 32, hooks=RenderHooks(rows_per_draw=0))
 
 
 # -- in a window under Xvfb ---------------------------------------------------------------

@@ -34,7 +34,7 @@ from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import load_scene
-from fsgl.visibility import VISIBILITY_NONE
+from fsgl.render_hooks import RenderHooks
 
 PASSES = ("gbuffer", "lighting", "readback")
 
@@ -42,19 +42,20 @@ PASSES = ("gbuffer", "lighting", "readback")
 def interleaved_passes(renderer: Renderer, samplers: list[str], spp: int, visibility: str,
                        repeats: int) -> dict[tuple[str, bool], dict[str, float]]:
     """Median seconds of each pass over ``repeats`` renders of each sampler, with rays
-    (key (sampler, True)) and without (VISIBILITY_NONE, key (sampler, False)), after an
+    (key (sampler, True)) and without (Renderer.shadow_test off, key (sampler, False)), after an
     untimed render of each. The repeats go round-robin over all of them, so that a load
     that comes and goes on a shared machine weighs on every sampler alike."""
     variants = [(sampler, rays) for sampler in samplers for rays in (True, False)]
     runs: dict[tuple[str, bool], list[dict[str, float]]] = {variant: [] for variant in variants}
     for repeat in range(-1, repeats):  # -1: the untimed render that compiles the shader
         for sampler, rays in variants:
-            renderer.lighting.extra_defines = {} if rays else {"VISIBILITY": VISIBILITY_NONE}
+            renderer.shadow_test = rays
             timer = PassTimer(renderer.ctx)
-            renderer.render(sampler, spp=spp, seed=max(repeat, 0), visibility=visibility, pass_timer=timer)
+            renderer.render(sampler, spp=spp, seed=max(repeat, 0), visibility=visibility,
+                            hooks=RenderHooks(pass_timer=timer))
             if repeat >= 0:
                 runs[sampler, rays].append(timer.seconds)
-    renderer.lighting.extra_defines = {}
+    renderer.shadow_test = True
     return {variant: {name: statistics.median(run[name] for run in variant_runs) for name in PASSES}
             for variant, variant_runs in runs.items()}
 

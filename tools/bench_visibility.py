@@ -38,7 +38,7 @@ from fsgl.metrics import changed_fraction, relative_mse
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 from fsgl.scene import Scene, load_scene
-from fsgl.visibility import DEFAULT_VOXEL_RESOLUTION, MODES as VISIBILITY_MODES, VISIBILITY_NONE
+from fsgl.visibility import DEFAULT_VOXEL_RESOLUTION, MODES as VISIBILITY_MODES
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import make_meshes  # noqa: E402  (tools/make_meshes.py: the default scene's knot)
@@ -69,10 +69,10 @@ def bench_scene(name: str, scene: Scene, args: argparse.Namespace) -> None:
     triangles = len(renderer.geometry.mesh.faces)
     print(f"\n{name}: {triangles} triangles, {args.width}x{args.height}, {args.sampler} M={args.spp}")
     render = lambda mode: renderer.render(args.sampler, args.spp, visibility=mode)  # noqa: E731
-    renderer.lighting.extra_defines = {"VISIBILITY": VISIBILITY_NONE}
+    renderer.shadow_test = False  # fsgl.visibility.none
     render("exact")  # compile, untimed
     no_shadows = timed(lambda: render("exact"), args.repeats)
-    renderer.lighting.extra_defines = {}
+    renderer.shadow_test = True
     print(f"  no shadow test: frame {no_shadows:.3f} s")
     exact = render("exact")
     print(f"  {'mode':6} {'build s':>8} {'frame s':>8} {'visib. s':>9} {'ratio':>6} {'relMSE':>9} {'>5% px':>7}")

@@ -28,7 +28,8 @@ from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
 from fsgl.image_io import write_image
 from fsgl.model import is_model_file
-from fsgl.renderer import Renderer, aa_positions
+from fsgl.renderer import Renderer
+from fsgl.settings import RenderSettings
 from fsgl.scene import Environment, Scene
 
 # Renderers kept per worker (geometry, BVH, programs): the jobs of a scene go to the
@@ -85,9 +86,9 @@ class RenderWorker:
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
         camera = job_camera(scene, job.scene, job.width, job.height, job.up)
-        image = renderer.render(job.sampler, job.spp, job.grid, job.seed, camera=camera, visibility=job.visibility,
-                                aa=job.aa)
-        return image, exr_channels(renderer.aovs(job.aovs, camera, aa_positions(job.aa)))
+        settings = RenderSettings(job.sampler, job.spp, job.grid, job.seed, job.visibility, aa=job.aa)
+        image, aovs = renderer.render_with_aovs(job.aovs, settings, camera=camera)
+        return image, exr_channels(aovs)
 
     def _renderer(self, job: Job) -> tuple[Scene, Renderer]:
         key = (job.scene, job.up)

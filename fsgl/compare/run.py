@@ -27,7 +27,7 @@ from fsgl.metrics import flip, flip_parameters, relative_mse, rmse
 from fsgl.renderer import Renderer
 from fsgl.sampling import SAMPLERS, get_sampler
 from fsgl.scene import Scene
-from fsgl.settings import check_aa, check_grid, check_spp
+from fsgl.settings import RenderSettings, check_aa, check_grid, check_spp
 from fsgl.visibility import check_visibility
 
 PREVIEW_ROWS = 128  # the environment map's thumbnail in the figure
@@ -87,12 +87,13 @@ def _render(renderer: Renderer, sampler: str, spp: int, settings: CompareSetting
     compile-time constants) and lets the driver JIT it: on llvmpipe that costs more than the
     render itself, and only a render of the same size triggers all of it. A progressive
     sampler warms up with a single pass, which uses the same shader."""
-    options = dict(pixel_filter=PIXEL_FILTER, visibility=settings.visibility, aa=settings.aa)
+    render_settings = RenderSettings(sampler, spp, settings.grid, settings.seed, settings.visibility,
+                                     pixel_filter=PIXEL_FILTER, aa=settings.aa)
     if settings.warmup:
         warm_spp = min(spp, REFERENCE_PASS_SPP) if get_sampler(sampler).progressive else spp
-        renderer.render(sampler, warm_spp, settings.grid, settings.seed, **options)
+        renderer.render(replace(render_settings, spp=warm_spp))
     start = time.perf_counter()
-    image = renderer.render(sampler, spp, settings.grid, settings.seed, **options)
+    image = renderer.render(render_settings)
     return image, time.perf_counter() - start
 
 

@@ -8,6 +8,10 @@ the file from the caller: a define whose value is an :class:`IncludeFile` (the l
 pass includes the chosen sampler's file this way); such defines are not written as
 ``#define``. ``#line`` directives map every line back to its file, so a compile error
 names ``glsl/<file>:<line>``.
+Programs are cached per context, keyed by their expanded stage texts: the same source and
+defines compile once per context however many passes or Renderers ask for them (llvmpipe
+takes up to a second a program). The cache owns them: callers release their vertex arrays
+and buffers, never a program.
 The file is encoded in the line number itself (``index * LINE_BASE + line``) rather than
 in ``#line``'s source-string number, which Mesa does not report reliably.
 """
@@ -15,6 +19,7 @@ in ``#line``'s source-string number, which Mesa does not report reliably.
 from __future__ import annotations
 
 import re
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -84,6 +89,21 @@ class ShaderSource:
         return f"{shown}:{line}"
 
 
+AnyProgram = moderngl.Program | moderngl.ComputeShader
+# Per context: the programs built on it, by (kind, stage texts). Weak keys: a context that
+# is gone takes its programs with it.
+_PROGRAMS: "weakref.WeakKeyDictionary[moderngl.Context, dict[tuple[str, ...], AnyProgram]]" = \
+    weakref.WeakKeyDictionary()
+
+
+def programs_of(ctx: moderngl.Context) -> dict[tuple[str, ...], AnyProgram]:
+    """The program cache of ``ctx``: (kind, stage texts) -> the program built from them."""
+    cache = _PROGRAMS.get(ctx)
+    if cache is None:
+        cache = _PROGRAMS[ctx] = {}
+    return cache
+
+
 class ShaderLoader:
     """Builds moderngl programs from files under ``root`` (default: the shipped glsl/);
     every program gets the names of ``TABLES`` as #defines: the binding numbers of
@@ -149,24 +169,36 @@ class ShaderLoader:
     # -- programs -----------------------------------------------------------------------
     def program(self, vertex: str, fragment: str,
                 defines: Mapping[str, DefineValue] | None = None) -> moderngl.Program:
+        """The program of these stages and defines, built once per context (the context's
+        cache owns it: do not release it)."""
         defines = with_bindings(defines)
         stages = {"vertex_shader": self.source(vertex, defines),
                   "fragment_shader": self.source(fragment, defines)}
-        try:
-            program = self.ctx.program(**{k: s.text for k, s in stages.items()})
-        except moderngl.Error as exc:
-            raise self._error(str(exc), list(stages.values()), f"{vertex} + {fragment}") from None
-        program.extra = f"{vertex} + {fragment}"  # its label in errors (fsgl.gl.uniforms)
-        return program
+        key = ("program", stages["vertex_shader"].text, stages["fragment_shader"].text)
+        cache = programs_of(self.ctx)
+        if key not in cache:
+            try:
+                program = self.ctx.program(**{k: s.text for k, s in stages.items()})
+            except moderngl.Error as exc:
+                raise self._error(str(exc), list(stages.values()), f"{vertex} + {fragment}") from None
+            program.extra = f"{vertex} + {fragment}"  # its label in errors (fsgl.gl.uniforms)
+            cache[key] = program
+        return cache[key]
 
     def compute(self, name: str, defines: Mapping[str, DefineValue] | None = None) -> moderngl.ComputeShader:
+        """The compute shader of ``name`` and defines, built once per context (the
+        context's cache owns it: do not release it)."""
         src = self.source(name, with_bindings(defines))
-        try:
-            program = self.ctx.compute_shader(src.text)
-        except moderngl.Error as exc:
-            raise self._error(str(exc), [src], name) from None
-        program.extra = name  # its label in errors (fsgl.gl.uniforms)
-        return program
+        key = ("compute", src.text)
+        cache = programs_of(self.ctx)
+        if key not in cache:
+            try:
+                program = self.ctx.compute_shader(src.text)
+            except moderngl.Error as exc:
+                raise self._error(str(exc), [src], name) from None
+            program.extra = name  # its label in errors (fsgl.gl.uniforms)
+            cache[key] = program
+        return cache[key]
 
     @staticmethod
     def _error(log: str, stages: list[ShaderSource], what: str) -> FsglError:

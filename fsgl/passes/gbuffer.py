@@ -132,6 +132,6 @@ class GBufferPass:
 
     def release(self) -> None:
         self.materials.release()
-        for obj in (*self._buffers, self.vao, self.program):
+        for obj in (*self._buffers, self.vao):  # the program is the context's (fsgl.gl.shaders)
             if obj is not None:
                 obj.release()

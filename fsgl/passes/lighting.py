@@ -16,10 +16,10 @@ from fsgl.gl.uniforms import set_uniform
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
 from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
-from fsgl.sampling.registry import Sampler
 from fsgl.scene import Camera
 from fsgl.settings import RenderSettings
-from fsgl.visibility import VISIBILITY_NONE, VisibilityStructure, visibility_defines
+from fsgl.pass_plan import LightingPassPlan, grid_shift
+from fsgl.visibility import VisibilityStructure, visibility_defines
 
 UPLOAD_BAND_TEXELS = 1 << 20  # the RGBA texture is written in bands of this many texels (16 MiB)
 
@@ -120,31 +120,31 @@ class LightingPass:
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
 
-    def _program(self, sampler: Sampler, spp: int, settings: RenderSettings,
-                 visibility: VisibilityStructure, masked: bool) -> tuple[moderngl.Program, moderngl.VertexArray]:
-        grid = settings.grid
-        key = (sampler.name, spp, grid, settings.visibility, tuple(sorted(visibility.defines.items())),
+    def _program(self, settings: RenderSettings, spp: int, visibility: VisibilityStructure,
+                 masked: bool) -> tuple[moderngl.Program, moderngl.VertexArray]:
+        sampler = settings.spec
+        key = (sampler.name, spp, settings.grid, settings.visibility, tuple(sorted(visibility.defines.items())),
                tuple(sorted(self.extra_defines.items())), masked)
         if key not in self._programs:
             # EDGE_MASK only where masked, so that an unmasked pass compiles today's source.
             mask_define = {"EDGE_MASK": 1} if masked else {}
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
-                       "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": grid[0], "GRID_R2": grid[1],
-                       "GLOSSY_MATERIALS": int(self.glossy),
+                       "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": settings.grid[0],
+                       "GRID_R2": settings.grid[1], "GLOSSY_MATERIALS": int(self.glossy),
                        **visibility_defines(settings.visibility), **visibility.defines,
                        **mask_define, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._programs[key]
 
-    def render(self, gbuffer: GBuffer, camera: Camera, sampler: Sampler, spp: int,
-               settings: RenderSettings, visibility: VisibilityStructure, pass_index: int,
-               target: moderngl.Framebuffer, jitter: tuple[float, float] = (0.0, 0.0),
-               grid_shift: tuple[float, float] = (0.0, 0.0), rows: tuple[int, int] | None = None,
+    def render(self, gbuffer: GBuffer, camera: Camera, settings: RenderSettings, lighting: LightingPassPlan,
+               visibility: VisibilityStructure, target: moderngl.Framebuffer, rows: tuple[int, int] | None = None,
                mask: moderngl.Texture | None = None) -> None:
-        """Shade ``target``, or only its GL window rows ``rows`` = (first, count) (a scissor);
-        with ``mask`` (one channel, GL rows), only the pixels where it is non-zero."""
-        program, vao = self._program(sampler, spp, settings, visibility, mask is not None)
+        """Shade ``target`` by pass ``lighting`` of a render with ``settings``, or only its GL
+        window rows ``rows`` = (first, count) (a scissor); with ``mask`` (one channel, GL
+        rows), only the pixels where it is non-zero."""
+        sampler = settings.spec
+        program, vao = self._program(settings, lighting.spp, visibility, mask is not None)
         if mask is not None:
             mask.use(UNIT_EDGE_MASK)
             set_uniform(program, "edge_mask", UNIT_EDGE_MASK)
@@ -154,26 +154,23 @@ class LightingPass:
             # A diffuse-only program (GLOSSY_MATERIALS 0) reads no material parameters.
             set_uniform(program, f"gbuffer_{gtarget.name}", unit, optional=gtarget.name == "material" and not self.glossy)
         self.environment.bind(program)
-        # The tools' timings without a shadow test (VISIBILITY_NONE) read no structure.
-        shadowless = self.extra_defines.get("VISIBILITY") == VISIBILITY_NONE
-        if not shadowless:
-            visibility.bind(program)
+        visibility.bind(program)
         right, up, forward = camera.basis()
         t = math.tan(math.radians(camera.fov_y) / 2.0)
         for name, value in (("camera_right", right), ("camera_up", up), ("camera_forward", forward)):
             set_uniform(program, name, tuple(float(x) for x in value))
         set_uniform(program, "camera_tan", (t * camera.aspect, t))
         set_uniform(program, "eye", tuple(float(x) for x in camera.eye), optional=not self.glossy)  # the view direction
+        jitter = lighting.jitter
         set_uniform(program, "image_size", (camera.width, camera.height))
         set_uniform(program, "pixel_jitter", (jitter[0], -jitter[1]))  # GL window y points up
         # Required where every variant reads them: a sampler that is not random (fs,
         # fs-serpentine) reads no seed, nor a pass index but with cube visibility; one that
-        # uses no grid no grid shift; voxel visibility, or none, no shadow offset.
+        # uses no grid no grid shift; a structure says whether it reads the shadow offset.
         set_uniform(program, "seed", settings.seed & 0xFFFFFFFF, optional=not sampler.random)
-        set_uniform(program, "pass_index", pass_index, optional=not sampler.random)
-        set_uniform(program, "grid_shift", grid_shift, optional=not sampler.uses_grid)
-        set_uniform(program, "shadow_offset", self.shadow_offset,
-                    optional=settings.visibility == "voxel" or shadowless)
+        set_uniform(program, "pass_index", lighting.index, optional=not sampler.random)
+        set_uniform(program, "grid_shift", grid_shift(settings.frame), optional=not sampler.uses_grid)
+        set_uniform(program, "shadow_offset", self.shadow_offset, optional=not visibility.uses_shadow_offset)
         target.scissor = None if rows is None else (0, rows[0], camera.width, rows[1])
         target.use()
         self.ctx.enable_only(moderngl.NOTHING)  # no blending, depth test or culling, whoever set them
@@ -183,7 +180,6 @@ class LightingPass:
             target.scissor = None  # the scissor test is global GL state: off for whoever draws next
 
     def release(self) -> None:
-        for program, vao in self._programs.values():
-            vao.release()
-            program.release()
+        for _, vao in self._programs.values():
+            vao.release()  # the programs are the context's (fsgl.gl.shaders)
         self._programs.clear()

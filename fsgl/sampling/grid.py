@@ -192,7 +192,8 @@ def _per_cell(values: NDArray, shape: tuple[int, ...], lead: int = 0) -> NDArray
 def systematic_cells(importance: np.ndarray, order: np.ndarray, running: np.ndarray, count: int,
                      start: np.float32) -> np.ndarray:
     """The cells of ``count`` systematic samples along ``order`` with random start ``start``;
-    ``running`` is the float32 running sum of ``importance`` in that order (its last, S)."""
+    ``running`` is the float32 running sum of ``importance`` in that order (its last, S).
+    GLSL twin: glsl/sampling/systematic.glsl (fs-mis's grid, fs-product's light blocks)."""
     total = running[-1]
     if count == 0 or not total > 0:
         return np.zeros(0, np.int64)

@@ -1,5 +1,5 @@
 """Light-block samples: `fs-product`'s third kind of sample on a glossy pixel (numpy twin of
-the FS_MIS_LIGHT_BLOCKS parts of glsl/sampling/fs_mis_estimator.glsl).
+glsl/sampling/fs_mis_light_blocks.glsl).
 
 The map's most probable blocks (ProductTables.light_blocks: a sun, lamps, windows) are
 weighted per pixel by env's probability of the block times the lobe at the block's light,

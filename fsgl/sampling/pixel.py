@@ -32,7 +32,7 @@ class PixelEstimator:
                  seed: int = 0, pass_index: int = 0, visibility: Visibility | None = None,
                  grid_shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """The shader's estimate for one pixel and pass; (3,) float64. ``grid_shift`` moves
-        the grid points from their cell centres, in cells (fsgl.renderer.grid_shift)."""
+        the grid points from their cell centres, in cells (fsgl.pass_plan.grid_shift)."""
         p = PixelPass(self.environment, point, spp, tuple(grid), seed, pass_index,
                       visibility or point.visibility_of_surface, tuple(grid_shift))
         return get_sampler(sampler).estimate(p)

@@ -13,7 +13,7 @@ window then reacts between frames only.
 
 Both take one job at a time; a job is one frame of each of its samplers. A frame can be
 abandoned: a single draw cannot be interrupted, so a job may ask for its lighting passes
-in bands of rows (``FrameJob.rows_per_draw``, ``Renderer.render(rows_per_draw=...)``);
+in bands of rows (``FrameJob.rows_per_draw``, ``RenderHooks(rows_per_draw=...)``);
 between two bands the worker reads its messages and drops the frame on a ``CancelJob``
 (``ProcessBackend.cancel``), the inline backend calls the viewer's ``between_draws``,
 which raises ``FrameCancelled``. An abandoned frame comes back as a result with
@@ -36,7 +36,9 @@ import numpy as np
 
 from fsgl.defaults import DEFAULT_AA
 from fsgl.errors import FsglError
+from fsgl.render_hooks import RenderHooks
 from fsgl.scene import Camera, Scene
+from fsgl.settings import RenderSettings
 
 WORKER_EXIT_WAIT_S = 2.0  # on close, how long the worker may finish its frame before it is ended
 
@@ -81,9 +83,9 @@ def render_job(renderer: Any, job: FrameJob, between_draws: Callable[[], None] |
     try:
         for sampler in job.samplers:
             start = time.perf_counter()
-            images[sampler] = renderer.render(sampler, job.spp, job.grid, job.seed, camera=job.camera,
-                                              visibility=job.visibility, frame=job.frame,
-                                              rows_per_draw=job.rows_per_draw, aa=job.aa, between_draws=between_draws)
+            settings = RenderSettings(sampler, job.spp, job.grid, job.seed, job.visibility, aa=job.aa, frame=job.frame)
+            hooks = RenderHooks(rows_per_draw=job.rows_per_draw, between_draws=between_draws)
+            images[sampler] = renderer.render(settings, camera=job.camera, hooks=hooks)
             seconds[sampler] = time.perf_counter() - start
     except FsglError as exc:
         return FrameResult(job.job_id, {}, seconds, str(exc))

@@ -52,5 +52,4 @@ class ImageDisplay:
             if texture is not None:
                 texture.release()
         self.textures = [None, None]
-        self.vao.release()
-        self.program.release()
+        self.vao.release()  # the program is the context's (fsgl.gl.shaders)

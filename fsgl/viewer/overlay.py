@@ -109,5 +109,4 @@ class TextOverlay:
         for block in self._blocks.values():
             block.texture.release()
         self._blocks.clear()
-        self.vao.release()
-        self.program.release()
+        self.vao.release()  # the program is the context's (fsgl.gl.shaders)

@@ -5,7 +5,7 @@ a display); fsgl.viewer.app feeds it glfw's events.
 Accumulation: while nothing that changes the image changes, frame k (k = 0, 1, ...) is
 ``Renderer.render(..., frame=k)`` and the image shown is the mean of frames 0..N-1. Frame
 k continues the random streams of frames 0..k-1 and moves the grid samplers' grid points
-inside their cells by ``fsgl.renderer.grid_shift(k)`` (Roberts' R2 sequence, frame 0 the
+inside their cells by ``fsgl.pass_plan.grid_shift(k)`` (Roberts' R2 sequence, frame 0 the
 plain grid), so deterministic samplers (fs, fs-serpentine) add information every frame
 and the mean converges to ``reference``. Any change of sampler, visibility, M, grid,
 seed, camera or render size restarts at frame 0; exposure, the divider, the overlays do

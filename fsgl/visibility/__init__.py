@@ -28,10 +28,12 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.visibility import bvh, cube, voxel
+from fsgl.visibility.none import NO_VISIBILITY, VISIBILITY_NONE
 from fsgl.visibility.interface import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, VisibilityOptions,
                                        VisibilityStructure)
 
-__all__ = ["DEFAULT_CUBE_FACE_SIZE", "DEFAULT_VOXEL_RESOLUTION", "MODES", "VISIBILITY_NONE", "VisibilityMode",
+__all__ = ["DEFAULT_CUBE_FACE_SIZE", "DEFAULT_VOXEL_RESOLUTION", "MODES", "NO_VISIBILITY", "VISIBILITY_NONE",
+           "VisibilityMode",
            "VisibilityOptions", "VisibilityStructure", "check_visibility", "visibility_defines"]
 
 Build = Callable[[moderngl.Context, ShaderLoader, SceneGeometry, VisibilityOptions], VisibilityStructure]
@@ -50,10 +52,6 @@ MODES: dict[str, VisibilityMode] = {mode.name: mode for mode in (
     VisibilityMode("voxel", 1, "shadow rays marched through a voxelisation of the scene", voxel.build),
     VisibilityMode("cube", 2, "shadow rays searched in per-object distance cube maps", cube.build),
 )}
-# No shadow test at all: not a mode (nothing to build), only for tools/bench_visibility.py,
-# which times the lighting pass without visibility work.
-VISIBILITY_NONE = 3
-
 _MODE_DEFINES = {**{f"VISIBILITY_{mode.name.upper()}": mode.glsl_id for mode in MODES.values()},
                  "VISIBILITY_NONE": VISIBILITY_NONE}
 

@@ -132,6 +132,7 @@ class BvhBuffers:
     triangles: tuple[moderngl.Buffer, ...]
     nodes_per_block: int
     triangles_per_block: int
+    uses_shadow_offset = True  # rays start off the surface (glsl/visibility/bvh.glsl)
 
     @property
     def defines(self) -> dict[str, int]:

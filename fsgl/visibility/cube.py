@@ -257,6 +257,8 @@ class DistanceCube:
         return DistanceCube(atlas, ctx.buffer(records.tobytes()), len(objects), layout, placements,
                             steps, refine_steps, float(spread))
 
+    uses_shadow_offset = True  # rays start off the surface (glsl/visibility/cube.glsl)
+
     @property
     def defines(self) -> dict[str, int]:
         return {}  # read through uniforms only
@@ -368,7 +370,6 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
         alive = previous_fbo is not None and not isinstance(previous_fbo.mglo, _moderngl.InvalidObject)
         (previous_fbo if alive else ctx.detect_framebuffer(0)).use()
         ctx.viewport = previous_viewport
-        for obj in (pack_target, *framebuffers, depth, *layers, pack_vao, vao, ibo, vbo,
-                    pack_program, faces_program):
+        for obj in (pack_target, *framebuffers, depth, *layers, pack_vao, vao, ibo, vbo):  # programs: the context's
             obj.release()
     return atlas

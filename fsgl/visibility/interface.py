@@ -23,13 +23,20 @@ DEFAULT_CUBE_FACE_SIZE = 256
 class VisibilityStructure(Protocol):
     """What a visibility mode uploads: bound before each lighting pass."""
 
+    # Whether the mode's query reads the `shadow_offset` uniform (the lighting pass sets it
+    # from the geometry where it does).
+    uses_shadow_offset: bool
+
     @property
     def defines(self) -> dict[str, int]:
         """#defines the mode's GLSL needs to read this structure (the lighting pass
-        compiles with them; part of its program cache key)."""
+        compiles with them after the mode's own; part of its program cache key)."""
         ...
 
-    def bind(self, program: moderngl.Program) -> None: ...
+    def bind(self, program: moderngl.Program) -> None:
+        """Bind what the query reads: buffers, textures, the layout's uniforms."""
+        ...
+
     def release(self) -> None: ...
 
 

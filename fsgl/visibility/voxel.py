@@ -135,26 +135,23 @@ class VoxelGrid:
         # (llvmpipe: 128 MiB, 2.8M triangles): marking voxels is order-independent.
         limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0) or 2**62
         per_batch, jobs_per_batch = limit // TRIANGLE_BYTES, limit // JOB_BYTES
-        program = loader.compute("visibility/voxel/voxelize.comp")
-        try:
-            self.bind(program, VOXELIZE_UNIFORMS)
-            world = geometry.triangles
-            for first in range(0, len(world), per_batch):
-                batch = world[first:first + per_batch]
-                triangles = np.zeros((len(batch), 3, 4), np.float32)
-                triangles[:, :, :3] = batch
-                jobs = self._jobs(batch)
-                for job_first in range(0, len(jobs), jobs_per_batch):
-                    buffers = [ctx.buffer(triangles), ctx.buffer(jobs[job_first:job_first + jobs_per_batch])]
-                    try:
-                        buffers[0].bind_to_storage_buffer(BINDING_VOXELIZE_TRIANGLES)
-                        buffers[1].bind_to_storage_buffer(BINDING_VOXELIZE_JOBS)
-                        _dispatch(ctx, program, min(jobs_per_batch, len(jobs) - job_first), "first_job", "job_count")
-                    finally:
-                        for buffer in buffers:
-                            buffer.release()
-        finally:
-            program.release()
+        program = loader.compute("visibility/voxel/voxelize.comp")  # the context's: not released here
+        self.bind(program, VOXELIZE_UNIFORMS)
+        world = geometry.triangles
+        for first in range(0, len(world), per_batch):
+            batch = world[first:first + per_batch]
+            triangles = np.zeros((len(batch), 3, 4), np.float32)
+            triangles[:, :, :3] = batch
+            jobs = self._jobs(batch)
+            for job_first in range(0, len(jobs), jobs_per_batch):
+                buffers = [ctx.buffer(triangles), ctx.buffer(jobs[job_first:job_first + jobs_per_batch])]
+                try:
+                    buffers[0].bind_to_storage_buffer(BINDING_VOXELIZE_TRIANGLES)
+                    buffers[1].bind_to_storage_buffer(BINDING_VOXELIZE_JOBS)
+                    _dispatch(ctx, program, min(jobs_per_batch, len(jobs) - job_first), "first_job", "job_count")
+                finally:
+                    for buffer in buffers:
+                        buffer.release()
 
     def _jobs(self, triangles: np.ndarray) -> np.ndarray:
         """(J, 2) uint32 jobs (triangle, k) for voxelize.comp: as many per triangle as
@@ -173,14 +170,13 @@ class VoxelGrid:
         return np.stack([triangle, k], axis=1).astype(np.uint32)
 
     def _build_pyramid(self, ctx: moderngl.Context, loader: ShaderLoader) -> None:
-        program = loader.compute("visibility/voxel/downsample.comp")
-        try:
-            self.bind(program, DOWNSAMPLE_UNIFORMS)
-            for level in range(1, self.layout.levels):
-                program["level"].value = level
-                _dispatch(ctx, program, level_words(self.layout.dims, level), "first_word", "word_count")
-        finally:
-            program.release()
+        program = loader.compute("visibility/voxel/downsample.comp")  # the context's: not released here
+        self.bind(program, DOWNSAMPLE_UNIFORMS)
+        for level in range(1, self.layout.levels):
+            program["level"].value = level
+            _dispatch(ctx, program, level_words(self.layout.dims, level), "first_word", "word_count")
+
+    uses_shadow_offset = False  # rays start a voxel off the surface instead (NORMAL_OFFSET_VOXELS)
 
     @property
     def defines(self) -> dict[str, int]:

@@ -1,24 +1,29 @@
 // The estimator of `fs-mis`, and of `fs-product` on glossy pixels: error diffusion along
-// the serpentine scan with a random start (systematic sampling, unbiased) over a coarse grid, a uniform point in each chosen cell, combined
-// with stratified environment samples by the balance heuristic (numpy twin:
-// fsgl/sampling/fs_mis.py, which says why).
+// the serpentine scan with a random start (systematic sampling, unbiased) over a coarse
+// grid, a uniform point in each chosen cell, combined with stratified environment samples
+// by the balance heuristic (numpy twin: fsgl/sampling/fs_mis.py, which says why).
 // N_g = SPP - k grid samples, k environment samples. Its grid lies in the primary square of
 // BSDF sampling: the cosine warp's on a diffuse pixel, the lobe mixture's on a glossy one
-// (fs_mis_glossy_*, docs/conventions.md 6). Included by fs-product with FS_MIS_LIGHT_BLOCKS,
-// a glossy pixel's environment samples are split between the map and its tables' light
-// blocks (fs_mis_light_*, twin: fsgl/sampling/light_blocks.py).
+// (fs_mis_glossy_*, docs/conventions.md 6). On a glossy pixel some of the environment
+// samples may be light samples: the file that includes this one supplies them (the
+// prototypes below): fs_mis.glsl none, fs_product.glsl its tables' light blocks
+// (fs_mis_light_blocks.glsl, twin: fsgl/sampling/light_blocks.py).
 #include "grid.glsl"
+#include "systematic.glsl"
 
 const int FS_MIS_ENV = max(1, SPP / 2);
 const int FS_MIS_GRID = SPP - FS_MIS_ENV;  // 0 at M = 1
-#ifdef FS_MIS_LIGHT_BLOCKS
-// fs-product's glossy pixels: of the k environment samples, fs_mis_lights come from the
-// light blocks and fs_mis_map from env's density over the whole map, split per pixel
-// (fs_mis_split_environment).
-int fs_mis_lights = 0, fs_mis_map = FS_MIS_ENV;
-#else
-const int fs_mis_lights = 0, fs_mis_map = FS_MIS_ENV;
-#endif
+// Of the k = FS_MIS_ENV environment samples, fs_mis_lights are light samples and
+// fs_mis_map come from env's density over the whole map; set per pixel by fs_mis_estimate.
+int fs_mis_lights, fs_mis_map;
+
+// The light samples of a glossy pixel, from the includer: how many of the k environment
+// samples they take (called once per pixel, first), their density at w (pe: env's there),
+// and the sum of their terms (fs_mis_glossy_term).
+int fs_mis_light_begin(Surface s, float grid_total);
+float fs_mis_light_density(vec3 w, float pe);
+vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total);
+
 // The scan's cells: 4 x 4 cells of the paper's grid each (fs_mis.scan_grid).
 const int FS_MIS_R1 = max(1, GRID_R1 / 4);
 const int FS_MIS_R2 = max(1, GRID_R2 / 4);
@@ -97,80 +102,6 @@ float fs_mis_scan_importance(Surface s) {
 }
 
 #if GLOSSY_MATERIALS
-#ifdef FS_MIS_LIGHT_BLOCKS
-// The light blocks of fs-product's tables (fsgl.product_tables, after its other tables in
-// env_product): block indices ascending, then their light's directions in the map's frame.
-// Each is weighted by its probability under env times the lobe there, luminance(f·cos).
-float fs_mis_light_weight[PRODUCT_LIGHT_BLOCKS];
-float fs_mis_light_total;
-
-int fs_mis_light_blocks() {
-    return min(int(PRODUCT_LIGHT_BLOCKS), product_blocks.x * product_blocks.y);
-}
-
-int fs_mis_lights_base() {
-    int blocks = product_blocks.x * product_blocks.y;
-    return blocks + blocks * product_row_stride + product_bins * product_bins * (blocks + 1);
-}
-
-float fs_mis_scan_lights(Surface s) {
-    int base = fs_mis_lights_base(), count = fs_mis_light_blocks();
-    mat3 map_to_world = transpose(env_world_to_local);
-    precise float total = 0.0;
-    for (int i = 0; i < count; ++i) {
-        int block = int(env_product[base + i]);
-        int d = base + count + 3 * i;
-        vec3 w = map_to_world * vec3(env_product[d], env_product[d + 1], env_product[d + 2]);
-        fs_mis_light_weight[i] = env_product[block] * luminance(bsdf_eval(s, w));
-        total = total + fs_mis_light_weight[i];
-    }
-    return total;
-}
-
-// How many of the k environment samples go to the light blocks: half of k times the share
-// of the pixel's light that they hold, estimated as the map's power times their weight over
-// the grid's mean importance (LightBlocks.samples in fsgl/sampling/light_blocks.py); at
-// most k - 1. A pixel that no
-// light block shines on keeps all k for the whole map.
-void fs_mis_split_environment(float grid_total) {
-    float power = env_product[fs_mis_lights_base() + 4 * fs_mis_light_blocks()];
-    precise float share = grid_total > 0.0 ? power * fs_mis_light_total / (grid_total / float(FS_MIS_CELLS)) : 0.0;
-    precise float half_share = 0.5 * float(FS_MIS_ENV) * clamp(share, 0.0, 1.0);
-    fs_mis_lights = min(int(floor(half_share + 0.5)), FS_MIS_ENV - 1);
-    fs_mis_map = FS_MIS_ENV - fs_mis_lights;
-}
-
-// The block (row-major) of world direction w: its interpolation cell's, as env_cell_point
-// places points (x = u·W − 0.5, y = v·(H − 1)).
-int fs_mis_block_of(vec3 w) {
-    vec2 uv = env_direction_to_uv(normalize(env_world_to_local * w));
-    ivec2 size = textureSize(env_texels, 0);
-    int cell_rows = size.y - 1;
-    int row = clamp(int(uv.y * float(cell_rows)), 0, cell_rows - 1);
-    int col = int(floor(uv.x * float(size.x) - 0.5));
-    col = col < 0 ? col + size.x : min(col, size.x - 1);
-    // The block whose first row (column) is the last one at or before the cell's.
-    int i = ((row + 1) * product_blocks.x - 1) / cell_rows;
-    int j = ((col + 1) * product_blocks.y - 1) / size.x;
-    return i * product_blocks.y + j;
-}
-
-// The light samples' density at w (pe: env's there): the block's weight over the total,
-// times env's density within the block; 0 outside the light blocks.
-float fs_mis_light_density(vec3 w, float pe) {
-    if (fs_mis_lights == 0 || !(fs_mis_light_total > 0.0)) return 0.0;
-    int block = fs_mis_block_of(w);
-    int base = fs_mis_lights_base(), lo = 0, hi = fs_mis_light_blocks();
-    while (hi - lo > 1) {
-        int mid = (lo + hi) >> 1;
-        if (int(env_product[base + mid]) <= block) lo = mid; else hi = mid;
-    }
-    if (int(env_product[base + lo]) != block) return 0.0;
-    return fs_mis_light_weight[lo] / fs_mis_light_total * pe / env_product[block];
-}
-#else
-float fs_mis_light_density(vec3 w, float pe) { return 0.0; }
-#endif
 
 // A glossy pixel's I per cell: the map at its centre's direction of BSDF sampling, times its
 // weight. The map itself, not the box-averaged importance map of a diffuse pixel: a glossy
@@ -231,60 +162,18 @@ vec3 fs_mis_env_term(Surface s, vec3 w, float total, float pe) {
     return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, pe);
 }
 
-#if GLOSSY_MATERIALS && defined(FS_MIS_LIGHT_BLOCKS)
-// The light samples of a glossy pixel: systematic sampling of the light blocks by their
-// weights (a random start U, sample m where the running weight first passes (m + U)·T/n),
-// the point in the block by env's density there (product_block_point, the row from the
-// threshold's remainder, the column from a fresh number). Stream STREAM_FS_PRODUCT_LIGHTS.
-vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total) {
-    if (!(fs_mis_light_total > 0.0)) return vec3(0.0);
-    uint rng = pass_rng(pixel, STREAM_FS_PRODUCT_LIGHTS);
-    float start = rand01(rng);
-    int count = fs_mis_light_blocks(), base = fs_mis_lights_base();
-    // Choose first, then sample (as the grid does: every pixel runs the sampling loop in step).
-    int chosen[FS_MIS_ENV];
-    float remainder[FS_MIS_ENV];
-    int m = 0, last = 0;
-    precise float running = 0.0;
-    for (int slot = 0; slot < count; ++slot) {
-        precise float before = running * float(fs_mis_lights);
-        running = running + fs_mis_light_weight[slot];
-        if (fs_mis_light_weight[slot] > 0.0) last = slot;
-        precise float reached = running * float(fs_mis_lights);
-        for (; m < fs_mis_lights; ++m) {  // sample m where the running weight·n first exceeds (m + U)·T
-            precise float threshold = (float(m) + start) * fs_mis_light_total;
-            if (!(threshold < reached)) break;
-            chosen[m] = slot;
-            remainder[m] = env_remainder(threshold, before, reached);
-        }
-    }
-    for (; m < fs_mis_lights; ++m) {  // a threshold rounded past the end: the last light
-        chosen[m] = last;
-        remainder[m] = BELOW_ONE;
-    }
-    vec3 sum = vec3(0.0);
-    for (int i = 0; i < fs_mis_lights; ++i) {
-        float pe;
-        vec3 w = product_block_point(int(env_product[base + chosen[i]]), remainder[i], rand01(rng), pe);
-        sum += fs_mis_glossy_term(s, w, total, pe);
-    }
-    return sum;
-}
-#endif
-
 // fs-mis's estimate for any pixel (also fs-product's on glossy pixels).
 vec3 fs_mis_estimate(Surface s, uvec2 pixel) {
 #if GLOSSY_MATERIALS
     bool glossy = s.kind != MATERIAL_DIFFUSE;
     precise float total = glossy ? fs_mis_glossy_scan_importance(s) : fs_mis_scan_importance(s);
-#ifdef FS_MIS_LIGHT_BLOCKS
-    fs_mis_light_total = fs_mis_scan_lights(s);
-    fs_mis_split_environment(total);
-#endif
+    fs_mis_lights = fs_mis_light_begin(s, total);
 #else
     const bool glossy = false;
     precise float total = fs_mis_scan_importance(s);
+    fs_mis_lights = 0;
 #endif
+    fs_mis_map = FS_MIS_ENV - fs_mis_lights;
     float ceiling = FS_MIS_CLAMP * total / float(FS_MIS_CELLS);
     float floor_share = glossy ? FS_MIS_GLOSSY_FLOOR * total / float(FS_MIS_CELLS) : 0.0;
     total = 0.0;  // S of the clamped importance
@@ -307,10 +196,8 @@ vec3 fs_mis_estimate(Surface s, uvec2 pixel) {
             int cell = fs_mis_scan_cell(step);
             running = running + fs_mis_cell_importance[cell];
             if (fs_mis_cell_importance[cell] > 0.0) last = cell;
-            precise float reached = running * float(FS_MIS_GRID);
-            for (; m < FS_MIS_GRID; ++m) {  // sample m where C·N_g first exceeds (m + U)·S
-                precise float threshold = (float(m) + start) * total;
-                if (!(threshold < reached)) break;
+            precise float reached = running * float(FS_MIS_GRID);  // sample m where C·N_g first exceeds (m + U)·S
+            for (int next = systematic_next(m, FS_MIS_GRID, start, total, reached); m < next; ++m) {
                 chosen[m] = cell;
             }
         }
@@ -332,7 +219,7 @@ vec3 fs_mis_estimate(Surface s, uvec2 pixel) {
         vec3 w = env_sample(xi, pe);
         sum += fs_mis_env_term(s, w, total, pe);
     }
-#if GLOSSY_MATERIALS && defined(FS_MIS_LIGHT_BLOCKS)
+#if GLOSSY_MATERIALS
     sum += fs_mis_light_samples(s, pixel, total);
 #endif
     return glossy ? sum : s.color * sum;

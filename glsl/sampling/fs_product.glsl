@@ -46,9 +46,9 @@ vec3 product_block_point(int block, float remainder, float column_xi, out float 
     return env_cell_point(row, col, dv, du, pe);
 }
 
-#if GLOSSY_MATERIALS
-#define FS_MIS_LIGHT_BLOCKS
+#if GLOSSY_MATERIALS  // a glossy pixel: fs-mis's estimate with the light blocks' samples
 #include "fs_mis_estimator.glsl"
+#include "fs_mis_light_blocks.glsl"
 #endif
 
 vec3 estimate(Surface s, uvec2 pixel) {
