@@ -22,7 +22,8 @@ from fsgl.errors import FsglError
 from fsgl.image_io import ImageReader
 from fsgl.scene import Environment
 
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
+LUMINANCE = np.array([shared_constants.LUMINANCE_R, shared_constants.LUMINANCE_G, shared_constants.LUMINANCE_B],
+                     dtype=np.float32)  # Rec.709
 CONSTANT_MAP_SIZE = (8, 16)  # a constant environment is a small uniform map
 # Brighter texels are refused (a corrupt file, or a wrong scale): the sun is ~1e9 in
 # these units, and below 1e18 sums over a grid and their squares stay finite in float32.

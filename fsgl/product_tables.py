@@ -237,12 +237,27 @@ class ProductTables:
         # the block whose first row (column) is the last one at or before the cell's
         return ((row + 1) * br - 1) // (h - 1) * bc + ((col + 1) * bc - 1) // w
 
+    def _parts(self) -> dict[str, np.ndarray]:
+        """The tables in the order ``packed`` lays them out, each flat float32."""
+        return {"block_probability": self.block_probability, "row_cdfs": self.row_cdf.reshape(-1),
+                "block_cdfs": self.block_cdf.reshape(-1), "lights": self.light_blocks.astype(np.float32),
+                "light_directions": self.light_directions.reshape(-1), "power": np.array([self.power], np.float32)}
+
+    def offsets(self) -> dict[str, int]:
+        """Where each table starts in ``packed``, in entries: the GLSL reads them as the
+        uniforms ``product_<name>`` (glsl/sampling/fs_product.glsl), so that the layout is
+        written here alone. block_probability starts at 0."""
+        starts, at = {}, 0
+        for name, part in self._parts().items():
+            starts[name] = at
+            at += len(part)
+        del starts["block_probability"]
+        return starts
+
     def packed(self) -> np.ndarray:
         """One float32 buffer: block_probability, row_cdf, block_cdf, light_blocks (exact as
-        float32), light_directions, power (glsl/sampling/fs_product.glsl)."""
-        return np.concatenate([self.block_probability, self.row_cdf.reshape(-1), self.block_cdf.reshape(-1),
-                               self.light_blocks.astype(np.float32), self.light_directions.reshape(-1),
-                               np.array([self.power], np.float32)])
+        float32), light_directions, power, at ``offsets`` (glsl/sampling/fs_product.glsl)."""
+        return np.concatenate(list(self._parts().values()))
 
 
 # The tables of the maps rendered last, per process: building them takes 1-3 s on 2 cores,

@@ -337,24 +337,24 @@ def _cos_sin(degrees: float) -> tuple[float, float]:
 
 
 # -- TOML ------------------------------------------------------------------------------------
+# Each material kind's keys in an [[object]]: the fields of its class (fsgl/materials).
+MATERIAL_KEYS: dict[str, tuple[str, ...]] = {
+    name: tuple(f.name for f in fields(kind) if f.init) for name, kind in MATERIALS.items()}
+DEFAULT_MATERIAL = "diffuse"
+# A material field's TOML type, by its annotation (the classes' own words for them).
+_MATERIAL_FIELD_TYPES: dict[str, type | tuple[type, ...]] = {
+    "RGB": list, "float": (int, float), "Texture | None": (str, dict)}
+_MATERIAL_SCHEMA: dict[str, type | tuple[type, ...]] = {
+    f.name: _MATERIAL_FIELD_TYPES[str(f.type)] for kind in MATERIALS.values() for f in fields(kind) if f.init}
+
 _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "camera": {"eye": list, "target": list, "up": list, "fov_y": (int, float),
                "width": int, "height": int},
     "environment": {"path": str, "constant": list, "rotation_deg": (int, float),
                     "scale": (int, float)},
     "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
-               "name": str, "material": str,
-               # the material kinds' keys (MATERIAL_KEYS): their fields' names
-               "albedo": list, "albedo_texture": (str, dict), "alpha": (int, float), "specular": list,
-               "base_color": list, "metallic": (int, float), "roughness": (int, float), "emissive": list,
-               "base_color_texture": (str, dict), "metallic_roughness_texture": (str, dict),
-               "normal_texture": (str, dict), "emissive_texture": (str, dict),
-               "normal_scale": (int, float)},
+               "name": str, "material": str, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
 }
-# Each material kind's keys in an [[object]]: the fields of its class (fsgl/materials).
-MATERIAL_KEYS: dict[str, tuple[str, ...]] = {
-    name: tuple(f.name for f in fields(kind) if f.init) for name, kind in MATERIALS.items()}
-DEFAULT_MATERIAL = "diffuse"
 
 
 def _quoted(name: Any) -> str:

@@ -44,6 +44,16 @@ VIEW_MIN_COS = 1e-3                 # the least cosine of the view direction wit
 GGX_ALPHA_MIN = 1e-3                # the least GGX alpha (fsgl/materials/material.py)
 DIELECTRIC_F0 = 0.04                # glTF's dielectric Fresnel at normal incidence (ior 1.5)
 
+# -- colour -----------------------------------------------------------------------------------------
+LUMINANCE_R = 0.2126                # Rec.709 luminance weights (docs/conventions.md section 2):
+LUMINANCE_G = 0.7152                # fsgl.envmap.luminance, glsl/common/constants.glsl's luminance()
+LUMINANCE_B = 0.0722
+
+# -- fs-mis's grid (fsgl/sampling/fs_mis.py, glsl/sampling/fs_mis_estimator.glsl) ----------------
+FS_MIS_SCAN_CELL = 4                # a scan cell is this many cells of the paper's grid a side
+FS_MIS_CLAMP = 4.0                  # a cell's importance is at most this many times the mean
+FS_MIS_GLOSSY_FLOOR = 0.5           # a glossy pixel's cells get this many times the mean on top
+
 # -- fs-product's light blocks (fsgl/product_tables.py) -----------------------------------------
 PRODUCT_LIGHT_BLOCKS = 48           # the map's most probable blocks, weighted per glossy pixel by its lobe
 

@@ -340,10 +340,32 @@ def worker_processes(batch_pid: int) -> list[int]:
             if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()]
 
 
-def pending_signals(pid: int) -> int:
-    """The signals waiting for process ``pid`` (its own and its thread group's), as a mask."""
-    status = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines())
-    return int(status["SigPnd"], 16) | int(status["ShdPnd"], 16)
+def terminated_or_gone(pid: int) -> bool:
+    """Whether process ``pid`` has SIGTERM waiting (a stopped process keeps it pending) or is
+    gone already (the kernel may end a process that a fatal signal reaches mid-stop)."""
+    try:
+        status = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines())
+    except FileNotFoundError:
+        return True
+    if status["State"].strip().startswith(("Z", "X")):
+        return True
+    pending = int(status["SigPnd"], 16) | int(status["ShdPnd"], 16)
+    return bool(pending & (1 << (signal.SIGTERM - 1)))
+
+
+def is_a_batch_worker(pid: int) -> bool:
+    """Whether ``pid`` is still a batch worker (not a pid the system has given another process)."""
+    try:
+        return b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except FileNotFoundError:
+        return False
+
+
+def kill_quietly(pid: int, signum: int) -> None:
+    try:
+        os.kill(pid, signum)
+    except ProcessLookupError:
+        pass
 
 
 def wait_until(condition, what: str, timeout: float = 120) -> None:
@@ -365,6 +387,7 @@ def test_an_interrupted_batch_keeps_what_it_finished_and_a_rerun_completes_it(tm
     out = tmp_path / "out"
     # Its own session: SIGINT goes to the whole process group, as Ctrl-C at a terminal does.
     process = run_cli(str(spec), "--out-dir", str(out), "--workers", "2", start_new_session=True)
+    workers: list[int] = []
     try:
         done = wait_for_lines(out, 2, process)
         workers = worker_processes(process.pid)
@@ -378,10 +401,13 @@ def test_an_interrupted_batch_keeps_what_it_finished_and_a_rerun_completes_it(tm
         else:
             process.send_signal(signum)
         for pid in workers:
-            wait_until(lambda: pending_signals(pid) & (1 << (signal.SIGTERM - 1)), f"no SIGTERM for worker {pid}")
-            os.kill(pid, signal.SIGCONT)
+            wait_until(lambda: terminated_or_gone(pid), f"no SIGTERM for worker {pid}")
+            kill_quietly(pid, signal.SIGCONT)
         _, err = process.communicate(timeout=120)
     finally:
+        for pid in workers:  # never left stopped, holding the batch's pipes
+            if is_a_batch_worker(pid):
+                kill_quietly(pid, signal.SIGKILL)
         if process.poll() is None:
             process.kill()
             process.communicate()

@@ -254,7 +254,7 @@ def test_view_render_process_renders_on_the_backend_asked_for(gl_ctx):
         refused.close()
     offscreen = Renderer(scene, gl_ctx)
     try:
-        expected = offscreen.render("brdf", 4, (16, 64), 0, camera=scene.camera, visibility="exact")
+        expected = offscreen.render("brdf", 4, grid=(16, 64), seed=0, camera=scene.camera, visibility="exact")
     finally:
         offscreen.release()
     assert_same_render(result.images["brdf"], expected, gl_ctx)

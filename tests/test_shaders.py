@@ -8,6 +8,7 @@ import pytest
 
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
+from fsgl.materials import TEXTURE_SLOT_DEFINES
 
 
 def write(folder: Path, name: str, text: str) -> None:
@@ -70,7 +71,7 @@ def test_include_cycle_is_bounded(tmp_path, gl_ctx):
 
 def test_shipped_programs_compile(gl_ctx):
     loader = ShaderLoader(gl_ctx)
-    loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")
+    loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag", TEXTURE_SLOT_DEFINES)
 
 
 def test_a_program_is_built_once_per_context_and_source(tmp_path, gl_ctx):
@@ -92,7 +93,7 @@ def test_another_context_builds_its_own(gl_ctx):
         def __getattr__(self, name: str):
             return getattr(gl_ctx, name)
 
-    program = ShaderLoader(gl_ctx).program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")
-    other = ShaderLoader(OtherContext()).program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")  # type: ignore[arg-type]
+    program = ShaderLoader(gl_ctx).program("viewer/fullscreen.vert", "viewer/display.frag")
+    other = ShaderLoader(OtherContext()).program("viewer/fullscreen.vert", "viewer/display.frag")  # type: ignore[arg-type]
     assert other is not program
-    assert ShaderLoader(gl_ctx).program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag") is program
+    assert ShaderLoader(gl_ctx).program("viewer/fullscreen.vert", "viewer/display.frag") is program

@@ -213,3 +213,5 @@ MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr":
 # metallic_roughness (B metallic, G roughness) their factors, emission the emissive factor;
 # normal is a tangent-space normal map. Every material's ``gpu_textures()`` is keyed by them.
 TEXTURE_SLOTS: dict[str, bool] = {"color": True, "metallic_roughness": False, "normal": False, "emission": True}
+# Each slot's index, the G-buffer program's TEXTURE_SLOT_<NAME> (its bits in material_mirrored).
+TEXTURE_SLOT_DEFINES: dict[str, int] = {f"TEXTURE_SLOT_{slot.upper()}": k for k, slot in enumerate(TEXTURE_SLOTS)}

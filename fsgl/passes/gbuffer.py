@@ -16,6 +16,7 @@ from fsgl.mesh import Mesh
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FACE_NORMALS
 from fsgl.gl.uniforms import set_uniform
+from fsgl.materials import TEXTURE_SLOT_DEFINES
 from fsgl.passes.gbuffer_layout import CHANNELS, TARGETS
 from fsgl.passes.gbuffer_materials import MaterialDraws
 from fsgl.scene import Camera
@@ -83,7 +84,7 @@ class GBufferPass:
         check_face_count(ctx, len(geometry.face_normals))
         self.ctx = ctx
         self.geometry = geometry
-        self.program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag")
+        self.program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag", TEXTURE_SLOT_DEFINES)
         self.vao: moderngl.VertexArray | None = None
         self._buffers: list[moderngl.Buffer] = []
         self.materials = MaterialDraws(ctx, geometry.materials)

@@ -68,6 +68,8 @@ class EnvironmentTextures:
             set_uniform(program, "product_blocks", product.blocks)
             set_uniform(program, "product_bins", product.bins)
             set_uniform(program, "product_row_stride", product.row_stride)
+            for name, offset in product.offsets().items():  # a diffuse-only program reads no light blocks
+                set_uniform(program, f"product_{name}", offset, optional=name not in ("row_cdfs", "block_cdfs"))
 
     def release(self) -> None:
         self.texture.release()

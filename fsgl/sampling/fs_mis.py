@@ -56,14 +56,14 @@ from fsgl.sampling.grid import cell_centres, systematic_cells
 from fsgl.sampling.light_blocks import LightBlocks
 from fsgl.sampling.random import STREAM_FS_MIS_ENV, STREAM_FS_MIS_GRID, rand01_many
 from fsgl.sampling.shading import PixelPass
-from fsgl.shared_constants import INV_2_32
+from fsgl.shared_constants import FS_MIS_CLAMP, FS_MIS_GLOSSY_FLOOR, FS_MIS_SCAN_CELL, INV_2_32
 
-CLAMP = np.float32(4.0)  # a cell's importance is at most this many times the mean
+CLAMP = np.float32(FS_MIS_CLAMP)  # a cell's importance is at most this many times the mean
 # A glossy pixel's cells all get this many times the mean (before the clamp) on top: a
 # defensive share of plain BSDF sampling (a third of the grid samples when nothing is
 # clamped), for the directions that the centres misjudge -- an occluder in front of a light,
 # a small light between two centres. docs/tried/glossy.md has the shares measured.
-GLOSSY_FLOOR = np.float32(0.5)
+GLOSSY_FLOOR = np.float32(FS_MIS_GLOSSY_FLOOR)
 
 
 def environment_samples(spp: int) -> int:
@@ -85,7 +85,7 @@ def shifted_hammersley(count: int, shift: np.ndarray) -> np.ndarray:
 
 def scan_grid(grid: tuple[int, int]) -> tuple[int, int]:
     """fs-mis's cells: 4 × 4 cells of the paper's ``grid`` each (at least one along an axis)."""
-    return max(1, grid[0] // 4), max(1, grid[1] // 4)
+    return max(1, grid[0] // FS_MIS_SCAN_CELL), max(1, grid[1] // FS_MIS_SCAN_CELL)
 
 
 def serpentine_order(grid: tuple[int, int]) -> np.ndarray:

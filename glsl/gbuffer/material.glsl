@@ -11,7 +11,8 @@ uniform float material_normal_scale;
 uniform bool material_has_roughness_texture;
 uniform bool material_has_normal_texture;
 uniform uint material_mirrored;     // bit 2 slot + axis: that axis wraps mirrored
-// The slots of fsgl.materials.TEXTURE_SLOTS, in order; sRGB ones are decoded by the driver.
+// The slots of fsgl.materials.TEXTURE_SLOTS, whose indices are the TEXTURE_SLOT_<NAME> defines
+// (TEXTURE_SLOT_DEFINES); sRGB ones are decoded by the driver.
 uniform sampler2D material_color_texture;
 uniform sampler2D material_metallic_roughness_texture;
 uniform sampler2D material_normal_texture;
@@ -33,16 +34,16 @@ struct MaterialSample {
 
 MaterialSample material_at(vec2 uv) {
     MaterialSample m;
-    m.color = material_color * material_texture(material_color_texture, 0, uv).rgb;
+    m.color = material_color * material_texture(material_color_texture, TEXTURE_SLOT_COLOR, uv).rgb;
     m.metallic = material_metallic;
     m.alpha = material_alpha;
     if (material_has_roughness_texture) {
-        vec4 mr = material_texture(material_metallic_roughness_texture, 1, uv);
+        vec4 mr = material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, uv);
         float roughness = material_roughness * mr.g;
         m.metallic = material_metallic * mr.b;
         m.alpha = max(GGX_ALPHA_MIN, roughness * roughness);
     }
-    m.emission = material_emission * material_texture(material_emission_texture, 3, uv).rgb;
+    m.emission = material_emission * material_texture(material_emission_texture, TEXTURE_SLOT_EMISSION, uv).rgb;
     return m;
 }
 
@@ -55,7 +56,7 @@ vec3 mapped_normal(vec3 n, vec4 tangent, vec2 uv) {
     n = normalize(n);
     t = normalize(t);
     vec3 b = (tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, t);
-    vec3 m = material_texture(material_normal_texture, 2, uv).xyz * 2.0 - 1.0;
+    vec3 m = material_texture(material_normal_texture, TEXTURE_SLOT_NORMAL, uv).xyz * 2.0 - 1.0;
     m.xy *= material_normal_scale;
     return m.x * t + m.y * b + m.z * n;
 }

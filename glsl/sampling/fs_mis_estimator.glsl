@@ -24,16 +24,15 @@ int fs_mis_light_begin(Surface s, float grid_total);
 float fs_mis_light_density(vec3 w, float pe);
 vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total);
 
-// The scan's cells: 4 x 4 cells of the paper's grid each (fs_mis.scan_grid).
-const int FS_MIS_R1 = max(1, GRID_R1 / 4);
-const int FS_MIS_R2 = max(1, GRID_R2 / 4);
+// The scan's cells: FS_MIS_SCAN_CELL x FS_MIS_SCAN_CELL cells of the paper's grid each (fs_mis.scan_grid).
+const int FS_MIS_R1 = max(1, GRID_R1 / int(FS_MIS_SCAN_CELL));
+const int FS_MIS_R2 = max(1, GRID_R2 / int(FS_MIS_SCAN_CELL));
 const int FS_MIS_CELLS = FS_MIS_R1 * FS_MIS_R2;
 const vec2 FS_MIS_CELL = vec2(1.0 / float(FS_MIS_R1), 1.0 / float(FS_MIS_R2));
-const float FS_MIS_CLAMP = 4.0;  // a cell's importance is at most this many times the mean
-// A glossy pixel's cells all get this many times the mean on top (fs_mis.GLOSSY_FLOOR): a
-// defensive share of plain BSDF sampling, for the directions the centres misjudge -- an
-// occluder in front of the light, a small light between two centres.
-const float FS_MIS_GLOSSY_FLOOR = 0.5;
+// FS_MIS_CLAMP, FS_MIS_GLOSSY_FLOOR (fsgl/shared_constants.py): a cell's importance is at
+// most FS_MIS_CLAMP times the mean; a glossy pixel's cells all get FS_MIS_GLOSSY_FLOOR times
+// the mean on top, a defensive share of plain BSDF sampling, for the directions the centres
+// misjudge -- an occluder in front of the light, a small light between two centres.
 
 float fs_mis_cell_importance[FS_MIS_CELLS];
 

@@ -4,19 +4,15 @@
 // fs_product.glsl after fs_mis_estimator.glsl, whose light-sample prototypes it defines;
 // glossy programs only (GLOSSY_MATERIALS).
 
-// The light blocks of fs-product's tables (fsgl.product_tables, after its other tables in
-// env_product): block indices ascending, then their light's directions in the map's frame.
-// Each is weighted by its probability under env times the lobe there, luminance(f·cos).
+// The light blocks of fs-product's tables (fsgl.product_tables, at product_lights in
+// env_product): block indices ascending, then (at product_light_directions) their light's
+// directions in the map's frame; at most PRODUCT_LIGHT_BLOCKS of them. Each is weighted by
+// its probability under env times the lobe there, luminance(f·cos).
 float fs_mis_light_weight[PRODUCT_LIGHT_BLOCKS];
 float fs_mis_light_total;
 
 int fs_mis_light_blocks() {
-    return min(int(PRODUCT_LIGHT_BLOCKS), product_blocks.x * product_blocks.y);
-}
-
-int fs_mis_lights_base() {
-    int blocks = product_blocks.x * product_blocks.y;
-    return blocks + blocks * product_row_stride + product_bins * product_bins * (blocks + 1);
+    return product_light_directions - product_lights;  // one index each
 }
 
 // The blocks' weights into fs_mis_light_weight and their sum, added in order, into
@@ -26,18 +22,18 @@ int fs_mis_lights_base() {
 // fsgl/sampling/light_blocks.py); at most k - 1. A pixel that no light block shines on
 // keeps all k for the whole map.
 int fs_mis_light_begin(Surface s, float grid_total) {
-    int base = fs_mis_lights_base(), count = fs_mis_light_blocks();
+    int base = product_lights, count = fs_mis_light_blocks();
     mat3 map_to_world = transpose(env_world_to_local);
     precise float total = 0.0;
     for (int i = 0; i < count; ++i) {
         int block = int(env_product[base + i]);
-        int d = base + count + 3 * i;
+        int d = product_light_directions + 3 * i;
         vec3 w = map_to_world * vec3(env_product[d], env_product[d + 1], env_product[d + 2]);
         fs_mis_light_weight[i] = env_product[block] * luminance(bsdf_eval(s, w));
         total = total + fs_mis_light_weight[i];
     }
     fs_mis_light_total = total;
-    float power = env_product[base + 4 * count];
+    float power = env_product[product_power];
     precise float share = grid_total > 0.0 ? power * fs_mis_light_total / (grid_total / float(FS_MIS_CELLS)) : 0.0;
     precise float half_share = 0.5 * float(FS_MIS_ENV) * clamp(share, 0.0, 1.0);
     return min(int(floor(half_share + 0.5)), FS_MIS_ENV - 1);
@@ -63,7 +59,7 @@ int fs_mis_block_of(vec3 w) {
 float fs_mis_light_density(vec3 w, float pe) {
     if (fs_mis_lights == 0 || !(fs_mis_light_total > 0.0)) return 0.0;
     int block = fs_mis_block_of(w);
-    int base = fs_mis_lights_base(), lo = 0, hi = fs_mis_light_blocks();
+    int base = product_lights, lo = 0, hi = fs_mis_light_blocks();
     while (hi - lo > 1) {
         int mid = (lo + hi) >> 1;
         if (int(env_product[base + mid]) <= block) lo = mid; else hi = mid;
@@ -80,7 +76,7 @@ vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total) {
     if (!(fs_mis_light_total > 0.0)) return vec3(0.0);
     uint rng = pass_rng(pixel, STREAM_FS_PRODUCT_LIGHTS);
     float start = rand01(rng);
-    int count = fs_mis_light_blocks(), base = fs_mis_lights_base();
+    int count = fs_mis_light_blocks(), base = product_lights;
     // Choose first, then sample (as the grid does: every pixel runs the sampling loop in step).
     int chosen[FS_MIS_ENV];
     float remainder[FS_MIS_ENV];

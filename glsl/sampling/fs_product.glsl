@@ -5,11 +5,14 @@
 // lobe only: a glossy pixel takes fs-mis's estimate instead, with the tables' light blocks
 // as a third kind of sample (docs/conventions.md 6).
 
-// ProductTables.packed: block probabilities, the blocks' row CDFs, the bins' block CDFs.
+// ProductTables.packed: block probabilities (from 0), then the tables at ProductTables.offsets:
+// the blocks' row CDFs, the bins' block CDFs, the light blocks, their directions, the power.
 layout(std430, binding = BINDING_ENV_PRODUCT) readonly buffer EnvProduct { float env_product[]; };
 uniform ivec2 product_blocks;   // (rows, columns) of blocks
 uniform int product_bins;       // normal bins a side of the octahedral square
 uniform int product_row_stride; // entries of a block's row CDF
+uniform int product_row_cdfs, product_block_cdfs;  // where the tables start in env_product
+uniform int product_lights, product_light_directions, product_power;
 
 // Flat normal bin of a map-frame unit normal (fsgl.product_tables.normal_bin).
 int product_normal_bin(vec3 n) {
@@ -28,11 +31,10 @@ int product_normal_bin(vec3 n) {
 vec3 product_block_point(int block, float remainder, float column_xi, out float pe) {
     ivec2 size = textureSize(env_texels, 0);
     int cell_rows = size.y - 1;
-    int blocks = product_blocks.x * product_blocks.y;
     int i = block / product_blocks.y, j = block - i * product_blocks.y;
     int k0 = i * cell_rows / product_blocks.x, k1 = (i + 1) * cell_rows / product_blocks.x;
     int c0 = j * size.x / product_blocks.y, c1 = (j + 1) * size.x / product_blocks.y;
-    int row_offset = blocks + block * product_row_stride, r;
+    int row_offset = product_row_cdfs + block * product_row_stride, r;
     ENV_SEARCH(env_product, row_offset, k1 - k0, remainder, r)
     float dv = env_remainder(remainder, env_product[row_offset + r], env_product[row_offset + r + 1]);
     int row = k0 + r;
@@ -56,8 +58,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
     if (s.kind != MATERIAL_DIFFUSE) return fs_mis_estimate(s, pixel);
 #endif
     int blocks = product_blocks.x * product_blocks.y;
-    int cdf_base = blocks + blocks * product_row_stride
-                 + product_normal_bin(env_world_to_local * s.normal) * (blocks + 1);
+    int cdf_base = product_block_cdfs + product_normal_bin(env_world_to_local * s.normal) * (blocks + 1);
     if (!(env_product[cdf_base + blocks] > 0.0)) return vec3(0.0);  // the bin sees no light
     uint rng = pass_rng(pixel, STREAM_FS_PRODUCT);
     float start = rand01(rng);
