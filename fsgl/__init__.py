@@ -16,12 +16,14 @@ from fsgl.errors import FsglError
 
 if TYPE_CHECKING:
     from fsgl.model import load_scene, scene_from_model
+    from fsgl.render_hooks import RenderHooks
     from fsgl.renderer import Renderer, render
     from fsgl.scene import Camera, Environment, Scene, SceneObject
     from fsgl.scene_writer import save_scene
+    from fsgl.settings import RenderSettings
 
-__all__ = ["Camera", "Environment", "FsglError", "Renderer", "Scene", "SceneObject", "__version__",
-           "load_scene", "render", "save_scene", "scene_from_model"]
+__all__ = ["Camera", "Environment", "FsglError", "RenderHooks", "RenderSettings", "Renderer", "Scene", "SceneObject",
+           "__version__", "load_scene", "render", "save_scene", "scene_from_model"]
 
 
 def __getattr__(name: str) -> Any:
@@ -34,6 +36,10 @@ def __getattr__(name: str) -> Any:
         from fsgl import renderer as module
     elif name == "save_scene":
         from fsgl import scene_writer as module
+    elif name == "RenderSettings":
+        from fsgl import settings as module
+    elif name == "RenderHooks":
+        from fsgl import render_hooks as module
     elif name == "__version__":
         globals()[name] = _version()
         return globals()[name]

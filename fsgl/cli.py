@@ -47,7 +47,8 @@ T = TypeVar("T")
 
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="fsgl", examples=EXAMPLES["fsgl"], description=(
-        "Render diffuse scenes lit by an HDR environment map, with shadows, using the "
+        "Render scenes (diffuse, conductor and glTF metallic-roughness surfaces) lit by an HDR "
+        "environment map, with shadows, using the "
         "Floyd-Steinberg importance sampler of Szirmay-Kalos and Szecsi, \"Importance sampling "
         "with Floyd-Steinberg halftoning\" (Eurographics 2009), and its rivals."))
     parser.add_argument("--version", action="version", version=f"fsgl {__version__}")

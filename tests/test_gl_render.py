@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,9 +60,10 @@ def test_background_is_the_map_by_the_design_convention(gl_ctx, rotation):
     renderer.release()
 
 
-def test_gbuffer_depth_agrees_with_pyrender(gl_ctx):
-    pyrender = pytest.importorskip("pyrender")
-    knot = trimesh.load(ASSETS_DIR / "meshes" / "torus_knot.ply", process=False)
+def test_gbuffer_depth_agrees_with_pyrender(gl_ctx, tmp_path):
+    pytest.importorskip("pyrender")
+    knot_path = ASSETS_DIR / "meshes" / "torus_knot.ply"
+    knot = trimesh.load(knot_path, process=False)
     camera = Camera(eye=(0.4, 0.9, 2.2), target=(0, 0.2, 0), fov_y=40.0, width=120, height=90)
     scene = Scene(camera, Environment(constant=(1, 1, 1)),
                   (SceneObject(from_trimesh_geometry(knot), name="knot"),))
@@ -67,17 +72,8 @@ def test_gbuffer_depth_agrees_with_pyrender(gl_ctx):
     ours = gbuffer.read("normal")[..., 3]
     positions = gbuffer.read("position")
     ours_covered, positions = positions[..., 3] > 0, positions[..., :3]
-    renderer.release()  # before pyrender makes its own context current
-
-    pr = pyrender.Scene()
-    pr.add(pyrender.Mesh.from_trimesh(knot, smooth=False))
-    pose = np.linalg.inv(camera.view_matrix())
-    pr.add(pyrender.PerspectiveCamera(yfov=math.radians(camera.fov_y), aspectRatio=camera.aspect,
-                                      znear=0.05, zfar=20.0), pose=pose)
-    offscreen = pyrender.OffscreenRenderer(camera.width, camera.height)
-    depth = offscreen.render(pr, flags=pyrender.RenderFlags.DEPTH_ONLY)
-    offscreen.delete()
-    gl_ctx.__enter__()  # make fsgl's context current again for the tests after this one
+    renderer.release()
+    depth = pyrender_depth(tmp_path, knot_path, camera)
     theirs_covered = depth > 0
     assert ours_covered.sum() > 1000
     assert (ours_covered != theirs_covered).sum() < 0.05 * ours_covered.sum()  # silhouettes differ
@@ -94,6 +90,31 @@ def test_gbuffer_depth_agrees_with_pyrender(gl_ctx):
     to_surface = positions - np.asarray(camera.eye)
     to_surface /= np.linalg.norm(to_surface, axis=-1, keepdims=True)
     assert np.degrees(np.arccos(np.clip((to_surface * rays).sum(-1), -1, 1)))[ours_covered].max() < 1e-3
+
+
+# pyrender in a process of its own: its OffscreenRenderer ends by terminating the EGL display
+# (eglTerminate), which leaves the GL objects made before it on this process's context unusable.
+PYRENDER_DEPTH = """
+import sys
+import numpy as np, pyrender, trimesh
+mesh_path, pose_path, yfov, aspect, width, height, out = sys.argv[1:]
+scene = pyrender.Scene()
+scene.add(pyrender.Mesh.from_trimesh(trimesh.load(mesh_path, process=False), smooth=False))
+scene.add(pyrender.PerspectiveCamera(yfov=float(yfov), aspectRatio=float(aspect), znear=0.05, zfar=20.0),
+          pose=np.load(pose_path))
+offscreen = pyrender.OffscreenRenderer(int(width), int(height))
+np.save(out, offscreen.render(scene, flags=pyrender.RenderFlags.DEPTH_ONLY))
+offscreen.delete()
+"""
+
+
+def pyrender_depth(folder: Path, mesh_path: Path, camera: Camera) -> np.ndarray:
+    """pyrender's depth image of the mesh at ``mesh_path`` seen by ``camera``."""
+    np.save(folder / "pose.npy", np.linalg.inv(camera.view_matrix()))
+    subprocess.run([sys.executable, "-c", PYRENDER_DEPTH, str(mesh_path), str(folder / "pose.npy"),
+                    repr(math.radians(camera.fov_y)), repr(camera.aspect), str(camera.width), str(camera.height),
+                    str(folder / "depth.npy")], check=True, env={**os.environ, "PYOPENGL_PLATFORM": "egl"})
+    return np.load(folder / "depth.npy")
 
 
 def interior(mask: np.ndarray) -> np.ndarray:

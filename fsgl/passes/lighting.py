@@ -121,20 +121,18 @@ class LightingPass:
         # (FSGL_PLANT_*); part of the program cache key, so a change recompiles.
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
+        self._no_mask = ctx.texture((1, 1), 1, b"\x01", dtype="f1")
 
-    def _program(self, settings: RenderSettings, spp: int, visibility: VisibilityStructure,
-                 masked: bool) -> tuple[moderngl.Program, moderngl.VertexArray]:
+    def _program(self, settings: RenderSettings, spp: int,
+                 visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
         sampler = settings.spec
         key = (sampler.name, spp, settings.grid, settings.visibility, tuple(sorted(visibility.defines.items())),
-               tuple(sorted(self.extra_defines.items())), masked)
+               tuple(sorted(self.extra_defines.items())))
         if key not in self._programs:
-            # EDGE_MASK only where masked, so that an unmasked pass compiles today's source.
-            mask_define = {"EDGE_MASK": 1} if masked else {}
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": settings.grid[0],
                        "GRID_R2": settings.grid[1], "GLOSSY_MATERIALS": int(self.glossy),
-                       **visibility_defines(settings.visibility), **visibility.defines,
-                       **mask_define, **self.extra_defines}
+                       **visibility_defines(settings.visibility), **visibility.defines, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._programs[key]
@@ -146,10 +144,12 @@ class LightingPass:
         window rows ``rows`` = (first, count) (a scissor); with ``mask`` (one channel, GL
         rows), only the pixels where it is non-zero."""
         sampler = settings.spec
-        program, vao = self._program(settings, lighting.spp, visibility, mask is not None)
-        if mask is not None:
-            mask.use(UNIT_EDGE_MASK)
-            set_uniform(program, "edge_mask", UNIT_EDGE_MASK)
+        program, vao = self._program(settings, lighting.spp, visibility)
+        # The edge mask is a uniform, not a define: the centre and the edge passes of a
+        # render share one program. Unmasked, the unit holds a 1x1 texture it never reads.
+        (mask if mask is not None else self._no_mask).use(UNIT_EDGE_MASK)
+        set_uniform(program, "edge_mask", UNIT_EDGE_MASK)
+        set_uniform(program, "edge_masked", mask is not None)
         for gtarget in LAYOUT:
             unit = TEXTURE_UNITS[gtarget.unit_name]
             gbuffer.textures[gtarget.name].use(unit)
@@ -182,6 +182,7 @@ class LightingPass:
             target.scissor = None  # the scissor test is global GL state: off for whoever draws next
 
     def release(self) -> None:
+        self._no_mask.release()
         for _, vao in self._programs.values():
             vao.release()  # the programs are the context's (fsgl.gl.shaders)
         self._programs.clear()

@@ -28,16 +28,13 @@ uniform uint pass_index;   // progressive passes (reference) and accumulated fra
 
 out vec4 color;
 
-#ifdef EDGE_MASK
 // The edge passes of anti-aliasing (fsgl/edges.py) shade only the pixels marked here.
+uniform bool edge_masked;
 uniform sampler2D edge_mask;
-#endif
 
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
-#ifdef EDGE_MASK
-    if (texelFetch(edge_mask, texel, 0).r == 0.0) discard;
-#endif
+    if (edge_masked && texelFetch(edge_mask, texel, 0).r == 0.0) discard;
     // Image coordinates: i to the right, j down from the top row (docs/conventions.md 4).
     uvec2 pixel = uvec2(texel.x, image_size.y - 1 - texel.y);
     Surface s;

@@ -1,0 +1,135 @@
+"""Plant real bugs, one at a time, in a copy of the tree and check that the tests named for
+each one fail: the suite's own guard against a speed-up that stops a test from testing.
+
+    python tools/planted_bugs.py              # every plant (a few minutes)
+    python tools/planted_bugs.py --only aa    # the plants whose name contains "aa"
+
+First the named tests run on the unplanted copy (they must pass: a "catch" of a failing
+test would prove nothing), then each plant's tests on its planted copy (they must fail).
+Prints one line per plant and exits 1 if a test passed that should have failed.
+docs/guide/testing.md lists the plants and the tests that catch them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Plant:
+    name: str
+    path: str          # the file the bug goes into, relative to the root
+    old: str           # text that must occur exactly once there
+    new: str
+    tests: tuple[str, ...]  # pytest node ids or files that must fail
+
+
+PLANTS = (
+    Plant("luminance-green-weight", "fsgl/shared_constants.py", "LUMINANCE_G = 0.7152", "LUMINANCE_G = 0.7",
+          ("tests/test_regression.py::test_tight[exact-clear_sky-fs-product]",)),
+    Plant("luminance-glsl-only", "glsl/common/constants.glsl",
+          "vec3(LUMINANCE_R, LUMINANCE_G, LUMINANCE_B)", "vec3(LUMINANCE_R, LUMINANCE_R, LUMINANCE_B)",
+          ("tests/test_samplers_gl.py::test_pixels_match_their_numpy_twin",)),
+    Plant("fs-product-fixed-start", "glsl/sampling/fs_product.glsl",
+          "precise float threshold = (float(m) + start) / float(SPP);",
+          "precise float threshold = (float(m) + 0.5) / float(SPP);",
+          ("tests/test_samplers_gl.py::test_pixels_match_their_numpy_twin",)),
+    Plant("systematic-half-start", "glsl/sampling/systematic.glsl",
+          "precise float threshold = (float(m) + start) * total;",
+          "precise float threshold = (float(m) + 0.5 * start) * total;",
+          ("tests/test_samplers_gl.py::test_pixels_match_their_numpy_twin",
+           "tests/test_materials_gl.py::test_light_block_samples_match_their_numpy_twin")),
+    Plant("light-block-density-dropped", "glsl/sampling/fs_mis_light_blocks.glsl",
+          "    if (fs_mis_lights == 0 || !(fs_mis_light_total > 0.0)) return 0.0;",
+          "    return 0.0;",
+          ("tests/test_materials_gl.py::test_light_block_samples_match_their_numpy_twin",)),
+    Plant("fs-mis-floor-changed", "fsgl/shared_constants.py", "FS_MIS_GLOSSY_FLOOR = 0.5", "FS_MIS_GLOSSY_FLOOR = 0.25",
+          ("tests/test_regression.py::test_tight[glossy-exact-overcast-fs-mis]",)),
+    Plant("shadow-offset-zero", "fsgl/passes/lighting.py",
+          'set_uniform(program, "shadow_offset", self.shadow_offset,',
+          'set_uniform(program, "shadow_offset", 0.0,',
+          ("tests/test_visibility.py::test_an_unoccluded_point_sees_everything",)),
+    Plant("aa-edge-weight", "fsgl/renderer.py",
+          "image[edges] = (image[edges] + edge_sum / len(plan.edges[0])) / settings.aa",
+          "image[edges] = (image[edges] + edge_sum / len(plan.edges[0])) / (settings.aa + 1)",
+          ("tests/test_aa.py",)),
+    Plant("aovs-of-the-first-position-only", "fsgl/aovs.py",
+          "        if not self.aovs:\n            return\n",
+          "        if not self.aovs or self.count:\n            return\n",
+          ("tests/test_aov.py",)),
+    Plant("program-cache-ignores-defines", "fsgl/gl/shaders.py",
+          'key = ("compute", src.text)', 'key = ("compute", name)',
+          ("tests/test_shaders.py",)),
+    Plant("batch-leaves-its-workers", "fsgl/batch/run.py",
+          "            pool.close(wait=False)  # an interrupt or an error: jobs under way are abandoned\n",
+          "",
+          ("tests/test_batch.py::test_an_interrupted_batch_keeps_what_it_finished_and_a_rerun_completes_it",)),
+    Plant("render-ignores-the-interrupt", "fsgl/cli.py",
+          "                        if stop.is_set():  # interrupted: end after this pass, releasing the context\n"
+          "                            raise KeyboardInterrupt\n",
+          "",
+          ("tests/test_robustness.py::test_interrupted_render_exits_mid_render_and_writes_nothing",)),
+)
+
+
+def copy_tree(target: Path) -> None:
+    """The tracked and untracked-but-not-ignored files of the checkout (as CI sees them)."""
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT, check=True,
+                            capture_output=True).stdout.split(b"\0")
+    for name in filter(None, listed):
+        source = ROOT / name.decode()
+        if source.is_file():
+            (target / name.decode()).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target / name.decode())
+
+
+def run_tests(tree: Path, tests: tuple[str, ...]) -> bool:
+    """Whether ``tests`` pass in ``tree`` (its fsgl imported, not the installed one)."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+                            cwd=tree, env=env, capture_output=True, text=True)
+    return result.returncode == 0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--only", help="plants whose name contains this")
+    args = parser.parse_args()
+    plants = [p for p in PLANTS if args.only is None or args.only in p.name]
+    with tempfile.TemporaryDirectory(prefix="fsgl-plants-") as folder:
+        tree = Path(folder) / "fsgl"
+        copy_tree(tree)
+        every_test = tuple(dict.fromkeys(t for plant in plants for t in plant.tests))
+        if not run_tests(tree, every_test):
+            print("the named tests fail without any plant: fix them first", file=sys.stderr)
+            return 1
+        missed = []
+        for plant in plants:
+            path = tree / plant.path
+            original = path.read_text(encoding="utf-8")
+            if original.count(plant.old) != 1:
+                print(f"{plant.name}: its text is not in {plant.path} exactly once; update the plant", file=sys.stderr)
+                return 1
+            path.write_text(original.replace(plant.old, plant.new), encoding="utf-8")
+            try:
+                caught = not run_tests(tree, plant.tests)
+            finally:
+                path.write_text(original, encoding="utf-8")
+            print(f"{'caught' if caught else 'MISSED'}  {plant.name:34s} {' '.join(plant.tests)}", flush=True)
+            if not caught:
+                missed.append(plant.name)
+    print(f"{len(plants) - len(missed)} of {len(plants)} planted bugs caught")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
