@@ -12,9 +12,10 @@ what a caller hears of it fsgl.render_hooks.RenderHooks.
 
 from __future__ import annotations
 
+import functools
 from contextlib import ExitStack, contextmanager
 from dataclasses import replace
-from typing import Any, Iterator, Sequence
+from typing import Any, Callable, Iterator, Sequence, TypeVar, cast
 
 import moderngl
 import numpy as np
@@ -26,7 +27,7 @@ from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.materials.textures import check_texture_memory
-from fsgl.gl import ShaderLoader, create_headless_context
+from fsgl.gl import ShaderLoader, create_headless_context, make_current
 from fsgl.passes import gbuffer_layout
 from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
 from fsgl.pass_plan import LightingPassPlan, PassPlan
@@ -52,6 +53,20 @@ GBUFFER_BYTES_PER_PIXEL = gbuffer_layout.BYTES_PER_PIXEL
 DEVICE_BYTES_PER_PIXEL = GBUFFER_BYTES_PER_PIXEL + 16
 EDGE_READ_BYTES_PER_PIXEL = len(EDGE_TARGETS) * gbuffer_layout.BYTES_PER_TARGET
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
+
+
+Method = TypeVar("Method", bound=Callable[..., Any])
+
+
+def on_its_context(method: Method) -> Method:
+    """A Renderer method run with the Renderer's GL context made current first: a GL
+    object's name means something only on the context that made it, and a process may
+    make other contexts current between two calls (another Renderer's, pyrender's)."""
+    @functools.wraps(method)
+    def on_context(self: "Renderer", *args: Any, **kwargs: Any) -> Any:
+        make_current(self.ctx)
+        return method(self, *args, **kwargs)
+    return cast(Method, on_context)
 
 
 def settings_of(settings: RenderSettings | str, spp: int | None, options: dict[str, Any]) -> RenderSettings:
@@ -94,6 +109,10 @@ class Renderer:
         self.visibility_options = VisibilityOptions(voxel_resolution, cube_face_size)
         self.ctx = ctx or create_headless_context()
         self.loader = ShaderLoader(self.ctx)
+        make_current(self.ctx)
+        self._upload(scene)
+
+    def _upload(self, scene: Scene) -> None:
         self.geometry = SceneGeometry.from_scene(scene)
         self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
         # Visibility structures by mode: the BVH (`exact`) now, so that a scene too large
@@ -110,6 +129,7 @@ class Renderer:
         # visibility work as the difference.
         self.shadow_test = True
 
+    @on_its_context
     def set_environment(self, environment: Environment) -> None:
         """Light the scene by ``environment`` from now on, keeping the geometry, the visibility
         structures and the compiled programs (`fsgl batch`: one Renderer, many maps). The same
@@ -125,10 +145,12 @@ class Renderer:
             self.lighting.environment = textures
         self.scene = replace(self.scene, environment=environment)
 
+    @on_its_context
     def gbuffer(self, camera: Camera | None = None) -> GBuffer:
         """The G-buffer pass's textures for ``camera`` (default: the scene's)."""
         return self.gbuffer_pass.render(camera or self.scene.camera)
 
+    @on_its_context
     def aovs(self, names: str | Sequence[str], camera: Camera | None = None,
              jitters: Sequence[tuple[float, float]] = ((0.0, 0.0),)) -> dict[str, np.ndarray]:
         """The AOVs ``names`` (fsgl.aovs.AOVS: depth, normal, albedo, position, object) as
@@ -140,6 +162,7 @@ class Renderer:
         with _out_of_memory_as_error(self.ctx, camera):
             return render_aovs(self.gbuffer_pass.render, camera, names, jitters)
 
+    @on_its_context
     def visibility_structure(self, mode: str) -> VisibilityStructure:
         """The structure that answers mode ``mode``'s shadow queries, built on first use."""
         if mode not in self._visibility:
@@ -181,6 +204,7 @@ class Renderer:
         names = check_aovs(aovs)  # a bad name fails before rendering
         return self._render(settings_of(settings, spp, options), camera or self.scene.camera, hooks, names)
 
+    @on_its_context
     def _render(self, settings: RenderSettings, camera: Camera, hooks: RenderHooks | None,
                 aov_names: tuple[str, ...]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         plan = PassPlan.of(settings)
@@ -242,6 +266,7 @@ class Renderer:
             raise FsglError(f"a {w}x{h} image needs about {need / 2**30:.1f} GiB of memory and "
                             f"{available / 2**30:.1f} GiB are available; use a smaller --width/--height")
 
+    @on_its_context
     def release(self) -> None:
         """Free the GL objects: passes, environment textures, visibility structures."""
         self.lighting.release()

@@ -17,7 +17,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 import numpy as np
 import pytest
 
-from fsgl.gl import ShaderLoader, create_headless_context
+from fsgl.gl import ShaderLoader, create_headless_context, make_current
 from fsgl.gl.bindings import BINDING_FREE
 from fsgl.renderer import Renderer
 from fsgl.visibility import visibility_defines
@@ -91,3 +91,12 @@ def read_terminal(controller: int, until: bytes | None = None, timeout: float = 
                 break
             seen += chunk
     return seen
+
+
+@pytest.fixture(autouse=True)
+def gl_ctx_current(request):
+    """Every test starts with the session's context current (where the session made one):
+    a test that makes a context of its own current would otherwise leave the next test's
+    GL calls on it, where the names of gl_ctx's programs and buffers mean other objects."""
+    if "gl_ctx" in request.fixturenames:
+        make_current(request.getfixturevalue("gl_ctx"))

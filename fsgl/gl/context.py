@@ -69,6 +69,12 @@ def create_headless_context(gl: str | None = None, device: int | None = None, *,
         return ctx
 
 
+def make_current(ctx: moderngl.Context) -> None:
+    """Make ``ctx`` the calling thread's current context, and leave it so. Not moderngl's
+    ``with ctx:``, whose exit (glcontext 3, EGL) leaves no context current at all."""
+    ctx.__enter__()
+
+
 def headless_of(ctx: moderngl.Context) -> Headless | None:
     """How ``ctx`` was made, where create_headless_context made it."""
     return ctx.extra if isinstance(ctx.extra, Headless) else None

@@ -27,6 +27,7 @@ from typing import Mapping
 import moderngl
 
 from fsgl.errors import FsglError
+from fsgl.gl.context import make_current
 from fsgl.gl.bindings import GLSL_DEFINES as BINDING_DEFINES
 from fsgl.passes.gbuffer_layout import GLSL_DEFINES as GBUFFER_DEFINES
 from fsgl.resources import GLSL_DIR
@@ -177,6 +178,7 @@ class ShaderLoader:
         key = ("program", stages["vertex_shader"].text, stages["fragment_shader"].text)
         cache = programs_of(self.ctx)
         if key not in cache:
+            make_current(self.ctx)  # built on its own context, whichever another caller left current
             try:
                 program = self.ctx.program(**{k: s.text for k, s in stages.items()})
             except moderngl.Error as exc:
@@ -192,6 +194,7 @@ class ShaderLoader:
         key = ("compute", src.text)
         cache = programs_of(self.ctx)
         if key not in cache:
+            make_current(self.ctx)
             try:
                 program = self.ctx.compute_shader(src.text)
             except moderngl.Error as exc:
