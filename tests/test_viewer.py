@@ -279,8 +279,8 @@ def expected_image(renderer, shot: dict) -> np.ndarray:
     camera = Camera(**{k: tuple(v) if isinstance(v, list) else v for k, v in shot["camera"].items()})
     total = np.zeros((camera.height, camera.width, 3), np.float64)
     for frame in range(shot["frames"]):
-        total += renderer.render(shot["sampler"], shot["spp"], tuple(shot["grid"]), shot["seed"], camera=camera,
-                                 visibility=shot["visibility"], frame=frame)
+        total += renderer.render(shot["sampler"], shot["spp"], grid=tuple(shot["grid"]), seed=shot["seed"],
+                                 camera=camera, visibility=shot["visibility"], frame=frame)
     return (total / shot["frames"]).astype(np.float32)
 
 
