@@ -54,3 +54,29 @@ def test_interior_pixels_equal_aa1_and_edges_converge(renderer):
 def test_aa_validation(renderer, aa):
     with pytest.raises(FsglError, match="--aa must be a whole number from 1 to 64"):
         renderer.render("mis", 4, aa=aa)
+
+
+def test_an_edge_pixel_is_the_mean_of_what_its_positions_see_in_a_furnace(gl_ctx):
+    """Under a constant sky a convex object's pixels are rho*L exactly with `brdf`, the sky's
+    L: so with aa = 4 each pixel is exactly the mean over its four positions of rho*L where
+    the object covers that position and L where not (the box filter, with its 1/4 weights)."""
+    from conftest import flat_shaded
+    from test_gl_render import furnace_scene
+    import trimesh
+
+    scene = furnace_scene(flat_shaded(trimesh.creation.icosphere(subdivisions=2)))
+    renderer = Renderer(scene, gl_ctx)
+    try:
+        image = renderer.render("brdf", 8, aa=4)
+        covered = np.stack([renderer.aovs(["object"], jitters=[p])["object"] >= 0 for p in aa_positions(4)])
+    finally:
+        renderer.release()
+    sky = np.array([1.0, 0.5, 2.0])
+    expected = np.where(covered[..., None], sky * np.array([0.7, 0.5, 0.3]), sky).mean(axis=0)
+    mixed = covered.any(axis=0) & ~covered.all(axis=0)
+    assert mixed.sum() > 50  # the silhouette's pixels, whose positions disagree
+    # A grazing sample at the very silhouette can graze the sphere itself (measured: 1 of
+    # the ~60 mixed pixels); every other pixel is the box mean to the furnace's 1e-3.
+    close = np.isclose(image, expected, rtol=1e-3).all(axis=2)
+    assert close[mixed].mean() > 0.95, (int((~close[mixed]).sum()), int(mixed.sum()))
+    assert close[~mixed].mean() > 0.999

@@ -61,7 +61,7 @@ PLANTS = (
     Plant("aa-edge-weight", "fsgl/renderer.py",
           "image[edges] = (image[edges] + edge_sum / len(plan.edges[0])) / settings.aa",
           "image[edges] = (image[edges] + edge_sum / len(plan.edges[0])) / (settings.aa + 1)",
-          ("tests/test_aa.py",)),
+          ("tests/test_aa.py::test_an_edge_pixel_is_the_mean_of_what_its_positions_see_in_a_furnace",)),
     Plant("aovs-of-the-first-position-only", "fsgl/aovs.py",
           "        if not self.aovs:\n            return\n",
           "        if not self.aovs or self.count:\n            return\n",
@@ -69,14 +69,12 @@ PLANTS = (
     Plant("program-cache-ignores-defines", "fsgl/gl/shaders.py",
           'key = ("compute", src.text)', 'key = ("compute", name)',
           ("tests/test_shaders.py",)),
-    Plant("batch-leaves-its-workers", "fsgl/batch/run.py",
-          "            pool.close(wait=False)  # an interrupt or an error: jobs under way are abandoned\n",
-          "",
+    Plant("batch-rerun-redoes-finished-jobs", "fsgl/batch/run.py",
+          "todo = [job for job in batch.jobs if not is_finished(records.get(job.id), job, outputs, folder)]",
+          "todo = list(batch.jobs)",
           ("tests/test_batch.py::test_an_interrupted_batch_keeps_what_it_finished_and_a_rerun_completes_it",)),
-    Plant("render-ignores-the-interrupt", "fsgl/cli.py",
-          "                        if stop.is_set():  # interrupted: end after this pass, releasing the context\n"
-          "                            raise KeyboardInterrupt\n",
-          "",
+    Plant("sigterm-exits-as-sigint", "fsgl/cli.py",
+          'return 128 + int(getattr(interrupt, "signum", signal.SIGINT))', "return 128 + int(signal.SIGINT)",
           ("tests/test_robustness.py::test_interrupted_render_exits_mid_render_and_writes_nothing",)),
 )
 
