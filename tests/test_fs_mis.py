@@ -22,39 +22,54 @@ from test_samplers_gl import assert_twin_agrees, ground_scene
 SEEDS = 16
 
 
-@pytest.mark.parametrize("sampler", ["fs-mis", "fs-product"])
-def test_mean_over_seeds_equals_the_reference_under_a_sun(gl_ctx, sampler):
+@pytest.fixture(scope="module")
+def sun(gl_ctx):
+    """The default scene at 48x36 under the clear sky, its covered pixels and the mean of
+    its 4096-sample reference over them (rendered once for both samplers)."""
     base = load_scene(DEFAULT_SCENE)
     scene = base.with_overrides(width=48, height=36, environment=replace(
         base.environment, path=ASSETS_DIR / "env" / "clear_sky.exr"))
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
     reference = renderer.render("reference", spp=4096)[covered].mean(axis=0)
-    means = np.stack([renderer.render(sampler, spp=32, seed=s)[covered].mean(axis=0) for s in range(SEEDS)])
+    yield renderer, covered, reference
     renderer.release()
+
+
+@pytest.mark.parametrize("sampler", ["fs-mis", "fs-product"])
+def test_mean_over_seeds_equals_the_reference_under_a_sun(sun, sampler):
+    renderer, covered, reference = sun
+    means = np.stack([renderer.render(sampler, spp=32, seed=s)[covered].mean(axis=0) for s in range(SEEDS)])
     standard_error = means.std(axis=0, ddof=1) / np.sqrt(SEEDS)
     assert np.all(np.abs(means.mean(axis=0) - reference) <= 3 * standard_error + 1e-4 * reference), (
         means.mean(axis=0), reference, standard_error)
 
 
-def floor_error(gl_ctx, sampler: str) -> tuple[float, float]:
-    """Mean over a lone quad's pixels and channels of render − reference under the clear
-    sky, and the standard error of that mean if the pixels' errors were independent noise."""
+@pytest.fixture(scope="module")
+def floor(gl_ctx):
+    """A lone quad under the clear sky at 64x48, its covered pixels and its 4096-sample
+    reference (rendered once for the three samplers)."""
     renderer = Renderer(ground_scene(ASSETS_DIR / "env" / "clear_sky.exr", width=64, height=48), gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    reference = renderer.render("reference", spp=4096)
-    error = (renderer.render(sampler, spp=32, seed=5) - reference)[covered]
+    yield renderer, covered, renderer.render("reference", spp=4096)
     renderer.release()
+
+
+def floor_error(floor, sampler: str) -> tuple[float, float]:
+    """Mean over a lone quad's pixels and channels of render − reference under the clear
+    sky, and the standard error of that mean if the pixels' errors were independent noise."""
+    renderer, covered, reference = floor
+    error = (renderer.render(sampler, spp=32, seed=5) - reference)[covered]
     return float(error.mean()), float(error.std(ddof=1) / np.sqrt(error.size))
 
 
 @pytest.mark.parametrize("sampler, structured", [("fs-mis", False), ("fs-product", False), ("fs-serpentine", True)])
-def test_the_floor_error_has_no_shared_pattern(gl_ctx, sampler, structured):
+def test_the_floor_error_has_no_shared_pattern(floor, sampler, structured):
     # Every floor pixel has the same normal: a deterministic sampler makes the same
     # choices in each, so its error is one bias (fs-serpentine: measured 369 standard
     # errors); fs-mis draws a new start and jitter per pixel, so its floor error averages
     # out (measured 0.8 standard errors).
-    mean, standard_error = floor_error(gl_ctx, sampler)
+    mean, standard_error = floor_error(floor, sampler)
     if structured:
         assert abs(mean) > 30 * standard_error, (mean, standard_error)
     else:
