@@ -36,7 +36,7 @@ class EnvironmentTextures:
         tables = SamplingTables.of(envmap)
         self.radiance = envmap.radiance
         self.block_summary = BlockSummary.of(tables)  # all fs-product's tables need of these
-        self._product: tuple[ProductTables, moderngl.Buffer] | None = None
+        self._product: tuple[ProductTables, moderngl.Buffer, dict[str, int]] | None = None
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
         self.importance = _rgb_texture(ctx, envmap.importance_map())
@@ -62,13 +62,13 @@ class EnvironmentTextures:
         if "product_bins" in program:
             if self._product is None:
                 product = cached_product_tables(self.block_summary, self.radiance)
-                self._product = product, self.ctx.buffer(product.packed())
-            product, buffer = self._product
+                self._product = product, self.ctx.buffer(product.packed()), product.offsets()
+            product, buffer, offsets = self._product
             buffer.bind_to_storage_buffer(BINDING_ENV_PRODUCT)
             set_uniform(program, "product_blocks", product.blocks)
             set_uniform(program, "product_bins", product.bins)
             set_uniform(program, "product_row_stride", product.row_stride)
-            for name, offset in product.offsets().items():  # a diffuse-only program reads no light blocks
+            for name, offset in offsets.items():  # a diffuse-only program reads no light blocks
                 set_uniform(program, f"product_{name}", offset, optional=name not in ("row_cdfs", "block_cdfs"))
 
     def release(self) -> None:
