@@ -6,6 +6,7 @@ import fcntl
 import os
 import pty
 import select
+import signal
 import struct
 import termios
 import time
@@ -13,6 +14,12 @@ from pathlib import Path
 
 # pyrender (PyOpenGL) picks its platform at first import: headless EGL, like fsgl.
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+# pytest-xdist's workers start with SIGINT ignored, and a child inherits an ignored signal
+# (Python then installs no KeyboardInterrupt handler): the Ctrl-C tests' fsgl processes
+# must get SIGINT as a user's would.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 import numpy as np
 import pytest

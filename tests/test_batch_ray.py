@@ -21,6 +21,10 @@ from fsgl.batch.ray_backend import start_local_ray
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from test_batch import SLOW, SMALL, assert_consistent, manifest_lines, run_cli, wait_for_lines, worker_pid, write_spec
 
+# Under pytest-xdist (the README's test command) one worker runs this whole module:
+# its tests share one local Ray instance.
+pytestmark = pytest.mark.xdist_group("test_batch_ray")
+
 # /proc/net addresses of 127.0.0.1 (IPv4, IPv4-mapped IPv6) and ::1, as the kernel prints them.
 LOOPBACK = {"0100007F", "0000000000000000FFFF00000100007F", "00000000000000000000000001000000"}
 LISTENING = "0A"

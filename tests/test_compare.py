@@ -9,6 +9,10 @@ import math
 import numpy as np
 import pytest
 
+# Under pytest-xdist (the README's test command) one worker runs this whole module:
+# its tests share one comparison of every sampler and map.
+pytestmark = pytest.mark.xdist_group("test_compare")
+
 pytest.importorskip("flip_evaluator")  # the optional `compare` dependencies
 pytest.importorskip("matplotlib")
 

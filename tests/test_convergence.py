@@ -13,6 +13,10 @@ from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import load_scene
 
+# Under pytest-xdist (the README's test command) one worker runs this whole module:
+# its tests share the module's 4096-spp reference.
+pytestmark = pytest.mark.xdist_group("test_convergence")
+
 
 @pytest.fixture(scope="module")
 def overcast(gl_ctx):

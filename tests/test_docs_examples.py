@@ -37,6 +37,10 @@ from pathlib import Path
 
 import pytest
 
+# Under pytest-xdist (the README's test command) one worker runs this whole module:
+# its tests share one run of every block (the `results` fixture).
+pytestmark = pytest.mark.xdist_group("test_docs_examples")
+
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 LINKED = ("assets", "tools")

@@ -19,6 +19,10 @@ from fsgl.sampling.fs_mis import GLOSSY_FLOOR, cell_importance, scan_grid
 from fsgl.sampling.shading import EnvironmentSampling, PixelPass, ShadingPoint
 from test_samplers_gl import assert_twin_agrees, ground_scene
 
+# Under pytest-xdist (the README's test command) one worker runs this whole module:
+# its tests share the module's 4096-spp references.
+pytestmark = pytest.mark.xdist_group("test_fs_mis")
+
 SEEDS = 16
 
 

@@ -27,6 +27,10 @@ from fsgl.scene import Scene
 from test_gl_render import furnace_scene
 from test_samplers_gl import ground_scene
 
+# Under pytest-xdist (the README's test command) one worker runs this whole module:
+# its tests share the module's sunlit references.
+pytestmark = pytest.mark.xdist_group("test_materials_gl")
+
 GLOSSY: dict[str, Material] = {
     "conductor": Conductor(alpha=0.3, specular=(0.9, 0.6, 0.4)),
     "pbr": Pbr(base_color=(0.7, 0.4, 0.2), metallic=0.5, roughness=0.5),

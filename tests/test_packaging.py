@@ -20,6 +20,10 @@ import pytest
 
 import fsgl
 
+# Under pytest-xdist (the README's test command) one worker runs this whole module:
+# its tests share one wheel build.
+pytestmark = pytest.mark.xdist_group("test_packaging")
+
 pytest.importorskip("hatchling", reason="hatchling builds the wheel: pip install -e '.[test]'")
 from packaging.requirements import Requirement  # noqa: E402  (hatchling's dependency)
 from packaging.utils import canonicalize_name  # noqa: E402
