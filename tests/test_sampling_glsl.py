@@ -45,10 +45,10 @@ def run_on_gpu(ctx: moderngl.Context, loader: ShaderLoader, name: str, grids: np
     count, r1, r2 = grids.shape
     capacity = r1 * r2 + 1  # fs/dither take a cell at most once; +1 catches an overflow
     capacity = max(capacity, spp)
-    key = (name, r1, r2, spp)
+    key = (name, r1, r2, capacity)  # M is the uniform pass_spp (glsl/sampling/pass_spp.glsl)
     if key not in _PROGRAMS:
         _PROGRAMS[key] = loader.compute(str(KERNELS / "sampling_grid.comp"), {
-            "SAMPLER_GLSL": IncludeFile(SAMPLERS[name].glsl), "GRID_R1": r1, "GRID_R2": r2, "SPP": spp,
+            "SAMPLER_GLSL": IncludeFile(SAMPLERS[name].glsl), "GRID_R1": r1, "GRID_R2": r2,
             "CAPACITY": capacity})
     program = _PROGRAMS[key]
     buffers = [ctx.buffer(np.ascontiguousarray(grids, np.float32).tobytes()),
@@ -59,6 +59,7 @@ def run_on_gpu(ctx: moderngl.Context, loader: ShaderLoader, name: str, grids: np
     for binding, buffer in enumerate(buffers, BINDING_FREE):  # BINDING_FREE_0, _1, ... in the kernel
         buffer.bind_to_storage_buffer(binding)
     program["grid_count"] = count
+    program["pass_spp"] = spp
     program.run((count + 15) // 16)
     cells = np.frombuffer(buffers[2].read(), np.int32).reshape(count, capacity)
     weights = np.frombuffer(buffers[3].read(), np.float32).reshape(count, capacity)
@@ -143,11 +144,11 @@ def test_glsl_random_numbers_match_numpy(gl_ctx, loader):
 
 
 def test_missing_grid_defines_are_a_clear_error(loader):
-    with pytest.raises(FsglError, match="GRID_R1, GRID_R2 and SPP"):
+    with pytest.raises(FsglError, match="GRID_R1 and GRID_R2"):
         loader.compute(str(KERNELS / "sampling_grid.comp"),
                        {"SAMPLER_GLSL": IncludeFile(SAMPLERS["fs"].glsl), "GRID_R1": 4, "CAPACITY": 4})
 
 
 def test_an_include_by_define_needs_its_file(loader):
     with pytest.raises(FsglError, match="SAMPLER_GLSL: the program's defines name no file"):
-        loader.compute(str(KERNELS / "sampling_grid.comp"), {"GRID_R1": 4, "GRID_R2": 4, "SPP": 2})
+        loader.compute(str(KERNELS / "sampling_grid.comp"), {"GRID_R1": 4, "GRID_R2": 4})

@@ -11,6 +11,7 @@ import fsgl
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FREE
+from fsgl.gl.shaders import programs_of
 from fsgl.gl.uniforms import set_uniform
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
@@ -72,6 +73,24 @@ def test_every_variant_has_its_required_uniforms(tiny_renderer, mode):
     for sampler in SAMPLERS:
         image = tiny_renderer.render(sampler, spp=4, visibility=mode, aa=1)
         assert image.shape == (24, 32, 3)
+
+
+def test_m_is_a_uniform_except_where_it_sizes_arrays(tiny_renderer):
+    """One program serves every M of a sampler that reads M from the uniform pass_spp
+    (glsl/sampling/pass_spp.glsl), the centre and the edge passes of an anti-aliased
+    render among them; fs-mis and fs-product size arrays by M (Sampler.compiles_spp) and
+    compile one program per M: M = 61 and 47, and their edge passes' 16 and 12, which no
+    other test uses."""
+    assert {name for name, s in SAMPLERS.items() if s.compiles_spp} == {"fs-mis", "fs-product"}
+    cache = programs_of(tiny_renderer.ctx)
+    for sampler in SAMPLERS:
+        tiny_renderer.render(sampler, spp=5, aa=4)
+    before = len(cache)
+    for sampler in SAMPLERS:
+        for spp in (61, 47):
+            tiny_renderer.render(sampler, spp=spp, aa=4)
+        assert len(cache) == before + (4 if SAMPLERS[sampler].compiles_spp else 0), sampler
+        before = len(cache)
 
 
 def test_the_tools_shadowless_variants_have_theirs(tiny_renderer):

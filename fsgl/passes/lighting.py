@@ -126,11 +126,12 @@ class LightingPass:
     def _program(self, settings: RenderSettings, spp: int,
                  visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
         sampler = settings.spec
-        key = (sampler.name, spp, settings.grid, settings.visibility, tuple(sorted(visibility.defines.items())),
-               tuple(sorted(self.extra_defines.items())))
+        compiled_spp = {"SPP": spp} if sampler.compiles_spp else {}  # else the uniform pass_spp
+        key = (sampler.name, tuple(compiled_spp.items()), settings.grid, settings.visibility,
+               tuple(sorted(visibility.defines.items())), tuple(sorted(self.extra_defines.items())))
         if key not in self._programs:
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
-                       "GRID_STREAM": f"{sampler.stream or 0}u", "SPP": spp, "GRID_R1": settings.grid[0],
+                       "GRID_STREAM": f"{sampler.stream or 0}u", **compiled_spp, "GRID_R1": settings.grid[0],
                        "GRID_R2": settings.grid[1], "GLOSSY_MATERIALS": int(self.glossy),
                        **visibility_defines(settings.visibility), **visibility.defines, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
@@ -169,6 +170,7 @@ class LightingPass:
         # Required where every variant reads them: a sampler that is not random (fs,
         # fs-serpentine) reads no seed, nor a pass index but with cube visibility; one that
         # uses no grid no grid shift; a structure says whether it reads the shadow offset.
+        set_uniform(program, "pass_spp", lighting.spp, optional=sampler.compiles_spp)  # a constant there
         set_uniform(program, "seed", settings.seed & 0xFFFFFFFF, optional=not sampler.random)
         set_uniform(program, "pass_index", lighting.index, optional=not sampler.random)
         set_uniform(program, "grid_shift", grid_shift(settings.frame), optional=not sampler.uses_grid)

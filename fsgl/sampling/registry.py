@@ -44,6 +44,9 @@ class Sampler:
         at_most_once_per_cell: M may not exceed the grid's cells.
         progressive: renders M in passes of REFERENCE_PASS_SPP.
         default_spp: M when none is given.
+        compiles_spp: its GLSL sizes arrays by M, so M is compiled in (the define SPP), one
+            program per M; the others read M from the uniform pass_spp
+            (glsl/sampling/pass_spp.glsl), one program for every M.
     """
 
     name: str
@@ -55,6 +58,7 @@ class Sampler:
     at_most_once_per_cell: bool = False  # so M may not exceed the grid's cells
     progressive: bool = False           # renders M in passes of REFERENCE_PASS_SPP
     default_spp: int = DEFAULT_SPP      # M when none is given
+    compiles_spp: bool = False          # M sizes arrays in its GLSL: a define, not a uniform
 
     @property
     def module(self) -> str:
@@ -93,9 +97,11 @@ SAMPLERS: dict[str, Sampler] = {s.name: s for s in [
     # Its grid is its own (systematic samples, jittered, weighed with env's density), not
     # the shared grid estimator's: a pixel sampler in the registry's terms.
     Sampler("fs-mis", "Floyd–Steinberg along the serpentine of a coarse grid with a random start (unbiased) "
-            "+ stratified env samples, balance heuristic", fs_mis, uses_grid=False, random=True),
+            "+ stratified env samples, balance heuristic", fs_mis, uses_grid=False, random=True,
+            compiles_spp=True),
     Sampler("fs-product", "Floyd–Steinberg along the serpentine of the map's blocks weighted by L × a cosine bound "
-            "tabulated per normal bin (unbiased, no MIS); the default", fs_product, uses_grid=False, random=True),
+            "tabulated per normal bin (unbiased, no MIS); the default", fs_product, uses_grid=False, random=True,
+            compiles_spp=True),
 ]}
 """Every sampler by name, in the order of the docs' table and the viewer's digit keys
 (1 `brdf` ... 0 `fs-product`)."""

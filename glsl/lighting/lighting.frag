@@ -19,6 +19,7 @@ uniform uint seed;
 uniform uint pass_index;   // progressive passes (reference) and accumulated frames
 
 #include "pixel_sampling.glsl"
+#include "../sampling/pass_spp.glsl"
 // The sampler (fsgl/sampling/registry.py): a pixel sampler's file defines estimate(); a
 // grid sampler's defines select_cells(), and grid_estimator.glsl the estimate() around it.
 #include SAMPLER_GLSL

@@ -5,12 +5,12 @@
 vec3 estimate(Surface s, uvec2 pixel) {
     uint rng = pass_rng(pixel, STREAM_BRDF);
     vec3 sum = vec3(0.0);
-    for (int k = 0; k < SPP; ++k) {
+    for (int k = 0; k < pass_spp; ++k) {
         vec2 u = vec2(rand01(rng), rand01(rng));
         vec3 w;
         float pdf;
         vec3 weight = bsdf_sample(s, u, w, pdf);
         if (pdf > 0.0) sum += weight * env_radiance(w) * visibility(s, w);
     }
-    return sum / float(SPP);
+    return sum / float(pass_spp);
 }

@@ -54,7 +54,7 @@ void grid_emit_chosen(float total, int count) {
 void grid_error_diffusion(bool serpentine, float level_fraction) {
     float total = grid_total();
     precise float level = total * level_fraction;
-    float spp = float(SPP);
+    float spp = float(pass_spp);
     for (int i = 0; i < GRID_N; ++i) {
         precise float scaled = spp * grid_importance[i];
         grid_scratch[i] = scaled;

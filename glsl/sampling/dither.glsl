@@ -7,9 +7,9 @@
 
 void select_cells(inout uint rng) {
     float total = grid_total();
-    float spp = float(SPP);
+    float spp = float(pass_spp);
     float certain_weight = 1.0 / float(GRID_N);
-    float scale = float(SPP * GRID_N);
+    float scale = float(pass_spp * GRID_N);
     for (int cell = 0; cell < GRID_N; ++cell) {
         precise float u_total = rand01(rng) * total;
         precise float scaled = spp * grid_importance[cell];

@@ -4,11 +4,11 @@
 vec3 estimate(Surface s, uvec2 pixel) {
     uint rng = pass_rng(pixel, STREAM_ENV);
     vec3 sum = vec3(0.0);
-    for (int k = 0; k < SPP; ++k) {
+    for (int k = 0; k < pass_spp; ++k) {
         vec2 u = vec2(rand01(rng), rand01(rng));
         float pe;
         vec3 w = env_sample(u, pe);
         if (pe > 0.0) sum += bsdf_eval(s, w) * env_radiance(w) * (visibility(s, w) / pe);
     }
-    return sum / float(SPP);
+    return sum / float(pass_spp);
 }

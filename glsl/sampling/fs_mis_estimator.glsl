@@ -2,7 +2,7 @@
 // the serpentine scan with a random start (systematic sampling, unbiased) over a coarse
 // grid, a uniform point in each chosen cell, combined with stratified environment samples
 // by the balance heuristic (numpy twin: fsgl/sampling/fs_mis.py, which says why).
-// N_g = SPP - k grid samples, k environment samples. Its grid lies in the primary square of
+// N_g = M - k grid samples, k environment samples. Its grid lies in the primary square of
 // BSDF sampling: the cosine warp's on a diffuse pixel, the lobe mixture's on a glossy one
 // (fs_mis_glossy_*, docs/conventions.md 6). On a glossy pixel some of the environment
 // samples may be light samples: the file that includes this one supplies them (the
@@ -11,8 +11,12 @@
 #include "grid.glsl"
 #include "systematic.glsl"
 
-const int FS_MIS_ENV = max(1, SPP / 2);
-const int FS_MIS_GRID = SPP - FS_MIS_ENV;  // 0 at M = 1
+// M sizes arrays here: a sampler that includes this file compiles it (Sampler.compiles_spp).
+#ifndef SPP
+#error "fs_mis_estimator.glsl sizes its arrays by M: the sampler must set Sampler.compiles_spp"
+#endif
+const int FS_MIS_ENV = max(1, pass_spp / 2);
+const int FS_MIS_GRID = pass_spp - FS_MIS_ENV;  // 0 at M = 1
 // Of the k = FS_MIS_ENV environment samples, fs_mis_lights are light samples and
 // fs_mis_map come from env's density over the whole map; set per pixel by fs_mis_estimate.
 int fs_mis_lights, fs_mis_map;

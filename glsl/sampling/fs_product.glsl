@@ -63,9 +63,9 @@ vec3 estimate(Surface s, uvec2 pixel) {
     uint rng = pass_rng(pixel, STREAM_FS_PRODUCT);
     float start = rand01(rng);
     vec3 sum = vec3(0.0);
-    for (int m = 0; m < SPP; ++m) {
+    for (int m = 0; m < pass_spp; ++m) {
         // Block: where the bin's CDF along the serpentine first passes (m + U)/M.
-        precise float threshold = (float(m) + start) / float(SPP);
+        precise float threshold = (float(m) + start) / float(pass_spp);
         int step;
         ENV_SEARCH(env_product, cdf_base, blocks, threshold, step)
         float b0 = env_product[cdf_base + step], b1 = env_product[cdf_base + step + 1];
@@ -82,5 +82,5 @@ vec3 estimate(Surface s, uvec2 pixel) {
             sum += env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / pdf);
         }
     }
-    return s.color * sum / float(SPP);
+    return s.color * sum / float(pass_spp);
 }

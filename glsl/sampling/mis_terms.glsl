@@ -21,7 +21,7 @@ vec3 mis_env_term(Surface s, vec2 u, float nb, float ne) {
 
 // `mis`'s estimate: ceil(M/2) BSDF and floor(M/2) environment samples.
 vec3 mis_estimate(Surface s, uvec2 pixel) {
-    const int nb = (SPP + 1) / 2, ne = SPP / 2;
+    int nb = (pass_spp + 1) / 2, ne = pass_spp / 2;
     uint rng_b = pass_rng(pixel, STREAM_MIS_BRDF), rng_e = pass_rng(pixel, STREAM_MIS_ENV);
     vec3 sum = vec3(0.0);
     for (int k = 0; k < nb; ++k) sum += mis_brdf_term(s, vec2(rand01(rng_b), rand01(rng_b)), float(nb), float(ne));

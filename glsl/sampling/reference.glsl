@@ -1,6 +1,6 @@
 // `reference`: the balance-heuristic pair on a shifted R2 sequence (numpy twin:
 // fsgl/sampling/reference.py). Pass `pass_index` covers pairs
-// [pass_index * SPP/2, (pass_index + 1) * SPP/2); the shift is the same in every pass,
+// [pass_index * M/2, (pass_index + 1) * M/2); the shift is the same in every pass,
 // so that the passes together walk one low-discrepancy sequence.
 #include "mis_terms.glsl"
 
@@ -15,7 +15,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
     uint rng = seed_for(pixel, seed, STREAM_REFERENCE);
     uvec2 shift_brdf = uvec2(pcg_next(rng), pcg_next(rng));
     uvec2 shift_env = uvec2(pcg_next(rng), pcg_next(rng));
-    const int pairs = max(1, SPP / 2);
+    int pairs = max(1, pass_spp / 2);
     vec3 sum = vec3(0.0);
     for (int k = 0; k < pairs; ++k) {
         uint index = pass_index * uint(pairs) + uint(k);

@@ -14,8 +14,8 @@ void select_cells(inout uint rng) {
     }
     // Largest float below S: u*S may round up to S, and no CDF entry exceeds S.
     float below_total = uintBitsToFloat(floatBitsToUint(total) - 1u);
-    float scale = float(SPP * GRID_N);
-    for (int m = 0; m < SPP; ++m) {
+    float scale = float(pass_spp * GRID_N);
+    for (int m = 0; m < pass_spp; ++m) {
         precise float x = rand01(rng) * total;
         if (!(total > 0.0)) {
             continue;

@@ -3,7 +3,7 @@
 // the select_cells() of the sampler file that SAMPLER_GLSL names (the registry's
 // Sampler.glsl) on one grid and records every grid_take(cell, weight) call, the call
 // count and the final rng state.
-// Defines: SAMPLER_GLSL, GRID_R1, GRID_R2, SPP, CAPACITY (records kept per grid).
+// Defines: SAMPLER_GLSL, GRID_R1, GRID_R2, CAPACITY (records kept per grid); uniform pass_spp (M).
 
 layout(local_size_x = 16) in;
 
