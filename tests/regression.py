@@ -54,7 +54,9 @@ WIDTH, HEIGHT = 64, 48             # small: the suite runs in about a minute on 
 GOLDEN_REFERENCE_SPP = 256  # `reference` (4 progressive passes); others their default M
 GOLDEN_SEED = 0                    # the seed of <sampler>.exr and of the tight comparison
 STAT_SEEDS = tuple(range(1000, 1032))  # K = 32 renders for the mean and variance images
-TEST_SEEDS = (1, 2, 3, 4)          # T = 4 renders with other seeds for the statistical test
+# T = 4 renders for the statistical test, independent of the K golden ones; the first is
+# the tight test's render (RendererPool renders each case and seed once).
+TEST_SEEDS = (GOLDEN_SEED, 1, 2, 3)
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 MANIFEST = "manifest.json"
 
@@ -191,11 +193,13 @@ def case_scene(case: Case, plant: Plant | None = None) -> Scene:
 
 class RendererPool:
     """One Renderer per (map, visibility mode, plant) on a shared context, so that geometry,
-    BVH and environment are uploaded once for all samplers and seeds."""
+    BVH and environment are uploaded once for all samplers and seeds; and each render of
+    a case, plant and seed once (`render`): the tight test's is the statistical test's first."""
 
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
         self._renderers: dict[tuple[str, str, str, str], Renderer] = {}
+        self._images: dict[tuple[str, str, int], np.ndarray] = {}
 
     def get(self, case: Case, plant: Plant | None = None) -> Renderer:
         key = (case.scene, case.environment, case.visibility, plant.name if plant is not None else "")
@@ -206,10 +210,23 @@ class RendererPool:
             self._renderers[key] = renderer
         return self._renderers[key]
 
+    def render(self, case: Case, seed: int, plant: Plant | None = None) -> np.ndarray:
+        """`render_case` of the case with the plant, kept (read-only) for the next ask."""
+        key = (case.name, plant.name if plant is not None else "", seed)
+        if key not in self._images:
+            image = render_case(self.get(case, plant), case, seed)
+            image.flags.writeable = False
+            self._images[key] = image
+        return self._images[key]
+
+    def moments(self, case: Case, seeds: Iterable[int], plant: Plant | None = None) -> Moments:
+        return Moments.of(self.render(case, seed, plant) for seed in seeds)
+
     def release(self) -> None:
         for renderer in self._renderers.values():
             renderer.release()
         self._renderers.clear()
+        self._images.clear()
 
 
 # Anti-aliasing of every case: the default's, so that the goldens hold the images users

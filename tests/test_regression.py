@@ -7,7 +7,7 @@ Every sampler × visibility mode × map of the default scene at 64×48:
   code renders the same image on any machine whose GLSL built-ins give the golden's bits
   (the fingerprint the manifest records: llvmpipe with fused multiply-adds, any x86-64
   CPU with AVX2 and FMA, any vector width); on another it is skipped, saying why;
-- `test_statistical` (random samplers): 4 renders with other seeds against the mean and
+- `test_statistical` (random samplers): 4 renders (the tight test's seed and 3 others) against the mean and
   variance of 32 golden renders, a two-sample t test per pixel and channel (Bonferroni)
   plus a z test of each channel's sum, at a false-alarm rate of 1e-3 per case;
 - the self-test plants four real regressions and checks that the suite catches each
@@ -57,8 +57,11 @@ RANDOM_CASES = [c for c in CASES if MANIFEST.get("cases", {}).get(c.name, {}).ge
 PLANT_CASES = [c for c in CASES if c.visibility == "exact" and c.scene == "default"]
 
 
-def _ids(cases: list[rg.Case]) -> list[str]:
-    return [case.name for case in cases]
+def _params(cases: list[rg.Case]) -> list:
+    """One parameter per case; under pytest-xdist a case's tests run on one worker, so that
+    the statistical test reuses the tight test's render (RendererPool.render)."""
+    return [pytest.param(case, id=case.name, marks=pytest.mark.xdist_group(f"regression-{case.name}"))
+            for case in cases]
 
 
 @pytest.fixture(scope="module")
@@ -106,20 +109,20 @@ def test_manifest_matches_suite() -> None:
     assert not unrecorded, f"no built-ins fingerprint for {unrecorded}: run python tools/update_goldens.py"
 
 
-@pytest.mark.parametrize("case", CASES, ids=_ids(CASES))
+@pytest.mark.parametrize("case", _params(CASES))
 def test_tight(case: rg.Case, pool: rg.RendererPool, report: rg.FailureReport, builtins: str) -> None:
     require_golden_builtins(case, builtins)
     golden = rg.read_golden(case)
-    image = rg.render_case(pool.get(case), case, rg.GOLDEN_SEED)
+    image = pool.render(case, rg.GOLDEN_SEED)
     expect_pass(rg.compare_tight(case, image, golden.image), image, golden.image, report, case)
 
 
-@pytest.mark.parametrize("case", RANDOM_CASES, ids=_ids(RANDOM_CASES))
+@pytest.mark.parametrize("case", _params(RANDOM_CASES))
 def test_statistical(case: rg.Case, pool: rg.RendererPool, report: rg.FailureReport) -> None:
     """Other seeds than the goldens': what must pass when only the random numbers change."""
     golden = rg.read_golden(case)
     assert golden.moments is not None, f"{case.name}: no mean/variance golden"
-    test = rg.render_moments(pool.get(case), case, rg.TEST_SEEDS)
+    test = pool.moments(case, rg.TEST_SEEDS)
     verdict = rg.compare_statistical(case, test, golden.moments)
     print(verdict)
     expect_pass(verdict, test.mean, golden.moments.mean, report, case)
@@ -164,7 +167,7 @@ RANDOM_SAMPLERS = tuple(dict.fromkeys(case.sampler for case in RANDOM_CASES))
 class Expectation:
     """A planted regression, the cases whose tight test must fail (all others must pass:
     the fault does not reach them) and the random cases whose statistical test must fail
-    (measured margins at least 3; elsewhere the change is below the noise of 4 renders)."""
+    (measured margins at least 2.8; elsewhere the change is below the noise of 4 renders)."""
 
     plant: rg.Plant
     tight: frozenset[str]
@@ -195,14 +198,13 @@ def test_planted_regression_is_caught(expectation: Expectation, pool: rg.Rendere
     for case in PLANT_CASES:
         require_golden_builtins(case, builtins)
         golden = rg.read_golden(case)
-        renderer = pool.get(case, expectation.plant)
-        tight = rg.compare_tight(case, rg.render_case(renderer, case, rg.GOLDEN_SEED), golden.image)
+        tight = rg.compare_tight(case, pool.render(case, rg.GOLDEN_SEED, expectation.plant), golden.image)
         line = f"{expectation.plant.name} {case.name}: tight {tight.statistic:.0f}/{tight.threshold:.0f} px"
         if tight.passed == (case.name in expectation.tight):
             wrong.append(f"{'missed' if tight.passed else 'flagged'} by tight: {tight}")
         if case.name in expectation.statistical:
             assert golden.moments is not None
-            test = rg.render_moments(renderer, case, rg.TEST_SEEDS)
+            test = pool.moments(case, rg.TEST_SEEDS, expectation.plant)
             statistical = rg.compare_statistical(case, test, golden.moments)
             line += f", statistical margin {statistical.margin:.2f}"
             if statistical.passed:
