@@ -19,7 +19,7 @@ mi = pytest.importorskip("mitsuba")
 
 from fsgl.envmap import EnvironmentMap  # noqa: E402
 from fsgl.errors import FsglError  # noqa: E402
-from fsgl.export.mitsuba import export_mitsuba, mitsuba_scene_dict  # noqa: E402
+from fsgl.export.mitsuba import export_mitsuba, mitsuba_scene_dict, mitsuba_scene_fingerprint  # noqa: E402
 from fsgl.image_io import write_image  # noqa: E402
 from fsgl.mesh import load_mesh  # noqa: E402
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE  # noqa: E402
@@ -192,3 +192,24 @@ def test_dict_without_objects_loads() -> None:
     scene = Scene(Camera(width=4, height=3), Environment(constant=(1, 1, 1)))
     loaded = mi.load_dict(mitsuba_scene_dict(scene, spp=1))
     assert len(loaded.shapes()) == 0 and len(loaded.emitters()) == 1
+
+
+def test_the_fingerprint_changes_with_anything_mitsuba_is_given(tmp_path):
+    """Equal scenes, equal fingerprints; a vertex, a texel, the sample count, the camera
+    or a material parameter changes it (tests/mitsuba_reference.py keys stored renders by it)."""
+    scene = load_scene(DEFAULT_SCENE).with_overrides(width=32, height=24)
+    base = mitsuba_scene_fingerprint(scene, 16)
+    assert mitsuba_scene_fingerprint(load_scene(DEFAULT_SCENE).with_overrides(width=32, height=24), 16) == base
+    knot = scene.objects[1]
+    vertices = knot.mesh.vertices.copy()
+    vertices[7, 1] += np.float32(1e-3)
+    moved = replace(scene, objects=(scene.objects[0], replace(knot, mesh=replace(knot.mesh, vertices=vertices)),
+                                    *scene.objects[2:]))
+    radiance = EnvironmentMap.load(replace(scene.environment, scale=1.0)).radiance.copy()
+    radiance[3, 5, 0] += 1e-3
+    write_image(tmp_path / "map.exr", radiance)
+    texel = scene.with_overrides(environment=replace(scene.environment, path=tmp_path / "map.exr"))
+    others = [mitsuba_scene_fingerprint(scene, 17), mitsuba_scene_fingerprint(scene.with_overrides(width=33), 16),
+              mitsuba_scene_fingerprint(moved, 16), mitsuba_scene_fingerprint(texel, 16),
+              mitsuba_scene_fingerprint(replace(scene, objects=(replace(knot, albedo=(0.7, 0.3, 0.21)),)), 16)]
+    assert len({base, *others}) == len(others) + 1

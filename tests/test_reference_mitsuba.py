@@ -5,11 +5,15 @@ design, so the comparison renders fsgl's reference with ``pixel_filter="box"`` (
 jittered over the pixel), the same quantity. Interior pixels only (away from silhouettes).
 Measured with tools/compare_mitsuba.py at 128x96, 1024 spp: relMSE 7.5e-4 (clear sky),
 1.4e-4 (overcast), 9.2e-4 (interior), 3.3e-5 (night); mean ratios within 0.12%.
+Mitsuba's renders come from tests/golden/mitsuba/ where they were made from the same scene,
+Mitsuba and variant (tests/mitsuba_reference.py, `stored_render`), else it renders them.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
+from typing import Callable
 
 import pytest
 
@@ -25,18 +29,44 @@ MAX_RELATIVE_MSE = 2e-3   # issue 2's agreement target
 MAX_BIAS = 0.01           # mean ratio within 1%
 
 
-def assert_reference_agrees(gl_ctx, scene: Scene, label: str, spp: int = 1024) -> None:
+SPP = 1024
+
+
+def default_scene_under(env_name: str) -> Scene:
+    base = load_scene(DEFAULT_SCENE)
+    return base.with_overrides(width=128, height=96, environment=replace(
+        base.environment, path=ASSETS_DIR / "env" / f"{env_name}.exr"))
+
+
+def conductor_scene(alpha: float) -> Scene:
+    """Every surface of the default scene a GGX conductor (Mitsuba's twosided roughconductor,
+    visible-normal sampling) under the clear sky's sun."""
+    base = load_scene(DEFAULT_SCENE)
+    metals = (Conductor(alpha, (0.95, 0.64, 0.54)), Conductor(alpha, (0.9, 0.9, 0.9)))
+    objects = tuple(replace(obj, material=metals[k % 2]) for k, obj in enumerate(base.objects))
+    return replace(base, objects=objects).with_overrides(width=128, height=96)
+
+
+# Each comparison by the name its Mitsuba render is stored under (tests/mitsuba_reference.py).
+SCENES: dict[str, Callable[[], Scene]] = {
+    **{env: partial(default_scene_under, env) for env in ("clear_sky", "overcast")},
+    **{f"conductor-{alpha}": partial(conductor_scene, alpha) for alpha in (0.05, 0.2, 0.6)},
+}
+
+
+def assert_reference_agrees(gl_ctx, name: str) -> None:
     """fsgl's box-filtered `reference` against Mitsuba's `direct` on the interior pixels."""
+    scene = SCENES[name]()
     renderer = Renderer(scene, gl_ctx)
     gbuffer = renderer.gbuffer()
     normal = gbuffer.read("normal")
     mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
     gbuffer.release()
-    ours = renderer.render("reference", spp=spp, pixel_filter="box")
+    ours = renderer.render("reference", spp=SPP, pixel_filter="box")
     renderer.release()
-    theirs = mitsuba_reference.render_mitsuba(scene, spp=spp)
+    theirs = mitsuba_reference.stored_render(scene, SPP, name)
     error, ratio = relative_mse(ours, theirs, mask), mean_ratio(ours, theirs, mask)
-    summary = f"{label}: relMSE {error:.3e}, mean ratio {ratio:.4f} over {int(mask.sum())} pixels"
+    summary = f"{name}: relMSE {error:.3e}, mean ratio {ratio:.4f} over {int(mask.sum())} pixels"
     print(summary)
     assert mask.sum() > 4000, summary
     assert error <= MAX_RELATIVE_MSE, summary
@@ -45,18 +75,20 @@ def assert_reference_agrees(gl_ctx, scene: Scene, label: str, spp: int = 1024) -
 
 @pytest.mark.parametrize("env_name", ["clear_sky", "overcast"])
 def test_reference_agrees_with_mitsuba_on_interior_pixels(gl_ctx, env_name):
-    base = load_scene(DEFAULT_SCENE)
-    scene = base.with_overrides(width=128, height=96, environment=replace(
-        base.environment, path=ASSETS_DIR / "env" / f"{env_name}.exr"))
-    assert_reference_agrees(gl_ctx, scene, env_name)
+    assert_reference_agrees(gl_ctx, env_name)
 
 
 @pytest.mark.parametrize("alpha", [0.05, 0.2, 0.6])
 def test_conductor_reference_agrees_with_mitsuba(gl_ctx, alpha):
-    """Every surface of the default scene a GGX conductor (Mitsuba's twosided roughconductor,
-    visible-normal sampling) under the clear sky's sun."""
-    base = load_scene(DEFAULT_SCENE)
-    metals = (Conductor(alpha, (0.95, 0.64, 0.54)), Conductor(alpha, (0.9, 0.9, 0.9)))
-    objects = tuple(replace(obj, material=metals[k % 2]) for k, obj in enumerate(base.objects))
-    assert_reference_agrees(gl_ctx, replace(base, objects=objects).with_overrides(width=128, height=96),
-                            f"conductor alpha {alpha}")
+    assert_reference_agrees(gl_ctx, f"conductor-{alpha}")
+
+
+def test_stored_mitsuba_renders_are_of_these_scenes():
+    """Each comparison's Mitsuba render is stored for its scene, this Mitsuba and variant
+    (else the comparisons render it again, 12 s each); no stored render is left over."""
+    keys = mitsuba_reference.stored_keys()
+    stale = [name for name, scene in SCENES.items() if keys.get(name) != mitsuba_reference.stored_key(scene(), SPP)]
+    assert not stale, (f"stored Mitsuba renders out of date: {stale}; "
+                       f"{mitsuba_reference.STORE_VARIABLE}=1 pytest tests/test_reference_mitsuba.py")
+    assert set(keys) == set(SCENES)
+    assert {p.stem for p in mitsuba_reference.STORED.glob("*.exr")} == set(SCENES)

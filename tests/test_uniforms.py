@@ -93,6 +93,19 @@ def test_m_is_a_uniform_except_where_it_sizes_arrays(tiny_renderer):
         before = len(cache)
 
 
+def test_a_sampler_that_reads_no_grid_has_one_program_for_every_grid(tiny_renderer):
+    """The grid's resolution is compiled only into the programs that read it
+    (Sampler.reads_grid); a 12 x 40 grid, which no other test uses, compiles those anew."""
+    cache = programs_of(tiny_renderer.ctx)
+    for sampler in SAMPLERS:
+        tiny_renderer.render(sampler, spp=4, aa=1)
+    before = len(cache)
+    for sampler in SAMPLERS:
+        tiny_renderer.render(sampler, spp=4, grid=(12, 40), aa=1)
+        assert len(cache) == before + (1 if SAMPLERS[sampler].reads_grid else 0), sampler
+        before = len(cache)
+
+
 def test_the_tools_shadowless_variants_have_theirs(tiny_renderer):
     """tools/bench_speed.py and bench_visibility.py compile out the shadow test
     (Renderer.shadow_test = False: fsgl.visibility.none): such a program reads no structure

@@ -13,6 +13,8 @@ come from one description (``_describe``) and differ only in how meshes and the 
   map). ``scale`` and ``rotation_deg`` stay parameters of the emitter.
 - ``mitsuba_scene_dict`` passes the meshes as ``mi.Mesh`` and the map as ``mi.Bitmap``.
   Rendered with the same seed, the two forms agree to ~5e-6 (float rounding).
+- ``mitsuba_scene_fingerprint`` hashes the description: equal fingerprints give Mitsuba
+  equal scenes (a key for keeping its renders).
 
 Conventions, verified empirically with mitsuba 3.9 (scalar_rgb) by
 tests/test_mitsuba_export.py:
@@ -57,6 +59,8 @@ Materials (``SceneObject.bsdf``), one entry of ``_SURFACES`` each, inside ``twos
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -382,6 +386,46 @@ def mitsuba_scene_dict(scene: Scene, spp: int = DEFAULT_SPP) -> dict[str, Any]:
     for key, node in _describe(scene, spp).items():
         result[key] = _mi_mesh(mi, key, node) if isinstance(node, _Geometry) else _dict_plugin(mi, node)
     return result
+
+
+def mitsuba_scene_fingerprint(scene: Scene, spp: int = DEFAULT_SPP) -> str:
+    """SHA-256 (hex) of everything the export gives Mitsuba for ``scene`` at ``spp``: the
+    plugins, their parameters and the arrays (geometry, map, textures) bit for bit."""
+    digest = hashlib.sha256()
+    _feed(digest, _describe(scene, spp))
+    return digest.hexdigest()
+
+
+def _feed(digest: Any, value: Any) -> None:
+    """``value`` into ``digest`` with its type and structure, so that different values
+    cannot give the same bytes."""
+    if isinstance(value, np.ndarray):
+        array = np.ascontiguousarray(value)
+        digest.update(f"array {array.dtype.str} {array.shape};".encode())
+        digest.update(array.tobytes())
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        digest.update(f"{type(value).__name__}{{".encode())
+        for item in dataclasses.fields(value):
+            digest.update(f"{item.name}=".encode())
+            _feed(digest, getattr(value, item.name))
+        digest.update(b"}")
+    elif isinstance(value, dict):
+        digest.update(f"dict {len(value)}{{".encode())
+        for key in sorted(value):
+            _feed(digest, key)
+            _feed(digest, value[key])
+        digest.update(b"}")
+    elif isinstance(value, (list, tuple)):
+        digest.update(f"seq {len(value)}[".encode())
+        for item in value:
+            _feed(digest, item)
+        digest.update(b"]")
+    elif isinstance(value, np.generic):
+        _feed(digest, value.item())
+    elif value is None or isinstance(value, (bool, int, float, str, Path)):
+        digest.update(f"{type(value).__name__} {value!r};".encode())
+    else:
+        raise TypeError(f"no fingerprint for a {type(value).__name__}")
 
 
 def _mitsuba() -> Any:

@@ -126,13 +126,14 @@ class LightingPass:
     def _program(self, settings: RenderSettings, spp: int,
                  visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
         sampler = settings.spec
-        compiled_spp = {"SPP": spp} if sampler.compiles_spp else {}  # else the uniform pass_spp
-        key = (sampler.name, tuple(compiled_spp.items()), settings.grid, settings.visibility,
+        # Only what the sampler's GLSL reads, so that programs differ only where it does.
+        compiled = {**({"SPP": spp} if sampler.compiles_spp else {}),  # else the uniform pass_spp
+                    **({"GRID_R1": settings.grid[0], "GRID_R2": settings.grid[1]} if sampler.reads_grid else {})}
+        key = (sampler.name, tuple(compiled.items()), settings.visibility,
                tuple(sorted(visibility.defines.items())), tuple(sorted(self.extra_defines.items())))
         if key not in self._programs:
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
-                       "GRID_STREAM": f"{sampler.stream or 0}u", **compiled_spp, "GRID_R1": settings.grid[0],
-                       "GRID_R2": settings.grid[1], "GLOSSY_MATERIALS": int(self.glossy),
+                       "GRID_STREAM": f"{sampler.stream or 0}u", **compiled, "GLOSSY_MATERIALS": int(self.glossy),
                        **visibility_defines(settings.visibility), **visibility.defines, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))

@@ -44,6 +44,8 @@ class Sampler:
         at_most_once_per_cell: M may not exceed the grid's cells.
         progressive: renders M in passes of REFERENCE_PASS_SPP.
         default_spp: M when none is given.
+        scans_grid: a scan of its own over the grid's cells (fs-mis, fs-product): it reads
+            the grid's resolution without choosing the grid's cells.
         compiles_spp: its GLSL sizes arrays by M, so M is compiled in (the define SPP), one
             program per M; the others read M from the uniform pass_spp
             (glsl/sampling/pass_spp.glsl), one program for every M.
@@ -58,12 +60,19 @@ class Sampler:
     at_most_once_per_cell: bool = False  # so M may not exceed the grid's cells
     progressive: bool = False           # renders M in passes of REFERENCE_PASS_SPP
     default_spp: int = DEFAULT_SPP      # M when none is given
+    scans_grid: bool = False            # reads the grid's resolution for a scan of its own
     compiles_spp: bool = False          # M sizes arrays in its GLSL: a define, not a uniform
 
     @property
     def module(self) -> str:
         """The twin's module name, also the GLSL file's stem."""
         return self.twin.__name__.rsplit(".", 1)[1]
+
+    @property
+    def reads_grid(self) -> bool:
+        """Its GLSL reads the grid's resolution (the defines GRID_R1, GRID_R2); the others'
+        programs are the same for every grid."""
+        return self.uses_grid or self.scans_grid
 
     @property
     def glsl(self) -> str:
@@ -98,10 +107,10 @@ SAMPLERS: dict[str, Sampler] = {s.name: s for s in [
     # the shared grid estimator's: a pixel sampler in the registry's terms.
     Sampler("fs-mis", "Floyd–Steinberg along the serpentine of a coarse grid with a random start (unbiased) "
             "+ stratified env samples, balance heuristic", fs_mis, uses_grid=False, random=True,
-            compiles_spp=True),
+            scans_grid=True, compiles_spp=True),
     Sampler("fs-product", "Floyd–Steinberg along the serpentine of the map's blocks weighted by L × a cosine bound "
             "tabulated per normal bin (unbiased, no MIS); the default", fs_product, uses_grid=False, random=True,
-            compiles_spp=True),
+            scans_grid=True, compiles_spp=True),
 ]}
 """Every sampler by name, in the order of the docs' table and the viewer's digit keys
 (1 `brdf` ... 0 `fs-product`)."""
