@@ -74,7 +74,7 @@ from fsgl.atomic import write_atomically
 from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import write_image
-from fsgl.materials import Conductor, Diffuse, Material, Pbr, Texture
+from fsgl.materials import Conductor, Diffuse, Pbr, Texture
 from fsgl.mesh import Mesh
 from fsgl.scene import Scene
 
