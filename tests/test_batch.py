@@ -14,6 +14,7 @@ import resource
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections import Counter
@@ -301,7 +302,11 @@ def test_failing_jobs_are_recorded_and_the_batch_goes_on(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("retry", [2, 0])
-def test_a_worker_killed_in_mid_job_loses_that_job_only(tmp_path, retry):
+def test_a_worker_killed_in_mid_job_loses_that_job_only(tmp_path, retry, monkeypatch):
+    temporary = tmp_path / "tmp"  # where the pool's scratch folders go; none may be left
+    temporary.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temporary))
+    monkeypatch.setenv("TMPDIR", str(temporary))  # the workers' too
     spec = write_spec(tmp_path, {"scenes": [DEFAULT_SCENE], "seeds": list(range(6)), **SLOW})
     out, killed = tmp_path / "out", {}
 
@@ -330,6 +335,7 @@ def test_a_worker_killed_in_mid_job_loses_that_job_only(tmp_path, retry):
         again = run_batch(spec, out, workers=1)
         assert (again.rendered, again.skipped) == (1, 5)
     assert len({p.name for p in out.glob("*.exr")}) == 6
+    assert not list(temporary.iterdir())  # the killed worker's scratch folder too
 
 
 def worker_processes(batch_pid: int) -> list[int]:

@@ -8,10 +8,14 @@ end and its exit status; the batch then gives its job to another worker.
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing
+import shutil
 import signal
 import sys
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from multiprocessing.connection import Connection, wait as wait_for
 from typing import Any
 
@@ -27,6 +31,7 @@ EXIT_WAIT_S = 5.0  # an idle worker releases its GL context and exits well withi
 class _Process:
     process: Any  # multiprocessing's SpawnProcess
     conn: Connection
+    scratch: Path  # the worker's folder for encoding files, removed when it has ended
 
 
 class LocalPool:
@@ -35,6 +40,10 @@ class LocalPool:
         FsglError with the first one's reason if none starts."""
         self._context = multiprocessing.get_context("spawn")  # no GL state is inherited
         self._outputs, self._threads = outputs, threads
+        # The workers' scratch folders live here and are removed by this process, so that a
+        # worker killed in mid job (SIGKILL, a driver crash, an interrupt) leaves none behind.
+        self._scratch = Path(tempfile.mkdtemp(prefix="fsgl-batch-"))
+        self._started = itertools.count()
         self._workers: dict[int, _Process] = {}
         self.devices: dict[int, str] = {}
         for slot in range(workers):
@@ -46,11 +55,12 @@ class LocalPool:
 
     def _spawn(self, slot: int) -> None:
         conn, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child, self._outputs, self._threads),
+        scratch = self._scratch / f"worker-{next(self._started)}"
+        process = self._context.Process(target=_worker_main, args=(child, self._outputs, self._threads, scratch),
                                         name=f"fsgl-batch-{slot}", daemon=True)
         process.start()
         child.close()  # so that the worker's death ends the pipe here
-        self._workers[slot] = _Process(process, conn)
+        self._workers[slot] = _Process(process, conn, scratch)
 
     def _handshake(self, slot: int) -> str | None:
         worker = self._workers[slot]
@@ -102,6 +112,7 @@ class LocalPool:
     def close(self, wait: bool = True) -> None:
         for slot in list(self._workers):
             self._end(slot, wait)
+        shutil.rmtree(self._scratch, ignore_errors=True)
 
     def _end(self, slot: int, wait: bool) -> None:
         worker = self._workers.pop(slot)
@@ -118,6 +129,7 @@ class LocalPool:
         if worker.process.is_alive():
             worker.process.kill()
             worker.process.join()
+        shutil.rmtree(worker.scratch, ignore_errors=True)
         worker.conn.close()
 
 
@@ -140,11 +152,11 @@ def _main_module_hint() -> str:
     return ""
 
 
-def _worker_main(conn: Connection, outputs: OutputOptions, threads: int | None) -> None:
+def _worker_main(conn: Connection, outputs: OutputOptions, threads: int | None, scratch: Path) -> None:
     """A worker process: a RenderWorker, then jobs from the pipe until None or its end."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        worker = RenderWorker(outputs, threads)
+        worker = RenderWorker(outputs, threads, scratch)
     except FsglError as exc:
         conn.send(("failed", str(exc)))
         return

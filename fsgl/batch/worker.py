@@ -53,8 +53,10 @@ class JobOutcome:
 
 
 class RenderWorker:
-    def __init__(self, outputs: OutputOptions, threads: int | None = None) -> None:
-        """``threads``: llvmpipe's share of the cores (LP_NUM_THREADS, unless already set)."""
+    def __init__(self, outputs: OutputOptions, threads: int | None = None, scratch: Path | None = None) -> None:
+        """``threads``: llvmpipe's share of the cores (LP_NUM_THREADS, unless already set).
+        ``scratch``: the folder it encodes files in, made here and left to the caller to
+        remove (the local pool's, which outlives a killed worker); None: a temporary one."""
         if threads is not None:
             os.environ.setdefault("LP_NUM_THREADS", str(threads))  # read when the driver loads
         self.outputs = outputs
@@ -64,7 +66,9 @@ class RenderWorker:
         # By (scene file, up): a model turned another way is another scene.
         self._scenes: OrderedDict[tuple[Path, str], tuple[Scene, Renderer]] = OrderedDict()
         self._broken: dict[tuple[Path, str], str] = {}  # scenes that failed to load: the same error again
-        self._scratch = tempfile.TemporaryDirectory(prefix="fsgl-batch-")
+        self._own_scratch = None if scratch is not None else tempfile.TemporaryDirectory(prefix="fsgl-batch-")
+        self._scratch = scratch if scratch is not None else Path(self._own_scratch.name)
+        self._scratch.mkdir(parents=True, exist_ok=True)
 
     def run(self, job: Job) -> JobOutcome:
         start = time.perf_counter()
@@ -114,7 +118,7 @@ class RenderWorker:
         the AOV ``channels`` go into the EXR, the PNG is the colour alone."""
         files = {}
         for suffix in self.outputs.suffixes:
-            path = Path(self._scratch.name) / f"image{suffix}"
+            path = self._scratch / f"image{suffix}"
             write_image(path, image, self.outputs.exposure, channels if suffix == ".exr" else None)
             files[suffix] = path.read_bytes()
             path.unlink()
@@ -125,7 +129,8 @@ class RenderWorker:
             renderer.release()
         self._scenes.clear()
         self.ctx.release()
-        self._scratch.cleanup()
+        if self._own_scratch is not None:
+            self._own_scratch.cleanup()
 
 
 def job_environment(scene_environment: Environment, job: Job) -> Environment:
