@@ -20,11 +20,9 @@ from multiprocessing.connection import Connection, wait as wait_for
 from typing import Any
 
 from fsgl.batch.jobs import Job, OutputOptions
-from fsgl.batch.pool import START_TIMEOUT_S, Event, Finished, Lost
+from fsgl.batch.pool import EXIT_WAIT_S, START_TIMEOUT_S, Event, Finished, Lost
 from fsgl.batch.worker import RenderWorker
 from fsgl.errors import FsglError
-
-EXIT_WAIT_S = 5.0  # an idle worker releases its GL context and exits well within this
 
 
 @dataclass

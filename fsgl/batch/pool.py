@@ -15,6 +15,7 @@ from fsgl.batch.worker import JobOutcome
 
 # A worker that does not start within this long (GL context, imports) counts as failed.
 START_TIMEOUT_S = 300.0
+EXIT_WAIT_S = 5.0  # an idle worker releases its GL context and exits well within this
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ import sys
 from typing import Any
 
 from fsgl.batch.jobs import Job, OutputOptions
-from fsgl.batch.pool import START_TIMEOUT_S, Event, Finished, Lost
+from fsgl.batch.pool import EXIT_WAIT_S, START_TIMEOUT_S, Event, Finished, Lost
 from fsgl.batch.worker import JobOutcome, RenderWorker
 from fsgl.errors import FsglError
 
@@ -67,6 +67,13 @@ class BatchActor:
     def run(self, job: Job) -> JobOutcome:
         assert self.worker is not None
         return self.worker.run(job)
+
+    def close(self) -> None:
+        """Release the worker's GL context and scratch folder: Ray ends an actor without
+        running its finalizers."""
+        if self.worker is not None:
+            self.worker.close()
+            self.worker = None
 
 
 class RayPool:
@@ -157,6 +164,11 @@ class RayPool:
         return self._handshake(slot)
 
     def close(self, wait: bool = True) -> None:
+        if wait and self._actors:  # each actor cleans up first; one that cannot is killed all the same
+            try:
+                self._ray.get([actor.close.remote() for actor in self._actors.values()], timeout=EXIT_WAIT_S)
+            except Exception:  # noqa: BLE001 - Ray's errors for dead or stuck actors have many types
+                pass
         for actor in self._actors.values():
             self._ray.kill(actor)
         self._actors.clear()
