@@ -54,13 +54,13 @@ def stored_keys() -> dict[str, dict[str, str]]:
 def stored_render(scene: Scene, spp: int, name: str) -> np.ndarray:
     """`render_mitsuba(scene, spp)` (seed 0), from tests/golden/mitsuba/<name>.exr where its
     key (<name>.json) is `stored_key`'s; stored there when FSGL_STORE_MITSUBA is set."""
-    key, image_path, key_path = stored_key(scene, spp), STORED / f"{name}.exr", STORED / f"{name}.json"
-    if image_path.is_file() and key_path.is_file() and json.loads(key_path.read_text(encoding="utf-8")) == key:
+    key, image_path = stored_key(scene, spp), STORED / f"{name}.exr"
+    if stored_keys().get(name) == key and image_path.is_file():
         return read_image(image_path)[..., :3]
     image = render_mitsuba(scene, spp)
     if os.environ.get(STORE_VARIABLE):
         STORED.mkdir(parents=True, exist_ok=True)
         write_image(image_path, image)
         text = json.dumps(key, indent=2, sort_keys=True) + "\n"
-        write_atomically(key_path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        write_atomically(STORED / f"{name}.json", lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return image

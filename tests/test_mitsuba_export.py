@@ -201,15 +201,18 @@ def test_the_fingerprint_changes_with_anything_mitsuba_is_given(tmp_path):
     base = mitsuba_scene_fingerprint(scene, 16)
     assert mitsuba_scene_fingerprint(load_scene(DEFAULT_SCENE).with_overrides(width=32, height=24), 16) == base
     knot = scene.objects[1]
+
+    def with_knot(changed: SceneObject) -> Scene:  # the other objects as they are
+        return replace(scene, objects=(scene.objects[0], changed, *scene.objects[2:]))
+
     vertices = knot.mesh.vertices.copy()
     vertices[7, 1] += np.float32(1e-3)
-    moved = replace(scene, objects=(scene.objects[0], replace(knot, mesh=replace(knot.mesh, vertices=vertices)),
-                                    *scene.objects[2:]))
     radiance = EnvironmentMap.load(replace(scene.environment, scale=1.0)).radiance.copy()
     radiance[3, 5, 0] += 1e-3
     write_image(tmp_path / "map.exr", radiance)
     texel = scene.with_overrides(environment=replace(scene.environment, path=tmp_path / "map.exr"))
     others = [mitsuba_scene_fingerprint(scene, 17), mitsuba_scene_fingerprint(scene.with_overrides(width=33), 16),
-              mitsuba_scene_fingerprint(moved, 16), mitsuba_scene_fingerprint(texel, 16),
-              mitsuba_scene_fingerprint(replace(scene, objects=(replace(knot, albedo=(0.7, 0.3, 0.21)),)), 16)]
+              mitsuba_scene_fingerprint(with_knot(replace(knot, mesh=replace(knot.mesh, vertices=vertices))), 16),
+              mitsuba_scene_fingerprint(texel, 16),
+              mitsuba_scene_fingerprint(with_knot(replace(knot, albedo=(0.7, 0.3, 0.21))), 16)]
     assert len({base, *others}) == len(others) + 1

@@ -15,8 +15,8 @@ import signal
 import sys
 import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 from multiprocessing.connection import Connection, wait as wait_for
+from pathlib import Path
 from typing import Any
 
 from fsgl.batch.jobs import Job, OutputOptions
@@ -41,7 +41,7 @@ class LocalPool:
         # The workers' scratch folders live here and are removed by this process, so that a
         # worker killed in mid job (SIGKILL, a driver crash, an interrupt) leaves none behind.
         self._scratch = Path(tempfile.mkdtemp(prefix="fsgl-batch-"))
-        self._started = itertools.count()
+        self._spawned = itertools.count()  # numbers the scratch folders
         self._workers: dict[int, _Process] = {}
         self.devices: dict[int, str] = {}
         for slot in range(workers):
@@ -53,7 +53,7 @@ class LocalPool:
 
     def _spawn(self, slot: int) -> None:
         conn, child = self._context.Pipe()
-        scratch = self._scratch / f"worker-{next(self._started)}"
+        scratch = self._scratch / f"worker-{next(self._spawned)}"
         process = self._context.Process(target=_worker_main, args=(child, self._outputs, self._threads, scratch),
                                         name=f"fsgl-batch-{slot}", daemon=True)
         process.start()
