@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from trimesh.visual.color import to_rgba
 
 # glTF's sampler wrapS / wrapT: the GL enums (glTF 2.0, 5.26); absent is repeat.
 GL_WRAP_MODES = {10497: "repeat", 33071: "clamp_to_edge", 33648: "mirrored_repeat"}
@@ -49,6 +48,7 @@ class GltfMaterial:
         """Whether trimesh's PBRMaterial holds this material's factors (the base colour as
         trimesh rounds it): a guard that the match is this material and that no extension
         (specular-glossiness, say) made trimesh's values from other fields."""
+        from trimesh.visual.color import to_rgba  # trimesh has read the file: already imported
         try:
             base = None if self.base_color is None else to_rgba(np.asarray(self.base_color, np.float64))
             return (_same(material.baseColorFactor, base) and _same(material.metallicFactor, self.metallic)

@@ -1,4 +1,4 @@
-"""Triangle meshes: loading through trimesh, vertex normals, texture coordinates and
+"""Triangle meshes: loading (plain PLY by fsgl.ply, the rest through trimesh), vertex normals, texture coordinates and
 tangents, transforms.
 
 Texture coordinates are glTF's (docs/conventions.md, "Materials"): (0, 0) the image's
@@ -12,11 +12,15 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from fsgl.errors import FsglError
+from fsgl.ply import read_ply_triangles
+
+if TYPE_CHECKING:  # trimesh is imported where a file needs it: it takes a second
+    import trimesh
 
 
 @dataclass(frozen=True)
@@ -224,6 +228,7 @@ def _usable_tangents(tangents: np.ndarray | None, normals: np.ndarray, source: s
 def _file_uvs(geometry: trimesh.Trimesh) -> np.ndarray | None:
     """The texture coordinates trimesh read, made glTF's (v down from the image's top row):
     trimesh's have v up from the bottom row (it flips a glTF's; an OBJ's are so)."""
+    import trimesh
     visual = getattr(geometry, "visual", None)
     uv = getattr(visual, "uv", None) if isinstance(visual, trimesh.visual.TextureVisuals) else None
     if uv is None:
@@ -249,6 +254,7 @@ def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
 
 def from_trimesh_geometry(geometry: trimesh.Trimesh | trimesh.Scene, source: str = "mesh") -> Mesh:
     """One Mesh from a trimesh Trimesh or Scene (scene nodes flattened with their transforms)."""
+    import trimesh
     if isinstance(geometry, trimesh.Trimesh):
         return _from_trimesh(geometry, source)
     if isinstance(geometry, trimesh.Scene):
@@ -270,6 +276,7 @@ class ScenePart:
 def scene_parts(scene: trimesh.Scene, source: str = "mesh") -> list[ScenePart]:
     """The triangle meshes of a trimesh Scene with their world transforms; points, lines
     and empty meshes are left out, and a scene with none is an FsglError."""
+    import trimesh
     parts = []
     for node in scene.graph.nodes_geometry:
         transform, name = scene.graph[node]
@@ -300,17 +307,31 @@ def _concatenate_optional(arrays: list[np.ndarray | None], counts: list[int], wi
 
 
 def load_mesh(path: Path) -> Mesh:
-    """Load any format trimesh reads; the file's own vertex normals are kept."""
+    """Load any format trimesh reads; the file's own vertex normals are kept. A plain PLY
+    (fsgl.ply) is read without trimesh, into the same arrays."""
+    _check_mesh_file(path)
+    if Path(path).suffix.lower() == ".ply":
+        try:
+            ply = read_ply_triangles(path)
+        except OSError as exc:
+            raise FsglError(f"cannot read mesh {path}: {exc.strerror or exc}") from None
+        if ply is not None:
+            return Mesh.create(ply.vertices, ply.faces, ply.normals, str(path))
     return from_trimesh_geometry(read_geometry(path), source=str(path))
+
+
+def _check_mesh_file(path: Path) -> None:
+    if not os.path.isfile(path):  # also False for names the OS cannot take
+        raise FsglError(f"mesh file not found: {path}")
+    if os.path.getsize(path) == 0:
+        raise FsglError(f"cannot read mesh {path}: the file is empty")
 
 
 def read_geometry(path: Path) -> trimesh.parent.Geometry:
     """What trimesh reads from ``path``, unprocessed; a one-line FsglError for a missing,
     empty or unreadable file."""
-    if not os.path.isfile(path):  # also False for names the OS cannot take
-        raise FsglError(f"mesh file not found: {path}")
-    if os.path.getsize(path) == 0:
-        raise FsglError(f"cannot read mesh {path}: the file is empty")
+    import trimesh
+    _check_mesh_file(path)
     try:
         geometry = trimesh.load(str(path), process=False)
     except ImportError as exc:  # trimesh guesses the text encoding of non-UTF-8 files with it

@@ -12,11 +12,9 @@ from __future__ import annotations
 import os
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
-import trimesh
-from trimesh.visual.material import PBRMaterial, SimpleMaterial, color_image
 
 from fsgl.errors import FsglError
 from fsgl.gltf_json import GltfMaterials, read_materials
@@ -26,6 +24,9 @@ from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, read_geometry, sce
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import (DEFAULT_ALBEDO, SCENE_SUFFIX, Camera, Environment, Scene, SceneObject,
                         framing_camera, load_environment, load_scene as load_scene_file, object_matrix)
+
+if TYPE_CHECKING:  # trimesh is imported where a model file is read: it takes a second
+    from trimesh.visual.material import PBRMaterial, SimpleMaterial
 
 MODEL_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 GROUND_MESH = ASSETS_DIR / "meshes" / "ground.ply"
@@ -116,6 +117,7 @@ def up_rotation(up: str) -> tuple[tuple[int, int, int], ...]:
 def model_objects(path: Path) -> tuple[SceneObject, ...]:
     """The objects of a model file: one per mesh it places, each with its material
     (model_material)."""
+    import trimesh
     geometry = read_geometry(path)
     # What trimesh's glTF reader drops (wrap modes, normal scale, exact factors).
     gltf = read_materials(path) if path.suffix.lower() in (".glb", ".gltf") else None
@@ -150,6 +152,7 @@ def model_material(geometry: Any, what: str, folder: Path, gltf: GltfMaterials |
     default Diffuse) where the file gives none. ``folder``: where an MTL's images lie;
     ``gltf``: the glTF's own materials (fsgl.gltf_json), which refine trimesh's where
     one matches it."""
+    from trimesh.visual.material import PBRMaterial, SimpleMaterial
     material = getattr(getattr(geometry, "visual", None), "material", None)
     if isinstance(material, PBRMaterial):
         return _pbr(material, what, gltf)
@@ -225,6 +228,7 @@ def _diffuse(material: SimpleMaterial, what: str, folder: Path) -> Diffuse | Non
 def _is_placeholder(image: Any) -> bool:
     """Whether ``image`` is the one-colour image trimesh gives uvs that come without a
     material (an OBJ's vt without an MTL): no texture of the file's."""
+    from trimesh.visual.material import color_image
     placeholder = color_image()
     return image.size == placeholder.size and np.array_equal(np.asarray(image), np.asarray(placeholder))
 

@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-import trimesh
 
 from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
@@ -159,6 +158,7 @@ def _ply_bytes(mesh: Mesh) -> bytes:
     """Binary PLY with the mesh's own normals (the loader keeps a file's normals) and its
     texture coordinates as float64 s, t in trimesh's convention (t = 1 - v: fsgl.mesh
     flips them back exactly; float64 holds 1 - v of a float32 v exactly)."""
+    import trimesh  # here, not at the top: it takes a second to import
     geometry = trimesh.Trimesh(mesh.vertices, mesh.faces, vertex_normals=mesh.normals, process=False)
     if mesh.uvs is not None:
         uv = mesh.uvs.astype(np.float64)
