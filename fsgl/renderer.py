@@ -25,6 +25,7 @@ from fsgl.defaults import DEFAULT_SAMPLER
 from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
+from fsgl.gbuffer_cache import GBufferCache
 from fsgl.geometry import SceneGeometry
 from fsgl.materials.textures import check_texture_memory
 from fsgl.gl import ShaderLoader, create_headless_context, make_current
@@ -123,6 +124,8 @@ class Renderer:
         self.visibility_structure("exact")
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
+        # Renders of one view shade the same G-buffers; max_bytes = 0 draws them every time.
+        self.gbuffer_cache = GBufferCache(self.gbuffer_pass.render)
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset(),
                                      glossy=self.geometry.glossy)
         # False: no shadow test at all (fsgl.visibility.none), for the tools that time the
@@ -230,8 +233,10 @@ class Renderer:
                 # Their G-buffers are kept from the edge mask to the edge passes: rendering
                 # one is mostly vertex work, as dear at 256x192 as the edge passes themselves.
                 assert gbuffer is not None
-                gbuffers = [gbuffer] + [run.gbuffer(passes[0].jitter, aovs) for passes in plan.edges]
-                edges = edge_mask([{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers])
+                jitters = (used, *(passes[0].jitter for passes in plan.edges))
+                gbuffers = [gbuffer] + [run.gbuffer(jitter, aovs) for jitter in jitters[1:]]
+                edges = self.gbuffer_cache.edges(camera, jitters, lambda: edge_mask(
+                    [{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers]))
                 mask = run.mask(edges)
                 edge_sum = np.zeros((int(edges.sum()), 3), np.float64)
                 done = len(plan.centre)
@@ -270,6 +275,7 @@ class Renderer:
     def release(self) -> None:
         """Free the GL objects: passes, environment textures, visibility structures."""
         self.lighting.release()
+        self.gbuffer_cache.clear()
         self.gbuffer_pass.release()
         self.environment.release()
         for structure in self._visibility.values():
@@ -295,23 +301,25 @@ class _LightingRun:
             self.target = ctx.framebuffer([self.target_texture])
             setup.callback(self.target.release)
             self.owned = setup.pop_all()
-        self.kept: list[GBuffer] = []
-        self.owned.callback(lambda: [g.release() for g in self.kept])
+        self.kept: list[GBuffer] = []  # acquired from the renderer's G-buffer cache
+        self.owned.callback(lambda: [self.renderer.gbuffer_cache.release(g) for g in self.kept])
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.owned.close()
 
     def gbuffer(self, jitter: tuple[float, float], aovs: AovSum) -> GBuffer:
-        """A G-buffer at ``jitter``, kept until ``drop`` or the end; its AOVs go into ``aovs``."""
+        """A G-buffer at ``jitter`` (drawn, or kept from an earlier render of the view),
+        held until ``drop`` or the end; its AOVs go into ``aovs``."""
         with self.timer.gpu("gbuffer"):
-            self.kept.append(self.renderer.gbuffer_pass.render(self.camera, jitter))
-        aovs.add(self.kept[-1])
-        return self.kept[-1]
+            gbuffer, _ = self.renderer.gbuffer_cache.acquire(self.camera, jitter)
+        self.kept.append(gbuffer)
+        aovs.add(gbuffer)
+        return gbuffer
 
     def drop(self, gbuffer: GBuffer) -> None:
         self.kept.remove(gbuffer)
-        gbuffer.release()
+        self.renderer.gbuffer_cache.release(gbuffer)
 
     def mask(self, edges: np.ndarray) -> moderngl.Texture:
         """The edge mask as a one-channel texture (GL rows), released at the end."""

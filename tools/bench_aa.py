@@ -74,6 +74,7 @@ def main() -> None:
     args = parser.parse_args()
     scene = load_scene(DEFAULT_SCENE, width=args.size[0], height=args.size[1])
     renderer = Renderer(scene)
+    renderer.gbuffer_cache.max_bytes = 0  # time whole renders, G-buffers included (fsgl.gbuffer_cache)
     reference = renderer.render("reference", args.reference_spp, pixel_filter="box", aa=1)
     edges = supersampled_edges(renderer)
     interior = ~edges

@@ -78,6 +78,7 @@ def main() -> None:
     for size in args.sizes.split(","):
         width, height = (int(v) for v in size.split("x"))
         renderer = Renderer(scene.with_overrides(width=width, height=height))
+        renderer.gbuffer_cache.max_bytes = 0  # time whole renders, G-buffers included (fsgl.gbuffer_cache)
         print(f"\n{args.scene.name} {width}x{height}, M = {args.spp}, medians of {args.repeats}; "
               f"{renderer.ctx.info['GL_RENDERER']}")
         print(f"{'visibility':<10} {'sampler':<14} {'gbuffer ms':>10} {'lighting ms':>11} {'rays ms':>8} "

@@ -39,6 +39,7 @@ from bench_errors import timed_errors  # noqa: E402
 def compare(scene: Scene, spp: int, mitsuba_spp: int) -> dict[str, float | np.ndarray]:
     start = time.perf_counter()
     renderer = Renderer(scene)
+    renderer.gbuffer_cache.max_bytes = 0  # time whole renders, G-buffers included (fsgl.gbuffer_cache)
     gbuffer = renderer.gbuffer()
     normal = gbuffer.read("normal")
     mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
@@ -61,6 +62,7 @@ def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, tu
     from fsgl.export.mitsuba import mitsuba_scene_dict
 
     renderer = Renderer(scene)
+    renderer.gbuffer_cache.max_bytes = 0  # time whole renders, G-buffers included (fsgl.gbuffer_cache)
     gbuffer = renderer.gbuffer()
     normal = gbuffer.read("normal")
     mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
