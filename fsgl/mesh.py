@@ -309,15 +309,20 @@ def _concatenate_optional(arrays: list[np.ndarray | None], counts: list[int], wi
 def load_mesh(path: Path) -> Mesh:
     """Load any format trimesh reads; the file's own vertex normals are kept. A plain PLY
     (fsgl.ply) is read without trimesh, into the same arrays."""
+    return load_plain_ply(path) or from_trimesh_geometry(read_geometry(path), source=str(path))
+
+
+def load_plain_ply(path: Path) -> Mesh | None:
+    """The mesh of a plain binary PLY (positions, normals, triangles: fsgl.ply), as trimesh
+    would give it; None for any other file, which trimesh must read."""
     _check_mesh_file(path)
-    if Path(path).suffix.lower() == ".ply":
-        try:
-            ply = read_ply_triangles(path)
-        except OSError as exc:
-            raise FsglError(f"cannot read mesh {path}: {exc.strerror or exc}") from None
-        if ply is not None:
-            return Mesh.create(ply.vertices, ply.faces, ply.normals, str(path))
-    return from_trimesh_geometry(read_geometry(path), source=str(path))
+    if Path(path).suffix.lower() != ".ply":
+        return None
+    try:
+        ply = read_ply_triangles(path)
+    except OSError as exc:
+        raise FsglError(f"cannot read mesh {path}: {exc.strerror or exc}") from None
+    return None if ply is None else Mesh.create(ply.vertices, ply.faces, ply.normals, str(path))
 
 
 def _check_mesh_file(path: Path) -> None:

@@ -20,7 +20,7 @@ from fsgl.errors import FsglError
 from fsgl.gltf_json import GltfMaterials, read_materials
 from fsgl.materials import Diffuse, Material, Pbr, Texture
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
-from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, read_geometry, scene_parts
+from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, load_plain_ply, read_geometry, scene_parts
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.scene import (DEFAULT_ALBEDO, SCENE_SUFFIX, Camera, Environment, Scene, SceneObject,
                         framing_camera, load_environment, load_scene as load_scene_file, object_matrix)
@@ -117,6 +117,9 @@ def up_rotation(up: str) -> tuple[tuple[int, int, int], ...]:
 def model_objects(path: Path) -> tuple[SceneObject, ...]:
     """The objects of a model file: one per mesh it places, each with its material
     (model_material)."""
+    plain = load_plain_ply(path)  # one mesh and no material: what trimesh would make of it
+    if plain is not None:
+        return (SceneObject(plain, name=path.stem, source=Path(os.path.abspath(path))),)
     import trimesh
     geometry = read_geometry(path)
     # What trimesh's glTF reader drops (wrap modes, normal scale, exact factors).

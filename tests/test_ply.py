@@ -1,5 +1,5 @@
 """fsgl.ply reads plain binary PLY into the arrays trimesh's reader gives, and leaves every
-other file to trimesh; loading the default scene does not import trimesh."""
+other file to trimesh; loading the default scene or a PLY model does not import trimesh."""
 
 from __future__ import annotations
 
@@ -120,10 +120,25 @@ def test_other_files_are_left_to_trimesh(tmp_path, mesh_arrays):
     assert load_mesh(declined["uvs"]).uvs is not None
 
 
-def test_the_default_scene_loads_without_importing_trimesh():
-    script = ("import sys; from fsgl.model import load_scene; from fsgl.resources import DEFAULT_SCENE; "
-              "load_scene(DEFAULT_SCENE); import fsgl.cli; "
+def test_the_default_scene_and_a_ply_model_load_without_importing_trimesh():
+    script = ("import sys; from fsgl.model import load_scene; from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE; "
+              "load_scene(DEFAULT_SCENE); load_scene(ASSETS_DIR / 'meshes' / 'torus_knot.ply'); import fsgl.cli; "
               "print(sorted(m for m in ('trimesh', 'scipy', 'networkx') if m in sys.modules))")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("path", ASSET_MESHES[:2], ids=lambda p: p.name)
+def test_a_plain_ply_model_is_the_object_trimesh_would_make(path, monkeypatch):
+    from fsgl import model
+
+    fast = model.model_objects(path)
+    monkeypatch.setattr(model, "load_plain_ply", lambda _: None)
+    slow = model.model_objects(path)
+    assert len(fast) == len(slow) == 1
+    a, b = fast[0], slow[0]
+    assert (a.name, a.source, a.material, a.albedo) == (b.name, b.source, b.material, b.albedo)
+    assert np.array_equal(a.matrix, b.matrix)
+    for name in ("vertices", "normals", "faces"):
+        assert np.array_equal(getattr(a.mesh, name), getattr(b.mesh, name)), name
