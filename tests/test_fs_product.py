@@ -73,25 +73,36 @@ def test_a_bin_that_sees_no_light_has_a_zero_cdf():
     assert fs_product.sample_uv(tables, product, int(up), np.float32(0.5), np.full(4, 0.5, np.float32)) is None
 
 
-def exact_irradiance(env: EnvironmentMap, normal: np.ndarray) -> np.ndarray:
-    """∫ L cos⁺ dω / π by the midpoint rule over a 4× supersampled texel grid."""
+NORMALS = {"up": (0.0, 1.0, 0.0), "at-the-sun": tuple(SUN), "sun-at-the-horizon": (0.6, 0.3, 0.74),
+           "sun-below": (0.77, 0.05, 0.64)}
+
+
+def exact_irradiance(env: EnvironmentMap, normals: np.ndarray) -> np.ndarray:
+    """∫ L cos⁺ dω / π for each of the (K, 3) unit normals, (K, 3): the midpoint rule over a
+    4× supersampled texel grid, its directions and radiance computed once for all K."""
     h, w = 4 * env.height, 4 * env.width
     v, u = np.meshgrid((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w, indexing="ij")
     d = env.to_world(uv_to_direction(np.stack([u, v], -1))).reshape(-1, 3)
-    weight = np.maximum(d @ normal, 0.0) * (np.sin(math.pi * v).reshape(-1) * 2 * math.pi ** 2 / (h * w)) / math.pi
-    return (env.lookup(d) * weight[:, None]).sum(axis=0)
+    solid_angle = np.sin(math.pi * v).reshape(-1) * 2 * math.pi ** 2 / (h * w)
+    weights = np.maximum(d @ normals.T, 0.0) * (solid_angle / math.pi)[:, None]  # (P, K)
+    return weights.T @ env.lookup(d)
 
 
-@pytest.mark.parametrize("normal", [(0.0, 1.0, 0.0), tuple(SUN), (0.6, 0.3, 0.74), (0.77, 0.05, 0.64)],
-                         ids=["up", "at-the-sun", "sun-at-the-horizon", "sun-below"])
-def test_numpy_estimate_is_unbiased_under_a_sun(clear_sky, normal):
-    n = np.array(normal) / np.linalg.norm(normal)
+@pytest.fixture(scope="module")
+def exact_irradiances(clear_sky) -> dict[str, np.ndarray]:
+    normals = np.array([np.array(n) / np.linalg.norm(n) for n in NORMALS.values()])
+    return dict(zip(NORMALS, exact_irradiance(clear_sky.env, normals)))
+
+
+@pytest.mark.parametrize("name", list(NORMALS))
+def test_numpy_estimate_is_unbiased_under_a_sun(clear_sky, exact_irradiances, name):
+    n = np.array(NORMALS[name]) / np.linalg.norm(NORMALS[name])
     albedo = np.array([0.8, 0.6, 0.4])
     point = ShadingPoint(n, albedo, (3, 4))
     estimates = np.array([fs_product.estimate(PixelPass(clear_sky, point, 32, (16, 64), seed, 0,
                                                         point.visibility_of_surface, (0.0, 0.0)))
                           for seed in range(160)])
-    exact = albedo * exact_irradiance(clear_sky.env, n)
+    exact = albedo * exact_irradiances[name]
     standard_error = estimates.std(axis=0, ddof=1) / math.sqrt(len(estimates))
     assert np.all(np.abs(estimates.mean(axis=0) - exact) <= 4 * standard_error + 2e-3 * exact), (
         estimates.mean(axis=0), exact, standard_error)

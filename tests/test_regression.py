@@ -59,9 +59,11 @@ PLANT_CASES = [c for c in CASES if c.visibility == "exact" and c.scene == "defau
 
 def _params(cases: list[rg.Case]) -> list:
     """One parameter per case; under pytest-xdist a case's tests run on one worker, so that
-    the statistical test reuses the tight test's render (RendererPool.render)."""
-    return [pytest.param(case, id=case.name, marks=pytest.mark.xdist_group(f"regression-{case.name}"))
-            for case in cases]
+    the statistical test reuses the tight test's render (RendererPool.render), and so do the
+    cases that differ only in their map: one lighting program serves them (a cold shader
+    cache compiles it once, not on both workers at once)."""
+    return [pytest.param(case, id=case.name, marks=pytest.mark.xdist_group(
+        f"regression-{case.scene}-{case.visibility}-{case.sampler}")) for case in cases]
 
 
 @pytest.fixture(scope="module")
