@@ -20,7 +20,7 @@ from typing import Any, Callable, Iterator, Sequence, TypeVar, cast
 import moderngl
 import numpy as np
 
-from fsgl.aovs import AovSum, check_aovs, render_aovs
+from fsgl.aovs import CENTRE, AovSum, check_aovs, render_aovs
 from fsgl.defaults import DEFAULT_SAMPLER
 from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.edges import EDGE_TARGETS, edge_mask
@@ -155,15 +155,18 @@ class Renderer:
 
     @on_its_context
     def aovs(self, names: str | Sequence[str], camera: Camera | None = None,
-             jitters: Sequence[tuple[float, float]] = ((0.0, 0.0),)) -> dict[str, np.ndarray]:
-        """The AOVs ``names`` (fsgl.aovs.AOVS: depth, normal, albedo, position, object) as
-        arrays, row 0 = top. One G-buffer pass per sub-pixel jitter, so that a caller that
-        jitters its colour passes can pass the same offsets: continuous AOVs are averaged
-        over them, `object` is the first jitter's. The default: pixel centres, as render's."""
+             jitters: Sequence[tuple[float, float]] = ((0.0, 0.0),),
+             point: tuple[float, float] = CENTRE) -> dict[str, np.ndarray]:
+        """The AOVs ``names`` (fsgl.aovs.AOVS: depth, normal, albedo, position, object,
+        coverage) as arrays, row 0 = top. One G-buffer pass per sub-pixel jitter, so that a
+        caller that jitters its colour passes can pass the same offsets: the box AOVs
+        (albedo, coverage) are averaged over them; the point AOVs are sampled at ``point``
+        (default the pixel centre), with one more pass if the jitters leave it out. The
+        default: pixel centres, as render's."""
         camera = camera or self.scene.camera
         self._check_image_size(camera)
         with _out_of_memory_as_error(self.ctx, camera):
-            return render_aovs(self.gbuffer_pass.render, camera, names, jitters)
+            return render_aovs(self.gbuffer_pass.render, camera, names, jitters, point)
 
     @on_its_context
     def visibility_structure(self, mode: str) -> VisibilityStructure:
@@ -202,8 +205,8 @@ class Renderer:
                          hooks: RenderHooks | None = None,
                          **options: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """``render``'s image and the AOVs ``aovs`` (fsgl.aovs.AOVS) of the G-buffers it
-        rendered: the mean over its sub-pixel positions (PassPlan.positions), `object` the
-        first position's."""
+        rendered: the box AOVs the mean over its sub-pixel positions (PassPlan.positions),
+        the point AOVs (depth, normal, position, object) the pixel centre's."""
         names = check_aovs(aovs)  # a bad name fails before rendering
         return self._render(settings_of(settings, spp, options), camera or self.scene.camera, hooks, names)
 
@@ -247,6 +250,7 @@ class Renderer:
                         done += 1
                         run.advanced(done)
                 image[edges] = (image[edges] + edge_sum / len(plan.edges[0])) / settings.aa
+            run.point_for(aovs)
         image = image.astype(np.float32)
         bad = ~np.isfinite(image)
         if bad.any():  # a renderer bug, never a silent NaN image
@@ -311,10 +315,20 @@ class _LightingRun:
     def gbuffer(self, jitter: tuple[float, float], aovs: AovSum) -> GBuffer:
         """A G-buffer at ``jitter`` (drawn, or kept from an earlier render of the view),
         held until ``drop`` or the end; its AOVs go into ``aovs``."""
+        gbuffer = self._acquire(jitter)
+        aovs.add(gbuffer, jitter)
+        return gbuffer
+
+    def point_for(self, aovs: AovSum) -> None:
+        """The point AOVs' G-buffer at the pixel centres, where the colour's positions left
+        it out (the box filter, a later frame): theirs alone, not the box AOVs'."""
+        if aovs.needs_point:
+            aovs.add_point(self._acquire(aovs.point))
+
+    def _acquire(self, jitter: tuple[float, float]) -> GBuffer:
         with self.timer.gpu("gbuffer"):
             gbuffer, _ = self.renderer.gbuffer_cache.acquire(self.camera, jitter)
         self.kept.append(gbuffer)
-        aovs.add(gbuffer)
         return gbuffer
 
     def drop(self, gbuffer: GBuffer) -> None:
@@ -412,7 +426,7 @@ def render(scene: Scene, settings: RenderSettings | str = DEFAULT_SAMPLER, spp: 
         spp: M, the visibility-tested samples per pixel; default the sampler's.
         ctx: a moderngl context to render on; default a new headless one.
         hooks: progress and the other RenderHooks (fsgl.render_hooks).
-        aovs: AOV names (a list or ``"depth,object"``): depth, normal, albedo, position, object.
+        aovs: AOV names (a list or ``"depth,object"``): depth, normal, albedo, position, object, coverage.
 
     Returns:
         The image; with ``aovs``, the pair ``(image, {name: array})``.

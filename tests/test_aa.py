@@ -68,7 +68,7 @@ def test_an_edge_pixel_is_the_mean_of_what_its_positions_see_in_a_furnace(gl_ctx
     renderer = Renderer(scene, gl_ctx)
     try:
         image = renderer.render("brdf", 8, aa=4)
-        covered = np.stack([renderer.aovs(["object"], jitters=[p])["object"] >= 0 for p in aa_positions(4)])
+        covered = np.stack([renderer.aovs(["object"], point=p)["object"] >= 0 for p in aa_positions(4)])
     finally:
         renderer.release()
     sky = np.array([1.0, 0.5, 2.0])

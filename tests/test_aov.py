@@ -1,9 +1,11 @@
 """AOVs (fsgl/aovs.py): depth against Mitsuba 3's depth AOV, normals, positions, object ids,
-jitter averaging, the EXR channels, and the CLI's and batch's handling. 48x36 images."""
+coverage against a square's exact area, point AOVs at the pixel centre and box AOVs over
+the colour's positions, the EXR channels, and the CLI's and batch's handling. 48x36 images."""
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -58,10 +60,12 @@ def test_arrays_have_the_documented_shapes_and_types(aovs):
     for name in ("normal", "albedo", "position"):
         assert aovs[name].shape == (H, W, 3) and aovs[name].dtype == np.float32
     assert aovs["depth"].dtype == np.float32 and aovs["object"].dtype == np.int32
+    assert aovs["coverage"].shape == (H, W) and aovs["coverage"].dtype == np.float32
     background = aovs["object"] == BACKGROUND_OBJECT
     assert background[0].all() and not background[-1].any()  # sky at the top, ground at the bottom
-    for name in ("depth", "normal", "albedo", "position"):
+    for name in ("depth", "normal", "albedo", "position", "coverage"):
         assert not aovs[name][background].any(), name
+    np.testing.assert_array_equal(aovs["coverage"][~background], 1.0)  # one position, the centre
 
 
 def test_depth_agrees_with_mitsubas_depth_aov_on_interior_pixels(scene, aovs):
@@ -134,16 +138,113 @@ def test_object_ids_are_the_nearest_objects_index_and_albedo_its_albedo(gl_ctx, 
     np.testing.assert_allclose(aovs["albedo"][covered], albedos[aovs["object"][covered]], atol=1e-6)
 
 
-def test_continuous_aovs_average_the_jitters_and_object_takes_the_first(gl_ctx, scene):
+POINT_AOVS = [name for name, aov in AOVS.items() if aov.point]
+BOX_AOVS = [name for name, aov in AOVS.items() if not aov.point]
+
+
+def test_point_and_box_aovs_are_those_documented():
+    assert POINT_AOVS == ["depth", "normal", "position", "object"]
+    assert BOX_AOVS == ["albedo", "coverage"]
+
+
+def test_box_aovs_average_the_jitters_and_point_aovs_are_the_centres(gl_ctx, scene):
     renderer = Renderer(scene, gl_ctx)
     jitters = [(0.25, -0.125), (-0.375, 0.25)]
-    each = [renderer.aovs(["depth", "normal", "object"], jitters=[j]) for j in jitters]
-    both = renderer.aovs(["depth", "normal", "object"], jitters=jitters)
+    each = [renderer.aovs(BOX_AOVS, jitters=[j]) for j in jitters]
+    both = renderer.aovs(list(AOVS), jitters=jitters)  # the centre is not among them
+    centre = renderer.aovs(list(AOVS))
     renderer.release()
-    for name in ("depth", "normal"):
+    for name in BOX_AOVS:
         np.testing.assert_allclose(both[name], (each[0][name] + each[1][name]) / 2, rtol=1e-6, atol=1e-7)
-    np.testing.assert_array_equal(both["object"], each[0]["object"])
-    assert (each[0]["object"] != each[1]["object"]).any()  # the jitters did move the silhouettes
+    for name in POINT_AOVS:
+        np.testing.assert_array_equal(both[name], centre[name])
+    assert (each[0]["albedo"] != each[1]["albedo"]).any()  # the jitters did move the silhouettes
+    # A point AOV at another point: what that position sees.
+    at_first = renderer_aovs(gl_ctx, scene, POINT_AOVS, point=jitters[0])
+    for name in POINT_AOVS:
+        np.testing.assert_array_equal(at_first[name], renderer_aovs(gl_ctx, scene, POINT_AOVS, jitters=[jitters[0]],
+                                                                   point=jitters[0])[name])
+    assert (at_first["object"] != centre["object"]).any()
+
+
+def renderer_aovs(gl_ctx, scene: Scene, names, **options) -> dict[str, np.ndarray]:
+    renderer = Renderer(scene, gl_ctx)
+    try:
+        return renderer.aovs(names, **options)
+    finally:
+        renderer.release()
+
+
+@pytest.mark.parametrize("options", [{"aa": 4}, {"aa": 1, "pixel_filter": "box"}, {"aa": 4, "frame": 2}],
+                         ids=["aa4", "box-filter", "aa4-frame2"])
+def test_a_renders_point_aovs_are_its_pixel_centres_and_box_aovs_its_positions(gl_ctx, scene, options):
+    renderer = Renderer(scene, gl_ctx)
+    sampler, spp = ("reference", 64) if options.get("pixel_filter") else ("brdf", 4)
+    _, aovs = renderer.render_with_aovs(list(AOVS), sampler, spp, **options)
+    centre = renderer.aovs(POINT_AOVS)
+    from fsgl.pass_plan import PassPlan
+    from fsgl.renderer import settings_of
+    positions = PassPlan.of(settings_of(sampler, spp, options)).positions()
+    assert (0.0, 0.0) not in positions or not options.get("pixel_filter")
+    box = renderer.aovs(BOX_AOVS, jitters=positions)
+    renderer.release()
+    for name in POINT_AOVS:
+        np.testing.assert_array_equal(aovs[name], centre[name], err_msg=name)
+    for name in BOX_AOVS:
+        np.testing.assert_allclose(aovs[name], box[name], rtol=1e-6, atol=1e-7, err_msg=name)
+
+
+@pytest.mark.parametrize("against", ["sky", "ground"])
+def test_an_anti_aliased_depth_is_a_surfaces_at_silhouettes(gl_ctx, scene, against):
+    """No flying pixels: where the N positions see different depths (a sphere's silhouette
+    against the sky, the default scene's objects against the ground behind them), the
+    pixel's depth is one of them."""
+    import trimesh
+
+    from conftest import flat_shaded
+    from fsgl.pass_plan import aa_positions
+    from test_gl_render import furnace_scene
+
+    if against == "sky":
+        scene = furnace_scene(flat_shaded(trimesh.creation.icosphere(subdivisions=2)))
+    renderer = Renderer(scene, gl_ctx)
+    _, aovs = renderer.render_with_aovs(["depth"], "brdf", 4, aa=4)
+    seen = np.stack([renderer.aovs(["depth"], point=p)["depth"] for p in aa_positions(4)])
+    renderer.release()
+    differ = (seen.max(axis=0) - seen.min(axis=0)) > 0.05 * seen.max(axis=0)
+    silhouettes = differ & ((seen.min(axis=0) == 0.0) if against == "sky" else (seen.min(axis=0) > 0.0))
+    assert silhouettes.sum() > 20
+    assert np.all(np.any(aovs["depth"][None] == seen, axis=0))
+    assert np.all(aovs["depth"][silhouettes] == seen[0][silhouettes])  # the centre's
+
+
+def test_coverage_of_a_square_seen_head_on_is_its_area_in_each_pixel(gl_ctx):
+    """`A` against the exact area of a square's image in each pixel: within 1/N for the N = 4
+    positions of `--aa 4`, 0 and 1 exactly away from its edges."""
+    from fsgl.mesh import Mesh
+    from fsgl.scene import Camera, Environment, SceneObject
+
+    w, h, distance = 32, 24, 3.0
+    x0, x1, y0, y1 = -0.53, 0.61, -0.37, 0.44
+    quad = Mesh.create(np.array([[x0, y0, 0], [x1, y0, 0], [x1, y1, 0], [x0, y1, 0]], float),
+                       np.array([[0, 1, 2], [0, 2, 3]]), source="square")
+    camera = Camera(eye=(0.0, 0.0, distance), target=(0.0, 0.0, 0.0), fov_y=40.0, width=w, height=h)
+    renderer = Renderer(Scene(camera, Environment(constant=(1.0, 1.0, 1.0)), (SceneObject(quad, name="square"),)),
+                        gl_ctx)
+    _, aovs = renderer.render_with_aovs(["coverage"], "brdf", 4, aa=4)
+    renderer.release()
+    half_height = math.tan(math.radians(camera.fov_y) / 2) * distance
+    half_width = half_height * w / h
+    u0, u1 = ((np.array([x0, x1]) / half_width + 1) * w / 2)          # image columns, from the left
+    v0, v1 = ((1 - np.array([y1, y0]) / half_height) * h / 2)         # image rows, from the top
+    cols, rows = np.arange(w), np.arange(h)
+    overlap_x = np.clip(np.minimum(cols + 1, u1) - np.maximum(cols, u0), 0, 1)
+    overlap_y = np.clip(np.minimum(rows + 1, v1) - np.maximum(rows, v0), 0, 1)
+    exact = overlap_y[:, None] * overlap_x[None, :]
+    assert ((exact > 0) & (exact < 1)).sum() > 40
+    assert np.abs(aovs["coverage"] - exact).max() <= 1 / 4 + 1e-6
+    np.testing.assert_array_equal(aovs["coverage"][exact == 1.0], 1.0)
+    np.testing.assert_array_equal(aovs["coverage"][exact == 0.0], 0.0)
 
 
 def test_render_returns_the_image_and_the_aovs(gl_ctx, scene):
@@ -155,7 +256,7 @@ def test_render_returns_the_image_and_the_aovs(gl_ctx, scene):
 
 def test_unknown_names_are_one_line_errors():
     with pytest.raises(FsglError, match=r"^unknown AOV 'zdepth'; choose from depth, normal, albedo, "
-                                        r"position, object$"):
+                                        r"position, object, coverage$"):
         check_aovs(["depth", "zdepth"])
     assert check_aovs("object, depth,object") == ("object", "depth")
 
@@ -167,7 +268,7 @@ def test_the_exr_holds_the_named_channels_and_reads_back(tmp_path, aovs):
     read = oiio.ImageBuf(str(path))
     names = list(read.spec().channelnames)
     assert sorted(names) == sorted(["R", "G", "B", "Z", "N.X", "N.Y", "N.Z", "albedo.R", "albedo.G",
-                                    "albedo.B", "P.X", "P.Y", "P.Z", "object.id"])
+                                    "albedo.B", "P.X", "P.Y", "P.Z", "object.id", "A"])
     pixels = read.get_pixels(oiio.FLOAT)
     channel = {name: pixels[..., k] for k, name in enumerate(names)}
     np.testing.assert_array_equal(np.dstack([channel[c] for c in "RGB"]), image)
@@ -175,6 +276,7 @@ def test_the_exr_holds_the_named_channels_and_reads_back(tmp_path, aovs):
     np.testing.assert_array_equal(np.dstack([channel[f"N.{a}"] for a in "XYZ"]), aovs["normal"])
     np.testing.assert_array_equal(np.dstack([channel[f"P.{a}"] for a in "XYZ"]), aovs["position"])
     np.testing.assert_array_equal(channel["object.id"].astype(np.int32), aovs["object"])
+    np.testing.assert_array_equal(channel["A"], aovs["coverage"])
 
 
 def test_png_with_aovs_is_refused_before_rendering(tmp_path, aovs, capsys):

@@ -44,19 +44,21 @@ def fresh_cache(renderer: Renderer, max_bytes: int) -> CountedDraws:
     ("fs-product", {"aa": 4}), ("brdf", {"aa": 1}), ("reference", {"pixel_filter": "box", "aa": 1}),
 ])
 def test_a_view_rendered_again_shades_the_kept_g_buffers_to_the_same_image(renderer, sampler, options):
+    # M = 20 and 10: fs-product compiles a program per M, and tests/test_uniforms.py counts
+    # those of M = 61, 47, 16 and 12 on the shared context.
     uncached = fresh_cache(renderer, 0)
-    first = renderer.render(sampler, 16, seed=1, **options)
-    again = renderer.render(sampler, 16, seed=1, **options)
+    first = renderer.render(sampler, 20, seed=1, **options)
+    again = renderer.render(sampler, 20, seed=1, **options)
     assert np.array_equal(first, again)
     drawn_per_render = uncached.count // 2
     assert drawn_per_render >= 1
 
     cached = fresh_cache(renderer, 64 << 20)
-    images = [renderer.render(sampler, 16, seed=1, **options) for _ in range(3)]
+    images = [renderer.render(sampler, 20, seed=1, **options) for _ in range(3)]
     assert all(np.array_equal(image, first) for image in images)
     assert cached.count == drawn_per_render  # the second and third renders drew none
     # Another seed and M: the same view, the same G-buffers.
-    renderer.render(sampler, 8, seed=5, **options)
+    renderer.render(sampler, 10, seed=5, **options)
     assert cached.count == drawn_per_render
 
 
@@ -74,10 +76,10 @@ def test_another_view_draws_its_own(renderer):
 def test_the_cache_keeps_no_more_than_its_budget(renderer):
     one = 40 * 30 * BYTES_PER_PIXEL
     draws = fresh_cache(renderer, 2 * one)  # two G-buffers of this size
-    renderer.render("fs-product", 8, aa=4)  # four positions: two kept afterwards
+    renderer.render("fs-product", 10, aa=4)  # four positions: two kept afterwards
     assert draws.count == 4
     assert renderer.gbuffer_cache.kept == 2
-    renderer.render("fs-product", 8, aa=4)
+    renderer.render("fs-product", 10, aa=4)
     assert renderer.gbuffer_cache.kept == 2
     # A box filter's passes each have their own jitter: never more than the budget kept.
     renderer.render("reference", 64, pixel_filter="box", aa=1)
