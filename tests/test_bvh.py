@@ -26,7 +26,7 @@ from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE, GLSL_DIR
 from fsgl.scene import load_scene
 from fsgl.visibility import bvh as bvh_module
-from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_BLOCKS, MAX_DEPTH, NODE_BYTES,
+from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_BLOCKS, MAX_DEPTH,
                                  TRIANGLE_BYTES, Bvh, build_bvh, check_triangle_count, degenerate_triangles)
 from conftest import KERNELS
 

@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import OpenImageIO as oiio
 import pytest
 
 from fsgl import colour, envmap

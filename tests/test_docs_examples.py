@@ -55,6 +55,8 @@ SPEC_SIZE = re.compile(r"^(width|height)\s*=\s*\d+\s*$")
 EXCLUDED = {
     "bash tools/setup.sh": "installs system packages with apt-get (sudo) and pip-installs a .venv",
     "bash .ci/run": "the whole test suite and the docs build, of which this test is a part",
+    "PYTHONPATH=tools .venv/bin/python -m pytest": "the whole test suite, of which this test is a part",
+    "python tools/suite_cpu.py": "reports what the suite run above recorded",
     "fsgl view": "opens a window and waits for the user (tests/test_viewer.py drives the viewer "
                  "under Xvfb with --script)",
     "python tools/make_figures.py --only": "rewrites docs/figures/ in the checkout",

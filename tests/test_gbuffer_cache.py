@@ -44,8 +44,6 @@ def fresh_cache(renderer: Renderer, max_bytes: int) -> CountedDraws:
     ("fs-product", {"aa": 4}), ("brdf", {"aa": 1}), ("reference", {"pixel_filter": "box", "aa": 1}),
 ])
 def test_a_view_rendered_again_shades_the_kept_g_buffers_to_the_same_image(renderer, sampler, options):
-    # M = 20 and 10: fs-product compiles a program per M, and tests/test_uniforms.py counts
-    # those of M = 61, 47, 16 and 12 on the shared context.
     uncached = fresh_cache(renderer, 0)
     first = renderer.render(sampler, 20, seed=1, **options)
     again = renderer.render(sampler, 20, seed=1, **options)

@@ -9,7 +9,7 @@ import pytest
 
 import fsgl
 from fsgl.errors import FsglError
-from fsgl.gl import ShaderLoader
+from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.gl.bindings import BINDING_FREE
 from fsgl.gl.shaders import programs_of
 from fsgl.gl.uniforms import set_uniform
@@ -75,33 +75,44 @@ def test_every_variant_has_its_required_uniforms(tiny_renderer, mode):
         assert image.shape == (24, 32, 3)
 
 
-def test_m_is_a_uniform_except_where_it_sizes_arrays(tiny_renderer):
+@pytest.fixture(scope="module")
+def counting_renderer():
+    """tiny_renderer's scene on a context of its own: the tests that count the programs a
+    render compiles cannot see what other tests compiled on the shared one."""
+    ctx = create_headless_context()
+    scene = fsgl.load_scene(DEFAULT_SCENE)
+    renderer = Renderer(replace(scene, camera=replace(scene.camera, width=32, height=24)), ctx=ctx)
+    yield renderer
+    renderer.release()
+    ctx.release()
+
+
+def test_m_is_a_uniform_except_where_it_sizes_arrays(counting_renderer):
     """One program serves every M of a sampler that reads M from the uniform pass_spp
     (glsl/sampling/pass_spp.glsl), the centre and the edge passes of an anti-aliased
     render among them; fs-mis and fs-product size arrays by M (Sampler.compiles_spp) and
-    compile one program per M: M = 61 and 47, and their edge passes' 16 and 12, which no
-    other test uses."""
+    compile one program per M: M = 61 and 47, and their edge passes' 16 and 12."""
     assert {name for name, s in SAMPLERS.items() if s.compiles_spp} == {"fs-mis", "fs-product"}
-    cache = programs_of(tiny_renderer.ctx)
+    cache = programs_of(counting_renderer.ctx)
     for sampler in SAMPLERS:
-        tiny_renderer.render(sampler, spp=5, aa=4)
+        counting_renderer.render(sampler, spp=5, aa=4)
     before = len(cache)
     for sampler in SAMPLERS:
         for spp in (61, 47):
-            tiny_renderer.render(sampler, spp=spp, aa=4)
+            counting_renderer.render(sampler, spp=spp, aa=4)
         assert len(cache) == before + (4 if SAMPLERS[sampler].compiles_spp else 0), sampler
         before = len(cache)
 
 
-def test_a_sampler_that_reads_no_grid_has_one_program_for_every_grid(tiny_renderer):
+def test_a_sampler_that_reads_no_grid_has_one_program_for_every_grid(counting_renderer):
     """The grid's resolution is compiled only into the programs that read it
-    (Sampler.reads_grid); a 12 x 40 grid, which no other test uses, compiles those anew."""
-    cache = programs_of(tiny_renderer.ctx)
+    (Sampler.reads_grid); a 12 x 40 grid compiles those anew."""
+    cache = programs_of(counting_renderer.ctx)
     for sampler in SAMPLERS:
-        tiny_renderer.render(sampler, spp=4, aa=1)
+        counting_renderer.render(sampler, spp=4, aa=1)
     before = len(cache)
     for sampler in SAMPLERS:
-        tiny_renderer.render(sampler, spp=4, grid=(12, 40), aa=1)
+        counting_renderer.render(sampler, spp=4, grid=(12, 40), aa=1)
         assert len(cache) == before + (1 if SAMPLERS[sampler].reads_grid else 0), sampler
         before = len(cache)
 
