@@ -42,18 +42,17 @@ class GBufferCache:
         self._in_use: dict[int, tuple[tuple, GBuffer, int]] = {}  # id -> (key, G-buffer, users)
         self._edges: OrderedDict[tuple, np.ndarray] = OrderedDict()
 
-    def acquire(self, camera: Camera, jitter: Jitter) -> tuple[GBuffer, bool]:
-        """The G-buffer at ``jitter``, and whether it was drawn now (False: kept from an
-        earlier render). Hand it back with ``release``."""
+    def acquire(self, camera: Camera, jitter: Jitter) -> GBuffer:
+        """The G-buffer at ``jitter``: drawn now, or kept from an earlier render. Hand it
+        back with ``release``."""
         key = (camera_key(camera), (float(jitter[0]), float(jitter[1])))
         for ident, (used_key, gbuffer, users) in self._in_use.items():
             if used_key == key:
                 self._in_use[ident] = (key, gbuffer, users + 1)
-                return gbuffer, False
-        drawn = key not in self._idle
-        gbuffer = self._draw(camera, jitter) if drawn else self._idle.pop(key)
+                return gbuffer
+        gbuffer = self._idle.pop(key) if key in self._idle else self._draw(camera, jitter)
         self._in_use[id(gbuffer)] = (key, gbuffer, 1)
-        return gbuffer, drawn
+        return gbuffer
 
     def release(self, gbuffer: GBuffer) -> None:
         """A render is done with ``gbuffer``: keep it while it fits, else free it."""
@@ -92,8 +91,11 @@ class GBufferCache:
         self._edges.clear()
 
     def _trim(self) -> None:
-        while self._idle and sum(_bytes(g) for g in self._idle.values()) > self.max_bytes:
-            self._idle.popitem(last=False)[1].release()
+        kept = sum(_bytes(g) for g in self._idle.values())
+        while self._idle and kept > self.max_bytes:
+            gbuffer = self._idle.popitem(last=False)[1]
+            kept -= _bytes(gbuffer)
+            gbuffer.release()
 
 
 MAX_EDGE_MASKS = 16  # views whose edge masks are kept (a bool per pixel each)

@@ -1,5 +1,5 @@
-"""Triangle meshes: loading (plain PLY by fsgl.ply, the rest through trimesh), vertex normals, texture coordinates and
-tangents, transforms.
+"""Triangle meshes: loading (plain PLY by fsgl.ply, the rest through trimesh), vertex
+normals, texture coordinates and tangents, transforms.
 
 Texture coordinates are glTF's (docs/conventions.md, "Materials"): (0, 0) the image's
 top-left corner, u right, v down. trimesh's are OpenGL's (v up from the bottom: it flips a

@@ -50,13 +50,14 @@ def read_ply_triangles(path: Path) -> PlyTriangles | None:
     where the file has anything else or is not such a file (trimesh then reads it, and
     says what is wrong)."""
     with open(path, "rb") as file:
+        # The header decides first: a file this reader declines is read once, by trimesh.
+        head = file.read(MAX_HEADER_BYTES)
+        parsed = _header(head)
+        if parsed is None or not _plain_triangles(parsed[1]):
+            return None
+        file.seek(0)
         data = file.read()
-    parsed = _header(data)
-    if parsed is None:
-        return None
     endian, elements, body = parsed
-    if not _plain_triangles(elements):
-        return None
     vertex, face = elements
     has_normals = NORMAL[0] in dict(vertex.scalars)
     _, count_code, index_code = face.lists[0]

@@ -327,7 +327,7 @@ class _LightingRun:
 
     def _acquire(self, jitter: tuple[float, float]) -> GBuffer:
         with self.timer.gpu("gbuffer"):
-            gbuffer, _ = self.renderer.gbuffer_cache.acquire(self.camera, jitter)
+            gbuffer = self.renderer.gbuffer_cache.acquire(self.camera, jitter)
         self.kept.append(gbuffer)
         return gbuffer
 
