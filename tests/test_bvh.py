@@ -25,7 +25,7 @@ from fsgl.gl.bindings import BINDING_FREE
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE, GLSL_DIR
 from fsgl.scene import load_scene
-from fsgl.visibility import bvh as bvh_module
+from fsgl.visibility import bvh as bvh_module, bvh_build
 from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_BLOCKS, MAX_DEPTH,
                                  TRIANGLE_BYTES, Bvh, build_bvh, check_triangle_count, degenerate_triangles)
 from conftest import KERNELS
@@ -71,7 +71,7 @@ def axis_aligned(rng: np.random.Generator) -> np.ndarray:
 def skewed(rng: np.random.Generator) -> np.ndarray:
     """Clusters whose Morton codes are 1, 2, 4, ..., 2**62: an unclamped split peels off one
     cluster per level (depth ~ 63), so the depth bound has to kick in."""
-    grid = 2 ** bvh_module.MORTON_BITS - 1
+    grid = 2 ** bvh_build.MORTON_BITS - 1
     centres = np.zeros((64, 3))
     for bit in range(63):  # code bit 3k + 2 - axis is bit k of the grid coordinate on axis
         axis, level = 2 - bit % 3, bit // 3
@@ -298,11 +298,34 @@ def test_tree_invariants(scene: str, rng: np.random.Generator) -> None:
     check_invariants(build_bvh(triangles), triangles)
 
 
-def test_depth_bound_is_enforced(rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_depth_bound_is_enforced_on_morton_splits(rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(bvh_build, "MAX_CLUSTERS", 1)  # no cluster tree: Morton splits from the root
     triangles = skewed(rng)
     assert build_bvh(triangles).depth <= MAX_DEPTH
     monkeypatch.setattr(bvh_module, "MAX_DEPTH", 100)  # without the bound the tree is deeper
     assert build_bvh(triangles).depth > MAX_DEPTH
+
+
+def test_a_tight_depth_bound_overrides_the_cluster_tree(rng: np.random.Generator,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    # The SAH puts the ground quad in a leaf near the root and its 1,200 small triangles
+    # deeper than balanced splits would; 4 * 2**9 = 2,048 leaves' worth of room at depth 8
+    # leaves the tree almost no slack, so both phases' splits must give way to the bound.
+    triangles = big_and_small(rng)
+    assert build_bvh(triangles).depth > 8
+    monkeypatch.setattr(bvh_module, "MAX_DEPTH", 8)
+    bvh = build_bvh(triangles)
+    assert bvh.depth <= 8
+    check_invariants(bvh, triangles)
+
+
+def test_the_cluster_tree_isolates_large_triangles(rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A ground quad beside small triangles: Morton splits alone put the quad in leaves with
+    # small triangles, whose boxes then span the ground (the default scene's case).
+    triangles = big_and_small(rng)
+    hlbvh = build_bvh(triangles).sah_cost()
+    monkeypatch.setattr(bvh_build, "MAX_CLUSTERS", 1)
+    assert hlbvh < 0.5 * build_bvh(triangles).sah_cost()
 
 
 @pytest.mark.parametrize("scene", ["soup", "icosphere", "torus", "big_and_small", "axis_aligned", "skewed"])

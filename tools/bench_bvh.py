@@ -1,15 +1,20 @@
-"""Benchmark the BVH: build time, depth and node count, and shadow rays per second.
+"""Benchmark the BVH: build time, depth, node count, SAH cost and shadow rays per second,
+of fsgl's tree (HLBVH: an SAH tree over Morton clusters, fsgl/visibility/bvh_build.py) and
+of Morton splits alone (the linear BVH it replaced: MAX_CLUSTERS = 1), in one run.
 
-    python tools/bench_bvh.py                 # 10k, 100k and 1M triangles, 256x256 rays
+    python tools/bench_bvh.py                 # the default scene; 10k, 100k and 1M triangles
     python tools/bench_bvh.py --sizes 100000 --rays 128
     LP_NUM_THREADS=1 python tools/bench_bvh.py   # llvmpipe on one core (steadier numbers)
 
 (fsgl must be importable: installed by tools/setup.sh, or PYTHONPATH=. from the checkout.)
 
-Scenes: a random soup (small triangles scattered in the unit cube) and a UV sphere.
-Shadow rays: from random points of the soup's cube / from just above random points of
-the sphere's surface, in uniformly random directions, tmax = 1e30 (as the renderer
-traces them), through ``bvh_occluded`` alone.
+Scenes: the default scene (assets/scenes/default.toml: a ground quad under three objects,
+40k triangles; --sizes does not apply), a random soup (small triangles scattered in the
+unit cube) and a UV sphere. Shadow rays: from random points of the soup's cube / from just
+above uniformly random points of the surfaces, in uniformly random directions (the default scene:
+cosine-distributed about the face normal, as a diffuse surface's), tmax = 1e30 (as the
+renderer traces them), through ``bvh_occluded`` alone. SAH cost: the expected node visits
+and triangle tests of a ray through the root's box (``Bvh.sah_cost``).
 """
 
 from __future__ import annotations
@@ -22,8 +27,12 @@ from typing import Callable
 
 import numpy as np
 
+from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.gl.bindings import BINDING_FREE
+from fsgl.resources import DEFAULT_SCENE
+from fsgl.scene import load_scene
+from fsgl.visibility import bvh_build
 from fsgl.visibility.bvh import Bvh, build_bvh
 
 KERNELS = Path(__file__).resolve().parent.parent / "tests" / "glsl"  # the test kernels
@@ -53,8 +62,14 @@ def uv_sphere(count: int, rng: np.random.Generator) -> np.ndarray:
     return quads.reshape(-1, 3, 3).astype(np.float32)
 
 
+def default_scene(count: int, rng: np.random.Generator) -> np.ndarray:
+    """The default scene's world-space triangles (``count`` and ``rng`` are unused)."""
+    return SceneGeometry.from_scene(load_scene(DEFAULT_SCENE)).triangles.astype(np.float32)
+
+
 SCENES: dict[str, Callable[[int, np.random.Generator], np.ndarray]] = {
-    "soup": random_soup, "sphere": uv_sphere}
+    "default": default_scene, "soup": random_soup, "sphere": uv_sphere}
+BUILDERS = {"linear": 1, "hlbvh": bvh_build.MAX_CLUSTERS}  # name: MAX_CLUSTERS
 
 
 def shadow_rays(scene: str, triangles: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -64,12 +79,21 @@ def shadow_rays(scene: str, triangles: np.ndarray, count: int, rng: np.random.Ge
     if scene == "soup":
         origins = rng.random((count, 3))
     else:
-        picked = triangles[rng.integers(len(triangles), size=count)].astype(np.float64)
+        corners = triangles.astype(np.float64)
+        area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+        picked = corners[rng.choice(len(triangles), size=count, p=area / area.sum())]  # uniform on the surface
         u, v = rng.random((2, count, 1))
         flip = u + v > 1
         u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
         points = picked[:, 0] + u * (picked[:, 1] - picked[:, 0]) + v * (picked[:, 2] - picked[:, 0])
-        origins = points * (1 + 1e-4)  # off the unit sphere's surface, as the renderer offsets
+        if scene == "sphere":
+            origins = points * (1 + 1e-4)  # off the unit sphere's surface, as the renderer offsets
+        else:  # off the face along its normal, into the hemisphere above it, cosine-weighted
+            normal = np.cross(picked[:, 1] - picked[:, 0], picked[:, 2] - picked[:, 0])
+            normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
+            origins = points + 1e-4 * normal
+            directions = normal + directions
+            directions /= np.maximum(np.linalg.norm(directions, axis=1, keepdims=True), 1e-30)
     rays = np.zeros((count, 2, 4), np.float32)
     rays[:, 0, :3], rays[:, 0, 3], rays[:, 1, :3] = origins, 1e30, directions
     return rays
@@ -107,7 +131,7 @@ def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -
         elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
         occluded = np.frombuffer(results.read(), np.float32).reshape(-1, 4)[:, 0].mean()
     finally:
-        for resource in (buffers, ray_buffer, results, program):
+        for resource in (buffers, ray_buffer, results):  # the program: the loader's cache owns it
             resource.release()
     traced = repeats * len(rays)
     return TraceRate(traced / elapsed, traced / cpu, float(occluded))
@@ -123,19 +147,24 @@ def main() -> None:
 
     rng = np.random.default_rng(0)
     loader = ShaderLoader(create_headless_context()) if args.rays else None
-    print(f"{'scene':8} {'triangles':>10} {'build s':>8} {'depth':>6} {'nodes':>9} "
+    print(f"{'scene':8} {'triangles':>10} {'tree':>7} {'build s':>8} {'depth':>6} {'nodes':>9} {'SAH':>7} "
           f"{'Mrays/s':>8} {'Mrays/cpu-s':>11} {'occluded':>9}")
     for scene, make in SCENES.items():
-        for size in args.sizes:
+        for size in args.sizes[:1] if scene == "default" else args.sizes:
             triangles = make(size, rng)
-            start = time.perf_counter()
-            bvh = build_bvh(triangles)
-            build_s = time.perf_counter() - start
-            row = f"{scene:8} {len(triangles):10d} {build_s:8.3f} {bvh.depth:6d} {bvh.node_count:9d}"
-            if loader is not None and (args.trace_all or size == max(args.sizes)):
-                rate = trace_rate(loader, bvh, shadow_rays(scene, triangles, args.rays ** 2, rng), args.repeats)
-                row += f" {rate.per_second / 1e6:8.3f} {rate.per_cpu_second / 1e6:11.3f} {rate.occluded:9.2f}"
-            print(row, flush=True)
+            rays = shadow_rays(scene, triangles, args.rays ** 2, rng) if args.rays else None
+            for tree, clusters in BUILDERS.items():
+                bvh_build.MAX_CLUSTERS = clusters
+                start = time.perf_counter()
+                bvh = build_bvh(triangles)
+                build_s = time.perf_counter() - start
+                row = (f"{scene:8} {len(triangles):10d} {tree:>7} {build_s:8.3f} {bvh.depth:6d} {bvh.node_count:9d} "
+                       f"{bvh.sah_cost():7.2f}")
+                if loader is not None and (args.trace_all or scene == "default" or size == max(args.sizes)):
+                    rate = trace_rate(loader, bvh, rays, args.repeats)
+                    row += f" {rate.per_second / 1e6:8.3f} {rate.per_cpu_second / 1e6:11.3f} {rate.occluded:9.2f}"
+                print(row, flush=True)
+        bvh_build.MAX_CLUSTERS = BUILDERS["hlbvh"]
 
 
 if __name__ == "__main__":

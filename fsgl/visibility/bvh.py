@@ -1,19 +1,13 @@
 """`exact` visibility: a bounding volume hierarchy built on the CPU, traversed in GLSL.
 
-Build (``build_bvh``): a linear BVH (Lauterbach et al. 2009, Karras 2012), vectorised with
-numpy, with Python loops over tree levels only. Morton codes of the triangles' box centres
-(21 bits per axis) are sorted once; then every node of a level is split at once: a node's
-range of the sorted triangles is cut where the highest bit in which its codes differ flips
-(``np.searchsorted``), in the middle if all its codes are equal. Ranges of at most
-``LEAF_SIZE`` triangles become leaves. Boxes are computed bottom-up, level by level, and
-the nodes are stored in depth-first order. (SAH-optimal cuts along the Morton order were
-tried: ~100x slower to build and no lower SAH cost on random soups.)
-
-Depth bound: a child at depth ``d + 1`` may hold at most ``LEAF_SIZE * 2**(MAX_DEPTH - d)``
-triangles (splits are clamped to that), which balanced splits can always honour below it;
-so no interior node is deeper than ``MAX_DEPTH`` (root = 0). The traversal pushes at most
-one sibling per level, so its stack of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never
-overflows (the shader writes one slot past the top unconditionally).
+Build (``build_bvh``): fsgl/visibility/bvh_build.py gives the topology (an SAH tree over
+Morton-code clusters on top, Morton splits inside them: HLBVH), vectorised with numpy, with
+Python loops over tree levels only; ranges of at most ``LEAF_SIZE`` triangles become
+leaves. Here the boxes are computed bottom-up, level by level, and the nodes are stored in
+depth-first order. Depth bound: no interior node is deeper than ``MAX_DEPTH`` (root = 0;
+bvh_build.py says how). The traversal pushes at most one sibling per level, so its stack
+of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never overflows (the shader writes one slot
+past the top unconditionally).
 
 GPU layout: two std430 storage buffers of float32 words; integers are stored bit for bit
 (``intBitsToFloat``).
@@ -66,6 +60,7 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BVH_NODE_BINDINGS, BVH_TRIANGLE_BINDINGS
+from fsgl.visibility.bvh_build import Level, split_levels
 from fsgl.visibility.interface import VisibilityOptions
 
 BVH_STACK_SIZE = 32       # glsl/visibility/bvh.glsl: entries of the traversal stack
@@ -77,7 +72,6 @@ LEAF_SIZE = 4
 MAX_TRIANGLES = 1 << (31 - LEAF_COUNT_BITS)  # a leaf reference must fit in an int32
 assert LEAF_SIZE <= 1 << LEAF_COUNT_BITS
 
-MORTON_BITS = 21          # per axis: 63-bit codes in a uint64
 # A triangle is degenerate when |e1 x e2| <= this * |e1| |e2|, i.e. the sine of its
 # angle is below float32 resolution: its normal (and Möller–Trumbore's determinant)
 # is rounding noise.
@@ -183,6 +177,19 @@ class Bvh:
         """(I, 2, 3) float32 lower and upper corners of each node's two children."""
         return self.nodes[:, 0::2, :3], self.nodes[:, 1::2, :3]
 
+    def sah_cost(self) -> float:
+        """The surface area heuristic with unit costs: the expected number of node visits
+        and triangle tests of a ray that crosses the root's box (a node's or triangle's
+        chance to be reached is its box's area over the root's). Lower is a better tree."""
+        lo, hi = (corner.astype(np.float64) for corner in self.child_boxes)
+        extent = np.maximum(hi - lo, 0.0)
+        area = extent[..., 0] * extent[..., 1] + extent[..., 1] * extent[..., 2] + extent[..., 2] * extent[..., 0]
+        root_extent = hi[0].max(axis=0) - lo[0].min(axis=0)
+        root_area = root_extent[0] * root_extent[1] + root_extent[1] * root_extent[2] + root_extent[2] * root_extent[0]
+        refs = self.refs
+        tests = np.where(refs >= 0, 1, ((~refs) & ((1 << LEAF_COUNT_BITS) - 1)) + 1)
+        return float(1.0 + (tests * area).sum() / max(root_area, 1e-300))
+
     @property
     def triangle_ids(self) -> np.ndarray:
         """(max(1, F),) int32 original index of each stored triangle."""
@@ -252,62 +259,16 @@ def build_bvh(triangles: np.ndarray) -> Bvh:
     # .min(axis=1) on a length-3 axis).
     lo = np.minimum(np.minimum(tris[:, 0], tris[:, 1]), tris[:, 2])
     hi = np.maximum(np.maximum(tris[:, 0], tris[:, 1]), tris[:, 2])
-    codes = _morton_codes(0.5 * (lo + hi))
-    order = np.argsort(codes)  # ties (equal codes) are split at the middle, order irrelevant
-    codes, lo, hi = codes[order], lo[order], hi[order]
-
-    levels = _split_levels(codes)
+    order, levels = split_levels(lo, hi, LEAF_SIZE, MAX_DEPTH)
+    lo, hi = lo[order], hi[order]
     depth = len(levels) - 1
     assert depth <= MAX_DEPTH, f"BVH depth {depth} exceeds the traversal stack"
     refs, child_lo, child_hi = _child_slots(levels, lo, hi)
     return Bvh(_pack_nodes(refs, child_lo, child_hi), _pack_triangles(tris[order], order), count, depth)
 
 
-# -- topology -------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Level:
-    """The interior nodes of one depth: their ranges of the sorted triangles, and children."""
-
-    first_id: int           # the level's nodes are interior nodes first_id, first_id + 1, ...
-    child_start: np.ndarray  # (n, 2) int64 first sorted triangle of each child
-    child_count: np.ndarray  # (n, 2) int64 triangles in each child
-
-
-def _split_levels(codes: np.ndarray) -> list[_Level]:
-    """Split the sorted Morton codes top-down, one vectorised step per depth."""
-    starts = np.zeros(1, np.int64)
-    counts = np.array([len(codes)], np.int64)
-    levels: list[_Level] = []
-    first_id = 0
-    while len(starts):
-        depth = len(levels)
-        # Largest child that can still be finished by balanced splits within the stack bound.
-        cap = LEAF_SIZE * 2 ** min(MAX_DEPTH - depth, 62 - LEAF_SIZE.bit_length())
-        if len(codes) == 1:  # the root must have two children: both are the one triangle
-            child_start, child_count = np.zeros((1, 2), np.int64), np.ones((1, 2), np.int64)
-        else:
-            left = np.clip(_morton_split(codes, starts, counts), np.maximum(1, counts - cap),
-                           np.minimum(counts - 1, cap))
-            child_start = np.stack([starts, starts + left], axis=1)
-            child_count = np.stack([left, counts - left], axis=1)
-        levels.append(_Level(first_id, child_start, child_count))
-        first_id += len(starts)
-        interior = child_count.ravel() > LEAF_SIZE
-        starts, counts = child_start.ravel()[interior], child_count.ravel()[interior]
-    return levels
-
-
-def _morton_split(codes: np.ndarray, starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """Size of the left child of each range: where the highest differing code bit flips."""
-    first, last = codes[starts], codes[starts + counts - 1]
-    differ = first ^ last
-    bit = np.floor(np.log2(np.maximum(differ, 1).astype(np.float64))).astype(np.uint64)
-    bit -= ((differ >> bit) == 0).astype(np.uint64)  # the float conversion rounded up to 2**bit
-    left = np.searchsorted(codes, (last >> bit) << bit) - starts
-    return np.where(differ == 0, counts // 2, left)
-
-
-def _child_slots(levels: list[_Level], lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+# -- boxes and node order ----------------------------------------------------------------
+def _child_slots(levels: list[Level], lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per interior node and child: packed reference and box (lower, upper corner)."""
     start = np.concatenate([level.child_start for level in levels])
     count = np.concatenate([level.child_count for level in levels])
@@ -339,7 +300,7 @@ def _child_slots(levels: list[_Level], lo: np.ndarray, hi: np.ndarray) -> tuple[
     return refs[order], child_lo[order], child_hi[order]
 
 
-def _depth_first_positions(levels: list[_Level], refs: np.ndarray, interior: np.ndarray) -> np.ndarray:
+def _depth_first_positions(levels: list[Level], refs: np.ndarray, interior: np.ndarray) -> np.ndarray:
     """Pre-order position of every interior node (numbered level by level) in the tree."""
     child = np.where(interior, refs, 0)  # leaves point at node 0 here, and are masked out
     size = np.ones(len(refs), np.int64)  # interior nodes in each subtree, itself included
@@ -360,28 +321,6 @@ def _scatter_back(values: np.ndarray, rank: np.ndarray) -> np.ndarray:
     out = np.empty_like(values)
     out[rank] = values
     return out
-
-
-def _morton_codes(points: np.ndarray) -> np.ndarray:
-    """63-bit Morton codes of points quantised on a 2**21 grid over their bounds."""
-    lo = points.min(axis=0)
-    extent = np.maximum(points.max(axis=0) - lo, np.float32(1e-30))
-    scale = (2 ** MORTON_BITS - 1) / extent.astype(np.float64)
-    grid = ((points - lo) * scale).astype(np.uint64)
-    grid = np.minimum(grid, np.uint64(2 ** MORTON_BITS - 1))
-    return (_spread_bits(grid[:, 0]) << np.uint64(2)) | (_spread_bits(grid[:, 1]) << np.uint64(1)) \
-        | _spread_bits(grid[:, 2])
-
-
-# Interleave: bit i of a 21-bit integer moves to bit 3i (the classic shift-and-mask ladder).
-_SPREAD = [(32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
-           (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)]
-
-
-def _spread_bits(v: np.ndarray) -> np.ndarray:
-    for shift, mask in _SPREAD:
-        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
-    return v
 
 
 # -- packing ---------------------------------------------------------------------------------
