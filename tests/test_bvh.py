@@ -471,3 +471,24 @@ def test_renders_are_bit_identical_with_the_bvh_in_several_blocks(gl_ctx: modern
     split, defines = render()
     assert defines["BVH_TRIANGLE_BLOCKS"] == MAX_BLOCKS and defines["BVH_NODE_BLOCKS"] == 2
     assert split.tobytes() == whole.tobytes()
+
+
+def test_the_cluster_tree_visits_fewer_nodes_on_shadow_rays(gl_ctx: moderngl.Context, rng: np.random.Generator,
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    # The traversal's own counts (BVH_COUNT_VISITS, as tools/bench_bvh.py reads them) of
+    # upward rays from the ground of big_and_small: what the SAH cost predicts, on real rays.
+    triangles = big_and_small(rng)
+    count = 1024
+    origins = np.column_stack([rng.uniform(-90, 90, count), np.full(count, 1e-3), rng.uniform(-90, 90, count)])
+    dirs = rng.normal(size=(count, 3))
+    dirs[:, 1] = np.abs(dirs[:, 1])
+    rays = Rays(origins.astype(np.float32), dirs.astype(np.float32), np.full(count, 1e30, np.float32))
+    counting = ShaderLoader(gl_ctx).compute(str(KERNELS / "bvh_rays.comp"), {"CLOSEST_HIT": 0, "BVH_COUNT_VISITS": 1})
+    visits = {}
+    for clusters in (1, bvh_build.MAX_CLUSTERS):
+        monkeypatch.setattr(bvh_build, "MAX_CLUSTERS", clusters)
+        hits = trace_gpu(gl_ctx, counting, build_bvh(triangles), rays)
+        nodes, tested = hits.t, hits.triangle  # the counting kernel's (nodes, triangles) slots
+        assert (nodes >= 1).all() and (tested >= 0).all()
+        visits[clusters] = nodes.mean() + tested.mean()
+    assert visits[bvh_build.MAX_CLUSTERS] < 0.5 * visits[1], visits

@@ -11,10 +11,12 @@ of Morton splits alone (the linear BVH it replaced: MAX_CLUSTERS = 1), in one ru
 Scenes: the default scene (assets/scenes/default.toml: a ground quad under three objects,
 40k triangles; --sizes does not apply), a random soup (small triangles scattered in the
 unit cube) and a UV sphere. Shadow rays: from random points of the soup's cube / from just
-above uniformly random points of the surfaces, in uniformly random directions (the default scene:
-cosine-distributed about the face normal, as a diffuse surface's), tmax = 1e30 (as the
-renderer traces them), through ``bvh_occluded`` alone. SAH cost: the expected node visits
-and triangle tests of a ray through the root's box (``Bvh.sah_cost``).
+above uniformly random points of the surfaces, in uniformly random directions (the
+default scene: cosine-distributed about the face normal, as a diffuse surface's), tmax =
+1e30 (as the renderer traces them), through ``bvh_occluded`` alone. nodes/ray, tris/ray:
+interior nodes visited and triangles tested per ray (the kernel built with
+BVH_COUNT_VISITS). SAH: the expected node visits and triangle tests of a ray through the
+root's box (``Bvh.sah_cost``).
 """
 
 from __future__ import annotations
@@ -104,37 +106,44 @@ class TraceRate:
     per_second: float      # shadow rays per wall-clock second
     per_cpu_second: float  # per second of this process's CPU time (llvmpipe's threads included)
     occluded: float        # fraction of the rays that hit something
+    nodes: float           # interior nodes visited per ray (a counting build of the kernel)
+    triangles: float       # triangles tested per ray
 
 
 def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -> TraceRate:
-    """How fast ``bvh_occluded`` traces ``rays`` on the loader's GL context.
+    """How fast ``bvh_occluded`` traces ``rays`` on the loader's GL context, and how much
+    of the tree it visits (from a second build of the kernel that counts, untimed).
 
     On a shared machine the CPU-time rate is the steadier one: it does not count the time
     other processes held the cores."""
     ctx = loader.ctx
     buffers = bvh.upload(ctx)
-    program = loader.compute(str(KERNELS / "bvh_rays.comp"), defines={"CLOSEST_HIT": 0, **buffers.defines})
+    kernel = str(KERNELS / "bvh_rays.comp")
+    timed = loader.compute(kernel, defines={"CLOSEST_HIT": 0, **buffers.defines})
+    counting = loader.compute(kernel, defines={"CLOSEST_HIT": 0, "BVH_COUNT_VISITS": 1, **buffers.defines})
     ray_buffer = ctx.buffer(rays.tobytes())
     results = ctx.buffer(reserve=len(rays) * 16)
+    groups = (len(rays) + 63) // 64
     try:
         buffers.bind()
         ray_buffer.bind_to_storage_buffer(RAY_BINDING)
         results.bind_to_storage_buffer(RESULT_BINDING)
-        program["ray_count"] = len(rays)
-        groups = (len(rays) + 63) // 64
-        program.run(groups)  # llvmpipe compiles the kernel on the first dispatch
+        counting["ray_count"] = timed["ray_count"] = len(rays)
+        counting.run(groups)
+        counts = np.frombuffer(results.read(), np.float32).reshape(-1, 4)
+        timed.run(groups)  # llvmpipe compiles the kernel on the first dispatch
         ctx.finish()
         start, cpu_start = time.perf_counter(), time.process_time()
         for _ in range(repeats):
-            program.run(groups)
+            timed.run(groups)
         ctx.finish()
         elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
-        occluded = np.frombuffer(results.read(), np.float32).reshape(-1, 4)[:, 0].mean()
     finally:
-        for resource in (buffers, ray_buffer, results):  # the program: the loader's cache owns it
+        for resource in (buffers, ray_buffer, results):  # the programs: the loader's cache owns them
             resource.release()
     traced = repeats * len(rays)
-    return TraceRate(traced / elapsed, traced / cpu, float(occluded))
+    return TraceRate(traced / elapsed, traced / cpu, float(counts[:, 0].mean()),
+                     float(counts[:, 1].mean()), float(counts[:, 2].mean()))
 
 
 def main() -> None:
@@ -148,7 +157,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     loader = ShaderLoader(create_headless_context()) if args.rays else None
     print(f"{'scene':8} {'triangles':>10} {'tree':>7} {'build s':>8} {'depth':>6} {'nodes':>9} {'SAH':>7} "
-          f"{'Mrays/s':>8} {'Mrays/cpu-s':>11} {'occluded':>9}")
+          f"{'Mrays/s':>8} {'Mrays/cpu-s':>11} {'occluded':>9} {'nodes/ray':>9} {'tris/ray':>8}")
     for scene, make in SCENES.items():
         for size in args.sizes[:1] if scene == "default" else args.sizes:
             triangles = make(size, rng)
@@ -162,7 +171,8 @@ def main() -> None:
                        f"{bvh.sah_cost():7.2f}")
                 if loader is not None and (args.trace_all or scene == "default" or size == max(args.sizes)):
                     rate = trace_rate(loader, bvh, rays, args.repeats)
-                    row += f" {rate.per_second / 1e6:8.3f} {rate.per_cpu_second / 1e6:11.3f} {rate.occluded:9.2f}"
+                    row += (f" {rate.per_second / 1e6:8.3f} {rate.per_cpu_second / 1e6:11.3f} {rate.occluded:9.2f}"
+                            f" {rate.nodes:9.1f} {rate.triangles:8.1f}")
                 print(row, flush=True)
         bvh_build.MAX_CLUSTERS = BUILDERS["hlbvh"]
 

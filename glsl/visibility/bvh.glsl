@@ -17,6 +17,15 @@
 
 const int BVH_DONE = 0x7fffffff;  // "node" after the last pop: the traversal is over
 
+// Benchmarks (tools/bench_bvh.py) define BVH_COUNT_VISITS: the last traversal's interior
+// nodes visited and triangles tested are then left in these two.
+#ifdef BVH_COUNT_VISITS
+int bvh_visited_nodes, bvh_tested_triangles;
+#define BVH_COUNT(counter) ++counter
+#else
+#define BVH_COUNT(counter)
+#endif
+
 // Nodes are read as dvec4 pairs (never used as doubles: the bits go straight through
 // unpackDouble2x32). llvmpipe fetches storage buffers lane by lane, per load instruction,
 // and a dvec4 moves 32 bytes at once: half the instructions of vec4, ~15% faster overall.
@@ -155,8 +164,13 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
     int stack[BVH_STACK_SIZE];
     int sp = 0;
     int node = 0;  // interior: 0 <= node < BVH_DONE; a leaf: node < 0
+#ifdef BVH_COUNT_VISITS
+    bvh_visited_nodes = 0;
+    bvh_tested_triangles = 0;
+#endif
     while (true) {
         while (uint(node) < uint(BVH_DONE)) {
+            BVH_COUNT(bvh_visited_nodes);
             vec4 lo0, hi0, lo1, hi1;
             bvh_unpack(bvh_node_word(node, 0), lo0, hi0);
             bvh_unpack(bvh_node_word(node, 1), lo1, hi1);
@@ -179,6 +193,7 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
         int first = code >> BVH_LEAF_COUNT_BITS;
         int end = first + (code & BVH_LEAF_COUNT_MASK) + 1;
         for (int j = first; j < end; ++j) {
+            BVH_COUNT(bvh_tested_triangles);
             float t = bvh_triangle_t(j, origin, dir);
             if (t > 0.0 && t < best) {
                 best = t;

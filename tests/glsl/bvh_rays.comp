@@ -2,7 +2,8 @@
 // Test and benchmark kernel for visibility/bvh.glsl: one ray per invocation.
 // rays[2i] = (origin, tmax), rays[2i+1] = (dir, unused); results[i] = (occluded, t, triangle).
 // Define CLOSEST_HIT 0 to drop the closest-hit query (t = -1, triangle = -1), so that
-// a benchmark times bvh_occluded alone.
+// a benchmark times bvh_occluded alone; with BVH_COUNT_VISITS too, results[i] =
+// (occluded, interior nodes visited, triangles tested, 0) of bvh_occluded.
 layout(local_size_x = 64) in;
 
 #include "visibility/bvh.glsl"
@@ -24,6 +25,9 @@ void main() {
     int triangle = -1;
 #if CLOSEST_HIT
     t = bvh_closest_hit(a.xyz, b.xyz, a.w, triangle);
+#elif defined(BVH_COUNT_VISITS)
+    t = float(bvh_visited_nodes);
+    triangle = bvh_tested_triangles;
 #endif
     results[i] = vec4(occluded, t, float(triangle), 0.0);
 }
