@@ -30,7 +30,7 @@ from fsgl.metrics import interior_mask, mean_ratio, relative_mse  # noqa: E402
 from fsgl.renderer import Renderer  # noqa: E402
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE  # noqa: E402
 from fsgl.scene import Scene, load_scene  # noqa: E402
-from mitsuba_reference import render_loaded, render_mitsuba  # noqa: E402
+from mitsuba_reference import VARIANT, render_loaded, render_mitsuba  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_errors import timed_errors  # noqa: E402
@@ -54,9 +54,11 @@ def compare(scene: Scene, spp: int, mitsuba_spp: int) -> dict[str, float | np.nd
             "ours": ours, "theirs": theirs}
 
 
-def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, tuple[float, float]]:
+def compare_noise(scene: Scene, samplers: list[str], seeds: int,
+                  variant: str = VARIANT) -> dict[str, tuple[float, float]]:
     """(mean relative MSE, median seconds) over ``seeds`` renders at M = 32: each fsgl
-    sampler and Mitsuba's MIS ("mitsuba")."""
+    sampler and Mitsuba's MIS ("mitsuba", rendered with ``variant``; an llvm variant needs
+    DRJIT_LIBLLVM_PATH, tools/bench_mitsuba.py)."""
     import mitsuba as mi
 
     from fsgl.export.mitsuba import mitsuba_scene_dict
@@ -70,7 +72,8 @@ def compare_noise(scene: Scene, samplers: list[str], seeds: int) -> dict[str, tu
     results = {name: timed_errors(lambda seed, name=name: renderer.render(name, 32, seed=seed), seeds, reference, mask)
                for name in samplers}
     renderer.release()
-    theirs_reference = render_mitsuba(scene, 1024, seed=10_000)
+    mi.set_variant(variant)
+    theirs_reference = render_loaded(mi.load_dict(mitsuba_scene_dict(scene, 1024)), seed=10_000)
     mis = mitsuba_scene_dict(scene, 1)
     mis["integrator"] = {"type": "direct", "emitter_samples": 16, "bsdf_samples": 16}
     loaded = mi.load_dict(mis)
