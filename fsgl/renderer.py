@@ -29,6 +29,7 @@ from fsgl.gbuffer_cache import GBufferCache
 from fsgl.geometry import SceneGeometry
 from fsgl.materials.textures import check_texture_memory
 from fsgl.gl import ShaderLoader, create_headless_context, make_current
+from fsgl.gl.texel_textures import texel_texture
 from fsgl.passes import gbuffer_layout
 from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
 from fsgl.pass_plan import LightingPassPlan, PassPlan
@@ -337,8 +338,8 @@ class _LightingRun:
 
     def mask(self, edges: np.ndarray) -> moderngl.Texture:
         """The edge mask as a one-channel texture (GL rows), released at the end."""
-        mask = self.renderer.ctx.texture((self.camera.width, self.camera.height), 1,
-                                         edges[::-1].astype(np.uint8).tobytes(), dtype="f1")
+        mask = texel_texture(self.renderer.ctx, self.camera.width, self.camera.height, 1, "f1",
+                             edges[::-1].astype(np.uint8).tobytes())
         self.owned.callback(mask.release)
         return mask
 

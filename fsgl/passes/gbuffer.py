@@ -15,6 +15,7 @@ from fsgl.geometry import SceneGeometry
 from fsgl.mesh import Mesh
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FACE_NORMALS
+from fsgl.gl.texel_textures import texel_size, texel_texture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.materials import TEXTURE_SLOT_DEFINES
 from fsgl.passes.gbuffer_layout import CHANNELS, TARGETS
@@ -29,20 +30,20 @@ FACE_NORMAL_BYTES = 16
 
 @dataclass
 class GBuffer:
+    """The targets of one G-buffer pass: the image's W x H texels of textures that may be a
+    texel larger (fsgl.gl.texel_textures)."""
+
     textures: dict[str, moderngl.Texture]
     depth: moderngl.Texture
     framebuffer: moderngl.Framebuffer
-
-    @property
-    def size(self) -> tuple[int, int]:
-        return self.depth.size
+    size: tuple[int, int]  # (W, H) of the image
 
     def read(self, name: str) -> np.ndarray:
         """(H, W, 4) float32 of one target, row 0 at the image top."""
         texture = self.textures[name]
-        w, h = texture.size
-        data = np.frombuffer(texture.read(), dtype=np.float32).reshape(h, w, CHANNELS)
-        return data[::-1].copy()
+        (w, h), (tw, th) = self.size, texture.size
+        data = np.frombuffer(texture.read(), dtype=np.float32).reshape(th, tw, CHANNELS)
+        return data[h - 1::-1, :w].copy()
 
     def release(self) -> None:
         for obj in (*self.textures.values(), self.depth, self.framebuffer):
@@ -106,11 +107,12 @@ class GBufferPass:
 
     def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0)) -> GBuffer:
         size = (camera.width, camera.height)
-        textures = {name: self.ctx.texture(size, CHANNELS, dtype="f4") for name in TARGETS}
+        textures = {name: texel_texture(self.ctx, *size, CHANNELS, "f4") for name in TARGETS}
         for texture in textures.values():
             texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        depth = self.ctx.depth_texture(size)
+        depth = self.ctx.depth_texture(texel_size(*size))
         framebuffer = self.ctx.framebuffer([textures[n] for n in TARGETS], depth)
+        framebuffer.viewport = (0, 0, *size)
         framebuffer.use()
         framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         if self.vao is not None:
@@ -129,7 +131,7 @@ class GBufferPass:
                 set_uniform(self.program, "primitive_base", faces.start)
                 self.vao.render(moderngl.TRIANGLES, vertices=3 * (faces.stop - faces.start), first=3 * faces.start)
             self.ctx.enable_only(moderngl.NOTHING)
-        return GBuffer(textures, depth, framebuffer)
+        return GBuffer(textures, depth, framebuffer, size)
 
     def release(self) -> None:
         self.materials.release()

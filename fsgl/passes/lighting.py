@@ -12,6 +12,7 @@ from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, TEXTURE_UNITS, UNIT_EDGE_MASK,
                               UNIT_ENV_IMPORTANCE, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
+from fsgl.gl.texel_textures import texel_texture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
 from fsgl.passes.gbuffer import GBuffer
@@ -121,7 +122,7 @@ class LightingPass:
         # (FSGL_PLANT_*); part of the program cache key, so a change recompiles.
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
-        self._no_mask = ctx.texture((1, 1), 1, b"\x01", dtype="f1")
+        self._no_mask = texel_texture(ctx, 1, 1, 1, "f1", b"\x01")  # the mask's format and kind of size
 
     def _program(self, settings: RenderSettings, spp: int,
                  visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
