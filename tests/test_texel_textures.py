@@ -39,7 +39,7 @@ def test_gbuffer_and_mask_textures_are_padded_and_read_back_unpadded(gl_ctx, siz
         position = gbuffer.read("position")
         assert position.shape == (height, width, 4)
         # The same pixels as an unpadded render: the image's centre is the sphere, its
-        # corners the sky (nothing is drawn into the spare row and column either).
+        # corners the sky.
         assert position[height // 2, width // 2, 3] == 1.0
         if min(size) > 8:
             assert position[0, 0, 3] == position[-1, -1, 3] == 0.0

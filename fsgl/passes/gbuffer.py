@@ -114,7 +114,9 @@ class GBufferPass:
         framebuffer = self.ctx.framebuffer([textures[n] for n in TARGETS], depth)
         framebuffer.viewport = (0, 0, *size)
         framebuffer.use()
-        framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        # The image's texels only: the spare row and column are never read, and clearing
+        # them can cost a row and a column of llvmpipe's 64x64 tiles (512 -> 513).
+        framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0, viewport=(0, 0, *size))
         if self.vao is not None:
             near, far = near_far(camera, self.geometry.bounds)
             view = camera.view_matrix()
