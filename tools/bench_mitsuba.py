@@ -9,7 +9,9 @@ and 16 BSDF samples at one pixel sample (--variant, default llvm_ad_rgb: its LLV
 all cores, Embree-class BVH), the median seconds of --repeats renders after an untimed one
 (shader compilation, Mitsuba's JIT), taken round-robin; samples per second = pixels x 32 /
 seconds; "x mitsuba" = fsgl's seconds per sample over Mitsuba's (<= 1: as fast).
-fsgl's G-buffer cache is off (whole renders are timed).
+fsgl's G-buffer cache is off (whole renders are timed), and its renders are --aa 1 by
+default: 32 samples in every pixel, as Mitsuba's (whose one pixel sample is jittered over
+the pixel); --aa 4, fsgl's default, adds 3 x 32 samples in each edge pixel.
 
 --errors adds, per map of assets/env/ at the first size, each sampler's relative MSE at
 M = 32 against its own renderer's reference (fsgl: `reference` at 4096; Mitsuba: 1024 spp)
@@ -55,6 +57,7 @@ def main() -> None:
     parser.add_argument("--samplers", default="fs-product,mis")
     parser.add_argument("--variant", default="llvm_ad_rgb")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--aa", type=int, default=1, help="fsgl's sub-pixel positions in edge pixels")
     parser.add_argument("--errors", action="store_true", help="also the time to equal error, per map")
     parser.add_argument("--seeds", type=int, default=8, help="with --errors: renders averaged per sampler")
     args = parser.parse_args()
@@ -72,7 +75,8 @@ def main() -> None:
     mi.set_variant(args.variant)
     samplers = args.samplers.split(",")
     sizes = [tuple(int(v) for v in size.split("x")) for size in args.sizes.split(",")]
-    print(f"Mitsuba {mi.__version__} {args.variant}, M = {SPP}, exact visibility, medians of {args.repeats}")
+    print(f"Mitsuba {mi.__version__} {args.variant}, M = {SPP}, exact visibility, fsgl --aa {args.aa}, "
+          f"medians of {args.repeats}")
     print(f"{'scene':<8} {'size':>8} {'renderer':<14} {'ms/render':>10} {'Msamples/s':>11} {'x mitsuba':>10}")
     for name in args.scenes.split(","):
         base = load_scene(ASSETS_DIR / "scenes" / f"{name}.toml")
@@ -83,7 +87,8 @@ def main() -> None:
             mis = mitsuba_scene_dict(scene, 1)
             mis["integrator"] = {"type": "direct", "emitter_samples": SPP // 2, "bsdf_samples": SPP // 2}
             loaded = mi.load_dict(mis)
-            renders = {sampler: (lambda seed, s=sampler: renderer.render(s, SPP, seed=seed)) for sampler in samplers}
+            renders = {sampler: (lambda seed, s=sampler: renderer.render(s, SPP, seed=seed, aa=args.aa))
+                       for sampler in samplers}
             renders["mitsuba"] = lambda seed: mi.render(loaded, seed=seed).numpy()
             seconds: dict[str, list[float]] = {key: [] for key in renders}
             for repeat in range(-1, args.repeats):  # -1: untimed (compilation)
