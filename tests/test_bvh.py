@@ -22,12 +22,11 @@ import trimesh
 from fsgl.errors import FsglError
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FREE
-from fsgl.renderer import Renderer
-from fsgl.resources import DEFAULT_SCENE, GLSL_DIR
-from fsgl.scene import load_scene
+from fsgl.resources import GLSL_DIR
 from fsgl.visibility import bvh as bvh_module, bvh_build
-from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_BLOCKS, MAX_DEPTH,
-                                 TRIANGLE_BYTES, Bvh, build_bvh, check_triangle_count, degenerate_triangles)
+from fsgl.gl.texel_textures import never_power_of_two
+from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_DEPTH, TEXTURE_WIDTH,
+                                 TEXTURE_WIDTH_BITS, Bvh, build_bvh, check_triangle_count, degenerate_triangles)
 from conftest import KERNELS
 
 RAY_BINDING, RESULT_BINDING = BINDING_FREE, BINDING_FREE + 1  # tests/glsl/bvh_rays.comp
@@ -149,8 +148,7 @@ def kernel(gl_ctx: moderngl.Context) -> moderngl.ComputeShader:
 
 
 def trace_gpu(ctx: moderngl.Context, kernel: moderngl.ComputeShader | None, bvh: Bvh, rays: Rays) -> Hits:
-    """Trace ``rays`` with ``kernel``, or (None) with one compiled for the blocks that
-    ``bvh`` is uploaded in."""
+    """Trace ``rays`` through ``bvh`` with ``kernel`` (None: the plain bvh_rays.comp)."""
     packed = np.zeros((len(rays.tmax), 2, 4), np.float32)
     packed[:, 0, :3], packed[:, 0, 3], packed[:, 1, :3] = rays.origins, rays.tmax, rays.dirs
     buffers = bvh.upload(ctx)
@@ -286,10 +284,7 @@ def test_glsl_constants_match_python() -> None:
     text = (GLSL_DIR / "visibility" / "bvh.glsl").read_text()
     defines = dict(re.findall(r"^#define (BVH_\w+) (\d+)$", text, flags=re.MULTILINE))
     assert defines == {"BVH_STACK_SIZE": str(BVH_STACK_SIZE), "BVH_LEAF_COUNT_BITS": str(LEAF_COUNT_BITS),
-                       "BVH_NODE_BLOCKS": "1", "BVH_TRIANGLE_BLOCKS": "1"}  # one block unless told
-    for array in ("nodes", "triangles"):  # blocks 1 .. MAX_BLOCKS - 1 besides the first
-        blocks = re.findall(rf"\bbvh_{array}_(\d)\[\]", text)
-        assert blocks == [str(k) for k in range(1, MAX_BLOCKS)]
+                       "BVH_TEXTURE_WIDTH_BITS": str(TEXTURE_WIDTH_BITS)}
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -404,73 +399,37 @@ def test_rejects_bad_input() -> None:
         build_bvh(np.full((1, 3, 3), np.nan, np.float32))
 
 
-# -- storage blocks ---------------------------------------------------------------------------
-def cap_for_triangle_blocks(count: int, blocks: int) -> int:
-    """A block size that cuts ``count`` stored triangles into ``blocks`` blocks."""
-    return TRIANGLE_BYTES * -(-count // blocks)
-
-
-# Leaves of fewer triangles make more nodes per triangle (soup: 0.36 at 4, 0.46 at 3,
-# 0.64 at 2), so that one block size cuts the node array into 1 to 4 blocks too.
-@pytest.mark.parametrize("leaf_size, triangle_blocks, node_blocks", [(4, 2, 1), (4, 4, 2), (3, 4, 3), (2, 4, 4)])
-def test_arrays_in_several_blocks_trace_as_in_one(leaf_size: int, triangle_blocks: int, node_blocks: int,
-                                                  gl_ctx: moderngl.Context, kernel: moderngl.ComputeShader,
-                                                  rng: np.random.Generator,
-                                                  monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bvh_module, "LEAF_SIZE", leaf_size)
-    triangles = soup(rng)
-    bvh = build_bvh(triangles)
-    rays = random_rays(rng, triangles)
-    whole = trace_gpu(gl_ctx, kernel, bvh, rays)
-    cap = cap_for_triangle_blocks(len(bvh.triangles), triangle_blocks)
-    monkeypatch.setattr(bvh_module, "BLOCK_BYTES_CAP", cap)
-    buffers = bvh.upload(gl_ctx)
-    try:
-        assert (len(buffers.triangles), len(buffers.nodes)) == (triangle_blocks, node_blocks)
-        assert all(buffer.size <= cap for buffer in buffers.nodes + buffers.triangles)
-        assert b"".join(buffer.read() for buffer in buffers.nodes) == bvh.nodes.tobytes()
-        assert b"".join(buffer.read() for buffer in buffers.triangles) == bvh.triangles.tobytes()
-    finally:
-        buffers.release()
-    split = trace_gpu(gl_ctx, None, bvh, rays)
-    for name in ("occluded", "t", "triangle"):
-        np.testing.assert_array_equal(getattr(split, name), getattr(whole, name), err_msg=name)
-    assert_agree(split, trace_numpy(triangles, rays))
-
-
-def test_an_array_beyond_the_blocks_is_refused(gl_ctx: moderngl.Context, rng: np.random.Generator,
-                                               monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bvh_module, "LEAF_SIZE", 1)  # a node per triangle: the nodes overflow first
+# -- textures -------------------------------------------------------------------------------
+def test_the_arrays_are_the_textures_texels(gl_ctx: moderngl.Context, rng: np.random.Generator) -> None:
+    # 2000 triangles: 6000 texels, one full row of 4096 and a part of the next; the rows'
+    # count padded past a power of two (fsgl/gl/texel_textures.py).
     bvh = build_bvh(soup(rng))
-    monkeypatch.setattr(bvh_module, "BLOCK_BYTES_CAP", cap_for_triangle_blocks(len(bvh.triangles), MAX_BLOCKS))
-    check_triangle_count(gl_ctx, len(bvh.triangles))  # the triangles fit in MAX_BLOCKS blocks ...
-    with pytest.raises(FsglError, match=rf"^the scene's BVH node array needs \d+ bytes, more than this OpenGL "
-                                        rf"driver's storage blocks of 24000 bytes hold, {MAX_BLOCKS} per array; "
-                                        r"use fewer triangles$"):
-        bvh.upload(gl_ctx)  # ... the nodes do not
-    with pytest.raises(FsglError, match=rf"^the scene has 2001 triangles; .* of 24000 bytes, {MAX_BLOCKS} per "
-                                        r"array, hold the BVH of at most 2000 triangles; use fewer triangles"):
-        check_triangle_count(gl_ctx, len(bvh.triangles) + 1)
+    textures = bvh.upload(gl_ctx)
+    try:
+        for texture, array in ((textures.nodes, bvh.nodes), (textures.triangles, bvh.triangles)):
+            texels = array.reshape(-1, 4)
+            rows = -(-len(texels) // TEXTURE_WIDTH)
+            assert texture.size == (TEXTURE_WIDTH, never_power_of_two(rows))
+            stored = np.frombuffer(texture.read(), np.float32).reshape(-1, 4)
+            assert stored[:len(texels)].tobytes() == texels.tobytes()
+    finally:
+        textures.release()
 
 
-def test_renders_are_bit_identical_with_the_bvh_in_several_blocks(gl_ctx: moderngl.Context,
-                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
-    scene = load_scene(DEFAULT_SCENE).with_overrides(width=48, height=32)
-
-    def render() -> tuple[np.ndarray, dict[str, int]]:
-        renderer = Renderer(scene, gl_ctx)
-        try:
-            image = renderer.render("fs-mis", 8)
-            return image, renderer.visibility_structure("exact").defines
-        finally:
-            renderer.release()
-    whole, defines = render()
-    assert defines == {"BVH_NODE_BLOCKS": 1, "BVH_TRIANGLE_BLOCKS": 1}
-    triangles = sum(len(o.mesh.faces) for o in scene.objects)
-    monkeypatch.setattr(bvh_module, "BLOCK_BYTES_CAP", cap_for_triangle_blocks(triangles, MAX_BLOCKS))
-    split, defines = render()
-    assert defines["BVH_TRIANGLE_BLOCKS"] == MAX_BLOCKS and defines["BVH_NODE_BLOCKS"] == 2
-    assert split.tobytes() == whole.tobytes()
+def test_a_bvh_beyond_the_drivers_textures_is_refused(gl_ctx: moderngl.Context, rng: np.random.Generator,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(bvh_module, "LEAF_SIZE", 1)  # a node per triangle: the nodes overflow first
+    bvh = build_bvh(soup(rng))  # 1999 nodes: 7996 texels, 2 rows; 2000 triangles: 6000 texels
+    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 2)
+    with pytest.raises(FsglError, match=r"^the scene's BVH node array needs 2 texture rows of 4096 texels, more "
+                                        r"than this OpenGL driver's 2; use fewer triangles$"):
+        bvh.upload(gl_ctx)  # 2 rows are padded to 3: a power of two never is a texture's side
+    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 3)
+    bvh.upload(gl_ctx).release()
+    check_triangle_count(gl_ctx, 3 * TEXTURE_WIDTH // 4)  # 3 rows of nodes at most
+    with pytest.raises(FsglError, match=r"^the scene has 3073 triangles; this OpenGL driver's textures of 3 rows "
+                                        r"hold the BVH of at most 3072 triangles; use fewer triangles"):
+        check_triangle_count(gl_ctx, 3 * TEXTURE_WIDTH // 4 + 1)
 
 
 def test_the_cluster_tree_visits_fewer_nodes_on_shadow_rays(gl_ctx: moderngl.Context, rng: np.random.Generator,

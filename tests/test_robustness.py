@@ -35,7 +35,7 @@ from fsgl.renderer import Renderer
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene
 from fsgl.visibility import bvh as bvh_module
-from fsgl.visibility.bvh import MAX_BLOCKS as BVH_MAX_BLOCKS, TRIANGLE_BYTES as BVH_TRIANGLE_BYTES, build_bvh
+from fsgl.visibility.bvh import TRIANGLE_BYTES as BVH_TRIANGLE_BYTES, build_bvh
 from fsgl.visibility.voxel import TRIANGLE_BYTES as VOXEL_TRIANGLE_BYTES, VoxelGrid
 
 from conftest import open_terminal, read_terminal
@@ -335,18 +335,18 @@ def test_bvh_bytes_per_triangle_match_the_renderers_check():
 
 
 def test_too_many_triangles_for_the_driver_fail_before_the_bvh_is_built(gl_ctx, monkeypatch):
-    # The 12M-triangle case at small scale: the limit is llvmpipe's 128 MiB per block in
-    # reality, 4 blocks (11M triangles; tools/bench_big_mesh.py measures 5M, which fit).
-    # Lowered for the BVH alone: a driver's lower limit would stop the face normals first.
+    # The 17M-triangle case at small scale: the limit is llvmpipe's 16384 texture rows in
+    # reality (16M triangles; tools/bench_big_mesh.py measures 5M, which fit). Lowered for
+    # the BVH alone: a driver's lower limit would stop the face normals first.
     sphere = trimesh.creation.icosphere(subdivisions=2)  # 320 triangles
-    assert BVH_MAX_BLOCKS == 4
-    monkeypatch.setattr(bvh_module, "BLOCK_BYTES_CAP", 50 * BVH_TRIANGLE_BYTES)
+    monkeypatch.setattr(bvh_module, "TEXTURE_WIDTH", 256)  # 64 nodes a row
+    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 4)  # 3 usable rows: 192 triangles
 
     def no_build(triangles: np.ndarray) -> None:
         raise AssertionError("the BVH was built before the size check")
     monkeypatch.setattr(bvh_module, "build_bvh", no_build)
-    with pytest.raises(FsglError, match="has 320 triangles; .* 4 per array, hold the BVH of at most 200 triangles; "
-                                        "use fewer") as info:
+    with pytest.raises(FsglError, match="has 320 triangles; .* textures of 4 rows hold the BVH of at most 192 "
+                                        "triangles; use fewer") as info:
         Renderer(scene_of(sphere), gl_ctx)
     one_line(str(info.value))
 

@@ -1,9 +1,9 @@
 """Every storage-buffer binding and texture unit that fsgl's programs use, in one table.
 
-Python binds by these names (``buffer.bind_to_storage_buffer(BINDING_BVH_NODES)``,
+Python binds by these names (``buffer.bind_to_storage_buffer(BINDING_ENV_MARGINAL)``,
 ``texture.use(UNIT_CUBE_ATLAS)``), and ShaderLoader (fsgl/gl/shaders.py) hands every
 program it builds the same names as #defines (``GLSL_DEFINES``), so that no GLSL file
-writes a number: ``layout(std430, binding = BINDING_BVH_NODES)``.
+writes a number: ``layout(std430, binding = BINDING_ENV_MARGINAL)``.
 
 A number names one thing: no two storage buffers share a binding and no two textures
 share a unit, not even those of programs that never run together (tests/test_bindings.py),
@@ -15,8 +15,6 @@ theirs from ``BINDING_FREE`` on: ``BINDING_FREE_0``, ``BINDING_FREE_1``, ... in 
 from __future__ import annotations
 
 # -- storage buffers: layout(std430, binding = BINDING_<NAME>) --------------------------------
-BINDING_BVH_NODES = 0            # glsl/visibility/bvh.glsl (fsgl/visibility/bvh.py)
-BINDING_BVH_TRIANGLES = 1        # glsl/visibility/bvh.glsl
 BINDING_ENV_MARGINAL = 2         # glsl/lighting/env_sampling.glsl (fsgl/passes/lighting.py)
 BINDING_ENV_CONDITIONAL = 3      # glsl/lighting/env_sampling.glsl
 BINDING_ENV_PRODUCT = 4          # glsl/sampling/fs_product.glsl (fsgl/product_tables.py)
@@ -25,12 +23,6 @@ BINDING_VOXEL_BITS = 6           # glsl/visibility/voxel_grid.glsl (fsgl/visibil
 BINDING_CUBE_OBJECTS = 7         # glsl/visibility/cube.glsl (fsgl/visibility/cube.py)
 BINDING_VOXELIZE_TRIANGLES = 8   # glsl/visibility/voxel/voxelize.comp
 BINDING_VOXELIZE_JOBS = 9        # glsl/visibility/voxel/voxelize.comp
-BINDING_BVH_NODES_1 = 10         # glsl/visibility/bvh.glsl: the further storage blocks of an
-BINDING_BVH_NODES_2 = 11         # array too big for one (fsgl/visibility/bvh.py MAX_BLOCKS)
-BINDING_BVH_NODES_3 = 12
-BINDING_BVH_TRIANGLES_1 = 13
-BINDING_BVH_TRIANGLES_2 = 14
-BINDING_BVH_TRIANGLES_3 = 15
 
 # -- texture units: the value of a sampler2D uniform ------------------------------------------
 UNIT_GBUFFER_POSITION = 0        # glsl/lighting/surface.glsl: gbuffer_<target>, in the order
@@ -51,6 +43,8 @@ UNIT_TEXTURE_COLOR = 14           # glsl/gbuffer/material.glsl: material_<slot>,
 UNIT_TEXTURE_METALLIC_ROUGHNESS = 15  # of the object being drawn (fsgl.materials.TEXTURE_SLOTS)
 UNIT_TEXTURE_NORMAL = 16
 UNIT_TEXTURE_EMISSION = 17
+UNIT_BVH_NODES = 18               # glsl/visibility/bvh.glsl: the BVH (fsgl/visibility/bvh.py)
+UNIT_BVH_TRIANGLES = 19
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free
@@ -61,9 +55,6 @@ STORAGE_BUFFERS: dict[str, int] = {name: number for name, number in _TABLE.items
                                    if name.startswith("BINDING_") and name != "BINDING_FREE"}
 TEXTURE_UNITS: dict[str, int] = {name: number for name, number in _TABLE.items() if name.startswith("UNIT_")}
 CUBE_LAYER_UNITS = (UNIT_CUBE_LAYER0, UNIT_CUBE_LAYER1, UNIT_CUBE_LAYER2, UNIT_CUBE_LAYER3)
-BVH_NODE_BINDINGS = (BINDING_BVH_NODES, BINDING_BVH_NODES_1, BINDING_BVH_NODES_2, BINDING_BVH_NODES_3)
-BVH_TRIANGLE_BINDINGS = (BINDING_BVH_TRIANGLES, BINDING_BVH_TRIANGLES_1, BINDING_BVH_TRIANGLES_2,
-                         BINDING_BVH_TRIANGLES_3)
 
 # What ShaderLoader defines in every program, after the caller's own defines.
 GLSL_DEFINES: dict[str, int] = {**STORAGE_BUFFERS, **TEXTURE_UNITS, "BINDING_FREE": BINDING_FREE,

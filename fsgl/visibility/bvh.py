@@ -9,11 +9,14 @@ bvh_build.py says how). The traversal pushes at most one sibling per level, so i
 of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never overflows (the shader writes one slot
 past the top unconditionally).
 
-GPU layout: two std430 storage buffers of float32 words; integers are stored bit for bit
-(``intBitsToFloat``).
+GPU layout: two RGBA32F textures, read with texelFetch, of ``TEXTURE_WIDTH`` texels a row
+(item texel t at (t mod width, t div width)); integers are stored bit for bit
+(``intBitsToFloat``). Textures, not storage buffers: llvmpipe fetches a storage buffer lane
+by lane, a texel with one gather for all 8 lanes, and shadow rays run 1.3-1.8x as fast
+(tools/bench_bvh.py, docs/guide/benchmarks.md).
 
-``nodes`` (binding ``BINDING_BVH_NODES``): 16 words per interior node, node 0 the root. A node
-holds both children's boxes, so that one fetch serves two box tests::
+``nodes`` (unit ``UNIT_BVH_NODES``): 16 words (4 texels) per interior node, node 0 the root.
+A node holds both children's boxes, so that one node visit serves two box tests::
 
     [16i + 0:4]  = child0.lo.xyz, ref0       [16i + 8:12]  = child1.lo.xyz, ref1
     [16i + 4:8]  = child0.hi.xyz, 0          [16i + 12:16] = child1.hi.xyz, 0
@@ -23,30 +26,25 @@ holds both children's boxes, so that one fetch serves two box tests::
 one-triangle scene has that triangle's leaf twice; the empty scene is that of one dummy
 triangle with three equal vertices (moderngl refuses zero-sized buffers), which no ray hits.
 
-``triangles`` (binding ``BINDING_BVH_TRIANGLES``): 12 words per triangle, in leaf order, ready
-for Möller–Trumbore::
+``triangles`` (unit ``UNIT_BVH_TRIANGLES``): 12 words (3 texels) per triangle, in leaf order,
+ready for Möller–Trumbore::
 
     [12j + 0:4] = v0.xyz, original index     [12j + 4:8] = v1 - v0, 0     [12j + 8:12] = v2 - v0, 0
 
 Degenerate triangles (``degenerate_triangles``) get zero edges: their determinant is then
 exactly 0 for every ray, and the shader rejects them.
 
-Storage blocks: a driver caps the bytes of one storage block (llvmpipe: 128 MiB,
-GL_MAX_SHADER_STORAGE_BLOCK_SIZE, i.e. 2.8M triangles or 2.1M nodes). An array larger than
-that is cut into up to ``MAX_BLOCKS`` buffers of ``per_block`` whole nodes or triangles
-each, the last one holding the rest; item i lies in block ``i // per_block``. The cut is
-compiled into the shader (``BvhBuffers.defines``: ``BVH_NODE_BLOCKS``,
-``BVH_NODES_PER_BLOCK``, ``BVH_TRIANGLE_BLOCKS``, ``BVH_TRIANGLES_PER_BLOCK``), so an array
-in one block is fetched exactly as without the cut, with no branch; node references and
-triangle indices stay global either way, and so do the images (a test checks, bit for
-bit). llvmpipe's blocks thus hold the BVH of 4 x 2.8M = 11M triangles; a scene above
-that is refused with a one-line error before its BVH is built (``check_triangle_count``).
-(The Renderer stops a scene at 8.4M first: the G-buffer's face normals, 16 bytes each,
-must fit one block, fsgl/passes/gbuffer.py.)
+Size: a texture has at most GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16384), and its rows are
+padded so that their count is never a power of two (fsgl/gl/texel_textures.py: one shader
+variant for every scene). llvmpipe's textures thus hold the BVH of 16M triangles (the node
+texture, at most 4 texels per triangle, fills first); a scene above that is refused with a
+one-line error before its BVH is built (``check_triangle_count``). (The Renderer stops a
+scene at 8.4M first: the G-buffer's face normals, 16 bytes each, must fit one storage
+block, fsgl/passes/gbuffer.py.)
 
-GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_STACK_SIZE`` and ``BVH_LEAF_COUNT_BITS``
-must equal the constants here (a test checks); the bindings are fsgl/gl/bindings.py's
-(``BVH_NODE_BINDINGS``, ``BVH_TRIANGLE_BINDINGS``: block k of each array).
+GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_STACK_SIZE``, ``BVH_LEAF_COUNT_BITS`` and
+``BVH_TEXTURE_WIDTH_BITS`` must equal the constants here (a test checks); the texture units
+are fsgl/gl/bindings.py's.
 """
 
 from __future__ import annotations
@@ -59,7 +57,8 @@ import numpy as np
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import BVH_NODE_BINDINGS, BVH_TRIANGLE_BINDINGS
+from fsgl.gl.bindings import UNIT_BVH_NODES, UNIT_BVH_TRIANGLES
+from fsgl.gl.texel_textures import never_power_of_two
 from fsgl.visibility.bvh_build import Level, split_levels
 from fsgl.visibility.interface import VisibilityOptions
 
@@ -78,76 +77,61 @@ assert LEAF_SIZE <= 1 << LEAF_COUNT_BITS
 DEGENERATE_SINE = 1e-7
 TRIANGLE_BYTES = 48       # 12 float32 words per stored triangle (the module docstring; tested)
 NODE_BYTES = 64           # 16 float32 words per interior node
-MAX_BLOCKS = len(BVH_NODE_BINDINGS)  # storage blocks per array that glsl/visibility/bvh.glsl declares
-assert len(BVH_TRIANGLE_BINDINGS) == MAX_BLOCKS
-# A storage block holds at most this many bytes even where the driver allows more; None:
-# the driver's limit alone. Tests lower it to cut a small scene's arrays.
-BLOCK_BYTES_CAP: int | None = None
+TEXEL_BYTES = 16          # RGBA32F
+TEXTURE_WIDTH_BITS = 12   # glsl/visibility/bvh.glsl: texels a row, 4096 (a node never spans two)
+TEXTURE_WIDTH = 1 << TEXTURE_WIDTH_BITS
+# The most texture rows even where the driver allows more; None: the driver's limit alone.
+# Tests lower it to refuse a small scene.
+TEXTURE_ROWS_CAP: int | None = None
 
 
-def block_bytes(ctx: moderngl.Context) -> int | None:
-    """The most bytes of one BVH storage block on ``ctx`` (None: unlimited)."""
-    limits = [b for b in (int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0), BLOCK_BYTES_CAP) if b]
-    return min(limits) if limits else None
+def max_texture_rows(ctx: moderngl.Context) -> int:
+    """The most rows of one BVH texture on ``ctx``."""
+    limits = [r for r in (int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 0), TEXTURE_ROWS_CAP) if r]
+    return min(limits) if limits else 1 << 30
 
 
-@dataclass(frozen=True)
-class BlockSplit:
-    """An array of ``count`` items cut into storage blocks of ``per_block`` items each."""
-
-    count: int
-    per_block: int
-
-    @staticmethod
-    def of(count: int, item_bytes: int, limit: int | None) -> "BlockSplit":
-        """The fewest blocks of at most ``limit`` bytes (None: one block)."""
-        per_block = max(count, 1) if limit is None else limit // item_bytes
-        if per_block < 1:
-            raise FsglError(f"this OpenGL driver's storage blocks of {limit} bytes cannot hold the BVH")
-        return BlockSplit(count, per_block)
-
-    @property
-    def blocks(self) -> int:
-        return max(1, -(-self.count // self.per_block))
-
-    @property
-    def fits(self) -> bool:
-        return self.blocks <= MAX_BLOCKS
-
-    def slices(self) -> list[slice]:
-        return [slice(k * self.per_block, (k + 1) * self.per_block) for k in range(self.blocks)]
+def texture_rows(item_count: int, item_bytes: int) -> int:
+    """Rows of TEXTURE_WIDTH texels that ``item_count`` items of ``item_bytes`` fill."""
+    return max(1, -(-item_count * (item_bytes // TEXEL_BYTES) // TEXTURE_WIDTH))
 
 
 @dataclass(frozen=True, eq=False)
 class BvhBuffers:
-    """The BVH's storage buffers on one GL context: each array in one or more blocks."""
+    """The BVH's two textures on one GL context."""
 
-    nodes: tuple[moderngl.Buffer, ...]
-    triangles: tuple[moderngl.Buffer, ...]
-    nodes_per_block: int
-    triangles_per_block: int
+    nodes: moderngl.Texture
+    triangles: moderngl.Texture
     uses_shadow_offset = True  # rays start off the surface (glsl/visibility/bvh.glsl)
 
     @property
     def defines(self) -> dict[str, int]:
-        """What glsl/visibility/bvh.glsl must be compiled with to read these buffers."""
-        defines = {"BVH_NODE_BLOCKS": len(self.nodes), "BVH_TRIANGLE_BLOCKS": len(self.triangles)}
-        if len(self.nodes) > 1:
-            defines["BVH_NODES_PER_BLOCK"] = self.nodes_per_block
-        if len(self.triangles) > 1:
-            defines["BVH_TRIANGLES_PER_BLOCK"] = self.triangles_per_block
-        return defines
+        """None: glsl/visibility/bvh.glsl reads every BVH alike."""
+        return {}
 
     def bind(self, program: moderngl.Program | None = None) -> None:
-        """Bind at the fixed binding points that glsl/visibility/bvh.glsl declares
-        (for any program: the BVH has no uniforms)."""
-        for buffers, bindings in ((self.nodes, BVH_NODE_BINDINGS), (self.triangles, BVH_TRIANGLE_BINDINGS)):
-            for buffer, binding in zip(buffers, bindings):
-                buffer.bind_to_storage_buffer(binding)
+        """Bind at the fixed texture units that glsl/visibility/bvh.glsl declares (for any
+        program: the BVH has no uniforms)."""
+        self.nodes.use(UNIT_BVH_NODES)
+        self.triangles.use(UNIT_BVH_TRIANGLES)
 
     def release(self) -> None:
-        for buffer in self.nodes + self.triangles:
-            buffer.release()
+        self.nodes.release()
+        self.triangles.release()
+
+
+def _texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
+    """``array`` (float32, a multiple of 4 words an item) as the texels of a TEXTURE_WIDTH-wide
+    texture, written in place (whole rows, then the last row's part): no padded copy."""
+    texels = array.reshape(-1, 4)
+    full, rest = divmod(len(texels), TEXTURE_WIDTH)
+    texture = ctx.texture((TEXTURE_WIDTH, never_power_of_two(full + (rest > 0))), 4, dtype="f4")
+    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    if full:
+        texture.write(texels[:full * TEXTURE_WIDTH], viewport=(0, 0, TEXTURE_WIDTH, full))
+    if rest:
+        texture.write(texels[full * TEXTURE_WIDTH:], viewport=(0, full, rest, 1))
+    return texture
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,28 +180,19 @@ class Bvh:
         return self.triangles[:, 0, 3].view(np.int32)
 
     def upload(self, ctx: moderngl.Context) -> BvhBuffers:
-        """Copy both arrays into storage buffers on ``ctx``, each in as few blocks as the
-        driver's block size allows; bind them with ``bind()``, compile with ``defines``."""
-        limit = block_bytes(ctx)
-        splits = []
+        """Copy both arrays into textures on ``ctx``; bind them with ``bind()``."""
+        limit = max_texture_rows(ctx)
         for name, array, item_bytes in (("node", self.nodes, NODE_BYTES), ("triangle", self.triangles, TRIANGLE_BYTES)):
-            split = BlockSplit.of(len(array), item_bytes, limit)
-            if not split.fits:
-                raise FsglError(
-                    f"the scene's BVH {name} array needs {_size(array.nbytes)}, more than this OpenGL "
-                    f"driver's storage blocks of {_size(limit)} hold, {MAX_BLOCKS} per array; use fewer triangles")
-            splits.append(split)
-        node_split, triangle_split = splits
-        buffers: list[moderngl.Buffer] = []
-        try:  # slices of the arrays, not copies: they are contiguous
-            for array, split in ((self.nodes, node_split), (self.triangles, triangle_split)):
-                buffers += [ctx.buffer(array[part]) for part in split.slices()]
+            rows = texture_rows(len(array), item_bytes)
+            if never_power_of_two(rows) > limit:
+                raise FsglError(f"the scene's BVH {name} array needs {rows} texture rows of {TEXTURE_WIDTH} texels, "
+                                f"more than this OpenGL driver's {limit}; use fewer triangles")
+        nodes = _texture(ctx, self.nodes)
+        try:
+            return BvhBuffers(nodes, _texture(ctx, self.triangles))
         except BaseException:
-            for buffer in buffers:
-                buffer.release()
+            nodes.release()
             raise
-        return BvhBuffers(tuple(buffers[:node_split.blocks]), tuple(buffers[node_split.blocks:]),
-                          node_split.per_block, triangle_split.per_block)
 
 
 def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
@@ -228,18 +203,15 @@ def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
 
 
 def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
-    """Refuse a scene whose BVH triangles exceed the driver's ``MAX_BLOCKS`` storage blocks,
-    before spending the time and memory to build it (llvmpipe: 4 x 128 MiB, 11M triangles)."""
-    limit = block_bytes(ctx)
-    split = BlockSplit.of(count, TRIANGLE_BYTES, limit)
-    if not split.fits:
-        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's storage blocks of "
-                        f"{_size(limit)}, {MAX_BLOCKS} per array, hold the BVH of at most "
-                        f"{MAX_BLOCKS * split.per_block} triangles; use fewer triangles (or a GPU driver)")
-
-
-def _size(size: int | None) -> str:
-    return f"{size / 2**20:.0f} MiB" if size and size >= 2**20 else f"{size} bytes"
+    """Refuse a scene whose BVH would not fit the driver's textures, before spending the time
+    and memory to build it: its node texture (at most one interior node per triangle, the
+    larger array) must fit GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16M triangles)."""
+    limit = max_texture_rows(ctx)
+    if never_power_of_two(texture_rows(count, NODE_BYTES)) > limit:
+        usable = limit if limit & (limit - 1) else limit - 1  # rows whose padded count fits
+        most = usable * TEXTURE_WIDTH // (NODE_BYTES // TEXEL_BYTES)
+        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's textures of {limit} rows "
+                        f"hold the BVH of at most {most} triangles; use fewer triangles (or a GPU driver)")
 
 
 def build_bvh(triangles: np.ndarray) -> Bvh:

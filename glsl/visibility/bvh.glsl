@@ -9,11 +9,12 @@
 // |dir|), tmax may be huge (1e30 = to infinity), and a zero dir hits nothing. No offset
 // is applied: the caller moves shadow-ray origins off the surface.
 
-// Keep these two in sync with fsgl/visibility/bvh.py (tests/test_bvh.py checks them).
-// The buffers' bindings are fsgl/gl/bindings.py's (defined in every program).
+// Keep these three in sync with fsgl/visibility/bvh.py (tests/test_bvh.py checks them).
+// The texture units are fsgl/gl/bindings.py's (defined in every program).
 #define BVH_STACK_SIZE 32
 #define BVH_LEAF_COUNT_BITS 3
 #define BVH_LEAF_COUNT_MASK ((1 << BVH_LEAF_COUNT_BITS) - 1)
+#define BVH_TEXTURE_WIDTH_BITS 12
 
 const int BVH_DONE = 0x7fffffff;  // "node" after the last pop: the traversal is over
 
@@ -26,80 +27,25 @@ int bvh_visited_nodes, bvh_tested_triangles;
 #define BVH_COUNT(counter)
 #endif
 
-// Nodes are read as dvec4 pairs (never used as doubles: the bits go straight through
-// unpackDouble2x32). llvmpipe fetches storage buffers lane by lane, per load instruction,
-// and a dvec4 moves 32 bytes at once: half the instructions of vec4, ~15% faster overall.
-//
-// An array too big for one storage block comes in up to 4 (BvhBuffers.defines in
-// fsgl/visibility/bvh.py): BVH_<ARRAY>_BLOCKS blocks of BVH_<ARRAY>S_PER_BLOCK items. In
-// one block (the default) the fetches below are the plain array reads, without a branch.
-#ifndef BVH_NODE_BLOCKS
-#define BVH_NODE_BLOCKS 1
-#endif
-#ifndef BVH_TRIANGLE_BLOCKS
-#define BVH_TRIANGLE_BLOCKS 1
-#endif
-layout(std430, binding = BINDING_BVH_NODES) readonly buffer BvhNodes { dvec4 bvh_nodes[]; };
-#if BVH_NODE_BLOCKS > 1
-layout(std430, binding = BINDING_BVH_NODES_1) readonly buffer BvhNodes1 { dvec4 bvh_nodes_1[]; };
-#endif
-#if BVH_NODE_BLOCKS > 2
-layout(std430, binding = BINDING_BVH_NODES_2) readonly buffer BvhNodes2 { dvec4 bvh_nodes_2[]; };
-#endif
-#if BVH_NODE_BLOCKS > 3
-layout(std430, binding = BINDING_BVH_NODES_3) readonly buffer BvhNodes3 { dvec4 bvh_nodes_3[]; };
-#endif
-layout(std430, binding = BINDING_BVH_TRIANGLES) readonly buffer BvhTriangles { vec4 bvh_triangles[]; };
-#if BVH_TRIANGLE_BLOCKS > 1
-layout(std430, binding = BINDING_BVH_TRIANGLES_1) readonly buffer BvhTriangles1 { vec4 bvh_triangles_1[]; };
-#endif
-#if BVH_TRIANGLE_BLOCKS > 2
-layout(std430, binding = BINDING_BVH_TRIANGLES_2) readonly buffer BvhTriangles2 { vec4 bvh_triangles_2[]; };
-#endif
-#if BVH_TRIANGLE_BLOCKS > 3
-layout(std430, binding = BINDING_BVH_TRIANGLES_3) readonly buffer BvhTriangles3 { vec4 bvh_triangles_3[]; };
-#endif
+// Both arrays are RGBA32F textures of 2^BVH_TEXTURE_WIDTH_BITS texels a row, item texel t
+// at (t mod width, t div width): llvmpipe gathers a texel for all SIMD lanes at once, where
+// it would fetch a storage buffer lane by lane (1.3-1.8x the rays per second).
+layout(binding = UNIT_BVH_NODES) uniform sampler2D bvh_nodes;          // 4 texels a node
+layout(binding = UNIT_BVH_TRIANGLES) uniform sampler2D bvh_triangles;  // 3 texels a triangle
 
-// Word k (0 or 1) of interior node `node`: 32 bytes, both boxes of one child.
-dvec4 bvh_node_word(int node, int k) {
-#if BVH_NODE_BLOCKS == 1
-    return bvh_nodes[2 * node + k];
-#else
-    int block = node / BVH_NODES_PER_BLOCK;
-    int i = 2 * (node - block * BVH_NODES_PER_BLOCK) + k;
-    switch (block) {
-    case 0: return bvh_nodes[i];
-    case 1: return bvh_nodes_1[i];
-#if BVH_NODE_BLOCKS > 2
-    case 2: return bvh_nodes_2[i];
-#endif
-#if BVH_NODE_BLOCKS > 3
-    case 3: return bvh_nodes_3[i];
-#endif
-    }
-    return dvec4(0.0);  // not reached: node < BVH_NODE_BLOCKS * BVH_NODES_PER_BLOCK
-#endif
+vec4 bvh_texel(sampler2D array, int t) {
+    return texelFetch(array, ivec2(t & ((1 << BVH_TEXTURE_WIDTH_BITS) - 1), t >> BVH_TEXTURE_WIDTH_BITS), 0);
+}
+
+// Child k (0 or 1) of interior node `node`: its box.
+void bvh_child_box(int node, int k, out vec4 lo, out vec4 hi) {
+    lo = bvh_texel(bvh_nodes, 4 * node + 2 * k);
+    hi = bvh_texel(bvh_nodes, 4 * node + 2 * k + 1);
 }
 
 // Word k (0, 1, 2) of stored triangle j: (v0, id), (e1, 0), (e2, 0).
 vec4 bvh_triangle_word(int j, int k) {
-#if BVH_TRIANGLE_BLOCKS == 1
-    return bvh_triangles[3 * j + k];
-#else
-    int block = j / BVH_TRIANGLES_PER_BLOCK;
-    int i = 3 * (j - block * BVH_TRIANGLES_PER_BLOCK) + k;
-    switch (block) {
-    case 0: return bvh_triangles[i];
-    case 1: return bvh_triangles_1[i];
-#if BVH_TRIANGLE_BLOCKS > 2
-    case 2: return bvh_triangles_2[i];
-#endif
-#if BVH_TRIANGLE_BLOCKS > 3
-    case 3: return bvh_triangles_3[i];
-#endif
-    }
-    return vec4(0.0);  // not reached: j < BVH_TRIANGLE_BLOCKS * BVH_TRIANGLES_PER_BLOCK
-#endif
+    return bvh_texel(bvh_triangles, 3 * j + k);
 }
 
 // Slab distances are rounded three times; widening the far end by 2*gamma(3) keeps a box
@@ -108,12 +54,6 @@ const float BVH_FAR_SCALE = 1.0 + 2.0 * 3.6e-7;
 // |dir| components below this are replaced by it (with their sign): 1/dir stays finite
 // and (lo - origin) * inv_dir is never 0 * inf = NaN.
 const float BVH_MIN_DIR = 1e-20;
-
-// Two vec4 from the 32 bytes of one dvec4 (the first float is the low word of d.x).
-void bvh_unpack(dvec4 d, out vec4 a, out vec4 b) {
-    a = uintBitsToFloat(uvec4(unpackDouble2x32(d.x), unpackDouble2x32(d.y)));
-    b = uintBitsToFloat(uvec4(unpackDouble2x32(d.z), unpackDouble2x32(d.w)));
-}
 
 // Entry distance of the ray into box [lo, hi] if it overlaps [0, tmax], else -1.
 float bvh_box_entry(vec3 lo, vec3 hi, vec3 origin, vec3 inv_dir, float tmax) {
@@ -172,8 +112,8 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
         while (uint(node) < uint(BVH_DONE)) {
             BVH_COUNT(bvh_visited_nodes);
             vec4 lo0, hi0, lo1, hi1;
-            bvh_unpack(bvh_node_word(node, 0), lo0, hi0);
-            bvh_unpack(bvh_node_word(node, 1), lo1, hi1);
+            bvh_child_box(node, 0, lo0, hi0);
+            bvh_child_box(node, 1, lo1, hi1);
             float near0 = bvh_box_entry(lo0.xyz, hi0.xyz, origin, inv_dir, best);
             float near1 = bvh_box_entry(lo1.xyz, hi1.xyz, origin, inv_dir, best);
             int ref0 = floatBitsToInt(lo0.w), ref1 = floatBitsToInt(lo1.w);
