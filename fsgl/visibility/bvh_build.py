@@ -11,8 +11,9 @@ Why both: Morton splits alone are cheap and near-optimal for triangles of simila
 a scene of a few large triangles beside many small ones (a ground quad under objects) puts
 the large ones in leaves with small ones, whose boxes then cover the ground, and nearly
 every shadow ray walks down to them. The SAH over clusters isolates them at the top: on the
-default scene the tree's SAH cost halves and renders take ~30% less time, for ~10% more
-build time (docs/guide/benchmarks.md).
+default scene the tree's SAH cost halves, shadow rays are twice as fast and renders take
+19-32% less time; on even meshes both trees are alike, and so are the build times
+(docs/guide/benchmarks.md, "The BVH").
 
 Both phases work level by level, every node of a depth at once: Python loops over depths
 only. Depth bound: a child at depth ``d + 1`` may hold at most ``leaf_size * 2**(max_depth
