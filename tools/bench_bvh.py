@@ -117,15 +117,15 @@ def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -
     On a shared machine the CPU-time rate is the steadier one: it does not count the time
     other processes held the cores."""
     ctx = loader.ctx
-    buffers = bvh.upload(ctx)
+    textures = bvh.upload(ctx)
     kernel = str(KERNELS / "bvh_rays.comp")
-    timed = loader.compute(kernel, defines={"CLOSEST_HIT": 0, **buffers.defines})
-    counting = loader.compute(kernel, defines={"CLOSEST_HIT": 0, "BVH_COUNT_VISITS": 1, **buffers.defines})
+    timed = loader.compute(kernel, defines={"CLOSEST_HIT": 0, **textures.defines})
+    counting = loader.compute(kernel, defines={"CLOSEST_HIT": 0, "BVH_COUNT_VISITS": 1, **textures.defines})
     ray_buffer = ctx.buffer(rays.tobytes())
     results = ctx.buffer(reserve=len(rays) * 16)
     groups = (len(rays) + 63) // 64
     try:
-        buffers.bind()
+        textures.bind()
         ray_buffer.bind_to_storage_buffer(RAY_BINDING)
         results.bind_to_storage_buffer(RESULT_BINDING)
         counting["ray_count"] = timed["ray_count"] = len(rays)
@@ -139,7 +139,7 @@ def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -
         ctx.finish()
         elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     finally:
-        for resource in (buffers, ray_buffer, results):  # the programs: the loader's cache owns them
+        for resource in (textures, ray_buffer, results):  # the programs: the loader's cache owns them
             resource.release()
     traced = repeats * len(rays)
     return TraceRate(traced / elapsed, traced / cpu, float(counts[:, 0].mean()),

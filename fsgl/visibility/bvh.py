@@ -97,7 +97,7 @@ def texture_rows(item_count: int, item_bytes: int) -> int:
 
 
 @dataclass(frozen=True, eq=False)
-class BvhBuffers:
+class BvhTextures:
     """The BVH's two textures on one GL context."""
 
     nodes: moderngl.Texture
@@ -179,7 +179,7 @@ class Bvh:
         """(max(1, F),) int32 original index of each stored triangle."""
         return self.triangles[:, 0, 3].view(np.int32)
 
-    def upload(self, ctx: moderngl.Context) -> BvhBuffers:
+    def upload(self, ctx: moderngl.Context) -> BvhTextures:
         """Copy both arrays into textures on ``ctx``; bind them with ``bind()``."""
         limit = max_texture_rows(ctx)
         for name, array, item_bytes in (("node", self.nodes, NODE_BYTES), ("triangle", self.triangles, TRIANGLE_BYTES)):
@@ -189,14 +189,14 @@ class Bvh:
                                 f"more than this OpenGL driver's {limit}; use fewer triangles")
         nodes = _texture(ctx, self.nodes)
         try:
-            return BvhBuffers(nodes, _texture(ctx, self.triangles))
+            return BvhTextures(nodes, _texture(ctx, self.triangles))
         except BaseException:
             nodes.release()
             raise
 
 
 def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
-          options: VisibilityOptions) -> BvhBuffers:
+          options: VisibilityOptions) -> BvhTextures:
     """The mode's structure (fsgl.visibility): the scene's BVH, uploaded to ``ctx``."""
     check_triangle_count(ctx, len(geometry.mesh.faces))
     return build_bvh(geometry.triangles).upload(ctx)
