@@ -8,12 +8,13 @@
 The mesh is a procedural height field (a smooth wavy grid), written as binary PLY into a
 temporary folder and read back through ``fsgl.mesh.load_mesh`` as a scene file would.
 Each stage prints its wall time and the process's resident memory after it and at its
-peak (VmRSS / VmHWM of /proc/self/status; Linux only). Where one storage block of the
-driver is too small for a BVH array (llvmpipe: 128 MiB, i.e. 2.8M triangles at 48 bytes
-each), the upload cuts it into up to 4 blocks (printed); beyond those (llvmpipe: 11M
-triangles) uploading fails with fsgl's one-line error, and the Renderer refuses the scene
-before building the BVH; the script reports both as the result of their stage. Then a
-Renderer renders 64x48 with brdf, M = 4 (--png: the image, exposure 0).
+peak (VmRSS / VmHWM of /proc/self/status; Linux only). The BVH goes into two textures
+of 4096 texels a row (their sizes are printed); beyond the driver's GL_MAX_TEXTURE_SIZE
+rows (llvmpipe: 16384, 16M triangles) uploading fails with fsgl's one-line error, and the
+Renderer refuses the scene before building the BVH (it stops at 8.4M triangles first, for
+the G-buffer's face normals in one storage block); the script reports both as the result
+of their stage. Then a Renderer renders 64x48 with brdf, M = 4 (--png: the image,
+exposure 0).
 """
 
 from __future__ import annotations
@@ -99,18 +100,17 @@ def main() -> None:
         print(f"BVH: {bvh.node_count} nodes ({bvh.nodes.nbytes / 2**20:.0f} MiB), "
               f"triangles {bvh.triangles.nbytes / 2**20:.0f} MiB, depth {bvh.depth}")
         ctx = create_headless_context()
-        print(f"{ctx.info['GL_RENDERER']}: storage block limit "
-              f"{ctx.info['GL_MAX_SHADER_STORAGE_BLOCK_SIZE'] / 2**20:.0f} MiB")
-        buffers = stage("BVH upload", lambda: bvh.upload(ctx))
-        if buffers is not None:
-            print(f"storage blocks: {len(buffers.nodes)} of nodes, {len(buffers.triangles)} of triangles")
-            buffers.release()
+        print(f"{ctx.info['GL_RENDERER']}: textures of at most {ctx.info['GL_MAX_TEXTURE_SIZE']} rows")
+        textures = stage("BVH upload", lambda: bvh.upload(ctx))
+        if textures is not None:
+            print(f"BVH textures: nodes {textures.nodes.size}, triangles {textures.triangles.size} texels")
+            textures.release()
         bvh = geometry = None  # freed before the Renderer stage
 
         from fsgl.renderer import Renderer
 
         def render() -> np.ndarray:
-            # Refused before the BVH is built where the driver's storage blocks are too small.
+            # Refused before the BVH is built where the driver's limits are too small.
             renderer = Renderer(scene, ctx)
             try:
                 return renderer.render("brdf", 4)
