@@ -156,7 +156,7 @@ class Renderer:
 
     @on_its_context
     def aovs(self, names: str | Sequence[str], camera: Camera | None = None,
-             jitters: Sequence[tuple[float, float]] = ((0.0, 0.0),),
+             jitters: Sequence[tuple[float, float]] = (CENTRE,),
              point: tuple[float, float] = CENTRE) -> dict[str, np.ndarray]:
         """The AOVs ``names`` (fsgl.aovs.AOVS: depth, normal, albedo, position, object,
         coverage) as arrays, row 0 = top. One G-buffer pass per sub-pixel jitter, so that a

@@ -82,8 +82,10 @@ def shadow_rays(scene: str, triangles: np.ndarray, count: int, rng: np.random.Ge
         origins = rng.random((count, 3))
     else:
         corners = triangles.astype(np.float64)
-        area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
-        picked = corners[rng.choice(len(triangles), size=count, p=area / area.sum())]  # uniform on the surface
+        cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        area = np.linalg.norm(cross, axis=1)
+        chosen = rng.choice(len(triangles), size=count, p=area / area.sum())  # uniform on the surface
+        picked = corners[chosen]
         u, v = rng.random((2, count, 1))
         flip = u + v > 1
         u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
@@ -91,8 +93,7 @@ def shadow_rays(scene: str, triangles: np.ndarray, count: int, rng: np.random.Ge
         if scene == "sphere":
             origins = points * (1 + 1e-4)  # off the unit sphere's surface, as the renderer offsets
         else:  # off the face along its normal, into the hemisphere above it, cosine-weighted
-            normal = np.cross(picked[:, 1] - picked[:, 0], picked[:, 2] - picked[:, 0])
-            normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
+            normal = cross[chosen] / np.maximum(area[chosen, None], 1e-30)
             origins = points + 1e-4 * normal
             directions = normal + directions
             directions /= np.maximum(np.linalg.norm(directions, axis=1, keepdims=True), 1e-30)

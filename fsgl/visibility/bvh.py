@@ -59,7 +59,7 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import UNIT_BVH_NODES, UNIT_BVH_TRIANGLES
 from fsgl.gl.texel_textures import never_power_of_two
-from fsgl.visibility.bvh_build import Level, split_levels
+from fsgl.visibility.bvh_build import Level, half_area, split_levels
 from fsgl.visibility.interface import VisibilityOptions
 
 BVH_STACK_SIZE = 32       # glsl/visibility/bvh.glsl: entries of the traversal stack
@@ -125,7 +125,8 @@ def _texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
     texture, written in place (whole rows, then the last row's part): no padded copy."""
     texels = array.reshape(-1, 4)
     full, rest = divmod(len(texels), TEXTURE_WIDTH)
-    texture = ctx.texture((TEXTURE_WIDTH, never_power_of_two(full + (rest > 0))), 4, dtype="f4")
+    rows = never_power_of_two(texture_rows(len(texels), TEXEL_BYTES))
+    texture = ctx.texture((TEXTURE_WIDTH, rows), 4, dtype="f4")
     texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
     if full:
         texture.write(texels[:full * TEXTURE_WIDTH], viewport=(0, 0, TEXTURE_WIDTH, full))
@@ -166,13 +167,10 @@ class Bvh:
         and triangle tests of a ray that crosses the root's box (a node's or triangle's
         chance to be reached is its box's area over the root's). Lower is a better tree."""
         lo, hi = (corner.astype(np.float64) for corner in self.child_boxes)
-        extent = np.maximum(hi - lo, 0.0)
-        area = extent[..., 0] * extent[..., 1] + extent[..., 1] * extent[..., 2] + extent[..., 2] * extent[..., 0]
-        root_extent = hi[0].max(axis=0) - lo[0].min(axis=0)
-        root_area = root_extent[0] * root_extent[1] + root_extent[1] * root_extent[2] + root_extent[2] * root_extent[0]
         refs = self.refs
         tests = np.where(refs >= 0, 1, ((~refs) & ((1 << LEAF_COUNT_BITS) - 1)) + 1)
-        return float(1.0 + (tests * area).sum() / max(root_area, 1e-300))
+        root_area = half_area(lo[0].min(axis=0), hi[0].max(axis=0))
+        return float(1.0 + (tests * half_area(lo, hi)).sum() / max(root_area, 1e-300))
 
     @property
     def triangle_ids(self) -> np.ndarray:

@@ -70,8 +70,7 @@ def split_levels(lo: np.ndarray, hi: np.ndarray, leaf_size: int, max_depth: int)
     first_id = 0
     while len(starts):
         depth = len(levels)
-        # Largest child that can still be finished by balanced splits within the depth bound.
-        cap = leaf_size * 2 ** min(max_depth - depth, 62 - leaf_size.bit_length())
+        cap = child_cap(leaf_size, max_depth, depth)
         min_left, max_left = np.maximum(1, counts - cap), np.minimum(counts - 1, cap)
         if count == 1:  # the root must have two children: both are the one triangle
             child_start, child_count = np.zeros((1, 2), np.int64), np.ones((1, 2), np.int64)
@@ -100,6 +99,12 @@ def split_levels(lo: np.ndarray, hi: np.ndarray, leaf_size: int, max_depth: int)
         starts, counts = child_start.ravel()[interior], child_count.ravel()[interior]
         kinds = child_kinds.ravel()[interior]
     return order, levels
+
+
+def child_cap(leaf_size: int, max_depth: int, depth: int) -> int:
+    """The most triangles a child of a node at ``depth`` may hold: the largest that balanced
+    splits can still finish within the depth bound (both phases obey it)."""
+    return leaf_size * 2 ** min(max_depth - depth, 62 - leaf_size.bit_length())
 
 
 # -- clusters: runs of the sorted triangles that share a Morton code prefix -----------------
@@ -149,7 +154,7 @@ class ClusterTree:
         next_id = 1
         while len(starts):
             depth = len(nodes)
-            cap = leaf_size * 2 ** min(max_depth - depth, 62 - leaf_size.bit_length())
+            cap = child_cap(leaf_size, max_depth, depth)
             left = _sah_partition(order, starts, counts, clusters, weight, centre, cap)
             nodes.append((starts, counts, left))
             child_start = np.stack([starts, starts + left], axis=1).ravel()
@@ -194,8 +199,8 @@ def _sah_partition(order: np.ndarray, starts: np.ndarray, counts: np.ndarray, cl
             np.maximum.at(bin_hi[:, k], key, hi[:, k])
         bin_lo, bin_hi = bin_lo.reshape(n, SAH_BINS, 3), bin_hi.reshape(n, SAH_BINS, 3)
         # Candidate b (1 .. BINS - 1): bins below b go left.
-        left_area = _half_area(np.minimum.accumulate(bin_lo, axis=1), np.maximum.accumulate(bin_hi, axis=1))[:, :-1]
-        right_area = _half_area(np.minimum.accumulate(bin_lo[:, ::-1], axis=1),
+        left_area = half_area(np.minimum.accumulate(bin_lo, axis=1), np.maximum.accumulate(bin_hi, axis=1))[:, :-1]
+        right_area = half_area(np.minimum.accumulate(bin_lo[:, ::-1], axis=1),
                                 np.maximum.accumulate(bin_hi[:, ::-1], axis=1))[:, ::-1][:, 1:]
         left_weight = np.cumsum(bin_weight, axis=1)[:, :-1]
         right_weight = total[:, None] - left_weight
@@ -220,7 +225,7 @@ def _sah_partition(order: np.ndarray, starts: np.ndarray, counts: np.ndarray, cl
     return left
 
 
-def _half_area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def half_area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     d = np.maximum(hi - lo, 0.0).astype(np.float64)  # an empty box (inf, -inf) has area 0
     return d[..., 0] * d[..., 1] + d[..., 1] * d[..., 2] + d[..., 2] * d[..., 0]
 
