@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 from contextlib import ExitStack, contextmanager
 from dataclasses import replace
-from typing import Any, Callable, Iterator, Sequence, TypeVar, cast
+from typing import Any, Callable, Collection, Iterator, Sequence, TypeVar, cast
 
 import moderngl
 import numpy as np
@@ -157,17 +157,19 @@ class Renderer:
     @on_its_context
     def aovs(self, names: str | Sequence[str], camera: Camera | None = None,
              jitters: Sequence[tuple[float, float]] = (CENTRE,),
-             point: tuple[float, float] = CENTRE) -> dict[str, np.ndarray]:
+             point: tuple[float, float] = CENTRE, objects: Collection[int] | None = None) -> dict[str, np.ndarray]:
         """The AOVs ``names`` (fsgl.aovs.AOVS: depth, normal, albedo, position, object,
         coverage) as arrays, row 0 = top. One G-buffer pass per sub-pixel jitter, so that a
         caller that jitters its colour passes can pass the same offsets: the box AOVs
         (albedo, coverage) are averaged over them; the point AOVs are sampled at ``point``
         (default the pixel centre), with one more pass if the jitters leave it out. The
-        default: pixel centres, as render's."""
+        default: pixel centres, as render's. ``objects``: the indices of the scene objects
+        drawn (default: all; a data set's masks of one object alone)."""
         camera = camera or self.scene.camera
         self._check_image_size(camera)
         with _out_of_memory_as_error(self.ctx, camera):
-            return render_aovs(self.gbuffer_pass.render, camera, names, jitters, point)
+            return render_aovs(functools.partial(self.gbuffer_pass.render, objects=objects), camera, names,
+                               jitters, point)
 
     @on_its_context
     def visibility_structure(self, mode: str) -> VisibilityStructure:

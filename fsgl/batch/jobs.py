@@ -12,11 +12,13 @@ from typing import Any
 
 from fsgl.defaults import DEFAULT_AA, DEFAULT_VISIBILITY
 from fsgl.model import DEFAULT_UP
+from fsgl.scene import Camera
 
 # A name given in the spec (`[[job]] id = ...`) becomes a file name: plain characters only.
 JOB_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,119}")
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 HASH_DIGITS = 8
+MASKS_SUFFIX = ".masks.json"  # a data set frame's instance masks (fsgl/dataset/masks.py)
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,11 @@ class Job:
     env_scale: float | None = None
     up: str = DEFAULT_UP
     aa: int = DEFAULT_AA        # anti-aliasing's sub-pixel positions (Renderer.render(aa=...))
+    # A data set's frame (fsgl/dataset): its camera (else the scene's, or a model's framing),
+    # a model without its ground, and the objects whose masks it writes (DIR/<id>.masks.json).
+    camera: Camera | None = None
+    ground: bool = True
+    annotate: tuple[int, ...] | None = None
 
     def settings(self) -> dict[str, Any]:
         """The settings as JSON values: the manifest records them, the id hashes them."""
@@ -73,6 +80,14 @@ class Job:
             settings["up"] = self.up
         if self.aa != DEFAULT_AA:  # likewise: the default keeps the ids
             settings["aa"] = self.aa
+        if self.camera is not None:
+            settings["camera"] = {"eye": list(self.camera.eye), "target": list(self.camera.target),
+                                  "up": list(self.camera.up), "fov_y": self.camera.fov_y,
+                                  "width": self.camera.width, "height": self.camera.height}
+        if not self.ground:
+            settings["ground"] = False
+        if self.annotate is not None:
+            settings["annotate"] = list(self.annotate)
         return settings
 
     @property
@@ -98,8 +113,12 @@ class Job:
             parts.append(self.visibility)
         return "-".join(_UNSAFE.sub("_", part)[:40] for part in parts) + "-" + digest[:HASH_DIGITS]
 
+    def suffixes(self, outputs: OutputOptions) -> tuple[str, ...]:
+        """What the job writes: the batch's images, and a data set frame's masks."""
+        return outputs.suffixes + ((MASKS_SUFFIX,) if self.annotate is not None else ())
+
     def file_names(self, outputs: OutputOptions) -> list[str]:
-        return [self.id + suffix for suffix in outputs.suffixes]
+        return [self.id + suffix for suffix in self.suffixes(outputs)]
 
     def _relative(self, path: Path | None) -> str | None:
         return None if path is None else Path(os.path.relpath(path, self.base_dir)).as_posix()

@@ -102,6 +102,10 @@ def is_finished(record: dict[str, Any] | None, job: Job, outputs: OutputOptions,
     are still there with the checksums it records."""
     if record is None or record.get("status") != "done":
         return False
+    # A job's id hashes its settings, except a name given in the spec (a data set's frame):
+    # such a job given other settings is not the one done.
+    if job.name is not None and record.get("settings") != json.loads(json.dumps(job.settings())):
+        return False
     checksums = record.get("outputs")
     names = job.file_names(outputs)
     if not isinstance(checksums, dict) or not all(name in checksums for name in names):

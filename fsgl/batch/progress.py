@@ -25,6 +25,7 @@ class BatchSummary:
         workers: the workers it ran on.
         devices: their GL renderers.
         manifest: DIR/manifest.jsonl.
+        dataset_files: a data set spec's files (transforms.json, ...), once every frame is done.
     """
 
     total: int                    # the spec's jobs
@@ -35,6 +36,7 @@ class BatchSummary:
     workers: int = 0
     devices: tuple[str, ...] = ()
     manifest: Path | None = None
+    dataset_files: tuple[Path, ...] = ()
 
     @property
     def left(self) -> int:
@@ -54,7 +56,10 @@ class BatchSummary:
         if self.rendered or self.failed:
             text += (f"; {self.seconds:.1f} s, {self.rate:.2f} renders/s on {self.workers} "
                      f"worker{'s' if self.workers != 1 else ''} ({', '.join(self.devices)})")
-        return text + (f"; {self.manifest}" if self.manifest else "")
+        text += f"; {self.manifest}" if self.manifest else ""
+        if self.dataset_files:
+            text += f"; data set: {len(self.dataset_files)} files ({', '.join(p.name for p in self.dataset_files[:3])} ...)"
+        return text
 
 
 class BatchReport:

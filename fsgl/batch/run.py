@@ -26,6 +26,7 @@ from fsgl.batch.progress import BatchReport, BatchSummary
 from fsgl.batch.scheduler import JobQueue
 from fsgl.batch.spec import BatchSpec, load_spec
 from fsgl.batch.worker import JobOutcome
+from fsgl.dataset.write import write_dataset
 from fsgl.errors import FsglError
 
 DEFAULT_RETRY = 2
@@ -50,8 +51,8 @@ def run_batch(spec: BatchSpec | str | Path | Mapping[str, Any], out_dir: str | P
     instance this process has, else one started on 127.0.0.1); a string, the address of a
     Ray cluster. A job that fails with an unexpected error or whose worker dies is tried up
     to ``retry`` more times; one refused for its input (fsgl's one-line errors) is not.
-    ``png``: PNGs as well, whatever the spec says. Failed jobs are in the summary and the
-    manifest; KeyboardInterrupt (and the CLI's SIGTERM) ends the workers and propagates.
+    ``png``: PNGs as well, whatever the spec says. A data set spec's files (fsgl.dataset.write)
+    are written when every frame is done. Failed jobs are in the summary and the manifest; KeyboardInterrupt (and the CLI's SIGTERM) ends the workers and propagates.
     """
     batch = spec if isinstance(spec, BatchSpec) else load_spec(spec)
     outputs = replace(batch.outputs, png=batch.outputs.png or png)
@@ -65,6 +66,8 @@ def run_batch(spec: BatchSpec | str | Path | Mapping[str, Any], out_dir: str | P
                    BatchSummary(len(batch.jobs), len(batch.jobs) - len(todo), manifest=manifest.path))
         if todo:
             run.drive(_pool(workers, ray, outputs, len(todo)))
+    if batch.dataset is not None and not run.summary.failed:
+        run.summary.dataset_files = tuple(write_dataset(batch.dataset, folder))
     return run.summary
 
 

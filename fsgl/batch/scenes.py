@@ -27,9 +27,10 @@ def check_scene_file(path: Path) -> Path:
     return path
 
 
-def load_batch_scene(path: Path, up: str = DEFAULT_UP) -> Scene:
-    """The scene of ``path``; a model turned so that its axis ``up`` points along +Y."""
-    return load_scene(check_scene_file(path), up=up)
+def load_batch_scene(path: Path, up: str = DEFAULT_UP, ground: bool = True) -> Scene:
+    """The scene of ``path``; a model turned so that its axis ``up`` points along +Y, on a
+    ground unless ``ground`` is False."""
+    return load_scene(check_scene_file(path), up=up, ground=ground)
 
 
 def job_camera(scene: Scene, path: Path, width: int | None, height: int | None,

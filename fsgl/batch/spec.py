@@ -33,29 +33,21 @@ directory). Every value is checked, and every scene and map must exist, before a
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
-from fsgl.aovs import check_aovs
-from fsgl.arguments import parse_grid
+from fsgl.batch.fields import (AOV_KEY, FIELDS, OUTPUT_KEYS, UP_KEY, aovs_value, make_job, number_value,
+                               up_value)
 from fsgl.batch.jobs import JOB_NAME, Job, OutputOptions
-from fsgl.batch.scenes import check_scene_file
-from fsgl.model import DEFAULT_UP, is_model_file, up_rotation
-from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, MAX_AA
+from fsgl.dataset.spec import DatasetSpec, load_dataset
 from fsgl.errors import FsglError
-from fsgl.sampling import SAMPLERS
-from fsgl.scene import MAX_IMAGE_SIDE, read_toml
-from fsgl.settings import RenderSettings
-from fsgl.visibility import MODES
+from fsgl.model import DEFAULT_UP, is_model_file
+from fsgl.scene import read_toml
 
 MAX_JOBS = 1_000_000  # a typo in a list should not silently become a week of renders
-
-Parse = Callable[[Any, Path], Any]  # (TOML value, spec folder) -> Job field value; ValueError if bad
 
 
 @dataclass(frozen=True)
@@ -66,101 +58,13 @@ class BatchSpec:
         jobs: every job, the [batch] lists multiplied out and the [[job]] tables.
         outputs: what every job writes besides its EXR (PNG, exposure).
         source: the spec's file, for messages.
+        dataset: a [dataset] spec's data set (its frames are the jobs), written when all are done.
     """
 
     jobs: tuple[Job, ...]
     outputs: OutputOptions = OutputOptions()
     source: str = "batch spec"
-
-
-# -- values -----------------------------------------------------------------------------------------
-def _file(value: Any, base: Path) -> Path:
-    if not isinstance(value, str) or not value.strip() or not value.isprintable():
-        raise ValueError(f"expected a file name, got {value!r}")
-    return Path(os.path.normpath(base / value))
-
-
-def _scene(value: Any, base: Path) -> Path:
-    try:
-        return check_scene_file(_file(value, base))
-    except FsglError as exc:
-        raise ValueError(str(exc)) from None
-
-
-def _map(value: Any, base: Path) -> Path:
-    path = _file(value, base)
-    if not path.is_file():
-        raise ValueError(f"environment map not found: {path}")
-    return path
-
-
-def _integer(value: Any, base: Path, low: int = -2**63, high: int = 2**63 - 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ValueError(f"expected a whole number from {low} to {high}, got {value!r}")
-    return value
-
-
-def _number(value: Any, base: Path) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"expected a finite number, got {value!r}")
-    return float(value)
-
-
-def _name(choices: Mapping[str, Any], what: str) -> Parse:
-    def parse(value: Any, base: Path) -> str:
-        if value not in choices:
-            raise ValueError(f"unknown {what} {value!r} (known: {', '.join(choices)})")
-        return value
-    return parse
-
-
-def _grid(value: Any, base: Path) -> tuple[int, int]:
-    try:
-        return parse_grid(value) if isinstance(value, str) else parse_grid("x".join(map(str, value)))
-    except (argparse.ArgumentTypeError, TypeError) as exc:
-        raise ValueError(f"expected R1xR2 such as 16x64 ({exc})") from None
-
-
-# Job field -> (its list key in [batch], its parser, its default); [[job]] uses the field's name.
-FIELDS: dict[str, tuple[str, Parse, Any]] = {
-    "scene": ("scenes", _scene, None),
-    "env": ("envs", _map, None),
-    "env_rotation": ("env_rotations", _number, None),
-    "env_scale": ("env_scales", _number, None),
-    "sampler": ("samplers", _name(SAMPLERS, "sampler"), DEFAULT_SAMPLER),
-    "spp": ("spp", lambda v, b: _integer(v, b, 1), None),
-    "seed": ("seeds", _integer, DEFAULT_SEED),
-    "width": ("width", lambda v, b: _integer(v, b, 1, MAX_IMAGE_SIDE), None),
-    "height": ("height", lambda v, b: _integer(v, b, 1, MAX_IMAGE_SIDE), None),
-    "visibility": ("visibility", _name(MODES, "visibility mode"), DEFAULT_VISIBILITY),
-    "grid": ("grid", _grid, DEFAULT_GRID),
-    "aa": ("aa", lambda v, b: _integer(v, b, 1, MAX_AA), DEFAULT_AA),
-}
-OUTPUT_KEYS = ("png", "exposure")
-# A list that is not multiplied: every job of [batch] gets the same AOVs (and a [[job]] its own).
-AOV_KEY = "aovs"
-# Not multiplied either: the up axis of every model of [batch] (its scene files keep theirs).
-UP_KEY = "up"
-
-
-def _aovs(container: dict[str, Any], where: str) -> tuple[str, ...]:
-    value = container.get(AOV_KEY, [])
-    if not isinstance(value, list) or not all(isinstance(name, str) for name in value):
-        raise FsglError(f"{where} {AOV_KEY}: expected a list of AOV names such as [\"depth\"], got {value!r}")
-    try:
-        return check_aovs(value)
-    except FsglError as exc:
-        raise FsglError(f"{where} {AOV_KEY}: {exc}") from None
-
-
-def _up(container: dict[str, Any], where: str) -> str:
-    """The up axis named in ``container`` (fsgl.model.up_rotation's one-line error), normalised."""
-    value = container.get(UP_KEY, DEFAULT_UP)
-    try:
-        up_rotation(value)
-    except FsglError as exc:
-        raise FsglError(f"{where} {UP_KEY}: {exc}") from None
-    return value.strip().lower()
+    dataset: DatasetSpec | None = None
 
 
 # -- tables -----------------------------------------------------------------------------------------
@@ -171,9 +75,14 @@ def load_spec(source: str | Path | Mapping[str, Any], base_dir: Path | None = No
     else:
         path = Path(source)
         data, base, where = read_toml(path, "batch spec"), path.resolve().parent, str(path)
+    if "dataset" in data:
+        if set(data) - {"dataset"}:
+            raise FsglError(f"{where}: a data set spec has [dataset] only, not [batch] or [[job]]")
+        jobs, outputs, dataset = load_dataset(data["dataset"], base, where)
+        return BatchSpec(_unique(jobs, where), outputs, where, dataset)
     unknown = sorted(set(data) - {"batch", "job"})
     if unknown:
-        raise FsglError(f"{where}: unknown section {unknown[0]!r} (known: batch, job)")
+        raise FsglError(f"{where}: unknown section {unknown[0]!r} (known: batch, job, dataset)")
     table = data.get("batch", {})
     entries = data.get("job", [])
     if not isinstance(table, dict) or not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
@@ -183,12 +92,16 @@ def load_spec(source: str | Path | Mapping[str, Any], base_dir: Path | None = No
                                            enumerate(entries, 1)]
     if not jobs:
         raise FsglError(f"{where}: no jobs; give [batch] scenes = [...] or [[job]] tables")
-    seen: dict[str, Job] = {}
+    return BatchSpec(_unique(jobs, where), outputs, where)
+
+
+def _unique(jobs: list[Job], where: str) -> tuple[Job, ...]:
+    seen: set[str] = set()
     for job in jobs:
         if job.id in seen:
             raise FsglError(f"{where}: job {job.id} is listed twice")
-        seen[job.id] = job
-    return BatchSpec(tuple(jobs), outputs, where)
+        seen.add(job.id)
+    return tuple(jobs)
 
 
 def _outputs(table: dict[str, Any], where: str) -> OutputOptions:
@@ -196,7 +109,7 @@ def _outputs(table: dict[str, Any], where: str) -> OutputOptions:
     if not isinstance(png, bool):
         raise FsglError(f"{where}: [batch] png: expected true or false, got {png!r}")
     try:
-        return OutputOptions(png, _number(exposure, Path()))
+        return OutputOptions(png, number_value(exposure, Path()))
     except ValueError as exc:
         raise FsglError(f"{where}: [batch] exposure: {exc}") from None
 
@@ -209,8 +122,8 @@ def _product(table: dict[str, Any], base: Path, where: str) -> list[Job]:
     if unknown:
         raise FsglError(f"{where}: [batch]: unknown key {unknown[0]!r} "
                         f"(known: {', '.join([*keys, AOV_KEY, UP_KEY, *OUTPUT_KEYS])})")
-    aovs = _aovs(table, f"{where}: [batch]")
-    up = _up(table, f"{where}: [batch]")
+    aovs = aovs_value(table, f"{where}: [batch]")
+    up = up_value(table, f"{where}: [batch]")
     if "scenes" not in table:
         if set(table) - set(OUTPUT_KEYS) - {AOV_KEY}:
             raise FsglError(f"{where}: [batch] needs scenes = [...]")
@@ -228,7 +141,7 @@ def _product(table: dict[str, Any], base: Path, where: str) -> list[Job]:
     count = math.prod(len(values) for values in choices.values())
     if count > MAX_JOBS:
         raise FsglError(f"{where}: [batch] multiplies into {count} jobs, more than {MAX_JOBS}")
-    return [_job(dict(zip(choices, combination)), base, f"{where}: [batch]", aovs=aovs, up=up)
+    return [make_job(dict(zip(choices, combination)), base, f"{where}: [batch]", aovs=aovs, up=up)
             for combination in itertools.product(*choices.values())]
 
 
@@ -247,21 +160,9 @@ def _single(entry: dict[str, Any], base: Path, where: str) -> Job:
             values[field] = parse(entry[field], base) if field in entry else default
         except ValueError as exc:
             raise FsglError(f"{where}: {field}: {exc}") from None
-    up = _up(entry, f"{where}:")
+    up = up_value(entry, f"{where}:")
     if up != DEFAULT_UP and not is_model_file(values["scene"]):
         raise FsglError(f"{where}: up {up} is for a model file: a scene file places its own objects (rotate_deg)")
-    return _job(values, base, where, name, _aovs(entry, f"{where}:"), up)
+    return make_job(values, base, where, name, aovs_value(entry, f"{where}:"), up)
 
 
-def _job(values: dict[str, Any], base: Path, where: str, name: str | None = None,
-         aovs: tuple[str, ...] = (), up: str = DEFAULT_UP) -> Job:
-    try:
-        settings = RenderSettings(values["sampler"], values["spp"], values["grid"], values["seed"],
-                                  values["visibility"]).checked()
-    except FsglError as exc:
-        raise FsglError(f"{where}: {values['sampler']}: {exc}") from None
-    assert settings.spp is not None
-    up = up if is_model_file(values["scene"]) else DEFAULT_UP  # [batch] up: its models only
-    return Job(values["scene"], settings.sampler, settings.spp, settings.seed, settings.grid, settings.visibility,
-               values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs,
-               values["env_scale"], up, values["aa"])

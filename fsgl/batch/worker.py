@@ -9,6 +9,7 @@ killed at any moment leaves no partial output behind.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import socket
 import tempfile
@@ -17,13 +18,15 @@ import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from fsgl.aovs import exr_channels
-from fsgl.batch.jobs import Job, OutputOptions
+from fsgl.batch.jobs import MASKS_SUFFIX, Job, OutputOptions
 from fsgl.batch.scenes import job_camera, load_batch_scene
 from fsgl.arguments import given_environment
+from fsgl.dataset.masks import frame_masks
 from fsgl.errors import FsglError
 from fsgl.gl import create_headless_context
 from fsgl.image_io import write_image
@@ -63,9 +66,9 @@ class RenderWorker:
         self.ctx = create_headless_context()
         self.device = str(self.ctx.info.get("GL_RENDERER", "unknown"))
         self.name = f"{socket.gethostname()}:{os.getpid()}"
-        # By (scene file, up): a model turned another way is another scene.
-        self._scenes: OrderedDict[tuple[Path, str], tuple[Scene, Renderer]] = OrderedDict()
-        self._broken: dict[tuple[Path, str], str] = {}  # scenes that failed to load: the same error again
+        # By (scene file, up, ground): a model turned another way is another scene.
+        self._scenes: OrderedDict[tuple[Path, str, bool], tuple[Scene, Renderer]] = OrderedDict()
+        self._broken: dict[tuple[Path, str, bool], str] = {}  # scenes that failed to load: the same error again
         self._own_scratch = None if scratch is not None else tempfile.TemporaryDirectory(prefix="fsgl-batch-")
         self._scratch = scratch if scratch is not None else Path(self._own_scratch.name)
         self._scratch.mkdir(parents=True, exist_ok=True)
@@ -85,24 +88,31 @@ class RenderWorker:
                           {suffix: hashlib.sha256(data).hexdigest() for suffix, data in files.items()},
                           error, retryable, tuple(dict.fromkeys(str(w.message) for w in caught)))
 
-    def _render(self, job: Job) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """The job's image and the EXR channels of its AOVs (none if it asks for none)."""
+    def _render(self, job: Job) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any] | None]:
+        """The job's image, the EXR channels of its AOVs (none if it asks for none) and a
+        data set frame's masks record (else None)."""
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
-        camera = job_camera(scene, job.scene, job.width, job.height, job.up)
+        camera = job.camera or job_camera(scene, job.scene, job.width, job.height, job.up)
         settings = RenderSettings(job.sampler, job.spp, job.grid, job.seed, job.visibility, aa=job.aa)
-        image, aovs = renderer.render_with_aovs(job.aovs, settings, camera=camera)
-        return image, exr_channels(aovs)
+        names = job.aovs if job.annotate is None else (*job.aovs, "object")  # the masks' source
+        image, aovs = renderer.render_with_aovs(names, settings, camera=camera)
+        masks = None
+        if job.annotate is not None:
+            seen = aovs["object"] if "object" in job.aovs else aovs.pop("object")
+            masks = frame_masks(lambda only: seen if only is None else
+                                renderer.aovs(["object"], camera, objects=only)["object"], job.annotate)
+        return image, exr_channels(aovs), masks
 
     def _renderer(self, job: Job) -> tuple[Scene, Renderer]:
-        key = (job.scene, job.up)
+        key = (job.scene, job.up, job.ground)
         if key in self._scenes:
             self._scenes.move_to_end(key)
             return self._scenes[key]
         if key in self._broken:
             raise FsglError(self._broken[key])
         try:
-            scene = load_batch_scene(job.scene, job.up)  # the meshes too: a bad one fails here
+            scene = load_batch_scene(job.scene, job.up, job.ground)  # the meshes too: a bad one fails here
         except FsglError as exc:
             self._broken[key] = str(exc)
             raise
@@ -113,15 +123,18 @@ class RenderWorker:
             self._scenes.popitem(last=False)[1][1].release()
         return scene, renderer
 
-    def _encode(self, image: np.ndarray, channels: dict[str, np.ndarray]) -> dict[str, bytes]:
+    def _encode(self, image: np.ndarray, channels: dict[str, np.ndarray],
+                masks: dict[str, Any] | None) -> dict[str, bytes]:
         """The job's files as fsgl render writes them, by suffix (through a private folder);
-        the AOV ``channels`` go into the EXR, the PNG is the colour alone."""
+        the AOV ``channels`` go into the EXR, the PNG is the colour alone; the masks record as JSON."""
         files = {}
         for suffix in self.outputs.suffixes:
             path = self._scratch / f"image{suffix}"
             write_image(path, image, self.outputs.exposure, channels if suffix == ".exr" else None)
             files[suffix] = path.read_bytes()
             path.unlink()
+        if masks is not None:
+            files[MASKS_SUFFIX] = json.dumps(masks, sort_keys=True).encode("utf-8")
         return files
 
     def close(self) -> None:

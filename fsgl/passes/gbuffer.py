@@ -6,6 +6,7 @@ The targets, their locations and channels: fsgl/passes/gbuffer_layout.py."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Collection
 
 import moderngl
 import numpy as np
@@ -105,7 +106,10 @@ class GBufferPass:
             self.has_tangents = [bool(np.any(tangents[mesh.faces[faces].ravel(), 3] != 0))
                                  for faces in geometry.object_faces]
 
-    def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0)) -> GBuffer:
+    def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0),
+               objects: Collection[int] | None = None) -> GBuffer:
+        """The G-buffer of ``camera`` with its pixels' sample points moved by ``jitter``;
+        ``objects``: the indices of the scene objects drawn (default: all), the rest left out."""
         size = (camera.width, camera.height)
         textures = {name: texel_texture(self.ctx, *size, CHANNELS, "f4") for name in TARGETS}
         for texture in textures.values():
@@ -129,6 +133,8 @@ class GBufferPass:
             # a window's overlay) may come with blending or culling on.
             self.ctx.enable_only(moderngl.DEPTH_TEST)  # no culling: surfaces are two-sided
             for index, faces in enumerate(self.geometry.object_faces):
+                if objects is not None and index not in objects:
+                    continue
                 self.materials.bind(self.program, index, self.has_tangents[index])
                 set_uniform(self.program, "primitive_base", faces.start)
                 self.vao.render(moderngl.TRIANGLES, vertices=3 * (faces.stop - faces.start), first=3 * faces.start)
