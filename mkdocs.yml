@@ -60,6 +60,7 @@ nav:
       - Headless OpenGL and GPUs: guide/headless.md
       - The viewer: guide/viewer.md
       - Batch and Ray: guide/batch.md
+      - Data sets: guide/datasets.md
       - AOVs, anti-aliasing and data sets: guide/aovs.md
       - Checks and repairs: guide/checks.md
       - Regression testing: guide/testing.md

@@ -59,8 +59,8 @@ EXAMPLES = {
   CUDA_VISIBLE_DEVICES=1 fsgl info              # which EGL device a GPU job would use""",
     "batch": """\
   fsgl batch sweep.toml --out-dir out/sweep     # local worker processes, one per core
-  fsgl batch sweep.toml --out-dir out/sweep --png --workers 2   # run again: finishes what is left
-  fsgl batch sweep.toml --ray --out-dir out/sweep               # Ray actors (pip install 'fsgl[ray]')""",
+  fsgl batch sweep.toml --ray --out-dir out/sweep               # Ray actors (pip install 'fsgl[ray]')
+  fsgl batch dataset.toml --out-dir out/duck    # a data set: frames, transforms.json, coco.json, bop/""",
 }
 
 

@@ -20,7 +20,9 @@ def add_batch_parser(subparsers: Any) -> None:
         examples=EXAMPLES["batch"],
         description="Render the jobs of a batch spec (TOML: a [batch] table whose lists multiply into "
                     "jobs, and/or [[job]] tables) into DIR/<job id>.exr, with DIR/manifest.jsonl "
-                    "recording each finished or failed job. Run it again to finish an interrupted batch.")
+                    "recording each finished or failed job; or a data set ([dataset]: camera sets, "
+                    "transforms.json, cameras.json, COCO masks, BOP poses). Run it again to finish an "
+                    "interrupted batch.")
     parser.add_argument("spec", type=Path, help="the batch spec (.toml); give it before --ray")
     parser.add_argument("--out-dir", type=Path, required=True, metavar="DIR",
                         help="output folder, created if missing")
