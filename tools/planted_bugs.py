@@ -95,6 +95,19 @@ PLANTS = (
     Plant("sigterm-exits-as-sigint", "fsgl/cli.py",
           'return 128 + int(getattr(interrupt, "signum", signal.SIGINT))', "return 128 + int(signal.SIGINT)",
           ("tests/test_robustness.py::test_interrupted_render_exits_mid_render_and_writes_nothing",)),
+    Plant("opencv-rotation-transposed", "fsgl/dataset/poses.py",
+          "rotation = np.stack([right, -up, forward])", "rotation = np.stack([right, -up, forward]).T",
+          ("tests/test_dataset.py::test_back_projected_depth_lands_on_the_surface_by_both_pose_files",
+           "tests/test_dataset.py::test_a_surface_point_seen_from_two_views_lands_on_itself")),
+    Plant("opencv-principal-point-half-a-pixel-off", "fsgl/dataset/poses.py",
+          "camera.width / 2.0 - 0.5", "camera.width / 2.0",
+          ("tests/test_dataset.py::test_back_projected_depth_lands_on_the_surface_by_both_pose_files",)),
+    Plant("bop-pose-without-the-objects-rotation", "fsgl/dataset/poses.py",
+          "return view_rotation @ rotation, (", "return view_rotation, (",
+          ("tests/test_dataset.py::test_bop_poses_project_the_written_models_onto_their_masks",)),
+    Plant("visible-fraction-of-the-frame-not-the-object-alone", "fsgl/dataset/masks.py",
+          "alone = object_map([index]) == index", "alone = visible",
+          ("tests/test_dataset.py::test_bop_poses_project_the_written_models_onto_their_masks",)),
 )
 
 

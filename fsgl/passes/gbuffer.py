@@ -90,6 +90,7 @@ class GBufferPass:
         self.vao: moderngl.VertexArray | None = None
         self._buffers: list[moderngl.Buffer] = []
         self.materials = MaterialDraws(ctx, geometry.materials)
+        self.materials.upload_all()
         if not geometry.is_empty:
             mesh = geometry.mesh
             tangents = vertex_tangents(mesh)

@@ -54,6 +54,15 @@ class MaterialDraws:
             self._textures[key] = gl_texture
         return self._textures[key]
 
+    def upload_all(self) -> None:
+        """Upload every material's textures now, rather than at their first draw: a scene's
+        upload is paid (and a texture the driver refuses is refused) when its pass is built."""
+        for material in self.materials:
+            textures = material.gpu_textures()
+            for slot, srgb in TEXTURE_SLOTS.items():
+                if slot in textures:
+                    self._upload(textures[slot], srgb)
+
     def bind(self, program: moderngl.Program, index: int, has_tangents: bool) -> None:
         material = self.materials[index]
         params = material.gpu()
