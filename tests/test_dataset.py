@@ -189,15 +189,19 @@ def test_lighting_is_drawn_per_frame_or_once_per_model_from_the_seed(model):
 
 
 # -- a rendered data set ----------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def rendered(model, tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("dataset")
-    spec = {"dataset": {"scene": str(model), "width": SIZE, "height": SIZE, "sampler": "mis", "spp": 2,
+def rendered_spec(model: Path) -> dict:
+    """Three orbit views and a closer one of the boxes, with the AOVs the proofs read."""
+    return {"dataset": {"scene": str(model), "width": SIZE, "height": SIZE, "sampler": "mis", "spp": 2,
                         "aovs": ["depth", "position", "normal", "object"],
                         "cameras": [{"kind": "orbit", "count": 3, "elevation_deg": 25},
                                     {"kind": "list", "name": "close", "views": [{"eye": [2.2, 1.6, 2.6],
                                                                                  "fov_y": 50}]}]}}
-    summary = run_batch(spec, folder, workers=1)
+
+
+@pytest.fixture(scope="module")
+def rendered(model, tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("dataset")
+    summary = run_batch(rendered_spec(model), folder, workers=1)
     assert summary.rendered == 4 and not summary.failed
     return folder
 
@@ -343,11 +347,7 @@ def test_a_rerun_writes_the_same_data_set_and_renders_only_what_is_missing(rende
     names = ["transforms.json", "cameras.json", "coco.json", "bop/scene_gt.json"]
     before = {name: (rendered / name).read_bytes() for name in names}
     (rendered / "orbit-001.png").unlink()
-    spec = {"dataset": {"scene": str(model), "width": SIZE, "height": SIZE, "sampler": "mis", "spp": 2,
-                        "aovs": ["depth", "position", "normal", "object"],
-                        "cameras": [{"kind": "orbit", "count": 3, "elevation_deg": 25},
-                                    {"kind": "list", "name": "close", "views": [{"eye": [2.2, 1.6, 2.6],
-                                                                                 "fov_y": 50}]}]}}
+    spec = rendered_spec(model)
     summary = run_batch(spec, rendered, workers=1)
     assert (summary.rendered, summary.skipped) == (1, 3)
     assert {name: (rendered / name).read_bytes() for name in names} == before
