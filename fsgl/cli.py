@@ -28,14 +28,14 @@ from fsgl.defaults import DEFAULT_DRAG_SCALE, DEFAULT_SPP, REFERENCE_SPP
 from fsgl.errors import FsglError
 from fsgl.export.mitsuba import DEFAULT_SPP as MITSUBA_SPP, export_mitsuba
 from fsgl.gl import create_headless_context
-from fsgl.image_io import check_channels_output, write_image
+from fsgl.image_io import check_alpha_output, check_channels_output, write_image
 from fsgl.info import add_info_parser, cmd_info
 from fsgl.model import load_scene
 from fsgl.progress import Progress
 from fsgl.renderer import Renderer
 from fsgl.render_hooks import RenderHooks
 from fsgl.scene import Scene
-from fsgl.settings import RenderSettings, check_aa
+from fsgl.settings import BACKGROUNDS, RenderSettings, check_aa
 
 DEFAULT_OUTPUT = Path("fsgl.png")
 OUTPUT_SUFFIXES = (".exr", ".png", ".hdr")
@@ -74,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="texels along a distance cube face for --visibility cube (default 256)")
     add_seed_option(render)
     add_aa_option(render)
+    render.add_argument("--background", choices=BACKGROUNDS, default=BACKGROUNDS[0],
+                        help="environment: the sky where no object is (RGB); transparent: RGBA with "
+                             "premultiplied colour and alpha = coverage, no sky, no ground (a backdrop)")
     add_size_options(render)
     add_exposure_option(render, "PNG exposure")
     add_environment_options(render)
@@ -134,8 +137,11 @@ def cmd_render(args: argparse.Namespace) -> int:
             raise FsglError(f"{out}: unknown output format; use .exr or .png")
         if args.aov:
             check_channels_output(out)
+        if args.background != BACKGROUNDS[0]:
+            check_alpha_output(out)
         check_writable_folder(out)
-    settings = RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility, aa=args.aa).checked()
+    settings = RenderSettings(args.sampler, args.spp, args.grid, args.seed, args.visibility, aa=args.aa,
+                              background=args.background).checked()
 
     def load_and_render(stop: threading.Event) -> tuple[Scene, np.ndarray, dict[str, np.ndarray]]:
         scene = load_scene_argument(args, args.env)

@@ -1,7 +1,7 @@
 """G-buffers kept across a Renderer's renders.
 
 A G-buffer depends only on the scene's geometry and materials (fixed for a Renderer), the
-camera and the sub-pixel jitter, so renders of one view -- other seeds, samplers, maps,
+camera, the sub-pixel jitter and the objects drawn (all, or all but the backdrops), so renders of one view -- other seeds, samplers, maps,
 M -- can shade the same G-buffers again: at 64x48 with anti-aliasing that is four
 G-buffer passes (mostly vertex work) and the edge mask's read-back saved per render.
 
@@ -23,6 +23,7 @@ from fsgl.passes.gbuffer_layout import BYTES_PER_PIXEL
 from fsgl.scene import Camera
 
 Jitter = tuple[float, float]
+Drawn = tuple[int, ...] | None  # the indices of the objects drawn; None: all
 DEFAULT_CACHE_BYTES = 64 << 20
 
 
@@ -33,24 +34,25 @@ def camera_key(camera: Camera) -> tuple:
 
 
 class GBufferCache:
-    """G-buffers by (camera, jitter) and edge masks by (camera, jitters), for one Renderer."""
+    """G-buffers by (camera, jitter, objects drawn) and edge masks by (camera, jitters,
+    objects drawn), for one Renderer."""
 
-    def __init__(self, draw: Callable[[Camera, Jitter], GBuffer], max_bytes: int = DEFAULT_CACHE_BYTES) -> None:
+    def __init__(self, draw: Callable[[Camera, Jitter, Drawn], GBuffer], max_bytes: int = DEFAULT_CACHE_BYTES) -> None:
         self._draw = draw
         self.max_bytes = max_bytes
         self._idle: OrderedDict[tuple, GBuffer] = OrderedDict()  # least recently used first
         self._in_use: dict[int, tuple[tuple, GBuffer, int]] = {}  # id -> (key, G-buffer, users)
         self._edges: OrderedDict[tuple, np.ndarray] = OrderedDict()
 
-    def acquire(self, camera: Camera, jitter: Jitter) -> GBuffer:
-        """The G-buffer at ``jitter``: drawn now, or kept from an earlier render. Hand it
-        back with ``release``."""
-        key = (camera_key(camera), (float(jitter[0]), float(jitter[1])))
+    def acquire(self, camera: Camera, jitter: Jitter, drawn: Drawn = None) -> GBuffer:
+        """The G-buffer at ``jitter`` of the objects ``drawn``: drawn now, or kept from an
+        earlier render. Hand it back with ``release``."""
+        key = (camera_key(camera), (float(jitter[0]), float(jitter[1])), drawn)
         for ident, (used_key, gbuffer, users) in self._in_use.items():
             if used_key == key:
                 self._in_use[ident] = (key, gbuffer, users + 1)
                 return gbuffer
-        gbuffer = self._idle.pop(key) if key in self._idle else self._draw(camera, jitter)
+        gbuffer = self._idle.pop(key) if key in self._idle else self._draw(camera, jitter, drawn)
         self._in_use[id(gbuffer)] = (key, gbuffer, 1)
         return gbuffer
 
@@ -63,11 +65,11 @@ class GBufferCache:
         self._idle[key] = gbuffer
         self._trim()
 
-    def edges(self, camera: Camera, jitters: tuple[Jitter, ...],
-              compute: Callable[[], np.ndarray]) -> np.ndarray:
+    def edges(self, camera: Camera, jitters: tuple[Jitter, ...], compute: Callable[[], np.ndarray],
+              drawn: Drawn = None) -> np.ndarray:
         """The edge mask of the G-buffers at ``jitters``: ``compute()``'s, kept for the
         MAX_EDGE_MASKS views used last (it is a function of the view, as they are)."""
-        key = (camera_key(camera), tuple((float(x), float(y)) for x, y in jitters))
+        key = (camera_key(camera), tuple((float(x), float(y)) for x, y in jitters), drawn)
         if key in self._edges:
             self._edges.move_to_end(key)
             return self._edges[key]

@@ -92,31 +92,56 @@ def check_channels_output(path: Path) -> None:
         raise FsglError(f"{path}: AOVs are written only into EXR files; use an .exr output or drop the AOVs")
 
 
+ALPHA_SUFFIXES = {".exr", ".png"}
+
+
+def check_alpha_output(path: Path) -> None:
+    """Refuse an RGBA image (a transparent background) for a format without alpha."""
+    if path.suffix.lower() not in ALPHA_SUFFIXES:
+        raise FsglError(f"{path}: a transparent background needs an output with alpha; use .exr or .png")
+
+
 def write_image(path: Path, hdr: np.ndarray, exposure: float = 0.0,
                 channels: Mapping[str, np.ndarray] | None = None) -> None:
     """EXR/HDR: linear float32 RGB; PNG/JPEG: tonemapped. Atomic: temp file, then rename.
 
-    ``channels`` (EXR only): channel name -> (H, W) array, written as float32 after R, G, B
-    (the AOVs of fsgl/aovs.py: ``Z``, ``N.X``, ...). OpenEXR keeps channels sorted by name;
-    readers find them by name (OpenImageIO puts R, G, B, then Z first)."""
+    ``hdr`` RGB, or RGBA with premultiplied colour (a transparent background): EXR keeps it
+    so (OpenEXR's convention), PNG stores the colour divided by alpha, tonemapped, and alpha
+    in 8 bits (PNG's alpha is not premultiplied). ``channels`` (EXR only): channel name ->
+    (H, W) array, written as float32 after R, G, B (the AOVs of fsgl/aovs.py: ``Z``,
+    ``N.X``, ...; the coverage AOV ``A`` yields to the image's own alpha). OpenEXR keeps
+    channels sorted by name; readers find them by name (OpenImageIO puts R, G, B, then Z first)."""
     suffix = path.suffix.lower()
     if suffix not in LDR_SUFFIXES | HDR_SUFFIXES:
         raise FsglError(f"{path}: unknown output format {suffix or '(none)'}; use .exr or .png")
+    alpha = hdr.shape[-1] == 4
+    if alpha:
+        check_alpha_output(path)
     if channels:
         check_channels_output(path)
     check_writable_folder(path)
-    pixels = np.ascontiguousarray(hdr[..., :3], dtype=np.float32)
-    names = ["R", "G", "B"]
-    if channels:
-        names += list(channels)
+    names = ["R", "G", "B", "A"][:hdr.shape[-1]]
+    pixels = np.ascontiguousarray(hdr[..., :len(names)], dtype=np.float32)
+    extra = {name: plane for name, plane in (channels or {}).items() if name not in names}
+    if extra:
+        names += list(extra)
         pixels = np.ascontiguousarray(np.dstack([pixels, *(np.asarray(plane, np.float32)
-                                                            for plane in channels.values())]))
+                                                            for plane in extra.values())]))
+    attributes = {}
     if suffix in LDR_SUFFIXES:
-        pixels, fmt = tonemap(pixels, exposure), oiio.UINT8
+        if alpha:
+            # Straight colour, and OpenImageIO told so: it would divide by alpha again.
+            attributes["oiio:UnassociatedAlpha"] = 1
+            coverage = pixels[..., 3:4]
+            straight = np.divide(pixels[..., :3], coverage, out=np.zeros_like(pixels[..., :3]), where=coverage > 0)
+            pixels = np.dstack([tonemap(straight, exposure), np.round(np.clip(coverage, 0, 1) * 255).astype(np.uint8)])
+        else:
+            pixels = tonemap(pixels, exposure)
+        fmt = oiio.UINT8
     else:
         fmt = oiio.FLOAT
 
-    write_pixels(path, pixels, fmt, names if channels else None)
+    write_pixels(path, pixels, fmt, names if extra or alpha else None, attributes)
 
 
 def write_pixels(path: Path, pixels: np.ndarray, fmt: Any, names: list[str] | None = None,

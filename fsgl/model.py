@@ -251,4 +251,4 @@ def ground_under(vertices: np.ndarray) -> SceneObject:
     center = (lo + hi) / 2.0
     matrix = object_matrix((center[0], lo[1] - GROUND_DROP * radius, center[2]), (0.0, 0.0, 0.0),
                            GROUND_SIDE * radius / side)
-    return SceneObject(mesh, matrix, GROUND_ALBEDO, name="ground", source=GROUND_MESH)
+    return SceneObject(mesh, matrix, GROUND_ALBEDO, name="ground", source=GROUND_MESH, backdrop=True)

@@ -37,7 +37,7 @@ from fsgl.pass_timer import PassTimer, Untimed
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
 from fsgl.render_hooks import RenderHooks
 from fsgl.scene import Camera, Environment, Scene
-from fsgl.settings import RenderSettings
+from fsgl.settings import BACKGROUNDS, RenderSettings
 from fsgl.visibility import (DEFAULT_CUBE_FACE_SIZE, DEFAULT_VOXEL_RESOLUTION, MODES, NO_VISIBILITY,
                              VisibilityOptions, VisibilityStructure, check_visibility)
 
@@ -222,7 +222,8 @@ class Renderer:
         structure = self.visibility_structure(settings.visibility) if self.shadow_test else NO_VISIBILITY
         aovs = AovSum(aov_names)
         with _out_of_memory_as_error(self.ctx, camera), _LightingRun(self, camera, plan, structure, hooks) as run:
-            accumulated = np.zeros((camera.height, camera.width, 3), np.float64)
+            # RGBA: alpha is 1 where a position sees an object, 0 where it sees the background.
+            accumulated = np.zeros((camera.height, camera.width, 4), np.float64)
             gbuffer: GBuffer | None = None
             used = plan.centre[0].jitter
             for done, lighting in enumerate(plan.centre, 1):
@@ -242,9 +243,9 @@ class Renderer:
                 jitters = (used, *(passes[0].jitter for passes in plan.edges))
                 gbuffers = [gbuffer] + [run.gbuffer(jitter, aovs) for jitter in jitters[1:]]
                 edges = self.gbuffer_cache.edges(camera, jitters, lambda: edge_mask(
-                    [{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers]))
+                    [{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers]), run.drawn)
                 mask = run.mask(edges)
-                edge_sum = np.zeros((int(edges.sum()), 3), np.float64)
+                edge_sum = np.zeros((int(edges.sum()), 4), np.float64)
                 done = len(plan.centre)
                 for g, passes in zip(gbuffers[1:], plan.edges):
                     for lighting in passes:
@@ -254,7 +255,8 @@ class Renderer:
                         run.advanced(done)
                 image[edges] = (image[edges] + edge_sum / len(plan.edges[0])) / settings.aa
             run.point_for(aovs)
-        image = image.astype(np.float32)
+        # RGB on the environment (its alpha is 1 throughout); RGBA, premultiplied, on a transparent background.
+        image = image[..., :3 if settings.background == BACKGROUNDS[0] else 4].astype(np.float32)
         bad = ~np.isfinite(image)
         if bad.any():  # a renderer bug, never a silent NaN image
             raise FsglError(f"internal error: {int(bad.any(axis=2).sum())} pixels are not finite "
@@ -298,6 +300,10 @@ class _LightingRun:
                  hooks: RenderHooks) -> None:
         self.renderer, self.camera, self.plan, self.structure, self.hooks = renderer, camera, plan, structure, hooks
         self.timer: PassTimer = hooks.pass_timer or _UNTIMED
+        # The objects the camera sees: a transparent background leaves out the backdrops.
+        objects = renderer.scene.objects
+        self.drawn = None if plan.settings.background == BACKGROUNDS[0] or not any(o.backdrop for o in objects) \
+            else tuple(k for k, obj in enumerate(objects) if not obj.backdrop)
         self.owned = ExitStack()
 
     def __enter__(self) -> "_LightingRun":
@@ -330,7 +336,7 @@ class _LightingRun:
 
     def _acquire(self, jitter: tuple[float, float]) -> GBuffer:
         with self.timer.gpu("gbuffer"):
-            gbuffer = self.renderer.gbuffer_cache.acquire(self.camera, jitter)
+            gbuffer = self.renderer.gbuffer_cache.acquire(self.camera, jitter, self.drawn)
         self.kept.append(gbuffer)
         return gbuffer
 
@@ -347,7 +353,7 @@ class _LightingRun:
 
     def shade(self, gbuffer: GBuffer, settings: RenderSettings, lighting: LightingPassPlan,
               mask: moderngl.Texture | None = None) -> np.ndarray:
-        """One lighting pass, in bands, read back: (H, W, 3) float32, row 0 = top."""
+        """One lighting pass, in bands, read back: (H, W, 4) float32 RGBA, row 0 = top."""
         camera, hooks = self.camera, self.hooks
         for rows in _bands(camera.height, hooks.rows_per_draw):
             with self.timer.gpu("lighting"):
@@ -358,7 +364,7 @@ class _LightingRun:
                 hooks.between_draws()
         with self.timer.wall("readback"):
             pixels = np.frombuffer(self.target_texture.read(), np.float32)
-            return pixels.reshape(camera.height, camera.width, 4)[::-1, :, :3]
+            return pixels.reshape(camera.height, camera.width, 4)[::-1]
 
     def advanced(self, done: int) -> None:
         if self.hooks.progress is not None:

@@ -160,6 +160,8 @@ class SceneObject:
         material: a fsgl.materials Diffuse, Conductor or Pbr; None: Diffuse(albedo).
         name: the object's name (scene files, errors, AOV ``object`` ids are in file order).
         source: the file that holds exactly this mesh, whole, if any.
+        backdrop: part of the background (a model's ground): not drawn for the camera when
+            the background is transparent, a shadow caster all the same.
     """
 
     mesh: Mesh
@@ -170,6 +172,7 @@ class SceneObject:
     # mesh made in memory or one part of a file (fsgl.scene_writer writes it out).
     source: Path | None = None
     material: Material | None = None
+    backdrop: bool = False
 
     @property
     def bsdf(self) -> Material:
@@ -353,7 +356,7 @@ _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "environment": {"path": str, "constant": list, "rotation_deg": (int, float),
                     "scale": (int, float)},
     "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
-               "name": str, "material": str, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
+               "name": str, "material": str, "backdrop": bool, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
 }
 
 
@@ -373,7 +376,7 @@ def _check_table(table: Any, section: str) -> dict[str, Any]:
                         f"{', '.join(unknown)} (known: {', '.join(schema)})")
     for key, value in table.items():
         expected = schema[key]
-        if isinstance(value, bool) or not isinstance(value, expected):
+        if (isinstance(value, bool) and expected is not bool) or not isinstance(value, expected):
             names = "/".join(t.__name__ for t in (expected if isinstance(expected, tuple) else (expected,)))
             raise FsglError(f"[{section}] {key}: expected {names}, got {type(value).__name__}")
     return table
@@ -487,7 +490,8 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         else:
             material = without_unusable_textures(material, mesh.uvs is not None, f"{where}: object {_quoted(name)}")
             albedo = material.gpu().color  # the surface's colour, for the code that reads only it
-        objects.append(SceneObject(mesh, matrix, albedo, name=name, source=mesh_path, material=material))
+        objects.append(SceneObject(mesh, matrix, albedo, name=name, source=mesh_path, material=material,
+                                   backdrop=table.get("backdrop", False)))
     return Scene(camera, environment, tuple(objects))
 
 

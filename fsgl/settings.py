@@ -1,5 +1,5 @@
 """What a render is asked for, checked: sampler, M, grid, seed, visibility mode, pixel
-filter, anti-aliasing and frame -- everything that decides the image but the scene and
+filter, anti-aliasing, frame and background -- everything that decides the image but the scene and
 the camera.
 
 `fsgl render`, `fsgl view`, `fsgl compare` and the API all check their options here,
@@ -20,6 +20,9 @@ from fsgl.visibility import check_visibility
 MAX_GRID_CELLS = 8192
 MAX_SPP = 2**31 - 1  # the shaders count samples (and M·R1·R2) in 32-bit ints
 PIXEL_FILTERS = ("center", "box")
+# What a pixel without an object shows: the environment, or nothing (RGBA, alpha = coverage,
+# the colour premultiplied; objects marked `backdrop`, a model's ground, not drawn).
+BACKGROUNDS = ("environment", "transparent")
 
 
 def check_spp(spp: int) -> int:
@@ -39,6 +42,12 @@ def check_pixel_filter(pixel_filter: str) -> str:
     if pixel_filter not in PIXEL_FILTERS:
         raise FsglError(f"unknown pixel filter {pixel_filter!r}; choose {' or '.join(PIXEL_FILTERS)}")
     return pixel_filter
+
+
+def check_background(background: str) -> str:
+    if background not in BACKGROUNDS:
+        raise FsglError(f"unknown background {background!r}; choose {' or '.join(BACKGROUNDS)}")
+    return background
 
 
 def check_frame(frame: int) -> int:
@@ -93,6 +102,10 @@ class RenderSettings:
         aa: sub-pixel positions of anti-aliased edge pixels (docs/conventions.md 4); 1 turns it off.
         frame: the index of this render among frames to be averaged (``fsgl view``); 0 is
             the plain render.
+        background: ``"environment"`` (RGB, the sky where no object is) or ``"transparent"``
+            (RGBA: premultiplied colour, alpha the covered fraction of the pixel's positions;
+            neither the sky nor the objects marked ``backdrop`` are drawn, and backdrops
+            still cast their shadows).
     """
 
     sampler: str = DEFAULT_SAMPLER
@@ -103,6 +116,7 @@ class RenderSettings:
     pixel_filter: str = "center"
     aa: int = DEFAULT_AA
     frame: int = 0
+    background: str = BACKGROUNDS[0]
 
     @property
     def spec(self) -> Sampler:
@@ -114,6 +128,7 @@ class RenderSettings:
     def checked(self) -> "RenderSettings":
         """These settings with M resolved, every option checked (one-line FsglErrors)."""
         pixel_filter, frame, aa = check_pixel_filter(self.pixel_filter), check_frame(self.frame), check_aa(self.aa)
+        check_background(self.background)
         grid = check_grid(tuple(self.grid))
         spp = self.resolved_spp()
         check_spp_for_grid(self.spec, spp, grid)

@@ -22,7 +22,7 @@ from fsgl.errors import FsglError
 from fsgl.model import DEFAULT_UP, is_model_file, up_rotation
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import MAX_IMAGE_SIDE
-from fsgl.settings import RenderSettings
+from fsgl.settings import BACKGROUNDS, RenderSettings
 from fsgl.visibility import MODES
 
 Parse = Callable[[Any, Path], Any]  # (TOML value, spec folder) -> Job field value; ValueError if bad
@@ -89,6 +89,7 @@ FIELDS: dict[str, tuple[str, Parse, Any]] = {
     "visibility": ("visibility", name_value(MODES, "visibility mode"), DEFAULT_VISIBILITY),
     "grid": ("grid", grid_value, DEFAULT_GRID),
     "aa": ("aa", lambda v, b: integer_value(v, b, 1, MAX_AA), DEFAULT_AA),
+    "background": ("background", name_value(dict.fromkeys(BACKGROUNDS), "background"), BACKGROUNDS[0]),
 }
 OUTPUT_KEYS = ("png", "exposure")
 # A list that is not multiplied: every job of [batch] gets the same AOVs (and a [[job]] its own).
@@ -132,4 +133,4 @@ def make_job(values: dict[str, Any], base: Path, where: str, name: str | None = 
     up = up if is_model_file(values["scene"]) else DEFAULT_UP  # [batch] up: its models only
     return Job(values["scene"], settings.sampler, settings.spp, settings.seed, settings.grid, settings.visibility,
                values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs,
-               values["env_scale"], up, values["aa"], **frame)
+               values["env_scale"], up, values["aa"], background=values["background"], **frame)

@@ -13,6 +13,7 @@ from typing import Any
 from fsgl.defaults import DEFAULT_AA, DEFAULT_VISIBILITY
 from fsgl.model import DEFAULT_UP
 from fsgl.scene import Camera
+from fsgl.settings import BACKGROUNDS
 
 # A name given in the spec (`[[job]] id = ...`) becomes a file name: plain characters only.
 JOB_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,119}")
@@ -64,6 +65,7 @@ class Job:
     camera: Camera | None = None
     ground: bool = True
     annotate: tuple[int, ...] | None = None
+    background: str = BACKGROUNDS[0]  # or "transparent": RGBA, no sky, no backdrop (fsgl.settings)
 
     def settings(self) -> dict[str, Any]:
         """The settings as JSON values: the manifest records them, the id hashes them."""
@@ -88,6 +90,8 @@ class Job:
             settings["ground"] = False
         if self.annotate is not None:
             settings["annotate"] = list(self.annotate)
+        if self.background != BACKGROUNDS[0]:
+            settings["background"] = self.background
         return settings
 
     @property
@@ -111,6 +115,8 @@ class Job:
                          else f"w{self.width}" if self.width else f"h{self.height}")
         if self.visibility != DEFAULT_VISIBILITY:
             parts.append(self.visibility)
+        if self.background != BACKGROUNDS[0]:
+            parts.append(self.background)
         return "-".join(_UNSAFE.sub("_", part)[:40] for part in parts) + "-" + digest[:HASH_DIGITS]
 
     def suffixes(self, outputs: OutputOptions) -> tuple[str, ...]:

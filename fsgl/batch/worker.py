@@ -94,7 +94,8 @@ class RenderWorker:
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
         camera = job.camera or job_camera(scene, job.scene, job.width, job.height, job.up)
-        settings = RenderSettings(job.sampler, job.spp, job.grid, job.seed, job.visibility, aa=job.aa)
+        settings = RenderSettings(job.sampler, job.spp, job.grid, job.seed, job.visibility, aa=job.aa,
+                                  background=job.background)
         names = job.aovs if job.annotate is None else (*job.aovs, "object")  # the masks' source
         image, aovs = renderer.render_with_aovs(names, settings, camera=camera)
         masks = None

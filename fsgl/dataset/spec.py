@@ -6,7 +6,7 @@
     ground = true                # a model on a ground (false: the model alone)
     width = 256                  # the frames' size (default: the default camera's)
     height = 256
-    sampler = "fs-product"       # sampler, spp, seed, visibility, grid, aa as in [batch]
+    sampler = "fs-product"       # sampler, spp, seed, visibility, grid, aa, background as in [batch]
     aovs = ["depth", "normal"]   # AOV channels in every frame's EXR
     png = true                   # the frames' PNGs (default true: transforms.json names them)
     masks = true                 # instance masks, boxes, visible fractions (COCO, BOP)
@@ -40,7 +40,7 @@ from fsgl.errors import FsglError
 from fsgl.model import DEFAULT_UP, is_model_file
 from fsgl.scene import Camera, SceneObject
 
-SETTINGS = ("sampler", "spp", "seed", "visibility", "grid", "aa", "width", "height")
+SETTINGS = ("sampler", "spp", "seed", "visibility", "grid", "aa", "background", "width", "height")
 KEYS = ("scene", "up", "ground", *SETTINGS, "aovs", "png", "exposure", "masks", "objects", "cameras", "lighting")
 GLTF_KIND = "gltf"
 

@@ -153,6 +153,7 @@ class LightingPass:
         (mask if mask is not None else self._no_mask).use(UNIT_EDGE_MASK)
         set_uniform(program, "edge_mask", UNIT_EDGE_MASK)
         set_uniform(program, "edge_masked", mask is not None)
+        set_uniform(program, "transparent_background", settings.background == "transparent")
         for gtarget in LAYOUT:
             unit = TEXTURE_UNITS[gtarget.unit_name]
             gbuffer.textures[gtarget.name].use(unit)

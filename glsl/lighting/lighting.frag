@@ -1,6 +1,6 @@
 #version 430
 // Lighting pass: one sampler's estimate per pixel (SAMPLER_GLSL names its file); pixels
-// without geometry show the environment along the camera ray.
+// without geometry show the environment along the camera ray, or nothing (alpha 0).
 #include "../common/constants.glsl"
 #include "../common/random.glsl"
 #include "../common/envmap.glsl"
@@ -32,6 +32,8 @@ out vec4 color;
 // The edge passes of anti-aliasing (fsgl/edges.py) shade only the pixels marked here.
 uniform bool edge_masked;
 uniform sampler2D edge_mask;
+// A transparent background (fsgl.settings.BACKGROUNDS): no sky; alpha 0 where no object is.
+uniform bool transparent_background;
 
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
@@ -40,6 +42,10 @@ void main() {
     uvec2 pixel = uvec2(texel.x, image_size.y - 1 - texel.y);
     Surface s;
     if (!read_surface(texel, s)) {
+        if (transparent_background) {
+            color = vec4(0.0);
+            return;
+        }
         vec2 ndc = (vec2(texel) + 0.5 + pixel_jitter) / vec2(image_size) * 2.0 - 1.0;
         vec3 d = camera_forward + ndc.x * camera_tan.x * camera_right + ndc.y * camera_tan.y * camera_up;
         color = vec4(env_radiance(normalize(d)), 1.0);
