@@ -55,7 +55,7 @@ EXAMPLES = {
   fsgl compare --width 256 --height 192 --convergence 8,32,128 --out-dir out/fig1   # the docs' Figure 1""",
     "info": """\
   fsgl info                                     # EGL (or OSMesa), the device, the driver's limits
-  fsgl info --gl osmesa
+  fsgl info model.glb                           # ... and the model's cameras (render --camera N)
   CUDA_VISIBLE_DEVICES=1 fsgl info              # which EGL device a GPU job would use""",
     "batch": """\
   fsgl batch sweep.toml --out-dir out/sweep     # local worker processes, one per core
@@ -171,6 +171,9 @@ def add_scene_argument(parser: argparse.ArgumentParser) -> None:
                         help=f"a scene file (.toml) or a model ({' '.join(MODEL_SUFFIXES)}), framed "
                              f"automatically on a ground (default: the embedded default scene)")
     add_model_options(parser)
+    parser.add_argument("--camera", default=None, metavar="N|NAME",
+                        help="a glTF model's own camera (its index, from 0, or its name; fsgl info MODEL "
+                             "lists them) instead of the automatic framing")
     parser.add_argument("--save-scene", type=Path, metavar="OUT.toml",
                         help="write the scene used (the model's, with every option applied) as a "
                              "scene file, to edit and render again")
@@ -192,7 +195,8 @@ def load_scene_argument(args: argparse.Namespace, env: Path | None = None) -> Sc
     applied (given_environment); saved to ``--save-scene`` if given. One function for
     render, view and compare."""
     scene = load_scene(args.scene or DEFAULT_SCENE, ground=not args.no_ground,
-                       width=getattr(args, "width", None), height=getattr(args, "height", None), up=args.up)
+                       width=getattr(args, "width", None), height=getattr(args, "height", None), up=args.up,
+                       camera=args.camera)
     environment = given_environment(scene.environment, is_model_file(args.scene), env,
                                     getattr(args, "env_rotation", None), getattr(args, "env_scale", None))
     scene = replace(scene, environment=environment)

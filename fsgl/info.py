@@ -1,12 +1,16 @@
 """`fsgl info`: the headless context fsgl would render on (backend, EGL device and why), the
-EGL devices, the driver's vendor, renderer and version, and the driver limits fsgl checks."""
+EGL devices, the driver's vendor, renderer and version, and the driver limits fsgl checks;
+`fsgl info MODEL`: a glTF model's cameras (what `--camera` picks) as well."""
 
 from __future__ import annotations
 
 import argparse
 import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
+
+import numpy as np
 
 import moderngl
 
@@ -15,6 +19,8 @@ from fsgl.errors import FsglError
 from fsgl.gl.bindings import BINDING_FREE, FREE_BINDINGS, TEXTURE_UNITS
 from fsgl.gl.context import DEVICE_VARIABLE, GL_VARIABLE, create_headless_context, headless_of
 from fsgl.gl.egl_devices import EglDevices, list_egl_devices
+from fsgl.gltf_cameras import gltf_cameras
+from fsgl.model import DEFAULT_UP, GLTF_SUFFIXES, up_rotation
 from fsgl.visibility.voxel import LOCAL_SIZE
 
 VARIABLES = (GL_VARIABLE, DEVICE_VARIABLE, "CUDA_VISIBLE_DEVICES")
@@ -29,10 +35,10 @@ class Limit:
 
 # Every limit that fsgl's code reads from ctx.info (tests/test_info.py keeps this in step).
 LIMITS = (
-    Limit("GL_MAX_TEXTURE_SIZE", "image side, environment map width, cube atlas side"),
+    Limit("GL_MAX_TEXTURE_SIZE", "image side, environment map width, cube atlas side, BVH texture rows"),
     Limit("GL_MAX_VIEWPORT_DIMS", "image size, cube atlas"),
     Limit("GL_MAX_SHADER_STORAGE_BLOCK_SIZE",
-          "BVH (48 bytes a triangle; 4 blocks per array), environment CDF, voxel bits"),
+          "G-buffer face normals (16 bytes a triangle), environment CDF, voxel bits"),
     Limit("GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS", f"storage bindings 0..{BINDING_FREE + FREE_BINDINGS - 1}",
           lambda value: value >= BINDING_FREE + FREE_BINDINGS),
     Limit("GL_MAX_COMBINED_TEXTURE_IMAGE_UNITS", f"texture units 0..{max(TEXTURE_UNITS.values())}",
@@ -48,10 +54,28 @@ LIMITS = (
 def add_info_parser(subparsers: Any) -> None:
     parser = subparsers.add_parser("info", help="the GL backend and device fsgl uses, the driver and its limits",
                                    examples=EXAMPLES["info"])
+    parser.add_argument("model", nargs="?", type=Path, default=None, metavar="MODEL",
+                        help="a glTF model (.gltf, .glb): also list its cameras, for render --camera")
     add_gl_options(parser)
 
 
+def camera_lines(path: Path, up: str = DEFAULT_UP) -> list[str]:
+    """One line per perspective camera of the glTF ``path``: index, name, field of view,
+    aspect ratio, eye and view direction (in fsgl's world, the model turned by ``up``)."""
+    if path.suffix.lower() not in GLTF_SUFFIXES or not path.is_file():
+        raise FsglError(f"{path}: not a glTF file (.gltf, .glb) to list cameras of")
+    cameras = gltf_cameras(path, np.asarray(up_rotation(up), dtype=np.float64))
+    lines = [f"cameras of {path.name}: {len(cameras) or 'none (perspective)'}"]
+    for index, camera in enumerate(cameras):
+        aspect = f"{camera.aspect:.4g}" if camera.aspect else "not given"
+        direction = np.subtract(camera.target, camera.eye)
+        lines.append(f"  {index}  {camera.name!r}  fov_y {camera.fov_y:.4g} deg, aspect {aspect}, "
+                     f"eye {[round(v, 4) for v in camera.eye]}, looking {[round(float(v), 4) for v in direction]}")
+    return lines
+
+
 def cmd_info(args: argparse.Namespace) -> int:
+    cameras = camera_lines(args.model) if args.model is not None else []  # a bad file fails first
     devices = list_egl_devices()
     try:
         ctx = create_headless_context(args.gl, args.device)
@@ -62,6 +86,8 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(report(devices, ctx))
     finally:
         ctx.release()
+    if cameras:
+        print("\n".join(cameras))
     return 0
 
 

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 import numpy as np
 
 from fsgl.errors import FsglError
+from fsgl.gltf_cameras import pick_camera
 from fsgl.gltf_json import GltfMaterials, read_materials
 from fsgl.materials import Diffuse, Material, Pbr, Texture
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
@@ -29,6 +30,7 @@ if TYPE_CHECKING:  # trimesh is imported where a model file is read: it takes a 
     from trimesh.visual.material import PBRMaterial, SimpleMaterial
 
 MODEL_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+GLTF_SUFFIXES = (".glb", ".gltf")
 GROUND_MESH = ASSETS_DIR / "meshes" / "ground.ply"
 GROUND_ALBEDO = (0.6, 0.6, 0.6)  # the default scene's ground
 # The ground's side, in bounding radii of the model (half its box diagonal): the default
@@ -61,48 +63,57 @@ def is_model_file(source: str | Path | Mapping[str, Any] | None) -> bool:
 
 def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = None, *,
                ground: bool = True, width: int | None = None, height: int | None = None,
-               up: str = DEFAULT_UP) -> Scene:
+               up: str = DEFAULT_UP, camera: int | str | None = None) -> Scene:
     """A scene from a .toml scene file, a dict of the same structure (fsgl.scene.load_scene)
     or a model file (MODEL_SUFFIXES: scene_from_model, ``ground`` under it, ``up`` its up axis).
 
     ``width`` and ``height`` replace the camera's image size; a model is framed for them.
+    ``camera``: a glTF model's own camera (its index or name) instead of the framing.
     """
     if isinstance(source, Mapping) or Path(source).suffix.lower() == SCENE_SUFFIX:
         if not ground:
             raise FsglError("no ground (--no-ground) is for a model file: a scene file lists its own objects")
+        if camera is not None:
+            raise FsglError("a camera (--camera) picks one of a glTF model's cameras: a scene file has its [camera]")
         if up_rotation(up) != UP_ROTATIONS[DEFAULT_UP]:
             raise FsglError(f"up {up} (--up) is for a model file: a scene file places its own objects (rotate_deg)")
         return load_scene_file(source, base_dir).with_overrides(width=width, height=height)
     path = Path(source)
     if is_model_file(path):
-        return scene_from_model(path, ground=ground, width=width, height=height, up=up)
+        return scene_from_model(path, ground=ground, width=width, height=height, up=up, camera=camera)
     raise FsglError(f"{path}: neither a scene file ({SCENE_SUFFIX}) nor a model "
                     f"({' '.join(MODEL_SUFFIXES)})")
 
 
 def scene_from_model(path: str | Path, ground: bool = True, width: int | None = None,
                      height: int | None = None, environment: Environment | None = None,
-                     up: str = DEFAULT_UP) -> Scene:
+                     up: str = DEFAULT_UP, camera: int | str | None = None) -> Scene:
     """The model in ``path`` as a scene: each of its meshes an object (a glTF's nodes with
     their transforms and materials), turned so that its axis ``up`` (UP_ROTATIONS) points
     along +Y, the camera of the framing rule for a ``width`` x ``height`` image (default:
     the default camera's size), a ground under it unless ``ground`` is False, and
-    ``environment`` (default: the default scene's).
+    ``environment`` (default: the default scene's). ``camera``: the file's own camera of that
+    index or name (a glTF's; fsgl.gltf_cameras) instead of the framing rule's, its image as
+    wide as its aspect ratio says where ``width`` is not given.
 
     The turn comes first, so that the framing and the ground see the model standing."""
     rotation = np.eye(4)
     rotation[:3, :3] = up_rotation(up)
-    defaults = Camera()
-    width, height = width or defaults.width, height or defaults.height
     path = Path(path)
     if not is_model_file(path):
         raise FsglError(f"{path}: not a model file ({' '.join(MODEL_SUFFIXES)})")
+    if camera is not None and path.suffix.lower() not in GLTF_SUFFIXES:
+        raise FsglError(f"{path}: a camera (--camera) is one of a glTF file's (.gltf, .glb); this is not one")
     objects = tuple(replace(obj, matrix=rotation @ obj.matrix) for obj in model_objects(path))
     vertices = np.concatenate([obj.world_mesh().vertices for obj in objects])
-    camera = framing_camera(vertices, width, height)
+    if camera is None:
+        defaults = Camera()
+        view = framing_camera(vertices, width or defaults.width, height or defaults.height)
+    else:
+        view = pick_camera(path, rotation[:3, :3], camera).camera(width, height)
     if ground:
         objects += (ground_under(vertices),)
-    return Scene(camera, environment or load_environment(DEFAULT_SCENE), objects)
+    return Scene(view, environment or load_environment(DEFAULT_SCENE), objects)
 
 
 def up_rotation(up: str) -> tuple[tuple[int, int, int], ...]:
@@ -123,7 +134,7 @@ def model_objects(path: Path) -> tuple[SceneObject, ...]:
     import trimesh
     geometry = read_geometry(path)
     # What trimesh's glTF reader drops (wrap modes, normal scale, exact factors).
-    gltf = read_materials(path) if path.suffix.lower() in (".glb", ".gltf") else None
+    gltf = read_materials(path) if path.suffix.lower() in GLTF_SUFFIXES else None
     if isinstance(geometry, trimesh.Scene):
         parts = scene_parts(geometry, str(path))
         if len(parts) > 1:

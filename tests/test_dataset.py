@@ -19,10 +19,10 @@ import pytest
 from fsgl.batch import load_spec, run_batch
 from fsgl.batch.manifest import MANIFEST_NAME
 from fsgl.dataset.cameras import Framing, SetTable, orbit, random_views, sphere
-from fsgl.dataset.gltf_cameras import gltf_cameras
 from fsgl.errors import FsglError
+from fsgl.gltf_cameras import gltf_cameras
 from fsgl.gltf_json import read_json
-from fsgl.model import load_scene
+from fsgl.model import load_scene, up_rotation
 from fsgl.resources import ASSETS_DIR
 
 from gltf_files import glb_bytes
@@ -129,13 +129,14 @@ def test_a_gltf_files_cameras_are_placed_as_its_nodes_place_them(tmp_path):
                                                                                  "znear": 0.1, "zfar": 9}}}]
     path = write_model(tmp_path / "with_cameras.glb", cameras)
     with pytest.warns(UserWarning, match="orthographic"):
-        (camera,) = gltf_cameras(path, "+y", 40)
+        (placed,) = gltf_cameras(path, np.eye(3))
+    camera = placed.camera(height=40)
     forward = np.subtract(camera.target, camera.eye)
     assert np.allclose(camera.eye, (0.2, 1.0, 5.0))
     assert np.allclose(forward / np.linalg.norm(forward), (0, -math.sin(math.radians(10)), -math.cos(math.radians(10))))
     assert np.isclose(camera.fov_y, math.degrees(0.6)) and (camera.width, camera.height) == (60, 40)
     with pytest.warns(UserWarning, match="orthographic"):
-        (turned,) = gltf_cameras(path, "+z", 40)  # the model's up turn applies to its cameras too
+        (turned,) = gltf_cameras(path, np.asarray(up_rotation("+z")))  # the model's up turn applies too
     assert np.allclose(turned.eye, (0.2, 5.0, -1.0))
     assert read_json(path)["nodes"][-1]["camera"] == 1
 
@@ -361,3 +362,26 @@ def test_a_rerun_writes_the_same_data_set_and_renders_only_what_is_missing(rende
     assert run_batch(spec, rendered, workers=1).rendered == 3
     lines = [json.loads(line) for line in (rendered / MANIFEST_NAME).read_text().splitlines()]
     assert lines[-1]["settings"]["camera"]["width"] == SIZE
+
+
+def test_a_gltf_camera_is_what_render_batch_and_the_api_render_from(tmp_path, capsys):
+    from fsgl.cli import main
+
+    half = math.radians(-10.0) / 2
+    path = write_model(tmp_path / "front.glb", [{
+        "node": {"name": "front", "translation": [0.2, 1.0, 5.0], "rotation": [math.sin(half), 0, 0, math.cos(half)]},
+        "camera": {"type": "perspective", "perspective": {"yfov": 0.6, "aspectRatio": 1.5, "znear": 0.1}}}])
+    by_name, by_index = load_scene(path, camera="front").camera, load_scene(path, camera=0, height=60).camera
+    assert np.allclose(by_name.eye, (0.2, 1.0, 5.0)) and (by_name.width, by_name.height) == (576, 384)
+    assert (by_index.width, by_index.height) == (90, 60) and by_index.eye == by_name.eye
+    jobs = load_spec({"job": [{"scene": str(path), "camera": "front", "width": 30, "height": 20}]}).jobs
+    assert jobs[0].model_camera == "front" and "camfront" in jobs[0].id
+    with pytest.raises(FsglError, match="no camera 3; the file has 1"):
+        load_spec({"job": [{"scene": str(path), "camera": 3}]})
+    with pytest.raises(FsglError, match="is a glTF model's"):
+        load_spec({"job": [{"scene": str(ASSETS_DIR / "meshes" / "torus_knot.ply"), "camera": 0}]})
+    assert main(["render", str(path), "--camera", "front", "--height", "20", "--spp", "2", "--quiet",
+                 "-o", str(tmp_path / "front.png")]) == 0
+    assert "(30x20," in capsys.readouterr().out
+    assert main(["info", str(path)]) == 0
+    assert "0  'front'  fov_y 34.38 deg, aspect 1.5" in capsys.readouterr().out

@@ -13,13 +13,16 @@ import os
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+import numpy as np
+
 from fsgl.aovs import check_aovs
 from fsgl.arguments import parse_grid
 from fsgl.batch.jobs import Job
 from fsgl.batch.scenes import check_scene_file
 from fsgl.defaults import DEFAULT_AA, DEFAULT_GRID, DEFAULT_SAMPLER, DEFAULT_SEED, DEFAULT_VISIBILITY, MAX_AA
 from fsgl.errors import FsglError
-from fsgl.model import DEFAULT_UP, is_model_file, up_rotation
+from fsgl.gltf_cameras import pick_camera
+from fsgl.model import DEFAULT_UP, GLTF_SUFFIXES, is_model_file, up_rotation
 from fsgl.sampling import SAMPLERS
 from fsgl.scene import MAX_IMAGE_SIDE
 from fsgl.settings import BACKGROUNDS, RenderSettings
@@ -68,6 +71,13 @@ def name_value(choices: Mapping[str, Any], what: str) -> Parse:
     return parse
 
 
+def camera_value(value: Any, base: Path) -> int | str:
+    """A glTF model's camera: its index (from 0) or its name."""
+    if isinstance(value, bool) or not (isinstance(value, int) and value >= 0 or isinstance(value, str) and value):
+        raise ValueError(f"expected a camera's index (0, 1, ...) or name, got {value!r}")
+    return value
+
+
 def grid_value(value: Any, base: Path) -> tuple[int, int]:
     try:
         return parse_grid(value) if isinstance(value, str) else parse_grid("x".join(map(str, value)))
@@ -90,6 +100,7 @@ FIELDS: dict[str, tuple[str, Parse, Any]] = {
     "grid": ("grid", grid_value, DEFAULT_GRID),
     "aa": ("aa", lambda v, b: integer_value(v, b, 1, MAX_AA), DEFAULT_AA),
     "background": ("background", name_value(dict.fromkeys(BACKGROUNDS), "background"), BACKGROUNDS[0]),
+    "camera": ("cameras", camera_value, None),  # a glTF model's own camera (fsgl render --camera)
 }
 OUTPUT_KEYS = ("png", "exposure")
 # A list that is not multiplied: every job of [batch] gets the same AOVs (and a [[job]] its own).
@@ -131,6 +142,12 @@ def make_job(values: dict[str, Any], base: Path, where: str, name: str | None = 
         raise FsglError(f"{where}: {values['sampler']}: {exc}") from None
     assert settings.spp is not None
     up = up if is_model_file(values["scene"]) else DEFAULT_UP  # [batch] up: its models only
+    model_camera = values.get("camera")
+    if model_camera is not None:  # there, now: a missing camera fails the spec, not a job
+        if values["scene"].suffix.lower() not in GLTF_SUFFIXES:
+            raise FsglError(f"{where}: camera {model_camera!r} is a glTF model's; {values['scene'].name} is not one")
+        pick_camera(values["scene"], np.asarray(up_rotation(up), dtype=np.float64), model_camera)
     return Job(values["scene"], settings.sampler, settings.spp, settings.seed, settings.grid, settings.visibility,
                values["env"], values["env_rotation"], values["width"], values["height"], name, base, aovs,
-               values["env_scale"], up, values["aa"], background=values["background"], **frame)
+               values["env_scale"], up, values["aa"], background=values["background"],
+               model_camera=model_camera, **frame)

@@ -66,6 +66,7 @@ class Job:
     ground: bool = True
     annotate: tuple[int, ...] | None = None
     background: str = BACKGROUNDS[0]  # or "transparent": RGBA, no sky, no backdrop (fsgl.settings)
+    model_camera: int | str | None = None  # a glTF model's own camera, by index or name (render --camera)
 
     def settings(self) -> dict[str, Any]:
         """The settings as JSON values: the manifest records them, the id hashes them."""
@@ -92,6 +93,8 @@ class Job:
             settings["annotate"] = list(self.annotate)
         if self.background != BACKGROUNDS[0]:
             settings["background"] = self.background
+        if self.model_camera is not None:
+            settings["model_camera"] = self.model_camera
         return settings
 
     @property
@@ -117,6 +120,8 @@ class Job:
             parts.append(self.visibility)
         if self.background != BACKGROUNDS[0]:
             parts.append(self.background)
+        if self.model_camera is not None:
+            parts.append(f"cam{self.model_camera}")
         return "-".join(_UNSAFE.sub("_", part)[:40] for part in parts) + "-" + digest[:HASH_DIGITS]
 
     def suffixes(self, outputs: OutputOptions) -> tuple[str, ...]:

@@ -34,14 +34,16 @@ def load_batch_scene(path: Path, up: str = DEFAULT_UP, ground: bool = True) -> S
 
 
 def job_camera(scene: Scene, path: Path, width: int | None, height: int | None,
-               up: str = DEFAULT_UP) -> Camera:
+               up: str = DEFAULT_UP, model_camera: int | str | None = None) -> Camera:
     """The camera of a job on ``scene`` (loaded from ``path`` with ``up``) at its image size:
-    a scene file's own camera resized, a model's framed again (the framing depends on the aspect)."""
-    if path.suffix.lower() in MODEL_SUFFIXES and (width or height):
-        return _model_camera(path, width, height, up)
+    a scene file's own camera resized, a model's framed again (the framing depends on the
+    aspect), or the model's own camera ``model_camera`` (a glTF's index or name)."""
+    if path.suffix.lower() in MODEL_SUFFIXES and (width or height or model_camera is not None):
+        return _model_camera(path, width, height, up, model_camera)
     return scene.with_overrides(width=width, height=height).camera
 
 
 @lru_cache(maxsize=16)
-def _model_camera(path: Path, width: int | None, height: int | None, up: str) -> Camera:
-    return scene_from_model(path, width=width, height=height, up=up).camera
+def _model_camera(path: Path, width: int | None, height: int | None, up: str,
+                  model_camera: int | str | None) -> Camera:
+    return scene_from_model(path, width=width, height=height, up=up, camera=model_camera).camera

@@ -14,6 +14,7 @@
     grid = "16x64"
     aa = 4                         # anti-aliasing's sub-pixel positions (1: pixel centres)
     background = "transparent"     # RGBA without sky and backdrops (default "environment")
+    cameras = [0, "front"]         # a glTF model's own cameras (fsgl render --camera; default: the framing)
     aovs = ["depth", "object"]     # not multiplied: AOV channels in every job's EXR (docs/guide/aovs.md)
     up = "+z"                      # not multiplied: the models' up axis (fsgl render --up; default +y)
     png = true                     # not multiplied: also write DIR/<id>.png ...

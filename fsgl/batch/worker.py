@@ -93,7 +93,7 @@ class RenderWorker:
         data set frame's masks record (else None)."""
         scene, renderer = self._renderer(job)
         renderer.set_environment(job_environment(scene.environment, job))
-        camera = job.camera or job_camera(scene, job.scene, job.width, job.height, job.up)
+        camera = job.camera or job_camera(scene, job.scene, job.width, job.height, job.up, job.model_camera)
         settings = RenderSettings(job.sampler, job.spp, job.grid, job.seed, job.visibility, aa=job.aa,
                                   background=job.background)
         names = job.aovs if job.annotate is None else (*job.aovs, "object")  # the masks' source

@@ -30,14 +30,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fsgl.batch.fields import FIELDS, aovs_value, make_job, number_value, up_value
 from fsgl.batch.jobs import Job, OutputOptions
 from fsgl.batch.scenes import load_batch_scene
 from fsgl.dataset.cameras import KINDS, MAX_CAMERAS, DatasetCamera, Framing, SetTable
-from fsgl.dataset.gltf_cameras import gltf_cameras
 from fsgl.dataset.lighting import Lighting, lighting_draws
 from fsgl.errors import FsglError
-from fsgl.model import DEFAULT_UP, is_model_file
+from fsgl.gltf_cameras import gltf_cameras
+from fsgl.model import DEFAULT_UP, GLTF_SUFFIXES, is_model_file, up_rotation
 from fsgl.scene import Camera, SceneObject
 
 SETTINGS = ("sampler", "spp", "seed", "visibility", "grid", "aa", "background", "width", "height")
@@ -148,9 +150,12 @@ def _cameras(sets: Any, framing: Framing, scene: Path, up: str, where: str) -> l
         names.add(name)
         table = SetTable(entry, f"{here} ({kind})")
         if kind == GLTF_KIND:
-            if scene.suffix.lower() not in (".gltf", ".glb"):
+            if scene.suffix.lower() not in GLTF_SUFFIXES:
                 raise FsglError(f"{here}: kind gltf takes the cameras of a .gltf or .glb model, not {scene.name}")
-            views = [framing.checked(camera, here) for camera in gltf_cameras(scene, up, framing.height)]
+            placed = gltf_cameras(scene, np.asarray(up_rotation(up), dtype=np.float64))
+            if not placed:
+                raise FsglError(f"{here}: {scene.name} has no perspective camera")
+            views = [framing.checked(camera.camera(height=framing.height), here) for camera in placed]
         else:
             views = KINDS[kind](table, framing)
         table.done()
