@@ -74,6 +74,11 @@ def read_image(path: Path) -> np.ndarray:
         return image.rows(0, image.height)
 
 
+def srgb_decode(encoded: np.ndarray) -> np.ndarray:
+    """The standard sRGB curve's inverse, float32: what an sRGB texture's texel means."""
+    return np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
     linear = np.clip(linear, 0.0, 1.0)
     return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * np.power(linear, 1 / 2.4) - 0.055)

@@ -27,7 +27,7 @@ from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
 from fsgl.gbuffer_cache import GBufferCache
 from fsgl.geometry import SceneGeometry
-from fsgl.materials.textures import check_texture_memory
+from fsgl.materials.textures import MAX_TEXTURE_BYTES, check_texture_memory
 from fsgl.gl import ShaderLoader, create_headless_context, make_current
 from fsgl.gl.texel_textures import texel_texture
 from fsgl.passes import gbuffer_layout
@@ -121,7 +121,7 @@ class Renderer:
         # for it is refused before the passes are built; the others on first use.
         self._visibility: dict[str, VisibilityStructure] = {}
         check_face_count(self.ctx, len(self.geometry.mesh.faces))  # the G-buffer's limit, before the BVH's
-        check_texture_memory(scene.objects)
+        check_texture_memory(scene.objects, *texture_limits(self.ctx))
         self.visibility_structure("exact")
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
@@ -379,6 +379,19 @@ def _bands(height: int, rows_per_draw: int | None) -> Iterator[tuple[int, int] |
     for top in range(0, height, rows_per_draw):  # image rows top..top+n-1; GL y counts up
         count = min(rows_per_draw, height - top)
         yield height - top - count, count
+
+
+def texture_limits(ctx: moderngl.Context) -> tuple[int, int, str]:
+    """(bytes, side, whose) that a scene's textures may take on ``ctx``'s device: its
+    GL_MAX_TEXTURE_SIZE, and MAX_TEXTURE_BYTES, or on a software driver (textures in host
+    memory) at most half the memory available."""
+    side = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+    budget = MAX_TEXTURE_BYTES
+    available = available_memory()
+    if available is not None and any(name in str(ctx.info.get("GL_RENDERER", "")).lower()
+                                     for name in SOFTWARE_RENDERERS):
+        budget = min(budget, available // 2)
+    return budget, side, f" on {ctx.info.get('GL_RENDERER', 'this OpenGL driver')}"
 
 
 def available_memory() -> int | None:

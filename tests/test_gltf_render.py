@@ -343,3 +343,52 @@ def test_a_textured_dielectric_reflects_at_most_the_white_furnace(tmp_path, rend
     assert image[covered].max() <= 1.03
     white = image[clear & covered & (row == 0) & (col == 0)]
     assert len(white) > 30 and white.min() > 0.85
+
+
+# -- float and 16-bit textures ---------------------------------------------------------------
+
+def quad_with(material) -> Scene:
+    from fsgl.mesh import Mesh
+
+    quad = Mesh.create(QUAD_POSITIONS.astype(np.float64), np.array([[0, 1, 2], [0, 2, 3]]),
+                       uvs=QUAD_UVS.astype(np.float64), source="quad")
+    return Scene(CAMERA, WHITE, (SceneObject(quad, material=material),))
+
+
+def covered_pixels(renderer: Renderer, image: np.ndarray) -> np.ndarray:
+    return image[renderer.aovs(["object"])["object"] == 0]
+
+
+def test_an_exr_albedo_of_a_quarter_renders_a_quarter_in_the_furnace(tmp_path, renderer_of):
+    """A float texture is linear (an EXR is by definition): not sRGB-decoded, not cut to 8 bits."""
+    from fsgl.materials.textures import read_texture
+
+    write_image(tmp_path / "quarter.exr", np.full((4, 4, 3), 0.25, np.float32))
+    material = Diffuse((1.0, 1.0, 1.0), read_texture(tmp_path / "quarter.exr"))
+    renderer = renderer_of(quad_with(material))
+    pixels = covered_pixels(renderer, renderer.render("brdf", 4, aa=1))
+    assert len(pixels) > 1000
+    np.testing.assert_allclose(pixels, 0.25, rtol=1e-6)  # radiance = albedo x L, exactly
+
+
+@pytest.mark.filterwarnings("ignore:environment.constant. the environment is black")
+def test_an_emissive_exr_of_8_renders_8_under_a_black_sky(tmp_path, renderer_of):
+    from fsgl.materials import Texture
+
+    material = Pbr(base_color=(0.0, 0.0, 0.0), emissive=(1.0, 1.0, 1.0),
+                   emissive_texture=Texture(np.full((4, 4, 3), 8.0, np.float32)))
+    scene = quad_with(material)
+    renderer = renderer_of(Scene(scene.camera, Environment(constant=(0.0, 0.0, 0.0)), scene.objects))
+    np.testing.assert_array_equal(covered_pixels(renderer, renderer.render("brdf", 4, aa=1)), 8.0)
+
+
+def test_a_16_bit_colour_texture_keeps_its_precision(renderer_of):
+    """A dark 16-bit value, sRGB-decoded at its precision (RGBA16F): 8 bits would be 2.7% off."""
+    from fsgl.materials import Texture
+
+    code = 1000  # of 65535: sRGB 0.01526, linear 0.00118; 8 bits: 4/255, linear 0.00121
+    expected = (code / 65535) / 12.92
+    renderer = renderer_of(quad_with(Diffuse((1.0, 1.0, 1.0), Texture(np.full((4, 4, 3), code, np.uint16)))))
+    pixels = covered_pixels(renderer, renderer.render("brdf", 4, aa=1))
+    assert np.abs(pixels / expected - 1).max() < 2e-3
+    assert abs(round(code / 65535 * 255) / 255 / 12.92 / expected - 1) > 0.02  # what 8 bits gave

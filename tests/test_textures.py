@@ -3,6 +3,8 @@ files and limits (fsgl/materials/textures.py). No GL: what the loaders make of t
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import OpenImageIO as oiio
 import pytest
@@ -186,3 +188,7 @@ def test_a_texture_larger_than_the_side_limit_is_refused():
     wide = Texture(np.broadcast_to(np.zeros((1, 1, 1), np.uint8), (1, MAX_TEXTURE_SIDE + 1, 1)))
     with pytest.raises(FsglError, match=f"larger than the {MAX_TEXTURE_SIDE}x{MAX_TEXTURE_SIDE}"):
         check_texture_memory([textured(wide)])
+    narrow = Texture(np.broadcast_to(np.zeros((1, 1, 1), np.uint8), (1, 20000, 1)), source=Path("wide.png"))
+    with pytest.raises(FsglError, match=r"^texture wide.png: 20000x1 pixels, larger than the 16384x16384 a "
+                                        r"texture may be on llvmpipe"):
+        check_texture_memory([textured(narrow)], side=16384, where=" on llvmpipe")

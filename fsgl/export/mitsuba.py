@@ -73,7 +73,7 @@ import numpy as np
 from fsgl.atomic import write_atomically
 from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
-from fsgl.image_io import write_image
+from fsgl.image_io import srgb_decode, write_image
 from fsgl.materials import Conductor, Diffuse, Pbr, Texture
 from fsgl.mesh import Mesh
 from fsgl.scene import Scene
@@ -196,7 +196,7 @@ def _pbr(material: Pbr, key: str) -> _Surface:
         props["base_color"] = _bitmap(material.base_color_texture, f"{key}_base_color", linear, "srgb")
     texture = material.metallic_roughness_texture
     if texture is not None:  # glTF: B metallic, G roughness; Mitsuba reads no single channel
-        values = texture.rgba8().astype(np.float32) / 255.0
+        values = texture.linear(srgb=False)
         props["metallic"] = _bitmap(texture, f"{key}_metallic", values[..., 2:3] * material.metallic, "raw")
         props["roughness"] = _bitmap(texture, f"{key}_roughness", values[..., 1:2] * material.roughness, "raw")
     bsdf = _Plugin("bsdf", "principled", props)
@@ -223,14 +223,14 @@ def _bitmap(texture: Texture, name: str, linear: np.ndarray, encoding: str) -> _
 
 
 def _srgb_decode(texture: Texture) -> np.ndarray:
-    """(H, W, 3) linear float32 of an sRGB-encoded texture."""
-    return _srgb_to_linear(texture.rgba8()[..., :3].astype(np.float32) / 255.0)
+    """(H, W, 3) linear float32 of a colour texture, as the G-buffer samples it."""
+    return texture.linear(srgb=True)[..., :3]
 
 
 def _scaled_normals(material: Pbr) -> np.ndarray:
     """The normal map with glTF's normal_scale applied to x and y, re-encoded in [0, 1]."""
     assert material.normal_texture is not None
-    n = material.normal_texture.rgba8()[..., :3].astype(np.float32) / 255.0 * 2.0 - 1.0
+    n = material.normal_texture.linear(srgb=False)[..., :3] * 2.0 - 1.0
     n[..., :2] *= material.normal_scale
     n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
     return 0.5 * (n + 1.0)
@@ -319,7 +319,7 @@ def _xml_property(parent: ET.Element, name: str, value: _Value, files: Path) -> 
         path = files / _image_file(value)
         # write_image sRGB-encodes PNGs: raw values are decoded first, so they come back.
         pixels = np.repeat(value.pixels, 3, axis=2) if value.pixels.shape[2] == 1 else value.pixels
-        write_image(path, _srgb_to_linear(pixels) if value.encoding == "raw" else pixels)
+        write_image(path, srgb_decode(pixels) if value.encoding == "raw" else pixels)
         ET.SubElement(parent, "string", name=name, value=path.relative_to(files.parent).as_posix())
     else:  # pragma: no cover - _describe builds only the types above
         raise TypeError(f"cannot write {type(value).__name__} to Mitsuba XML")
@@ -346,10 +346,6 @@ def _images(tree: dict[str, _Plugin | _Geometry]) -> list[_Image]:
     for node in tree.values():
         walk(node)
     return found
-
-
-def _srgb_to_linear(encoded: np.ndarray) -> np.ndarray:
-    return np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4).astype(np.float32)
 
 
 def _write_ply(path: Path, mesh: Mesh) -> None:

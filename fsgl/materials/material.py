@@ -21,6 +21,7 @@ from typing import Union
 import numpy as np
 
 from fsgl.errors import FsglError
+from fsgl.image_io import srgb_decode
 from fsgl.shared_constants import GGX_ALPHA_MIN, MATERIAL_CONDUCTOR, MATERIAL_DIFFUSE, MATERIAL_PBR
 
 RGB = tuple[float, float, float]
@@ -32,6 +33,7 @@ DEFAULT_ALBEDO: RGB = (0.8, 0.8, 0.8)
 DEFAULT_CONDUCTOR_ALPHA = 0.2
 DEFAULT_SPECULAR: RGB = (0.9, 0.9, 0.9)
 WRAP_MODES = ("repeat", "clamp_to_edge", "mirrored_repeat")  # glTF's sampler wrapS/wrapT
+HALF_MAX = 65504.0  # the largest float16: a float texture beyond it is uploaded as float32
 
 
 def _rgb(value: object, what: str, low: float = 0.0, high: float | None = 1.0) -> RGB:
@@ -75,7 +77,7 @@ class Texture:
     from the image's top row).
 
     Attributes:
-        pixels: (H, W, C) uint8 (or uint16/float32), C of 1 to 4, row 0 the image's top.
+        pixels: (H, W, C) uint8, uint16 or float32 (linear), C of 1 to 4, row 0 the image's top.
         source: the file it was read from, if any (``--save-scene`` copies or writes it).
         wrap: the (s, t) wrap modes, each one of WRAP_MODES.
     """
@@ -99,8 +101,26 @@ class Texture:
 
     @property
     def nbytes(self) -> int:
-        """Its size on the GPU: RGBA8 with a full mip chain (4/3 of the base level)."""
-        return int(self.pixels.shape[0] * self.pixels.shape[1] * 4 * 4 // 3)
+        """Its size on the GPU, a full mip chain included (4/3 of the base level): RGBA8 for
+        8-bit images, 16 bits a channel for 16-bit and float ones, 32 past half's range."""
+        return int(self.pixels.shape[0] * self.pixels.shape[1] * 4 * self.channel_bytes * 4 // 3)
+
+    @property
+    def channel_bytes(self) -> int:
+        p = self.pixels
+        if p.dtype == np.uint8:
+            return 1
+        return 4 if p.dtype.kind == "f" and np.abs(p).max() > HALF_MAX else 2
+
+    def rgba(self) -> np.ndarray:
+        """(H, W, 4) in the image's own type, row 0 the image's top: grey to RGB, alpha the
+        type's one (255, 65535, 1.0) where absent."""
+        p = self.pixels
+        one = np.iinfo(p.dtype).max if p.dtype.kind in "ui" else 1.0
+        channels = p.shape[2]
+        rgb = np.repeat(p[..., :1], 3, axis=2) if channels in (1, 2) else p[..., :3]
+        alpha = p[..., channels - 1:] if channels in (2, 4) else np.full_like(p[..., :1], one)
+        return np.ascontiguousarray(np.concatenate([rgb, alpha], axis=2))
 
     def rgba8(self) -> np.ndarray:
         """(H, W, 4) uint8, row 0 the image's top: grey to RGB, alpha 255 where absent."""
@@ -111,14 +131,19 @@ class Texture:
             values = np.round(p.astype(np.float64) * (255.0 / np.iinfo(p.dtype).max)).astype(np.uint8)
         else:
             values = np.round(np.clip(p.astype(np.float64), 0.0, 1.0) * 255.0).astype(np.uint8)
-        channels = values.shape[2]
-        if channels in (1, 2):
-            rgb = np.repeat(values[..., :1], 3, axis=2)
-            alpha = values[..., 1:2] if channels == 2 else np.full_like(values[..., :1], 255)
-            return np.ascontiguousarray(np.concatenate([rgb, alpha], axis=2))
-        if channels == 3:
-            return np.ascontiguousarray(np.concatenate([values, np.full_like(values[..., :1], 255)], axis=2))
-        return np.ascontiguousarray(values)
+        return Texture(values).rgba()
+
+    def linear(self, srgb: bool) -> np.ndarray:
+        """(H, W, 4) float32: the values the G-buffer samples. A whole-number image's texels
+        as fractions of their maximum, its colour sRGB-decoded where ``srgb`` (a colour or
+        emission slot); a float image's (EXR, HDR) as they are, linear by definition."""
+        rgba = self.rgba()
+        if rgba.dtype.kind == "f":
+            return rgba.astype(np.float32)
+        values = rgba.astype(np.float32) / np.float32(np.iinfo(rgba.dtype).max)
+        if srgb:
+            values[..., :3] = srgb_decode(values[..., :3])
+        return values
 
 
 @dataclass(frozen=True)

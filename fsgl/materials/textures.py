@@ -1,9 +1,10 @@
 """Texture images: read from files (OpenImageIO) or from what trimesh read (PIL), written
 back for --save-scene, and the limits on their size (docs/conventions.md, "Materials").
 
-The G-buffer pass uploads every texture as RGBA8 with a full mip chain
-(``Texture.nbytes``); ``check_texture_memory`` refuses a scene whose distinct textures
-would not fit MAX_TEXTURE_BYTES, before anything is uploaded.
+The G-buffer pass uploads every texture at its precision with a full mip chain
+(``Texture.nbytes``, fsgl/passes/gbuffer_materials.py); ``check_texture_memory`` refuses a
+scene whose distinct textures would not fit the device (its side limit, the memory budget),
+before anything is uploaded.
 """
 
 from __future__ import annotations
@@ -21,12 +22,13 @@ from fsgl.errors import FsglError
 from fsgl.image_io import _oiio_error, write_pixels
 from fsgl.materials.material import Material, Texture
 
-# All of a scene's textures together, as uploaded (RGBA8 + mips): 2 GiB leaves most of
-# an 8 GiB card to the G-buffer and the lighting pass.
+# All of a scene's textures together, as uploaded (+ mips): 2 GiB leaves most of an 8 GiB
+# card to the G-buffer and the lighting pass (a software driver: its share of host memory).
 MAX_TEXTURE_BYTES = 2 << 30
-# The side OpenGL 4.x guarantees nowhere, but every current desktop GPU takes (and a
-# 16384² RGBA8 image with mips is already 1.4 GiB).
-MAX_TEXTURE_SIDE = 16384
+# The largest side any current driver takes (NVIDIA's 32768), checked as a file is read so
+# that a huge image is refused before it is decoded; the device's own GL_MAX_TEXTURE_SIZE
+# (llvmpipe 16384) is checked before upload.
+MAX_TEXTURE_SIDE = 32768
 # Alpha as the file stores it: OpenImageIO would premultiply a PNG's colour by it (glTF's
 # alpha is straight, and colour under alpha 0 must survive a --save-scene round trip).
 _UNASSOCIATED = oiio.ImageSpec()
@@ -122,24 +124,26 @@ def distinct_textures(objects: Iterable[Any]) -> list[Texture]:
     return list(seen.values())
 
 
-def check_texture_memory(objects: Iterable[Any], limit: int = MAX_TEXTURE_BYTES) -> int:
+def check_texture_memory(objects: Iterable[Any], limit: int = MAX_TEXTURE_BYTES,
+                         side: int = MAX_TEXTURE_SIDE, where: str = "") -> int:
     """The bytes the objects' distinct textures take on the GPU (Texture.nbytes); a one-line
-    FsglError past ``limit`` or where one is larger than MAX_TEXTURE_SIDE."""
+    FsglError past ``limit`` or where one is larger than ``side`` (the device's
+    GL_MAX_TEXTURE_SIZE), naming the texture and its size; ``where``: whose limits they are."""
     textures = distinct_textures(objects)
     for texture in textures:
-        _check_side(texture.pixels.shape[1], texture.pixels.shape[0], str(texture.source or "a texture"))
+        _check_side(texture.pixels.shape[1], texture.pixels.shape[0], str(texture.source or "a texture"), side, where)
     total = sum(texture.nbytes for texture in textures)
     if total > limit:
         raise FsglError(f"the scene's {len(textures)} textures need {_gib(total)} of GPU memory "
-                        f"(RGBA8 with mipmaps), more than the limit of {_gib(limit)}; use smaller "
-                        f"or fewer texture images")
+                        f"(at their precision, with mipmaps), more than the limit of {_gib(limit)}"
+                        f"{where}; use smaller or fewer texture images")
     return total
 
 
-def _check_side(width: int, height: int, what: str) -> None:
-    if max(width, height) > MAX_TEXTURE_SIDE:
-        raise FsglError(f"texture {what}: {width}x{height} pixels, larger than the "
-                        f"{MAX_TEXTURE_SIDE}x{MAX_TEXTURE_SIDE} a texture may be; scale it down")
+def _check_side(width: int, height: int, what: str, side: int = MAX_TEXTURE_SIDE, where: str = "") -> None:
+    if max(width, height) > side:
+        raise FsglError(f"texture {what}: {width}x{height} pixels, larger than the {side}x{side} a texture "
+                        f"may be{where}; scale it down")
 
 
 def _gib(n: int) -> str:

@@ -1,10 +1,13 @@
 """The G-buffer pass's materials: per object, the uniforms of its BSDF parameters and its
 textures on their units (glsl/gbuffer/material.glsl reads them).
 
-Textures are uploaded once each (a texture shared by objects, once), RGBA8 with a full
-mip chain, trilinear and anisotropic where the driver has it; the colour and emission
-slots as sRGB textures, so that the driver decodes them before filtering (glTF's rule).
-A slot an object lacks reads a 1x1 white texture: its factor alone remains.
+Textures are uploaded once each (a texture shared by objects, once) with a full mip chain,
+trilinear and anisotropic where the driver has it, at the image's precision: an 8-bit image
+as RGBA8, its colour and emission slots as sRGB textures so that the driver decodes them
+before filtering (glTF's rule); a 16-bit image as RGBA16, or, in a colour slot, decoded
+here into RGBA16F (OpenGL has no 16-bit sRGB format); a float image (EXR, HDR: linear) as
+RGBA16F, or RGBA32F where a value passes half's range. A slot an object lacks reads a 1x1
+white texture: its factor alone remains.
 """
 
 from __future__ import annotations
@@ -38,11 +41,17 @@ class MaterialDraws:
     def _upload(self, texture: Texture, srgb: bool) -> moderngl.Texture:
         key = (id(texture), srgb)
         if key not in self._textures:
-            rgba = texture.rgba8()
-            height, width = rgba.shape[:2]
+            height, width = texture.pixels.shape[:2]
             # Row 0 of the image is the texture's row t = 0: glTF's uv (0, 0) is its top left.
-            gl_texture = self.ctx.texture((width, height), 4, rgba.tobytes(),
-                                          internal_format=GL_SRGB8_ALPHA8 if srgb else GL_RGBA8)
+            if texture.pixels.dtype == np.uint8:
+                gl_texture = self.ctx.texture((width, height), 4, texture.rgba().tobytes(),
+                                              internal_format=GL_SRGB8_ALPHA8 if srgb else GL_RGBA8)
+            elif texture.pixels.dtype == np.uint16 and not srgb:
+                gl_texture = self.ctx.texture((width, height), 4, texture.rgba().tobytes(), dtype="nu2")
+            else:
+                wide = texture.channel_bytes == 4
+                values = texture.linear(srgb).astype(np.float32 if wide else np.float16)
+                gl_texture = self.ctx.texture((width, height), 4, values.tobytes(), dtype="f4" if wide else "f2")
             gl_texture.build_mipmaps()
             gl_texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
             gl_texture.anisotropy = min(MAX_ANISOTROPY, float(self.ctx.max_anisotropy or 1.0))
