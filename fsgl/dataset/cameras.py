@@ -209,12 +209,13 @@ def listed(table: SetTable, framing: Framing) -> list[Camera]:
             raise FsglError(f"{where}: unknown key {unknown[0]!r} (known: eye, target, up, fov_y)")
         if "eye" not in view:
             raise FsglError(f"{where}: needs eye = [x, y, z]")
+        eye = _triple(view["eye"], f"{where}: eye")
+        target = _triple(view.get("target", framing.centre), f"{where}: target")
+        up, fov_y = _triple(view.get("up", (0.0, 1.0, 0.0)), f"{where}: up"), view.get("fov_y", framing.fov_y)
+        if isinstance(fov_y, bool) or not isinstance(fov_y, (int, float)):
+            raise FsglError(f"{where}: fov_y: expected a number, got {fov_y!r}")
         try:
-            camera = Camera(_triple(view["eye"], where), _triple(view.get("target", framing.centre), where),
-                            _triple(view.get("up", (0.0, 1.0, 0.0)), where), float(view.get("fov_y", framing.fov_y)),
-                            framing.width, framing.height)
-        except (TypeError, ValueError):
-            raise FsglError(f"{where}: fov_y: expected a number, got {view.get('fov_y')!r}") from None
+            camera = Camera(eye, target, up, float(fov_y), framing.width, framing.height)
         except FsglError as exc:
             raise FsglError(f"{where}: {exc}") from None
         cameras.append(framing.checked(camera, where))
