@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fsgl.errors import FsglError
+from fsgl.image_io import srgb_decode
 from fsgl.ply import read_ply_triangles
 
 if TYPE_CHECKING:  # trimesh is imported where a file needs it: it takes a second
@@ -26,12 +27,16 @@ if TYPE_CHECKING:  # trimesh is imported where a file needs it: it takes a secon
 @dataclass(frozen=True)
 class Mesh:
     """An indexed triangle mesh: float32 positions and unit normals, int32 faces; optional
-    texture coordinates (glTF's: (0, 0) the image's top-left) and tangents.
+    texture coordinates (glTF's: (0, 0) the image's top-left), tangents and vertex colours.
 
     ``tangents`` (V, 4): xyz a unit tangent along +u, orthogonal to the normal; w = ±1 the
     handedness, bitangent = w · cross(normal, tangent), along -v (towards the image's top
     row: glTF's TANGENT, a normal map's +Y). A mesh made by ``concatenate``
     of parts with and without texture coordinates has zeros for the latter's.
+
+    ``colors`` (V, 4): linear RGBA that multiplies the material's colour (glTF's COLOR_0; a
+    PLY's, OBJ's or OFF's vertex colours, sRGB-decoded as those files mean them); a part
+    without them is white in a concatenated mesh.
     """
 
     vertices: np.ndarray  # (V, 3) float32
@@ -39,11 +44,12 @@ class Mesh:
     faces: np.ndarray     # (F, 3) int32
     uvs: np.ndarray | None = None       # (V, 2) float32
     tangents: np.ndarray | None = None  # (V, 4) float32
+    colors: np.ndarray | None = None    # (V, 4) float32, linear
 
     @staticmethod
     def create(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray | None = None,
                source: str = "mesh", uvs: np.ndarray | None = None,
-               tangents: np.ndarray | None = None) -> "Mesh":
+               tangents: np.ndarray | None = None, colors: np.ndarray | None = None) -> "Mesh":
         """Validate arrays; compute smooth area-weighted normals where none are given, and
         tangents from the texture coordinates where there are some and no tangents.
 
@@ -95,7 +101,7 @@ class Mesh:
             if tangents is None:
                 tangents = tangents_from_uvs(vertices, normals, uvs, faces)
             tangents = tangents.astype(np.float32)
-        return Mesh(vertices, normals, faces.astype(np.int32), uvs, tangents)
+        return Mesh(vertices, normals, faces.astype(np.int32), uvs, tangents, _usable_colors(colors, len(vertices), source))
 
     def transformed(self, matrix: np.ndarray) -> "Mesh":
         """This mesh under a 4×4 object-to-world matrix (normals by the inverse transpose,
@@ -115,7 +121,7 @@ class Mesh:
             w = self.tangents[:, 3:].astype(np.float64) * np.sign(det)
             tangents = np.hstack([_orthonormal_tangents(t, n), w]).astype(np.float32)
         return Mesh(v.astype(np.float32), n.astype(np.float32), np.ascontiguousarray(faces),
-                    self.uvs, tangents)
+                    self.uvs, tangents, self.colors)
 
     @property
     def bounds(self) -> np.ndarray:
@@ -241,7 +247,55 @@ def _file_uvs(geometry: trimesh.Trimesh) -> np.ndarray | None:
 
 def _from_trimesh(geometry: trimesh.Trimesh, source: str) -> Mesh:
     return Mesh.create(geometry.vertices, geometry.faces, _file_normals(geometry), source,
-                       uvs=_file_uvs(geometry))
+                       uvs=_file_uvs(geometry), colors=_file_colors(geometry, source))
+
+
+def _file_colors(geometry: trimesh.Trimesh, source: str) -> np.ndarray | None:
+    """The vertex colours trimesh read, linear RGBA: a glTF's COLOR_0 is linear (kept by
+    trimesh as vertex colours, or beside a material as the ``color`` vertex attribute);
+    the colours of other files (PLY, OBJ, OFF) are sRGB-encoded bytes. A PLY with texture
+    coordinates too keeps its colours only in trimesh's raw PLY data."""
+    import trimesh
+    visual = getattr(geometry, "visual", None)
+    linear = source.lower().split(":")[0].endswith((".glb", ".gltf"))
+    if isinstance(visual, trimesh.visual.ColorVisuals) and visual.kind == "vertex":
+        return _decoded(np.asarray(visual.vertex_colors), linear)
+    if isinstance(visual, trimesh.visual.TextureVisuals) and "color" in visual.vertex_attributes:
+        return _decoded(np.asarray(visual.vertex_attributes["color"]), linear)
+    raw = geometry.metadata.get("_ply_raw", {}).get("vertex", {}).get("data") if geometry.metadata else None
+    if raw is not None and raw.dtype.names and {"red", "green", "blue"} <= set(raw.dtype.names):
+        channels = [raw[name] for name in ("red", "green", "blue", "alpha") if name in raw.dtype.names]
+        return _decoded(np.column_stack(channels).reshape(len(raw), -1), linear)
+    return None
+
+
+def _decoded(colors: np.ndarray, linear: bool) -> np.ndarray:
+    """(V, 4) float32 linear RGBA of colours stored as whole numbers (fractions of their
+    maximum, sRGB-decoded unless ``linear``) or floats (as they are)."""
+    values = colors.astype(np.float64)
+    if colors.dtype.kind in "ui":
+        values /= np.iinfo(colors.dtype).max
+        if not linear:
+            values[:, :3] = srgb_decode(values[:, :3])
+    if values.shape[1] == 3:
+        values = np.column_stack([values, np.ones(len(values))])
+    return values[:, :4].astype(np.float32)
+
+
+def _usable_colors(colors: np.ndarray | None, count: int, source: str) -> np.ndarray | None:
+    """(V, 4) float32 vertex colours, or None (with a warning where they were unusable)."""
+    if colors is None:
+        return None
+    colors = np.asarray(colors, dtype=np.float64)
+    if colors.ndim != 2 or colors.shape[0] != count or colors.shape[1] not in (3, 4):
+        warnings.warn(f"{source}: vertex colours of shape {colors.shape} for {count} vertices; ignored", stacklevel=3)
+        return None
+    if not np.isfinite(colors).all() or colors.min() < 0:
+        warnings.warn(f"{source}: vertex colours hold NaN, Inf or negative values; ignored", stacklevel=3)
+        return None
+    if colors.shape[1] == 3:
+        colors = np.column_stack([colors, np.ones(count)])
+    return colors.astype(np.float32)
 
 
 def _file_normals(mesh: trimesh.Trimesh) -> np.ndarray | None:
@@ -296,13 +350,15 @@ def concatenate(parts: list[Mesh]) -> Mesh:
                 np.concatenate([p.normals for p in parts]),
                 np.concatenate([p.faces + o for p, o in zip(parts, offsets)]).astype(np.int32),
                 _concatenate_optional([p.uvs for p in parts], [len(p.vertices) for p in parts], 2),
-                _concatenate_optional([p.tangents for p in parts], [len(p.vertices) for p in parts], 4))
+                _concatenate_optional([p.tangents for p in parts], [len(p.vertices) for p in parts], 4),
+                _concatenate_optional([p.colors for p in parts], [len(p.vertices) for p in parts], 4, 1.0))
 
 
-def _concatenate_optional(arrays: list[np.ndarray | None], counts: list[int], width: int) -> np.ndarray | None:
+def _concatenate_optional(arrays: list[np.ndarray | None], counts: list[int], width: int,
+                          missing: float = 0.0) -> np.ndarray | None:
     if all(a is None for a in arrays):
         return None
-    return np.concatenate([np.zeros((n, width), np.float32) if a is None else a
+    return np.concatenate([np.full((n, width), missing, np.float32) if a is None else a
                            for a, n in zip(arrays, counts)]).astype(np.float32)
 
 

@@ -153,8 +153,8 @@ def model_objects(path: Path) -> tuple[SceneObject, ...]:
 def _object(mesh: Mesh, geometry: Any, path: Path, gltf: GltfMaterials | None, **fields: Any) -> SceneObject:
     what = f"{path}: {fields['name']}"
     material = model_material(geometry, what, path.parent, gltf)
-    if material is None:
-        return SceneObject(mesh, **fields)
+    if material is None:  # vertex colours without a material are the albedo (PLY, OFF: photogrammetry)
+        return SceneObject(mesh, albedo=(1.0, 1.0, 1.0) if mesh.colors is not None else DEFAULT_ALBEDO, **fields)
     material = without_unusable_textures(material, mesh.uvs is not None, what)
     # albedo stays the surface's colour for the code that reads only it.
     return SceneObject(mesh, albedo=material.gpu().color, material=material, **fields)

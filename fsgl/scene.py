@@ -356,7 +356,7 @@ _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "environment": {"path": str, "constant": list, "rotation_deg": (int, float),
                     "scale": (int, float)},
     "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
-               "name": str, "material": str, "backdrop": bool, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
+               "name": str, "material": str, "backdrop": bool, "vertex_colors": bool, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
 }
 
 
@@ -484,9 +484,11 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         mesh_path = _scene_path(base, table["mesh"], "mesh", "object")
         name = table.get("name", mesh_path.stem)
         mesh = load_mesh(mesh_path)
+        if not table.get("vertex_colors", True):
+            mesh = replace(mesh, colors=None)
         material = _material(table, base, textures, f"{where}: object {_quoted(name)}")
-        if material is None:
-            albedo = _vec3(table, "albedo", "object", DEFAULT_ALBEDO)
+        if material is None:  # vertex colours alone are the albedo, as a model file's
+            albedo = _vec3(table, "albedo", "object", DEFAULT_ALBEDO if mesh.colors is None else (1.0, 1.0, 1.0))
         else:
             material = without_unusable_textures(material, mesh.uvs is not None, f"{where}: object {_quoted(name)}")
             albedo = material.gpu().color  # the surface's colour, for the code that reads only it

@@ -23,6 +23,7 @@ import numpy as np
 
 from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
+from fsgl.image_io import srgb_encode
 from fsgl.materials import Material, Texture
 from fsgl.materials.textures import texture_suffix, write_texture
 from fsgl.mesh import Mesh
@@ -159,12 +160,43 @@ def _ply_bytes(mesh: Mesh) -> bytes:
     """Binary PLY with the mesh's own normals (the loader keeps a file's normals) and its
     texture coordinates as float64 s, t in trimesh's convention (t = 1 - v: fsgl.mesh
     flips them back exactly; float64 holds 1 - v of a float32 v exactly)."""
+    if mesh.colors is not None:
+        return _coloured_ply_bytes(mesh)
     import trimesh  # here, not at the top: it takes a second to import
     geometry = trimesh.Trimesh(mesh.vertices, mesh.faces, vertex_normals=mesh.normals, process=False)
     if mesh.uvs is not None:
-        uv = mesh.uvs.astype(np.float64)
-        geometry.visual = trimesh.visual.TextureVisuals(uv=np.column_stack([uv[:, 0], 1.0 - uv[:, 1]]))
+        geometry.visual = trimesh.visual.TextureVisuals(uv=_trimesh_uvs(mesh.uvs))
     return trimesh.exchange.ply.export_ply(geometry, encoding="binary", vertex_normal=True)
+
+
+def _trimesh_uvs(uvs: np.ndarray) -> np.ndarray:
+    uv = uvs.astype(np.float64)
+    return np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])
+
+
+def _coloured_ply_bytes(mesh: Mesh) -> bytes:
+    """_ply_bytes with vertex colours, as 8-bit sRGB red, green, blue, alpha (what PLY
+    readers take; fsgl.mesh reads them back sRGB-decoded, to within 8 bits)."""
+    columns: list[tuple[str, str, np.ndarray]] = [
+        *((name, "<f4", mesh.vertices[:, k]) for k, name in enumerate("xyz")),
+        *((name, "<f4", mesh.normals[:, k]) for k, name in enumerate(("nx", "ny", "nz")))]
+    if mesh.uvs is not None:
+        uv = _trimesh_uvs(mesh.uvs)
+        columns += [("s", "<f8", uv[:, 0]), ("t", "<f8", uv[:, 1])]
+    assert mesh.colors is not None
+    encoded = np.column_stack([srgb_encode(mesh.colors[:, :3]), np.clip(mesh.colors[:, 3], 0, 1)])
+    codes = np.round(encoded * 255).astype(np.uint8)
+    columns += [(name, "u1", codes[:, k]) for k, name in enumerate(("red", "green", "blue", "alpha"))]
+    vertices = np.empty(len(mesh.vertices), dtype=[(name, kind) for name, kind, _ in columns])
+    for name, _, values in columns:
+        vertices[name] = values
+    faces = np.empty(len(mesh.faces), dtype=[("count", "u1"), ("indices", "<i4", (3,))])
+    faces["count"], faces["indices"] = 3, mesh.faces
+    types = {"<f4": "float", "<f8": "double", "u1": "uchar"}
+    header = ["ply", "format binary_little_endian 1.0", f"element vertex {len(vertices)}",
+              *(f"property {types[kind]} {name}" for name, kind, _ in columns),
+              f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"]
+    return ("\n".join(header) + "\n").encode("ascii") + vertices.tobytes() + faces.tobytes()
 
 
 def _free_name(folder: Path, stem: str, suffix: str, taken: set[Path]) -> Path:

@@ -63,6 +63,7 @@ import dataclasses
 import hashlib
 import os
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -158,6 +159,9 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
             "to_world": _RotateY(float(env.rotation_deg))}),
     }
     for i, obj in enumerate(scene.objects):
+        if obj.mesh.colors is not None:
+            warnings.warn(f"{obj.name}: its vertex colours are not exported to Mitsuba (the material's own "
+                          f"colour is)", stacklevel=3)
         slug = re.sub(r"[^A-Za-z0-9_-]+", "_", obj.name).strip("_") or "object"
         key = f"object{i:02d}_{slug}"
         material = obj.bsdf

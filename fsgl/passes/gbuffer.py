@@ -94,7 +94,8 @@ class GBufferPass:
         if not geometry.is_empty:
             mesh = geometry.mesh
             tangents = vertex_tangents(mesh)
-            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), tangents])
+            colors = mesh.colors if mesh.colors is not None else np.ones((len(mesh.vertices), 4), np.float32)
+            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), tangents, colors])
             vbo = ctx.buffer(vertices.astype(np.float32).tobytes())
             ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
             normals = np.zeros((len(geometry.face_normals), 4), np.float32)
@@ -102,8 +103,8 @@ class GBufferPass:
             normals[:, 3] = geometry.face_objects
             self.face_normals = ctx.buffer(normals.tobytes())
             self._buffers = [vbo, ibo, self.face_normals]
-            self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f 4f", "in_position", "in_normal",
-                                                        "in_uv", "in_tangent")], index_buffer=ibo)
+            self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f 4f 4f", "in_position", "in_normal",
+                                                        "in_uv", "in_tangent", "in_color")], index_buffer=ibo)
             self.has_tangents = [bool(np.any(tangents[mesh.faces[faces].ravel(), 3] != 0))
                                  for faces in geometry.object_faces]
 

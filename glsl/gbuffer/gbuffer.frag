@@ -16,6 +16,7 @@ in vec3 v_position;
 in vec3 v_normal;
 in vec2 v_uv;
 in vec4 v_tangent;
+in vec4 v_color;
 in float v_view_depth;
 
 // The targets' locations and channels: fsgl/passes/gbuffer_layout.py (GBUFFER_LOCATION_*).
@@ -34,7 +35,7 @@ void main() {
     MaterialSample m = material_at(v_uv);
     out_position = vec4(v_position, 1.0);
     out_normal = vec4(ns, v_view_depth);
-    out_albedo = vec4(m.color, 1.0);
+    out_albedo = vec4(m.color * v_color.rgb, 1.0);
     out_geometric = vec4(ng, face.w);
     out_material = vec4(m.metallic, m.alpha, float(material_kind), 0.0);
     out_emission = vec4(m.emission, 0.0);
