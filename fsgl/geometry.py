@@ -22,6 +22,7 @@ class SceneGeometry:
     # Each scene object's faces: mesh.faces[start:stop], in the order of scene.objects.
     object_faces: tuple[slice, ...] = ()
     materials: tuple[Material, ...] = ()  # each scene object's, in the same order
+    double_sided: tuple[bool, ...] = ()   # each scene object's: False, the camera sees its front faces only
 
     @staticmethod
     def from_scene(scene: Scene) -> "SceneGeometry":
@@ -38,7 +39,7 @@ class SceneGeometry:
         stops = np.cumsum([len(m.faces) for m in meshes])
         object_faces = tuple(slice(int(stop - len(m.faces)), int(stop)) for m, stop in zip(meshes, stops))
         return SceneGeometry(mesh, face_normals.astype(np.float32), object_faces,
-                             tuple(o.bsdf for o in scene.objects))
+                             tuple(o.bsdf for o in scene.objects), tuple(o.double_sided for o in scene.objects))
 
     @property
     def glossy(self) -> bool:

@@ -13,15 +13,24 @@ from __future__ import annotations
 import json
 import math
 import struct
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
+from fsgl.errors import FsglError
+
 # glTF's sampler wrapS / wrapT: the GL enums (glTF 2.0, 5.26); absent is repeat.
 GL_WRAP_MODES = {10497: "repeat", 33071: "clamp_to_edge", 33648: "mirrored_repeat"}
 GLB_MAGIC = b"glTF"
+EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
+# The extensions fsgl reads (docs/conventions.md, "glTF features"); a file that requires
+# another is refused, one that only uses another is rendered with a warning naming it.
+READ_EXTENSIONS = (EMISSIVE_STRENGTH,)
+# Read by trimesh's importer, which converts it to metallic-roughness: an approximation.
+APPROXIMATED_EXTENSIONS = ("KHR_materials_pbrSpecularGlossiness",)
 GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"
 # Pbr's texture fields and where a glTF material keeps each texture's info.
 TEXTURE_INFOS = {"base_color_texture": ("pbrMetallicRoughness", "baseColorTexture"),
@@ -43,6 +52,8 @@ class GltfMaterial:
     emissive: tuple[float, float, float] | None
     normal_scale: float
     wraps: dict[str, tuple[str, str]]
+    emissive_strength: float = 1.0  # KHR_materials_emissive_strength
+    double_sided: bool = False      # glTF's default: back faces culled
 
     def agrees_with(self, material: Any) -> bool:
         """Whether trimesh's PBRMaterial holds this material's factors (the base colour as
@@ -80,13 +91,35 @@ class GltfMaterials:
 
 
 def read_materials(path: str | Path) -> GltfMaterials | None:
-    """The materials of the .gltf or .glb ``path``; None where its JSON cannot be read."""
+    """The materials of the .gltf or .glb ``path``; None where its JSON cannot be read. Its
+    extensions are checked first (check_extensions)."""
     header = read_json(path)
+    check_extensions(header, str(path))
     if header is None or not isinstance(header.get("materials", []), list):
         return None
     raw = header.get("materials", [])
     names = tuple(m.get("name") if isinstance(m, dict) and isinstance(m.get("name"), str) else None for m in raw)
     return GltfMaterials(names, tuple(_material(m, header) for m in raw))
+
+
+def check_extensions(header: dict | None, what: str) -> None:
+    """A one-line FsglError for an extension in ``extensionsRequired`` that fsgl does not
+    read, a warning naming those only in ``extensionsUsed``."""
+    if header is None:
+        return
+    known = (*READ_EXTENSIONS, *APPROXIMATED_EXTENSIONS)
+    required = [e for e in header.get("extensionsRequired", []) if e not in known]
+    if required:
+        raise FsglError(f"{what}: the file requires {', '.join(map(str, required))}, which fsgl does not read "
+                        f"(it reads {', '.join(READ_EXTENSIONS)})")
+    unread = [e for e in header.get("extensionsUsed", []) if e not in known]
+    if unread:
+        warnings.warn(f"{what}: uses {', '.join(map(str, unread))}, which fsgl does not read; rendered without",
+                      stacklevel=3)
+    approximated = [e for e in header.get("extensionsUsed", []) if e in APPROXIMATED_EXTENSIONS]
+    if approximated:
+        warnings.warn(f"{what}: {', '.join(approximated)} is approximated as metallic-roughness (trimesh's "
+                      f"conversion)", stacklevel=3)
 
 
 def read_json(path: str | Path) -> dict | None:
@@ -123,6 +156,10 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
             if info is not None:
                 wraps[key] = _wrap(header, info["index"])
         normal = material.get("normalTexture") or {}
+        strength = material.get("extensions", {}).get(EMISSIVE_STRENGTH, {}).get("emissiveStrength", 1.0)
+        double_sided = material.get("doubleSided", False)
+        if not isinstance(double_sided, bool) or _number(strength) < 0:
+            raise ValueError(double_sided)
         return GltfMaterial(
             name=material.get("name") if isinstance(material.get("name"), str) else None,
             base_color=_numbers(pbr.get("baseColorFactor"), (3, 4)),
@@ -130,7 +167,7 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
             roughness=_number(pbr.get("roughnessFactor")),
             emissive=_numbers(material.get("emissiveFactor"), (3,)),
             normal_scale=1.0 if normal.get("scale") is None else _number(normal["scale"]),
-            wraps=wraps)
+            wraps=wraps, emissive_strength=float(strength), double_sided=double_sided)
     except (AttributeError, KeyError, IndexError, TypeError, ValueError):
         return None
 

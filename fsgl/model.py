@@ -156,8 +156,11 @@ def _object(mesh: Mesh, geometry: Any, path: Path, gltf: GltfMaterials | None, *
     if material is None:  # vertex colours without a material are the albedo (PLY, OFF: photogrammetry)
         return SceneObject(mesh, albedo=(1.0, 1.0, 1.0) if mesh.colors is not None else DEFAULT_ALBEDO, **fields)
     material = without_unusable_textures(material, mesh.uvs is not None, what)
+    own = gltf.matching(getattr(geometry.visual, "material", None)) if gltf is not None else None
+    # A material not matched for sure stays two-sided: culling a face the file meant to show is worse.
+    sided = {"double_sided": own.double_sided} if own is not None else {}
     # albedo stays the surface's colour for the code that reads only it.
-    return SceneObject(mesh, albedo=material.gpu().color, material=material, **fields)
+    return SceneObject(mesh, albedo=material.gpu().color, material=material, **sided, **fields)
 
 
 def model_material(geometry: Any, what: str, folder: Path, gltf: GltfMaterials | None = None) -> Material | None:
@@ -187,7 +190,9 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
         base_color = _clipped_rgb(np.asarray(own.base_color, np.float64)[:3])
     else:
         base_color = (1.0, 1.0, 1.0) if base is None else _clipped_rgb(np.asarray(base, np.float64)[:3] / 255.0)
-    emissive = material.emissiveFactor
+    emissive = np.zeros(3) if material.emissiveFactor is None else np.maximum(np.ravel(material.emissiveFactor)[:3], 0.0)
+    if own is not None:
+        emissive = emissive * own.emissive_strength
     # One Texture per image and wrap: a glTF's textures may share an image, and textures
     # that share one with the same sampler share one on the GPU.
     textures: dict[str, Texture] = {}
@@ -206,7 +211,7 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
     return Pbr(base_color=base_color,
                metallic=1.0 if material.metallicFactor is None else float(np.clip(material.metallicFactor, 0, 1)),
                roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),
-               emissive=(0.0, 0.0, 0.0) if emissive is None else tuple(float(max(e, 0.0)) for e in np.ravel(emissive)[:3]),
+               emissive=tuple(float(e) for e in emissive),
                normal_scale=own.normal_scale if own is not None else 1.0,
                **textures)
 

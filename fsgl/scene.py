@@ -162,6 +162,8 @@ class SceneObject:
         source: the file that holds exactly this mesh, whole, if any.
         backdrop: part of the background (a model's ground): not drawn for the camera when
             the background is transparent, a shadow caster all the same.
+        double_sided: False: the camera sees only its front faces (counter-clockwise seen
+            from outside; glTF's ``doubleSided: false``); shadows are cast by both sides.
     """
 
     mesh: Mesh
@@ -173,6 +175,7 @@ class SceneObject:
     source: Path | None = None
     material: Material | None = None
     backdrop: bool = False
+    double_sided: bool = True
 
     @property
     def bsdf(self) -> Material:
@@ -356,7 +359,8 @@ _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "environment": {"path": str, "constant": list, "rotation_deg": (int, float),
                     "scale": (int, float)},
     "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
-               "name": str, "material": str, "backdrop": bool, "vertex_colors": bool, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
+               "name": str, "material": str, "backdrop": bool, "vertex_colors": bool,
+               "double_sided": bool, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
 }
 
 
@@ -493,7 +497,8 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
             material = without_unusable_textures(material, mesh.uvs is not None, f"{where}: object {_quoted(name)}")
             albedo = material.gpu().color  # the surface's colour, for the code that reads only it
         objects.append(SceneObject(mesh, matrix, albedo, name=name, source=mesh_path, material=material,
-                                   backdrop=table.get("backdrop", False)))
+                                   backdrop=table.get("backdrop", False),
+                                   double_sided=table.get("double_sided", True)))
     return Scene(camera, environment, tuple(objects))
 
 

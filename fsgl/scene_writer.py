@@ -75,6 +75,7 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
                   f"translate = {_numbers(translate)}", f"rotate_deg = {_numbers(rotate_deg)}",
                   f"scale = {_number(scale[0]) if len(set(scale)) == 1 else _numbers(scale)}"]
         lines += ["backdrop = true"] if obj.backdrop else []
+        lines += ["double_sided = false"] if not obj.double_sided else []
         lines += _material_lines(obj, folder, path.stem, meshes, textures)
     text = "\n".join(lines) + "\n"
     for mesh_file, mesh in meshes.items():

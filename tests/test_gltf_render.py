@@ -392,3 +392,41 @@ def test_a_16_bit_colour_texture_keeps_its_precision(renderer_of):
     pixels = covered_pixels(renderer, renderer.render("brdf", 4, aa=1))
     assert np.abs(pixels / expected - 1).max() < 2e-3
     assert abs(round(code / 65535 * 255) / 255 / 12.92 / expected - 1) > 0.02  # what 8 bits gave
+
+
+# -- extensions and sidedness ----------------------------------------------------------------
+
+def test_required_extensions_fsgl_does_not_read_are_refused_and_used_ones_named(tmp_path):
+    import json
+
+    from fsgl.errors import FsglError
+
+    path = quad_gltf(tmp_path / "q.gltf", pbr())
+    header = json.loads(path.read_text())
+    path.write_text(json.dumps({**header, "extensionsUsed": ["KHR_materials_clearcoat", "KHR_materials_emissive_strength"],
+                                "extensionsRequired": ["KHR_draco_mesh_compression"]}))
+    with pytest.raises(FsglError, match=r"requires KHR_draco_mesh_compression, which fsgl does not read") as caught:
+        model_objects(path)
+    assert "\n" not in str(caught.value)
+    path.write_text(json.dumps({**header, "extensionsUsed": ["KHR_materials_clearcoat",
+                                                             "KHR_materials_emissive_strength"]}))
+    with pytest.warns(UserWarning, match=r"uses KHR_materials_clearcoat, which fsgl does not read"):
+        model_objects(path)
+
+
+def test_emissive_strength_multiplies_the_emissive_factor(tmp_path):
+    material = {**pbr(), "emissiveFactor": [1.0, 0.5, 0.25],
+                "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 6.0}}}
+    (obj,) = model_objects(quad_gltf(tmp_path / "bright.gltf", material))
+    assert obj.material.emissive == (6.0, 3.0, 1.5)
+
+
+@pytest.mark.parametrize("double_sided", [True, False])
+def test_a_single_sided_material_is_culled_from_behind_for_the_camera(tmp_path, renderer_of, double_sided):
+    (obj,) = model_objects(quad_gltf(tmp_path / "q.gltf", {**pbr(), "doubleSided": double_sided}))
+    assert obj.double_sided is double_sided
+    behind = Camera(eye=(0.5, 0.5, -1.6), target=(0.5, 0.5, 0.0), fov_y=38.0, width=SIZE, height=SIZE)
+    front = renderer_of(Scene(CAMERA, WHITE, (obj,))).aovs(["object"])["object"]
+    back = renderer_of(Scene(behind, WHITE, (obj,))).aovs(["object"])["object"]
+    assert (front == 0).sum() > 1000  # seen from the front either way
+    assert bool((back == 0).sum() > 1000) == double_sided

@@ -170,6 +170,9 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
             raise FsglError(f"{obj.name}: Mitsuba export knows no material kind {material.kind!r}")
         bsdf, emitter = surface(material, key)
         # Two-sided, as fsgl's surfaces are (docs/conventions.md section 5).
+        if not obj.double_sided:  # Mitsuba's one-sided BSDFs are black from behind, not culled
+            warnings.warn(f"{obj.name}: exported two-sided; fsgl's camera sees its front faces only",
+                          stacklevel=3)
         tree[key] = _Geometry(obj.world_mesh(), _Plugin("bsdf", "twosided", {"material": bsdf}), emitter)
     return tree
 

@@ -133,10 +133,14 @@ class GBufferPass:
             self.face_normals.bind_to_storage_buffer(BINDING_FACE_NORMALS)
             # Every pass sets all of its state: a context shared with other code (pyrender,
             # a window's overlay) may come with blending or culling on.
-            self.ctx.enable_only(moderngl.DEPTH_TEST)  # no culling: surfaces are two-sided
             for index, faces in enumerate(self.geometry.object_faces):
                 if objects is not None and index not in objects:
                     continue
+                # Surfaces are two-sided unless their object says not (glTF's doubleSided: false).
+                culled = not self.geometry.double_sided[index]
+                self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE if culled else moderngl.DEPTH_TEST)
+                if culled:
+                    self.ctx.front_face, self.ctx.cull_face = "ccw", "back"
                 self.materials.bind(self.program, index, self.has_tangents[index])
                 set_uniform(self.program, "primitive_base", faces.start)
                 self.vao.render(moderngl.TRIANGLES, vertices=3 * (faces.stop - faces.start), first=3 * faces.start)
