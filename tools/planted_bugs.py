@@ -71,7 +71,7 @@ PLANTS = (
           "        if box and not self.count:\n            reads = _reads(gbuffer, box)\n",
           ("tests/test_aov.py",)),
     Plant("gbuffer-cache-ignores-the-jitter", "fsgl/gbuffer_cache.py",
-          "key = (camera_key(camera), (float(jitter[0]), float(jitter[1])))", "key = (camera_key(camera),)",
+          "key = (camera_key(camera), (float(jitter[0]), float(jitter[1])), drawn)", "key = (camera_key(camera), drawn)",
           ("tests/test_gbuffer_cache.py",)),
     Plant("ply-big-endian-read-as-little", "fsgl/ply.py",
           '"binary_big_endian": ">"', '"binary_big_endian": "<"',
@@ -108,6 +108,18 @@ PLANTS = (
     Plant("visible-fraction-of-the-frame-not-the-object-alone", "fsgl/dataset/masks.py",
           "alone = object_map([index]) == index", "alone = visible",
           ("tests/test_dataset.py::test_bop_poses_project_the_written_models_onto_their_masks",)),
+    Plant("transparent-background-draws-the-backdrop", "fsgl/renderer.py",
+          "else tuple(k for k, obj in enumerate(objects) if not obj.backdrop)", "else None",
+          ("tests/test_background.py::test_a_models_ground_is_not_drawn_and_still_casts_its_shadows",)),
+    Plant("float-textures-cut-to-8-bits", "fsgl/passes/gbuffer_materials.py",
+          "if texture.pixels.dtype == np.uint8:", "if True:",
+          ("tests/test_gltf_render.py::test_an_emissive_exr_of_8_renders_8_under_a_black_sky",)),
+    Plant("ply-vertex-colours-not-srgb-decoded", "fsgl/mesh.py",
+          "linear = source.lower().split(\":\")[0].endswith((\".glb\", \".gltf\"))", "linear = True",
+          ("tests/test_vertex_colors.py::test_a_ply_s_colours_are_its_albedo_srgb_decoded",)),
+    Plant("single-sided-culls-the-front", "fsgl/passes/gbuffer.py",
+          'self.ctx.front_face, self.ctx.cull_face = "ccw", "back"', 'self.ctx.front_face, self.ctx.cull_face = "ccw", "front"',
+          ("tests/test_gltf_render.py::test_a_single_sided_material_is_culled_from_behind_for_the_camera",)),
 )
 
 
