@@ -14,7 +14,7 @@ import json
 import math
 import struct
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -28,7 +28,8 @@ GLB_MAGIC = b"glTF"
 EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 # The extensions fsgl reads (docs/conventions.md, "glTF features"); a file that requires
 # another is refused, one that only uses another is rendered with a warning naming it.
-READ_EXTENSIONS = (EMISSIVE_STRENGTH,)
+TEXTURE_TRANSFORM = "KHR_texture_transform"
+READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM)
 # Read by trimesh's importer, which converts it to metallic-roughness: an approximation.
 APPROXIMATED_EXTENSIONS = ("KHR_materials_pbrSpecularGlossiness",)
 GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"
@@ -54,6 +55,8 @@ class GltfMaterial:
     wraps: dict[str, tuple[str, str]]
     emissive_strength: float = 1.0  # KHR_materials_emissive_strength
     double_sided: bool = False      # glTF's default: back faces culled
+    # KHR_texture_transform of each texture that has one, by Pbr texture field (Texture.transform).
+    transforms: dict[str, tuple[float, float, float, float, float]] = field(default_factory=dict)
 
     def agrees_with(self, material: Any) -> bool:
         """Whether trimesh's PBRMaterial holds this material's factors (the base colour as
@@ -150,11 +153,17 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
     guess)."""
     try:
         pbr = material.get("pbrMetallicRoughness", {})
-        wraps = {}
+        wraps, transforms = {}, {}
         for key, (parent, info_key) in TEXTURE_INFOS.items():
             info = (material if parent is None else pbr).get(info_key)
             if info is not None:
                 wraps[key] = _wrap(header, info["index"])
+                transform = info.get("extensions", {}).get(TEXTURE_TRANSFORM)
+                if transform is not None:
+                    transforms[key] = _transform(transform)
+                if info.get("texCoord", 0) != 0 or (transform or {}).get("texCoord", 0) != 0:
+                    warnings.warn(f"{material.get('name', 'a material')}: {info_key} uses texture coordinate "
+                                  f"set 1, which fsgl does not read; set 0 is used", stacklevel=4)
         normal = material.get("normalTexture") or {}
         strength = material.get("extensions", {}).get(EMISSIVE_STRENGTH, {}).get("emissiveStrength", 1.0)
         double_sided = material.get("doubleSided", False)
@@ -167,9 +176,17 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
             roughness=_number(pbr.get("roughnessFactor")),
             emissive=_numbers(material.get("emissiveFactor"), (3,)),
             normal_scale=1.0 if normal.get("scale") is None else _number(normal["scale"]),
-            wraps=wraps, emissive_strength=float(strength), double_sided=double_sided)
+            wraps=wraps, emissive_strength=float(strength), double_sided=double_sided, transforms=transforms)
     except (AttributeError, KeyError, IndexError, TypeError, ValueError):
         return None
+
+
+def _transform(extension: Any) -> tuple[float, float, float, float, float]:
+    """KHR_texture_transform's offset, rotation and scale (its defaults where absent)."""
+    offset = _numbers(extension.get("offset"), (2,)) or (0.0, 0.0)
+    scale = _numbers(extension.get("scale"), (2,)) or (1.0, 1.0)
+    rotation = _number(extension.get("rotation")) or 0.0
+    return (offset[0], offset[1], rotation, scale[0], scale[1])
 
 
 def _wrap(header: dict, texture_index: Any) -> tuple[str, str]:

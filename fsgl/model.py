@@ -20,6 +20,7 @@ from fsgl.errors import FsglError
 from fsgl.gltf_cameras import pick_camera
 from fsgl.gltf_json import GltfMaterials, read_materials
 from fsgl.materials import Diffuse, Material, Pbr, Texture
+from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, load_plain_ply, read_geometry, scene_parts
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
@@ -193,21 +194,24 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
     emissive = np.zeros(3) if material.emissiveFactor is None else np.maximum(np.ravel(material.emissiveFactor)[:3], 0.0)
     if own is not None:
         emissive = emissive * own.emissive_strength
-    # One Texture per image and wrap: a glTF's textures may share an image, and textures
-    # that share one with the same sampler share one on the GPU.
+    # One Texture per image, wrap and transform: a glTF's textures may share an image, and
+    # textures that share one with the same sampler and transform share one on the GPU.
     textures: dict[str, Texture] = {}
     decoded: dict[int, Texture] = {}
-    wrapped: dict[tuple[int, tuple[str, str]], Texture] = {}
+    placed: dict[tuple[int, tuple[str, str], tuple[float, ...]], Texture] = {}
     for key, attribute in _GLTF_TEXTURES.items():
         image = getattr(material, attribute, None)
         if image is not None:
             wrap = own.wraps.get(key, REPEAT) if own is not None else REPEAT
+            transform = own.transforms.get(key, IDENTITY_TRANSFORM) if own is not None else IDENTITY_TRANSFORM
             if id(image) not in decoded:
                 decoded[id(image)] = texture_from_pil(image, f"{what}: {attribute}")
-            if (id(image), wrap) not in wrapped:
+            if (id(image), wrap, transform) not in placed:
                 texture = decoded[id(image)]
-                wrapped[(id(image), wrap)] = texture if texture.wrap == wrap else replace(texture, wrap=wrap)
-            textures[key] = wrapped[(id(image), wrap)]
+                same = texture.wrap == wrap and texture.transform == transform
+                placed[(id(image), wrap, transform)] = texture if same else replace(texture, wrap=wrap,
+                                                                                    transform=transform)
+            textures[key] = placed[(id(image), wrap, transform)]
     return Pbr(base_color=base_color,
                metallic=1.0 if material.metallicFactor is None else float(np.clip(material.metallicFactor, 0, 1)),
                roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),

@@ -16,7 +16,7 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.materials import MATERIALS, Diffuse, Material, Texture
-from fsgl.materials.material import WRAP_MODES
+from fsgl.materials.material import IDENTITY_TRANSFORM, WRAP_MODES
 from fsgl.materials.textures import read_texture, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh
 
@@ -535,7 +535,8 @@ def _material(table: dict[str, Any], base: Path, textures: dict[tuple[Path, tupl
         raise FsglError(f"{what}: {exc}") from None
 
 
-_TEXTURE_KEYS = ("path", "wrap")
+_TEXTURE_KEYS = ("path", "wrap", "transform")
+_TRANSFORM_KEYS = ("offset", "rotation", "scale")  # KHR_texture_transform's, rotation in radians
 
 
 def _texture(value: str | dict[str, Any], key: str, base: Path,
@@ -552,9 +553,25 @@ def _texture(value: str | dict[str, Any], key: str, base: Path,
                 or not all(isinstance(mode, str) and mode in WRAP_MODES for mode in wrap)):
             raise FsglError(f"[object] {key}: wrap must be two of {', '.join(WRAP_MODES)}, got {wrap!r}")
         path_text, wrap_modes = value["path"], (wrap[0], wrap[1])
+        transform = _texture_transform(value.get("transform", {}), key)
     else:
-        path_text, wrap_modes = value, ("repeat", "repeat")
+        path_text, wrap_modes, transform = value, ("repeat", "repeat"), IDENTITY_TRANSFORM
     path = _scene_path(base, path_text, key, "object")
     if (path, wrap_modes) not in textures:
         textures[(path, wrap_modes)] = read_texture(path, wrap_modes)
-    return textures[(path, wrap_modes)]
+    texture = textures[(path, wrap_modes)]
+    return texture if transform == IDENTITY_TRANSFORM else replace(texture, transform=transform)
+
+
+def _texture_transform(table: Any, key: str) -> tuple[float, float, float, float, float]:
+    """A texture's ``transform = {offset = [u, v], rotation = radians, scale = [u, v]}``."""
+    if not isinstance(table, dict) or set(table) - set(_TRANSFORM_KEYS):
+        raise FsglError(f"[object] {key}: transform must be a table of {', '.join(_TRANSFORM_KEYS)}, got {table!r}")
+    pairs = {}
+    for name, default in (("offset", (0.0, 0.0)), ("scale", (1.0, 1.0))):
+        value = table.get(name, list(default))
+        if not isinstance(value, list) or len(value) != 2:
+            raise FsglError(f"[object] {key}: transform {name} must be two numbers, got {value!r}")
+        pairs[name] = [_float(v, f"transform {name}", "object") for v in value]
+    rotation = _float(table.get("rotation", 0.0), "transform rotation", "object")
+    return (pairs["offset"][0], pairs["offset"][1], rotation, pairs["scale"][0], pairs["scale"][1])

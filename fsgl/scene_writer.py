@@ -25,6 +25,7 @@ from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_encode
 from fsgl.materials import Material, Texture
+from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.materials.textures import texture_suffix, write_texture
 from fsgl.mesh import Mesh
 from fsgl.scene import MATERIAL_KEYS, SCENE_SUFFIX, Scene, SceneObject, object_matrix
@@ -121,9 +122,14 @@ def _texture_value(texture: Texture, folder: Path, stem: str, meshes: dict[Path,
             file = _free_name(folder, stem, texture_suffix(texture), _taken(meshes, textures))
             textures[id(texture)] = (file, texture)
     file_text = _string(_path_text(textures[id(texture)][0], folder))
-    if tuple(texture.wrap) == ("repeat", "repeat"):
+    if tuple(texture.wrap) == ("repeat", "repeat") and texture.transform == IDENTITY_TRANSFORM:
         return file_text
-    return f"{{path = {file_text}, wrap = [{', '.join(_string(mode) for mode in texture.wrap)}]}}"
+    parts = [f"path = {file_text}", f"wrap = [{', '.join(_string(mode) for mode in texture.wrap)}]"]
+    if texture.transform != IDENTITY_TRANSFORM:
+        offset_u, offset_v, rotation, scale_u, scale_v = texture.transform
+        parts.append(f"transform = {{offset = {_numbers((offset_u, offset_v))}, rotation = {_number(rotation)}, "
+                     f"scale = {_numbers((scale_u, scale_v))}}}")
+    return f"{{{', '.join(parts)}}}"
 
 
 def _taken(meshes: dict[Path, Mesh], textures: dict[int, tuple[Path, Texture | None]]) -> set[Path]:

@@ -430,3 +430,31 @@ def test_a_single_sided_material_is_culled_from_behind_for_the_camera(tmp_path, 
     back = renderer_of(Scene(behind, WHITE, (obj,))).aovs(["object"])["object"]
     assert (front == 0).sum() > 1000  # seen from the front either way
     assert bool((back == 0).sum() > 1000) == double_sided
+
+
+def test_a_texture_transform_moves_the_lookup_as_khr_texture_transform_says(tmp_path, renderer_of):
+    """offset (0.5, 0.25) on the 4x4 checker, repeating: uv (u, v) reads (u + 0.5, v + 0.25),
+    two cells right and one down; --save-scene keeps the transform."""
+    from fsgl.scene_writer import save_scene
+
+    transform = {"KHR_texture_transform": {"offset": [0.5, 0.25]}}
+    material = pbr(baseColorTexture={"index": 0, "extensions": transform})
+    cells = CHECKER_CELLS.copy()
+    cells[0, 0], cells[1, 2] = CHECK_A, CORNER  # the one red cell where the quad's uv (0, 0) now reads
+    scene = quad_scene(tmp_path, material, [blocks(cells)], WHITE)
+    assert scene.objects[0].material.base_color_texture.transform == (0.5, 0.25, 0.0, 1.0, 1.0)
+    checked_albedo(renderer_of(scene), np.roll(cells, (-1, -2), axis=(0, 1)), "texture_transform", (1, 1, 1))
+    save_scene(scene, tmp_path / "saved.toml")
+    from fsgl.model import load_scene
+
+    (obj,) = load_scene(tmp_path / "saved.toml").objects
+    assert obj.material.base_color_texture.transform == (0.5, 0.25, 0.0, 1.0, 1.0)
+
+
+def test_the_transform_matrix_is_translation_rotation_scale():
+    from fsgl.materials import Texture
+
+    texture = Texture(np.zeros((1, 1, 3), np.uint8), transform=(0.1, 0.2, np.pi / 2, 2.0, 3.0))
+    u, v, _ = texture.uv_matrix() @ np.array([1.0, 0.0, 1.0])
+    # S: (2, 0); R(90 deg) = [[0, 1], [-1, 0]]: (0, -2); T: (0.1, -1.8).
+    assert np.allclose((u, v), (0.1, -1.8))

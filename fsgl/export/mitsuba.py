@@ -76,6 +76,7 @@ from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_decode, write_image
 from fsgl.materials import Conductor, Diffuse, Pbr, Texture
+from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
 from fsgl.scene import Scene
 
@@ -224,6 +225,9 @@ _SURFACES: dict[str, Callable[[Any, str], _Surface]] = {"diffuse": _diffuse, "co
 
 
 def _bitmap(texture: Texture, name: str, linear: np.ndarray, encoding: str) -> _Plugin:
+    if texture.transform != IDENTITY_TRANSFORM:
+        warnings.warn(f"{name}: its texture transform (KHR_texture_transform) is not exported to Mitsuba",
+                      stacklevel=4)
     return _Plugin("texture", "bitmap", {
         "filename": _Image(name, np.ascontiguousarray(linear, np.float32), encoding),
         "raw": encoding != "srgb", "wrap_mode": WRAP_MODES[texture.wrap[0]]})

@@ -33,7 +33,8 @@ DEFAULT_ALBEDO: RGB = (0.8, 0.8, 0.8)
 DEFAULT_CONDUCTOR_ALPHA = 0.2
 DEFAULT_SPECULAR: RGB = (0.9, 0.9, 0.9)
 WRAP_MODES = ("repeat", "clamp_to_edge", "mirrored_repeat")  # glTF's sampler wrapS/wrapT
-HALF_MAX = 65504.0  # the largest float16: a float texture beyond it is uploaded as float32
+HALF_MAX = 65504.0
+IDENTITY_TRANSFORM = (0.0, 0.0, 0.0, 1.0, 1.0)  # Texture.transform: offset, rotation, scale  # the largest float16: a float texture beyond it is uploaded as float32
 
 
 def _rgb(value: object, what: str, low: float = 0.0, high: float | None = 1.0) -> RGB:
@@ -80,11 +81,14 @@ class Texture:
         pixels: (H, W, C) uint8, uint16 or float32 (linear), C of 1 to 4, row 0 the image's top.
         source: the file it was read from, if any (``--save-scene`` copies or writes it).
         wrap: the (s, t) wrap modes, each one of WRAP_MODES.
+        transform: (offset u, offset v, rotation (radians), scale u, scale v) applied to the
+            texture coordinates before the lookup, glTF's KHR_texture_transform (uv_matrix).
     """
 
     pixels: np.ndarray
     source: Path | None = None
     wrap: tuple[str, str] = ("repeat", "repeat")
+    transform: tuple[float, float, float, float, float] = IDENTITY_TRANSFORM
 
     def __post_init__(self) -> None:
         p = self.pixels
@@ -98,6 +102,20 @@ class Texture:
         for mode in self.wrap:
             if mode not in WRAP_MODES:
                 raise FsglError(f"texture wrap mode {mode!r}: expected one of {', '.join(WRAP_MODES)}")
+        transform = tuple(float(v) for v in self.transform)
+        if len(transform) != 5 or not np.isfinite(transform).all():
+            raise FsglError(f"texture {self.source or ''}: its transform must be 5 finite numbers, "
+                            f"got {self.transform!r}".replace(" :", ":"))
+        object.__setattr__(self, "transform", transform)
+
+    def uv_matrix(self) -> np.ndarray:
+        """3x3, for (u, v, 1) columns: T(offset) · R(rotation) · S(scale), as KHR_texture_transform
+        defines it (R = [[cos, sin], [-sin, cos]] in glTF's coordinates, v down)."""
+        offset_u, offset_v, rotation, scale_u, scale_v = self.transform
+        c, s = np.cos(rotation), np.sin(rotation)
+        return (np.array([[1.0, 0.0, offset_u], [0.0, 1.0, offset_v], [0.0, 0.0, 1.0]])
+                @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+                @ np.diag([scale_u, scale_v, 1.0]))
 
     @property
     def nbytes(self) -> int:
@@ -239,4 +257,5 @@ MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr":
 # normal is a tangent-space normal map. Every material's ``gpu_textures()`` is keyed by them.
 TEXTURE_SLOTS: dict[str, bool] = {"color": True, "metallic_roughness": False, "normal": False, "emission": True}
 # Each slot's index, the G-buffer program's TEXTURE_SLOT_<NAME> (its bits in material_mirrored).
-TEXTURE_SLOT_DEFINES: dict[str, int] = {f"TEXTURE_SLOT_{slot.upper()}": k for k, slot in enumerate(TEXTURE_SLOTS)}
+TEXTURE_SLOT_DEFINES: dict[str, int] = {**{f"TEXTURE_SLOT_{slot.upper()}": k for k, slot in enumerate(TEXTURE_SLOTS)},
+                                         "TEXTURE_SLOT_COUNT": len(TEXTURE_SLOTS)}

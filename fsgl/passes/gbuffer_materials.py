@@ -87,15 +87,19 @@ class MaterialDraws:
         set_uniform(program, "material_has_roughness_texture", pbr and "metallic_roughness" in textures)
         set_uniform(program, "material_has_normal_texture", has_tangents and "normal" in textures)
         mirrored = 0
+        uv_matrices = np.tile(np.eye(3), (len(TEXTURE_SLOTS), 1, 1))
         for k, (slot, srgb) in enumerate(TEXTURE_SLOTS.items()):
             texture = textures.get(slot)
             if texture is not None:
                 mirrored |= sum(1 << (2 * k + axis) for axis in (0, 1) if texture.wrap[axis] == "mirrored_repeat")
+                uv_matrices[k] = texture.uv_matrix()
             gl_texture = self._white[srgb] if texture is None else self._upload(texture, srgb)
             unit = slot_unit(slot)
             gl_texture.use(unit)
             set_uniform(program, f"material_{slot}_texture", unit)
         set_uniform(program, "material_mirrored", mirrored)
+        # GLSL's mat3 is column-major: each matrix written transposed.
+        program["material_uv_transform"].write(np.ascontiguousarray(uv_matrices.transpose(0, 2, 1), "f4").tobytes())
 
     def release(self) -> None:
         for texture in {*self._textures.values()}:

@@ -11,6 +11,7 @@ uniform float material_normal_scale;
 uniform bool material_has_roughness_texture;
 uniform bool material_has_normal_texture;
 uniform uint material_mirrored;     // bit 2 slot + axis: that axis wraps mirrored
+uniform mat3 material_uv_transform[TEXTURE_SLOT_COUNT];  // per slot: KHR_texture_transform's T·R·S (identity where none)
 // The slots of fsgl.materials.TEXTURE_SLOTS, whose indices are the TEXTURE_SLOT_<NAME> defines
 // (TEXTURE_SLOT_DEFINES); sRGB ones are decoded by the driver.
 uniform sampler2D material_color_texture;
@@ -18,11 +19,15 @@ uniform sampler2D material_metallic_roughness_texture;
 uniform sampler2D material_normal_texture;
 uniform sampler2D material_emission_texture;
 
-// A slot's texel at uv, mirrored where its wrap mode says (the texture itself clamps there).
+// A slot's texel at uv, its transform applied, mirrored where its wrap mode says (the
+// texture itself clamps there); the footprint's derivatives go through the transform too.
 vec4 material_texture(sampler2D image, int slot, vec2 uv) {
+    mat3 transform = material_uv_transform[slot];
+    vec2 st = (transform * vec3(uv, 1.0)).xy;
+    mat2 linear = mat2(transform);
     bvec2 mirror = bvec2((material_mirrored >> uint(2 * slot)) & 1u, (material_mirrored >> uint(2 * slot + 1)) & 1u);
-    vec2 folded = 1.0 - abs(mod(uv, 2.0) - 1.0);
-    return textureGrad(image, mix(uv, folded, mirror), dFdx(uv), dFdy(uv));
+    vec2 folded = 1.0 - abs(mod(st, 2.0) - 1.0);
+    return textureGrad(image, mix(st, folded, mirror), linear * dFdx(uv), linear * dFdy(uv));
 }
 
 struct MaterialSample {
