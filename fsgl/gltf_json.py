@@ -29,7 +29,8 @@ EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 # The extensions fsgl reads (docs/conventions.md, "glTF features"); a file that requires
 # another is refused, one that only uses another is rendered with a warning naming it.
 TEXTURE_TRANSFORM = "KHR_texture_transform"
-READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM)
+UNLIT = "KHR_materials_unlit"
+READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM, UNLIT)
 # Read by trimesh's importer, which converts it to metallic-roughness: an approximation.
 APPROXIMATED_EXTENSIONS = ("KHR_materials_pbrSpecularGlossiness",)
 GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"
@@ -57,6 +58,7 @@ class GltfMaterial:
     double_sided: bool = False      # glTF's default: back faces culled
     # KHR_texture_transform of each texture that has one, by Pbr texture field (Texture.transform).
     transforms: dict[str, tuple[float, float, float, float, float]] = field(default_factory=dict)
+    unlit: bool = False  # KHR_materials_unlit
 
     def agrees_with(self, material: Any) -> bool:
         """Whether trimesh's PBRMaterial holds this material's factors (the base colour as
@@ -176,7 +178,8 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
             roughness=_number(pbr.get("roughnessFactor")),
             emissive=_numbers(material.get("emissiveFactor"), (3,)),
             normal_scale=1.0 if normal.get("scale") is None else _number(normal["scale"]),
-            wraps=wraps, emissive_strength=float(strength), double_sided=double_sided, transforms=transforms)
+            wraps=wraps, emissive_strength=float(strength), double_sided=double_sided, transforms=transforms,
+            unlit=UNLIT in material.get("extensions", {}))
     except (AttributeError, KeyError, IndexError, TypeError, ValueError):
         return None
 

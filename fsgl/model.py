@@ -19,7 +19,7 @@ import numpy as np
 from fsgl.errors import FsglError
 from fsgl.gltf_cameras import pick_camera
 from fsgl.gltf_json import GltfMaterials, read_materials
-from fsgl.materials import Diffuse, Material, Pbr, Texture
+from fsgl.materials import Diffuse, Material, Pbr, Texture, Unlit
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, load_plain_ply, read_geometry, scene_parts
@@ -179,7 +179,7 @@ def model_material(geometry: Any, what: str, folder: Path, gltf: GltfMaterials |
     return None
 
 
-def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) -> Pbr:
+def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) -> Pbr | Unlit:
     """glTF's defaults where a factor is absent (trimesh gives None): base colour 1,
     metallic 1, roughness 1, emissive 0. Where the glTF's own material matches trimesh's
     (GltfMaterials.matching), its factors are the file's floats and its textures keep
@@ -212,6 +212,8 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
                 placed[(id(image), wrap, transform)] = texture if same else replace(texture, wrap=wrap,
                                                                                     transform=transform)
             textures[key] = placed[(id(image), wrap, transform)]
+    if own is not None and own.unlit:  # the base colour, shown as it is (KHR_materials_unlit)
+        return Unlit(base_color, textures.get("base_color_texture"))
     return Pbr(base_color=base_color,
                metallic=1.0 if material.metallicFactor is None else float(np.clip(material.metallicFactor, 0, 1)),
                roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),

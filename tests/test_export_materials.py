@@ -15,7 +15,7 @@ import trimesh
 mi = pytest.importorskip("mitsuba")
 
 from fsgl.export.mitsuba import export_mitsuba, mitsuba_scene_dict  # noqa: E402
-from fsgl.materials import Conductor, Diffuse, Pbr, Texture  # noqa: E402
+from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit  # noqa: E402
 from fsgl.materials.bsdf import Bsdf  # noqa: E402
 from fsgl.mesh import Mesh  # noqa: E402
 from fsgl.scene import Camera, Environment, Scene, SceneObject  # noqa: E402
@@ -72,6 +72,7 @@ MATERIALS = {
     "conductor": Conductor(0.2, (0.9, 0.6, 0.3)),
     "pbr": Pbr((0.8, 0.6, 0.4), 0.3, 0.5, emissive=(0.5, 0.2, 0.1)),
     "pbr_textured": Pbr((0.8, 0.6, 0.4), 0.7, 0.6, emissive=(2.0, 1.0, 1.0), **textures()),
+    "unlit_textured": Unlit((0.9, 0.8, 0.7), Texture(np.full((4, 4, 3), 200, np.uint8))),
 }
 
 

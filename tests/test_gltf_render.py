@@ -458,3 +458,23 @@ def test_the_transform_matrix_is_translation_rotation_scale():
     u, v, _ = texture.uv_matrix() @ np.array([1.0, 0.0, 1.0])
     # S: (2, 0); R(90 deg) = [[0, 1], [-1, 0]]: (0, -2); T: (0.1, -1.8).
     assert np.allclose((u, v), (0.1, -1.8))
+
+
+@pytest.mark.filterwarnings("ignore:environment.constant. the environment is black")
+def test_an_unlit_material_shows_its_colour_and_reflects_nothing(tmp_path, renderer_of):
+    """KHR_materials_unlit under a black sky and under a white one: the base colour x its
+    texture (sRGB-decoded), whatever the light."""
+    from fsgl.materials import Unlit
+
+    material = {**pbr(baseColorFactor=[0.8, 0.6, 1.0, 1.0], baseColorTexture={"index": 0}),
+                "extensions": {"KHR_materials_unlit": {}}}
+    scene = quad_scene(tmp_path, material, [constant_image(CHECK_A)], WHITE)
+    (obj,) = scene.objects
+    assert isinstance(obj.material, Unlit)
+    expected = np.array([0.8, 0.6, 1.0]) * srgb_decode(np.array(CHECK_A))
+    for sky in (WHITE, BLACK):
+        renderer = renderer_of(Scene(CAMERA, sky, scene.objects))
+        image, aovs = renderer.render_with_aovs(["object"], "fs-product", 8, aa=1)
+        seen = image[aovs["object"] == 0]
+        assert len(seen) > 1000
+        np.testing.assert_allclose(seen, np.broadcast_to(expected, seen.shape), rtol=2e-2)  # the driver's sRGB table

@@ -75,7 +75,7 @@ from fsgl.atomic import write_atomically
 from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_decode, write_image
-from fsgl.materials import Conductor, Diffuse, Pbr, Texture
+from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
 from fsgl.scene import Scene
@@ -221,7 +221,18 @@ def _pbr(material: Pbr, key: str) -> _Surface:
     return bsdf, emitter
 
 
-_SURFACES: dict[str, Callable[[Any, str], _Surface]] = {"diffuse": _diffuse, "conductor": _conductor, "pbr": _pbr}
+def _unlit(material: Unlit, key: str) -> _Surface:
+    """A black diffuse surface emitting its colour (fsgl's unlit: on the GPU just that)."""
+    radiance: _Value = _Rgb(material.color)
+    if material.color_texture is not None:
+        linear = _srgb_decode(material.color_texture) * np.asarray(material.color, np.float32)
+        radiance = _bitmap(material.color_texture, f"{key}_color", linear, "exr")
+    return (_Plugin("bsdf", "diffuse", {"reflectance": _Rgb((0.0, 0.0, 0.0))}),
+            _Plugin("emitter", "area", {"radiance": radiance}))
+
+
+_SURFACES: dict[str, Callable[[Any, str], _Surface]] = {"diffuse": _diffuse, "conductor": _conductor, "pbr": _pbr,
+                                                        "unlit": _unlit}
 
 
 def _bitmap(texture: Texture, name: str, linear: np.ndarray, encoding: str) -> _Plugin:

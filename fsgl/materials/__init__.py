@@ -2,6 +2,6 @@
 mirrored in glsl/materials/."""
 
 from fsgl.materials.material import (MATERIALS, TEXTURE_SLOT_DEFINES, TEXTURE_SLOTS, BsdfParams, Conductor, Diffuse,
-                                     Material, Pbr, Texture)
+                                     Material, Pbr, Texture, Unlit)
 
-__all__ = ["MATERIALS", "TEXTURE_SLOT_DEFINES", "TEXTURE_SLOTS", "BsdfParams", "Conductor", "Diffuse", "Material", "Pbr", "Texture"]
+__all__ = ["MATERIALS", "TEXTURE_SLOT_DEFINES", "TEXTURE_SLOTS", "BsdfParams", "Conductor", "Diffuse", "Material", "Pbr", "Texture", "Unlit"]

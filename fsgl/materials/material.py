@@ -249,8 +249,28 @@ class Pbr:
         return {slot: texture for slot, texture in slots.items() if texture is not None}
 
 
-Material = Union[Diffuse, Conductor, Pbr]
-MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr}
+@dataclass(frozen=True)
+class Unlit:
+    """glTF's KHR_materials_unlit: the surface shows its ``color`` (times ``color_texture``,
+    sRGB, and its vertex colours) as emitted radiance, reflects nothing, and still casts
+    shadows. On the GPU a black diffuse surface that emits its colour."""
+
+    color: RGB = DEFAULT_ALBEDO
+    color_texture: Texture | None = None
+    kind: str = field(default="unlit", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "color", _rgb(self.color, "color"))
+
+    def gpu(self) -> BsdfParams:
+        return BsdfParams(DIFFUSE, (0.0, 0.0, 0.0), emission=self.color)
+
+    def gpu_textures(self) -> dict[str, Texture]:
+        return {} if self.color_texture is None else {"emission": self.color_texture}
+
+
+Material = Union[Diffuse, Conductor, Pbr, Unlit]
+MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr, "unlit": Unlit}
 # The G-buffer pass's texture slots (glsl/gbuffer/material.glsl) and whether each is
 # sRGB-encoded (glTF 2.0, section 3.9): colour multiplies the albedo / base colour,
 # metallic_roughness (B metallic, G roughness) their factors, emission the emissive factor;

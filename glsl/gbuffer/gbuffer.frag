@@ -35,8 +35,8 @@ void main() {
     MaterialSample m = material_at(v_uv);
     out_position = vec4(v_position, 1.0);
     out_normal = vec4(ns, v_view_depth);
-    out_albedo = vec4(m.color * v_color.rgb, 1.0);
+    out_albedo = vec4(m.color * v_color.rgb, 1.0);  // vertex colours tint the material's colour
     out_geometric = vec4(ng, face.w);
     out_material = vec4(m.metallic, m.alpha, float(material_kind), 0.0);
-    out_emission = vec4(m.emission, 0.0);
+    out_emission = vec4(material_unlit ? m.emission * v_color.rgb : m.emission, 0.0);
 }

@@ -10,6 +10,7 @@ uniform vec3 material_emission;
 uniform float material_normal_scale;
 uniform bool material_has_roughness_texture;
 uniform bool material_has_normal_texture;
+uniform bool material_unlit;        // KHR_materials_unlit: the colour is emitted (vertex colours too)
 uniform uint material_mirrored;     // bit 2 slot + axis: that axis wraps mirrored
 uniform mat3 material_uv_transform[TEXTURE_SLOT_COUNT];  // per slot: KHR_texture_transform's T·R·S (identity where none)
 // The slots of fsgl.materials.TEXTURE_SLOTS, whose indices are the TEXTURE_SLOT_<NAME> defines
