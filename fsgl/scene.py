@@ -15,10 +15,12 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.materials import MATERIALS, Diffuse, Material, Texture
+from fsgl.materials import MATERIALS, Diffuse, Material, Pbr, Texture
 from fsgl.materials.material import IDENTITY_TRANSFORM, WRAP_MODES
-from fsgl.materials.textures import read_texture, without_unusable_textures
-from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh
+from fsgl.image_io import srgb_decode
+from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
+from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, scene_parts
+from fsgl.trimesh_materials import surface_of
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -229,28 +231,52 @@ class Scene:
     # -- interop --------------------------------------------------------------------------
     @staticmethod
     def from_trimesh(geometry: Any, environment: Environment, camera: Camera | None = None,
-                     albedo: Sequence[float] = (0.8, 0.8, 0.8)) -> "Scene":
-        """A Scene from a trimesh.Trimesh or trimesh.Scene, lit by ``environment``."""
-        mesh = from_trimesh_geometry(geometry, source="trimesh geometry")
-        obj = SceneObject(mesh=mesh, albedo=tuple(float(a) for a in albedo), name="trimesh")
-        return Scene(camera or framing_camera(mesh.vertices), environment, (obj,))
+                     albedo: Sequence[float] = DEFAULT_ALBEDO) -> "Scene":
+        """A Scene from a trimesh.Trimesh or trimesh.Scene (one object per mesh node, placed
+        by its transform), lit by ``environment``: each mesh's material as a model file's
+        (PBRMaterial as Pbr, SimpleMaterial as Diffuse, with their textures; vertex colours),
+        ``albedo`` where a mesh has none. Default camera: the framing rule's."""
+        import trimesh
+        if isinstance(geometry, trimesh.Scene):
+            placed = [(part.node, part.mesh, part.geometry, part.transform)
+                      for part in scene_parts(geometry, "trimesh scene")]
+        else:
+            placed = [("trimesh", from_trimesh_geometry(geometry, source="trimesh geometry"), geometry, np.eye(4))]
+        objects = []
+        for name, mesh, part, transform in placed:
+            surface = surface_of(mesh, part, f"trimesh {name}", Path.cwd())
+            if "material" not in surface and mesh.colors is None:
+                surface["albedo"] = tuple(float(a) for a in albedo)
+            objects.append(SceneObject(mesh, np.asarray(transform, np.float64), name=name, **surface))
+        vertices = np.concatenate([obj.world_mesh().vertices for obj in objects])
+        return Scene(camera or framing_camera(vertices), environment, tuple(objects))
 
     @staticmethod
     def from_pyrender(scene: Any, environment: Environment, width: int = 512,
                       height: int = 384) -> "Scene":
-        """A Scene from a pyrender.Scene: its meshes (base colour as albedo) and main camera."""
+        """A Scene from a pyrender.Scene: its meshes with their MetallicRoughnessMaterial
+        (factors and textures, doubleSided) and vertex colours, and its main camera (else the
+        framing rule's). Alpha modes and lights are not read."""
         objects = []
         for node in scene.mesh_nodes:
-            pose = scene.get_pose(node)
+            pose = np.asarray(scene.get_pose(node), dtype=np.float64)
             for k, prim in enumerate(node.mesh.primitives):
-                if prim.indices is None or prim.mode not in (None, 4):
-                    continue  # only indexed triangle lists carry surfaces
-                mesh = Mesh.create(prim.positions, prim.indices, prim.normals,
-                                   source=f"pyrender mesh {node.name or k}")
-                color = getattr(prim.material, "baseColorFactor", None)
-                albedo = tuple(float(c) for c in (color[:3] if color is not None else (0.8,) * 3))
-                objects.append(SceneObject(mesh, np.asarray(pose, dtype=np.float64), albedo,
-                                           name=node.name or f"pyrender{k}"))
+                if prim.mode not in (None, 4):
+                    continue  # only triangle lists carry surfaces
+                name = node.name or f"pyrender{k}"
+                indices = prim.indices if prim.indices is not None else np.arange(len(prim.positions)).reshape(-1, 3)
+                # pyrender's texture coordinates are OpenGL's (v up from the image's bottom row).
+                uvs = None if prim.texcoord_0 is None else np.column_stack(
+                    [prim.texcoord_0[:, 0], 1.0 - np.asarray(prim.texcoord_0[:, 1], np.float64)])
+                colors = None if prim.color_0 is None else pyrender_colors(prim.color_0)
+                mesh = Mesh.create(prim.positions, indices, prim.normals, source=f"pyrender mesh {name}",
+                                   uvs=uvs, colors=colors)
+                material = pyrender_material(prim.material, f"pyrender mesh {name}")
+                if material is not None:
+                    material = without_unusable_textures(material, mesh.uvs is not None, f"pyrender mesh {name}")
+                objects.append(SceneObject(mesh, pose, material.gpu().color if material else DEFAULT_ALBEDO,
+                                           name=name, material=material,
+                                           double_sided=bool(getattr(prim.material, "doubleSided", True))))
         if not objects:
             raise FsglError("pyrender scene has no triangle meshes")
         if scene.main_camera_node is not None:
@@ -262,6 +288,39 @@ class Scene:
             camera = framing_camera(np.concatenate([o.world_mesh().vertices for o in objects]),
                                     width, height)
         return Scene(camera, environment, tuple(objects))
+
+
+def pyrender_colors(colors: np.ndarray) -> np.ndarray:
+    """pyrender's COLOR_0 as linear RGBA: floats (what pyrender keeps) as glTF's, linear;
+    whole numbers as a PLY's, sRGB bytes."""
+    values = np.asarray(colors)
+    if values.dtype.kind in "ui":
+        linear = values.astype(np.float64) / np.iinfo(values.dtype).max
+        linear[:, :3] = srgb_decode(linear[:, :3])
+        return linear
+    return values.astype(np.float64)
+
+
+def pyrender_material(material: Any, what: str) -> Pbr | None:
+    """A pyrender MetallicRoughnessMaterial as Pbr: its factors (pyrender's defaults, glTF's,
+    where None) and textures (each image's rows top first, as fsgl's)."""
+    if material is None or not hasattr(material, "metallicFactor"):
+        return None
+    textures = {}
+    for field_name, attribute in (("base_color_texture", "baseColorTexture"),
+                                  ("metallic_roughness_texture", "metallicRoughnessTexture"),
+                                  ("normal_texture", "normalTexture"), ("emissive_texture", "emissiveTexture")):
+        texture = getattr(material, attribute, None)
+        source = getattr(texture, "source", None)
+        if source is not None:
+            textures[field_name] = texture_from_pil(source, f"{what}: {attribute}") if hasattr(source, "mode") \
+                else Texture(np.ascontiguousarray(np.asarray(source)))
+    base = material.baseColorFactor if material.baseColorFactor is not None else (1.0, 1.0, 1.0, 1.0)
+    emissive = material.emissiveFactor if material.emissiveFactor is not None else (0.0, 0.0, 0.0)
+    return Pbr(base_color=tuple(float(np.clip(c, 0, 1)) for c in np.ravel(base)[:3]),
+               metallic=float(np.clip(1.0 if material.metallicFactor is None else material.metallicFactor, 0, 1)),
+               roughness=float(np.clip(1.0 if material.roughnessFactor is None else material.roughnessFactor, 0, 1)),
+               emissive=tuple(float(max(e, 0.0)) for e in np.ravel(emissive)[:3]), **textures)
 
 
 # The framing rule (docs/conventions.md 4, "Framing"): a three-quarter view from above.
