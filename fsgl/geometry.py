@@ -23,6 +23,7 @@ class SceneGeometry:
     object_faces: tuple[slice, ...] = ()
     materials: tuple[Material, ...] = ()  # each scene object's, in the same order
     double_sided: tuple[bool, ...] = ()   # each scene object's: False, the camera sees its front faces only
+    vertex_colored: tuple[bool, ...] = ()  # each scene object's: whether its mesh has vertex colours
 
     @staticmethod
     def from_scene(scene: Scene) -> "SceneGeometry":
@@ -39,7 +40,8 @@ class SceneGeometry:
         stops = np.cumsum([len(m.faces) for m in meshes])
         object_faces = tuple(slice(int(stop - len(m.faces)), int(stop)) for m, stop in zip(meshes, stops))
         return SceneGeometry(mesh, face_normals.astype(np.float32), object_faces,
-                             tuple(o.bsdf for o in scene.objects), tuple(o.double_sided for o in scene.objects))
+                             tuple(o.bsdf for o in scene.objects), tuple(o.double_sided for o in scene.objects),
+                             tuple(m.colors is not None for m in meshes))
 
     @property
     def glossy(self) -> bool:

@@ -263,9 +263,11 @@ def _file_colors(geometry: trimesh.Trimesh, source: str) -> np.ndarray | None:
     if isinstance(visual, trimesh.visual.TextureVisuals) and "color" in visual.vertex_attributes:
         return _decoded(np.asarray(visual.vertex_attributes["color"]), linear)
     raw = geometry.metadata.get("_ply_raw", {}).get("vertex", {}).get("data") if geometry.metadata else None
-    if raw is not None and raw.dtype.names and {"red", "green", "blue"} <= set(raw.dtype.names):
-        channels = [raw[name] for name in ("red", "green", "blue", "alpha") if name in raw.dtype.names]
-        return _decoded(np.column_stack(channels).reshape(len(raw), -1), linear)
+    # trimesh keeps a binary PLY's vertices as one structured array, an ASCII one's as a dict of columns.
+    names = set(raw) if isinstance(raw, dict) else set(getattr(getattr(raw, "dtype", None), "names", None) or ())
+    if {"red", "green", "blue"} <= names:
+        channels = [np.asarray(raw[name]).reshape(-1) for name in ("red", "green", "blue", "alpha") if name in names]
+        return _decoded(np.column_stack(channels), linear)
     return None
 
 

@@ -142,6 +142,8 @@ class GBufferPass:
                 if culled:
                     self.ctx.front_face, self.ctx.cull_face = "ccw", "back"
                 self.materials.bind(self.program, index, self.has_tangents[index])
+                # Colours of 1 interpolate to 1 +- an ulp: an uncoloured object is not tinted at all.
+                set_uniform(self.program, "vertex_colored", self.geometry.vertex_colored[index])
                 set_uniform(self.program, "primitive_base", faces.start)
                 self.vao.render(moderngl.TRIANGLES, vertices=3 * (faces.stop - faces.start), first=3 * faces.start)
             self.ctx.enable_only(moderngl.NOTHING)

@@ -4,6 +4,7 @@
 // hemisphere (shading_normal.glsl, docs/conventions.md 5).
 uniform vec3 eye;
 uniform int primitive_base;  // the draw's first triangle: gl_PrimitiveID restarts per draw
+uniform bool vertex_colored; // whether the object's mesh has vertex colours (v_color)
 
 #include "shading_normal.glsl"
 #include "material.glsl"
@@ -35,8 +36,9 @@ void main() {
     MaterialSample m = material_at(v_uv);
     out_position = vec4(v_position, 1.0);
     out_normal = vec4(ns, v_view_depth);
-    out_albedo = vec4(m.color * v_color.rgb, 1.0);  // vertex colours tint the material's colour
+    vec3 tint = vertex_colored ? v_color.rgb : vec3(1.0);
+    out_albedo = vec4(m.color * tint, 1.0);  // vertex colours tint the material's colour
     out_geometric = vec4(ng, face.w);
     out_material = vec4(m.metallic, m.alpha, float(material_kind), 0.0);
-    out_emission = vec4(material_unlit ? m.emission * v_color.rgb : m.emission, 0.0);
+    out_emission = vec4(material_unlit ? m.emission * tint : m.emission, 0.0);
 }
