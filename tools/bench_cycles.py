@@ -29,8 +29,9 @@ this machine. The map Cycles gets is the radiance fsgl renders with (its checks 
 negative texels clamped), written as EXR into --out, with which the renders and the
 side-by-side PNGs stay (fsgl reference | Cycles reference | fsgl default | Cycles timed).
 --check-sky renders the map alone (no model, no ground) in both, converged, at rotations 0
-and 60 degrees, and prints their relative MSE and mean ratio: the mapping, the camera and
-the rotation agree, or the numbers above mean nothing.
+and 60 degrees, through both of Cycles' lookups (tools/cycles_render.py set_world), and
+prints their relative MSE and mean ratio: the mapping, the camera and the rotation agree,
+or the numbers above mean nothing.
 """
 
 from __future__ import annotations
