@@ -57,6 +57,11 @@ EDGE_READ_BYTES_PER_PIXEL = len(EDGE_TARGETS) * gbuffer_layout.BYTES_PER_TARGET
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
 
 
+def is_software(ctx: moderngl.Context) -> bool:
+    """Whether ``ctx`` renders on the CPU (its textures and targets live in host memory)."""
+    return any(name in str(ctx.info.get("GL_RENDERER", "")).lower() for name in SOFTWARE_RENDERERS)
+
+
 Method = TypeVar("Method", bound=Callable[..., Any])
 
 
@@ -271,7 +276,7 @@ class Renderer:
         if max(w, h) > side:
             raise FsglError(f"a {w}x{h} image is larger than this OpenGL driver renders "
                             f"({side} pixels a side); use a smaller --width/--height")
-        software = any(name in str(info.get("GL_RENDERER", "")).lower() for name in SOFTWARE_RENDERERS)
+        software = is_software(self.ctx)
         kept = (aa - 1) * GBUFFER_BYTES_PER_PIXEL if software else 0
         need = w * h * (HOST_BYTES_PER_PIXEL + (DEVICE_BYTES_PER_PIXEL if software else 0) + kept
                         + (aa * EDGE_READ_BYTES_PER_PIXEL if aa > 1 else 0))
@@ -388,8 +393,7 @@ def texture_limits(ctx: moderngl.Context) -> tuple[int, int, str]:
     side = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
     budget = MAX_TEXTURE_BYTES
     available = available_memory()
-    if available is not None and any(name in str(ctx.info.get("GL_RENDERER", "")).lower()
-                                     for name in SOFTWARE_RENDERERS):
+    if available is not None and is_software(ctx):
         budget = min(budget, available // 2)
     return budget, side, f" on {ctx.info.get('GL_RENDERER', 'this OpenGL driver')}"
 

@@ -20,7 +20,7 @@ from fsgl.materials.material import IDENTITY_TRANSFORM, WRAP_MODES
 from fsgl.image_io import srgb_decode
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, scene_parts
-from fsgl.trimesh_materials import surface_of
+from fsgl.trimesh_materials import GLTF_TEXTURE_ATTRIBUTES, surface_of
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -307,9 +307,7 @@ def pyrender_material(material: Any, what: str) -> Pbr | None:
     if material is None or not hasattr(material, "metallicFactor"):
         return None
     textures = {}
-    for field_name, attribute in (("base_color_texture", "baseColorTexture"),
-                                  ("metallic_roughness_texture", "metallicRoughnessTexture"),
-                                  ("normal_texture", "normalTexture"), ("emissive_texture", "emissiveTexture")):
+    for field_name, attribute in GLTF_TEXTURE_ATTRIBUTES.items():
         texture = getattr(material, attribute, None)
         source = getattr(texture, "source", None)
         if source is not None:

@@ -76,7 +76,7 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
     textures: dict[str, Texture] = {}
     decoded: dict[int, Texture] = {}
     placed: dict[tuple[int, tuple[str, str], tuple[float, ...]], Texture] = {}
-    for key, attribute in _GLTF_TEXTURES.items():
+    for key, attribute in GLTF_TEXTURE_ATTRIBUTES.items():
         image = getattr(material, attribute, None)
         if image is not None:
             wrap = own.wraps.get(key, REPEAT) if own is not None else REPEAT
@@ -100,8 +100,9 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
 
 
 REPEAT = ("repeat", "repeat")  # glTF's wrap where no sampler says otherwise
-# Pbr's texture fields and the PBRMaterial attributes trimesh reads them into.
-_GLTF_TEXTURES = {"base_color_texture": "baseColorTexture", "metallic_roughness_texture": "metallicRoughnessTexture",
+# Pbr's texture fields and the attributes trimesh's PBRMaterial (and pyrender's
+# MetallicRoughnessMaterial) keep them in.
+GLTF_TEXTURE_ATTRIBUTES = {"base_color_texture": "baseColorTexture", "metallic_roughness_texture": "metallicRoughnessTexture",
                   "normal_texture": "normalTexture", "emissive_texture": "emissiveTexture"}
 
 

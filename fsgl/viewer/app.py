@@ -201,10 +201,9 @@ class Viewer:
             ctx = self.window.ctx
             if o.inline:
                 self.backend = InlineBackend(o.scene, ctx, self._between_inline_draws)
-            from fsgl.renderer import SOFTWARE_RENDERERS
+            from fsgl.renderer import is_software
 
-            renderer = str(ctx.info.get("GL_RENDERER", "")).lower()
-            self.software = any(name in renderer for name in SOFTWARE_RENDERERS)
+            self.software = is_software(ctx)
             if self.scale is None:
                 self.scale = SOFTWARE_SCALE if self.software else 1.0
             loader = ShaderLoader(ctx)
