@@ -270,8 +270,11 @@ def results(request, tmp_path_factory) -> dict[str, tuple[list[str], int]]:
     mostly compile shaders on one core, so two at a time halve the test's time)."""
     blocks = [item.callspec.params["block"] for item in request.session.items
               if item.module.__name__ == __name__ and "block" in getattr(item, "callspec", item).__dict__.get("params", {})]
+    # The folders are made here, not in the threads: tmp_path_factory is not thread-safe
+    # (two threads creating its base folder at once fail with FileExistsError).
+    folders = [tmp_path_factory.mktemp("block") for _ in blocks]
     with ThreadPoolExecutor(JOBS) as pool:
-        done = pool.map(lambda b: run_block(b, tmp_path_factory.mktemp("block")), blocks)
+        done = pool.map(run_block, blocks, folders)
         return {block.where: result for block, result in zip(blocks, done)}
 
 
