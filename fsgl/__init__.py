@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from fsgl.errors import FsglError
 
 if TYPE_CHECKING:
+    from fsgl.lights import Light
     from fsgl.model import load_scene, scene_from_model
     from fsgl.render_hooks import RenderHooks
     from fsgl.renderer import Renderer, render
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
     from fsgl.scene_writer import save_scene
     from fsgl.settings import RenderSettings
 
-__all__ = ["Camera", "Environment", "FsglError", "RenderHooks", "RenderSettings", "Renderer", "Scene", "SceneObject",
+__all__ = ["Camera", "Environment", "FsglError", "Light", "RenderHooks", "RenderSettings", "Renderer", "Scene", "SceneObject",
            "__version__", "load_scene", "render", "save_scene", "scene_from_model"]
 
 
@@ -30,6 +31,8 @@ def __getattr__(name: str) -> Any:
     """The public names other than FsglError, imported when first asked for (PEP 562)."""
     if name in ("Camera", "Environment", "Scene", "SceneObject"):
         from fsgl import scene as module
+    elif name == "Light":
+        from fsgl import lights as module
     elif name in ("load_scene", "scene_from_model"):
         from fsgl import model as module
     elif name in ("Renderer", "render"):

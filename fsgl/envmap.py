@@ -301,7 +301,7 @@ def _scaled(rgb: np.ndarray, scale: float, source: str) -> np.ndarray:
                         f"fsgl takes (a corrupt file, or a wrong scale?)")
     if peak == 0:
         warnings.warn(f"{source}: the environment is black{' (scale 0)' if scale == 0 else ''}; "
-                      f"only emissive surfaces will show", stacklevel=3)
+                      f"only lights and emissive surfaces will show", stacklevel=3)
     return radiance
 
 

@@ -1,9 +1,8 @@
 """The perspective cameras of a glTF file, placed in fsgl's world.
 
-A glTF camera looks along its node's -Z with +Y up (glTF 2.0, 3.10); its node's world
-matrix is the product of the matrices (``matrix``, or T·R·S from ``translation``,
-``rotation``, ``scale``) from the scene's root down, as trimesh places the file's meshes
-(fsgl.mesh.scene_parts). The model's up turn (fsgl.model.up_rotation) then applies to both.
+A glTF camera looks along its node's -Z with +Y up (glTF 2.0, 3.10), placed by its node's
+world matrix (fsgl.gltf_nodes); the model's up turn (fsgl.model.up_rotation) then turns it
+as it turns the meshes.
 `fsgl render model.glb --camera N|NAME`, a batch job's `camera` and a data set's `gltf`
 camera set use them.
 """
@@ -14,15 +13,15 @@ import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.gltf_json import read_json
+from fsgl.gltf_nodes import placed_nodes
 from fsgl.scene import Camera
 
-MAX_DEPTH = 256  # a node tree deeper than this is a cycle or a broken file
 DEFAULT_HEIGHT = Camera().height  # a glTF camera's image height where none is given
 
 
@@ -50,35 +49,6 @@ class GltfCamera:
         return Camera(self.eye, self.target, self.up, self.fov_y, width, height)
 
 
-def node_matrix(node: dict[str, Any]) -> np.ndarray:
-    """A node's local 4x4: its ``matrix`` (column-major) or T·R·S."""
-    if "matrix" in node:
-        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T
-    x, y, z, w = (float(v) for v in node.get("rotation", (0.0, 0.0, 0.0, 1.0)))
-    rotation = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    matrix = np.eye(4)
-    matrix[:3, :3] = rotation * np.asarray(node.get("scale", (1.0, 1.0, 1.0)), dtype=np.float64)
-    matrix[:3, 3] = node.get("translation", (0.0, 0.0, 0.0))
-    return matrix
-
-
-def _placed_nodes(header: dict[str, Any]) -> Iterator[tuple[int, np.ndarray]]:
-    """(node index, world matrix) of every node of the file's scene, depth first."""
-    nodes = header.get("nodes", [])
-    scenes = header.get("scenes", [])
-    scene = scenes[header.get("scene", 0)] if scenes else {"nodes": range(len(nodes))}
-    stack = [(int(index), np.eye(4), 0) for index in reversed(list(scene.get("nodes", [])))]
-    while stack:
-        index, parent, depth = stack.pop()
-        if depth > MAX_DEPTH:
-            raise FsglError("the node tree is deeper than 256 levels (a cycle?)")
-        world = parent @ node_matrix(nodes[index])
-        yield index, world
-        stack.extend((int(child), world, depth + 1) for child in reversed(nodes[index].get("children", [])))
-
-
 def gltf_cameras(path: Path, turn: np.ndarray) -> list[GltfCamera]:
     """The file's perspective cameras in the order of its scene's nodes, placed and then
     turned by the 3x3 ``turn`` (the model's up rotation); an orthographic camera is left out
@@ -91,7 +61,7 @@ def gltf_cameras(path: Path, turn: np.ndarray) -> list[GltfCamera]:
     cameras = []
     try:
         definitions = header.get("cameras", [])
-        for index, world in _placed_nodes(header):
+        for index, world in placed_nodes(header):
             node = header["nodes"][index]
             if "camera" not in node:
                 continue

@@ -30,7 +30,8 @@ EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 # another is refused, one that only uses another is rendered with a warning naming it.
 TEXTURE_TRANSFORM = "KHR_texture_transform"
 UNLIT = "KHR_materials_unlit"
-READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM, UNLIT)
+LIGHTS_PUNCTUAL = "KHR_lights_punctual"  # fsgl.gltf_lights
+READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM, UNLIT, LIGHTS_PUNCTUAL)
 # Read by trimesh's importer, which converts it to metallic-roughness: an approximation.
 APPROXIMATED_EXTENSIONS = ("KHR_materials_pbrSpecularGlossiness",)
 GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"

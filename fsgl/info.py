@@ -1,6 +1,6 @@
 """`fsgl info`: the headless context fsgl would render on (backend, EGL device and why), the
 EGL devices, the driver's vendor, renderer and version, and the driver limits fsgl checks;
-`fsgl info MODEL`: a glTF model's cameras (what `--camera` picks) as well."""
+`fsgl info MODEL`: a glTF model's cameras (what `--camera` picks) and lights as well."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ from fsgl.gl.bindings import BINDING_FREE, FREE_BINDINGS, TEXTURE_UNITS
 from fsgl.gl.context import DEVICE_VARIABLE, GL_VARIABLE, create_headless_context, headless_of
 from fsgl.gl.egl_devices import EglDevices, list_egl_devices
 from fsgl.gltf_cameras import gltf_cameras
+from fsgl.gltf_lights import gltf_lights
 from fsgl.model import DEFAULT_UP, GLTF_SUFFIXES, up_rotation
 from fsgl.visibility.voxel import LOCAL_SIZE
 
@@ -55,7 +56,7 @@ def add_info_parser(subparsers: Any) -> None:
     parser = subparsers.add_parser("info", help="the GL backend and device fsgl uses, the driver and its limits",
                                    examples=EXAMPLES["info"])
     parser.add_argument("model", nargs="?", type=Path, default=None, metavar="MODEL",
-                        help="a glTF model (.gltf, .glb): also list its cameras, for render --camera")
+                        help="a glTF model (.gltf, .glb): also list its cameras (for render --camera) and lights")
     add_gl_options(parser)
 
 
@@ -74,8 +75,25 @@ def camera_lines(path: Path, up: str = DEFAULT_UP) -> list[str]:
     return lines
 
 
+def light_lines(path: Path, up: str = DEFAULT_UP) -> list[str]:
+    """One line per KHR_lights_punctual light of the glTF ``path`` (none: no lines): index,
+    name, kind, colour × intensity, where it is and where it shines (fsgl's world)."""
+    def rounded(vector: Any) -> list[float]:
+        return [round(float(v), 4) + 0.0 for v in vector]  # + 0.0: no -0.0
+
+    lines = []
+    for index, light in enumerate(gltf_lights(path, np.asarray(up_rotation(up), dtype=np.float64))):
+        where = "" if light.kind == "directional" else f", at {rounded(light.position)}"
+        aim = "" if light.kind == "point" else f", shining {rounded(light.unit_direction)}"
+        cones = f", cones {light.inner_cone_deg:.4g}-{light.outer_cone_deg:.4g} deg" if light.kind == "spot" else ""
+        lines.append(f"  {index}  {light.name!r}  {light.kind}, {light.intensity:.4g} x {list(light.color)}"
+                     f"{where}{aim}{cones}")
+    return [f"lights of {path.name}: {len(lines)}", *lines] if lines else []
+
+
 def cmd_info(args: argparse.Namespace) -> int:
-    cameras = camera_lines(args.model) if args.model is not None else []  # a bad file fails first
+    # A bad file fails first.
+    model_lines = [*camera_lines(args.model), *light_lines(args.model)] if args.model is not None else []
     devices = list_egl_devices()
     try:
         ctx = create_headless_context(args.gl, args.device)
@@ -86,8 +104,8 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(report(devices, ctx))
     finally:
         ctx.release()
-    if cameras:
-        print("\n".join(cameras))
+    if model_lines:
+        print("\n".join(model_lines))
     return 0
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from fsgl.errors import FsglError
 from fsgl.gltf_cameras import pick_camera
 from fsgl.gltf_json import GltfMaterials, read_materials
+from fsgl.gltf_lights import gltf_lights
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, load_plain_ply, read_geometry, scene_parts
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.trimesh_materials import surface_of
@@ -88,10 +89,11 @@ def scene_from_model(path: str | Path, ground: bool = True, width: int | None = 
     """The model in ``path`` as a scene: each of its meshes an object (a glTF's nodes with
     their transforms and materials), turned so that its axis ``up`` (UP_ROTATIONS) points
     along +Y, the camera of the framing rule for a ``width`` x ``height`` image (default:
-    the default camera's size), a ground under it unless ``ground`` is False, and
-    ``environment`` (default: the default scene's). ``camera``: the file's own camera of that
-    index or name (a glTF's; fsgl.gltf_cameras) instead of the framing rule's, its image as
-    wide as its aspect ratio says where ``width`` is not given.
+    the default camera's size), a ground under it unless ``ground`` is False,
+    ``environment`` (default: the default scene's) and a glTF's own lights
+    (fsgl.gltf_lights). ``camera``: the file's own camera of that index or name (a glTF's;
+    fsgl.gltf_cameras) instead of the framing rule's, its image as wide as its aspect ratio
+    says where ``width`` is not given.
 
     The turn comes first, so that the framing and the ground see the model standing."""
     rotation = np.eye(4)
@@ -110,7 +112,8 @@ def scene_from_model(path: str | Path, ground: bool = True, width: int | None = 
         view = pick_camera(path, rotation[:3, :3], camera).camera(width, height)
     if ground:
         objects += (ground_under(vertices),)
-    return Scene(view, environment or load_environment(DEFAULT_SCENE), objects)
+    lights = gltf_lights(path, rotation[:3, :3]) if path.suffix.lower() in GLTF_SUFFIXES else ()
+    return Scene(view, environment or load_environment(DEFAULT_SCENE), objects, lights)
 
 
 def up_rotation(up: str) -> tuple[tuple[int, int, int], ...]:

@@ -13,6 +13,7 @@ what a caller hears of it fsgl.render_hooks.RenderHooks.
 from __future__ import annotations
 
 import functools
+import warnings
 from contextlib import ExitStack, contextmanager
 from dataclasses import replace
 from typing import Any, Callable, Collection, Iterator, Sequence, TypeVar, cast
@@ -121,7 +122,10 @@ class Renderer:
 
     def _upload(self, scene: Scene) -> None:
         self.geometry = SceneGeometry.from_scene(scene)
-        self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
+        with warnings.catch_warnings():
+            if scene.lights:  # a night scene lit by its lamps: a black sky is meant
+                warnings.filterwarnings("ignore", message=".*the environment is black")
+            self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
         # Visibility structures by mode: the BVH (`exact`) now, so that a scene too large
         # for it is refused before the passes are built; the others on first use.
         self._visibility: dict[str, VisibilityStructure] = {}
@@ -133,7 +137,7 @@ class Renderer:
         # Renders of one view shade the same G-buffers; max_bytes = 0 draws them every time.
         self.gbuffer_cache = GBufferCache(self.gbuffer_pass.render)
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset(),
-                                     glossy=self.geometry.glossy)
+                                     glossy=self.geometry.glossy, lights=scene.lights)
         # False: no shadow test at all (fsgl.visibility.none), for the tools that time the
         # visibility work as the difference.
         self.shadow_test = True

@@ -18,6 +18,7 @@ from fsgl.errors import FsglError
 from fsgl.materials import MATERIALS, Diffuse, Material, Pbr, Texture
 from fsgl.materials.material import IDENTITY_TRANSFORM, WRAP_MODES
 from fsgl.image_io import srgb_decode
+from fsgl.lights import LIGHT_KINDS, Light
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, scene_parts
 from fsgl.trimesh_materials import GLTF_TEXTURE_ATTRIBUTES, surface_of
@@ -206,7 +207,7 @@ class SceneObject:
 
 @dataclass(frozen=True)
 class Scene:
-    """What fsgl renders: a camera, the environment that lights everything, and objects.
+    """What fsgl renders: a camera, the environment that lights everything, objects and lights.
 
     Make one with fsgl.load_scene (a scene file, a dict, a model file), fsgl.scene_from_model,
     Scene.from_trimesh or Scene.from_pyrender, or directly; fsgl.save_scene writes it.
@@ -215,11 +216,13 @@ class Scene:
         camera: the view and the image size.
         environment: the HDR map (or constant radiance) that lights the scene.
         objects: the placed meshes.
+        lights: punctual lights (fsgl.lights.Light), added to the environment's light.
     """
 
     camera: Camera
     environment: Environment
     objects: tuple[SceneObject, ...] = ()
+    lights: tuple[Light, ...] = ()
 
     def with_overrides(self, *, width: int | None = None, height: int | None = None,
                        environment: Environment | None = None) -> "Scene":
@@ -255,8 +258,8 @@ class Scene:
     def from_pyrender(scene: Any, environment: Environment, width: int = 512,
                       height: int = 384) -> "Scene":
         """A Scene from a pyrender.Scene: its meshes with their MetallicRoughnessMaterial
-        (factors and textures, doubleSided) and vertex colours, and its main camera (else the
-        framing rule's). Alpha modes and lights are not read."""
+        (factors and textures, doubleSided) and vertex colours, its lights (pyrender_light)
+        and its main camera (else the framing rule's). Alpha modes are not read."""
         objects = []
         for node in scene.mesh_nodes:
             pose = np.asarray(scene.get_pose(node), dtype=np.float64)
@@ -287,7 +290,27 @@ class Scene:
         else:
             camera = framing_camera(np.concatenate([o.world_mesh().vertices for o in objects]),
                                     width, height)
-        return Scene(camera, environment, tuple(objects))
+        lights = tuple(pyrender_light(node.light, np.asarray(scene.get_pose(node), np.float64),
+                                      node.name or f"light{k + 1}")
+                       for k, node in enumerate(scene.light_nodes))
+        return Scene(camera, environment, tuple(objects), lights)
+
+
+# pyrender's light classes by name (their intensities are glTF's: lux, candela).
+PYRENDER_LIGHT_KINDS = {"DirectionalLight": "directional", "PointLight": "point", "SpotLight": "spot"}
+
+
+def pyrender_light(light: Any, pose: np.ndarray, name: str) -> Light:
+    """A pyrender light at ``pose`` (its node's world matrix): at the pose's origin, shining
+    along its -Z, as glTF's."""
+    kind = PYRENDER_LIGHT_KINDS.get(type(light).__name__)
+    if kind is None:
+        raise FsglError(f"pyrender light {name}: fsgl knows no {type(light).__name__}")
+    cones = {"inner_cone_deg": math.degrees(light.innerConeAngle),
+             "outer_cone_deg": math.degrees(light.outerConeAngle)} if kind == "spot" else {}
+    return Light(kind, intensity=float(light.intensity), color=tuple(float(c) for c in np.ravel(light.color)[:3]),
+                 position=tuple(float(v) for v in pose[:3, 3]), direction=tuple(float(v) for v in -pose[:3, 2]),
+                 range=None if getattr(light, "range", None) is None else float(light.range), name=name, **cones)
 
 
 def pyrender_colors(colors: np.ndarray) -> np.ndarray:
@@ -418,6 +441,9 @@ _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
                "name": str, "material": str, "backdrop": bool, "vertex_colors": bool,
                "double_sided": bool, **_MATERIAL_SCHEMA},  # the material kinds' keys (MATERIAL_KEYS)
+    "light": {"type": str, "name": str, "color": list, "intensity": (int, float), "position": list,
+              "direction": list, "range": (int, float), "inner_cone_deg": (int, float),
+              "outer_cone_deg": (int, float)},
 }
 
 
@@ -514,7 +540,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
     unknown = sorted(_quoted(k) for k in set(data) - set(_SCHEMA))
     if unknown:
         raise FsglError(f"{where}: unknown section{'s' if len(unknown) > 1 else ''} "
-                        f"{', '.join(unknown)} (known: camera, environment, object)")
+                        f"{', '.join(unknown)} (known: {', '.join(_SCHEMA)})")
 
     cam = _check_table(data.get("camera", {}), "camera")
     defaults = Camera()
@@ -556,7 +582,29 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         objects.append(SceneObject(mesh, matrix, albedo, name=name, source=mesh_path, material=material,
                                    backdrop=table.get("backdrop", False),
                                    double_sided=table.get("double_sided", True)))
-    return Scene(camera, environment, tuple(objects))
+    return Scene(camera, environment, tuple(objects), _lights(data.get("light", []), where))
+
+
+def _lights(tables: Any, where: str) -> tuple[Light, ...]:
+    """The [[light]] tables as Lights (fsgl.lights: what each key means)."""
+    if not isinstance(tables, list):
+        raise FsglError(f"{where}: lights are written [[light]] (an array of tables)")
+    lights = []
+    for i, table in enumerate(tables):
+        table = _check_table(table, "light")
+        kind = table.get("type")
+        if kind not in LIGHT_KINDS:
+            raise FsglError(f"{where}: light {i + 1} needs type = one of {', '.join(LIGHT_KINDS)}, got {kind!r}")
+        defaults = Light(kind)
+        values: dict[str, Any] = {"name": table.get("name", f"light{i + 1}")}
+        for key in ("color", "position", "direction"):
+            if key in table:
+                values[key] = _vec3(table, key, "light", getattr(defaults, key))
+        for key in ("intensity", "range", "inner_cone_deg", "outer_cone_deg"):
+            if key in table:
+                values[key] = _float(table[key], key, "light")
+        lights.append(Light(kind, **values))
+    return tuple(lights)
 
 
 def _material(table: dict[str, Any], base: Path, textures: dict[tuple[Path, tuple[str, str]], Texture],

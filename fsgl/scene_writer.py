@@ -24,6 +24,7 @@ import numpy as np
 from fsgl.atomic import check_writable_folder, write_atomically
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_encode
+from fsgl.lights import Light
 from fsgl.materials import Material, Texture
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.materials.textures import texture_suffix, write_texture
@@ -78,6 +79,8 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
         lines += ["backdrop = true"] if obj.backdrop else []
         lines += ["double_sided = false"] if not obj.double_sided else []
         lines += _material_lines(obj, folder, path.stem, meshes, textures)
+    for light in scene.lights:
+        lines += ["", *_light_lines(light)]
     text = "\n".join(lines) + "\n"
     for mesh_file, mesh in meshes.items():
         data = _ply_bytes(mesh)
@@ -87,6 +90,19 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
         write_texture(file, texture)
     write_atomically(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     return [*meshes, *to_write, path]
+
+
+def _light_lines(light: Light) -> list[str]:
+    """A light as a [[light]] table: every key that means something for its kind."""
+    name = light.name if light.name.isprintable() else _file_stem(light.name)
+    lines = ["[[light]]", f"type = {_string(light.kind)}", f"name = {_string(name)}",
+             f"color = {_numbers(light.color)}", f"intensity = {_number(light.intensity)}"]
+    lines += [f"position = {_numbers(light.position)}"] if light.kind != "directional" else []
+    lines += [f"direction = {_numbers(light.direction)}"] if light.kind != "point" else []
+    lines += [f"range = {_number(light.range)}"] if light.range is not None and light.kind != "directional" else []
+    if light.kind == "spot":
+        lines += [f"inner_cone_deg = {_number(light.inner_cone_deg)}", f"outer_cone_deg = {_number(light.outer_cone_deg)}"]
+    return lines
 
 
 def _material_lines(obj: SceneObject, folder: Path, stem: str, meshes: dict[Path, Mesh],

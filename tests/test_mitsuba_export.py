@@ -21,6 +21,7 @@ from fsgl.envmap import EnvironmentMap  # noqa: E402
 from fsgl.errors import FsglError  # noqa: E402
 from fsgl.export.mitsuba import export_mitsuba, mitsuba_scene_dict, mitsuba_scene_fingerprint  # noqa: E402
 from fsgl.image_io import write_image  # noqa: E402
+from fsgl.lights import Light  # noqa: E402
 from fsgl.mesh import load_mesh  # noqa: E402
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE  # noqa: E402
 from fsgl.scene import Camera, Environment, Scene, SceneObject, load_scene, object_matrix  # noqa: E402
@@ -83,6 +84,24 @@ def test_xml_round_trip_matches_dict_render(tmp_path: Path) -> None:
     ground = replace(scene.objects[0], albedo=(0.66, 0.66, 0.66))
     brighter = replace(scene, objects=(ground,) + scene.objects[1:])
     assert block_difference(render_mitsuba(brighter, spp=64, seed=2), from_dict) > 0.06
+
+
+@pytest.mark.filterwarnings("ignore:.*Mitsuba's spot falls off")
+def test_xml_lights_are_the_dict_form_s(tmp_path: Path) -> None:
+    """A point, a directional and a spot light under a black sky: the XML's emitters (a
+    point, a vector, a look-at) render as the dict form's, and light the scene."""
+    lights = (Light("point", 2.0, color=(1.0, 0.8, 0.6), position=(0.6, 1.4, 0.8)),
+              Light("directional", 1.5, direction=(-1.0, -1.5, -0.6)),
+              Light("spot", 5.0, position=(0.2, 2.0, 0.5), direction=(-0.1, -1.0, -0.2), outer_cone_deg=30.0))
+    scene = replace(default_scene(), environment=Environment(constant=(0.0, 0.0, 0.0)), lights=lights)
+    export_mitsuba(scene, tmp_path / "lamps.xml", spp=64)
+    assert not (tmp_path / "lamps_files" / "environment.exr").exists()  # a black sky is left out
+    from_xml = render_loaded(mi.load_file(str(tmp_path / "lamps.xml")), seed=0)
+    from_dict = render_mitsuba(scene, spp=64, seed=0)
+    assert from_xml.mean() > 0.02
+    np.testing.assert_allclose(from_xml, from_dict, atol=1e-5)
+    unlit = render_mitsuba(replace(scene, lights=lights[:2]), spp=64, seed=0)
+    assert from_dict.mean() > 1.05 * unlit.mean()  # the spot is there
 
 
 def test_xml_mesh_is_world_space_with_normals(tmp_path: Path) -> None:

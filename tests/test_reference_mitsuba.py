@@ -4,7 +4,10 @@ Mitsuba's box filter integrates each pixel's footprint; fsgl shades pixel centre
 design, so the comparison renders fsgl's reference with ``pixel_filter="box"`` (passes
 jittered over the pixel), the same quantity. Interior pixels only (away from silhouettes).
 Measured with tools/compare_mitsuba.py at 128x96, 1024 spp: relMSE 7.5e-4 (clear sky),
-1.4e-4 (overcast), 9.2e-4 (interior), 3.3e-5 (night); mean ratios within 0.12%.
+1.4e-4 (overcast), 9.2e-4 (interior), 3.3e-5 (night); mean ratios within 0.12%. With
+punctual lights (the `lamp-` scenes), against Mitsuba's point, directional and spot emitters:
+relMSE 1.8e-4, 1.0e-3, 2.9e-4 (the spot's ramp between its cones left out: the two
+renderers' falloffs differ there by design) and 3.1e-5 (conductors), mean ratios within 0.4%.
 Mitsuba's renders come from tests/golden/mitsuba/ where they were made from the same scene,
 Mitsuba and variant (tests/mitsuba_reference.py, `stored_render`), else it renders them.
 """
@@ -15,13 +18,15 @@ from dataclasses import replace
 from functools import partial
 from typing import Callable
 
+import numpy as np
 import pytest
 
+from fsgl.lights import Light
 from fsgl.materials import Conductor
 from fsgl.metrics import interior_mask, mean_ratio, relative_mse
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
-from fsgl.scene import Scene, load_scene
+from fsgl.scene import Environment, Scene, load_scene
 
 mitsuba_reference = pytest.importorskip("mitsuba_reference")
 
@@ -47,11 +52,44 @@ def conductor_scene(alpha: float) -> Scene:
     return replace(base, objects=objects).with_overrides(width=128, height=96)
 
 
+NIGHT = Environment(constant=(0.0, 0.0, 0.0))
+LAMPS = {"point": Light("point", 2.0, color=(1.0, 0.85, 0.7), position=(0.6, 1.4, 0.8)),
+         "sun": Light("directional", 3.0, direction=(-1.0, -1.5, -0.6)),
+         "spot": Light("spot", 6.0, position=(0.2, 2.0, 0.5), direction=(-0.1, -1.0, -0.2),
+                       inner_cone_deg=20.0, outer_cone_deg=30.0)}
+
+
+def lit_scene(base: Callable[[], Scene], lamp: str, environment: Environment | None = None) -> Scene:
+    """``base()`` lit by LAMPS[lamp] too, under ``environment`` (default: base's)."""
+    scene = base()
+    return replace(scene, environment=environment or scene.environment, lights=(LAMPS[lamp],))
+
+
 # Each comparison by the name its Mitsuba render is stored under (tests/mitsuba_reference.py).
 SCENES: dict[str, Callable[[], Scene]] = {
     **{env: partial(default_scene_under, env) for env in ("clear_sky", "overcast")},
     **{f"conductor-{alpha}": partial(conductor_scene, alpha) for alpha in (0.05, 0.2, 0.6)},
+    # Punctual lights (fsgl/lights.py) against Mitsuba's point, directional and spot emitters;
+    # a black sky (the export leaves it out) and a night of glossy metal.
+    "lamp-point-night": partial(lit_scene, partial(default_scene_under, "overcast"), "point", NIGHT),
+    "lamp-sun-overcast": partial(lit_scene, partial(default_scene_under, "overcast"), "sun"),
+    "lamp-spot-night": partial(lit_scene, partial(default_scene_under, "overcast"), "spot", NIGHT),
+    "lamp-point-conductor": partial(lit_scene, partial(conductor_scene, 0.2), "point", NIGHT),
 }
+RAMP_MARGIN_DEG = 1.0  # a pixel's footprint, seen from the spot, at these scenes' distances
+
+
+def spot_ramps(lights: tuple[Light, ...], position: np.ndarray) -> np.ndarray:
+    """Where a spot light's falloff ramps between its cones (± RAMP_MARGIN_DEG): Mitsuba's
+    spot falls off linearly in angle there, glTF's (fsgl's) as the square of a ramp in cos."""
+    ramps = np.zeros(position.shape[:-1], bool)
+    for light in lights:
+        if light.kind == "spot":
+            to_point = position - np.asarray(light.position)
+            cos = (to_point @ light.unit_direction) / np.maximum(np.linalg.norm(to_point, axis=-1), 1e-12)
+            angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+            ramps |= (angle > light.inner_cone_deg - RAMP_MARGIN_DEG) & (angle < light.outer_cone_deg + RAMP_MARGIN_DEG)
+    return ramps
 
 
 def assert_reference_agrees(gl_ctx, name: str) -> None:
@@ -59,8 +97,9 @@ def assert_reference_agrees(gl_ctx, name: str) -> None:
     scene = SCENES[name]()
     renderer = Renderer(scene, gl_ctx)
     gbuffer = renderer.gbuffer()
-    normal = gbuffer.read("normal")
-    mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
+    normal, position = gbuffer.read("normal"), gbuffer.read("position")
+    mask = interior_mask(position[..., 3] > 0, normal[..., 3], normal[..., :3])
+    mask &= ~spot_ramps(scene.lights, position[..., :3])
     gbuffer.release()
     ours = renderer.render("reference", spp=SPP, pixel_filter="box")
     renderer.release()
@@ -68,7 +107,7 @@ def assert_reference_agrees(gl_ctx, name: str) -> None:
     error, ratio = relative_mse(ours, theirs, mask), mean_ratio(ours, theirs, mask)
     summary = f"{name}: relMSE {error:.3e}, mean ratio {ratio:.4f} over {int(mask.sum())} pixels"
     print(summary)
-    assert mask.sum() > 4000, summary
+    assert mask.sum() > 3500, summary  # of 12288 (a spot's ramp takes 1650 more)
     assert error <= MAX_RELATIVE_MSE, summary
     assert abs(ratio - 1.0) <= MAX_BIAS, summary
 
@@ -81,6 +120,12 @@ def test_reference_agrees_with_mitsuba_on_interior_pixels(gl_ctx, env_name):
 @pytest.mark.parametrize("alpha", [0.05, 0.2, 0.6])
 def test_conductor_reference_agrees_with_mitsuba(gl_ctx, alpha):
     assert_reference_agrees(gl_ctx, f"conductor-{alpha}")
+
+
+@pytest.mark.filterwarnings("ignore:.*Mitsuba's spot falls off")
+@pytest.mark.parametrize("name", [name for name in SCENES if name.startswith("lamp-")])
+def test_lights_agree_with_mitsuba_emitters(gl_ctx, name):
+    assert_reference_agrees(gl_ctx, name)
 
 
 def test_stored_mitsuba_renders_are_of_these_scenes():

@@ -120,6 +120,13 @@ PLANTS = (
     Plant("single-sided-culls-the-front", "fsgl/passes/gbuffer.py",
           'self.ctx.front_face, self.ctx.cull_face = "ccw", "back"', 'self.ctx.front_face, self.ctx.cull_face = "ccw", "front"',
           ("tests/test_gltf_render.py::test_a_single_sided_material_is_culled_from_behind_for_the_camera",)),
+    Plant("voxel-shadow-rays-past-the-light", "glsl/visibility/voxel.glsl",
+          "min(min(tmax.x, min(tmax.y, tmax.z)), t_max / voxel_size)", "min(tmax.x, min(tmax.y, tmax.z))",
+          ("tests/test_lights.py::test_shadow_rays_stop_at_the_light[voxel]",)),
+    Plant("spot-ramp-not-squared", "glsl/lighting/punctual.glsl", "falloff *= s_cone * s_cone;", "falloff *= s_cone;",
+          ("tests/test_lights.py::test_a_light_gives_its_irradiance_exactly[spot]",)),
+    Plant("gltf-light-shines-along-plus-z", "fsgl/gltf_lights.py", "-placed[:, 2]", "placed[:, 2]",
+          ("tests/test_lights.py::test_gltf_lights_are_placed_by_their_nodes",)),
 )
 
 

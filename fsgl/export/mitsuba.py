@@ -75,6 +75,7 @@ from fsgl.atomic import write_atomically
 from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_decode, write_image
+from fsgl.lights import Light
 from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
@@ -95,6 +96,14 @@ class _LookAt:
     origin: tuple[float, float, float]
     target: tuple[float, float, float]
     up: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class _Vector:
+    """A point (``tag`` "point") or direction ("vector") in world space."""
+
+    value: tuple[float, float, float]
+    tag: str
 
 
 @dataclass(frozen=True)
@@ -135,7 +144,7 @@ class _Geometry:
     emitter: _Plugin | None = None
 
 
-_Value = Union[bool, int, float, str, _Rgb, _LookAt, _RotateY, _Radiance, _Image, _Plugin]
+_Value = Union[bool, int, float, str, _Rgb, _Vector, _LookAt, _RotateY, _Radiance, _Image, _Plugin]
 
 
 def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
@@ -155,10 +164,13 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
             "to_world": _LookAt(cam.eye, cam.target, cam.up),
             "film": film,
             "sampler": _Plugin("sampler", "independent", {"sample_count": spp})}),
-        "environment": _Plugin("emitter", "envmap", {
-            "radiance": _Radiance(radiance), "scale": float(env.scale),
-            "to_world": _RotateY(float(env.rotation_deg))}),
     }
+    # A black sky (a night scene lit by its lamps) is left out: Mitsuba would spend half its
+    # emitter samples on it.
+    if env.scale > 0 and radiance.max() > 0:
+        tree["environment"] = _Plugin("emitter", "envmap", {
+            "radiance": _Radiance(radiance), "scale": float(env.scale),
+            "to_world": _RotateY(float(env.rotation_deg))})
     for i, obj in enumerate(scene.objects):
         if obj.mesh.colors is not None:
             warnings.warn(f"{obj.name}: its vertex colours are not exported to Mitsuba (the material's own "
@@ -175,7 +187,28 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
             warnings.warn(f"{obj.name}: exported two-sided; fsgl's camera sees its front faces only",
                           stacklevel=3)
         tree[key] = _Geometry(obj.world_mesh(), _Plugin("bsdf", "twosided", {"material": bsdf}), emitter)
+    for i, light in enumerate(scene.lights):
+        tree[f"light{i:02d}"] = _light(light)
     return tree
+
+
+def _light(light: Light) -> _Plugin:
+    """A punctual light as Mitsuba's emitter of the same irradiance or intensity (fsgl.lights)."""
+    radiant = _Rgb(tuple(float(v) for v in light.radiant))  # type: ignore[arg-type]
+    if light.range is not None and light.kind != "directional":
+        warnings.warn(f"light {light.name!r}: its range is not exported (Mitsuba's lights reach everywhere)",
+                      stacklevel=4)
+    if light.kind == "directional":
+        return _Plugin("emitter", "directional", {"direction": _Vector(light.direction, "vector"), "irradiance": radiant})
+    if light.kind == "point":
+        return _Plugin("emitter", "point", {"position": _Vector(light.position, "point"), "intensity": radiant})
+    warnings.warn(f"light {light.name!r}: Mitsuba's spot falls off linearly in angle between the cones, "
+                  f"glTF's (fsgl's) as the square of a ramp in cos", stacklevel=4)
+    target = tuple(float(p + d) for p, d in zip(light.position, light.unit_direction))
+    up = (1.0, 0.0, 0.0) if abs(light.unit_direction[1]) > 0.9 else (0.0, 1.0, 0.0)
+    return _Plugin("emitter", "spot", {
+        "to_world": _LookAt(light.position, target, up), "intensity": radiant,  # type: ignore[arg-type]
+        "cutoff_angle": float(light.outer_cone_deg), "beam_width": float(light.inner_cone_deg)})
 
 
 # -- materials: kind -> (the BSDF plugin, an area emitter or None) --------------------------
@@ -325,6 +358,8 @@ def _xml_property(parent: ET.Element, name: str, value: _Value, files: Path) -> 
         ET.SubElement(parent, "string", name=name, value=value)
     elif isinstance(value, _Rgb):
         ET.SubElement(parent, "rgb", name=name, value=vec(value.value))
+    elif isinstance(value, _Vector):
+        ET.SubElement(parent, value.tag, name=name, value=vec(value.value))
     elif isinstance(value, _LookAt):
         transform = ET.SubElement(parent, "transform", name=name)
         ET.SubElement(transform, "lookat", origin=vec(value.origin), target=vec(value.target),
@@ -471,6 +506,8 @@ def _dict_value(mi: Any, value: _Value) -> Any:
         return _dict_plugin(mi, value)
     if isinstance(value, _Rgb):
         return {"type": "rgb", "value": list(value.value)}
+    if isinstance(value, _Vector):
+        return list(value.value)
     if isinstance(value, _LookAt):
         return mi.ScalarTransform4f().look_at(origin=list(value.origin),
                                               target=list(value.target), up=list(value.up))

@@ -23,6 +23,7 @@ BINDING_VOXEL_BITS = 6           # glsl/visibility/voxel_grid.glsl (fsgl/visibil
 BINDING_CUBE_OBJECTS = 7         # glsl/visibility/cube.glsl (fsgl/visibility/cube.py)
 BINDING_VOXELIZE_TRIANGLES = 8   # glsl/visibility/voxel/voxelize.comp
 BINDING_VOXELIZE_JOBS = 9        # glsl/visibility/voxel/voxelize.comp
+BINDING_LIGHTS = 10              # glsl/lighting/punctual.glsl (fsgl/lights.py)
 
 # -- texture units: the value of a sampler2D uniform ------------------------------------------
 UNIT_GBUFFER_POSITION = 0        # glsl/lighting/surface.glsl: gbuffer_<target>, in the order

@@ -1,4 +1,5 @@
-"""Lighting pass: per pixel, the selected sampler's estimate of direct environment light."""
+"""Lighting pass: per pixel, the selected sampler's estimate of direct environment light,
+plus the punctual lights' (fsgl.lights)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,12 @@ import numpy as np
 
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, TEXTURE_UNITS, UNIT_EDGE_MASK,
-                              UNIT_ENV_IMPORTANCE, UNIT_ENV_TEXELS)
+from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, BINDING_LIGHTS, TEXTURE_UNITS,
+                              UNIT_EDGE_MASK, UNIT_ENV_IMPORTANCE, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.texel_textures import texel_texture
 from fsgl.gl.uniforms import set_uniform
+from fsgl.lights import Light, light_records
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
 from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
@@ -110,7 +112,7 @@ def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> moderngl.Texture:
 
 class LightingPass:
     def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, environment: EnvironmentTextures,
-                 shadow_offset: float, glossy: bool = False) -> None:
+                 shadow_offset: float, glossy: bool = False, lights: tuple[Light, ...] = ()) -> None:
         self.ctx = ctx
         # GLOSSY_MATERIALS = 0 compiles the Lambertian BSDF alone (glsl/materials/bsdf.glsl):
         # a scene of diffuse objects pays nothing for the other kinds.
@@ -123,6 +125,9 @@ class LightingPass:
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
         self._no_mask = texel_texture(ctx, 1, 1, 1, "f1", b"\x01")  # the mask's format and kind of size
+        # LIGHT_COUNT is compiled in: a scene without lights runs no light code at all.
+        self.light_count = len(lights)
+        self._lights = ctx.buffer(light_records(lights)) if lights else None
 
     def _program(self, settings: RenderSettings, spp: int,
                  visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
@@ -135,6 +140,7 @@ class LightingPass:
         if key not in self._programs:
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", **compiled, "GLOSSY_MATERIALS": int(self.glossy),
+                       "LIGHT_COUNT": self.light_count,
                        **visibility_defines(settings.visibility), **visibility.defines, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
@@ -160,6 +166,8 @@ class LightingPass:
             # A diffuse-only program (GLOSSY_MATERIALS 0) reads no material parameters.
             set_uniform(program, f"gbuffer_{gtarget.name}", unit, optional=gtarget.name == "material" and not self.glossy)
         self.environment.bind(program)
+        if self._lights is not None:
+            self._lights.bind_to_storage_buffer(BINDING_LIGHTS)
         visibility.bind(program)
         right, up, forward = camera.basis()
         t = math.tan(math.radians(camera.fov_y) / 2.0)
@@ -188,6 +196,8 @@ class LightingPass:
 
     def release(self) -> None:
         self._no_mask.release()
+        if self._lights is not None:
+            self._lights.release()
         for _, vao in self._programs.values():
             vao.release()  # the programs are the context's (fsgl.gl.shaders)
         self._programs.clear()

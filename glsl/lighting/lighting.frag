@@ -1,5 +1,6 @@
 #version 430
-// Lighting pass: one sampler's estimate per pixel (SAMPLER_GLSL names its file); pixels
+// Lighting pass: one sampler's estimate per pixel (SAMPLER_GLSL names its file) plus the
+// punctual lights' exact share (punctual.glsl); pixels
 // without geometry show the environment along the camera ray, or nothing (alpha 0).
 #include "../common/constants.glsl"
 #include "../common/random.glsl"
@@ -10,6 +11,7 @@
 #include "surface.glsl"
 #include "../materials/ggx.glsl"
 #include "../materials/bsdf.glsl"
+#include "punctual.glsl"
 
 uniform vec3 camera_right, camera_up, camera_forward;
 uniform vec2 camera_tan;   // (tan(fov_y/2) * aspect, tan(fov_y/2))
@@ -53,5 +55,5 @@ void main() {
     }
     // Not from the seed: a deterministic sampler (fs) stays so; passes and frames differ.
     shadow_rays_begin(seed_for(pixel, pass_index * GOLDEN_RATIO_32, STREAM_SHADOW_RAYS));
-    color = vec4(s.emission + estimate(s, pixel), 1.0);
+    color = vec4(s.emission + estimate(s, pixel) + punctual_lights(s), 1.0);
 }

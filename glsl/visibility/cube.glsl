@@ -2,7 +2,8 @@
 // (distance impostors, Szirmay-Kalos et al. 2005). The atlas, the records and every
 // constant here are made by fsgl/visibility/cube.py, whose docstring describes the method.
 //
-//   bool cube_occluded(origin, w)   does an impostor surface cross origin + t w, t > 0?
+//   bool cube_occluded(origin, w, t_max)   does an impostor surface cross origin + t w,
+//                                          0 < t < t_max (w unit length)?
 //
 // Compiled into every lighting program (visibility.glsl includes all modes); unused, it
 // is optimised away with its texture and buffer: texture unit UNIT_CUBE_ATLAS, storage
@@ -139,7 +140,7 @@ vec2 cube_box_chord(vec3 q0, vec3 inv, vec3 lo, vec3 hi) {
     return vec2(max(max(tn.x, tn.y), max(tn.z, 0.0)), min(min(tf.x, tf.y), tf.z));
 }
 
-bool cube_object_occluded(int k, vec3 origin, vec3 w, float jitter) {
+bool cube_object_occluded(int k, vec3 origin, vec3 w, float t_max, float jitter) {
     int base = CUBE_RECORD * k;
     vec4 r0 = cube_objects[base];
     vec4 r1 = cube_objects[base + 1];
@@ -157,9 +158,9 @@ bool cube_object_occluded(int k, vec3 origin, vec3 w, float jitter) {
     vec3 safe_dq = mix(dq, mix(vec3(1e-20), vec3(-1e-20), lessThan(dq, vec3(0.0))), lessThan(abs(dq), vec3(1e-20)));
     vec3 inv = 1.0 / safe_dq;
     vec2 tight = cube_box_chord(q0, inv, lo.xyz, hi);
-    if (tight.x > tight.y) return false;
+    if (tight.x > min(tight.y, t_max)) return false;
     vec2 chord = cube_box_chord(q0, inv, lo.xyz - lo.w, hi + lo.w);
-    float ta = chord.x, tb = chord.y;
+    float ta = chord.x, tb = min(chord.y, t_max);
     // ... and in the shell r_min <= |q| <= r_max around c that holds every surface.
     float r_min = r2.w, r_max = r3.w;
     float A = max(dot(dq, dq), 1e-30), B = dot(q0, dq), C = dot(q0, q0);
@@ -185,10 +186,10 @@ bool cube_object_occluded(int k, vec3 origin, vec3 w, float jitter) {
         || (far_steps > 0 && cube_march(q0, dq, ti1, tb, far_steps, jitter, block));
 }
 
-bool cube_occluded(vec3 origin, vec3 w) {
+bool cube_occluded(vec3 origin, vec3 w, float t_max) {
     float jitter = cube_next_jitter();
     for (int k = 0; k < cube_object_count; ++k) {
-        if (cube_object_occluded(k, origin, w, jitter)) return true;
+        if (cube_object_occluded(k, origin, w, t_max, jitter)) return true;
     }
     return false;
 }

@@ -1,5 +1,6 @@
 // occluded(position, normal, w): does the scene block the shadow ray that leaves surface
-// point `position` (geometric normal `normal`, toward w's side) in direction w? The
+// point `position` (geometric normal `normal`, toward w's side) in unit direction w?
+// occluded_within(..., t_max): within distance t_max of it (a point light's). The
 // VISIBILITY define picks the mode, and one VISIBILITY_<MODE> define per mode names its
 // number: fsgl.visibility.visibility_defines(mode) gives them all (fsgl/visibility/).
 // Each mode moves the origin off the surface in its own way.
@@ -20,16 +21,22 @@ void shadow_rays_begin(uint key) {
 
 uniform float shadow_offset;  // along the normal, 1e-4 x the scene diagonal (fsgl/geometry.py)
 
-bool occluded(vec3 position, vec3 normal, vec3 w) {
+const float UNLIMITED = 1e30;  // a shadow ray's t_max toward the environment
+
+bool occluded_within(vec3 position, vec3 normal, vec3 w, float t_max) {
 #if VISIBILITY == VISIBILITY_EXACT
-    return bvh_occluded(position + normal * shadow_offset, w, 1e30);
+    return bvh_occluded(position + normal * shadow_offset, w, t_max);
 #elif VISIBILITY == VISIBILITY_VOXEL
-    return voxel_occluded(position, normal, w);
+    return voxel_occluded(position, normal, w, t_max);
 #elif VISIBILITY == VISIBILITY_CUBE
-    return cube_occluded(position + normal * shadow_offset, w);
+    return cube_occluded(position + normal * shadow_offset, w, t_max);
 #elif VISIBILITY == VISIBILITY_NONE
     return false;  // no shadows: tools/bench_visibility.py times the pass without visibility
 #else
 #error "VISIBILITY must be one of VISIBILITY_EXACT, _VOXEL, _CUBE or _NONE (benchmarks only)"
 #endif
+}
+
+bool occluded(vec3 position, vec3 normal, vec3 w) {
+    return occluded_within(position, normal, w, UNLIMITED);
 }

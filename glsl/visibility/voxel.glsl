@@ -13,7 +13,8 @@ uniform float voxel_normal_offset;  // in voxels
 const int VOXEL_MAX_STEPS = 4096;   // a ray that has not ended by then counts as blocked
 const float VOXEL_NUDGE = 1e-4;     // past a cell's exit face, in level-0 voxels
 
-bool voxel_occluded(vec3 position, vec3 normal, vec3 w) {
+// t_max: the ray's length in world units (from `position`, before the offset).
+bool voxel_occluded(vec3 position, vec3 normal, vec3 w, float t_max) {
     vec3 p = (position - voxel_origin) / voxel_size + normal * voxel_normal_offset;
     // |d| components below 1e-20 become +1e-20 (everywhere below, so the exit faces
     // agree with 1/d): 1/d stays finite and no 0 * inf = NaN appears.
@@ -23,7 +24,7 @@ bool voxel_occluded(vec3 position, vec3 normal, vec3 w) {
     vec3 t0 = (vec3(0.0) - p) * inv, t1 = (vec3(voxel_dims) - p) * inv;
     vec3 tmin = min(t0, t1), tmax = max(t0, t1);
     float t = max(0.0, max(tmin.x, max(tmin.y, tmin.z)));
-    float t_end = min(tmax.x, min(tmax.y, tmax.z));
+    float t_end = min(min(tmax.x, min(tmax.y, tmax.z)), t_max / voxel_size);
     int level = 0;
     for (int i = 0; i < VOXEL_MAX_STEPS; ++i) {
         if (t >= t_end) return false;  // left the grid: nothing else is voxelised
