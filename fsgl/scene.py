@@ -258,8 +258,8 @@ class Scene:
     def from_pyrender(scene: Any, environment: Environment, width: int = 512,
                       height: int = 384) -> "Scene":
         """A Scene from a pyrender.Scene: its meshes with their MetallicRoughnessMaterial
-        (factors and textures, doubleSided) and vertex colours, its lights (pyrender_light)
-        and its main camera (else the framing rule's). Alpha modes are not read."""
+        (factors, textures, doubleSided, alphaMode and alphaCutoff) and vertex colours, its
+        lights (pyrender_light) and its main camera (else the framing rule's)."""
         objects = []
         for node in scene.mesh_nodes:
             pose = np.asarray(scene.get_pose(node), dtype=np.float64)
@@ -336,9 +336,12 @@ def pyrender_material(material: Any, what: str) -> Pbr | None:
         if source is not None:
             textures[field_name] = texture_from_pil(source, f"{what}: {attribute}") if hasattr(source, "mode") \
                 else Texture(np.ascontiguousarray(np.asarray(source)))
-    base = material.baseColorFactor if material.baseColorFactor is not None else (1.0, 1.0, 1.0, 1.0)
+    base = np.ravel(material.baseColorFactor if material.baseColorFactor is not None else (1.0, 1.0, 1.0, 1.0))
     emissive = material.emissiveFactor if material.emissiveFactor is not None else (0.0, 0.0, 0.0)
-    return Pbr(base_color=tuple(float(np.clip(c, 0, 1)) for c in np.ravel(base)[:3]),
+    return Pbr(base_color=tuple(float(np.clip(c, 0, 1)) for c in base[:3]),
+               base_alpha=float(np.clip(base[3], 0, 1)) if len(base) == 4 else 1.0,
+               alpha_mode=str(getattr(material, "alphaMode", None) or "OPAQUE").lower(),
+               alpha_cutoff=0.5 if getattr(material, "alphaCutoff", None) is None else float(np.clip(material.alphaCutoff, 0, 1)),
                metallic=float(np.clip(1.0 if material.metallicFactor is None else material.metallicFactor, 0, 1)),
                roughness=float(np.clip(1.0 if material.roughnessFactor is None else material.roughnessFactor, 0, 1)),
                emissive=tuple(float(max(e, 0.0)) for e in np.ravel(emissive)[:3]), **textures)
@@ -429,7 +432,7 @@ MATERIAL_KEYS: dict[str, tuple[str, ...]] = {
 DEFAULT_MATERIAL = "diffuse"
 # A material field's TOML type, by its annotation (the classes' own words for them).
 _MATERIAL_FIELD_TYPES: dict[str, type | tuple[type, ...]] = {
-    "RGB": list, "float": (int, float), "Texture | None": (str, dict)}
+    "RGB": list, "float": (int, float), "str": str, "Texture | None": (str, dict)}
 _MATERIAL_SCHEMA: dict[str, type | tuple[type, ...]] = {
     f.name: _MATERIAL_FIELD_TYPES[str(f.type)] for kind in MATERIALS.values() for f in fields(kind) if f.init}
 
@@ -630,6 +633,8 @@ def _material(table: dict[str, Any], base: Path, textures: dict[tuple[Path, tupl
         value = table[key]
         if key.endswith("_texture"):
             values[key] = _texture(value, key, base, textures)
+        elif isinstance(value, str):  # a choice (alpha_mode): the material checks it
+            values[key] = value
         elif isinstance(value, list):
             values[key] = _vec3(table, key, "object", (0, 0, 0))
         else:

@@ -119,6 +119,8 @@ def _material_lines(obj: SceneObject, folder: Path, stem: str, meshes: dict[Path
             slot = key.removesuffix("_texture")
             value_text = _texture_value(value, folder, f"{stem}.{_file_stem(obj.name)}.{slot}", meshes, textures)
             lines.append(f"{key} = {value_text}")
+        elif isinstance(value, str):
+            lines.append(f"{key} = {_string(value)}")
         elif value is not None:
             lines.append(f"{key} = {_number(value) if isinstance(value, float) else _numbers(value)}")
     return lines

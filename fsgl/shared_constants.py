@@ -29,6 +29,7 @@ STREAM_FS_MIS_ENV = 8
 STREAM_FS_PRODUCT = 9
 STREAM_SHADOW_RAYS = 10  # the per-query variation of a visibility mode (the cube march's jitter)
 STREAM_FS_PRODUCT_LIGHTS = 11  # fs-product's light-block samples on a glossy pixel
+STREAM_COVERAGE = 12     # the G-buffer's "blend" decisions (glsl/gbuffer/coverage.glsl)
 
 # -- sequences ---------------------------------------------------------------------------------
 GOLDEN_RATIO_32 = 0x9E3779B9        # 2^32 / phi: a new seed per pass (glsl/lighting/pixel_sampling.glsl)
@@ -61,6 +62,11 @@ PRODUCT_LIGHT_BLOCKS = 48           # the map's most probable blocks, weighted p
 MATERIAL_DIFFUSE = 0
 MATERIAL_CONDUCTOR = 1
 MATERIAL_PBR = 2
+
+# -- alpha modes, the coverage tests' codes (fsgl.materials.ALPHA_MODES, in that order) -----------
+ALPHA_OPAQUE = 0
+ALPHA_MASK = 1
+ALPHA_BLEND = 2
 
 _TABLE = dict(globals())
 UINTS: dict[str, int] = {name: value for name, value in _TABLE.items()

@@ -58,16 +58,20 @@ def model_material(geometry: Any, what: str, folder: Path, gltf: GltfMaterials |
 
 def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) -> Pbr | Unlit:
     """glTF's defaults where a factor is absent (trimesh gives None): base colour 1,
-    metallic 1, roughness 1, emissive 0. Where the glTF's own material matches trimesh's
-    (GltfMaterials.matching), its factors are the file's floats and its textures keep
-    their samplers' wrap modes and the normal scale; elsewhere the base colour is
-    trimesh's 8-bit one (1/255), wraps repeat and the normal scale 1."""
+    metallic 1, roughness 1, emissive 0, alpha mode opaque, cutoff 0.5. Where the glTF's
+    own material matches trimesh's (GltfMaterials.matching), its factors are the file's
+    floats and its textures keep their samplers' wrap modes and the normal scale;
+    elsewhere the base colour (and its alpha) is trimesh's 8-bit one (1/255), wraps repeat
+    and the normal scale 1."""
     own = gltf.matching(material) if gltf is not None else None
     base = material.baseColorFactor
     if own is not None and own.base_color is not None:
         base_color = _clipped_rgb(np.asarray(own.base_color, np.float64)[:3])
+        base_alpha = float(np.clip(own.base_color[3], 0.0, 1.0)) if len(own.base_color) == 4 else 1.0
     else:
         base_color = (1.0, 1.0, 1.0) if base is None else _clipped_rgb(np.asarray(base, np.float64)[:3] / 255.0)
+        rgba = np.ravel(base) if base is not None else ()
+        base_alpha = float(np.clip(rgba[3] / 255.0, 0.0, 1.0)) if len(rgba) == 4 else 1.0
     emissive = np.zeros(3) if material.emissiveFactor is None else np.maximum(np.ravel(material.emissiveFactor)[:3], 0.0)
     if own is not None:
         emissive = emissive * own.emissive_strength
@@ -96,7 +100,9 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
                roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),
                emissive=tuple(float(e) for e in emissive),
                normal_scale=own.normal_scale if own is not None else 1.0,
-               **textures)
+               alpha_mode=(material.alphaMode or "OPAQUE").lower(),
+               alpha_cutoff=0.5 if material.alphaCutoff is None else float(np.clip(material.alphaCutoff, 0, 1)),
+               base_alpha=base_alpha, **textures)
 
 
 REPEAT = ("repeat", "repeat")  # glTF's wrap where no sampler says otherwise

@@ -54,7 +54,11 @@ Materials (``SceneObject.bsdf``), one entry of ``_SURFACES`` each, inside ``twos
   normal map (normal_scale applied) raw under a ``normalmap`` wrapper. A wrap mode is
   Mitsuba's one per texture: glTF's s mode. Emission becomes an ``area`` emitter of the
   emissive radiance (× the emissive texture, as a linear EXR); Mitsuba's area lights emit
-  on the front side only.
+  on the front side only. A cut-out pbr (alpha mode "mask" or "blend") is wrapped in a
+  ``mask`` of its coverage (``_opacity``).
+
+Lights (fsgl.lights) become ``directional``, ``point`` and ``spot`` emitters of the same
+irradiance or intensity (``_light``); a black environment is left out.
 """
 
 from __future__ import annotations
@@ -76,7 +80,7 @@ from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_decode, write_image
 from fsgl.lights import Light
-from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit
+from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit, is_cut_out
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
 from fsgl.scene import Scene
@@ -186,7 +190,10 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
         if not obj.double_sided:  # Mitsuba's one-sided BSDFs are black from behind, not culled
             warnings.warn(f"{obj.name}: exported two-sided; fsgl's camera sees its front faces only",
                           stacklevel=3)
-        tree[key] = _Geometry(obj.world_mesh(), _Plugin("bsdf", "twosided", {"material": bsdf}), emitter)
+        surface_bsdf = _Plugin("bsdf", "twosided", {"material": bsdf})
+        if is_cut_out(material):
+            surface_bsdf = _Plugin("bsdf", "mask", {"opacity": _opacity(material, key), "bsdf": surface_bsdf})
+        tree[key] = _Geometry(obj.world_mesh(), surface_bsdf, emitter)
     for i, light in enumerate(scene.lights):
         tree[f"light{i:02d}"] = _light(light)
     return tree
@@ -252,6 +259,23 @@ def _pbr(material: Pbr, key: str) -> _Surface:
             radiance = _bitmap(material.emissive_texture, f"{key}_emission", linear, "exr")
         emitter = _Plugin("emitter", "area", {"radiance": radiance})
     return bsdf, emitter
+
+
+def _opacity(material: Pbr, key: str) -> _Value:
+    """Mitsuba's ``mask`` opacity of a cut-out material: "blend" its coverage (base_alpha ×
+    the base colour texture's alpha), "mask" that coverage against the cutoff, 0 or 1 per
+    texel (Mitsuba filters the texels, fsgl the coverage before its cutoff: edges differ
+    within a texel). Vertex alphas are not exported. Mitsuba's `direct` integrator ends a
+    camera ray in a mask's hole (black there) rather than continuing it: render such an
+    export with `path`."""
+    texture = material.base_color_texture
+    if texture is None or texture.pixels.shape[2] not in (2, 4):
+        coverage = material.base_alpha
+        return float(coverage >= material.alpha_cutoff) if material.alpha_mode == "mask" else float(coverage)
+    coverage_map = texture.linear(srgb=False)[..., 3:4] * material.base_alpha
+    if material.alpha_mode == "mask":
+        coverage_map = (coverage_map >= material.alpha_cutoff).astype(np.float32)
+    return _bitmap(texture, f"{key}_opacity", coverage_map, "raw")
 
 
 def _unlit(material: Unlit, key: str) -> _Surface:

@@ -1,7 +1,8 @@
 """Materials (fsgl/materials/material.py) and their BSDFs' numpy twins (bsdf.py, ggx.py),
 mirrored in glsl/materials/."""
 
-from fsgl.materials.material import (MATERIALS, TEXTURE_SLOT_DEFINES, TEXTURE_SLOTS, BsdfParams, Conductor, Diffuse,
-                                     Material, Pbr, Texture, Unlit)
+from fsgl.materials.material import (ALPHA_MODES, MATERIALS, TEXTURE_SLOT_DEFINES, TEXTURE_SLOTS, BsdfParams, Conductor,
+                                     Diffuse, Material, Pbr, Texture, Unlit, is_cut_out)
 
-__all__ = ["MATERIALS", "TEXTURE_SLOT_DEFINES", "TEXTURE_SLOTS", "BsdfParams", "Conductor", "Diffuse", "Material", "Pbr", "Texture", "Unlit"]
+__all__ = ["ALPHA_MODES", "MATERIALS", "TEXTURE_SLOT_DEFINES", "TEXTURE_SLOTS", "BsdfParams", "Conductor", "Diffuse",
+           "Material", "Pbr", "Texture", "Unlit", "is_cut_out"]

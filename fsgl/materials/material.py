@@ -203,6 +203,9 @@ class Conductor:
         return {}
 
 
+ALPHA_MODES = ("opaque", "mask", "blend")  # glTF's alphaMode, lower case; ALPHA_<MODE> its index
+
+
 @dataclass(frozen=True)
 class Pbr:
     """glTF 2.0 metallic-roughness (its specification's Appendix B): a Lambertian base
@@ -212,6 +215,11 @@ class Pbr:
     Textures multiply their factors as glTF says: ``base_color_texture`` and
     ``emissive_texture`` sRGB-encoded, ``metallic_roughness_texture`` linear (B metallic,
     G roughness), ``normal_texture`` a tangent-space normal map (linear).
+
+    Coverage, glTF's alpha (docs/conventions.md 5, "Alpha"): a = ``base_alpha`` × the base
+    colour texture's alpha × the vertex colour's alpha; ``alpha_mode`` "opaque" ignores it,
+    "mask" keeps the surface where a >= ``alpha_cutoff`` and leaves a hole elsewhere, and
+    "blend" covers the fraction a of what lies behind, for the camera and for shadow rays.
     """
 
     base_color: RGB = DEFAULT_ALBEDO
@@ -223,9 +231,16 @@ class Pbr:
     normal_texture: Texture | None = None
     emissive_texture: Texture | None = None
     normal_scale: float = 1.0
+    alpha_mode: str = "opaque"
+    alpha_cutoff: float = 0.5
+    base_alpha: float = 1.0
     kind: str = field(default="pbr", init=False)
 
     def __post_init__(self) -> None:
+        if self.alpha_mode not in ALPHA_MODES:
+            raise FsglError(f"alpha_mode must be one of {', '.join(ALPHA_MODES)}, got {self.alpha_mode!r}")
+        object.__setattr__(self, "alpha_cutoff", _unit(self.alpha_cutoff, "alpha_cutoff"))
+        object.__setattr__(self, "base_alpha", _unit(self.base_alpha, "base_alpha"))
         object.__setattr__(self, "base_color", _rgb(self.base_color, "base_color"))
         object.__setattr__(self, "metallic", _unit(self.metallic, "metallic"))
         object.__setattr__(self, "roughness", _unit(self.roughness, "roughness"))
@@ -237,7 +252,9 @@ class Pbr:
 
     @property
     def alpha(self) -> float:
+        """The GGX alpha (not coverage: that is ``alpha_mode``'s)."""
         return max(ALPHA_MIN, self.roughness * self.roughness)
+
 
     def gpu(self) -> BsdfParams:
         return BsdfParams(PBR, self.base_color, self.metallic, self.alpha, self.emissive)
@@ -270,6 +287,12 @@ class Unlit:
 
 
 Material = Union[Diffuse, Conductor, Pbr, Unlit]
+
+
+def is_cut_out(material: Material) -> bool:
+    """Whether the material's coverage matters (a Pbr of alpha mode "mask" or "blend"):
+    the G-buffer and the shadow rays then test it."""
+    return isinstance(material, Pbr) and material.alpha_mode != "opaque"
 MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr, "unlit": Unlit}
 # The G-buffer pass's texture slots (glsl/gbuffer/material.glsl) and whether each is
 # sRGB-encoded (glTF 2.0, section 3.9): colour multiplies the albedo / base colour,

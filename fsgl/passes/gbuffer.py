@@ -18,10 +18,11 @@ from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FACE_NORMALS
 from fsgl.gl.texel_textures import texel_size, texel_texture
 from fsgl.gl.uniforms import set_uniform
-from fsgl.materials import TEXTURE_SLOT_DEFINES
+from fsgl.materials import TEXTURE_SLOT_DEFINES, is_cut_out
 from fsgl.passes.gbuffer_layout import CHANNELS, TARGETS
 from fsgl.passes.gbuffer_materials import MaterialDraws
 from fsgl.scene import Camera
+from fsgl.shared_constants import GOLDEN_RATIO_32
 
 # A vec4 per triangle, read by gl_PrimitiveID (glsl/gbuffer/gbuffer.frag): xyz its geometric
 # normal, w its object's index (exact in float32 below 2^24 objects), which the fragment
@@ -81,12 +82,23 @@ def vertex_tangents(mesh: Mesh) -> np.ndarray:
     return np.zeros((len(mesh.vertices), 4), np.float32) if mesh.tangents is None else mesh.tangents
 
 
+def coverage_seed(jitter: tuple[float, float]) -> int:
+    """The "blend" decisions' seed of a G-buffer pass at sub-pixel ``jitter``: the same
+    position decides the same (the G-buffer cache keeps passes by it), another anew."""
+    bits = np.array(jitter, np.float32).view(np.uint32).astype(np.uint64)
+    return int((bits[0] * GOLDEN_RATIO_32 + bits[1]) & 0xFFFFFFFF)
+
+
 class GBufferPass:
     def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> None:
         check_face_count(ctx, len(geometry.face_normals))
         self.ctx = ctx
         self.geometry = geometry
-        self.program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag", TEXTURE_SLOT_DEFINES)
+        # ALPHA_MATERIALS 0 compiles no coverage test (glsl/gbuffer/coverage.glsl): an opaque
+        # scene's fragments are never discarded and keep the early depth test.
+        self.cut_out = any(is_cut_out(material) for material in geometry.materials)
+        self.program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag",
+                                      {**TEXTURE_SLOT_DEFINES, "ALPHA_MATERIALS": int(self.cut_out)})
         self.vao: moderngl.VertexArray | None = None
         self._buffers: list[moderngl.Buffer] = []
         self.materials = MaterialDraws(ctx, geometry.materials)
@@ -130,6 +142,8 @@ class GBufferPass:
             self.program["view_projection"].write(view_projection.T.astype("f4").tobytes())
             self.program["view"].write(view.T.astype("f4").tobytes())
             self.program["eye"].value = tuple(float(x) for x in camera.eye)
+            if self.cut_out:
+                set_uniform(self.program, "coverage_seed", coverage_seed(jitter))
             self.face_normals.bind_to_storage_buffer(BINDING_FACE_NORMALS)
             # Every pass sets all of its state: a context shared with other code (pyrender,
             # a window's overlay) may come with blending or culling on.

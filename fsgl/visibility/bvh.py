@@ -29,7 +29,10 @@ triangle with three equal vertices (moderngl refuses zero-sized buffers), which 
 ``triangles`` (unit ``UNIT_BVH_TRIANGLES``): 12 words (3 texels) per triangle, in leaf order,
 ready for Möller–Trumbore::
 
-    [12j + 0:4] = v0.xyz, original index     [12j + 4:8] = v1 - v0, 0     [12j + 8:12] = v2 - v0, 0
+    [12j + 0:4] = v0.xyz, original index     [12j + 4:8] = v1 - v0, coverage     [12j + 8:12] = v2 - v0, 0
+
+``coverage`` is 0 for an opaque triangle, else 1 + its record in the cut-out tables
+(fsgl/visibility/bvh_alpha.py), read where the program has BVH_ALPHA.
 
 Degenerate triangles (``degenerate_triangles``) get zero edges: their determinant is then
 exactly 0 for every ray, and the shader rejects them.
@@ -58,6 +61,7 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import UNIT_BVH_NODES, UNIT_BVH_TRIANGLES
+from fsgl.visibility.bvh_alpha import CoverageBuffers, CoverageTables
 from fsgl.gl.texel_textures import never_power_of_two
 from fsgl.visibility.bvh_build import Level, half_area, split_levels
 from fsgl.visibility.interface import VisibilityOptions
@@ -98,26 +102,32 @@ def texture_rows(item_count: int, item_bytes: int) -> int:
 
 @dataclass(frozen=True, eq=False)
 class BvhTextures:
-    """The BVH's two textures on one GL context."""
+    """The BVH's two textures on one GL context, and its cut-out surfaces' coverage tables
+    where the scene has any (fsgl/visibility/bvh_alpha.py)."""
 
     nodes: moderngl.Texture
     triangles: moderngl.Texture
+    coverage: CoverageBuffers | None = None
     uses_shadow_offset = True  # rays start off the surface (glsl/visibility/bvh.glsl)
 
     @property
     def defines(self) -> dict[str, int]:
-        """None: glsl/visibility/bvh.glsl reads every BVH alike."""
-        return {}
+        """BVH_ALPHA: whether hits test their coverage (a scene with cut-out materials)."""
+        return {"BVH_ALPHA": int(self.coverage is not None)}
 
     def bind(self, program: moderngl.Program | None = None) -> None:
         """Bind at the fixed texture units that glsl/visibility/bvh.glsl declares (for any
         program: the BVH has no uniforms)."""
         self.nodes.use(UNIT_BVH_NODES)
         self.triangles.use(UNIT_BVH_TRIANGLES)
+        if self.coverage is not None:
+            self.coverage.bind()
 
     def release(self) -> None:
         self.nodes.release()
         self.triangles.release()
+        if self.coverage is not None:
+            self.coverage.release()
 
 
 def _texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
@@ -177,8 +187,9 @@ class Bvh:
         """(max(1, F),) int32 original index of each stored triangle."""
         return self.triangles[:, 0, 3].view(np.int32)
 
-    def upload(self, ctx: moderngl.Context) -> BvhTextures:
-        """Copy both arrays into textures on ``ctx``; bind them with ``bind()``."""
+    def upload(self, ctx: moderngl.Context, coverage: CoverageTables | None = None) -> BvhTextures:
+        """Copy both arrays into textures on ``ctx`` (and ``coverage``'s tables, whose
+        records this BVH was built with); bind them with ``bind()``."""
         limit = max_texture_rows(ctx)
         for name, array, item_bytes in (("node", self.nodes, NODE_BYTES), ("triangle", self.triangles, TRIANGLE_BYTES)):
             rows = texture_rows(len(array), item_bytes)
@@ -187,17 +198,20 @@ class Bvh:
                                 f"more than this OpenGL driver's {limit}; use fewer triangles")
         nodes = _texture(ctx, self.nodes)
         try:
-            return BvhTextures(nodes, _texture(ctx, self.triangles))
+            triangles = _texture(ctx, self.triangles)
         except BaseException:
             nodes.release()
             raise
+        return BvhTextures(nodes, triangles, coverage.upload(ctx) if coverage is not None else None)
 
 
 def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
           options: VisibilityOptions) -> BvhTextures:
     """The mode's structure (fsgl.visibility): the scene's BVH, uploaded to ``ctx``."""
     check_triangle_count(ctx, len(geometry.mesh.faces))
-    return build_bvh(geometry.triangles).upload(ctx)
+    coverage = CoverageTables.of(geometry, int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 16384))
+    records = coverage.triangle_records if coverage is not None else None
+    return build_bvh(geometry.triangles, records).upload(ctx, coverage)
 
 
 def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
@@ -212,8 +226,10 @@ def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
                         f"hold the BVH of at most {most} triangles; use fewer triangles (or a GPU driver)")
 
 
-def build_bvh(triangles: np.ndarray) -> Bvh:
-    """The BVH of ``triangles``, (F, 3, 3) world-space vertices (F may be 0)."""
+def build_bvh(triangles: np.ndarray, coverage_records: np.ndarray | None = None) -> Bvh:
+    """The BVH of ``triangles``, (F, 3, 3) world-space vertices (F may be 0);
+    ``coverage_records``: (F,) each triangle's coverage record + 1, 0 where opaque
+    (fsgl/visibility/bvh_alpha.py), stored in its word 1 .w."""
     tris = np.asarray(triangles, dtype=np.float32)
     if tris.ndim != 3 or tris.shape[1:] != (3, 3):
         raise ValueError(f"triangles must have shape (F, 3, 3), not {tris.shape}")
@@ -234,7 +250,10 @@ def build_bvh(triangles: np.ndarray) -> Bvh:
     depth = len(levels) - 1
     assert depth <= MAX_DEPTH, f"BVH depth {depth} exceeds the traversal stack"
     refs, child_lo, child_hi = _child_slots(levels, lo, hi)
-    return Bvh(_pack_nodes(refs, child_lo, child_hi), _pack_triangles(tris[order], order), count, depth)
+    packed = _pack_triangles(tris[order], order)
+    if coverage_records is not None and count:
+        packed[:, 1, 3] = coverage_records[order]
+    return Bvh(_pack_nodes(refs, child_lo, child_hi), packed, count, depth)
 
 
 # -- boxes and node order ----------------------------------------------------------------

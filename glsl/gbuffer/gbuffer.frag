@@ -6,8 +6,10 @@ uniform vec3 eye;
 uniform int primitive_base;  // the draw's first triangle: gl_PrimitiveID restarts per draw
 uniform bool vertex_colored; // whether the object's mesh has vertex colours (v_color)
 
+#include "../common/random.glsl"
 #include "shading_normal.glsl"
 #include "material.glsl"
+#include "coverage.glsl"
 
 // One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx);
 // w holds the triangle's object index (fsgl/passes/gbuffer.py).
@@ -29,6 +31,9 @@ layout(location = GBUFFER_LOCATION_MATERIAL) out vec4 out_material;    // metall
 layout(location = GBUFFER_LOCATION_EMISSION) out vec4 out_emission;    // rgb emitted radiance
 
 void main() {
+#if ALPHA_MATERIALS
+    if (!covered(v_uv, vertex_colored ? v_color.a : 1.0, primitive_base + gl_PrimitiveID)) discard;
+#endif
     vec3 to_eye = eye - v_position;
     vec4 face = face_normals[primitive_base + gl_PrimitiveID];
     vec3 ng = facing_geometric(face.xyz, to_eye);

@@ -9,6 +9,8 @@
 // |dir|), tmax may be huge (1e30 = to infinity), and a zero dir hits nothing. No offset
 // is applied: the caller moves shadow-ray origins off the surface.
 
+#include "../common/random.glsl"
+
 // Keep these three in sync with fsgl/visibility/bvh.py (tests/test_bvh.py checks them).
 // The texture units are fsgl/gl/bindings.py's (defined in every program).
 #define BVH_STACK_SIZE 32
@@ -65,12 +67,15 @@ float bvh_box_entry(vec3 lo, vec3 hi, vec3 origin, vec3 inv_dir, float tmax) {
     return t_near <= t_far ? t_near : -1.0;
 }
 
-// Möller–Trumbore against stored triangle j (v0, e1, e2): t, or -1 for a miss. Branch-
-// free because llvmpipe runs 8 rays in SIMD lanes anyway. Degenerate triangles have zero
-// edges, so det == 0 and they are rejected explicitly (not through NaN comparisons).
-float bvh_triangle_t(int j, vec3 origin, vec3 dir) {
+// Möller–Trumbore against stored triangle j (v0, e1, e2): t, or -1 for a miss, the hit's
+// barycentric weights of v1 and v2 in `uv`, and its coverage word (fsgl/visibility/bvh.py). Branch-free because llvmpipe runs 8
+// rays in SIMD lanes anyway. Degenerate triangles have zero edges, so det == 0 and they
+// are rejected explicitly (not through NaN comparisons).
+float bvh_triangle_t(int j, vec3 origin, vec3 dir, out vec2 uv, out float coverage) {
     vec3 v0 = bvh_triangle_word(j, 0).xyz;
-    vec3 e1 = bvh_triangle_word(j, 1).xyz;
+    vec4 word1 = bvh_triangle_word(j, 1);
+    vec3 e1 = word1.xyz;
+    coverage = word1.w;
     vec3 e2 = bvh_triangle_word(j, 2).xyz;
     vec3 p = cross(dir, e2);
     float det = dot(e1, p);
@@ -80,8 +85,72 @@ float bvh_triangle_t(int j, vec3 origin, vec3 dir) {
     float u = dot(s, p) * inv_det;
     float v = dot(dir, q) * inv_det;
     bool inside = det != 0.0 && u >= 0.0 && v >= 0.0 && u + v <= 1.0;
+    uv = vec2(u, v);
     return inside ? dot(e2, q) * inv_det : -1.0;
 }
+
+// Cut-out surfaces (fsgl/visibility/bvh_alpha.py, which documents the tables): a hit on a
+// triangle with a coverage record counts where its surface covers the hit point ("mask":
+// coverage >= cutoff; "blend": with probability = coverage, the ray's own random number).
+#if defined(BVH_ALPHA) && BVH_ALPHA
+#define ALPHA_TRIANGLE_RECORD 3
+#define ALPHA_MATERIAL_RECORD 5
+layout(std430, binding = BINDING_ALPHA_TRIANGLES) readonly buffer AlphaTriangles { vec4 alpha_triangles[]; };
+layout(std430, binding = BINDING_ALPHA_MATERIALS) readonly buffer AlphaMaterials { vec4 alpha_materials[]; };
+layout(binding = UNIT_ALPHA_ATLAS) uniform sampler2D alpha_atlas;  // R8, texels of every alpha texture
+
+uint bvh_alpha_state = 0u;  // this ray's stream: bvh_rays_begin(), then one step per query
+uint bvh_alpha_query = 0u;
+
+void bvh_rays_begin(uint key) {
+    bvh_alpha_state = key;
+}
+
+// Texel index i of a texture n texels long along one axis, wrapped as WRAP_CODES say
+// (mirrored_repeat was folded in texture coordinates before: its texels clamp).
+int bvh_alpha_wrap(int i, int n, float code) {
+    return code == 0.0 ? ((i % n) + n) % n : clamp(i, 0, n - 1);
+}
+
+// The coverage at barycentric weights uv of cut-out triangle record `record`.
+bool bvh_covers(int record, vec2 uv) {
+    vec4 t0 = alpha_triangles[ALPHA_TRIANGLE_RECORD * record];
+    vec4 t1 = alpha_triangles[ALPHA_TRIANGLE_RECORD * record + 1];
+    vec3 corner_alpha = alpha_triangles[ALPHA_TRIANGLE_RECORD * record + 2].xyz;
+    vec3 w = vec3(1.0 - uv.x - uv.y, uv);
+    int m = ALPHA_MATERIAL_RECORD * int(t1.z);
+    vec4 mode = alpha_materials[m];  // mode, cutoff, base alpha, has a texture
+    float a = mode.z * dot(w, corner_alpha);
+    if (mode.w != 0.0) {
+        vec4 place = alpha_materials[m + 1];
+        vec2 wrap = alpha_materials[m + 2].xy;
+        vec2 st = w.x * t0.xy + w.y * t0.zw + w.z * t1.xy;
+        st = vec2(dot(alpha_materials[m + 3].xyz, vec3(st, 1.0)), dot(alpha_materials[m + 4].xyz, vec3(st, 1.0)));
+        st = mix(st, 1.0 - abs(mod(st, 2.0) - 1.0), equal(wrap, vec2(2.0)));
+        // Bilinear at the base level, texel centres at .5 (as the G-buffer's sampler).
+        vec2 x = st * place.zw - 0.5;
+        ivec2 i0 = ivec2(floor(x));
+        vec2 f = x - vec2(i0);
+        ivec2 size = ivec2(place.zw), corner = ivec2(place.xy);
+        ivec2 lo = ivec2(bvh_alpha_wrap(i0.x, size.x, wrap.x), bvh_alpha_wrap(i0.y, size.y, wrap.y));
+        ivec2 hi = ivec2(bvh_alpha_wrap(i0.x + 1, size.x, wrap.x), bvh_alpha_wrap(i0.y + 1, size.y, wrap.y));
+        float a00 = texelFetch(alpha_atlas, corner + lo, 0).r, a10 = texelFetch(alpha_atlas, corner + ivec2(hi.x, lo.y), 0).r;
+        float a01 = texelFetch(alpha_atlas, corner + ivec2(lo.x, hi.y), 0).r, a11 = texelFetch(alpha_atlas, corner + hi, 0).r;
+        a *= mix(mix(a00, a10, f.x), mix(a01, a11, f.x), f.y);
+    }
+    if (mode.x == float(ALPHA_MASK)) return a >= mode.y;
+    uint state = bvh_alpha_query ^ uint(record) * GOLDEN_RATIO_32;
+    return rand01(state) < a;
+}
+
+// Whether a hit at barycentric weights uv on a triangle of coverage word `coverage` (1 +
+// its record, 0 opaque) stops the ray.
+bool bvh_blocks(float coverage, vec2 uv) {
+    return coverage == 0.0 || bvh_covers(int(coverage) - 1, uv);
+}
+#else
+void bvh_rays_begin(uint key) {}
+#endif
 
 // The one traversal behind both queries. Callers pass a constant any_hit, so after
 // inlining the compiler drops the branches of the other mode. Returns the stored index
@@ -104,6 +173,9 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
     int stack[BVH_STACK_SIZE];
     int sp = 0;
     int node = 0;  // interior: 0 <= node < BVH_DONE; a leaf: node < 0
+#if defined(BVH_ALPHA) && BVH_ALPHA
+    bvh_alpha_query = pcg_next(bvh_alpha_state);  // a "blend" surface's decisions, for this query
+#endif
 #ifdef BVH_COUNT_VISITS
     bvh_visited_nodes = 0;
     bvh_tested_triangles = 0;
@@ -132,15 +204,43 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
         int code = ~node;
         int first = code >> BVH_LEAF_COUNT_BITS;
         int end = first + (code & BVH_LEAF_COUNT_MASK) + 1;
+        // Opaque triangles first; a cut-out one that the ray meets is only noted here.
+        bool cut_out_met = false;
         for (int j = first; j < end; ++j) {
             BVH_COUNT(bvh_tested_triangles);
-            float t = bvh_triangle_t(j, origin, dir);
+            vec2 uv;
+            float coverage;
+            float t = bvh_triangle_t(j, origin, dir, uv, coverage);
+#if defined(BVH_ALPHA) && BVH_ALPHA
+            bool met = t > 0.0 && t < best;
+            cut_out_met = cut_out_met || (met && coverage != 0.0);
+            if (met && coverage == 0.0) {
+#else
             if (t > 0.0 && t < best) {
+#endif
                 best = t;
                 hit = j;
                 if (any_hit) break;
             }
         }
+#if defined(BVH_ALPHA) && BVH_ALPHA
+        // Then the leaf's cut-out triangles, where a ray met one: a loop that no SIMD lane
+        // enters is skipped by llvmpipe, where an if's body runs for all of them (testing
+        // coverage inside the loop above cost the default scene with a cut-out box 1.3x).
+        while (cut_out_met && !(any_hit && hit >= 0)) {
+            for (int j = first; j < end; ++j) {
+                vec2 uv;
+                float coverage;
+                float t = bvh_triangle_t(j, origin, dir, uv, coverage);
+                if (t > 0.0 && t < best && coverage != 0.0 && bvh_blocks(coverage, uv)) {
+                    best = t;
+                    hit = j;
+                    if (any_hit) break;
+                }
+            }
+            break;
+        }
+#endif
         if (any_hit && hit >= 0) break;
         node = sp > 0 ? stack[--sp] : BVH_DONE;
     }
