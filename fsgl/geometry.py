@@ -49,6 +49,11 @@ class SceneGeometry:
         return any(m.gpu().kind != DIFFUSE for m in self.materials)
 
     @property
+    def emissive(self) -> bool:
+        """Whether any object emits (fsgl/emitters.py: it lights the others)."""
+        return any(max(m.gpu().emission) > 0.0 for m in self.materials)
+
+    @property
     def triangles(self) -> np.ndarray:
         """(F, 3, 3) float32 vertex positions, the BVH's input."""
         return self.mesh.vertices[self.mesh.faces]

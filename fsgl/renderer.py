@@ -23,6 +23,7 @@ import numpy as np
 
 from fsgl.aovs import CENTRE, AovSum, check_aovs, render_aovs
 from fsgl.defaults import DEFAULT_SAMPLER
+from fsgl.emitters import EmitterTables
 from fsgl.envmap import EnvironmentMap, MapLimits
 from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
@@ -123,7 +124,7 @@ class Renderer:
     def _upload(self, scene: Scene) -> None:
         self.geometry = SceneGeometry.from_scene(scene)
         with warnings.catch_warnings():
-            if scene.lights:  # a night scene lit by its lamps: a black sky is meant
+            if scene.lights or self.geometry.emissive:  # a night scene lit by its lamps: a black sky is meant
                 warnings.filterwarnings("ignore", message=".*the environment is black")
             self.envmap = EnvironmentMap.load(scene.environment, MapLimits.of(self.ctx))
         # Visibility structures by mode: the BVH (`exact`) now, so that a scene too large
@@ -136,8 +137,10 @@ class Renderer:
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         # Renders of one view shade the same G-buffers; max_bytes = 0 draws them every time.
         self.gbuffer_cache = GBufferCache(self.gbuffer_pass.render)
+        emitters = EmitterTables.of(self.geometry, int(self.ctx.info["GL_MAX_TEXTURE_SIZE"]))
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset(),
-                                     glossy=self.geometry.glossy, lights=scene.lights)
+                                     glossy=self.geometry.glossy, lights=scene.lights,
+                                     emitters=emitters.upload(self.ctx) if emitters is not None else None)
         # False: no shadow test at all (fsgl.visibility.none), for the tools that time the
         # visibility work as the difference.
         self.shadow_test = True

@@ -30,6 +30,7 @@ STREAM_FS_PRODUCT = 9
 STREAM_SHADOW_RAYS = 10  # the per-query variation of a visibility mode (the cube march's jitter)
 STREAM_FS_PRODUCT_LIGHTS = 11  # fs-product's light-block samples on a glossy pixel
 STREAM_COVERAGE = 12     # the G-buffer's "blend" decisions (glsl/gbuffer/coverage.glsl)
+STREAM_EMITTERS = 13     # the points sampled on emissive surfaces (glsl/lighting/emitters.glsl)
 
 # -- sequences ---------------------------------------------------------------------------------
 GOLDEN_RATIO_32 = 0x9E3779B9        # 2^32 / phi: a new seed per pass (glsl/lighting/pixel_sampling.glsl)

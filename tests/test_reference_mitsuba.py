@@ -7,7 +7,8 @@ Measured with tools/compare_mitsuba.py at 128x96, 1024 spp: relMSE 7.5e-4 (clear
 1.4e-4 (overcast), 9.2e-4 (interior), 3.3e-5 (night); mean ratios within 0.12%. With
 punctual lights (the `lamp-` scenes), against Mitsuba's point, directional and spot emitters:
 relMSE 1.8e-4, 1.0e-3, 2.9e-4 (the spot's ramp between its cones left out: the two
-renderers' falloffs differ there by design) and 3.1e-5 (conductors), mean ratios within 0.4%.
+renderers' falloffs differ there by design) and 3.1e-5 (conductors), mean ratios within 0.4%;
+an emissive panel against Mitsuba's area emitter (`emitter-panel-night`): 1.3e-3, 1.0002.
 Mitsuba's renders come from tests/golden/mitsuba/ where they were made from the same scene,
 Mitsuba and variant (tests/mitsuba_reference.py, `stored_render`), else it renders them.
 """
@@ -22,11 +23,12 @@ import numpy as np
 import pytest
 
 from fsgl.lights import Light
-from fsgl.materials import Conductor
+from fsgl.materials import Conductor, Pbr
+from fsgl.mesh import Mesh
 from fsgl.metrics import interior_mask, mean_ratio, relative_mse
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
-from fsgl.scene import Environment, Scene, load_scene
+from fsgl.scene import Environment, Scene, SceneObject, load_scene
 
 mitsuba_reference = pytest.importorskip("mitsuba_reference")
 
@@ -75,7 +77,19 @@ SCENES: dict[str, Callable[[], Scene]] = {
     "lamp-sun-overcast": partial(lit_scene, partial(default_scene_under, "overcast"), "sun"),
     "lamp-spot-night": partial(lit_scene, partial(default_scene_under, "overcast"), "spot", NIGHT),
     "lamp-point-conductor": partial(lit_scene, partial(conductor_scene, 0.2), "point", NIGHT),
+    # An emissive panel (fsgl/emitters.py) against Mitsuba's area emitter, front side down.
+    "emitter-panel-night": lambda: panel_scene(),
 }
+
+
+def panel_scene() -> Scene:
+    """The default scene at night under a 2 x 2 emissive panel at y = 2.2, out of view, its
+    front (counter-clockwise, Mitsuba's emitting side) facing down."""
+    base = default_scene_under("overcast")
+    corners = np.array([[-1, 2.2, -1], [1, 2.2, -1], [1, 2.2, 1], [-1, 2.2, 1]], np.float64)
+    panel = SceneObject(Mesh.create(corners, np.array([[0, 1, 2], [0, 2, 3]]), source="panel"), name="panel",
+                        material=Pbr(base_color=(0.0, 0.0, 0.0), emissive=(3.0, 2.7, 2.4)))
+    return replace(base, environment=NIGHT, objects=base.objects + (panel,))
 RAMP_MARGIN_DEG = 1.0  # a pixel's footprint, seen from the spot, at these scenes' distances
 
 
@@ -123,7 +137,7 @@ def test_conductor_reference_agrees_with_mitsuba(gl_ctx, alpha):
 
 
 @pytest.mark.filterwarnings("ignore:.*Mitsuba's spot falls off")
-@pytest.mark.parametrize("name", [name for name in SCENES if name.startswith("lamp-")])
+@pytest.mark.parametrize("name", [name for name in SCENES if name.startswith(("lamp-", "emitter-"))])
 def test_lights_agree_with_mitsuba_emitters(gl_ctx, name):
     assert_reference_agrees(gl_ctx, name)
 

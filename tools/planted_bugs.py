@@ -133,6 +133,10 @@ PLANTS = (
           "return coverage == 0.0 || bvh_covers(int(coverage) - 1, uv);", "return true;",
           ("tests/test_alpha.py::test_a_masks_holes_show_what_is_behind_and_its_shadow_has_them_too",
            "tests/test_alpha.py::test_blend_at_half_covers_half_for_the_camera_and_the_lamp")),
+    Plant("emitter-without-its-cosine", "glsl/lighting/emitters.glsl",
+          "sum += le * f_cos * (abs(cos_y) * area / (d2 * probability));", "sum += le * f_cos * (area / (d2 * probability));",
+          ("tests/test_emitters.py::test_a_panel_lights_the_ground_by_its_irradiance",
+           "tests/test_emitters.py::test_an_emissive_room_is_a_furnace")),
     Plant("gltf-light-shines-along-plus-z", "fsgl/gltf_lights.py", "-placed[:, 2]", "placed[:, 2]",
           ("tests/test_lights.py::test_gltf_lights_are_placed_by_their_nodes",)),
 )

@@ -26,6 +26,8 @@ BINDING_VOXELIZE_JOBS = 9        # glsl/visibility/voxel/voxelize.comp
 BINDING_LIGHTS = 10              # glsl/lighting/punctual.glsl (fsgl/lights.py)
 BINDING_ALPHA_TRIANGLES = 11     # glsl/visibility/bvh.glsl: cut-out triangles (fsgl/visibility/bvh_alpha.py)
 BINDING_ALPHA_MATERIALS = 12     # glsl/visibility/bvh.glsl: their materials
+BINDING_EMITTER_TRIANGLES = 13   # glsl/lighting/emitters.glsl: emissive triangles (fsgl/emitters.py)
+BINDING_EMITTER_MATERIALS = 14   # glsl/lighting/emitters.glsl: their materials
 
 # -- texture units: the value of a sampler2D uniform ------------------------------------------
 UNIT_GBUFFER_POSITION = 0        # glsl/lighting/surface.glsl: gbuffer_<target>, in the order
@@ -49,6 +51,7 @@ UNIT_TEXTURE_EMISSION = 17
 UNIT_BVH_NODES = 18               # glsl/visibility/bvh.glsl: the BVH (fsgl/visibility/bvh.py)
 UNIT_BVH_TRIANGLES = 19
 UNIT_ALPHA_ATLAS = 20             # glsl/visibility/bvh.glsl: cut-out materials' alpha (fsgl/visibility/bvh_alpha.py)
+UNIT_EMITTER_ATLAS = 21           # glsl/lighting/emitters.glsl: emission textures (fsgl/emitters.py)
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free

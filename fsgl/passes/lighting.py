@@ -8,6 +8,7 @@ import math
 import moderngl
 import numpy as np
 
+from fsgl.emitters import emitter_samples
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, BINDING_LIGHTS, TEXTURE_UNITS,
@@ -21,6 +22,7 @@ from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
 from fsgl.scene import Camera
 from fsgl.settings import RenderSettings
+from fsgl.texture_atlas import AtlasBuffers
 from fsgl.pass_plan import LightingPassPlan, grid_shift
 from fsgl.visibility import VisibilityStructure, visibility_defines
 
@@ -112,7 +114,8 @@ def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> moderngl.Texture:
 
 class LightingPass:
     def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, environment: EnvironmentTextures,
-                 shadow_offset: float, glossy: bool = False, lights: tuple[Light, ...] = ()) -> None:
+                 shadow_offset: float, glossy: bool = False, lights: tuple[Light, ...] = (),
+                 emitters: AtlasBuffers | None = None) -> None:
         self.ctx = ctx
         # GLOSSY_MATERIALS = 0 compiles the Lambertian BSDF alone (glsl/materials/bsdf.glsl):
         # a scene of diffuse objects pays nothing for the other kinds.
@@ -128,6 +131,9 @@ class LightingPass:
         # LIGHT_COUNT is compiled in: a scene without lights runs no light code at all.
         self.light_count = len(lights)
         self._lights = ctx.buffer(light_records(lights)) if lights else None
+        # EMITTERS likewise: emissive surfaces light the others (fsgl/emitters.py), its tables
+        # owned (and released) here.
+        self.emitters = emitters
 
     def _program(self, settings: RenderSettings, spp: int,
                  visibility: VisibilityStructure) -> tuple[moderngl.Program, moderngl.VertexArray]:
@@ -140,7 +146,7 @@ class LightingPass:
         if key not in self._programs:
             defines = {"SAMPLER_GLSL": IncludeFile(sampler.glsl), "GRID_SAMPLER": sampler.uses_grid,
                        "GRID_STREAM": f"{sampler.stream or 0}u", **compiled, "GLOSSY_MATERIALS": int(self.glossy),
-                       "LIGHT_COUNT": self.light_count,
+                       "LIGHT_COUNT": self.light_count, "EMITTERS": int(self.emitters is not None),
                        **visibility_defines(settings.visibility), **visibility.defines, **self.extra_defines}
             program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
             self._programs[key] = (program, self.ctx.vertex_array(program, []))
@@ -168,6 +174,10 @@ class LightingPass:
         self.environment.bind(program)
         if self._lights is not None:
             self._lights.bind_to_storage_buffer(BINDING_LIGHTS)
+        if self.emitters is not None:
+            self.emitters.bind()
+            set_uniform(program, "emitter_count", self.emitters.count)
+            set_uniform(program, "emitter_samples", emitter_samples(lighting.spp))
         visibility.bind(program)
         right, up, forward = camera.basis()
         t = math.tan(math.radians(camera.fov_y) / 2.0)
@@ -198,6 +208,8 @@ class LightingPass:
         self._no_mask.release()
         if self._lights is not None:
             self._lights.release()
+        if self.emitters is not None:
+            self.emitters.release()
         for _, vao in self._programs.values():
             vao.release()  # the programs are the context's (fsgl.gl.shaders)
         self._programs.clear()

@@ -61,7 +61,8 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import UNIT_BVH_NODES, UNIT_BVH_TRIANGLES
-from fsgl.visibility.bvh_alpha import CoverageBuffers, CoverageTables
+from fsgl.texture_atlas import AtlasBuffers
+from fsgl.visibility.bvh_alpha import CoverageTables
 from fsgl.gl.texel_textures import never_power_of_two
 from fsgl.visibility.bvh_build import Level, half_area, split_levels
 from fsgl.visibility.interface import VisibilityOptions
@@ -107,7 +108,7 @@ class BvhTextures:
 
     nodes: moderngl.Texture
     triangles: moderngl.Texture
-    coverage: CoverageBuffers | None = None
+    coverage: AtlasBuffers | None = None
     uses_shadow_offset = True  # rays start off the surface (glsl/visibility/bvh.glsl)
 
     @property

@@ -1,6 +1,6 @@
 #version 430
 // Lighting pass: one sampler's estimate per pixel (SAMPLER_GLSL names its file) plus the
-// punctual lights' exact share (punctual.glsl); pixels
+// punctual lights' exact share (punctual.glsl) and the emissive surfaces' (emitters.glsl); pixels
 // without geometry show the environment along the camera ray, or nothing (alpha 0).
 #include "../common/constants.glsl"
 #include "../common/random.glsl"
@@ -22,6 +22,8 @@ uniform uint pass_index;   // progressive passes (reference) and accumulated fra
 
 #include "pixel_sampling.glsl"
 #include "../sampling/pass_spp.glsl"
+#include "../common/atlas.glsl"
+#include "emitters.glsl"
 // The sampler (fsgl/sampling/registry.py): a pixel sampler's file defines estimate(); a
 // grid sampler's defines select_cells(), and grid_estimator.glsl the estimate() around it.
 #include SAMPLER_GLSL
@@ -55,5 +57,5 @@ void main() {
     }
     // Not from the seed: a deterministic sampler (fs) stays so; passes and frames differ.
     shadow_rays_begin(seed_for(pixel, pass_index * GOLDEN_RATIO_32, STREAM_SHADOW_RAYS));
-    color = vec4(s.emission + estimate(s, pixel) + punctual_lights(s), 1.0);
+    color = vec4(s.emission + estimate(s, pixel) + punctual_lights(s) + emitted_light(s, pixel), 1.0);
 }

@@ -10,6 +10,7 @@
 // is applied: the caller moves shadow-ray origins off the surface.
 
 #include "../common/random.glsl"
+#include "../common/atlas.glsl"
 
 // Keep these three in sync with fsgl/visibility/bvh.py (tests/test_bvh.py checks them).
 // The texture units are fsgl/gl/bindings.py's (defined in every program).
@@ -106,12 +107,6 @@ void bvh_rays_begin(uint key) {
     bvh_alpha_state = key;
 }
 
-// Texel index i of a texture n texels long along one axis, wrapped as WRAP_CODES say
-// (mirrored_repeat was folded in texture coordinates before: its texels clamp).
-int bvh_alpha_wrap(int i, int n, float code) {
-    return code == 0.0 ? ((i % n) + n) % n : clamp(i, 0, n - 1);
-}
-
 // The coverage at barycentric weights uv of cut-out triangle record `record`.
 bool bvh_covers(int record, vec2 uv) {
     vec4 t0 = alpha_triangles[ALPHA_TRIANGLE_RECORD * record];
@@ -122,21 +117,9 @@ bool bvh_covers(int record, vec2 uv) {
     vec4 mode = alpha_materials[m];  // mode, cutoff, base alpha, has a texture
     float a = mode.z * dot(w, corner_alpha);
     if (mode.w != 0.0) {
-        vec4 place = alpha_materials[m + 1];
-        vec2 wrap = alpha_materials[m + 2].xy;
         vec2 st = w.x * t0.xy + w.y * t0.zw + w.z * t1.xy;
         st = vec2(dot(alpha_materials[m + 3].xyz, vec3(st, 1.0)), dot(alpha_materials[m + 4].xyz, vec3(st, 1.0)));
-        st = mix(st, 1.0 - abs(mod(st, 2.0) - 1.0), equal(wrap, vec2(2.0)));
-        // Bilinear at the base level, texel centres at .5 (as the G-buffer's sampler).
-        vec2 x = st * place.zw - 0.5;
-        ivec2 i0 = ivec2(floor(x));
-        vec2 f = x - vec2(i0);
-        ivec2 size = ivec2(place.zw), corner = ivec2(place.xy);
-        ivec2 lo = ivec2(bvh_alpha_wrap(i0.x, size.x, wrap.x), bvh_alpha_wrap(i0.y, size.y, wrap.y));
-        ivec2 hi = ivec2(bvh_alpha_wrap(i0.x + 1, size.x, wrap.x), bvh_alpha_wrap(i0.y + 1, size.y, wrap.y));
-        float a00 = texelFetch(alpha_atlas, corner + lo, 0).r, a10 = texelFetch(alpha_atlas, corner + ivec2(hi.x, lo.y), 0).r;
-        float a01 = texelFetch(alpha_atlas, corner + ivec2(lo.x, hi.y), 0).r, a11 = texelFetch(alpha_atlas, corner + hi, 0).r;
-        a *= mix(mix(a00, a10, f.x), mix(a01, a11, f.x), f.y);
+        a *= atlas_texel(alpha_atlas, alpha_materials[m + 1], alpha_materials[m + 2].xy, st).r;
     }
     if (mode.x == float(ALPHA_MASK)) return a >= mode.y;
     uint state = bvh_alpha_query ^ uint(record) * GOLDEN_RATIO_32;

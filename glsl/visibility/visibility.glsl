@@ -41,3 +41,29 @@ bool occluded_within(vec3 position, vec3 normal, vec3 w, float t_max) {
 bool occluded(vec3 position, vec3 normal, vec3 w) {
     return occluded_within(position, normal, w, UNLIMITED);
 }
+
+// Is surface point `target` (on an emitter, glsl/lighting/emitters.glsl) hidden from
+// `position`? The ray leaves the moved origin toward the target itself (aimed from the
+// surface point, the offset could bring it to the target's plane early) and stops short
+// of it by a relative 1e-4, or for voxels by the two voxel diagonals within which the
+// target's own voxels lie.
+bool occluded_to_point(vec3 position, vec3 normal, vec3 target) {
+#if VISIBILITY == VISIBILITY_EXACT || VISIBILITY == VISIBILITY_CUBE
+    vec3 origin = position + normal * shadow_offset;
+    vec3 to_target = target - origin;
+    float distance = length(to_target);
+    if (!(distance > 0.0)) return false;
+#if VISIBILITY == VISIBILITY_EXACT
+    return bvh_occluded(origin, to_target / distance, distance * (1.0 - 1e-4));
+#else
+    return cube_occluded(origin, to_target / distance, distance * (1.0 - 1e-4));
+#endif
+#elif VISIBILITY == VISIBILITY_VOXEL
+    vec3 to_target = target - position;
+    float distance = length(to_target);
+    float margin = 1e-4 * distance + 2.0 * voxel_normal_offset * voxel_size;
+    return distance > margin && voxel_occluded(position, normal, to_target / distance, distance - margin);
+#else
+    return false;
+#endif
+}

@@ -1,0 +1,72 @@
+// Emissive surfaces as lights (fsgl/emitters.py: the estimator and the tables' layout):
+// emitter_samples points on the emissive triangles per pixel and pass, each adding
+// Le · f·cos · |cos_y| / (d² p_area) · v / N. EMITTERS 0 (nothing emits) compiles none of it.
+// Needs surface.glsl, materials/bsdf.glsl, visibility/visibility.glsl, common/random.glsl,
+// common/atlas.glsl and pixel_sampling.glsl (pass_rng).
+#if EMITTERS
+#define EMITTER_TRIANGLE_RECORD 8
+#define EMITTER_MATERIAL_RECORD 5
+layout(std430, binding = BINDING_EMITTER_TRIANGLES) readonly buffer EmitterTriangles { vec4 emitter_triangles[]; };
+layout(std430, binding = BINDING_EMITTER_MATERIALS) readonly buffer EmitterMaterials { vec4 emitter_materials[]; };
+layout(binding = UNIT_EMITTER_ATLAS) uniform sampler2D emitter_atlas;
+uniform int emitter_count;    // emissive triangles
+uniform int emitter_samples;  // per pixel and pass (fsgl.emitters.emitter_samples)
+
+// The triangle whose cumulative probability first reaches u (binary search of the cdf).
+int emitter_pick(float u) {
+    int lo = 0, hi = emitter_count - 1;
+    while (lo < hi) {
+        int mid = (lo + hi) / 2;
+        if (emitter_triangles[EMITTER_TRIANGLE_RECORD * mid].w < u) lo = mid + 1; else hi = mid;
+    }
+    return lo;
+}
+
+vec3 emitted_light(Surface s, uvec2 pixel) {
+    uint rng = pass_rng(pixel, STREAM_EMITTERS);
+    vec3 sum = vec3(0.0);
+    for (int k = 0; k < emitter_samples; ++k) {
+        float u0 = rand01(rng), u1 = rand01(rng), u2 = rand01(rng);
+        int j = emitter_pick(u0);
+        int base = EMITTER_TRIANGLE_RECORD * j;
+        vec4 r0 = emitter_triangles[base], r1 = emitter_triangles[base + 1], r2 = emitter_triangles[base + 2];
+        float probability = r0.w - (j > 0 ? emitter_triangles[base - EMITTER_TRIANGLE_RECORD].w : 0.0);
+        // A uniform point on the triangle: weights (1 - r, u2 r) of v1 and v2, r = sqrt(u1).
+        float r = sqrt(u1);
+        vec2 b = vec2(r * (1.0 - u2), r * u2);
+        vec3 y = r0.xyz + b.x * r1.xyz + b.y * r2.xyz;
+        vec3 n_y = cross(r1.xyz, r2.xyz);  // the front, counter-clockwise
+        vec3 to_y = y - s.position;
+        float d2 = dot(to_y, to_y);
+        float area = r1.w;
+        if (!(d2 > 0.0) || !(area > 0.0) || !(probability > 0.0)) continue;
+        float d = sqrt(d2);
+        vec3 wi = to_y / d;
+        float cos_y = -dot(normalize(n_y), wi);  // > 0: the ray meets its front
+        vec4 r4 = emitter_triangles[base + 4];
+        if (r4.z != 0.0 && cos_y <= 0.0) continue;  // a single-sided emitter, seen from behind
+        if (dot(s.geometric, wi) <= 0.0) continue;
+        vec3 f_cos = bsdf_eval(s, wi);
+        if (all(equal(f_cos, vec3(0.0)))) continue;
+        int m = EMITTER_MATERIAL_RECORD * int(r2.w);
+        vec4 factor = emitter_materials[m];
+        vec3 w3 = vec3(1.0 - b.x - b.y, b);
+        vec3 le = factor.rgb * (w3.x * emitter_triangles[base + 5].rgb + w3.y * emitter_triangles[base + 6].rgb
+                                + w3.z * emitter_triangles[base + 7].rgb);
+        if (factor.w != 0.0) {
+            vec4 r3 = emitter_triangles[base + 3];
+            vec2 st = w3.x * r3.xy + w3.y * r3.zw + w3.z * r4.xy;
+            st = vec2(dot(emitter_materials[m + 3].xyz, vec3(st, 1.0)), dot(emitter_materials[m + 4].xyz, vec3(st, 1.0)));
+            le *= atlas_texel(emitter_atlas, emitter_materials[m + 1], emitter_materials[m + 2].xy, st).rgb;
+        }
+        if (occluded_to_point(s.position, s.geometric, y)) continue;
+        // p_area = probability / area; the solid angle's Jacobian |cos_y| / d².
+        sum += le * f_cos * (abs(cos_y) * area / (d2 * probability));
+    }
+    return sum / float(emitter_samples);
+}
+#else
+vec3 emitted_light(Surface s, uvec2 pixel) {
+    return vec3(0.0);
+}
+#endif
