@@ -23,8 +23,8 @@ if TYPE_CHECKING:
     from fsgl.scene_writer import save_scene
     from fsgl.settings import RenderSettings
 
-__all__ = ["Camera", "Environment", "FsglError", "Light", "RenderHooks", "RenderSettings", "Renderer", "Scene", "SceneObject",
-           "__version__", "load_scene", "render", "save_scene", "scene_from_model"]
+__all__ = ["Camera", "Environment", "FsglError", "Light", "RenderHooks", "RenderSettings", "Renderer", "Scene",
+           "SceneObject", "__version__", "load_scene", "render", "save_scene", "scene_from_model"]
 
 
 def __getattr__(name: str) -> Any:

@@ -53,7 +53,8 @@ class Light:
         position: where a point or spot light is, world space.
         direction: where a directional or spot light shines (need not be unit length).
         range: a point or spot light's reach (glTF's smooth window), > 0; None: unlimited.
-        inner_cone_deg: a spot's full-intensity cone, half-angle, 0 <= inner < outer.
+        inner_cone_deg: a spot's full-intensity cone, half-angle, 0 <= inner <= outer (equal:
+            a hard edge, as Blender's glTF export writes a spot without blend).
         outer_cone_deg: the half-angle outside which a spot gives nothing, at most 90.
         name: for messages and the saved scene.
     """
@@ -84,8 +85,8 @@ class Light:
             raise FsglError(f"{what}: direction is zero: give where the light shines")
         if self.range is not None and not (math.isfinite(self.range) and self.range > 0.0):
             raise FsglError(f"{what}: range must be a finite number > 0 (or left out: unlimited), got {self.range}")
-        if not (0.0 <= self.inner_cone_deg < self.outer_cone_deg <= 90.0):
-            raise FsglError(f"{what}: the cones must satisfy 0 <= inner_cone_deg < outer_cone_deg <= 90, "
+        if not (0.0 <= self.inner_cone_deg <= self.outer_cone_deg <= 90.0 and self.outer_cone_deg > 0.0):
+            raise FsglError(f"{what}: the cones must satisfy 0 <= inner_cone_deg <= outer_cone_deg <= 90, "
                             f"got {self.inner_cone_deg} and {self.outer_cone_deg}")
 
     @property

@@ -341,7 +341,8 @@ def pyrender_material(material: Any, what: str) -> Pbr | None:
     return Pbr(base_color=tuple(float(np.clip(c, 0, 1)) for c in base[:3]),
                base_alpha=float(np.clip(base[3], 0, 1)) if len(base) == 4 else 1.0,
                alpha_mode=str(getattr(material, "alphaMode", None) or "OPAQUE").lower(),
-               alpha_cutoff=0.5 if getattr(material, "alphaCutoff", None) is None else float(np.clip(material.alphaCutoff, 0, 1)),
+               alpha_cutoff=0.5 if getattr(material, "alphaCutoff", None) is None
+               else float(np.clip(material.alphaCutoff, 0, 1)),
                metallic=float(np.clip(1.0 if material.metallicFactor is None else material.metallicFactor, 0, 1)),
                roughness=float(np.clip(1.0 if material.roughnessFactor is None else material.roughnessFactor, 0, 1)),
                emissive=tuple(float(max(e, 0.0)) for e in np.ravel(emissive)[:3]), **textures)

@@ -101,7 +101,8 @@ def _light_lines(light: Light) -> list[str]:
     lines += [f"direction = {_numbers(light.direction)}"] if light.kind != "point" else []
     lines += [f"range = {_number(light.range)}"] if light.range is not None and light.kind != "directional" else []
     if light.kind == "spot":
-        lines += [f"inner_cone_deg = {_number(light.inner_cone_deg)}", f"outer_cone_deg = {_number(light.outer_cone_deg)}"]
+        lines += [f"inner_cone_deg = {_number(light.inner_cone_deg)}",
+                  f"outer_cone_deg = {_number(light.outer_cone_deg)}"]
     return lines
 
 

@@ -79,7 +79,8 @@ class AtlasBuffers:
                bindings: tuple[int, int, int]) -> "AtlasBuffers":
         """``atlas`` (H, W, C): uint8 as normalised texels (texelFetch reads x / 255), else float32."""
         h, w, c = atlas.shape
-        texture = ctx.texture((w, h), c, np.ascontiguousarray(atlas).tobytes(), dtype="f1" if atlas.dtype == np.uint8 else "f4")
+        dtype = "f1" if atlas.dtype == np.uint8 else "f4"
+        texture = ctx.texture((w, h), c, np.ascontiguousarray(atlas).tobytes(), dtype=dtype)
         texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         return AtlasBuffers(ctx.buffer(np.ascontiguousarray(triangles, np.float32).tobytes()),
                             ctx.buffer(np.ascontiguousarray(materials, np.float32).tobytes()), texture, bindings,

@@ -188,7 +188,7 @@ direction = [-1, -1, 0]
 @pytest.mark.parametrize("table, message", [
     ('type = "area"', "needs type = one of directional, point, spot"),
     ('type = "point"\nintensity = -1', "intensity must be finite and >= 0"),
-    ('type = "spot"\ninner_cone_deg = 50\nouter_cone_deg = 40', "0 <= inner_cone_deg < outer_cone_deg <= 90"),
+    ('type = "spot"\ninner_cone_deg = 50\nouter_cone_deg = 40', "0 <= inner_cone_deg <= outer_cone_deg <= 90"),
     ('type = "directional"\ndirection = [0, 0, 0]', "direction is zero"),
     ('type = "point"\nrange = 0', "range must be a finite number > 0"),
     ('type = "point"\nwatts = 3', "unknown key watts"),
@@ -323,3 +323,12 @@ def test_the_night_scene_renders_by_its_lamps_without_a_warning(gl_ctx):
     renderer.release()
     assert np.isfinite(image).all() and image.max() > 0.1
     assert image.mean() > 3 * moonlit.mean() > 0
+
+
+def test_equal_cones_are_a_hard_edged_spot():
+    """Blender's glTF export writes a spot without blend as innerConeAngle = outerConeAngle:
+    read as a hard edge (the ramp's floor, MIN_CONE_GAP in cos), not refused."""
+    spot = Light("spot", 1.0, direction=(0.0, 0.0, -1.0), inner_cone_deg=30.0, outer_cone_deg=30.0)
+    angles = np.radians([0.0, 29.0, 31.0])
+    _, _, e = irradiance(spot, np.stack([np.sin(angles), np.zeros(3), -np.cos(angles)], axis=-1))
+    np.testing.assert_allclose(e[:, 0], [1.0, 1.0, 0.0])

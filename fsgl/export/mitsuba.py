@@ -206,7 +206,8 @@ def _light(light: Light) -> _Plugin:
         warnings.warn(f"light {light.name!r}: its range is not exported (Mitsuba's lights reach everywhere)",
                       stacklevel=4)
     if light.kind == "directional":
-        return _Plugin("emitter", "directional", {"direction": _Vector(light.direction, "vector"), "irradiance": radiant})
+        return _Plugin("emitter", "directional", {"direction": _Vector(light.direction, "vector"),
+                                                  "irradiance": radiant})
     if light.kind == "point":
         return _Plugin("emitter", "point", {"position": _Vector(light.position, "point"), "intensity": radiant})
     warnings.warn(f"light {light.name!r}: Mitsuba's spot falls off linearly in angle between the cones, "
@@ -215,7 +216,9 @@ def _light(light: Light) -> _Plugin:
     up = (1.0, 0.0, 0.0) if abs(light.unit_direction[1]) > 0.9 else (0.0, 1.0, 0.0)
     return _Plugin("emitter", "spot", {
         "to_world": _LookAt(light.position, target, up), "intensity": radiant,  # type: ignore[arg-type]
-        "cutoff_angle": float(light.outer_cone_deg), "beam_width": float(light.inner_cone_deg)})
+        # Mitsuba divides by cutoff - beam width: a hard edge (equal cones) is kept a hair apart.
+        "cutoff_angle": float(light.outer_cone_deg),
+        "beam_width": float(min(light.inner_cone_deg, light.outer_cone_deg * (1.0 - 1e-6)))})
 
 
 # -- materials: kind -> (the BSDF plugin, an area emitter or None) --------------------------

@@ -56,7 +56,8 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
         if (factor.w != 0.0) {
             vec4 r3 = emitter_triangles[base + 3];
             vec2 st = w3.x * r3.xy + w3.y * r3.zw + w3.z * r4.xy;
-            st = vec2(dot(emitter_materials[m + 3].xyz, vec3(st, 1.0)), dot(emitter_materials[m + 4].xyz, vec3(st, 1.0)));
+            st = vec2(dot(emitter_materials[m + 3].xyz, vec3(st, 1.0)),
+                      dot(emitter_materials[m + 4].xyz, vec3(st, 1.0)));
             le *= atlas_texel(emitter_atlas, emitter_materials[m + 1], emitter_materials[m + 2].xy, st).rgb;
         }
         if (occluded_to_point(s.position, s.geometric, y)) continue;

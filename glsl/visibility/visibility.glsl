@@ -13,8 +13,9 @@
 #include "cube.glsl"
 
 // Start a pixel's (or a test ray's) shadow queries: `key` seeds what a mode varies per
-// query (the cube march's jitter, the exact mode's coverage decisions), so that a query's outcome depends on the pixel and
-// its order among the pixel's queries, not on the last bits of its floats.
+// query (the cube march's jitter, the exact mode's "blend" decisions), so that a query's
+// outcome depends on the pixel and its order among the pixel's queries, not on the last
+// bits of its floats.
 void shadow_rays_begin(uint key) {
     cube_rays_begin(key);
     bvh_rays_begin(key);  // a "blend" surface's decisions (exact mode)
