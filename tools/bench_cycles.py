@@ -155,6 +155,7 @@ class CyclesJob:
     model: Path | None  # None: the map alone (no model, no ground)
     lookup: str = "texture"  # the map's lookup in Cycles (tools/cycles_render.py set_world)
     renders: list[dict[str, Any]] | None = None
+    transparent_bounces: int = 0  # through alpha surfaces (tools/check_cycles_alpha.py)
 
     def add(self, camera: int, samples: int, seed: int, name: str) -> None:
         self.renders = (self.renders or []) + [{"camera": camera, "samples": samples, "seed": seed, "name": name}]
@@ -166,7 +167,7 @@ class CyclesJob:
                 "environment": {"path": str(self.map_path), "rotation_deg": env.rotation_deg, "scale": env.scale,
                                 "lookup": self.lookup},
                 "cameras": [camera_entry(c) for c in self.cameras], "renders": self.renders or [],
-                "threads": threads(), "output": str(self.folder)}
+                "threads": threads(), "output": str(self.folder), "transparent_bounces": self.transparent_bounces}
 
 
 def write_job(job: CyclesJob) -> Path:

@@ -13,7 +13,8 @@ here (bpy's Python has none), so the job carries everything in fsgl's world (rig
      "environment": {"path": "map.exr", "rotation_deg": 0, "scale": 1, "lookup": "texture" or "exact"},
      "cameras": [{"eye", "target", "up", "fov_y", "width", "height"}...],
      "renders": [{"camera": 0, "samples": 16, "seed": 1, "name": "v0-s16"}...],
-     "threads": 2, "output": "folder"}
+     "threads": 2, "output": "folder",
+     "transparent_bounces": 0}            # optional: through alpha (MASK, BLEND) surfaces
 
 With --serve the job's renders are asked one a line on stdin instead, each {"camera",
 "samples", "seed", "name"}, and each is answered on stdout, when done, by a line
@@ -176,13 +177,16 @@ def exact_uv(tree: bpy.types.NodeTree, direction: bpy.types.NodeSocket, rows: in
     return uv.outputs["Vector"]
 
 
-def set_cycles(scene: bpy.types.Scene, threads: int) -> None:
+def set_cycles(scene: bpy.types.Scene, threads: int, transparent_bounces: int = 0) -> None:
     scene.render.engine = "CYCLES"
     cycles = scene.cycles
     cycles.device = "CPU"
     for bounces in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces",
                     "volume_bounces", "transparent_max_bounces"):
         setattr(cycles, bounces, 0)  # direct light only
+    # Alpha (a glTF's MASK or BLEND: Principled alpha) passes a ray on through a transparent
+    # bounce; fsgl's cut-out surfaces let camera and shadow rays through (tools/check_cycles_alpha.py).
+    cycles.transparent_max_bounces = transparent_bounces
     cycles.sample_clamp_direct = cycles.sample_clamp_indirect = 0.0
     cycles.light_sampling_threshold = 0.0
     cycles.blur_glossy = 0.0
@@ -246,7 +250,7 @@ def build(job: dict[str, Any]) -> tuple[bpy.types.Scene, bpy.types.Object, list[
     """The job's scene, set up and rendered once (untimed: the first sync builds the BVH,
     loads the images and the world's importance map); its camera and model objects."""
     scene = empty_scene()
-    set_cycles(scene, int(job["threads"]))
+    set_cycles(scene, int(job["threads"]), int(job.get("transparent_bounces", 0)))
     model = import_model(job["model"], job["model_matrix"]) if job.get("model") else []
     if job.get("ground"):
         add_ground(job["ground"])

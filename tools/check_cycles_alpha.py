@@ -1,0 +1,102 @@
+"""glTF alpha against Blender's Cycles: fsgl's "mask" and "blend" surfaces and their shadows,
+each renderer converged (Cycles runs in its own Python, tools/cycles_render.py).
+
+The model, written here as a .glb through trimesh: two upright 1 x 1 cards on fsgl's
+ground, one MASK (a 4 x 4 checker of holes in its base colour texture's alpha, cutoff 0.5),
+one BLEND (alpha 0.5 throughout), under --env (default assets/env/clear_sky.exr, whose sun
+throws their shadows across the ground). fsgl: `reference`, box pixel filter; Cycles:
+direct light with --transparent-bounces through alpha, box filter. Printed: the relative
+MSE and mean ratio over the interior pixels, and over each card's own pixels and its shadow;
+OUT/alpha.png shows fsgl | Cycles.
+
+    python tools/check_cycles_alpha.py --blender-python bpy-venv/bin/python [--spp 1024] [--size 192]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from fsgl.metrics import mean_ratio, relative_mse
+from fsgl.model import load_scene
+from fsgl.renderer import Renderer
+from fsgl.resources import ASSETS_DIR
+from fsgl.scene import Environment
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_cycles import CyclesJob, cycles_map, fail, interior, run_cycles, write_side_by_side  # noqa: E402
+
+CHECKER_CELLS = 4
+
+
+def write_cards(path: Path) -> None:
+    """The two cards as a .glb: trimesh writes alphaMode, alphaCutoff and the texture."""
+    import trimesh
+    from PIL import Image
+    from trimesh.visual.material import PBRMaterial
+
+    side = 64
+    cells = np.arange(side) * CHECKER_CELLS // side
+    pixels = np.full((side, side, 4), 220, np.uint8)
+    pixels[..., 1] = 120
+    pixels[..., 3] = np.where((cells[:, None] + cells[None, :]) % 2 == 0, 255, 0)
+    scene = trimesh.Scene()
+    for name, x, material in (
+            ("mask", -0.7, PBRMaterial(baseColorTexture=Image.fromarray(pixels, "RGBA"), alphaMode="MASK",
+                                       alphaCutoff=0.5, metallicFactor=0.0, roughnessFactor=0.8, doubleSided=True)),
+            ("blend", 0.7, PBRMaterial(baseColorFactor=[60, 120, 220, 128], alphaMode="BLEND", metallicFactor=0.0,
+                                       roughnessFactor=0.8, doubleSided=True))):
+        vertices = np.array([[x - 0.5, 0.0, 0.0], [x + 0.5, 0.0, 0.0], [x + 0.5, 1.0, 0.0], [x - 0.5, 1.0, 0.0]])
+        uvs = np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])  # trimesh's: v up
+        card = trimesh.Trimesh(vertices, [[0, 1, 2], [0, 2, 3]], process=False,
+                               visual=trimesh.visual.TextureVisuals(uv=uvs, material=material))
+        scene.add_geometry(card, node_name=name, geom_name=name)
+    scene.export(path)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--blender-python", required=True, help="a Python that imports bpy (Blender 4.2+)")
+    parser.add_argument("--env", type=Path, default=ASSETS_DIR / "env" / "clear_sky.exr")
+    parser.add_argument("--spp", type=int, default=1024)
+    parser.add_argument("--size", type=int, default=192)
+    parser.add_argument("--transparent-bounces", type=int, default=8)
+    parser.add_argument("--out", type=Path, default=None, help="a folder for the images (default: a temporary one)")
+    args = parser.parse_args()
+    if not Path(args.blender_python).is_file():
+        fail(f"no Blender Python {args.blender_python}: python3.11 -m venv bpy-venv && bpy-venv/bin/pip install bpy")
+    folder = args.out or Path(tempfile.mkdtemp(prefix="fsgl-alpha-"))
+    folder.mkdir(parents=True, exist_ok=True)
+    model = folder / "cards.glb"
+    write_cards(model)
+    scene = load_scene(model, width=args.size, height=int(args.size * 0.75))
+    scene = scene.with_overrides(environment=Environment(path=args.env))
+    renderer = Renderer(scene)
+    ours = renderer.render("reference", args.spp, pixel_filter="box")
+    mask = interior(renderer, scene.camera)
+    objects = renderer.aovs(["object"])["object"]
+    renderer.release()
+    job = CyclesJob(scene, [scene.camera], cycles_map(scene.environment, folder), folder / "cycles", model,
+                    transparent_bounces=args.transparent_bounces)
+    job.add(0, args.spp, 1, "alpha")
+    _, images = run_cycles(args.blender_python, job)
+    theirs = images["alpha"]
+    write_side_by_side(folder / "alpha.png", [ours, theirs])
+    print(f"alpha cards {args.size}x{int(args.size * 0.75)}, {args.spp} spp each, {args.env.name}:")
+    index = {obj.name: k for k, obj in enumerate(scene.objects)}
+    regions = {"interior": mask, "mask card": mask & (objects == index["mask"]),
+               "blend card": mask & (objects == index["blend"]),
+               "ground (and the shadows)": mask & (objects == index["ground"])}
+    for name, region in regions.items():
+        if region.sum():
+            print(f"  {name:<26} relMSE {relative_mse(ours, theirs, region):.2e}   mean ratio "
+                  f"{mean_ratio(ours, theirs, region):.4f}   ({int(region.sum())} pixels)")
+    print(f"images: {folder / 'alpha.png'} (fsgl | Cycles)")
+
+
+if __name__ == "__main__":
+    main()
