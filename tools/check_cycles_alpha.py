@@ -3,10 +3,11 @@ each renderer converged (Cycles runs in its own Python, tools/cycles_render.py).
 
 The model, written here as a .glb through trimesh: two upright 1 x 1 cards on fsgl's
 ground, one MASK (a 4 x 4 checker of holes in its base colour texture's alpha, cutoff 0.5),
-one BLEND (alpha 0.5 throughout), under --env (default assets/env/clear_sky.exr, whose sun
-throws their shadows across the ground). fsgl: `reference`, box pixel filter; Cycles:
+one BLEND (alpha 0.5 throughout), under --env (default assets/env/clear_sky.exr at the default scene's scale 0.3, whose
+sun throws their shadows across the ground). fsgl: `reference`, box pixel filter; Cycles:
 direct light with --transparent-bounces through alpha, box filter. Printed: the relative
-MSE and mean ratio over the interior pixels, and over each card's own pixels and its shadow;
+MSE and mean ratio over the interior pixels (of the scene with its cards opaque), and over
+each card's pixels and the ground with the shadows;
 OUT/alpha.png shows fsgl | Cycles.
 
     python tools/check_cycles_alpha.py --blender-python bpy-venv/bin/python [--spp 1024] [--size 192]
@@ -17,10 +18,12 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from fsgl.materials import Pbr
 from fsgl.metrics import mean_ratio, relative_mse
 from fsgl.model import load_scene
 from fsgl.renderer import Renderer
@@ -62,6 +65,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--blender-python", required=True, help="a Python that imports bpy (Blender 4.2+)")
     parser.add_argument("--env", type=Path, default=ASSETS_DIR / "env" / "clear_sky.exr")
+    parser.add_argument("--env-scale", type=float, default=0.3, help="the default scene's: the sunlit ground below 1")
     parser.add_argument("--spp", type=int, default=1024)
     parser.add_argument("--size", type=int, default=192)
     parser.add_argument("--transparent-bounces", type=int, default=8)
@@ -74,9 +78,15 @@ def main() -> None:
     model = folder / "cards.glb"
     write_cards(model)
     scene = load_scene(model, width=args.size, height=int(args.size * 0.75))
-    scene = scene.with_overrides(environment=Environment(path=args.env))
+    scene = scene.with_overrides(environment=Environment(path=args.env, scale=args.env_scale))
     renderer = Renderer(scene)
     ours = renderer.render("reference", args.spp, pixel_filter="box")
+    renderer.release()
+    # Where each card is, from the scene with its cards opaque (a blended card's own
+    # G-buffer is a dither of card and ground).
+    opaque = replace(scene, objects=tuple(replace(obj, material=replace(obj.material, alpha_mode="opaque"))
+                                          if isinstance(obj.material, Pbr) else obj for obj in scene.objects))
+    renderer = Renderer(opaque)
     mask = interior(renderer, scene.camera)
     objects = renderer.aovs(["object"])["object"]
     renderer.release()
