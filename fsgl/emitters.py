@@ -1,10 +1,10 @@
 """Emissive surfaces as lights: the tables glsl/lighting/emitters.glsl samples them from.
 
-A surface that emits (a pbr's ``emissive`` × its texture, an unlit's colour × its texture
-and vertex colours: exactly what the camera sees of it) lights the other surfaces. Each
-pixel takes ``emitter_samples`` points on the emissive triangles, a triangle chosen with
-probability proportional to its area × the luminance of its material's emission factor
-and a point uniformly on it; each adds
+A pbr surface that emits (``emissive`` × its texture: what the camera sees of it) lights the
+other surfaces. Each pixel takes ``emitter_samples`` points on the emissive triangles, a
+triangle chosen with probability proportional to its area × the luminance of its emission
+(the factor × the texture's mean over the triangle, estimated, plus a floor so that no
+triangle that may emit has probability 0) and a point uniformly on it; each adds
 
     Le(y) · f(ωo, ω) · max(0, n·ω) · |n_y·ω| / (d² · p(y)) · v(x, y) / N,
 
@@ -12,17 +12,18 @@ p(y) = P(triangle) / its area the density in area, so that the sum is unbiased f
 emitted light whatever the sampler of the environment (docs/conventions.md 6). A
 two-sided object emits from both sides, a single-sided one (glTF's doubleSided: false)
 from its front, as the camera sees it. The environment's shadow rays are blocked by
-emissive surfaces as by any other: the two lights never count twice.
+emissive surfaces as by any other: the two lights never count twice. An unlit surface
+(KHR_materials_unlit: shown as it is, not lit) lights nothing, as Blender's glTF importer
+makes it (its emission is seen by camera rays only).
 
 Layout (storage buffers of vec4, fsgl/gl/bindings.py):
 
 - ``triangles``: EMITTER_TRIANGLE_RECORD vec4s each, [v0, cdf], [v1 - v0, area],
-  [v2 - v0, material], [uv0, uv1], [uv2, front only, 0], [c0, 0], [c1, 0], [c2, 0]: the
-  world-space corners, the cumulative probability up to and including this triangle, its
-  texture coordinates and (unlit) vertex colours;
+  [v2 - v0, material], [uv0, uv1], [uv2, front only, 0]: the world-space corners, the
+  cumulative probability up to and including this triangle, its texture coordinates;
 - ``materials``: EMITTER_MATERIAL_RECORD vec4s each, [emission factor, has a texture],
   [atlas place], [wrap s, wrap t, 0, 0], then the two rows of the texture transform;
-- ``atlas``: the emission textures, linear RGBA16F or 32F (fsgl/texture_atlas.py).
+- ``atlas``: the emission textures, linear float32 (fsgl/texture_atlas.py).
 """
 
 from __future__ import annotations
@@ -35,12 +36,14 @@ import numpy as np
 from fsgl.envmap import luminance
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_EMITTER_MATERIALS, BINDING_EMITTER_TRIANGLES, UNIT_EMITTER_ATLAS
-from fsgl.materials import Texture, Unlit
+from fsgl.materials import Texture, lights_others
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
-EMITTER_TRIANGLE_RECORD = 8
+EMITTER_TRIANGLE_RECORD = 5
 EMITTER_MATERIAL_RECORD = 5
 EMITTER_SAMPLE_SHARE = 4  # a pass's emitter samples: ceil(M / this), at least 1
+WEIGHT_IMAGE_SIDE = 64     # a texture's mean over a triangle is read from one this small
+WEIGHT_FLOOR = 0.05        # of the texture's mean: the least weight of a textured triangle
 
 
 def emitter_samples(spp: int) -> int:
@@ -55,12 +58,12 @@ class EmitterTables:
     triangles: np.ndarray  # (T, EMITTER_TRIANGLE_RECORD, 4) float32
     materials: np.ndarray  # (M, EMITTER_MATERIAL_RECORD, 4) float32
     atlas: np.ndarray      # (H, W, 4) float32 linear emission
-    power: float           # the sum of area × luminance of the factor: 0 for no emitter
+    power: float           # the sum of the triangles' weights (area × luminance, estimated)
 
     @staticmethod
     def of(geometry: SceneGeometry, max_side: int) -> "EmitterTables | None":
         """The tables of the scene's emissive surfaces, None where none emits."""
-        emitting = [k for k, material in enumerate(geometry.materials) if max(material.gpu().emission) > 0.0]
+        emitting = [k for k, material in enumerate(geometry.materials) if lights_others(material)]
         if not emitting:  # SceneGeometry.emissive is False
             return None
         mesh = geometry.mesh
@@ -86,11 +89,10 @@ class EmitterTables:
             block[:, 3] = uvs[faces][:, :2].reshape(-1, 4)
             block[:, 4, :2] = uvs[faces][:, 2]
             block[:, 4, 2] = not geometry.double_sided[k]
-            tinted = isinstance(material, Unlit) and geometry.vertex_colored[k] and mesh.colors is not None
-            block[:, 5:8, :3] = mesh.colors[faces][..., :3] if tinted else 1.0  # type: ignore[index]
             blocks.append(block)
-            weights.append(area * float(luminance(np.asarray(material.gpu().emission))))
             texture = material.gpu_textures().get("emission")
+            brightness = texture_brightness(texture, uvs[faces]) if texture is not None else 1.0
+            weights.append(area * float(luminance(np.asarray(material.gpu().emission))) * brightness)
             material_rows.append(_material_record(material.gpu().emission, texture, places.get(id(texture))))
         triangles = np.concatenate(blocks)
         weight = np.concatenate(weights)
@@ -112,3 +114,24 @@ def _material_record(emission: tuple[float, float, float], texture: Texture | No
     record[0] = (*emission, texture is not None)
     record[1:] = sampler_rows(texture, place)
     return record
+
+
+def texture_brightness(texture: Texture, corner_uvs: np.ndarray) -> np.ndarray:
+    """(T,) a texture's luminance over each triangle (corner texture coordinates (T, 3, 2)),
+    estimated at its corners and centroid on a WEIGHT_IMAGE_SIDE image of the texture's
+    block means, and floored at WEIGHT_FLOOR × the texture's mean: a triangle's sampling
+    weight, so that the samples go where the emission is without leaving any out."""
+    image = luminance(texture.linear(srgb=True)[..., :3]).astype(np.float64)
+    rows = np.array_split(np.arange(image.shape[0]), min(WEIGHT_IMAGE_SIDE, image.shape[0]))
+    cols = np.array_split(np.arange(image.shape[1]), min(WEIGHT_IMAGE_SIDE, image.shape[1]))
+    small = np.array([[image[np.ix_(r, c)].mean() for c in cols] for r in rows])
+    points = np.concatenate([corner_uvs, corner_uvs.mean(axis=1, keepdims=True)], axis=1)  # (T, 4, 2)
+    st = points @ texture.uv_matrix()[:2, :2].T + texture.uv_matrix()[:2, 2]
+    for axis, mode in enumerate(texture.wrap):
+        if mode == "repeat":
+            st[..., axis] = np.mod(st[..., axis], 1.0)
+        elif mode == "mirrored_repeat":
+            st[..., axis] = 1.0 - np.abs(np.mod(st[..., axis], 2.0) - 1.0)
+    column = np.clip((st[..., 0] * small.shape[1]).astype(np.int64), 0, small.shape[1] - 1)
+    row = np.clip((st[..., 1] * small.shape[0]).astype(np.int64), 0, small.shape[0] - 1)
+    return small[row, column].mean(axis=1) + WEIGHT_FLOOR * max(float(image.mean()), 1e-6)

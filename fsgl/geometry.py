@@ -7,7 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
-from fsgl.materials import Material
+from fsgl.materials import Material, lights_others
 from fsgl.materials.material import DIFFUSE
 from fsgl.mesh import Mesh, concatenate
 from fsgl.scene import Scene
@@ -50,8 +50,8 @@ class SceneGeometry:
 
     @property
     def emissive(self) -> bool:
-        """Whether any object emits (fsgl/emitters.py: it lights the others)."""
-        return any(max(m.gpu().emission) > 0.0 for m in self.materials)
+        """Whether any object's emission lights the others (fsgl/emitters.py)."""
+        return any(lights_others(m) for m in self.materials)
 
     @property
     def triangles(self) -> np.ndarray:

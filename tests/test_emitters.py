@@ -97,9 +97,10 @@ def test_a_panel_lights_the_ground_by_its_irradiance(gl_ctx):
     assert_mean_close(values, expected)
 
 
-def test_a_textured_emitter_emits_its_texture_and_unlit_its_colour(gl_ctx):
-    """A panel whose emission texture is black on its -x half lights as the +x half alone;
-    an unlit panel emits its colour × texture likewise."""
+def test_a_textured_emitter_emits_its_texture_and_an_unlit_surface_nothing(gl_ctx):
+    """A panel whose emission texture is black on its -x half lights as the +x half alone
+    (its samples are drawn where the texture is bright, none left out); an unlit panel,
+    shown as it is, lights nothing (as Blender's glTF importer makes it)."""
     half = np.zeros((8, 8, 3), np.uint8)
     half[:, 4:] = 255
     textured = Pbr(base_color=(0, 0, 0), emissive=(2.0, 2.0, 2.0), emissive_texture=Texture(half))
@@ -108,8 +109,8 @@ def test_a_textured_emitter_emits_its_texture_and_unlit_its_colour(gl_ctx):
     # ramp either side, symmetric, so the half panel's irradiance stands for it.
     expected = ALBEDO / math.pi * 2.0 * panel_irradiance(points, 0.0, 0.5)
     assert_mean_close(values, expected, sigmas=5.0)
-    unlit, _ = ground_pixels(gl_ctx, (ground(), panel(Unlit((0.5, 0.5, 0.5), Texture(half)))), spp=64)
-    assert_mean_close(unlit, expected / 4.0, sigmas=5.0)
+    unlit, _ = ground_pixels(gl_ctx, (ground(), panel(Unlit((0.5, 0.5, 0.5), Texture(half)))), spp=8)
+    assert unlit.max() == 0.0
 
 
 def test_a_single_sided_emitter_lights_only_what_its_front_faces(gl_ctx):

@@ -2,7 +2,7 @@
 mirrored in glsl/materials/."""
 
 from fsgl.materials.material import (ALPHA_MODES, MATERIALS, TEXTURE_SLOT_DEFINES, TEXTURE_SLOTS, BsdfParams, Conductor,
-                                     Diffuse, Material, Pbr, Texture, Unlit, is_cut_out)
+                                     Diffuse, Material, Pbr, Texture, Unlit, is_cut_out, lights_others)
 
 __all__ = ["ALPHA_MODES", "MATERIALS", "TEXTURE_SLOT_DEFINES", "TEXTURE_SLOTS", "BsdfParams", "Conductor", "Diffuse",
-           "Material", "Pbr", "Texture", "Unlit", "is_cut_out"]
+           "Material", "Pbr", "Texture", "Unlit", "is_cut_out", "lights_others"]

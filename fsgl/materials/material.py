@@ -289,6 +289,12 @@ class Unlit:
 Material = Union[Diffuse, Conductor, Pbr, Unlit]
 
 
+def lights_others(material: Material) -> bool:
+    """Whether the material's emission lights other surfaces (fsgl/emitters.py): a pbr's
+    non-zero emissive factor. An unlit surface is shown as it is and lights nothing."""
+    return isinstance(material, Pbr) and max(material.emissive) > 0.0
+
+
 def is_cut_out(material: Material) -> bool:
     """Whether the material's coverage matters (a Pbr of alpha mode "mask" or "blend"):
     the G-buffer and the shadow rays then test it."""

@@ -4,7 +4,7 @@
 // Needs surface.glsl, materials/bsdf.glsl, visibility/visibility.glsl, common/random.glsl,
 // common/atlas.glsl and pixel_sampling.glsl (pass_rng).
 #if EMITTERS
-#define EMITTER_TRIANGLE_RECORD 8
+#define EMITTER_TRIANGLE_RECORD 5
 #define EMITTER_MATERIAL_RECORD 5
 layout(std430, binding = BINDING_EMITTER_TRIANGLES) readonly buffer EmitterTriangles { vec4 emitter_triangles[]; };
 layout(std430, binding = BINDING_EMITTER_MATERIALS) readonly buffer EmitterMaterials { vec4 emitter_materials[]; };
@@ -51,8 +51,7 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
         int m = EMITTER_MATERIAL_RECORD * int(r2.w);
         vec4 factor = emitter_materials[m];
         vec3 w3 = vec3(1.0 - b.x - b.y, b);
-        vec3 le = factor.rgb * (w3.x * emitter_triangles[base + 5].rgb + w3.y * emitter_triangles[base + 6].rgb
-                                + w3.z * emitter_triangles[base + 7].rgb);
+        vec3 le = factor.rgb;
         if (factor.w != 0.0) {
             vec4 r3 = emitter_triangles[base + 3];
             vec2 st = w3.x * r3.xy + w3.y * r3.zw + w3.z * r4.xy;
@@ -60,7 +59,7 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
                       dot(emitter_materials[m + 4].xyz, vec3(st, 1.0)));
             le *= atlas_texel(emitter_atlas, emitter_materials[m + 1], emitter_materials[m + 2].xy, st).rgb;
         }
-        if (occluded_to_point(s.position, s.geometric, y)) continue;
+        if (all(equal(le, vec3(0.0))) || occluded_to_point(s.position, s.geometric, y)) continue;
         // p_area = probability / area; the solid angle's Jacobian |cos_y| / d².
         sum += le * f_cos * (abs(cos_y) * area / (d2 * probability));
     }
