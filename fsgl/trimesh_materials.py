@@ -93,16 +93,15 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
                 placed[(id(image), wrap, transform)] = texture if same else replace(texture, wrap=wrap,
                                                                                     transform=transform)
             textures[key] = placed[(id(image), wrap, transform)]
+    alpha = {"alpha_mode": (material.alphaMode or "OPAQUE").lower(), "base_alpha": base_alpha,
+             "alpha_cutoff": 0.5 if material.alphaCutoff is None else float(np.clip(material.alphaCutoff, 0, 1))}
     if own is not None and own.unlit:  # the base colour, shown as it is (KHR_materials_unlit)
-        return Unlit(base_color, textures.get("base_color_texture"))
+        return Unlit(base_color, textures.get("base_color_texture"), **alpha)
     return Pbr(base_color=base_color,
                metallic=1.0 if material.metallicFactor is None else float(np.clip(material.metallicFactor, 0, 1)),
                roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),
                emissive=tuple(float(e) for e in emissive),
-               normal_scale=own.normal_scale if own is not None else 1.0,
-               alpha_mode=(material.alphaMode or "OPAQUE").lower(),
-               alpha_cutoff=0.5 if material.alphaCutoff is None else float(np.clip(material.alphaCutoff, 0, 1)),
-               base_alpha=base_alpha, **textures)
+               normal_scale=own.normal_scale if own is not None else 1.0, **alpha, **textures)
 
 
 REPEAT = ("repeat", "repeat")  # glTF's wrap where no sampler says otherwise

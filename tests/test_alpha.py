@@ -180,3 +180,19 @@ def test_from_pyrender_keeps_the_alpha_mode():
     (obj,) = Scene.from_pyrender(scene, NIGHT).objects
     assert (obj.material.alpha_mode, obj.material.alpha_cutoff) == ("blend", 0.2)
     assert obj.material.base_alpha == pytest.approx(0.6)  # pyrender keeps float32
+
+
+def test_an_unlit_mask_has_holes_for_the_camera_and_the_lamp(gl_ctx, tmp_path):
+    """KHR_materials_unlit with alphaMode MASK (foliage and decal cards): the colour
+    texture's alpha cuts its holes as a pbr's does, in the G-buffer and the shadow rays."""
+    from fsgl.materials import Unlit
+    unlit = Unlit((0.8, 0.8, 0.8), Texture(QUADRANTS), alpha_mode="mask")
+    image, aovs = render(gl_ctx, (ground(), card(unlit)))
+    solid, holes = card_quadrant_shadows(aovs["position"])
+    on_ground = aovs["object"] == 0
+    assert image[solid & on_ground].max() == 0.0
+    np.testing.assert_allclose(image[holes & on_ground], lit(aovs["position"])[holes & on_ground], rtol=1e-4)
+    path = quad_gltf(tmp_path / "decal.gltf", {"alphaMode": "BLEND", "extensions": {"KHR_materials_unlit": {}},
+                                               "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 0.25]}})
+    (obj,) = scene_from_model(path, ground=False).objects
+    assert isinstance(obj.material, Unlit) and (obj.material.alpha_mode, obj.material.base_alpha) == ("blend", 0.25)

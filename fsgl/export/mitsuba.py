@@ -80,7 +80,7 @@ from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_decode, write_image
 from fsgl.lights import Light
-from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit, is_cut_out
+from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit, coverage_texture, is_cut_out
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
 from fsgl.scene import Scene
@@ -264,14 +264,14 @@ def _pbr(material: Pbr, key: str) -> _Surface:
     return bsdf, emitter
 
 
-def _opacity(material: Pbr, key: str) -> _Value:
+def _opacity(material: Pbr | Unlit, key: str) -> _Value:
     """Mitsuba's ``mask`` opacity of a cut-out material: "blend" its coverage (base_alpha ×
     the base colour texture's alpha), "mask" that coverage against the cutoff, 0 or 1 per
     texel (Mitsuba filters the texels, fsgl the coverage before its cutoff: edges differ
     within a texel). Vertex alphas are not exported. Mitsuba's `direct` integrator ends a
     camera ray in a mask's hole (black there) rather than continuing it: render such an
     export with `path`."""
-    texture = material.base_color_texture
+    texture = coverage_texture(material)
     if texture is None or texture.pixels.shape[2] not in (2, 4):
         coverage = material.base_alpha
         return float(coverage >= material.alpha_cutoff) if material.alpha_mode == "mask" else float(coverage)

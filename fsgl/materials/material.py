@@ -206,6 +206,14 @@ class Conductor:
 ALPHA_MODES = ("opaque", "mask", "blend")  # glTF's alphaMode, lower case; ALPHA_<MODE> its index
 
 
+def _check_alpha(material: "Pbr | Unlit") -> None:
+    """Check (and make floats of) a material's alpha_mode, alpha_cutoff and base_alpha."""
+    if material.alpha_mode not in ALPHA_MODES:
+        raise FsglError(f"alpha_mode must be one of {', '.join(ALPHA_MODES)}, got {material.alpha_mode!r}")
+    object.__setattr__(material, "alpha_cutoff", _unit(material.alpha_cutoff, "alpha_cutoff"))
+    object.__setattr__(material, "base_alpha", _unit(material.base_alpha, "base_alpha"))
+
+
 @dataclass(frozen=True)
 class Pbr:
     """glTF 2.0 metallic-roughness (its specification's Appendix B): a Lambertian base
@@ -237,10 +245,7 @@ class Pbr:
     kind: str = field(default="pbr", init=False)
 
     def __post_init__(self) -> None:
-        if self.alpha_mode not in ALPHA_MODES:
-            raise FsglError(f"alpha_mode must be one of {', '.join(ALPHA_MODES)}, got {self.alpha_mode!r}")
-        object.__setattr__(self, "alpha_cutoff", _unit(self.alpha_cutoff, "alpha_cutoff"))
-        object.__setattr__(self, "base_alpha", _unit(self.base_alpha, "base_alpha"))
+        _check_alpha(self)
         object.__setattr__(self, "base_color", _rgb(self.base_color, "base_color"))
         object.__setattr__(self, "metallic", _unit(self.metallic, "metallic"))
         object.__setattr__(self, "roughness", _unit(self.roughness, "roughness"))
@@ -270,20 +275,27 @@ class Pbr:
 class Unlit:
     """glTF's KHR_materials_unlit: the surface shows its ``color`` (times ``color_texture``,
     sRGB, and its vertex colours) as emitted radiance, reflects nothing, and still casts
-    shadows. On the GPU a black diffuse surface that emits its colour."""
+    shadows. On the GPU a black diffuse surface that emits its colour. Its coverage is a
+    pbr's (``alpha_mode``, ``alpha_cutoff``, ``base_alpha``, the texture's alpha)."""
 
     color: RGB = DEFAULT_ALBEDO
     color_texture: Texture | None = None
+    alpha_mode: str = "opaque"
+    alpha_cutoff: float = 0.5
+    base_alpha: float = 1.0
     kind: str = field(default="unlit", init=False)
 
     def __post_init__(self) -> None:
+        _check_alpha(self)
         object.__setattr__(self, "color", _rgb(self.color, "color"))
 
     def gpu(self) -> BsdfParams:
         return BsdfParams(DIFFUSE, (0.0, 0.0, 0.0), emission=self.color)
 
     def gpu_textures(self) -> dict[str, Texture]:
-        return {} if self.color_texture is None else {"emission": self.color_texture}
+        # The colour slot too, for its alpha (glsl/gbuffer/coverage.glsl reads it there): its
+        # albedo is 0 whatever the texture, so it shows only as the emission.
+        return {} if self.color_texture is None else {"emission": self.color_texture, "color": self.color_texture}
 
 
 Material = Union[Diffuse, Conductor, Pbr, Unlit]
@@ -296,9 +308,14 @@ def lights_others(material: Material) -> bool:
 
 
 def is_cut_out(material: Material) -> bool:
-    """Whether the material's coverage matters (a Pbr of alpha mode "mask" or "blend"):
-    the G-buffer and the shadow rays then test it."""
-    return isinstance(material, Pbr) and material.alpha_mode != "opaque"
+    """Whether the material's coverage matters (a Pbr or Unlit of alpha mode "mask" or
+    "blend"): the G-buffer and the shadow rays then test it."""
+    return isinstance(material, (Pbr, Unlit)) and material.alpha_mode != "opaque"
+
+
+def coverage_texture(material: "Pbr | Unlit") -> Texture | None:
+    """The texture whose alpha is the material's coverage: the base colour's, an unlit colour's."""
+    return material.base_color_texture if isinstance(material, Pbr) else material.color_texture
 MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr, "unlit": Unlit}
 # The G-buffer pass's texture slots (glsl/gbuffer/material.glsl) and whether each is
 # sRGB-encoded (glTF 2.0, section 3.9): colour multiplies the albedo / base colour,

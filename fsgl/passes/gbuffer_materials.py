@@ -17,7 +17,7 @@ import numpy as np
 
 from fsgl.gl.bindings import TEXTURE_UNITS
 from fsgl.gl.uniforms import set_uniform
-from fsgl.materials import ALPHA_MODES, TEXTURE_SLOTS, Material, Pbr, Texture, Unlit
+from fsgl.materials import ALPHA_MODES, TEXTURE_SLOTS, Material, Pbr, Texture, Unlit, is_cut_out
 
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_RGBA8 = 0x8058
@@ -88,9 +88,10 @@ class MaterialDraws:
         set_uniform(program, "material_has_normal_texture", has_tangents and "normal" in textures)
         set_uniform(program, "material_unlit", isinstance(material, Unlit))
         if "material_alpha_mode" in program:  # a scene with cut-out materials (coverage.glsl)
-            set_uniform(program, "material_alpha_mode", ALPHA_MODES.index(material.alpha_mode) if pbr else 0)
-            set_uniform(program, "material_alpha_cutoff", material.alpha_cutoff if pbr else 0.5)
-            set_uniform(program, "material_base_alpha", material.base_alpha if pbr else 1.0)
+            cut_out = is_cut_out(material)
+            set_uniform(program, "material_alpha_mode", ALPHA_MODES.index(material.alpha_mode) if cut_out else 0)
+            set_uniform(program, "material_alpha_cutoff", material.alpha_cutoff if cut_out else 0.5)
+            set_uniform(program, "material_base_alpha", material.base_alpha if cut_out else 1.0)
         mirrored = 0
         uv_matrices = np.tile(np.eye(3), (len(TEXTURE_SLOTS), 1, 1))
         for k, (slot, srgb) in enumerate(TEXTURE_SLOTS.items()):

@@ -31,7 +31,7 @@ import numpy as np
 
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_ALPHA_MATERIALS, BINDING_ALPHA_TRIANGLES, UNIT_ALPHA_ATLAS
-from fsgl.materials import ALPHA_MODES, Pbr, Texture, is_cut_out
+from fsgl.materials import ALPHA_MODES, Pbr, Texture, Unlit, coverage_texture, is_cut_out
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
 ALPHA_TRIANGLE_RECORD = 3
@@ -58,7 +58,7 @@ class CoverageTables:
         mesh = geometry.mesh
         textures: dict[int, Texture] = {}
         for k in cut_out:
-            texture = geometry.materials[k].base_color_texture  # type: ignore[union-attr]
+            texture = coverage_texture(geometry.materials[k])  # type: ignore[arg-type]
             if texture is not None and texture.pixels.shape[2] in (2, 4):  # RGB: alpha 1 throughout
                 textures.setdefault(id(texture), texture)
         atlas, place_list = pack_atlas([t.rgba8()[..., 3:] for t in textures.values()], max_side,
@@ -70,7 +70,7 @@ class CoverageTables:
         triangle_blocks, material_rows = [], []
         for number, k in enumerate(cut_out):
             material = geometry.materials[k]
-            assert isinstance(material, Pbr)
+            assert isinstance(material, (Pbr, Unlit))
             faces = mesh.faces[geometry.object_faces[k]]
             block = np.zeros((len(faces), ALPHA_TRIANGLE_RECORD, 4), np.float32)
             corner_uvs = uvs[faces]  # (T, 3, 2)
@@ -81,7 +81,7 @@ class CoverageTables:
             first = sum(len(b) for b in triangle_blocks)
             records[geometry.object_faces[k]] = np.arange(first, first + len(faces)) + 1
             triangle_blocks.append(block)
-            material_rows.append(_material_record(material, places.get(id(material.base_color_texture))))
+            material_rows.append(_material_record(material, places.get(id(coverage_texture(material)))))
         return CoverageTables(records, np.concatenate(triangle_blocks), np.stack(material_rows), atlas)
 
     def upload(self, ctx: moderngl.Context) -> AtlasBuffers:
@@ -89,8 +89,8 @@ class CoverageTables:
                                    (BINDING_ALPHA_TRIANGLES, BINDING_ALPHA_MATERIALS, UNIT_ALPHA_ATLAS))
 
 
-def _material_record(material: Pbr, place: Place | None) -> np.ndarray:
+def _material_record(material: Pbr | Unlit, place: Place | None) -> np.ndarray:
     record = np.zeros((ALPHA_MATERIAL_RECORD, 4), np.float32)
     record[0] = (ALPHA_MODES.index(material.alpha_mode), material.alpha_cutoff, material.base_alpha, place is not None)
-    record[1:] = sampler_rows(material.base_color_texture, place)
+    record[1:] = sampler_rows(coverage_texture(material), place)
     return record
