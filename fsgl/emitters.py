@@ -22,8 +22,11 @@ Layout (storage buffers of vec4, fsgl/gl/bindings.py):
   [v2 - v0, material], [uv0, uv1], [uv2, front only, 0]: the world-space corners, the
   cumulative probability up to and including this triangle, its texture coordinates;
 - ``materials``: EMITTER_MATERIAL_RECORD vec4s each, [emission factor, has a texture],
-  [atlas place], [wrap s, wrap t, 0, 0], then the two rows of the texture transform;
-- ``atlas``: the emission textures, linear float32 (fsgl/texture_atlas.py).
+  [atlas place], [wrap s, wrap t, 0, 0], the two rows of the texture transform; then
+  [alpha mode, cutoff, base alpha, has a coverage texture] and that texture's four rows
+  (a cut-out surface emits where it covers; vertex alphas are not read here);
+- ``atlas``: the emission textures (and the cut-out ones' coverage textures, their alpha),
+  linear float32 (fsgl/texture_atlas.py).
 """
 
 from __future__ import annotations
@@ -36,11 +39,11 @@ import numpy as np
 from fsgl.envmap import luminance
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_EMITTER_MATERIALS, BINDING_EMITTER_TRIANGLES, UNIT_EMITTER_ATLAS
-from fsgl.materials import Texture, lights_others
+from fsgl.materials import ALPHA_MODES, Material, Texture, coverage_texture, is_cut_out, lights_others
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
 EMITTER_TRIANGLE_RECORD = 5
-EMITTER_MATERIAL_RECORD = 5
+EMITTER_MATERIAL_RECORD = 10
 EMITTER_SAMPLE_SHARE = 4  # a pass's emitter samples: ceil(M / this), at least 1
 WEIGHT_IMAGE_SIDE = 64     # a texture's mean over a triangle is read from one this small
 WEIGHT_FLOOR = 0.05        # of the texture's mean: the least weight of a textured triangle
@@ -67,11 +70,13 @@ class EmitterTables:
         if not emitting:  # SceneGeometry.emissive is False
             return None
         mesh = geometry.mesh
-        textures: dict[int, Texture] = {}
+        textures: dict[int, Texture] = {}  # emission textures and cut-out ones' coverage textures
         for k in emitting:
-            texture = geometry.materials[k].gpu_textures().get("emission")
-            if texture is not None:
-                textures.setdefault(id(texture), texture)
+            material = geometry.materials[k]
+            for texture in (material.gpu_textures().get("emission"),
+                            coverage_texture(material) if is_cut_out(material) else None):  # type: ignore[arg-type]
+                if texture is not None:
+                    textures.setdefault(id(texture), texture)
         atlas, place_list = pack_atlas([t.linear(srgb=True).astype(np.float32) for t in textures.values()],
                                        max_side, "the emissive surfaces' textures")
         places = dict(zip(textures, place_list))
@@ -93,7 +98,7 @@ class EmitterTables:
             texture = material.gpu_textures().get("emission")
             brightness = texture_brightness(texture, uvs[faces]) if texture is not None else 1.0
             weights.append(area * float(luminance(np.asarray(material.gpu().emission))) * brightness)
-            material_rows.append(_material_record(material.gpu().emission, texture, places.get(id(texture))))
+            material_rows.append(_material_record(material, places))
         triangles = np.concatenate(blocks)
         weight = np.concatenate(weights)
         power = float(weight.sum())
@@ -109,10 +114,20 @@ class EmitterTables:
                                    (BINDING_EMITTER_TRIANGLES, BINDING_EMITTER_MATERIALS, UNIT_EMITTER_ATLAS))
 
 
-def _material_record(emission: tuple[float, float, float], texture: Texture | None, place: Place | None) -> np.ndarray:
+def _material_record(material: Material, places: dict[int, Place]) -> np.ndarray:
+    """[emission factor, has a texture], its sampler rows; then [alpha mode, cutoff, base
+    alpha, has a coverage texture] and the coverage texture's sampler rows (a cut-out
+    surface emits where it covers: "mask" at coverage >= cutoff, "blend" x coverage)."""
     record = np.zeros((EMITTER_MATERIAL_RECORD, 4), np.float32)
-    record[0] = (*emission, texture is not None)
-    record[1:] = sampler_rows(texture, place)
+    texture = material.gpu_textures().get("emission")
+    record[0] = (*material.gpu().emission, texture is not None)
+    record[1:5] = sampler_rows(texture, places.get(id(texture)))
+    cut_out = is_cut_out(material)
+    coverage = coverage_texture(material) if cut_out else None  # type: ignore[arg-type]
+    has_alpha = coverage is not None and coverage.pixels.shape[2] in (2, 4)
+    mode = ALPHA_MODES.index(material.alpha_mode) if cut_out else 0  # type: ignore[union-attr]
+    record[5] = (mode, getattr(material, "alpha_cutoff", 0.5), getattr(material, "base_alpha", 1.0), has_alpha)
+    record[6:10] = sampler_rows(coverage if has_alpha else None, places.get(id(coverage)) if has_alpha else None)
     return record
 
 

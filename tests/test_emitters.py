@@ -76,16 +76,17 @@ def test_an_emissive_room_is_a_furnace(gl_ctx, sampler):
     assert_mean_close(values, ALBEDO)
 
 
-def panel_irradiance(points: np.ndarray, x0: float = -0.5, x1: float = 0.5, n: int = 4096) -> np.ndarray:
-    """E at ground points (N, 3) from a uniform radiance-1 panel over x0..x1, z ±0.5 at
+def panel_irradiance(points: np.ndarray, x0: float = -0.5, x1: float = 0.5, n: int = 4096,
+                     z0: float = -0.5, z1: float = 0.5) -> np.ndarray:
+    """E at ground points (N, 3) from a uniform radiance-1 panel over x0..x1, z0..z1 at
     PANEL_HEIGHT: ∫ cos_x cos_y / d² dA by a fixed stratified quadrature."""
     k = int(math.sqrt(n))
     s = (np.arange(k) + 0.5) / k
-    ys = np.stack(np.meshgrid(x0 + (x1 - x0) * s, -0.5 + s), -1).reshape(-1, 2)
+    ys = np.stack(np.meshgrid(x0 + (x1 - x0) * s, z0 + (z1 - z0) * s), -1).reshape(-1, 2)
     d = np.concatenate([ys[None, :, :1], np.full((1, len(ys), 1), PANEL_HEIGHT), ys[None, :, 1:]], -1) - points[:, None]
     d2 = (d * d).sum(-1)
     cos = d[..., 1] / np.sqrt(d2)
-    return (cos * cos / d2).mean(axis=1) * (x1 - x0)
+    return (cos * cos / d2).mean(axis=1) * (x1 - x0) * (z1 - z0)
 
 
 def test_a_panel_lights_the_ground_by_its_irradiance(gl_ctx):
@@ -134,3 +135,19 @@ def test_emitters_light_in_every_visibility_mode(gl_ctx, visibility):
     renderer.release()
     assert exact.mean() > 0.05
     np.testing.assert_allclose(other.mean(), exact.mean(), rtol=0.02)
+
+
+def test_a_cut_out_emitter_emits_only_where_it_covers(gl_ctx):
+    """An emissive "mask" panel whose alpha keeps two opposite quadrants (u < ½, v < ½ and
+    u > ½, v > ½: x < 0, z < 0 and x > 0, z > 0) lights the ground as those two alone; at
+    "blend" with base_alpha ½ and no texture, as half the panel."""
+    alpha = np.zeros((64, 64, 4), np.uint8)
+    alpha[..., :3] = 255
+    alpha[:32, :32, 3] = alpha[32:, 32:, 3] = 255
+    masked = Pbr(base_color=(0, 0, 0), emissive=(2.0, 2.0, 2.0), base_color_texture=Texture(alpha), alpha_mode="mask")
+    values, points = ground_pixels(gl_ctx, (ground(), panel(masked)), spp=64)
+    quadrants = panel_irradiance(points, -0.5, 0.0, z0=-0.5, z1=0.0) + panel_irradiance(points, 0.0, 0.5, z0=0.0, z1=0.5)
+    assert_mean_close(values, ALBEDO / math.pi * 2.0 * quadrants, sigmas=5.0)
+    blended = Pbr(base_color=(0, 0, 0), emissive=(2.0, 2.0, 2.0), alpha_mode="blend", base_alpha=0.5)
+    values, points = ground_pixels(gl_ctx, (ground(), panel(blended)), spp=64)
+    assert_mean_close(values, ALBEDO / math.pi * 1.0 * panel_irradiance(points), sigmas=5.0)

@@ -5,7 +5,7 @@
 // common/atlas.glsl and pixel_sampling.glsl (pass_rng).
 #if EMITTERS
 #define EMITTER_TRIANGLE_RECORD 5
-#define EMITTER_MATERIAL_RECORD 5
+#define EMITTER_MATERIAL_RECORD 10
 layout(std430, binding = BINDING_EMITTER_TRIANGLES) readonly buffer EmitterTriangles { vec4 emitter_triangles[]; };
 layout(std430, binding = BINDING_EMITTER_MATERIALS) readonly buffer EmitterMaterials { vec4 emitter_materials[]; };
 layout(binding = UNIT_EMITTER_ATLAS) uniform sampler2D emitter_atlas;
@@ -58,6 +58,16 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
             st = vec2(dot(emitter_materials[m + 3].xyz, vec3(st, 1.0)),
                       dot(emitter_materials[m + 4].xyz, vec3(st, 1.0)));
             le *= atlas_texel(emitter_atlas, emitter_materials[m + 1], emitter_materials[m + 2].xy, st).rgb;
+        }
+        vec4 coverage = emitter_materials[m + 5];  // alpha mode, cutoff, base alpha, has a texture
+        if (coverage.x != float(ALPHA_OPAQUE)) {  // a cut-out emitter emits where it covers
+            vec4 r3 = emitter_triangles[base + 3];
+            vec2 st = w3.x * r3.xy + w3.y * r3.zw + w3.z * r4.xy;
+            st = vec2(dot(emitter_materials[m + 8].xyz, vec3(st, 1.0)),
+                      dot(emitter_materials[m + 9].xyz, vec3(st, 1.0)));
+            float a = coverage.z * (coverage.w != 0.0
+                ? atlas_texel(emitter_atlas, emitter_materials[m + 6], emitter_materials[m + 7].xy, st).a : 1.0);
+            le *= coverage.x == float(ALPHA_MASK) ? step(coverage.y, a) : a;
         }
         if (all(equal(le, vec3(0.0))) || occluded_to_point(s.position, s.geometric, y)) continue;
         // p_area = probability / area; the solid angle's Jacobian |cos_y| / d².
