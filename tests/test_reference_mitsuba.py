@@ -90,6 +90,10 @@ def panel_scene() -> Scene:
     panel = SceneObject(Mesh.create(corners, np.array([[0, 1, 2], [0, 2, 3]]), source="panel"), name="panel",
                         material=Pbr(base_color=(0.0, 0.0, 0.0), emissive=(3.0, 2.7, 2.4)))
     return replace(base, environment=NIGHT, objects=base.objects + (panel,))
+# fsgl's samples where fewer do: under a black sky lit by a point light alone fsgl's pixel
+# is exact but for the box filter's positions, so 256 stand against Mitsuba's 1024 (relMSE
+# 3.5e-4 and 7.2e-5; the spot's cone edge needs the 1024: 1.4e-3 at 256).
+FSGL_SPP = {"lamp-point-night": 256, "lamp-point-conductor": 256}
 RAMP_MARGIN_DEG = 1.0  # a pixel's footprint, seen from the spot, at these scenes' distances
 
 
@@ -115,7 +119,7 @@ def assert_reference_agrees(gl_ctx, name: str) -> None:
     mask = interior_mask(position[..., 3] > 0, normal[..., 3], normal[..., :3])
     mask &= ~spot_ramps(scene.lights, position[..., :3])
     gbuffer.release()
-    ours = renderer.render("reference", spp=SPP, pixel_filter="box")
+    ours = renderer.render("reference", spp=FSGL_SPP.get(name, SPP), pixel_filter="box")
     renderer.release()
     theirs = mitsuba_reference.stored_render(scene, SPP, name)
     error, ratio = relative_mse(ours, theirs, mask), mean_ratio(ours, theirs, mask)
