@@ -47,6 +47,10 @@ EMITTER_MATERIAL_RECORD = 10
 EMITTER_SAMPLE_SHARE = 4  # a pass's emitter samples: ceil(M / this), at least 1
 WEIGHT_IMAGE_SIDE = 64     # a texture's mean over a triangle is read from one this small
 WEIGHT_FLOOR = 0.05        # of the texture's mean: the least weight of a textured triangle
+# The atlas holds each texture at most this many texels a side (block means): float32 RGBA,
+# 16 MiB each, where an 8k emission map at full size would take 1 GiB. The light it sheds
+# is then that of a texture blurred to this size; the camera sees the texture itself.
+ATLAS_TEXTURE_SIDE = 1024
 
 
 def emitter_samples(spp: int) -> int:
@@ -77,7 +81,7 @@ class EmitterTables:
                             coverage_texture(material) if is_cut_out(material) else None):  # type: ignore[arg-type]
                 if texture is not None:
                     textures.setdefault(id(texture), texture)
-        atlas, place_list = pack_atlas([t.linear(srgb=True).astype(np.float32) for t in textures.values()],
+        atlas, place_list = pack_atlas([reduced(t.linear(srgb=True).astype(np.float32)) for t in textures.values()],
                                        max_side, "the emissive surfaces' textures")
         places = dict(zip(textures, place_list))
         uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.vertices), 2), np.float32)
@@ -150,3 +154,13 @@ def texture_brightness(texture: Texture, corner_uvs: np.ndarray) -> np.ndarray:
     column = np.clip((st[..., 0] * small.shape[1]).astype(np.int64), 0, small.shape[1] - 1)
     row = np.clip((st[..., 1] * small.shape[0]).astype(np.int64), 0, small.shape[0] - 1)
     return small[row, column].mean(axis=1) + WEIGHT_FLOOR * max(float(image.mean()), 1e-6)
+
+
+def reduced(image: np.ndarray, side: int = ATLAS_TEXTURE_SIDE) -> np.ndarray:
+    """``image`` (H, W, C) as the means of k x k blocks, k the least whole factor that
+    brings both sides to at most ``side`` (the image itself where it is that small)."""
+    k = -(-max(image.shape[:2]) // side)
+    if k <= 1:
+        return image
+    h, w = image.shape[0] // k * k, image.shape[1] // k * k  # a ragged edge of under k texels is left out
+    return image[:h, :w].reshape(h // k, k, w // k, k, -1).mean(axis=(1, 3)).astype(image.dtype)

@@ -151,3 +151,14 @@ def test_a_cut_out_emitter_emits_only_where_it_covers(gl_ctx):
     blended = Pbr(base_color=(0, 0, 0), emissive=(2.0, 2.0, 2.0), alpha_mode="blend", base_alpha=0.5)
     values, points = ground_pixels(gl_ctx, (ground(), panel(blended)), spp=64)
     assert_mean_close(values, ALBEDO / math.pi * 1.0 * panel_irradiance(points), sigmas=5.0)
+
+
+def test_large_emission_textures_are_kept_as_block_means():
+    """The emitter atlas keeps a texture at most ATLAS_TEXTURE_SIDE a side: k x k block
+    means, k the least factor that fits, so the light it sheds keeps its mean."""
+    from fsgl.emitters import ATLAS_TEXTURE_SIDE, reduced
+    image = np.random.default_rng(3).random((2 * ATLAS_TEXTURE_SIDE, 3 * ATLAS_TEXTURE_SIDE, 4)).astype(np.float32)
+    small = reduced(image)
+    assert small.shape == (2 * ATLAS_TEXTURE_SIDE // 3, ATLAS_TEXTURE_SIDE, 4)
+    np.testing.assert_allclose(small[0, 0], image[:3, :3].mean(axis=(0, 1)), rtol=1e-5)
+    assert reduced(image[:8, :8]) is not None and reduced(image[:8, :8]).shape == (8, 8, 4)
