@@ -22,6 +22,17 @@ int emitter_pick(float u) {
     return lo;
 }
 
+// The probability that emitter_pick returns j, exactly: u is a multiple of 2^-24
+// (rand01), and j is picked for cdf[j-1] < u <= cdf[j] (j = 0 from u = 0 on). The
+// difference of the two cdf values instead would be off by up to a grid step, a large
+// share of a small triangle's probability where there are many.
+float emitter_probability(int j, float cdf) {
+    float grid = 16777216.0;  // 2^24
+    float above = min(floor(cdf * grid), grid - 1.0);
+    float below = j > 0 ? floor(emitter_triangles[EMITTER_TRIANGLE_RECORD * (j - 1)].w * grid) : -1.0;
+    return (above - below) / grid;
+}
+
 vec3 emitted_light(Surface s, uvec2 pixel) {
     uint rng = pass_rng(pixel, STREAM_EMITTERS);
     vec3 sum = vec3(0.0);
@@ -30,7 +41,7 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
         int j = emitter_pick(u0);
         int base = EMITTER_TRIANGLE_RECORD * j;
         vec4 r0 = emitter_triangles[base], r1 = emitter_triangles[base + 1], r2 = emitter_triangles[base + 2];
-        float probability = r0.w - (j > 0 ? emitter_triangles[base - EMITTER_TRIANGLE_RECORD].w : 0.0);
+        float probability = emitter_probability(j, r0.w);
         // A uniform point on the triangle: weights (1 - r, u2 r) of v1 and v2, r = sqrt(u1).
         float r = sqrt(u1);
         vec2 b = vec2(r * (1.0 - u2), r * u2);
