@@ -27,10 +27,10 @@ int emitter_pick(float u) {
 // difference of the two cdf values instead would be off by up to a grid step, a large
 // share of a small triangle's probability where there are many.
 float emitter_probability(int j, float cdf) {
-    float grid = 16777216.0;  // 2^24
-    float above = min(floor(cdf * grid), grid - 1.0);
-    float below = j > 0 ? floor(emitter_triangles[EMITTER_TRIANGLE_RECORD * (j - 1)].w * grid) : -1.0;
-    return (above - below) / grid;
+    float steps = 1.0 / INV_2_24;  // 2^24, exact: rand01's grid
+    float above = min(floor(cdf * steps), steps - 1.0);
+    float below = j > 0 ? floor(emitter_triangles[EMITTER_TRIANGLE_RECORD * (j - 1)].w * steps) : -1.0;
+    return (above - below) * INV_2_24;
 }
 
 vec3 emitted_light(Surface s, uvec2 pixel) {
