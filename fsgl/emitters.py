@@ -39,7 +39,7 @@ import numpy as np
 from fsgl.envmap import luminance
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_EMITTER_MATERIALS, BINDING_EMITTER_TRIANGLES, UNIT_EMITTER_ATLAS
-from fsgl.materials import ALPHA_MODES, Material, Texture, coverage_texture, is_cut_out, lights_others
+from fsgl.materials import ALPHA_MODES, Pbr, Texture, coverage_texture, is_cut_out, lights_others
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
 EMITTER_TRIANGLE_RECORD = 5
@@ -65,7 +65,6 @@ class EmitterTables:
     triangles: np.ndarray  # (T, EMITTER_TRIANGLE_RECORD, 4) float32
     materials: np.ndarray  # (M, EMITTER_MATERIAL_RECORD, 4) float32
     atlas: np.ndarray      # (H, W, 4) float32 linear emission
-    power: float           # the sum of the triangles' weights (area × luminance, estimated)
 
     @staticmethod
     def of(geometry: SceneGeometry, max_side: int) -> "EmitterTables | None":
@@ -81,13 +80,15 @@ class EmitterTables:
                             coverage_texture(material) if is_cut_out(material) else None):  # type: ignore[arg-type]
                 if texture is not None:
                     textures.setdefault(id(texture), texture)
-        atlas, place_list = pack_atlas([reduced(t.linear(srgb=True).astype(np.float32)) for t in textures.values()],
-                                       max_side, "the emissive surfaces' textures")
+        linear = {key: t.linear(srgb=True).astype(np.float32) for key, t in textures.items()}  # decoded once
+        atlas, place_list = pack_atlas([reduced(image) for image in linear.values()], max_side,
+                                       "the emissive surfaces' textures")
         places = dict(zip(textures, place_list))
         uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.vertices), 2), np.float32)
         blocks, weights, material_rows = [], [], []
         for number, k in enumerate(emitting):
             material = geometry.materials[k]
+            assert isinstance(material, Pbr)  # lights_others
             faces = mesh.faces[geometry.object_faces[k]]
             corners = mesh.vertices[faces].astype(np.float64)  # (T, 3, 3)
             e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
@@ -99,9 +100,9 @@ class EmitterTables:
             block[:, 4, :2] = uvs[faces][:, 2]
             block[:, 4, 2] = not geometry.double_sided[k]
             blocks.append(block)
-            texture = material.gpu_textures().get("emission")
-            brightness = texture_brightness(texture, uvs[faces]) if texture is not None else 1.0
-            weights.append(area * float(luminance(np.asarray(material.gpu().emission))) * brightness)
+            texture = material.emissive_texture
+            brightness = 1.0 if texture is None else texture_brightness(texture, linear[id(texture)], uvs[faces])
+            weights.append(area * float(luminance(np.asarray(material.emissive))) * brightness)
             material_rows.append(_material_record(material, places))
         triangles = np.concatenate(blocks)
         weight = np.concatenate(weights)
@@ -111,39 +112,38 @@ class EmitterTables:
         cdf = np.cumsum(weight) / power
         cdf[-1] = 1.0
         triangles[:, 0, 3] = cdf
-        return EmitterTables(triangles, np.stack(material_rows), atlas.astype(np.float32), power)
+        return EmitterTables(triangles, np.stack(material_rows), atlas.astype(np.float32))
 
     def upload(self, ctx: moderngl.Context) -> AtlasBuffers:
         return AtlasBuffers.upload(ctx, self.triangles, self.materials, self.atlas,
                                    (BINDING_EMITTER_TRIANGLES, BINDING_EMITTER_MATERIALS, UNIT_EMITTER_ATLAS))
 
 
-def _material_record(material: Material, places: dict[int, Place]) -> np.ndarray:
+def _material_record(material: Pbr, places: dict[int, Place]) -> np.ndarray:
     """[emission factor, has a texture], its sampler rows; then [alpha mode, cutoff, base
     alpha, has a coverage texture] and the coverage texture's sampler rows (a cut-out
     surface emits where it covers: "mask" at coverage >= cutoff, "blend" x coverage)."""
     record = np.zeros((EMITTER_MATERIAL_RECORD, 4), np.float32)
-    texture = material.gpu_textures().get("emission")
-    record[0] = (*material.gpu().emission, texture is not None)
+    texture = material.emissive_texture
+    record[0] = (*material.emissive, texture is not None)
     record[1:5] = sampler_rows(texture, places.get(id(texture)))
-    cut_out = is_cut_out(material)
-    coverage = coverage_texture(material) if cut_out else None  # type: ignore[arg-type]
-    has_alpha = coverage is not None and coverage.pixels.shape[2] in (2, 4)
-    mode = ALPHA_MODES.index(material.alpha_mode) if cut_out else 0  # type: ignore[union-attr]
-    record[5] = (mode, getattr(material, "alpha_cutoff", 0.5), getattr(material, "base_alpha", 1.0), has_alpha)
-    record[6:10] = sampler_rows(coverage if has_alpha else None, places.get(id(coverage)) if has_alpha else None)
+    coverage = coverage_texture(material) if is_cut_out(material) else None
+    if coverage is not None and not coverage.has_alpha:
+        coverage = None  # base_alpha alone
+    record[5] = (ALPHA_MODES.index(material.alpha_mode), material.alpha_cutoff, material.base_alpha,
+                 coverage is not None)
+    record[6:10] = sampler_rows(coverage, places.get(id(coverage)))
     return record
 
 
-def texture_brightness(texture: Texture, corner_uvs: np.ndarray) -> np.ndarray:
-    """(T,) a texture's luminance over each triangle (corner texture coordinates (T, 3, 2)),
-    estimated at its corners and centroid on a WEIGHT_IMAGE_SIDE image of the texture's
-    block means, and floored at WEIGHT_FLOOR × the texture's mean: a triangle's sampling
-    weight, so that the samples go where the emission is without leaving any out."""
-    image = luminance(texture.linear(srgb=True)[..., :3]).astype(np.float64)
-    rows = np.array_split(np.arange(image.shape[0]), min(WEIGHT_IMAGE_SIDE, image.shape[0]))
-    cols = np.array_split(np.arange(image.shape[1]), min(WEIGHT_IMAGE_SIDE, image.shape[1]))
-    small = np.array([[image[np.ix_(r, c)].mean() for c in cols] for r in rows])
+def texture_brightness(texture: Texture, linear: np.ndarray, corner_uvs: np.ndarray) -> np.ndarray:
+    """(T,) the luminance of ``texture`` (its decoded texels ``linear``) over each triangle
+    (corner texture coordinates (T, 3, 2)), estimated at its corners and centroid on the
+    texture's block means at most WEIGHT_IMAGE_SIDE a side, and floored at WEIGHT_FLOOR ×
+    the texture's mean: a triangle's sampling weight, so that the samples go where the
+    emission is without leaving any out."""
+    image = luminance(linear[..., :3]).astype(np.float64)
+    small = reduced(image[..., None], WEIGHT_IMAGE_SIDE)[..., 0]
     points = np.concatenate([corner_uvs, corner_uvs.mean(axis=1, keepdims=True)], axis=1)  # (T, 4, 2)
     st = points @ texture.uv_matrix()[:2, :2].T + texture.uv_matrix()[:2, 2]
     for axis, mode in enumerate(texture.wrap):

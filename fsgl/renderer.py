@@ -131,13 +131,14 @@ class Renderer:
         # for it is refused before the passes are built; the others on first use.
         self._visibility: dict[str, VisibilityStructure] = {}
         check_face_count(self.ctx, len(self.geometry.mesh.faces))  # the G-buffer's limit, before the BVH's
-        check_texture_memory(scene.objects, *texture_limits(self.ctx))
+        limits = texture_limits(self.ctx)
+        check_texture_memory(scene.objects, *limits)
         self.visibility_structure("exact")
         self.environment = EnvironmentTextures(self.ctx, self.envmap)
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         # Renders of one view shade the same G-buffers; max_bytes = 0 draws them every time.
         self.gbuffer_cache = GBufferCache(self.gbuffer_pass.render)
-        emitters = EmitterTables.of(self.geometry, int(self.ctx.info["GL_MAX_TEXTURE_SIZE"]))
+        emitters = EmitterTables.of(self.geometry, limits[1])  # the atlas's side: the device's
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset(),
                                      glossy=self.geometry.glossy, lights=scene.lights,
                                      emitters=emitters.upload(self.ctx) if emitters is not None else None)

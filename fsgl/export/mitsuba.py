@@ -272,7 +272,7 @@ def _opacity(material: Pbr | Unlit, key: str) -> _Value:
     camera ray in a mask's hole (black there) rather than continuing it: render such an
     export with `path`."""
     texture = coverage_texture(material)
-    if texture is None or texture.pixels.shape[2] not in (2, 4):
+    if texture is None or not texture.has_alpha:
         coverage = material.base_alpha
         return float(coverage >= material.alpha_cutoff) if material.alpha_mode == "mask" else float(coverage)
     coverage_map = texture.linear(srgb=False)[..., 3:4] * material.base_alpha

@@ -118,6 +118,11 @@ class Texture:
                 @ np.diag([scale_u, scale_v, 1.0]))
 
     @property
+    def has_alpha(self) -> bool:
+        """Whether the image has an alpha channel (grey + alpha, or RGBA): else alpha is 1."""
+        return self.pixels.shape[2] in (2, 4)
+
+    @property
     def nbytes(self) -> int:
         """Its size on the GPU, a full mip chain included (4/3 of the base level): RGBA8 for
         8-bit images, 16 bits a channel for 16-bit and float ones, 32 past half's range."""
@@ -137,7 +142,7 @@ class Texture:
         one = np.iinfo(p.dtype).max if p.dtype.kind in "ui" else 1.0
         channels = p.shape[2]
         rgb = np.repeat(p[..., :1], 3, axis=2) if channels in (1, 2) else p[..., :3]
-        alpha = p[..., channels - 1:] if channels in (2, 4) else np.full_like(p[..., :1], one)
+        alpha = p[..., channels - 1:] if self.has_alpha else np.full_like(p[..., :1], one)
         return np.ascontiguousarray(np.concatenate([rgb, alpha], axis=2))
 
     def rgba8(self) -> np.ndarray:

@@ -59,7 +59,7 @@ class CoverageTables:
         textures: dict[int, Texture] = {}
         for k in cut_out:
             texture = coverage_texture(geometry.materials[k])  # type: ignore[arg-type]
-            if texture is not None and texture.pixels.shape[2] in (2, 4):  # RGB: alpha 1 throughout
+            if texture is not None and texture.has_alpha:  # RGB: alpha 1 throughout
                 textures.setdefault(id(texture), texture)
         atlas, place_list = pack_atlas([t.rgba8()[..., 3:] for t in textures.values()], max_side,
                                        "the cut-out materials' alpha")

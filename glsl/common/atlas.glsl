@@ -22,3 +22,11 @@ vec4 atlas_texel(sampler2D atlas, vec4 place, vec2 wrap, vec2 st) {
     vec4 a01 = texelFetch(atlas, corner + ivec2(lo.x, hi.y), 0), a11 = texelFetch(atlas, corner + hi, 0);
     return mix(mix(a00, a10, f.x), mix(a01, a11, f.x), f.y);
 }
+
+// The texel of an image described by fsgl.texture_atlas.sampler_rows -- its place, its wrap
+// (.xy) and its texture transform's two rows (.xyz) -- at texture coordinates uv, before
+// that transform.
+vec4 atlas_lookup(sampler2D atlas, vec4 place, vec4 wrap, vec4 row0, vec4 row1, vec2 uv) {
+    vec3 p = vec3(uv, 1.0);
+    return atlas_texel(atlas, place, wrap.xy, vec2(dot(row0.xyz, p), dot(row1.xyz, p)));
+}

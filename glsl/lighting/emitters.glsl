@@ -61,23 +61,18 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
         if (all(equal(f_cos, vec3(0.0)))) continue;
         int m = EMITTER_MATERIAL_RECORD * int(r2.w);
         vec4 factor = emitter_materials[m];
-        vec3 w3 = vec3(1.0 - b.x - b.y, b);
+        vec4 r3 = emitter_triangles[base + 3];
+        vec2 uv = (1.0 - b.x - b.y) * r3.xy + b.x * r3.zw + b.y * r4.xy;
         vec3 le = factor.rgb;
         if (factor.w != 0.0) {
-            vec4 r3 = emitter_triangles[base + 3];
-            vec2 st = w3.x * r3.xy + w3.y * r3.zw + w3.z * r4.xy;
-            st = vec2(dot(emitter_materials[m + 3].xyz, vec3(st, 1.0)),
-                      dot(emitter_materials[m + 4].xyz, vec3(st, 1.0)));
-            le *= atlas_texel(emitter_atlas, emitter_materials[m + 1], emitter_materials[m + 2].xy, st).rgb;
+            le *= atlas_lookup(emitter_atlas, emitter_materials[m + 1], emitter_materials[m + 2],
+                               emitter_materials[m + 3], emitter_materials[m + 4], uv).rgb;
         }
         vec4 coverage = emitter_materials[m + 5];  // alpha mode, cutoff, base alpha, has a texture
         if (coverage.x != float(ALPHA_OPAQUE)) {  // a cut-out emitter emits where it covers
-            vec4 r3 = emitter_triangles[base + 3];
-            vec2 st = w3.x * r3.xy + w3.y * r3.zw + w3.z * r4.xy;
-            st = vec2(dot(emitter_materials[m + 8].xyz, vec3(st, 1.0)),
-                      dot(emitter_materials[m + 9].xyz, vec3(st, 1.0)));
             float a = coverage.z * (coverage.w != 0.0
-                ? atlas_texel(emitter_atlas, emitter_materials[m + 6], emitter_materials[m + 7].xy, st).a : 1.0);
+                ? atlas_lookup(emitter_atlas, emitter_materials[m + 6], emitter_materials[m + 7],
+                               emitter_materials[m + 8], emitter_materials[m + 9], uv).a : 1.0);
             le *= coverage.x == float(ALPHA_MASK) ? step(coverage.y, a) : a;
         }
         if (all(equal(le, vec3(0.0))) || occluded_to_point(s.position, s.geometric, y)) continue;

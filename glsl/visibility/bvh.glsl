@@ -118,8 +118,8 @@ bool bvh_covers(int record, vec2 uv) {
     float a = mode.z * dot(w, corner_alpha);
     if (mode.w != 0.0) {
         vec2 st = w.x * t0.xy + w.y * t0.zw + w.z * t1.xy;
-        st = vec2(dot(alpha_materials[m + 3].xyz, vec3(st, 1.0)), dot(alpha_materials[m + 4].xyz, vec3(st, 1.0)));
-        a *= atlas_texel(alpha_atlas, alpha_materials[m + 1], alpha_materials[m + 2].xy, st).r;
+        a *= atlas_lookup(alpha_atlas, alpha_materials[m + 1], alpha_materials[m + 2], alpha_materials[m + 3],
+                          alpha_materials[m + 4], st).r;
     }
     if (mode.x == float(ALPHA_MASK)) return a >= mode.y;
     uint state = bvh_alpha_query ^ uint(record) * GOLDEN_RATIO_32;
