@@ -5,6 +5,7 @@ The targets, their locations and channels: fsgl/passes/gbuffer_layout.py."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Collection
 
@@ -21,6 +22,7 @@ from fsgl.gl.uniforms import set_uniform
 from fsgl.materials import TEXTURE_SLOT_DEFINES, is_cut_out
 from fsgl.passes.gbuffer_layout import CHANNELS, TARGETS
 from fsgl.passes.gbuffer_materials import MaterialDraws
+from fsgl.passes.uv_islands import filled_textures
 from fsgl.scene import Camera
 from fsgl.shared_constants import GOLDEN_RATIO_32
 
@@ -82,6 +84,14 @@ def vertex_tangents(mesh: Mesh) -> np.ndarray:
     return np.zeros((len(mesh.vertices), 4), np.float32) if mesh.tangents is None else mesh.tangents
 
 
+def pixel_steps(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """How a camera ray's direction, scaled to a forward component of 1, changes from one
+    pixel to the next, right and up: glsl/gbuffer/footprint.glsl's ray differentials."""
+    right, up, _ = camera.basis()
+    pixel = 2.0 * math.tan(math.radians(camera.fov_y) / 2.0) / camera.height  # square pixels
+    return right * pixel, up * pixel
+
+
 def coverage_seed(jitter: tuple[float, float]) -> int:
     """The "blend" decisions' seed of a G-buffer pass at sub-pixel ``jitter``: the same
     position decides the same (the G-buffer cache keeps passes by it), another anew."""
@@ -101,7 +111,7 @@ class GBufferPass:
                                       {**TEXTURE_SLOT_DEFINES, "ALPHA_MATERIALS": int(self.cut_out)})
         self.vao: moderngl.VertexArray | None = None
         self._buffers: list[moderngl.Buffer] = []
-        self.materials = MaterialDraws(ctx, geometry.materials)
+        self.materials = MaterialDraws(ctx, geometry.materials, filled_textures(ctx, loader, geometry))
         self.materials.upload_all()
         if not geometry.is_empty:
             mesh = geometry.mesh
@@ -142,6 +152,10 @@ class GBufferPass:
             self.program["view_projection"].write(view_projection.T.astype("f4").tobytes())
             self.program["view"].write(view.T.astype("f4").tobytes())
             self.program["eye"].value = tuple(float(x) for x in camera.eye)
+            step_x, step_y = pixel_steps(camera)
+            for name, vector in (("camera_forward", camera.basis()[2]), ("pixel_step_x", step_x),
+                                 ("pixel_step_y", step_y)):
+                set_uniform(self.program, name, tuple(float(x) for x in vector))
             if self.cut_out:
                 set_uniform(self.program, "coverage_seed", coverage_seed(jitter))
             self.face_normals.bind_to_storage_buffer(BINDING_FACE_NORMALS)

@@ -7,7 +7,8 @@ as RGBA8, its colour and emission slots as sRGB textures so that the driver deco
 before filtering (glTF's rule); a 16-bit image as RGBA16, or, in a colour slot, decoded
 here into RGBA16F (OpenGL has no 16-bit sRGB format); a float image (EXR, HDR: linear) as
 RGBA16F, or RGBA32F where a value passes half's range. A slot an object lacks reads a 1x1
-white texture: its factor alone remains.
+white texture: its factor alone remains. A texture's gutters are filled before its mip
+chain is built (fsgl/passes/uv_islands.py).
 """
 
 from __future__ import annotations
@@ -31,9 +32,12 @@ def slot_unit(slot: str) -> int:
 class MaterialDraws:
     """Binds object ``i``'s material for its draw."""
 
-    def __init__(self, ctx: moderngl.Context, materials: tuple[Material, ...]) -> None:
+    def __init__(self, ctx: moderngl.Context, materials: tuple[Material, ...],
+                 replacements: dict[int, Texture] | None = None) -> None:
+        """``replacements``: what to upload instead of a texture (by id): its gutters filled."""
         self.ctx = ctx
         self.materials = materials
+        self._replacements = replacements or {}
         self._textures: dict[tuple[int, bool], moderngl.Texture] = {}
         white = np.full((1, 1, 4), 255, np.uint8)
         self._white = {srgb: self._upload(Texture(white), srgb) for srgb in (False, True)}
@@ -41,6 +45,7 @@ class MaterialDraws:
     def _upload(self, texture: Texture, srgb: bool) -> moderngl.Texture:
         key = (id(texture), srgb)
         if key not in self._textures:
+            texture = self._replacements.get(id(texture), texture)
             height, width = texture.pixels.shape[:2]
             # Row 0 of the image is the texture's row t = 0: glTF's uv (0, 0) is its top left.
             if texture.pixels.dtype == np.uint8:

@@ -2,12 +2,12 @@
 // Float render targets; w of the position target marks covered pixels.
 // Surfaces are two-sided: the geometric normal faces the viewer, the shading normal lies in its
 // hemisphere (shading_normal.glsl, docs/conventions.md 5).
-uniform vec3 eye;
 uniform int primitive_base;  // the draw's first triangle: gl_PrimitiveID restarts per draw
 uniform bool vertex_colored; // whether the object's mesh has vertex colours (v_color)
 
 #include "../common/random.glsl"
 #include "shading_normal.glsl"
+#include "footprint.glsl"
 #include "material.glsl"
 #include "coverage.glsl"
 
@@ -31,14 +31,15 @@ layout(location = GBUFFER_LOCATION_MATERIAL) out vec4 out_material;    // metall
 layout(location = GBUFFER_LOCATION_EMISSION) out vec4 out_emission;    // rgb emitted radiance
 
 void main() {
+    vec4 face = face_normals[primitive_base + gl_PrimitiveID];
+    TexturePoint at = footprint(v_uv, v_position, face.xyz);  // before any discard or branch
 #if ALPHA_MATERIALS
-    if (!covered(v_uv, vertex_colored ? v_color.a : 1.0, primitive_base + gl_PrimitiveID)) discard;
+    if (!covered(at, vertex_colored ? v_color.a : 1.0, primitive_base + gl_PrimitiveID)) discard;
 #endif
     vec3 to_eye = eye - v_position;
-    vec4 face = face_normals[primitive_base + gl_PrimitiveID];
     vec3 ng = facing_geometric(face.xyz, to_eye);
-    vec3 ns = shading_normal(mapped_normal(v_normal, v_tangent, v_uv), ng, to_eye);
-    MaterialSample m = material_at(v_uv);
+    vec3 ns = shading_normal(mapped_normal(v_normal, v_tangent, at), ng, to_eye);
+    MaterialSample m = material_at(at);
     out_position = vec4(v_position, 1.0);
     out_normal = vec4(ns, v_view_depth);
     vec3 tint = vertex_colored ? v_color.rgb : vec3(1.0);

@@ -1,6 +1,7 @@
 // The material of the object being drawn (fsgl/passes/gbuffer_materials.py): its BSDF
 // parameters (fsgl.materials.BsdfParams) times its textures, sampled at the fragment's
-// texture coordinates (glTF's: (0, 0) the image's top left), and its normal map.
+// texture coordinates (glTF's: (0, 0) the image's top left), and its normal map. Needs
+// footprint.glsl.
 uniform int material_kind;
 uniform vec3 material_color;
 uniform float material_metallic;
@@ -20,15 +21,15 @@ uniform sampler2D material_metallic_roughness_texture;
 uniform sampler2D material_normal_texture;
 uniform sampler2D material_emission_texture;
 
-// A slot's texel at uv, its transform applied, mirrored where its wrap mode says (the
-// texture itself clamps there); the footprint's derivatives go through the transform too.
-vec4 material_texture(sampler2D image, int slot, vec2 uv) {
+// A slot's texel at the point, its transform applied, mirrored where its wrap mode says (the
+// texture itself clamps there); the footprint (footprint.glsl) goes through the transform too.
+vec4 material_texture(sampler2D image, int slot, TexturePoint at) {
     mat3 transform = material_uv_transform[slot];
-    vec2 st = (transform * vec3(uv, 1.0)).xy;
+    vec2 st = (transform * vec3(at.uv, 1.0)).xy;
     mat2 linear = mat2(transform);
     bvec2 mirror = bvec2((material_mirrored >> uint(2 * slot)) & 1u, (material_mirrored >> uint(2 * slot + 1)) & 1u);
     vec2 folded = 1.0 - abs(mod(st, 2.0) - 1.0);
-    return textureGrad(image, mix(st, folded, mirror), linear * dFdx(uv), linear * dFdy(uv));
+    return textureGrad(image, mix(st, folded, mirror), linear * at.dx, linear * at.dy);
 }
 
 struct MaterialSample {
@@ -38,31 +39,31 @@ struct MaterialSample {
     vec3 emission;
 };
 
-MaterialSample material_at(vec2 uv) {
+MaterialSample material_at(TexturePoint at) {
     MaterialSample m;
-    m.color = material_color * material_texture(material_color_texture, TEXTURE_SLOT_COLOR, uv).rgb;
+    m.color = material_color * material_texture(material_color_texture, TEXTURE_SLOT_COLOR, at).rgb;
     m.metallic = material_metallic;
     m.alpha = material_alpha;
     if (material_has_roughness_texture) {
-        vec4 mr = material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, uv);
+        vec4 mr = material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, at);
         float roughness = material_roughness * mr.g;
         m.metallic = material_metallic * mr.b;
         m.alpha = max(GGX_ALPHA_MIN, roughness * roughness);
     }
-    m.emission = material_emission * material_texture(material_emission_texture, TEXTURE_SLOT_EMISSION, uv).rgb;
+    m.emission = material_emission * material_texture(material_emission_texture, TEXTURE_SLOT_EMISSION, at).rgb;
     return m;
 }
 
 // The interpolated vertex normal n turned by the normal map (tangent space, glTF's: +y
 // along the bitangent w·cross(n, t)); n itself without a map or a usable tangent.
-vec3 mapped_normal(vec3 n, vec4 tangent, vec2 uv) {
+vec3 mapped_normal(vec3 n, vec4 tangent, TexturePoint at) {
     if (!material_has_normal_texture) return n;
     vec3 t = tangent.xyz - dot(n, tangent.xyz) * n;
     if (dot(t, t) < 1e-12 || dot(n, n) < 1e-12) return n;
     n = normalize(n);
     t = normalize(t);
     vec3 b = (tangent.w < 0.0 ? -1.0 : 1.0) * cross(n, t);
-    vec3 m = material_texture(material_normal_texture, TEXTURE_SLOT_NORMAL, uv).xyz * 2.0 - 1.0;
+    vec3 m = material_texture(material_normal_texture, TEXTURE_SLOT_NORMAL, at).xyz * 2.0 - 1.0;
     m.xy *= material_normal_scale;
     return m.x * t + m.y * b + m.z * n;
 }

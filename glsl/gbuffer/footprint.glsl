@@ -1,0 +1,52 @@
+// The pixel's footprint in texture space, from the triangle (pbrt-v4's ray differentials):
+// where the camera rays through the neighbouring pixels meet this triangle's plane, mapped
+// to texture coordinates by the triangle's own uv Jacobian. Every texture lookup of the
+// G-buffer pass takes its level of detail (and anisotropy) from it through textureGrad, so
+// none depends on derivatives taken after a discard or inside a non-uniform branch, where
+// GLSL leaves them undefined. Computed once, first thing in main (gbuffer.frag).
+uniform vec3 eye;
+uniform vec3 camera_forward;  // unit
+uniform vec3 pixel_step_x;    // a camera ray's direction change per pixel to the right, at unit forward component
+uniform vec3 pixel_step_y;    // ... per pixel up (fsgl/passes/gbuffer.py: pixel_steps)
+
+// The most a neighbouring ray may stretch the footprint, as a multiple of the pixel's own
+// distance: at grazing angles the neighbour ray runs (nearly) parallel to the plane.
+#define FOOTPRINT_MAX_STRETCH 1e3
+
+// A texture lookup: the point and its footprint's two axes, all in texture coordinates.
+struct TexturePoint {
+    vec2 uv;
+    vec2 dx;
+    vec2 dy;
+};
+
+// The step on the plane (point p, normal n) from p to where the ray eye + t (d + step)
+// meets it; d = (p - eye) / its forward component, so that d + step is the neighbour's ray.
+vec3 plane_step(vec3 p, vec3 n, vec3 d, vec3 step) {
+    float towards = dot(n, d);
+    float neighbour = dot(n, d + step);
+    // Where the neighbour ray misses the plane (or meets it far out), it is held at the
+    // greatest stretch on the same side: a very wide footprint, never an infinite one.
+    float least = abs(towards) / FOOTPRINT_MAX_STRETCH;
+    neighbour = towards < 0.0 ? min(neighbour, -least) : max(neighbour, least);
+    return (d + step) * (towards / neighbour) - d;
+}
+
+// The footprint at the fragment's uv and world position p on a triangle of unit geometric
+// normal n. The triangle's Jacobian J = d uv / d p comes from quad derivatives, exact for
+// two functions that are both affine on the triangle (uv = J p + c there); where the quad
+// sees the triangle edge-on (no inverse), the quad derivatives themselves are the footprint.
+TexturePoint footprint(vec2 uv, vec3 p, vec3 n) {
+    mat2 screen_uv = mat2(dFdx(uv), dFdy(uv));
+    mat3x2 screen_p = transpose(mat2x3(dFdx(p), dFdy(p)));
+    TexturePoint quad = TexturePoint(uv, screen_uv[0], screen_uv[1]);
+    mat2 gram = screen_p * transpose(screen_p);
+    if (!(determinant(gram) > 1e-6 * gram[0][0] * gram[1][1]) || dot(n, n) == 0.0) return quad;
+    mat3x2 jacobian = screen_uv * inverse(gram) * screen_p;  // 2 rows, 3 columns
+    float forward = dot(p - eye, camera_forward);
+    vec3 d = (p - eye) / forward;
+    vec4 axes = vec4(jacobian * (forward * plane_step(p, n, d, pixel_step_x)),
+                     jacobian * (forward * plane_step(p, n, d, pixel_step_y)));
+    bool finite = all(lessThan(abs(axes), vec4(1e30)));  // false for NaN too
+    return finite ? TexturePoint(uv, axes.xy, axes.zw) : quad;
+}
