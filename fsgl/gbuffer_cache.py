@@ -37,22 +37,24 @@ class GBufferCache:
     """G-buffers by (camera, jitter, objects drawn) and edge masks by (camera, jitters,
     objects drawn), for one Renderer."""
 
-    def __init__(self, draw: Callable[[Camera, Jitter, Drawn], GBuffer], max_bytes: int = DEFAULT_CACHE_BYTES) -> None:
+    def __init__(self, draw: Callable[[Camera, Jitter, Drawn, float], GBuffer],
+                 max_bytes: int = DEFAULT_CACHE_BYTES) -> None:
         self._draw = draw
         self.max_bytes = max_bytes
         self._idle: OrderedDict[tuple, GBuffer] = OrderedDict()  # least recently used first
         self._in_use: dict[int, tuple[tuple, GBuffer, int]] = {}  # id -> (key, G-buffer, users)
         self._edges: OrderedDict[tuple, np.ndarray] = OrderedDict()
 
-    def acquire(self, camera: Camera, jitter: Jitter, drawn: Drawn = None) -> GBuffer:
-        """The G-buffer at ``jitter`` of the objects ``drawn``: drawn now, or kept from an
-        earlier render. Hand it back with ``release``."""
-        key = (camera_key(camera), (float(jitter[0]), float(jitter[1])), drawn)
+    def acquire(self, camera: Camera, jitter: Jitter, drawn: Drawn = None, footprint_scale: float = 1.0) -> GBuffer:
+        """The G-buffer at ``jitter`` of the objects ``drawn``, its texture lookups over
+        ``footprint_scale`` of the pixel: drawn now, or kept from an earlier render. Hand it
+        back with ``release``."""
+        key = (camera_key(camera), (float(jitter[0]), float(jitter[1])), drawn, float(footprint_scale))
         for ident, (used_key, gbuffer, users) in self._in_use.items():
             if used_key == key:
                 self._in_use[ident] = (key, gbuffer, users + 1)
                 return gbuffer
-        gbuffer = self._idle.pop(key) if key in self._idle else self._draw(camera, jitter, drawn)
+        gbuffer = self._idle.pop(key) if key in self._idle else self._draw(camera, jitter, drawn, footprint_scale)
         self._in_use[id(gbuffer)] = (key, gbuffer, 1)
         return gbuffer
 

@@ -69,6 +69,9 @@ def pass_split(settings: RenderSettings) -> tuple[int, int]:
     return pass_spp, math.ceil(total_spp / pass_spp)
 
 
+MIN_FOOTPRINT_SCALE = 0.125  # pbrt-v4's floor: a lookup never filters less than 1/8 of the pixel
+
+
 @dataclass(frozen=True)
 class LightingPassPlan:
     """One lighting pass: its pass_index (random streams), sub-pixel position and M."""
@@ -113,6 +116,16 @@ class PassPlan:
     @property
     def anti_aliased(self) -> bool:
         return bool(self.edges)
+
+    @property
+    def footprint_scale(self) -> float:
+        """The share of the pixel each G-buffer texture lookup filters (footprint.glsl):
+        1/sqrt(K), at least 1/8, where every pixel is the mean of K positions (the box
+        filter's passes), as pbrt-v4 scales its ray differentials; 1 for pixel centres and
+        anti-aliasing, whose centre G-buffer also serves the interior pixels alone."""
+        if self.anti_aliased or self.settings.pixel_filter != "box":
+            return 1.0
+        return max(MIN_FOOTPRINT_SCALE, 1.0 / math.sqrt(len(self.positions())))
 
     @property
     def total(self) -> int:

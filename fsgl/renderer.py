@@ -349,7 +349,7 @@ class _LightingRun:
 
     def _acquire(self, jitter: tuple[float, float]) -> GBuffer:
         with self.timer.gpu("gbuffer"):
-            gbuffer = self.renderer.gbuffer_cache.acquire(self.camera, jitter, self.drawn)
+            gbuffer = self.renderer.gbuffer_cache.acquire(self.camera, jitter, self.drawn, self.plan.footprint_scale)
         self.kept.append(gbuffer)
         return gbuffer
 

@@ -98,7 +98,8 @@ class RenderSettings:
         seed: the random numbers' seed.
         visibility: the shadow test: ``"exact"``, ``"voxel"`` or ``"cube"``.
         pixel_filter: ``"center"`` (pixel centres; ``aa`` box-filters edge pixels) or
-            ``"box"`` (each pass jittered over the pixel; ``aa`` adds nothing).
+            ``"box"`` (each pass jittered over the pixel: every pixel's integral; ``aa`` adds
+            nothing); None: the sampler's (``"box"`` for `reference`, else ``"center"``).
         aa: sub-pixel positions of anti-aliased edge pixels (docs/conventions.md 4); 1 turns it off.
         frame: the index of this render among frames to be averaged (``fsgl view``); 0 is
             the plain render.
@@ -113,7 +114,7 @@ class RenderSettings:
     grid: tuple[int, int] = DEFAULT_GRID
     seed: int = DEFAULT_SEED
     visibility: str = DEFAULT_VISIBILITY
-    pixel_filter: str = "center"
+    pixel_filter: str | None = None    # None: the sampler's (box for reference)
     aa: int = DEFAULT_AA
     frame: int = 0
     background: str = BACKGROUNDS[0]
@@ -127,7 +128,8 @@ class RenderSettings:
 
     def checked(self) -> "RenderSettings":
         """These settings with M resolved, every option checked (one-line FsglErrors)."""
-        pixel_filter, frame, aa = check_pixel_filter(self.pixel_filter), check_frame(self.frame), check_aa(self.aa)
+        pixel_filter = check_pixel_filter(self.spec.pixel_filter if self.pixel_filter is None else self.pixel_filter)
+        frame, aa = check_frame(self.frame), check_aa(self.aa)
         check_background(self.background)
         grid = check_grid(tuple(self.grid))
         spp = self.resolved_spp()

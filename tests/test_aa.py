@@ -12,6 +12,9 @@ from fsgl.model import load_scene
 from fsgl.pass_plan import aa_positions
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
+from fsgl.materials import Diffuse, Texture
+from fsgl.mesh import Mesh
+from fsgl.scene import Camera, Environment, Scene, SceneObject
 
 
 @pytest.fixture(scope="module")
@@ -80,3 +83,116 @@ def test_an_edge_pixel_is_the_mean_of_what_its_positions_see_in_a_furnace(gl_ctx
     close = np.isclose(image, expected, rtol=1e-3).all(axis=2)
     assert close[mixed].mean() > 0.95, (int((~close[mixed]).sum()), int(mixed.sum()))
     assert close[~mixed].mean() > 0.999
+
+
+# Shading detail (fsgl/edges.py): G-buffer reads of one flat, covered surface of one object,
+# facing the camera, that the tests then vary at chosen pixels.
+def flat_reads(height: int = 6, width: int = 8, alpha: float = 0.5) -> dict[str, np.ndarray]:
+    reads = {name: np.zeros((height, width, 4), np.float32) for name in EDGE_TARGETS}
+    reads["position"][..., 3] = 1.0                 # covered
+    reads["normal"][..., 2], reads["normal"][..., 3] = 1.0, 3.0  # facing, at depth 3
+    reads["geometric"][..., 2] = 1.0                # object 0
+    reads["albedo"][...] = (0.5, 0.4, 0.3, 1.0)
+    reads["material"][..., 1] = alpha               # metallic 0, this GGX alpha, diffuse
+    return reads
+
+
+def varied(reads: dict[str, np.ndarray], pixel: tuple[int, int], target: str, value) -> dict[str, np.ndarray]:
+    out = {name: a.copy() for name, a in reads.items()}
+    out[target][pixel] = value
+    return out
+
+
+@pytest.mark.parametrize("target, value", [
+    ("albedo", (0.5, 0.4, 0.1, 1.0)),        # a texture's colour changes in one channel
+    ("emission", (2.0, 0.0, 0.0, 0.0)),      # an emissive texel
+    ("material", (0.9, 0.5, 0.0, 0.0)),      # metallic
+    ("material", (0.0, 0.9, 0.0, 0.0)),      # roughness
+])
+def test_shading_that_varies_inside_a_pixel_makes_it_an_edge(target, value):
+    first = flat_reads()
+    edges = edge_mask([first, varied(first, (2, 3), target, value)])
+    assert edges[2, 3]
+    # A neighbour of the same object: both pixels of its centre samples' difference.
+    neighbours = edge_mask([varied(first, (2, 3), target, value), varied(first, (2, 3), target, value)])
+    assert neighbours[2, 3] and neighbours[1, 3] and neighbours[3, 3] and neighbours[2, 2] and neighbours[2, 4]
+    assert neighbours.sum() == 5
+    assert not edge_mask([first, varied(first, (2, 3), target, value)], shading=False).any()
+
+
+def test_small_changes_and_other_objects_are_not_shading_edges():
+    first = flat_reads()
+    assert not edge_mask([first, varied(first, (2, 3), "albedo", (0.52, 0.41, 0.3, 1.0))]).any()  # 4%
+    assert not edge_mask([first, varied(first, (2, 3), "albedo", (0.5, 0.4, 0.3, 1.0))]).any()
+    # Two objects side by side with different colours: their boundary is geometry (the
+    # positions that straddle it), not a shading edge between the neighbouring centres.
+    two = {name: a.copy() for name, a in first.items()}
+    two["geometric"][:, 4:, 3] = 1.0
+    two["albedo"][:, 4:] = (0.1, 0.9, 0.1, 1.0)
+    assert not edge_mask([two, two]).any()
+
+
+def test_a_normal_maps_bump_is_an_edge_on_a_glossy_surface_only():
+    bump = (np.sin(np.radians(8.0)), 0.0, np.cos(np.radians(8.0)), 3.0)  # 8 degrees: under EDGE_NORMAL_DEGREES
+    glossy, rough = flat_reads(alpha=0.05), flat_reads(alpha=0.5)
+    assert edge_mask([glossy, varied(glossy, (1, 1), "normal", bump)])[1, 1]
+    assert not edge_mask([rough, varied(rough, (1, 1), "normal", bump)]).any()
+
+
+def boundary_scene() -> Scene:
+    """A diffuse quad, straight ahead, whose texture changes colour sharply down a line that
+    crosses a column of pixels off their centres, under a constant white sky."""
+    texture = np.zeros((4, 270, 3), np.uint8)  # ten texels a pixel: a sharp boundary
+    texture[:, :100] = (240, 200, 60)
+    texture[:, 100:] = (30, 60, 200)  # at u = 10/27
+    quad = Mesh.create(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], np.float32),
+                       np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+                       uvs=np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32))
+    camera = Camera(eye=(0.5, 0.5, 1.2), target=(0.5, 0.5, 0.0), up=(0.1, 1.0, 0.0), fov_y=40.0, width=40, height=40)
+    return Scene(camera, Environment(constant=(1.0, 1.0, 1.0)),
+                 (SceneObject(quad, material=Diffuse((1.0, 1.0, 1.0), Texture(texture)), name="quad"),))
+
+
+def test_a_textures_colour_boundary_inside_a_surface_is_box_filtered(gl_ctx):
+    """A diffuse quad under a constant sky is albedo x L at every sample (`brdf`), so a pixel
+    the texture's colour boundary crosses is, with aa = 4, the mean over its positions of
+    what they see -- not its centre's colour, as before the edge test looked at shading."""
+    renderer = Renderer(boundary_scene(), gl_ctx)
+    try:
+        image = renderer.render("brdf", 8, aa=4)
+        centre = renderer.render("brdf", 8, aa=1)
+        positions = np.stack([renderer.aovs(["albedo"], jitters=(p,))["albedo"] for p in aa_positions(4)])
+        covered = np.stack([renderer.aovs(["coverage"], jitters=(p,))["coverage"] for p in aa_positions(4)]).all(axis=0)
+    finally:
+        renderer.release()
+    crossed = covered & (np.ptp(positions, axis=0).max(axis=-1) > 0.3)
+    assert crossed.sum() >= 20  # the boundary's pixels, a column of them
+    np.testing.assert_allclose(image[crossed], positions.mean(axis=0)[crossed], rtol=2e-3)
+    assert (np.abs(centre[crossed] - positions.mean(axis=0)[crossed]).max(axis=-1) > 0.05).mean() > 0.5
+
+
+def test_reference_integrates_every_pixels_box_by_default(gl_ctx):
+    """`reference` moves each pass over the pixel (pixel_filter="box" unless told otherwise):
+    a pixel the texture's boundary crosses is the mean of what its passes' positions see."""
+    from fsgl.pass_plan import PassPlan, pass_jitter
+    from fsgl.settings import RenderSettings
+
+    renderer = Renderer(boundary_scene(), gl_ctx)
+    try:
+        reference = renderer.render("reference", 512)  # 8 passes
+        assert np.array_equal(reference, renderer.render("reference", 512, pixel_filter="box"))
+        scale = PassPlan.of(RenderSettings("reference", 512).checked()).footprint_scale  # 1/sqrt(8)
+        positions, covered = [], []
+        for jitter in (pass_jitter("box", i) for i in range(8)):
+            gbuffer = renderer.gbuffer_pass.render(renderer.scene.camera, jitter, footprint_scale=scale)
+            positions.append(gbuffer.read("albedo")[..., :3])
+            covered.append(gbuffer.read("position")[..., 3] > 0)
+            gbuffer.release()
+        positions, covered = np.stack(positions), np.stack(covered).all(axis=0)
+    finally:
+        renderer.release()
+    crossed = covered & (np.ptp(positions, axis=0).max(axis=-1) > 0.3)
+    assert crossed.sum() >= 20
+    np.testing.assert_allclose(reference[crossed], positions.mean(axis=0)[crossed], rtol=0.03)
+    assert RenderSettings("reference").checked().pixel_filter == "box"
+    assert RenderSettings("mis").checked().pixel_filter == "center"

@@ -57,7 +57,7 @@ def card(material: Pbr, height: float = 1.0, colors: np.ndarray | None = None) -
 def render(gl_ctx, objects: tuple[SceneObject, ...], sampler: str = "fs-product", spp: int = 16,
            camera: Camera = CAMERA, **settings) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     renderer = Renderer(Scene(camera, NIGHT, objects, (LAMP,)), gl_ctx)
-    image = renderer.render(sampler, spp, **{"aa": 1, **settings})
+    image = renderer.render(sampler, spp, **{"aa": 1, "pixel_filter": "center", **settings})
     aovs = renderer.aovs(["position", "object"])
     renderer.release()
     return image, aovs

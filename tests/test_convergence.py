@@ -25,7 +25,7 @@ def overcast(gl_ctx):
     scene = base.with_overrides(width=48, height=36, environment=replace(
         base.environment, path=ASSETS_DIR / "env" / "overcast.exr"))
     renderer = Renderer(scene, gl_ctx)
-    reference = renderer.render("reference", spp=4096)
+    reference = renderer.render("reference", spp=4096, pixel_filter="center")
     yield renderer, reference
     renderer.release()
 

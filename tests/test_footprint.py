@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from fsgl.gl import ShaderLoader
-from fsgl.materials import Pbr, Texture
+from fsgl.materials import Diffuse, Pbr, Texture
 from fsgl.materials.gutters import GutterFill, island_mask, wrapped_triangles
 from fsgl.mesh import Mesh
 from fsgl.passes.gbuffer import pixel_steps
@@ -77,6 +77,7 @@ def shader_footprints(gl_ctx, camera: Camera) -> np.ndarray:
         for name, vector in (("camera_forward", camera.basis()[2]), ("pixel_step_x", step_x),
                              ("pixel_step_y", step_y)):
             program[name].value = tuple(float(v) for v in vector)
+        program["footprint_scale"].value = 1.0
         normal = np.cross(GROUND[1] - GROUND[0], GROUND[2] - GROUND[0])
         program["triangle_normal"].value = tuple(normal / np.linalg.norm(normal))
         framebuffer.use()
@@ -196,3 +197,40 @@ def test_no_pixel_of_a_seamed_strip_is_darker_than_its_islands(gl_ctx):
     albedo = aovs["albedo"][covered]
     assert (albedo >= darkest * (1.0 - 1e-3)).all(), \
         f"{int((albedo < darkest * (1.0 - 1e-3)).any(axis=-1).sum())} pixels darker than the islands"
+
+
+def stripes_quad(period: int) -> Scene:
+    """A diffuse quad straight ahead, 512 x 512 texels across 48 pixels (about 10 a pixel),
+    of vertical black and white stripes ``period`` texels wide each."""
+    columns = (np.arange(512) // period) % 2 * 255
+    texture = np.repeat(np.broadcast_to(columns.astype(np.uint8), (512, 512))[..., None], 3, axis=-1)
+    quad = Mesh.create(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], np.float32),
+                       np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+                       uvs=np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32))
+    camera = Camera(eye=(0.5, 0.5, 1.5), target=(0.5, 0.5, 0.0), up=(0.0, 1.0, 0.0), fov_y=36.0, width=SIZE, height=SIZE)
+    return Scene(camera, Environment(constant=(1.0, 1.0, 1.0)),
+                 (SceneObject(quad, material=Diffuse((1.0, 1.0, 1.0), Texture(texture)), name="stripes"),))
+
+
+def test_lookups_filter_their_share_of_the_pixel(gl_ctx):
+    """A pixel's footprint spans two 4-texel stripes: filtered over the whole pixel the quad
+    is an even grey; over a quarter of it (a box reference of 16 positions) the stripes show;
+    and a box reference's G-buffers take that quarter."""
+    from fsgl.pass_plan import PassPlan
+    from fsgl.settings import RenderSettings
+
+    renderer = Renderer(stripes_quad(4), gl_ctx)
+    try:
+        spread = {}
+        for scale in (1.0, 0.25):
+            gbuffer = renderer.gbuffer_pass.render(renderer.scene.camera, footprint_scale=scale)
+            albedo, covered = gbuffer.read("albedo")[..., 0], gbuffer.read("position")[..., 3] > 0
+            gbuffer.release()
+            spread[scale] = np.ptp(albedo[covered])
+    finally:
+        renderer.release()
+    assert spread[1.0] < 0.05 and spread[0.25] > 0.3, spread
+    assert PassPlan.of(RenderSettings("reference", 1024).checked()).footprint_scale == 0.25
+    assert PassPlan.of(RenderSettings("reference", 64).checked()).footprint_scale == 1.0   # one position
+    assert PassPlan.of(RenderSettings("mis", 32).checked()).footprint_scale == 1.0
+    assert PassPlan.of(RenderSettings("reference", 65536).checked()).footprint_scale == 0.125

@@ -35,7 +35,7 @@ def sun(gl_ctx):
         base.environment, path=ASSETS_DIR / "env" / "clear_sky.exr"))
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    reference = renderer.render("reference", spp=4096)[covered].mean(axis=0)
+    reference = renderer.render("reference", spp=4096, pixel_filter="center")[covered].mean(axis=0)
     yield renderer, covered, reference
     renderer.release()
 
@@ -55,7 +55,7 @@ def floor(gl_ctx):
     reference (rendered once for the three samplers)."""
     renderer = Renderer(ground_scene(ASSETS_DIR / "env" / "clear_sky.exr", width=64, height=48), gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    yield renderer, covered, renderer.render("reference", spp=4096)
+    yield renderer, covered, renderer.render("reference", spp=4096, pixel_filter="center")
     renderer.release()
 
 

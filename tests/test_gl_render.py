@@ -158,7 +158,7 @@ def test_jittered_gbuffer_samples_the_jittered_rays(gl_ctx):
 def test_box_filter_reference_converges_to_the_same_mean(gl_ctx):
     scene = furnace_scene(trimesh.creation.icosphere(subdivisions=3))
     renderer = Renderer(scene, gl_ctx)
-    centre = renderer.render("reference", spp=256)
+    centre = renderer.render("reference", spp=256, pixel_filter="center")
     box = renderer.render("reference", spp=256, pixel_filter="box")
     renderer.release()
     # Same total light over the image; only edge pixels differ (antialiased silhouettes).

@@ -227,7 +227,7 @@ def test_emissive_patch_is_the_only_light_under_a_black_sky(tmp_path, renderer_o
                    emissiveFactor=list(EMISSIVE_FACTOR))
     scene = quad_scene(tmp_path, material, [blocks(cells)], BLACK)
     renderer = renderer_of(scene)
-    image = renderer.render("reference", spp=64, aa=1).astype(np.float64)
+    image = renderer.render("reference", spp=64, pixel_filter="center", aa=1).astype(np.float64)
     uv, covered = pixel_uvs(renderer)
     save("emission", image)
     row, col, clear = inside(uv, cells.shape[:2])
@@ -314,7 +314,7 @@ def test_a_normal_map_never_makes_a_black_pixel_in_a_white_furnace(tmp_path, ren
     codes = np.array([[encoded_normal(d) for d in row] for row in directions], np.uint8)
     material = pbr(baseColorFactor=[1.0, 1.0, 1.0, 1.0], normalTexture={"index": 0})
     renderer = renderer_of(quad_scene(tmp_path, material, [blocks(codes, 2)], WHITE))
-    image = renderer.render("reference", spp=64, aa=1)
+    image = renderer.render("reference", spp=64, pixel_filter="center", aa=1)
     save("normal_furnace", image)
     _, covered = pixel_uvs(renderer)
     assert covered.sum() > 0.7 * SIZE * SIZE
@@ -334,7 +334,7 @@ def test_a_textured_dielectric_reflects_at_most_the_white_furnace(tmp_path, rend
     material = pbr(baseColorTexture={"index": 0}, metallicRoughnessTexture={"index": 1}, normalTexture={"index": 2})
     images = [blocks(white_checker), blocks(rough_and_smooth, 8), blocks(np.array(normal, np.uint8), 8)]
     renderer = renderer_of(quad_scene(tmp_path, material, images, WHITE))
-    image = renderer.render("reference", spp=256, aa=1).astype(np.float64)
+    image = renderer.render("reference", spp=256, pixel_filter="center", aa=1).astype(np.float64)
     save("furnace", image)
     uv, covered = pixel_uvs(renderer)
     row, col, clear = inside(uv, white_checker.shape[:2])

@@ -46,7 +46,7 @@ def lit_ground(gl_ctx, light: Light, extra: tuple[SceneObject, ...] = (), visibi
     ground is seen unoccluded, and where the ground is seen."""
     scene = Scene(CAMERA, NIGHT, (SceneObject(GROUND, albedo=ALBEDO, name="ground"), *extra), (light,))
     renderer = Renderer(scene, gl_ctx)
-    image = renderer.render(sampler, 16, visibility=visibility, aa=1)  # exact per pixel centre
+    image = renderer.render(sampler, 16, visibility=visibility, pixel_filter="center", aa=1)  # exact per pixel centre
     aovs = renderer.aovs(["position", "object", "coverage"])
     renderer.release()
     to_light, _, irradiance_ = irradiance(light, aovs["position"])

@@ -50,7 +50,7 @@ def glossy_twin_errors(gl_ctx, sampler: str, material: str, map_name: str) -> tu
     gbuffer = renderer.gbuffer()
     position = gbuffer.read("position")
     gbuffer.release()
-    image = renderer.render(sampler, spp=32, seed=5, frame=1, aa=1)
+    image = renderer.render(sampler, spp=32, seed=5, frame=1, pixel_filter="center", aa=1)
     renderer.release()
     rows, cols = np.nonzero(position[..., 3] > 0)
     pick = np.random.default_rng(1).choice(len(rows), 60, replace=False)
@@ -106,7 +106,7 @@ def sunlit(gl_ctx):
     for name, material in GLOSSY.items():
         scene = with_material(ground_scene(ASSETS_DIR / "env" / "clear_sky.exr", 32, 24), material)
         renderer = Renderer(scene, gl_ctx)
-        made[name] = renderer, renderer.render("reference", spp=16384, aa=1)
+        made[name] = renderer, renderer.render("reference", spp=16384, pixel_filter="center", aa=1)
     yield made
     for renderer, _ in made.values():
         renderer.release()
@@ -122,7 +122,7 @@ def test_unbiased_samplers_converge_to_reference_under_a_sun(sunlit, sampler, ma
     """The mean of 16 seeds at M = 32 equals `reference` within 3 standard errors (of the
     16 image means) on every glossy material."""
     renderer, reference = sunlit[material]
-    means = np.array([renderer.render(sampler, spp=32, seed=seed, aa=1).mean(axis=(0, 1)) for seed in range(16)])
+    means = np.array([renderer.render(sampler, spp=32, seed=seed, pixel_filter="center", aa=1).mean(axis=(0, 1)) for seed in range(16)])
     error = np.abs(means.mean(axis=0) - reference.mean(axis=(0, 1)))
     standard_error = means.std(axis=0, ddof=1) / np.sqrt(len(means))
     summary = f"{sampler} on {material}: |mean - reference| {error} vs 3 SE {3 * standard_error}"
@@ -149,7 +149,7 @@ def test_white_furnace_equals_the_directional_albedo(gl_ctx, material):
     gbuffer = renderer.gbuffer()
     position, normal = gbuffer.read("position"), gbuffer.read("normal")
     gbuffer.release()
-    image = renderer.render("reference", spp=2048, aa=1)
+    image = renderer.render("reference", spp=2048, pixel_filter="center", aa=1)
     renderer.release()
     covered = position[..., 3] > 0
     to_eye = np.asarray(scene.camera.eye) - position[covered][:, :3]

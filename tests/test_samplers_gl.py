@@ -36,7 +36,7 @@ def furnace(gl_ctx):
 @pytest.mark.parametrize("spp", [1, 5, 32])
 def test_furnace_is_exact_where_importance_is_proportional(furnace, sampler, spp):
     renderer, covered = furnace
-    image = renderer.render(sampler, spp=spp, grid=(16, 64), seed=3, aa=1)
+    image = renderer.render(sampler, spp=spp, grid=(16, 64), seed=3, pixel_filter="center", aa=1)
     np.testing.assert_allclose(image[covered], np.broadcast_to(ALBEDO * RADIANCE, image[covered].shape),
                                rtol=1e-3)
 
@@ -46,7 +46,7 @@ def test_furnace_is_exact_where_importance_is_proportional(furnace, sampler, spp
                                                 ("fs-mis", 256, 32), ("fs-product", 256, 32)])
 def test_furnace_is_unbiased_over_seeds(furnace, sampler, spp, seeds):
     renderer, covered = furnace
-    images = np.stack([renderer.render(sampler, spp=spp, seed=s, aa=1)[covered] for s in range(seeds)])
+    images = np.stack([renderer.render(sampler, spp=spp, seed=s, pixel_filter="center", aa=1)[covered] for s in range(seeds)])
     expected = ALBEDO * RADIANCE
     mean = images.mean(axis=(0, 1))
     assert np.all(images.std(axis=(0, 1)) / np.sqrt(images.shape[0] * images.shape[1]) < expected * 1e-3 / 3)
@@ -66,7 +66,7 @@ def test_systematic_samplers_at_the_smallest_m_are_unbiased(furnace, sampler, sp
     # fs-mis at M = 1: no grid sample at all (k = 1), M = 2 and 3: one and two; fs-product:
     # one, two and three thresholds along its serpentine. 8 seeds, 1% of the mean.
     renderer, covered = furnace
-    images = np.stack([renderer.render(sampler, spp=spp, seed=s, aa=1)[covered] for s in range(8)])
+    images = np.stack([renderer.render(sampler, spp=spp, seed=s, pixel_filter="center", aa=1)[covered] for s in range(8)])
     assert np.isfinite(images).all()
     np.testing.assert_allclose(images.mean(axis=(0, 1)), ALBEDO * RADIANCE, rtol=1e-2)
 
@@ -93,7 +93,7 @@ def assert_twin_agrees(gl_ctx, sampler: str, grid: tuple[int, int], frame: int) 
     scene = ground_scene(ASSETS_DIR / "env" / "overcast.exr")
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
-    image = renderer.render(sampler, spp=32, grid=grid, seed=11, frame=frame, aa=1)
+    image = renderer.render(sampler, spp=32, grid=grid, seed=11, frame=frame, pixel_filter="center", aa=1)
     renderer.release()
     rows, cols = np.nonzero(covered)
     pick = np.random.default_rng(0).choice(len(rows), 60, replace=False)
@@ -128,7 +128,7 @@ def test_dark_hemisphere_gives_zero_not_nan(gl_ctx, tmp_path):
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
     for sampler in SAMPLERS:
-        image = renderer.render(sampler, spp=32, aa=1)  # `covered` is the centres'
+        image = renderer.render(sampler, spp=32, pixel_filter="center", aa=1)  # `covered` is the centres'
         assert np.isfinite(image).all()
         # The row v = 0.5 is lit and the bilinear lookup reaches a little above the horizon.
         assert image[covered].max() < 0.02, sampler

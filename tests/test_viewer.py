@@ -200,8 +200,9 @@ def test_frames_in_bands_equal_whole_frames(offscreen):
                                  ("reference", 128, 2 + edge_passes)):
         calls = []
         hooks = RenderHooks(rows_per_draw=5, between_draws=lambda: calls.append(1))
-        banded = offscreen.render(sampler, spp, frame=1, hooks=hooks)
-        np.testing.assert_array_equal(banded, offscreen.render(sampler, spp, frame=1), err_msg=sampler)
+        banded = offscreen.render(sampler, spp, frame=1, pixel_filter="center", hooks=hooks)
+        np.testing.assert_array_equal(banded, offscreen.render(sampler, spp, frame=1, pixel_filter="center"),
+                                      err_msg=sampler)
         assert len(calls) == passes * math.ceil(48 / 5)
 
     class Stop(Exception):
@@ -280,7 +281,8 @@ def expected_image(renderer, shot: dict) -> np.ndarray:
     total = np.zeros((camera.height, camera.width, 3), np.float64)
     for frame in range(shot["frames"]):
         total += renderer.render(shot["sampler"], shot["spp"], grid=tuple(shot["grid"]), seed=shot["seed"],
-                                 camera=camera, visibility=shot["visibility"], frame=frame)
+                                 camera=camera, visibility=shot["visibility"], frame=frame,
+                                 pixel_filter="center")  # the viewer's frames move over the pixel
     return (total / shot["frames"]).astype(np.float32)
 
 

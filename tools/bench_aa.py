@@ -3,7 +3,7 @@
     python tools/bench_aa.py [--size 512x384] [--samplers fs-product,mis] [--spp 32] [--aa 4]
                              [--reference-spp 2048] [--repeats 3]
 
-The default scene (assets/scenes/default.toml). The reference is the `reference` sampler
+A scene (--scene, default assets/scenes/default.toml) or a model file. The reference is the `reference` sampler
 with pixel_filter="box" (every pass jittered over the pixel: each pixel's box integral).
 Pixels are *edge* pixels where a 4x4 stratified grid of G-buffer samples disagrees
 (fsgl.edges.edge_mask, an independent set of positions from the renderer's R2 ones), the
@@ -12,6 +12,9 @@ render time (median over --repeats, taken round-robin after an untimed warm-up) 
 
 - aa=1: centre shading (today's image);
 - aa=N: the default, edge pixels shaded at N positions with ceil(M/N) samples each;
+- geometry: aa=N with the edge test of geometry alone (coverage, object, normal, depth: the
+  test before shading detail -- colour, material, a glossy surface's normal, neighbours --
+  counted);
 - split: every pixel shaded at N positions with ceil(M/N) samples each (the edge mask
   forced to all pixels), the alternative to MSAA-style edge supersampling.
 
@@ -24,7 +27,7 @@ import argparse
 import statistics
 import time
 from contextlib import contextmanager, nullcontext
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
@@ -41,14 +44,20 @@ GRID_4X4 = [((i + 0.5) / 4 - 0.5, (j + 0.5) / 4 - 0.5) for j in range(4) for i i
 
 
 @contextmanager
-def split_everywhere() -> Iterator[None]:
-    """Renders in which every pixel counts as an edge: M split over the positions everywhere."""
+def edge_test(test: Callable[[list], np.ndarray]) -> Iterator[None]:
+    """Renders whose edge pixels ``test`` picks from the positions' G-buffer samples."""
     original = fsgl.renderer.edge_mask
-    fsgl.renderer.edge_mask = lambda samples: np.ones(samples[0]["position"].shape[:2], bool)
+    fsgl.renderer.edge_mask = test
     try:
         yield
     finally:
         fsgl.renderer.edge_mask = original
+
+
+EDGE_TESTS: dict[str, Callable[[list], np.ndarray]] = {
+    "geometry": lambda samples: edge_mask(samples, shading=False),
+    "split": lambda samples: np.ones(samples[0]["position"].shape[:2], bool),  # every pixel an edge
+}
 
 
 def supersampled_edges(renderer: Renderer) -> np.ndarray:
@@ -65,6 +74,7 @@ def supersampled_edges(renderer: Renderer) -> np.ndarray:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--scene", default=str(DEFAULT_SCENE), help="a scene file or a model")
     parser.add_argument("--size", type=parse_grid, default=(512, 384))  # the default scene's own
     parser.add_argument("--samplers", default="fs-product,mis")
     parser.add_argument("--spp", type=int, default=32)
@@ -72,18 +82,19 @@ def main() -> None:
     parser.add_argument("--reference-spp", type=int, default=2048)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    scene = load_scene(DEFAULT_SCENE, width=args.size[0], height=args.size[1])
+    scene = load_scene(args.scene, width=args.size[0], height=args.size[1])
     renderer = Renderer(scene)
     renderer.gbuffer_cache.max_bytes = 0  # time whole renders, G-buffers included (fsgl.gbuffer_cache)
     reference = renderer.render("reference", args.reference_spp, pixel_filter="box", aa=1)
     edges = supersampled_edges(renderer)
     interior = ~edges
-    print(f"{args.size[0]}x{args.size[1]}, M = {args.spp}, N = {args.aa}, reference M = {args.reference_spp} "
+    print(f"{args.scene} {args.size[0]}x{args.size[1]}, M = {args.spp}, N = {args.aa}, reference M = {args.reference_spp} "
           f"(box); edge pixels {edges.mean():.1%} (4x4 G-buffer)")
-    variants = {"aa=1": (1, False), f"aa={args.aa}": (args.aa, False), "split": (args.aa, True)}
+    variants = {"aa=1": (1, None), f"aa={args.aa}": (args.aa, None), "geometry": (args.aa, "geometry"),
+                "split": (args.aa, "split")}
 
-    def run(sampler: str, aa: int, split: bool) -> tuple[np.ndarray, float]:
-        with split_everywhere() if split else nullcontext():
+    def run(sampler: str, aa: int, test: str | None) -> tuple[np.ndarray, float]:
+        with edge_test(EDGE_TESTS[test]) if test else nullcontext():
             start = time.perf_counter()
             image = renderer.render(sampler, args.spp, aa=aa)
             return image, time.perf_counter() - start

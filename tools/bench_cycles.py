@@ -41,6 +41,7 @@ import json
 import math
 import os
 import subprocess
+import tempfile
 import time
 import warnings
 from dataclasses import dataclass, replace
@@ -89,12 +90,24 @@ def check_inputs(args: argparse.Namespace) -> None:
         fail(f"{args.model}: Cycles gets the model through Blender's glTF importer: give a .glb or .gltf")
     if not args.env.is_file():
         fail(f"no environment map {args.env}")
-    if not Path(args.blender_python).is_file():
-        fail(f"no Blender Python {args.blender_python}: python3.11 -m venv bpy-venv && "
+    check_blender_python(args.blender_python)
+
+
+def check_blender_python(python: str) -> None:
+    """One line where ``python`` is not there or cannot import bpy."""
+    if not Path(python).is_file():
+        fail(f"no Blender Python {python}: python3.11 -m venv bpy-venv && "
              f"bpy-venv/bin/pip install bpy, then --blender-python bpy-venv/bin/python")
-    probe = subprocess.run([args.blender_python, "-c", "import bpy"], capture_output=True, text=True)
+    probe = subprocess.run([python, "-c", "import bpy"], capture_output=True, text=True)
     if probe.returncode != 0:
-        fail(f"{args.blender_python} cannot import bpy: pip install bpy into its venv")
+        fail(f"{python} cannot import bpy: pip install bpy into its venv")
+
+
+def output_folder(out: Path | None, prefix: str) -> Path:
+    """``out`` (made), or a new temporary folder."""
+    folder = out or Path(tempfile.mkdtemp(prefix=prefix))
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
 
 
 def bench_scene(model: Path, env: Path, size: int) -> Scene:
@@ -156,6 +169,7 @@ class CyclesJob:
     lookup: str = "texture"  # the map's lookup in Cycles (tools/cycles_render.py set_world)
     renders: list[dict[str, Any]] | None = None
     transparent_bounces: int = 0  # through alpha surfaces (tools/check_cycles_alpha.py)
+    ground: bool = True  # the scene's last object is fsgl's ground under the model (False: no ground)
 
     def add(self, camera: int, samples: int, seed: int, name: str) -> None:
         self.renders = (self.renders or []) + [{"camera": camera, "samples": samples, "seed": seed, "name": name}]
@@ -163,7 +177,7 @@ class CyclesJob:
     def entry(self) -> dict[str, Any]:
         env = self.scene.environment
         return {"model": str(self.model) if self.model else None, "model_matrix": placement().tolist(),
-                "ground": ground_entry(self.scene) if self.model else None,
+                "ground": ground_entry(self.scene) if self.model and self.ground else None,
                 "environment": {"path": str(self.map_path), "rotation_deg": env.rotation_deg, "scale": env.scale,
                                 "lookup": self.lookup},
                 "cameras": [camera_entry(c) for c in self.cameras], "renders": self.renders or [],
@@ -304,7 +318,8 @@ def take_turns(renderer: Renderer, server: CyclesServer, cameras: Sequence[Camer
 
 
 def fsgl_reference(renderer: Renderer, camera: Camera, spp: int) -> Reference:
-    halves = [renderer.render("reference", spp // 2, camera=camera, seed=seed) for seed in REFERENCE_SEEDS]
+    halves = [renderer.render("reference", spp // 2, camera=camera, seed=seed, pixel_filter="center")
+              for seed in REFERENCE_SEEDS]
     return Reference.of_halves(*halves)
 
 

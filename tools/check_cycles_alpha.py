@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -31,7 +30,8 @@ from fsgl.resources import ASSETS_DIR
 from fsgl.scene import Environment
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_cycles import CyclesJob, cycles_map, fail, interior, run_cycles, write_side_by_side  # noqa: E402
+from bench_cycles import (CyclesJob, check_blender_python, cycles_map, interior, output_folder,  # noqa: E402
+                          run_cycles, write_side_by_side)
 
 CHECKER_CELLS = 4
 
@@ -71,10 +71,8 @@ def main() -> None:
     parser.add_argument("--transparent-bounces", type=int, default=8)
     parser.add_argument("--out", type=Path, default=None, help="a folder for the images (default: a temporary one)")
     args = parser.parse_args()
-    if not Path(args.blender_python).is_file():
-        fail(f"no Blender Python {args.blender_python}: python3.11 -m venv bpy-venv && bpy-venv/bin/pip install bpy")
-    folder = args.out or Path(tempfile.mkdtemp(prefix="fsgl-alpha-"))
-    folder.mkdir(parents=True, exist_ok=True)
+    check_blender_python(args.blender_python)
+    folder = output_folder(args.out, "fsgl-alpha-")
     model = folder / "cards.glb"
     write_cards(model)
     scene = load_scene(model, width=args.size, height=int(args.size * 0.75))

@@ -68,7 +68,7 @@ def compare_noise(scene: Scene, samplers: list[str], seeds: int,
     gbuffer = renderer.gbuffer()
     normal = gbuffer.read("normal")
     mask = interior_mask(gbuffer.read("position")[..., 3] > 0, normal[..., 3], normal[..., :3])
-    reference = renderer.render("reference", spp=4096)
+    reference = renderer.render("reference", spp=4096, pixel_filter="center")
     results = {name: timed_errors(lambda seed, name=name: renderer.render(name, 32, seed=seed), seeds, reference, mask)
                for name in samplers}
     renderer.release()

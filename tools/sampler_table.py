@@ -44,7 +44,7 @@ def reference_image(renderer: Renderer, cache: Path | None, key: str, spp: int) 
     path = None if cache is None else cache / f"reference-{key}-m{spp}.npy"
     if path is not None and path.exists():
         return np.load(path)
-    image = renderer.render("reference", spp=spp)
+    image = renderer.render("reference", spp=spp, pixel_filter="center")  # the samplers' own pixel filter
     if path is not None:
         cache.mkdir(parents=True, exist_ok=True)
         np.save(path, image)

@@ -21,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 # Textures above this many texels keep their gutters (the fill holds two int32 indices a
 # texel: 16k x 16k would take 2 GiB).
@@ -42,6 +41,8 @@ class GutterFill:
         gutter texel, or no island texel to fill from)."""
         if islands.all() or not islands.any():
             return None
+        from scipy import ndimage  # here: a scene without textures loads without scipy
+
         nearest = ndimage.distance_transform_cdt(~islands, return_distances=False, return_indices=True)
         gutter = np.nonzero(~islands)
         return GutterFill(gutter, (nearest[0][gutter], nearest[1][gutter]))

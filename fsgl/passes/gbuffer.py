@@ -131,9 +131,11 @@ class GBufferPass:
                                  for faces in geometry.object_faces]
 
     def render(self, camera: Camera, jitter: tuple[float, float] = (0.0, 0.0),
-               objects: Collection[int] | None = None) -> GBuffer:
+               objects: Collection[int] | None = None, footprint_scale: float = 1.0) -> GBuffer:
         """The G-buffer of ``camera`` with its pixels' sample points moved by ``jitter``;
-        ``objects``: the indices of the scene objects drawn (default: all), the rest left out."""
+        ``objects``: the indices of the scene objects drawn (default: all), the rest left out;
+        ``footprint_scale``: the share of the pixel each texture lookup filters
+        (PassPlan.footprint_scale)."""
         size = (camera.width, camera.height)
         textures = {name: texel_texture(self.ctx, *size, CHANNELS, "f4") for name in TARGETS}
         for texture in textures.values():
@@ -156,6 +158,7 @@ class GBufferPass:
             for name, vector in (("camera_forward", camera.basis()[2]), ("pixel_step_x", step_x),
                                  ("pixel_step_y", step_y)):
                 set_uniform(self.program, name, tuple(float(x) for x in vector))
+            set_uniform(self.program, "footprint_scale", float(footprint_scale))
             if self.cut_out:
                 set_uniform(self.program, "coverage_seed", coverage_seed(jitter))
             self.face_normals.bind_to_storage_buffer(BINDING_FACE_NORMALS)

@@ -2,7 +2,7 @@
 textures on their units (glsl/gbuffer/material.glsl reads them).
 
 Textures are uploaded once each (a texture shared by objects, once) with a full mip chain,
-trilinear and anisotropic where the driver has it, at the image's precision: an 8-bit image
+trilinear (the shader filters anisotropically over the triangle's footprint), at the image's precision: an 8-bit image
 as RGBA8, its colour and emission slots as sRGB textures so that the driver decodes them
 before filtering (glTF's rule); a 16-bit image as RGBA16, or, in a colour slot, decoded
 here into RGBA16F (OpenGL has no 16-bit sRGB format); a float image (EXR, HDR: linear) as
@@ -22,7 +22,6 @@ from fsgl.materials import ALPHA_MODES, TEXTURE_SLOTS, Material, Pbr, Texture, U
 
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_RGBA8 = 0x8058
-MAX_ANISOTROPY = 16.0
 
 
 def slot_unit(slot: str) -> int:
@@ -59,7 +58,9 @@ class MaterialDraws:
                 gl_texture = self.ctx.texture((width, height), 4, values.tobytes(), dtype="f4" if wide else "f2")
             gl_texture.build_mipmaps()
             gl_texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            gl_texture.anisotropy = min(MAX_ANISOTROPY, float(self.ctx.max_anisotropy or 1.0))
+            # Anisotropy is the shader's (material.glsl's anisotropic_texture): the driver's own
+            # may ignore textureGrad's footprint (llvmpipe does).
+            gl_texture.anisotropy = 1.0
             # moderngl sets GL_REPEAT or GL_CLAMP_TO_EDGE; mirrored_repeat is clamped here and
             # mirrored in the shader (material_mirrored), exact: a mirror's edge repeats its
             # edge texel, as clamping does.

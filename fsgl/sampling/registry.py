@@ -44,6 +44,8 @@ class Sampler:
         at_most_once_per_cell: M may not exceed the grid's cells.
         progressive: renders M in passes of REFERENCE_PASS_SPP.
         default_spp: M when none is given.
+        pixel_filter: the pixel filter when none is given (RenderSettings.pixel_filter):
+            ``"box"`` for `reference`, every pixel's integral, as Mitsuba's and Cycles' are.
         scans_grid: a scan of its own over the grid's cells (fs-mis, fs-product): it reads
             the grid's resolution without choosing the grid's cells.
         compiles_spp: its GLSL sizes arrays by M, so M is compiled in (the define SPP), one
@@ -60,6 +62,7 @@ class Sampler:
     at_most_once_per_cell: bool = False  # so M may not exceed the grid's cells
     progressive: bool = False           # renders M in passes of REFERENCE_PASS_SPP
     default_spp: int = DEFAULT_SPP      # M when none is given
+    pixel_filter: str = "center"        # when none is given: "center" or "box"
     scans_grid: bool = False            # reads the grid's resolution for a scan of its own
     compiles_spp: bool = False          # M sizes arrays in its GLSL: a define, not a uniform
 
@@ -102,7 +105,8 @@ SAMPLERS: dict[str, Sampler] = {s.name: s for s in [
     Sampler("mis", "`env` and `brdf`, M/2 each, balance heuristic",
             mis, uses_grid=False, random=True),
     Sampler("reference", "converged ground truth, progressive (default M = 1024, passes of 64)",
-            reference, uses_grid=False, random=True, progressive=True, default_spp=REFERENCE_SPP),
+            reference, uses_grid=False, random=True, progressive=True, default_spp=REFERENCE_SPP,
+            pixel_filter="box"),
     # Its grid is its own (systematic samples, jittered, weighed with env's density), not
     # the shared grid estimator's: a pixel sampler in the registry's terms.
     Sampler("fs-mis", "Floyd–Steinberg along the serpentine of a coarse grid with a random start (unbiased) "

@@ -83,7 +83,9 @@ def render_job(renderer: Any, job: FrameJob, between_draws: Callable[[], None] |
     try:
         for sampler in job.samplers:
             start = time.perf_counter()
-            settings = RenderSettings(sampler, job.spp, job.grid, job.seed, job.visibility, aa=job.aa, frame=job.frame)
+            # Pixel centres for every sampler: the frames themselves move over the pixel.
+            settings = RenderSettings(sampler, job.spp, job.grid, job.seed, job.visibility, pixel_filter="center",
+                                      aa=job.aa, frame=job.frame)
             hooks = RenderHooks(rows_per_draw=job.rows_per_draw, between_draws=between_draws)
             images[sampler] = renderer.render(settings, camera=job.camera, hooks=hooks)
             seconds[sampler] = time.perf_counter() - start

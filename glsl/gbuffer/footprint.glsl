@@ -8,6 +8,10 @@ uniform vec3 eye;
 uniform vec3 camera_forward;  // unit
 uniform vec3 pixel_step_x;    // a camera ray's direction change per pixel to the right, at unit forward component
 uniform vec3 pixel_step_y;    // ... per pixel up (fsgl/passes/gbuffer.py: pixel_steps)
+// The share of the pixel one lookup filters: 1, or 1/sqrt(K) (at least 1/8) where K
+// positions of the pixel are averaged (pbrt-v4 scales its ray differentials so): a box
+// reference's lookups then filter their own part of the pixel, not the whole pixel each.
+uniform float footprint_scale;
 
 // The most a neighbouring ray may stretch the footprint, as a multiple of the pixel's own
 // distance: at grazing angles the neighbour ray runs (nearly) parallel to the plane.
@@ -39,14 +43,14 @@ vec3 plane_step(vec3 p, vec3 n, vec3 d, vec3 step) {
 TexturePoint footprint(vec2 uv, vec3 p, vec3 n) {
     mat2 screen_uv = mat2(dFdx(uv), dFdy(uv));
     mat3x2 screen_p = transpose(mat2x3(dFdx(p), dFdy(p)));
-    TexturePoint quad = TexturePoint(uv, screen_uv[0], screen_uv[1]);
+    TexturePoint quad = TexturePoint(uv, footprint_scale * screen_uv[0], footprint_scale * screen_uv[1]);
     mat2 gram = screen_p * transpose(screen_p);
     if (!(determinant(gram) > 1e-6 * gram[0][0] * gram[1][1]) || dot(n, n) == 0.0) return quad;
     mat3x2 jacobian = screen_uv * inverse(gram) * screen_p;  // 2 rows, 3 columns
     float forward = dot(p - eye, camera_forward);
     vec3 d = (p - eye) / forward;
-    vec4 axes = vec4(jacobian * (forward * plane_step(p, n, d, pixel_step_x)),
-                     jacobian * (forward * plane_step(p, n, d, pixel_step_y)));
+    vec4 axes = footprint_scale * vec4(jacobian * (forward * plane_step(p, n, d, pixel_step_x)),
+                                       jacobian * (forward * plane_step(p, n, d, pixel_step_y)));
     bool finite = all(lessThan(abs(axes), vec4(1e30)));  // false for NaN too
     return finite ? TexturePoint(uv, axes.xy, axes.zw) : quad;
 }

@@ -21,15 +21,36 @@ uniform sampler2D material_metallic_roughness_texture;
 uniform sampler2D material_normal_texture;
 uniform sampler2D material_emission_texture;
 
+// The mean of the image over the footprint (axes dx, dy about st): up to MAX_ANISOTROPY
+// trilinear probes spread along its major axis, each with the level of detail of its share
+// of it and of the minor axis (the classic approximation of an elliptical filter). The
+// driver's own anisotropic filter stays off: llvmpipe's takes its footprint from implicit
+// derivatives and ignores textureGrad's. Axes of mirrored wraps fold per probe.
+#define MAX_ANISOTROPY 16
+vec4 anisotropic_texture(sampler2D image, vec2 st, vec2 dx, vec2 dy, bvec2 mirror) {
+    vec2 texels = vec2(textureSize(image, 0));
+    bool x_major = dot(dx * texels, dx * texels) >= dot(dy * texels, dy * texels);
+    vec2 major = x_major ? dx : dy;
+    vec2 minor = x_major ? dy : dx;
+    float ratio = length(major * texels) / max(length(minor * texels), 1e-8);
+    int probes = int(clamp(ceil(ratio), 1.0, float(MAX_ANISOTROPY)));
+    vec2 step = major / float(probes);
+    vec4 sum = vec4(0.0);
+    for (int i = 0; i < probes; ++i) {
+        vec2 p = st + step * (float(i) + 0.5 - 0.5 * float(probes));
+        sum += textureGrad(image, mix(p, 1.0 - abs(mod(p, 2.0) - 1.0), mirror), step, minor);
+    }
+    return sum / float(probes);
+}
+
 // A slot's texel at the point, its transform applied, mirrored where its wrap mode says (the
-// texture itself clamps there); the footprint (footprint.glsl) goes through the transform too.
+// texture itself clamps there), filtered over the footprint (footprint.glsl), which goes
+// through the transform too: anisotropic_texture.
 vec4 material_texture(sampler2D image, int slot, TexturePoint at) {
     mat3 transform = material_uv_transform[slot];
-    vec2 st = (transform * vec3(at.uv, 1.0)).xy;
     mat2 linear = mat2(transform);
     bvec2 mirror = bvec2((material_mirrored >> uint(2 * slot)) & 1u, (material_mirrored >> uint(2 * slot + 1)) & 1u);
-    vec2 folded = 1.0 - abs(mod(st, 2.0) - 1.0);
-    return textureGrad(image, mix(st, folded, mirror), linear * at.dx, linear * at.dy);
+    return anisotropic_texture(image, (transform * vec3(at.uv, 1.0)).xy, linear * at.dx, linear * at.dy, mirror);
 }
 
 struct MaterialSample {
