@@ -234,3 +234,29 @@ def test_lookups_filter_their_share_of_the_pixel(gl_ctx):
     assert PassPlan.of(RenderSettings("reference", 64).checked()).footprint_scale == 1.0   # one position
     assert PassPlan.of(RenderSettings("mis", 32).checked()).footprint_scale == 1.0
     assert PassPlan.of(RenderSettings("reference", 65536).checked()).footprint_scale == 0.125
+
+
+def test_a_grazing_footprint_is_filtered_along_its_major_axis_only(gl_ctx):
+    """Stripes that run away from a low camera on a ground strip: the footprint is narrow
+    across them and long along them, so an anisotropic filter keeps them; a filter at the
+    long axis's level of detail (isotropic) would blur them to grey."""
+    stripes = np.repeat(((np.arange(256) // 8) % 2 * 255).astype(np.uint8)[None, :, None], 256, axis=0)
+    ground = Mesh.create(np.array([[0, 0, 0], [1, 0, 0], [1, 0, -8], [0, 0, -8]], np.float32),
+                         np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+                         uvs=np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32))
+    camera = Camera(eye=(0.5, 0.12, 0.5), target=(0.5, 0.0, -3.0), up=(0.0, 1.0, 0.0), fov_y=20.0,
+                    width=SIZE, height=SIZE)
+    scene = Scene(camera, Environment(constant=(1.0, 1.0, 1.0)),
+                  (SceneObject(ground, material=Diffuse((1.0, 1.0, 1.0), Texture(np.repeat(stripes, 3, axis=-1))),
+                               name="ground"),))
+    renderer = Renderer(scene, gl_ctx)
+    try:
+        gbuffer = renderer.gbuffer_pass.render(camera)
+        albedo, covered = gbuffer.read("albedo")[..., 0], gbuffer.read("position")[..., 3] > 0
+        gbuffer.release()
+    finally:
+        renderer.release()
+    rows = [r for r in range(SIZE) if covered[r].sum() > 0.8 * SIZE]  # across the whole strip
+    assert len(rows) > 10
+    far = rows[0]  # the farthest: the footprint many times as long as wide (isotropic: grey)
+    assert np.ptp(albedo[far][covered[far]]) > 0.5, np.ptp(albedo[far][covered[far]])

@@ -29,6 +29,7 @@ uniform sampler2D material_emission_texture;
 #define MAX_ANISOTROPY 16
 vec4 anisotropic_texture(sampler2D image, vec2 st, vec2 dx, vec2 dy, bvec2 mirror) {
     vec2 texels = vec2(textureSize(image, 0));
+    if (texels.x * texels.y == 1.0) return texelFetch(image, ivec2(0), 0);  // a slot's white stand-in
     bool x_major = dot(dx * texels, dx * texels) >= dot(dy * texels, dy * texels);
     vec2 major = x_major ? dx : dy;
     vec2 minor = x_major ? dy : dx;
