@@ -25,6 +25,11 @@ MAX_AA = 64
 # converged enough for the checks of the test suite.
 REFERENCE_SPP = 1024
 REFERENCE_PASS_SPP = 64          # a progressive sampler renders M in passes of this many samples
+# The most samples one lighting pass of a random pixel sampler takes (larger M: equal passes
+# of at most this many). llvmpipe (Mesa's gallivm, 22.x) stops any shader loop after 65535
+# iterations, counted over its nested loops too, without a word: M = 4096 `brdf` samples of a
+# 40-node BVH walk each came out as 2033 (a furnace at half its radiance).
+MAX_PASS_SPP = 256
 # M of the converged image against which `fsgl compare` measures every sampler's error.
 COMPARE_REFERENCE_SPP = 4096
 

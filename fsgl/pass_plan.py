@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from fsgl.defaults import REFERENCE_PASS_SPP
+from fsgl.defaults import MAX_PASS_SPP, REFERENCE_PASS_SPP
 from fsgl.settings import RenderSettings
 
 _R2 = (0.7548776662466927, 0.5698402909980532)  # Roberts' R2 sequence
@@ -62,10 +62,17 @@ def grid_shift(frame: int) -> Jitter:
 
 
 def pass_split(settings: RenderSettings) -> tuple[int, int]:
-    """(M per pass, passes) of checked settings: a progressive sampler splits M into equal
-    passes; others take M in one pass."""
-    total_spp = settings.resolved_spp()
-    pass_spp = min(total_spp, REFERENCE_PASS_SPP) if settings.spec.progressive else total_spp
+    """(M per pass, passes) of checked settings: a progressive sampler splits M into passes
+    of REFERENCE_PASS_SPP; another random pixel sampler (its samples independent, so any
+    split is unbiased) into as few equal passes as keep each within MAX_PASS_SPP; a grid
+    sampler (its M is a quadrature of one grid, at most its cells) takes M in one pass."""
+    total_spp, spec = settings.resolved_spp(), settings.spec
+    if spec.progressive:
+        pass_spp = min(total_spp, REFERENCE_PASS_SPP)
+    elif spec.random and not spec.uses_grid:
+        pass_spp = math.ceil(total_spp / math.ceil(total_spp / MAX_PASS_SPP))
+    else:
+        pass_spp = total_spp
     return pass_spp, math.ceil(total_spp / pass_spp)
 
 

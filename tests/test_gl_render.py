@@ -123,6 +123,25 @@ def interior(mask: np.ndarray) -> np.ndarray:
     return mask & pad[:-2, 1:-1] & pad[2:, 1:-1] & pad[1:-1, :-2] & pad[1:-1, 2:]
 
 
+@pytest.mark.parametrize("sampler", ["brdf", "env", "mis", "fs-product"])
+def test_a_large_m_is_rendered_whole(gl_ctx, sampler):
+    """M = 2048 in one lighting pass runs past llvmpipe's 65535 loop iterations a shader
+    invocation, which it cuts without a word (the furnace came out 9% dark, at M = 4096 at
+    half its radiance): random pixel samplers take M in passes of at most MAX_PASS_SPP."""
+    from fsgl.defaults import MAX_PASS_SPP
+    from fsgl.pass_plan import pass_split
+    from fsgl.settings import RenderSettings
+
+    assert pass_split(RenderSettings(sampler, 4096).checked()) == (MAX_PASS_SPP, 4096 // MAX_PASS_SPP)
+    assert pass_split(RenderSettings(sampler, 300).checked()) == (150, 2)
+    assert pass_split(RenderSettings("fs", 1024).checked()) == (1024, 1)  # one grid's quadrature
+    renderer = Renderer(furnace_scene(flat_shaded(trimesh.creation.icosphere(subdivisions=2))), gl_ctx)
+    covered = renderer.gbuffer().read("position")[..., 3] > 0
+    image = renderer.render(sampler, spp=2048, aa=1)
+    renderer.release()
+    np.testing.assert_allclose(image[covered].mean(axis=0), [0.7, 0.25, 0.6], rtol=2e-3)
+
+
 def test_empty_scene_shows_only_the_environment(gl_ctx):
     scene = Scene(Camera(**SMALL), Environment(constant=(0.25, 0.5, 1.0)))
     image = Renderer(scene, gl_ctx).render("reference", spp=64)
