@@ -129,7 +129,10 @@ def test_gpu_islands_are_their_numpy_twins(gl_ctx, rng, size):
     slivers = np.array([[[0.5, 0.5], [0.5004, 0.6], [0.5008, 0.5]], [[0.1, 0.9], [0.9, 0.9002], [0.5, 0.9001]]])
     triangles = np.concatenate([triangles, slivers])
     gpu = island_texels(gl_ctx, ShaderLoader(gl_ctx), size, triangles)
-    np.testing.assert_array_equal(gpu, island_mask(size, triangles))
+    # Equal but where a texel's square just touches a triangle (float32 on the GPU): within
+    # 1e-4 texel of the boundary either answer is right.
+    surely, maybe = island_mask(size, triangles, 1.0 - 1e-4), island_mask(size, triangles, 1.0 + 1e-4)
+    assert (gpu >= surely).all() and (gpu <= maybe).all()
     assert 0 < gpu.sum() < gpu.size
 
 

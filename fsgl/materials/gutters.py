@@ -55,19 +55,20 @@ class GutterFill:
         return out
 
 
-def island_mask(size: tuple[int, int], triangles: np.ndarray) -> np.ndarray:
-    """(H, W) bool: the texels of a (W, H) image whose one-texel square about the centre
-    meets one of ``triangles`` (N, 3, 2) in texture coordinates (u right, v down from the
-    top row, 1 = the image's side). Slow (a loop over triangles): the GL rasterisation's twin."""
+def island_mask(size: tuple[int, int], triangles: np.ndarray, half: float = 1.0) -> np.ndarray:
+    """(H, W) bool: the texels of a (W, H) image whose square of half-side ``half`` texels
+    about the centre meets one of ``triangles`` (N, 3, 2) in texture coordinates (u right,
+    v down from the top row, 1 = the image's side). Slow (a loop over triangles): the GL
+    rasterisation's twin (half = 1)."""
     width, height = size
     mask = np.zeros((height, width), bool)
     for triangle in np.asarray(triangles, np.float64) * (width, height):
-        lo = np.maximum(np.floor(triangle.min(axis=0) - 1.0).astype(int), 0)
-        hi = np.minimum(np.ceil(triangle.max(axis=0) + 1.0).astype(int), (width, height))
+        lo = np.maximum(np.floor(triangle.min(axis=0) - half).astype(int), 0)
+        hi = np.minimum(np.ceil(triangle.max(axis=0) + half).astype(int), (width, height))
         if (hi <= lo).any():
             continue
         x, y = np.meshgrid(np.arange(lo[0], hi[0]) + 0.5, np.arange(lo[1], hi[1]) + 0.5)
-        mask[lo[1]:hi[1], lo[0]:hi[0]] |= square_meets_triangle(np.stack([x, y], axis=-1), triangle)
+        mask[lo[1]:hi[1], lo[0]:hi[0]] |= square_meets_triangle(np.stack([x, y], axis=-1), triangle, half)
     return mask
 
 
