@@ -43,6 +43,9 @@ EDGE_GLOSSY_NORMAL_DEGREES = 5.0
 # objects, are not compared across pixels: they cross the pixels whose samples they separate.
 EDGE_TARGETS = ("position", "normal", "geometric", "albedo", "material", "emission")  # what edge_mask reads
 _COS_NORMAL = float(np.cos(np.radians(EDGE_NORMAL_DEGREES)))
+# Each pixel and the pixel below it, then each pixel and the one to its right, as slices.
+_ALL, _HEAD, _TAIL = slice(None), slice(None, -1), slice(1, None)
+_NEIGHBOURS = (((_HEAD, _ALL), (_TAIL, _ALL)), ((_ALL, _HEAD), (_ALL, _TAIL)))
 _COS_GLOSSY_NORMAL = float(np.cos(np.radians(EDGE_GLOSSY_NORMAL_DEGREES)))
 
 
@@ -57,15 +60,11 @@ def edge_mask(samples: Sequence[Reads], shading: bool = True) -> np.ndarray:
         return edges
     for reads in samples[1:]:
         edges |= _geometry_differs(first, reads) | (shading & _shading_differs(first, reads))
-    for axis in (0, 1) if shading else ():  # the pixel below, the pixel to the right
-        here = {name: np.delete(first[name], -1, axis=axis) for name in EDGE_TARGETS}
-        there = {name: np.delete(first[name], 0, axis=axis) for name in EDGE_TARGETS}
-        differs = _shading_differs(here, there) & (object_index(here) == object_index(there))
-        pad = [(0, 0), (0, 0)]
-        pad[axis] = (0, 1)
-        edges |= np.pad(differs, pad)
-        pad[axis] = (1, 0)
-        edges |= np.pad(differs, pad)
+    for here, there in _NEIGHBOURS if shading else ():
+        a, b = ({name: first[name][pixels] for name in EDGE_TARGETS} for pixels in (here, there))  # views
+        differs = _shading_differs(a, b) & (object_index(a) == object_index(b))
+        edges[here] |= differs
+        edges[there] |= differs
     return edges
 
 

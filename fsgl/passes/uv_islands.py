@@ -24,11 +24,11 @@ from fsgl.materials.gutters import MAX_FILLED_TEXELS, GutterFill, wrapped_triang
 def filled_textures(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> dict[int, Texture]:
     """Per texture of the scene (by id) that has gutters, its copy with them filled; a texture
     that tiles, or whose every texel a lookup can read, is left out (uploaded as it is)."""
-    uses: dict[int, tuple[Texture, list[np.ndarray]]] = {}
     mesh = geometry.mesh
+    if mesh.uvs is None:  # no object has texture coordinates, so none keeps a texture
+        return {}
+    uses: dict[int, tuple[Texture, list[np.ndarray]]] = {}
     for material, faces in zip(geometry.materials, geometry.object_faces):
-        if mesh.uvs is None:
-            break
         for texture in {id(t): t for t in material.gpu_textures().values()}.values():
             uvs = mesh.uvs[mesh.faces[faces]].astype(np.float64)  # (N, 3, 2)
             matrix = texture.uv_matrix()

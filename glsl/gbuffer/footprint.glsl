@@ -1,9 +1,9 @@
 // The pixel's footprint in texture space, from the triangle (pbrt-v4's ray differentials):
 // where the camera rays through the neighbouring pixels meet this triangle's plane, mapped
 // to texture coordinates by the triangle's own uv Jacobian. Every texture lookup of the
-// G-buffer pass takes its level of detail (and anisotropy) from it through textureGrad, so
-// none depends on derivatives taken after a discard or inside a non-uniform branch, where
-// GLSL leaves them undefined. Computed once, first thing in main (gbuffer.frag).
+// G-buffer pass is filtered over it (material.glsl's anisotropic_texture), so none depends
+// on derivatives taken after a discard or inside a non-uniform branch, where GLSL leaves
+// them undefined. Computed once, first thing in main (gbuffer.frag).
 uniform vec3 eye;
 uniform vec3 camera_forward;  // unit
 uniform vec3 pixel_step_x;    // a camera ray's direction change per pixel to the right, at unit forward component
