@@ -12,7 +12,27 @@ from fsgl.materials.material import DIFFUSE
 from fsgl.mesh import Mesh, concatenate
 from fsgl.scene import Scene
 
-SHADOW_OFFSET_RELATIVE = 1e-4  # shadow-ray origin offset, as a fraction of the scene diagonal
+# `exact` shadow rays start this many float32 ulps of their triangle's largest |coordinate| off
+# it, along its normal: the rasteriser's interpolated positions lie within ~6 ulps of the
+# triangle's plane (tilted quads of sizes 1 to 200, llvmpipe), Möller–Trumbore's distance to
+# its own triangle errs by as many; the rest is margin for other drivers. An offset relative
+# to the scene instead (1e-4 of its diagonal until December 2026) moved every shadow edge by
+# a share of the ground's size: on a silver sphere beside a 48-unit ground, 0.2 pixel, and
+# the sun's highlight came out 0.94% brighter than Mitsuba's (tests/test_shadow_offset.py).
+SHADOW_OFFSET_ULPS = 128
+FLOAT32_ULP = 2.0 ** -23  # of 1.0
+# The `cube` mode's origin offset, a fraction of the scene diagonal: its impostors' own
+# margins (fsgl/visibility/cube.py) need it, not float rounding (at `exact`'s offsets its
+# tests fail). 1e-4 until December 2026; at 1e-5 its shadows sit closer to `exact`'s
+# (default scene, 96x72: 0.8% of pixels more than 5% apart, 1.8% at 1e-4).
+CUBE_SHADOW_OFFSET_RELATIVE = 1e-5
+
+
+def shadow_offsets(points: np.ndarray) -> np.ndarray:
+    """How far an `exact` shadow ray starts off a triangle (..., 3, 3), or off a surface at
+    points (..., 1, 3): SHADOW_OFFSET_ULPS float32 ulps of the largest |coordinate|."""
+    largest = np.abs(np.asarray(points, np.float64)).max(axis=(-2, -1))
+    return (SHADOW_OFFSET_ULPS * FLOAT32_ULP * largest).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -77,5 +97,12 @@ class SceneGeometry:
             objects[faces] = index
         return objects
 
-    def shadow_offset(self) -> float:
-        return SHADOW_OFFSET_RELATIVE * max(float(np.linalg.norm(np.ptp(self.bounds, axis=0))), 1e-3)
+    @cached_property
+    def face_shadow_offsets(self) -> np.ndarray:
+        """(F,) float32: each face's `exact` shadow-ray offset (``shadow_offsets``), written
+        by the G-buffer pass to material.w of its pixels."""
+        return shadow_offsets(self.triangles)
+
+    def cube_shadow_offset(self) -> float:
+        """The `cube` mode's origin offset: CUBE_SHADOW_OFFSET_RELATIVE of the diagonal."""
+        return CUBE_SHADOW_OFFSET_RELATIVE * max(float(np.linalg.norm(np.ptp(self.bounds, axis=0))), 1e-3)

@@ -139,7 +139,7 @@ class Renderer:
         # Renders of one view shade the same G-buffers; max_bytes = 0 draws them every time.
         self.gbuffer_cache = GBufferCache(self.gbuffer_pass.render)
         emitters = EmitterTables.of(self.geometry, limits[1])  # the atlas's side: the device's
-        self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.shadow_offset(),
+        self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.cube_shadow_offset(),
                                      glossy=self.geometry.glossy, lights=scene.lights,
                                      emitters=emitters.upload(self.ctx) if emitters is not None else None)
         # False: no shadow test at all (fsgl.visibility.none), for the tools that time the

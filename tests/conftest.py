@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from fsgl.gl import ShaderLoader, create_headless_context, make_current
+from fsgl.geometry import shadow_offsets
 from fsgl.gl.bindings import BINDING_FREE
 from fsgl.renderer import Renderer
 from fsgl.visibility import visibility_defines
@@ -54,17 +55,19 @@ def flat_shaded(mesh):
 
 def shadow_queries(renderer: Renderer, mode: str, positions: np.ndarray, normals: np.ndarray,
                    directions: np.ndarray) -> np.ndarray:
-    """occluded(position, normal, direction) of glsl/visibility/visibility.glsl, per ray."""
+    """occluded(position, normal, offset, direction) of glsl/visibility/visibility.glsl, per
+    ray, with the offset of a triangle at the position (fsgl.geometry.shadow_offsets)."""
     ctx = renderer.ctx
     structure = renderer.visibility_structure(mode)
     program = ShaderLoader(ctx).compute(str(KERNELS / "visibility_rays.comp"), visibility_defines(mode))
     rays = np.zeros((len(positions), 3, 4), np.float32)
     rays[:, 0, :3], rays[:, 1, :3], rays[:, 2, :3] = positions, normals, directions
+    rays[:, 1, 3] = shadow_offsets(np.asarray(positions)[:, None, :])
     ray_buffer, result_buffer = ctx.buffer(rays.tobytes()), ctx.buffer(reserve=4 * len(positions))
     try:
         structure.bind(program)
         if "shadow_offset" in program:
-            program["shadow_offset"].value = renderer.geometry.shadow_offset()
+            program["shadow_offset"].value = renderer.geometry.cube_shadow_offset()
         ray_buffer.bind_to_storage_buffer(RAY_BINDING)
         result_buffer.bind_to_storage_buffer(RESULT_BINDING)
         program["ray_count"].value = len(positions)

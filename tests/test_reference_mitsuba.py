@@ -3,12 +3,15 @@
 Mitsuba's box filter integrates each pixel's footprint; fsgl shades pixel centres by
 design, so the comparison renders fsgl's reference with ``pixel_filter="box"`` (passes
 jittered over the pixel), the same quantity. Interior pixels only (away from silhouettes).
-Measured with tools/compare_mitsuba.py at 128x96, 1024 spp: relMSE 7.5e-4 (clear sky),
-1.4e-4 (overcast), 9.2e-4 (interior), 3.3e-5 (night); mean ratios within 0.12%. With
+Measured here at 128x96, 1024 spp: relMSE 4.9e-4 (clear sky), 1.3e-4 (overcast), mean
+ratios within 0.03%; GGX conductors of alpha 0.05, 0.2 and 0.6 under the clear sky's sun
+2.7e-4, 2.0e-4, 3.6e-4, within 0.05% (before December 2026 the alpha 0.05 one was 0.94%
+brighter: shadow rays started 1e-4 of the scene's diagonal off their surface, which moved
+the knot's shadow across the sphere's highlight; tests/test_shadow_offset.py). With
 punctual lights (the `lamp-` scenes), against Mitsuba's point, directional and spot emitters:
-relMSE 1.8e-4, 1.0e-3, 2.9e-4 (the spot's ramp between its cones left out: the two
-renderers' falloffs differ there by design) and 3.1e-5 (conductors), mean ratios within 0.4%;
-an emissive panel against Mitsuba's area emitter (`emitter-panel-night`): 1.3e-3, 1.0002.
+relMSE 1.9e-4, 7.1e-4, 1.9e-4 (the spot's ramp between its cones left out: the two
+renderers' falloffs differ there by design) and 6.8e-5 (conductors), mean ratios within 0.5%;
+an emissive panel against Mitsuba's area emitter (`emitter-panel-night`): 1.3e-3, 0.9997.
 Mitsuba's renders come from tests/golden/mitsuba/ where they were made from the same scene,
 Mitsuba and variant (tests/mitsuba_reference.py, `stored_render`), else it renders them.
 """
@@ -34,6 +37,7 @@ mitsuba_reference = pytest.importorskip("mitsuba_reference")
 
 MAX_RELATIVE_MSE = 2e-3   # issue 2's agreement target
 MAX_BIAS = 0.01           # mean ratio within 1%
+MAX_CONDUCTOR_BIAS = 0.003  # the conductors under the sun: sharp lobes see a shadow edge move
 
 
 SPP = 1024
@@ -110,7 +114,7 @@ def spot_ramps(lights: tuple[Light, ...], position: np.ndarray) -> np.ndarray:
     return ramps
 
 
-def assert_reference_agrees(gl_ctx, name: str) -> None:
+def assert_reference_agrees(gl_ctx, name: str, max_bias: float = MAX_BIAS) -> None:
     """fsgl's box-filtered `reference` against Mitsuba's `direct` on the interior pixels."""
     scene = SCENES[name]()
     renderer = Renderer(scene, gl_ctx)
@@ -127,7 +131,7 @@ def assert_reference_agrees(gl_ctx, name: str) -> None:
     print(summary)
     assert mask.sum() > 3500, summary  # of 12288 (a spot's ramp takes 1650 more)
     assert error <= MAX_RELATIVE_MSE, summary
-    assert abs(ratio - 1.0) <= MAX_BIAS, summary
+    assert abs(ratio - 1.0) <= max_bias, summary
 
 
 @pytest.mark.parametrize("env_name", ["clear_sky", "overcast"])
@@ -137,7 +141,7 @@ def test_reference_agrees_with_mitsuba_on_interior_pixels(gl_ctx, env_name):
 
 @pytest.mark.parametrize("alpha", [0.05, 0.2, 0.6])
 def test_conductor_reference_agrees_with_mitsuba(gl_ctx, alpha):
-    assert_reference_agrees(gl_ctx, f"conductor-{alpha}")
+    assert_reference_agrees(gl_ctx, f"conductor-{alpha}", MAX_CONDUCTOR_BIAS)
 
 
 @pytest.mark.filterwarnings("ignore:.*Mitsuba's spot falls off")

@@ -143,8 +143,13 @@ def _rotate_one_texel(scene: Scene) -> Scene:
     return scene.with_overrides(environment=replace(env, rotation_deg=env.rotation_deg + 360.0 / width))
 
 
-def _double_shadow_offset(renderer: Renderer) -> None:
-    renderer.lighting.shadow_offset *= 2.0  # LightingPass reads it at each render
+def _scene_shadow_offset(renderer: Renderer) -> None:
+    """Every exact shadow ray 1e-4 of the scene's diagonal off its surface, as before
+    December 2026 (fsgl/geometry.py); the G-buffer pass reads the offsets at each render."""
+    geometry = renderer.geometry
+    diagonal = float(np.linalg.norm(np.ptp(geometry.bounds, axis=0)))
+    offsets = np.full(len(geometry.face_shadow_offsets), 1e-4 * diagonal, np.float32)
+    renderer.gbuffer_pass.face_offsets.write(offsets.tobytes())
 
 
 DROPPED_ROW = 8  # the middle row (i1) of the 16×64 grid: u1 ≈ 0.53, θ ≈ 47°
@@ -180,7 +185,7 @@ EXPECTATIONS = [
     # 2 %: the background alone (no seed changes it) fails the statistical test 45-fold.
     Expectation(rg.Plant("brightness-2pct", change_scene=_brighter),
                 _names(rg.MAPS, ALL_SAMPLERS), _names(rg.MAPS, RANDOM_SAMPLERS)),
-    Expectation(rg.Plant("shadow-offset-x2", change_renderer=_double_shadow_offset),
+    Expectation(rg.Plant("shadow-offset-of-the-scene", change_renderer=_scene_shadow_offset),
                 _names(rg.MAPS, ALL_SAMPLERS), _names(("clear_sky",), ("resample", "dither", "reference"))),
     # The overcast map does not depend on azimuth: rotating it changes only what its
     # sampling tables pick.

@@ -139,7 +139,7 @@ def test_voxel_resolution_is_checked(gl_ctx):
 # -- agreement with exact ------------------------------------------------------------------------
 # Measured at 96x72 with mis, M = 32, seed 0 (the same samples in both, so the
 # difference is visibility alone; tools/bench_visibility.py, docs/guide/visibility.md and benchmarks.md):
-# voxel 1.33e-2 and 6.2% of pixels changed by more than 5%, cube 9.8e-3 and 0.6%.
+# voxel 1.33e-2 and 6.3% of pixels changed by more than 5%, cube 1.14e-2 and 0.8%.
 AGREEMENT = {"voxel": {"relative_mse": 0.02, "changed": 0.09},
              "cube": {"relative_mse": 0.015, "changed": 0.012}}
 

@@ -28,6 +28,7 @@ BINDING_ALPHA_TRIANGLES = 11     # glsl/visibility/bvh.glsl: cut-out triangles (
 BINDING_ALPHA_MATERIALS = 12     # glsl/visibility/bvh.glsl: their materials
 BINDING_EMITTER_TRIANGLES = 13   # glsl/lighting/emitters.glsl: emissive triangles (fsgl/emitters.py)
 BINDING_EMITTER_MATERIALS = 14   # glsl/lighting/emitters.glsl: their materials
+BINDING_FACE_OFFSETS = 15        # glsl/gbuffer/gbuffer.frag: shadow-ray offsets (fsgl/geometry.py)
 
 # -- texture units: the value of a sampler2D uniform ------------------------------------------
 UNIT_GBUFFER_POSITION = 0        # glsl/lighting/surface.glsl: gbuffer_<target>, in the order

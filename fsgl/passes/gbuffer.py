@@ -16,7 +16,7 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.mesh import Mesh
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import BINDING_FACE_NORMALS
+from fsgl.gl.bindings import BINDING_FACE_NORMALS, BINDING_FACE_OFFSETS
 from fsgl.gl.texel_textures import texel_size, texel_texture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.materials import TEXTURE_SLOT_DEFINES, is_cut_out
@@ -124,7 +124,8 @@ class GBufferPass:
             normals[:, :3] = geometry.face_normals
             normals[:, 3] = geometry.face_objects
             self.face_normals = ctx.buffer(normals.tobytes())
-            self._buffers = [vbo, ibo, self.face_normals]
+            self.face_offsets = ctx.buffer(geometry.face_shadow_offsets.tobytes())
+            self._buffers = [vbo, ibo, self.face_normals, self.face_offsets]
             self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f 4f 4f", "in_position", "in_normal",
                                                         "in_uv", "in_tangent", "in_color")], index_buffer=ibo)
             self.has_tangents = [bool(np.any(tangents[mesh.faces[faces].ravel(), 3] != 0))
@@ -162,6 +163,7 @@ class GBufferPass:
             if self.cut_out:
                 set_uniform(self.program, "coverage_seed", coverage_seed(jitter))
             self.face_normals.bind_to_storage_buffer(BINDING_FACE_NORMALS)
+            self.face_offsets.bind_to_storage_buffer(BINDING_FACE_OFFSETS)
             # Every pass sets all of its state: a context shared with other code (pyrender,
             # a window's overlay) may come with blending or culling on.
             for index, faces in enumerate(self.geometry.object_faces):

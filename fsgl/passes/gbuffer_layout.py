@@ -40,7 +40,8 @@ LAYOUT: tuple[Target, ...] = (
            "1 where covered"),
     Target("geometric", 3, "geometric normal, toward the viewer",
            "object index: the [[object]] index (exact in float32 below 2^24 objects)"),
-    Target("material", 4, "metallic, GGX alpha, the kind's code (MATERIAL_<KIND>)", "unused"),
+    Target("material", 4, "metallic, GGX alpha, the kind's code (MATERIAL_<KIND>)",
+           "shadow offset: how far an exact shadow ray starts off the triangle (fsgl.geometry)"),
     Target("emission", 5, "emitted radiance (rgb)", "unused"),
 )
 TARGETS: tuple[str, ...] = tuple(target.name for target in LAYOUT)  # in location order

@@ -114,7 +114,7 @@ def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> moderngl.Texture:
 
 class LightingPass:
     def __init__(self, ctx: moderngl.Context, loader: ShaderLoader, environment: EnvironmentTextures,
-                 shadow_offset: float, glossy: bool = False, lights: tuple[Light, ...] = (),
+                 cube_shadow_offset: float, glossy: bool = False, lights: tuple[Light, ...] = (),
                  emitters: AtlasBuffers | None = None) -> None:
         self.ctx = ctx
         # GLOSSY_MATERIALS = 0 compiles the Lambertian BSDF alone (glsl/materials/bsdf.glsl):
@@ -122,7 +122,7 @@ class LightingPass:
         self.glossy = glossy
         self.loader = loader
         self.environment = environment
-        self.shadow_offset = shadow_offset
+        self.cube_shadow_offset = cube_shadow_offset  # the cube mode's (exact rays: G-buffer material.w)
         # Extra #defines for every program, e.g. the regression suite's planted faults
         # (FSGL_PLANT_*); part of the program cache key, so a change recompiles.
         self.extra_defines: dict[str, int] = {}
@@ -195,7 +195,7 @@ class LightingPass:
         set_uniform(program, "seed", settings.seed & 0xFFFFFFFF, optional=not sampler.random)
         set_uniform(program, "pass_index", lighting.index, optional=not sampler.random)
         set_uniform(program, "grid_shift", grid_shift(settings.frame), optional=not sampler.uses_grid)
-        set_uniform(program, "shadow_offset", self.shadow_offset, optional=not visibility.uses_shadow_offset)
+        set_uniform(program, "shadow_offset", self.cube_shadow_offset, optional=not visibility.uses_shadow_offset)
         target.scissor = None if rows is None else (0, rows[0], camera.width, rows[1])
         target.use()
         self.ctx.enable_only(moderngl.NOTHING)  # no blending, depth test or culling, whoever set them

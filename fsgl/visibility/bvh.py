@@ -109,7 +109,7 @@ class BvhTextures:
     nodes: moderngl.Texture
     triangles: moderngl.Texture
     coverage: AtlasBuffers | None = None
-    uses_shadow_offset = True  # rays start off the surface (glsl/visibility/bvh.glsl)
+    uses_shadow_offset = False  # rays start their triangle's own offset off it (G-buffer material.w)
 
     @property
     def defines(self) -> dict[str, int]:

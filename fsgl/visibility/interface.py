@@ -23,8 +23,8 @@ DEFAULT_CUBE_FACE_SIZE = 256
 class VisibilityStructure(Protocol):
     """What a visibility mode uploads: bound before each lighting pass."""
 
-    # Whether the mode's query reads the `shadow_offset` uniform (the lighting pass sets it
-    # from the geometry where it does).
+    # Whether the mode's query reads the `shadow_offset` uniform (the cube mode's; the lighting
+    # pass sets it from the geometry where it does).
     uses_shadow_offset: bool
 
     @property

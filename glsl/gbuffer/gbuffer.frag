@@ -14,6 +14,8 @@ uniform bool vertex_colored; // whether the object's mesh has vertex colours (v_
 // One geometric normal per triangle, indexed by gl_PrimitiveID (exact, unlike dFdx);
 // w holds the triangle's object index (fsgl/passes/gbuffer.py).
 layout(std430, binding = BINDING_FACE_NORMALS) readonly buffer FaceNormals { vec4 face_normals[]; };
+// How far an `exact` shadow ray starts off each triangle (fsgl.geometry.shadow_offsets).
+layout(std430, binding = BINDING_FACE_OFFSETS) readonly buffer FaceOffsets { float face_offsets[]; };
 
 in vec3 v_position;
 in vec3 v_normal;
@@ -27,7 +29,7 @@ layout(location = GBUFFER_LOCATION_POSITION) out vec4 out_position;    // xyz wo
 layout(location = GBUFFER_LOCATION_NORMAL) out vec4 out_normal;        // xyz shading normal, w = view depth
 layout(location = GBUFFER_LOCATION_ALBEDO) out vec4 out_albedo;        // rgb the material's colour
 layout(location = GBUFFER_LOCATION_GEOMETRIC) out vec4 out_geometric;  // xyz geometric normal, w = object index
-layout(location = GBUFFER_LOCATION_MATERIAL) out vec4 out_material;    // metallic, alpha, kind
+layout(location = GBUFFER_LOCATION_MATERIAL) out vec4 out_material;    // metallic, alpha, kind, shadow offset
 layout(location = GBUFFER_LOCATION_EMISSION) out vec4 out_emission;    // rgb emitted radiance
 
 void main() {
@@ -45,6 +47,6 @@ void main() {
     vec3 tint = vertex_colored ? v_color.rgb : vec3(1.0);
     out_albedo = vec4(m.color * tint, 1.0);  // vertex colours tint the material's colour
     out_geometric = vec4(ng, face.w);
-    out_material = vec4(m.metallic, m.alpha, float(material_kind), 0.0);
+    out_material = vec4(m.metallic, m.alpha, float(material_kind), face_offsets[primitive_base + gl_PrimitiveID]);
     out_emission = vec4(material_unlit ? m.emission * tint : m.emission, 0.0);
 }

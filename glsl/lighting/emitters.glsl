@@ -75,7 +75,7 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
                                emitter_materials[m + 8], emitter_materials[m + 9], uv).a : 1.0);
             le *= coverage.x == float(ALPHA_MASK) ? step(coverage.y, a) : a;
         }
-        if (all(equal(le, vec3(0.0))) || occluded_to_point(s.position, s.geometric, y)) continue;
+        if (all(equal(le, vec3(0.0))) || occluded_to_point(s.position, s.geometric, s.shadow_offset, y)) continue;
         // p_area = probability / area; the solid angle's Jacobian |cos_y| / d².
         sum += le * f_cos * (abs(cos_y) * area / (d2 * probability));
     }

@@ -41,7 +41,7 @@ vec3 punctual_light(Surface s, int k) {
     if (falloff <= 0.0 || dot(s.geometric, wi) <= 0.0) return vec3(0.0);  // below the surface
     vec3 f_cos = bsdf_eval(s, wi);
     if (all(equal(f_cos, vec3(0.0)))) return vec3(0.0);  // no shadow ray where nothing comes back
-    return occluded_within(s.position, s.geometric, wi, distance) ? vec3(0.0) : f_cos * radiant * falloff;
+    return occluded_within(s.position, s.geometric, s.shadow_offset, wi, distance) ? vec3(0.0) : f_cos * radiant * falloff;
 }
 #endif
 

@@ -5,7 +5,7 @@ uniform sampler2D gbuffer_position;   // xyz, w = 1 where covered
 uniform sampler2D gbuffer_normal;     // xyz shading normal, w = view depth
 uniform sampler2D gbuffer_albedo;     // rgb the material's colour
 uniform sampler2D gbuffer_geometric;  // xyz geometric normal, w = object index
-uniform sampler2D gbuffer_material;   // metallic, GGX alpha, kind
+uniform sampler2D gbuffer_material;   // metallic, GGX alpha, kind, shadow offset
 uniform sampler2D gbuffer_emission;   // rgb emitted radiance
 uniform vec3 eye;                     // the camera's position: the view direction
 
@@ -13,6 +13,7 @@ struct Surface {
     vec3 position;
     vec3 normal;      // shading normal, in the geometric normal's hemisphere
     vec3 geometric;   // geometric normal, toward the viewer
+    float shadow_offset;  // how far an exact shadow ray starts off the triangle, along geometric
     vec3 tangent, bitangent;
     vec3 wo;          // to the eye, at least VIEW_MIN_COS with the shading normal
     // The material (fsgl.materials.BsdfParams), evaluated by materials/bsdf.glsl.
@@ -50,6 +51,7 @@ bool read_surface(ivec2 texel, out Surface s) {
     s.metallic = m.x;
     s.alpha = m.y;
     s.kind = int(m.z);
+    s.shadow_offset = m.w;
     s.emission = texelFetch(gbuffer_emission, texel, 0).rgb;
 #if GLOSSY_MATERIALS
     s.diffuse_probability = bsdf_diffuse_probability(s);
@@ -63,5 +65,5 @@ bool read_surface(ivec2 texel, out Surface s) {
 // below the geometric surface are blocked by the surface itself.
 float visibility(Surface s, vec3 w) {
     if (dot(s.geometric, w) <= 0.0) return 0.0;
-    return occluded(s.position, s.geometric, w) ? 0.0 : 1.0;
+    return occluded(s.position, s.geometric, s.shadow_offset, w) ? 0.0 : 1.0;
 }

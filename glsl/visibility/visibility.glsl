@@ -1,5 +1,7 @@
-// occluded(position, normal, w): does the scene block the shadow ray that leaves surface
-// point `position` (geometric normal `normal`, toward w's side) in unit direction w?
+// occluded(position, normal, offset, w): does the scene block the shadow ray that leaves
+// surface point `position` (geometric normal `normal`, toward w's side) in unit direction w?
+// `offset` is how far the exact mode's ray starts off the surface along the normal: its
+// triangle's float error bound (fsgl.geometry.shadow_offsets, the G-buffer's material.w).
 // occluded_within(..., t_max): within distance t_max of it (a point light's). The
 // VISIBILITY define picks the mode, and one VISIBILITY_<MODE> define per mode names its
 // number: fsgl.visibility.visibility_defines(mode) gives them all (fsgl/visibility/).
@@ -21,13 +23,13 @@ void shadow_rays_begin(uint key) {
     bvh_rays_begin(key);  // a "blend" surface's decisions (exact mode)
 }
 
-uniform float shadow_offset;  // along the normal, 1e-4 x the scene diagonal (fsgl/geometry.py)
+uniform float shadow_offset;  // the cube mode's, along the normal: 1e-4 x the scene diagonal (fsgl/geometry.py)
 
 const float UNLIMITED = 1e30;  // a shadow ray's t_max toward the environment
 
-bool occluded_within(vec3 position, vec3 normal, vec3 w, float t_max) {
+bool occluded_within(vec3 position, vec3 normal, float offset, vec3 w, float t_max) {
 #if VISIBILITY == VISIBILITY_EXACT
-    return bvh_occluded(position + normal * shadow_offset, w, t_max);
+    return bvh_occluded(position + normal * offset, w, t_max);
 #elif VISIBILITY == VISIBILITY_VOXEL
     return voxel_occluded(position, normal, w, t_max);
 #elif VISIBILITY == VISIBILITY_CUBE
@@ -39,8 +41,8 @@ bool occluded_within(vec3 position, vec3 normal, vec3 w, float t_max) {
 #endif
 }
 
-bool occluded(vec3 position, vec3 normal, vec3 w) {
-    return occluded_within(position, normal, w, UNLIMITED);
+bool occluded(vec3 position, vec3 normal, float offset, vec3 w) {
+    return occluded_within(position, normal, offset, w, UNLIMITED);
 }
 
 // Is surface point `target` (on an emitter, glsl/lighting/emitters.glsl) hidden from
@@ -48,9 +50,13 @@ bool occluded(vec3 position, vec3 normal, vec3 w) {
 // surface point, the offset could bring it to the target's plane early) and stops short
 // of it by a relative 1e-4, or for voxels by the two voxel diagonals within which the
 // target's own voxels lie.
-bool occluded_to_point(vec3 position, vec3 normal, vec3 target) {
+bool occluded_to_point(vec3 position, vec3 normal, float offset, vec3 target) {
 #if VISIBILITY == VISIBILITY_EXACT || VISIBILITY == VISIBILITY_CUBE
+#if VISIBILITY == VISIBILITY_EXACT
+    vec3 origin = position + normal * offset;
+#else
     vec3 origin = position + normal * shadow_offset;
+#endif
     vec3 to_target = target - origin;
     float distance = length(to_target);
     if (!(distance > 0.0)) return false;

@@ -1,7 +1,8 @@
 #version 430
 // Test kernel for visibility/visibility.glsl: one shadow query per invocation, in the
 // mode that the VISIBILITY define picks: rays[3i] = surface position, rays[3i+1] = its
-// geometric normal, rays[3i+2] = direction (xyz; w unused); results[i] = 1 if occluded.
+// geometric normal (xyz; w the exact mode's offset), rays[3i+2] = direction (xyz; w unused);
+// results[i] = 1 if occluded.
 layout(local_size_x = 64) in;
 
 #include "visibility/visibility.glsl"
@@ -14,5 +15,5 @@ void main() {
     int i = int(gl_GlobalInvocationID.x);
     if (i >= ray_count) return;
     shadow_rays_begin(uint(i));
-    results[i] = occluded(rays[3 * i].xyz, rays[3 * i + 1].xyz, rays[3 * i + 2].xyz) ? 1u : 0u;
+    results[i] = occluded(rays[3 * i].xyz, rays[3 * i + 1].xyz, rays[3 * i + 1].w, rays[3 * i + 2].xyz) ? 1u : 0u;
 }
