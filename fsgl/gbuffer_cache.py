@@ -30,7 +30,7 @@ DEFAULT_CACHE_BYTES = 64 << 20
 def camera_key(camera: Camera) -> tuple:
     """What of a camera decides its G-buffer, as a hashable key (fields may be lists)."""
     return (tuple(map(float, camera.eye)), tuple(map(float, camera.target)), tuple(map(float, camera.up)),
-            float(camera.fov_y), camera.width, camera.height)
+            float(camera.fov_y), camera.width, camera.height, camera.projection, float(camera.ortho_height))
 
 
 class GBufferCache:

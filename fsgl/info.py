@@ -61,16 +61,19 @@ def add_info_parser(subparsers: Any) -> None:
 
 
 def camera_lines(path: Path, up: str = DEFAULT_UP) -> list[str]:
-    """One line per perspective camera of the glTF ``path``: index, name, field of view,
-    aspect ratio, eye and view direction (in fsgl's world, the model turned by ``up``)."""
+    """One line per camera of the glTF ``path``: index, name, field of view (orthographic:
+    its height in world units), aspect ratio, eye and view direction (in fsgl's world, the
+    model turned by ``up``)."""
     if path.suffix.lower() not in GLTF_SUFFIXES or not path.is_file():
         raise FsglError(f"{path}: not a glTF file (.gltf, .glb) to list cameras of")
     cameras = gltf_cameras(path, np.asarray(up_rotation(up), dtype=np.float64))
-    lines = [f"cameras of {path.name}: {len(cameras) or 'none (perspective)'}"]
+    lines = [f"cameras of {path.name}: {len(cameras) or 'none'}"]
     for index, camera in enumerate(cameras):
         aspect = f"{camera.aspect:.4g}" if camera.aspect else "not given"
         direction = np.subtract(camera.target, camera.eye)
-        lines.append(f"  {index}  {camera.name!r}  fov_y {camera.fov_y:.4g} deg, aspect {aspect}, "
+        view = (f"orthographic, {camera.ortho_height:.4g} units high" if camera.projection == "orthographic"
+                else f"fov_y {camera.fov_y:.4g} deg")
+        lines.append(f"  {index}  {camera.name!r}  {view}, aspect {aspect}, "
                      f"eye {[round(v, 4) for v in camera.eye]}, looking {[round(float(v), 4) for v in direction]}")
     return lines
 

@@ -29,6 +29,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 MAX_IMAGE_SIDE = 16384
+PROJECTIONS = ("perspective", "orthographic")
 # Positions (camera, world-space vertices) beyond this lose float32 precision entirely, and
 # ray-triangle products of them (~coordinate³) would overflow float32 in the shaders.
 MAX_COORDINATE = 1e9
@@ -38,15 +39,20 @@ SCENE_SUFFIX = ".toml"  # a scene file's; fsgl.model tells them from model files
 
 @dataclass(frozen=True)
 class Camera:
-    """A pinhole camera with a vertical field of view (docs/conventions.md 4).
+    """A pinhole camera with a vertical field of view, or an orthographic one of a given
+    height (docs/conventions.md 4).
 
     Attributes:
-        eye: where the camera is, world space.
+        eye: where the camera is, world space (orthographic: the centre of its image plane).
         target: the point it looks at.
         up: the direction that is up in the image (any vector across the view direction).
-        fov_y: the vertical field of view, degrees, in (0.01, 179).
+        fov_y: the vertical field of view, degrees, in (0.01, 179); perspective only.
         width: the image's width in pixels, 1 to 16384.
         height: the image's height in pixels, 1 to 16384.
+        projection: "perspective" (rays from the eye) or "orthographic" (rays parallel to
+            the view direction, from the image plane through the eye).
+        ortho_height: the orthographic image's height in world units (glTF's 2·ymag); its
+            width follows the pixels' aspect ratio.
     """
 
     eye: tuple[float, float, float] = (0.0, 1.6, 3.6)
@@ -55,6 +61,8 @@ class Camera:
     fov_y: float = 38.0
     width: int = 512
     height: int = 384
+    projection: str = "perspective"
+    ortho_height: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("eye", "target", "up"):
@@ -73,6 +81,11 @@ class Camera:
             raise FsglError("camera.up is parallel to the view direction: give one across it, e.g. [0, 1, 0]")
         if not (0.01 < self.fov_y < 179.0):
             raise FsglError(f"camera.fov_y must be between 0.01 and 179 degrees, got {self.fov_y}")
+        if self.projection not in PROJECTIONS:
+            raise FsglError(f"camera.projection must be one of {', '.join(PROJECTIONS)}, got {self.projection!r}")
+        if not (isinstance(self.ortho_height, (int, float)) and math.isfinite(self.ortho_height)
+                and 0.0 < self.ortho_height <= MAX_COORDINATE):
+            raise FsglError(f"camera.ortho_height must be a positive number of world units, got {self.ortho_height!r}")
         for name in ("width", "height"):
             value = getattr(self, name)
             if not (1 <= value <= MAX_IMAGE_SIDE):
@@ -97,29 +110,73 @@ class Camera:
         view[:3, 3] = -view[:3, :3] @ np.asarray(self.eye, dtype=np.float64)
         return view
 
+    def as_dict(self) -> dict[str, Any]:
+        """The camera as plain values, ``Camera(**d)`` again: a batch job's and the viewer's
+        records (the orthographic keys only where it is one, so older records still match)."""
+        d: dict[str, Any] = {"eye": list(self.eye), "target": list(self.target), "up": list(self.up),
+                             "fov_y": self.fov_y, "width": self.width, "height": self.height}
+        if self.orthographic:
+            d.update(projection=self.projection, ortho_height=self.ortho_height)
+        return d
+
+    @property
+    def orthographic(self) -> bool:
+        return self.projection == "orthographic"
+
+    @property
+    def ortho_size(self) -> tuple[float, float]:
+        """(width, height) of an orthographic image in world units."""
+        return self.ortho_height * self.aspect, self.ortho_height
+
     def projection_matrix(self, near: float, far: float,
                           jitter: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """OpenGL projection; ``jitter`` moves each pixel's sample point by (dx right, dy
         down) pixels, so the rasteriser samples the image plane off the pixel centres."""
-        f = 1.0 / math.tan(math.radians(self.fov_y) / 2.0)
         proj = np.zeros((4, 4))
+        shift = (2.0 * jitter[0] / self.width, -2.0 * jitter[1] / self.height)  # in NDC
+        if self.orthographic:
+            width, height = self.ortho_size
+            proj[0, 0], proj[1, 1] = 2.0 / width, 2.0 / height
+            proj[0, 3], proj[1, 3] = shift
+            proj[2, 2], proj[2, 3] = 2.0 / (near - far), (far + near) / (near - far)
+            proj[3, 3] = 1.0
+            return proj
+        f = 1.0 / math.tan(math.radians(self.fov_y) / 2.0)
         proj[0, 0], proj[1, 1] = f / self.aspect, f
-        proj[0, 2] = 2.0 * jitter[0] / self.width
-        proj[1, 2] = -2.0 * jitter[1] / self.height
+        proj[0, 2], proj[1, 2] = shift
         proj[2, 2] = (far + near) / (near - far)
         proj[2, 3] = 2.0 * far * near / (near - far)
         proj[3, 2] = -1.0
         return proj
 
+    def image_plane(self, jitter: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+        """(x (W,), y (H,)): pixel centres (moved by ``jitter`` = (dx right, dy down) pixels)
+        in [-1, 1], x to the right, y up (row 0 the top)."""
+        x = (np.arange(self.width) + 0.5 + jitter[0]) / self.width * 2.0 - 1.0
+        y = 1.0 - (np.arange(self.height) + 0.5 + jitter[1]) / self.height * 2.0
+        return x, y
+
     def ray_directions(self, jitter: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
-        """(H, W, 3) unit world directions through pixel centres (row 0 = top), or through
-        the centres moved by ``jitter`` = (dx right, dy down) pixels."""
+        """(H, W, 3) unit world directions of the camera rays through pixel centres (row 0 =
+        top), or through the centres moved by ``jitter`` = (dx right, dy down) pixels;
+        orthographic: the view direction everywhere."""
         right, up, forward = self.basis()
+        if self.orthographic:
+            return np.broadcast_to(forward, (self.height, self.width, 3)).copy()
         t = math.tan(math.radians(self.fov_y) / 2.0)
-        x = ((np.arange(self.width) + 0.5 + jitter[0]) / self.width * 2.0 - 1.0) * t * self.aspect
-        y = (1.0 - (np.arange(self.height) + 0.5 + jitter[1]) / self.height * 2.0) * t
-        d = forward + x[None, :, None] * right + y[:, None, None] * up
+        x, y = self.image_plane(jitter)
+        d = forward + x[None, :, None] * t * self.aspect * right + y[:, None, None] * t * up
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def ray_origins(self, jitter: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """(H, W, 3) where those rays start: the eye, or (orthographic) the pixel's point on
+        the image plane through the eye."""
+        eye = np.asarray(self.eye, np.float64)
+        if not self.orthographic:
+            return np.broadcast_to(eye, (self.height, self.width, 3)).copy()
+        right, up, _ = self.basis()
+        (width, height), (x, y) = self.ortho_size, self.image_plane(jitter)
+        return eye + x[None, :, None] * (width / 2) * right + y[:, None, None] * (height / 2) * up
 
 
 @dataclass(frozen=True)
@@ -284,9 +341,7 @@ class Scene:
             raise FsglError("pyrender scene has no triangle meshes")
         if scene.main_camera_node is not None:
             pose = scene.get_pose(scene.main_camera_node)
-            eye = pose[:3, 3]
-            camera = Camera(tuple(eye), tuple(eye - pose[:3, 2]), tuple(pose[:3, 1]),
-                            math.degrees(scene.main_camera_node.camera.yfov), width, height)
+            camera = pyrender_camera(scene.main_camera_node.camera, pose, width, height)
         else:
             camera = framing_camera(np.concatenate([o.world_mesh().vertices for o in objects]),
                                     width, height)
@@ -294,6 +349,16 @@ class Scene:
                                       node.name or f"light{k + 1}")
                        for k, node in enumerate(scene.light_nodes))
         return Scene(camera, environment, tuple(objects), lights)
+
+
+def pyrender_camera(camera: Any, pose: np.ndarray, width: int, height: int) -> Camera:
+    """A pyrender camera (PerspectiveCamera's yfov, OrthographicCamera's half sizes xmag and
+    ymag, glTF's) at its node's ``pose``, looking along its -Z with +Y up."""
+    eye = pose[:3, 3]
+    view = (tuple(eye), tuple(eye - pose[:3, 2]), tuple(pose[:3, 1]))
+    if hasattr(camera, "ymag"):
+        return Camera(*view, width=width, height=height, projection="orthographic", ortho_height=2.0 * float(camera.ymag))
+    return Camera(*view, math.degrees(camera.yfov), width, height)
 
 
 # pyrender's light classes by name (their intensities are glTF's: lux, candela).
@@ -439,7 +504,7 @@ _MATERIAL_SCHEMA: dict[str, type | tuple[type, ...]] = {
 
 _SCHEMA: dict[str, dict[str, type | tuple[type, ...]]] = {
     "camera": {"eye": list, "target": list, "up": list, "fov_y": (int, float),
-               "width": int, "height": int},
+               "width": int, "height": int, "projection": str, "ortho_height": (int, float)},
     "environment": {"path": str, "constant": list, "rotation_deg": (int, float),
                     "scale": (int, float)},
     "object": {"mesh": str, "translate": list, "rotate_deg": list, "scale": (int, float, list),
@@ -552,7 +617,9 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
                     _vec3(cam, "target", "camera", defaults.target),
                     _vec3(cam, "up", "camera", defaults.up),
                     _float(cam.get("fov_y", defaults.fov_y), "fov_y", "camera"),
-                    int(cam.get("width", defaults.width)), int(cam.get("height", defaults.height)))
+                    int(cam.get("width", defaults.width)), int(cam.get("height", defaults.height)),
+                    cam.get("projection", defaults.projection),
+                    _float(cam.get("ortho_height", defaults.ortho_height), "ortho_height", "camera"))
 
     environment = _environment(data, base, where)
 

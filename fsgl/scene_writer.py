@@ -50,7 +50,10 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
     camera = scene.camera
     lines += [f"eye = {_numbers(camera.eye)}", f"target = {_numbers(camera.target)}",
               f"up = {_numbers(camera.up)}", f"fov_y = {_number(camera.fov_y)}",
-              f"width = {int(camera.width)}", f"height = {int(camera.height)}", "", "[environment]"]
+              f"width = {int(camera.width)}", f"height = {int(camera.height)}"]
+    if camera.orthographic:
+        lines += [f"projection = {_string(camera.projection)}", f"ortho_height = {_number(camera.ortho_height)}"]
+    lines += ["", "[environment]"]
     env = scene.environment
     if env.path is not None:
         lines.append(f"path = {_string(_path_text(Path(env.path), folder))}")

@@ -128,17 +128,21 @@ def test_a_gltf_files_cameras_are_placed_as_its_nodes_place_them(tmp_path):
                                                                 "orthographic": {"xmag": 1, "ymag": 1,
                                                                                  "znear": 0.1, "zfar": 9}}}]
     path = write_model(tmp_path / "with_cameras.glb", cameras)
-    with pytest.warns(UserWarning, match="orthographic"):
-        (placed,) = gltf_cameras(path, np.eye(3))
+    placed, ortho = gltf_cameras(path, np.eye(3))
     camera = placed.camera(height=40)
     forward = np.subtract(camera.target, camera.eye)
     assert np.allclose(camera.eye, (0.2, 1.0, 5.0))
     assert np.allclose(forward / np.linalg.norm(forward), (0, -math.sin(math.radians(10)), -math.cos(math.radians(10))))
     assert np.isclose(camera.fov_y, math.degrees(0.6)) and (camera.width, camera.height) == (60, 40)
-    with pytest.warns(UserWarning, match="orthographic"):
-        (turned,) = gltf_cameras(path, np.asarray(up_rotation("+z")))  # the model's up turn applies too
+    square = ortho.camera(height=40)  # xmag = ymag = 1: 2 units high, square
+    assert square.orthographic and square.ortho_height == 2.0 and (square.width, square.height) == (40, 40)
+    assert np.allclose(square.eye, (0, 0, 3)) and np.allclose(np.subtract(square.target, square.eye), (0, 0, -1))
+    turned, _ = gltf_cameras(path, np.asarray(up_rotation("+z")))  # the model's up turn applies too
     assert np.allclose(turned.eye, (0.2, 5.0, -1.0))
     assert read_json(path)["nodes"][-1]["camera"] == 1
+    spec = {"scene": str(path), "width": SIZE, "height": SIZE, "cameras": [{"kind": "gltf"}]}
+    with pytest.raises(FsglError, match="orthographic; data sets write pinhole intrinsics"):
+        load_spec({"dataset": spec})  # transforms.json and OpenCV's K have no orthographic camera
 
 
 # -- bad specs ---------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ from fsgl.gl import ShaderLoader
 from fsgl.materials import Diffuse, Pbr, Texture
 from fsgl.materials.gutters import GutterFill, island_mask, wrapped_triangles
 from fsgl.mesh import Mesh
-from fsgl.passes.gbuffer import pixel_steps
+from fsgl.passes.camera_uniforms import pixel_steps, set_camera_uniforms
 from fsgl.passes.uv_islands import island_texels
 from fsgl.renderer import Renderer
 from fsgl.scene import Camera, Environment, Scene, SceneObject
@@ -31,33 +31,33 @@ GROUND = np.array([[-3.0, 0.0, 1.0], [3.0, 0.0, 1.0], [0.0, 0.0, -12.0]])
 GROUND_UVS = np.array([[0.0, 1.0], [1.0, 0.8], [0.3, 0.0]])
 
 
-def camera_at(height: float) -> Camera:
+def camera_at(height: float, projection: str = "perspective") -> Camera:
     return Camera(eye=(0.0, height, 2.0), target=(0.0, 0.0, -2.0), up=(0.0, 1.0, 0.0), fov_y=40.0,
-                  width=SIZE, height=SIZE)
+                  width=SIZE, height=SIZE, projection=projection, ortho_height=2.0)
 
 
 def ray_footprints(camera: Camera, corners: np.ndarray, uvs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per pixel (row 0 = the image's bottom, as GL's): the uv where its centre's ray meets
     the triangle's plane, and the uv steps to where the rays one pixel right and one up do
     (NaN where the centre's ray misses the plane)."""
-    right, up, forward = camera.basis()
+    origins, directions = camera.ray_origins()[::-1], camera.ray_directions()[::-1]  # GL rows
     step_x, step_y = pixel_steps(camera)
-    t = math.tan(math.radians(camera.fov_y) / 2.0)
-    x = ((np.arange(SIZE) + 0.5) / SIZE * 2.0 - 1.0) * t * camera.aspect
-    y = ((np.arange(SIZE) + 0.5) / SIZE * 2.0 - 1.0) * t
-    d = forward + x[None, :, None] * right + y[:, None, None] * up
-    eye = np.asarray(camera.eye, np.float64)
     normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
     # uv = J p + c on the plane: solve it from the three corners.
     affine = np.linalg.lstsq(np.hstack([corners, np.ones((3, 1))]), uvs, rcond=None)[0]
 
-    def uv_along(direction: np.ndarray) -> np.ndarray:
-        distance = (corners[0] - eye) @ normal / (direction @ normal)
-        points = eye + distance[..., None] * direction
+    def uv_along(origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        distance = ((corners[0] - origin) @ normal) / (direction @ normal)
+        points = origin + distance[..., None] * direction
         return np.where((distance > 0)[..., None], points @ affine[:3] + affine[3], np.nan)
 
-    centre = uv_along(d)
-    return centre, np.stack([uv_along(d + step_x) - centre, uv_along(d + step_y) - centre], axis=-2)
+    centre = uv_along(origins, directions)
+    if camera.orthographic:  # the neighbouring rays start a pixel over, parallel
+        steps = [uv_along(origins + step, directions) for step in (step_x, step_y)]
+    else:  # from the eye, turned by a pixel: directions at unit forward component, stepped
+        d = directions / (directions @ camera.basis()[2])[..., None]
+        steps = [uv_along(origins, d + step) for step in (step_x, step_y)]
+    return centre, np.stack([step - centre for step in steps], axis=-2)
 
 
 def shader_footprints(gl_ctx, camera: Camera) -> np.ndarray:
@@ -72,11 +72,7 @@ def shader_footprints(gl_ctx, camera: Camera) -> np.ndarray:
     try:
         view = camera.view_matrix()
         program["view_projection"].write((camera.projection_matrix(0.1, 100.0) @ view).T.astype("f4").tobytes())
-        program["eye"].value = tuple(camera.eye)
-        step_x, step_y = pixel_steps(camera)
-        for name, vector in (("camera_forward", camera.basis()[2]), ("pixel_step_x", step_x),
-                             ("pixel_step_y", step_y)):
-            program[name].value = tuple(float(v) for v in vector)
+        set_camera_uniforms(program, camera)
         program["footprint_scale"].value = 1.0
         normal = np.cross(GROUND[1] - GROUND[0], GROUND[2] - GROUND[0])
         program["triangle_normal"].value = tuple(normal / np.linalg.norm(normal))
@@ -90,9 +86,10 @@ def shader_footprints(gl_ctx, camera: Camera) -> np.ndarray:
             obj.release()
 
 
+@pytest.mark.parametrize("projection", ["perspective", "orthographic"])
 @pytest.mark.parametrize("height", [1.5, 0.3])  # looking down; grazing
-def test_the_footprint_is_where_the_neighbouring_rays_meet_the_triangle(gl_ctx, height):
-    camera = camera_at(height)
+def test_the_footprint_is_where_the_neighbouring_rays_meet_the_triangle(gl_ctx, height, projection):
+    camera = camera_at(height, projection)
     shader = shader_footprints(gl_ctx, camera)
     _, rays = ray_footprints(camera, GROUND, GROUND_UVS)
     covered = np.isfinite(shader).all(axis=(-1, -2)) & np.isfinite(rays).all(axis=(-1, -2))
@@ -100,8 +97,10 @@ def test_the_footprint_is_where_the_neighbouring_rays_meet_the_triangle(gl_ctx, 
     size = np.linalg.norm(rays[covered], axis=-1)  # each axis's length
     error = np.linalg.norm(shader[covered] - rays[covered], axis=-1)
     assert (error <= 2e-3 * size + 1e-7).all(), f"worst relative error {np.max(error / size):.2e}"
-    # The footprint changes from row to row of a grazing view: not one value per 2x2 quad.
-    assert np.ptp(size[..., 1]) > 0.1 * size[..., 1].max()
+    # The footprint changes from row to row of a perspective view: not one value per 2x2
+    # quad (parallel rays meet a plane in equal footprints everywhere).
+    if projection == "perspective":
+        assert np.ptp(size[..., 1]) > 0.1 * size[..., 1].max()
 
 
 def test_filled_gutters_keep_every_island_texel_and_take_their_nearest(rng):

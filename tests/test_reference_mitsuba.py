@@ -11,7 +11,8 @@ the knot's shadow across the sphere's highlight; tests/test_shadow_offset.py). W
 punctual lights (the `lamp-` scenes), against Mitsuba's point, directional and spot emitters:
 relMSE 1.9e-4, 7.1e-4, 1.9e-4 (the spot's ramp between its cones left out: the two
 renderers' falloffs differ there by design) and 6.8e-5 (conductors), mean ratios within 0.5%;
-an emissive panel against Mitsuba's area emitter (`emitter-panel-night`): 1.3e-3, 0.9997.
+an emissive panel against Mitsuba's area emitter (`emitter-panel-night`): 1.3e-3, 0.9997;
+an orthographic camera against Mitsuba's orthographic sensor (`ortho-clear_sky`): 5.3e-4, 1.0003.
 Mitsuba's renders come from tests/golden/mitsuba/ where they were made from the same scene,
 Mitsuba and variant (tests/mitsuba_reference.py, `stored_render`), else it renders them.
 """
@@ -83,7 +84,14 @@ SCENES: dict[str, Callable[[], Scene]] = {
     "lamp-point-conductor": partial(lit_scene, partial(conductor_scene, 0.2), "point", NIGHT),
     # An emissive panel (fsgl/emitters.py) against Mitsuba's area emitter, front side down.
     "emitter-panel-night": lambda: panel_scene(),
+    # An orthographic camera against Mitsuba's orthographic sensor.
+    "ortho-clear_sky": lambda: orthographic(default_scene_under("clear_sky")),
 }
+
+
+def orthographic(scene: Scene) -> Scene:
+    """``scene`` seen by a parallel-ray camera 2.6 units high from the same place."""
+    return replace(scene, camera=replace(scene.camera, projection="orthographic", ortho_height=2.6))
 
 
 def panel_scene() -> Scene:
@@ -137,6 +145,10 @@ def assert_reference_agrees(gl_ctx, name: str, max_bias: float = MAX_BIAS) -> No
 @pytest.mark.parametrize("env_name", ["clear_sky", "overcast"])
 def test_reference_agrees_with_mitsuba_on_interior_pixels(gl_ctx, env_name):
     assert_reference_agrees(gl_ctx, env_name)
+
+
+def test_orthographic_reference_agrees_with_mitsuba(gl_ctx):
+    assert_reference_agrees(gl_ctx, "ortho-clear_sky")
 
 
 @pytest.mark.parametrize("alpha", [0.05, 0.2, 0.6])

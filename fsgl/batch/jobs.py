@@ -84,9 +84,7 @@ class Job:
         if self.aa != DEFAULT_AA:  # likewise: the default keeps the ids
             settings["aa"] = self.aa
         if self.camera is not None:
-            settings["camera"] = {"eye": list(self.camera.eye), "target": list(self.camera.target),
-                                  "up": list(self.camera.up), "fov_y": self.camera.fov_y,
-                                  "width": self.camera.width, "height": self.camera.height}
+            settings["camera"] = self.camera.as_dict()
         if not self.ground:
             settings["ground"] = False
         if self.annotate is not None:

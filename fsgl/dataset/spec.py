@@ -154,7 +154,12 @@ def _cameras(sets: Any, framing: Framing, scene: Path, up: str, where: str) -> l
                 raise FsglError(f"{here}: kind gltf takes the cameras of a .gltf or .glb model, not {scene.name}")
             placed = gltf_cameras(scene, np.asarray(up_rotation(up), dtype=np.float64))
             if not placed:
-                raise FsglError(f"{here}: {scene.name} has no perspective camera")
+                raise FsglError(f"{here}: {scene.name} has no camera")
+            orthographic = [camera.name for camera in placed if camera.projection == "orthographic"]
+            if orthographic:  # transforms.json, cameras.json and BOP hold pinhole intrinsics only
+                raise FsglError(f"{here}: camera {orthographic[0]!r} of {scene.name} is orthographic; data sets "
+                                f"write pinhole intrinsics (transforms.json, cameras.json, BOP): list its "
+                                f"perspective views with kind list instead")
             views = [framing.checked(camera.camera(height=framing.height), here) for camera in placed]
         else:
             views = KINDS[kind](table, framing)

@@ -83,7 +83,7 @@ from fsgl.lights import Light
 from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit, coverage_texture, is_cut_out
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
-from fsgl.scene import Scene
+from fsgl.scene import Camera, Scene
 
 XML_VERSION = "3.0.0"
 DEFAULT_SPP = 1024
@@ -100,6 +100,17 @@ class _LookAt:
     origin: tuple[float, float, float]
     target: tuple[float, float, float]
     up: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class _ScaledLookAt:
+    """look_at(origin, target, up) after a scale by ``scale`` across the view: Mitsuba's
+    orthographic sensor spans x in [-1, 1] of its camera space (y: ±1/aspect)."""
+
+    origin: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float]
+    scale: float
 
 
 @dataclass(frozen=True)
@@ -148,7 +159,7 @@ class _Geometry:
     emitter: _Plugin | None = None
 
 
-_Value = Union[bool, int, float, str, _Rgb, _Vector, _LookAt, _RotateY, _Radiance, _Image, _Plugin]
+_Value = Union[bool, int, float, str, _Rgb, _Vector, _LookAt, _ScaledLookAt, _RotateY, _Radiance, _Image, _Plugin]
 
 
 def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
@@ -163,11 +174,7 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
         "rfilter": _Plugin("rfilter", "box")})
     tree: dict[str, _Plugin | _Geometry] = {
         "integrator": _Plugin("integrator", "direct"),
-        "sensor": _Plugin("sensor", "perspective", {
-            "fov_axis": "y", "fov": float(cam.fov_y),
-            "to_world": _LookAt(cam.eye, cam.target, cam.up),
-            "film": film,
-            "sampler": _Plugin("sampler", "independent", {"sample_count": spp})}),
+        "sensor": _sensor(cam, film, spp),
     }
     # A black sky (a night scene lit by its lamps) is left out: Mitsuba would spend half its
     # emitter samples on it.
@@ -197,6 +204,18 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
     for i, light in enumerate(scene.lights):
         tree[f"light{i:02d}"] = _light(light)
     return tree
+
+
+def _sensor(camera: Camera, film: _Plugin, spp: int) -> _Plugin:
+    """Mitsuba's ``perspective`` of fov_y (fov_axis "y"), or ``orthographic`` scaled to the
+    camera's width in world units; both placed by look_at(eye, target, up)."""
+    common = {"film": film, "sampler": _Plugin("sampler", "independent", {"sample_count": spp})}
+    if camera.orthographic:
+        half_width = camera.ortho_size[0] / 2.0
+        return _Plugin("sensor", "orthographic", {
+            "to_world": _ScaledLookAt(camera.eye, camera.target, camera.up, half_width), **common})
+    return _Plugin("sensor", "perspective", {
+        "fov_axis": "y", "fov": float(camera.fov_y), "to_world": _LookAt(camera.eye, camera.target, camera.up), **common})
 
 
 def _light(light: Light) -> _Plugin:
@@ -391,6 +410,11 @@ def _xml_property(parent: ET.Element, name: str, value: _Value, files: Path) -> 
         transform = ET.SubElement(parent, "transform", name=name)
         ET.SubElement(transform, "lookat", origin=vec(value.origin), target=vec(value.target),
                       up=vec(value.up))
+    elif isinstance(value, _ScaledLookAt):  # XML applies a transform's children in order
+        transform = ET.SubElement(parent, "transform", name=name)
+        ET.SubElement(transform, "scale", x=repr(value.scale), y=repr(value.scale), z="1")
+        ET.SubElement(transform, "lookat", origin=vec(value.origin), target=vec(value.target),
+                      up=vec(value.up))
     elif isinstance(value, _RotateY):
         transform = ET.SubElement(parent, "transform", name=name)
         ET.SubElement(transform, "rotate", y="1", angle=repr(value.angle_deg))
@@ -538,6 +562,9 @@ def _dict_value(mi: Any, value: _Value) -> Any:
     if isinstance(value, _LookAt):
         return mi.ScalarTransform4f().look_at(origin=list(value.origin),
                                               target=list(value.target), up=list(value.up))
+    if isinstance(value, _ScaledLookAt):
+        look_at = mi.ScalarTransform4f().look_at(origin=list(value.origin), target=list(value.target), up=list(value.up))
+        return look_at @ mi.ScalarTransform4f().scale([value.scale, value.scale, 1.0])
     if isinstance(value, _RotateY):
         return mi.ScalarTransform4f().rotate(axis=[0, 1, 0], angle=value.angle_deg)
     return value

@@ -5,7 +5,6 @@ The targets, their locations and channels: fsgl/passes/gbuffer_layout.py."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Collection
 
@@ -20,6 +19,7 @@ from fsgl.gl.bindings import BINDING_FACE_NORMALS, BINDING_FACE_OFFSETS
 from fsgl.gl.texel_textures import texel_size, texel_texture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.materials import TEXTURE_SLOT_DEFINES, is_cut_out
+from fsgl.passes.camera_uniforms import set_camera_uniforms
 from fsgl.passes.gbuffer_layout import CHANNELS, TARGETS
 from fsgl.passes.gbuffer_materials import MaterialDraws
 from fsgl.passes.uv_islands import filled_textures
@@ -84,14 +84,6 @@ def vertex_tangents(mesh: Mesh) -> np.ndarray:
     return np.zeros((len(mesh.vertices), 4), np.float32) if mesh.tangents is None else mesh.tangents
 
 
-def pixel_steps(camera: Camera) -> tuple[np.ndarray, np.ndarray]:
-    """How a camera ray's direction, scaled to a forward component of 1, changes from one
-    pixel to the next, right and up: glsl/gbuffer/footprint.glsl's ray differentials."""
-    right, up, _ = camera.basis()
-    pixel = 2.0 * math.tan(math.radians(camera.fov_y) / 2.0) / camera.height  # square pixels
-    return right * pixel, up * pixel
-
-
 def coverage_seed(jitter: tuple[float, float]) -> int:
     """The "blend" decisions' seed of a G-buffer pass at sub-pixel ``jitter``: the same
     position decides the same (the G-buffer cache keeps passes by it), another anew."""
@@ -154,11 +146,7 @@ class GBufferPass:
             view_projection = camera.projection_matrix(near, far, jitter) @ view
             self.program["view_projection"].write(view_projection.T.astype("f4").tobytes())
             self.program["view"].write(view.T.astype("f4").tobytes())
-            self.program["eye"].value = tuple(float(x) for x in camera.eye)
-            step_x, step_y = pixel_steps(camera)
-            for name, vector in (("camera_forward", camera.basis()[2]), ("pixel_step_x", step_x),
-                                 ("pixel_step_y", step_y)):
-                set_uniform(self.program, name, tuple(float(x) for x in vector))
+            set_camera_uniforms(self.program, camera)
             set_uniform(self.program, "footprint_scale", float(footprint_scale))
             if self.cut_out:
                 set_uniform(self.program, "coverage_seed", coverage_seed(jitter))

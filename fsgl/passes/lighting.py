@@ -3,7 +3,6 @@ plus the punctual lights' (fsgl.lights)."""
 
 from __future__ import annotations
 
-import math
 
 import moderngl
 import numpy as np
@@ -18,6 +17,7 @@ from fsgl.gl.texel_textures import texel_texture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.lights import Light, light_records
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
+from fsgl.passes.camera_uniforms import set_camera_uniforms
 from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
 from fsgl.scene import Camera
@@ -179,12 +179,7 @@ class LightingPass:
             set_uniform(program, "emitter_count", self.emitters.count)
             set_uniform(program, "emitter_samples", emitter_samples(lighting.spp))
         visibility.bind(program)
-        right, up, forward = camera.basis()
-        t = math.tan(math.radians(camera.fov_y) / 2.0)
-        for name, value in (("camera_right", right), ("camera_up", up), ("camera_forward", forward)):
-            set_uniform(program, name, tuple(float(x) for x in value))
-        set_uniform(program, "camera_tan", (t * camera.aspect, t))
-        set_uniform(program, "eye", tuple(float(x) for x in camera.eye), optional=not self.glossy)  # the view direction
+        set_camera_uniforms(program, camera)
         jitter = lighting.jitter
         set_uniform(program, "image_size", (camera.width, camera.height))
         set_uniform(program, "pixel_jitter", (jitter[0], -jitter[1]))  # GL window y points up

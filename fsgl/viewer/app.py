@@ -108,8 +108,7 @@ class Screenshot:
         k, c = self.key, self.key.camera
         return {"sampler": self.sampler, "spp": k.spp, "grid": list(k.grid), "seed": k.seed,
                 "visibility": k.visibility, "aa": self.aa, "frames": self.frames, "exposure": self.exposure,
-                "camera": {"eye": list(c.eye), "target": list(c.target), "up": list(c.up), "fov_y": c.fov_y,
-                           "width": c.width, "height": c.height},
+                "camera": c.as_dict(),
                 "exr": self.exr.name, "png": self.png.name}
 
 

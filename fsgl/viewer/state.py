@@ -100,7 +100,7 @@ class OrbitCamera:
         if dx == 0 and dy == 0:
             return
         right, view_up, _ = self.basis()
-        per_pixel = 2.0 * self.distance * math.tan(math.radians(self.home.fov_y) / 2.0) / max(1, window_height)
+        per_pixel = self.view_height() / max(1, window_height)
         self.target = self.target + (-dx * right + dy * view_up) * per_pixel
         self.touched = True
 
@@ -112,12 +112,20 @@ class OrbitCamera:
         self.offset = _unit(self.offset) * distance
         self.touched = True
 
+    def view_height(self) -> float:
+        """The height the view spans at the target, world units: an orthographic camera's
+        grows and shrinks with the orbit's distance, so that zooming zooms it too."""
+        if self.home.orthographic:
+            home_distance = float(np.linalg.norm(np.subtract(self.home.eye, self.home.target)))
+            return self.home.ortho_height * self.distance / home_distance
+        return 2.0 * self.distance * math.tan(math.radians(self.home.fov_y) / 2.0)
+
     def camera(self, width: int, height: int) -> Camera:
         if not self.touched:
             return replace(self.home, width=width, height=height)
-        return Camera(eye=tuple(float(x) for x in self.target + self.offset),
-                      target=tuple(float(x) for x in self.target), up=self.home.up,
-                      fov_y=self.home.fov_y, width=width, height=height)
+        return replace(self.home, eye=tuple(float(x) for x in self.target + self.offset),
+                       target=tuple(float(x) for x in self.target), width=width, height=height,
+                       ortho_height=self.view_height() if self.home.orthographic else self.home.ortho_height)
 
 
 @dataclass(frozen=True)

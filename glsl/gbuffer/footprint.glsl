@@ -4,10 +4,12 @@
 // G-buffer pass is filtered over it (material.glsl's anisotropic_texture), so none depends
 // on derivatives taken after a discard or inside a non-uniform branch, where GLSL leaves
 // them undefined. Computed once, first thing in main (gbuffer.frag).
-uniform vec3 eye;
-uniform vec3 camera_forward;  // unit
-uniform vec3 pixel_step_x;    // a camera ray's direction change per pixel to the right, at unit forward component
-uniform vec3 pixel_step_y;    // ... per pixel up (fsgl/passes/gbuffer.py: pixel_steps)
+#include "../common/camera.glsl"
+// A camera ray's change per pixel to the right / up (fsgl/passes/camera_uniforms.py:
+// pixel_steps): perspective, of its direction at unit forward component; orthographic, of
+// its origin, in world units.
+uniform vec3 pixel_step_x;
+uniform vec3 pixel_step_y;
 // The share of the pixel one lookup filters: 1, or 1/sqrt(K) (at least 1/8) where K
 // positions of the pixel are averaged (pbrt-v4 scales its ray differentials so): a box
 // reference's lookups then filter their own part of the pixel, not the whole pixel each.
@@ -36,6 +38,15 @@ vec3 plane_step(vec3 p, vec3 n, vec3 d, vec3 step) {
     return (d + step) * (towards / neighbour) - d;
 }
 
+// The same for parallel rays (orthographic): from p to where the ray moved by `step` (world
+// units, across the view) meets the plane through p of normal n.
+vec3 parallel_step(vec3 n, vec3 step) {
+    float towards = dot(n, camera_forward);
+    float least = 1.0 / FOOTPRINT_MAX_STRETCH;  // the greatest stretch, as above
+    towards = towards < 0.0 ? min(towards, -least) : max(towards, least);
+    return step - camera_forward * (dot(n, step) / towards);
+}
+
 // The footprint at the fragment's uv and world position p on a triangle of unit geometric
 // normal n. The triangle's Jacobian J = d uv / d p comes from quad derivatives, exact for
 // two functions that are both affine on the triangle (uv = J p + c there); where the quad
@@ -47,10 +58,17 @@ TexturePoint footprint(vec2 uv, vec3 p, vec3 n) {
     mat2 gram = screen_p * transpose(screen_p);
     if (!(determinant(gram) > 1e-6 * gram[0][0] * gram[1][1]) || dot(n, n) == 0.0) return quad;
     mat3x2 jacobian = screen_uv * inverse(gram) * screen_p;  // 2 rows, 3 columns
-    float forward = dot(p - eye, camera_forward);
-    vec3 d = (p - eye) / forward;
-    vec4 axes = footprint_scale * vec4(jacobian * (forward * plane_step(p, n, d, pixel_step_x)),
-                                       jacobian * (forward * plane_step(p, n, d, pixel_step_y)));
+    vec3 step_x, step_y;
+    if (orthographic) {
+        step_x = parallel_step(n, pixel_step_x);
+        step_y = parallel_step(n, pixel_step_y);
+    } else {
+        float forward = dot(p - eye, camera_forward);
+        vec3 d = (p - eye) / forward;
+        step_x = forward * plane_step(p, n, d, pixel_step_x);
+        step_y = forward * plane_step(p, n, d, pixel_step_y);
+    }
+    vec4 axes = footprint_scale * vec4(jacobian * step_x, jacobian * step_y);
     bool finite = all(lessThan(abs(axes), vec4(1e30)));  // false for NaN too
     return finite ? TexturePoint(uv, axes.xy, axes.zw) : quad;
 }

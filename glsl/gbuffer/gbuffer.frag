@@ -6,6 +6,7 @@ uniform int primitive_base;  // the draw's first triangle: gl_PrimitiveID restar
 uniform bool vertex_colored; // whether the object's mesh has vertex colours (v_color)
 
 #include "../common/random.glsl"
+#include "../common/camera.glsl"
 #include "shading_normal.glsl"
 #include "footprint.glsl"
 #include "material.glsl"
@@ -38,7 +39,7 @@ void main() {
 #if ALPHA_MATERIALS
     if (!covered(at, vertex_colored ? v_color.a : 1.0, primitive_base + gl_PrimitiveID)) discard;
 #endif
-    vec3 to_eye = eye - v_position;
+    vec3 to_eye = to_camera(v_position);
     vec3 ng = facing_geometric(face.xyz, to_eye);
     vec3 ns = shading_normal(mapped_normal(v_normal, v_tangent, at), ng, to_eye);
     MaterialSample m = material_at(at);

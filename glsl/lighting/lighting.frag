@@ -6,6 +6,7 @@
 #include "../common/random.glsl"
 #include "../common/envmap.glsl"
 #include "../common/hemisphere.glsl"
+#include "../common/camera.glsl"
 #include "../visibility/visibility.glsl"
 #include "env_sampling.glsl"
 #include "surface.glsl"
@@ -13,8 +14,8 @@
 #include "../materials/bsdf.glsl"
 #include "punctual.glsl"
 
-uniform vec3 camera_right, camera_up, camera_forward;
-uniform vec2 camera_tan;   // (tan(fov_y/2) * aspect, tan(fov_y/2))
+uniform vec3 camera_right, camera_up;
+uniform vec2 camera_tan;   // (tan(fov_y/2) * aspect, tan(fov_y/2)); orthographic (0, 0)
 uniform ivec2 image_size;
 uniform vec2 pixel_jitter; // sample offset from the pixel centre, GL window pixels (y up)
 uniform uint seed;

@@ -1,5 +1,5 @@
 // The shading point read from the G-buffer, and its visibility query.
-// Needs visibility/visibility.glsl (occluded). The targets and their channels:
+// Needs visibility/visibility.glsl (occluded) and common/camera.glsl (to_camera). The targets and their channels:
 // fsgl/passes/gbuffer_layout.py; their texture units: fsgl/gl/bindings.py.
 uniform sampler2D gbuffer_position;   // xyz, w = 1 where covered
 uniform sampler2D gbuffer_normal;     // xyz shading normal, w = view depth
@@ -7,7 +7,6 @@ uniform sampler2D gbuffer_albedo;     // rgb the material's colour
 uniform sampler2D gbuffer_geometric;  // xyz geometric normal, w = object index
 uniform sampler2D gbuffer_material;   // metallic, GGX alpha, kind, shadow offset
 uniform sampler2D gbuffer_emission;   // rgb emitted radiance
-uniform vec3 eye;                     // the camera's position: the view direction
 
 struct Surface {
     vec3 position;
@@ -45,7 +44,7 @@ bool read_surface(ivec2 texel, out Surface s) {
     vec3 g = texelFetch(gbuffer_geometric, texel, 0).xyz;
     s.geometric = dot(g, g) > 0.0 ? g : s.normal;  // degenerate triangle: trust the shading normal
     orthonormal_frame(s.normal, s.tangent, s.bitangent);
-    s.wo = view_direction(eye - s.position, s.normal);
+    s.wo = view_direction(to_camera(s.position), s.normal);
     s.color = texelFetch(gbuffer_albedo, texel, 0).rgb;
     vec4 m = texelFetch(gbuffer_material, texel, 0);
     s.metallic = m.x;
