@@ -19,12 +19,14 @@ makes it (its emission is seen by camera rays only).
 Layout (storage buffers of vec4, fsgl/gl/bindings.py):
 
 - ``triangles``: EMITTER_TRIANGLE_RECORD vec4s each, [v0, cdf], [v1 - v0, area],
-  [v2 - v0, material], [uv0, uv1], [uv2, front only, 0]: the world-space corners, the
-  cumulative probability up to and including this triangle, its texture coordinates;
+  [v2 - v0, material], [uv0, uv1], [uv2, front only, 0], [a0, a1, a2, 0]: the world-space
+  corners, the cumulative probability up to and including this triangle, its texture
+  coordinates and its corners' vertex alphas (1 without vertex colours);
 - ``materials``: EMITTER_MATERIAL_RECORD vec4s each, [emission factor, has a texture],
   [atlas place], [wrap s, wrap t, 0, 0], the two rows of the texture transform; then
   [alpha mode, cutoff, base alpha, has a coverage texture] and that texture's four rows
-  (a cut-out surface emits where it covers; vertex alphas are not read here);
+  (a cut-out surface emits where it covers, as the camera sees it: base alpha × texture
+  alpha × vertex alpha, the G-buffer's and the shadow rays' coverage);
 - ``atlas``: the emission textures (and the cut-out ones' coverage textures, their alpha),
   linear float32 (fsgl/texture_atlas.py).
 """
@@ -42,7 +44,7 @@ from fsgl.gl.bindings import BINDING_EMITTER_MATERIALS, BINDING_EMITTER_TRIANGLE
 from fsgl.materials import ALPHA_MODES, Pbr, Texture, coverage_texture, is_cut_out, lights_others
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
-EMITTER_TRIANGLE_RECORD = 5
+EMITTER_TRIANGLE_RECORD = 6
 EMITTER_MATERIAL_RECORD = 10
 EMITTER_SAMPLE_SHARE = 4  # a pass's emitter samples: ceil(M / this), at least 1
 WEIGHT_IMAGE_SIDE = 64     # a texture's mean over a triangle is read from one this small
@@ -85,6 +87,7 @@ class EmitterTables:
                                        "the emissive surfaces' textures")
         places = dict(zip(textures, place_list))
         uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.vertices), 2), np.float32)
+        alphas = mesh.colors[:, 3] if mesh.colors is not None else np.ones(len(mesh.vertices), np.float32)
         blocks, weights, material_rows = [], [], []
         for number, k in enumerate(emitting):
             material = geometry.materials[k]
@@ -99,6 +102,7 @@ class EmitterTables:
             block[:, 3] = uvs[faces][:, :2].reshape(-1, 4)
             block[:, 4, :2] = uvs[faces][:, 2]
             block[:, 4, 2] = not geometry.double_sided[k]
+            block[:, 5, :3] = alphas[faces]
             blocks.append(block)
             texture = material.emissive_texture
             brightness = 1.0 if texture is None else texture_brightness(texture, linear[id(texture)], uvs[faces])

@@ -153,6 +153,19 @@ def test_a_cut_out_emitter_emits_only_where_it_covers(gl_ctx):
     assert_mean_close(values, ALBEDO / math.pi * 1.0 * panel_irradiance(points), sigmas=5.0)
 
 
+def test_a_cut_out_emitter_takes_its_vertex_alphas_as_the_camera_does(gl_ctx):
+    """A "mask" panel whose vertex alphas run from 0 at x = -½ to 1 at x = ½ (cutoff ½): the
+    camera sees its +x half, and the ground is lit by that half alone."""
+    material = Pbr(base_color=(0, 0, 0), emissive=(2.0, 2.0, 2.0), alpha_mode="mask")
+    lamp = panel(material)
+    colors = np.ones((4, 4), np.float32)
+    colors[:, 3] = [0.0, 1.0, 1.0, 0.0]  # the corners at x0, x1, x1, x0
+    lamp = SceneObject(Mesh.create(lamp.mesh.vertices, lamp.mesh.faces, source="panel", uvs=lamp.mesh.uvs,
+                                   colors=colors), name="panel", material=material)
+    values, points = ground_pixels(gl_ctx, (ground(), lamp), spp=64)
+    assert_mean_close(values, ALBEDO / math.pi * 2.0 * panel_irradiance(points, 0.0, 0.5), sigmas=5.0)
+
+
 def test_large_emission_textures_are_kept_as_block_means():
     """The emitter atlas keeps a texture at most ATLAS_TEXTURE_SIDE a side: k x k block
     means, k the least factor that fits, so the light it sheds keeps its mean."""
