@@ -98,6 +98,20 @@ def test_a_masks_holes_show_what_is_behind_and_its_shadow_has_them_too(gl_ctx):
     assert (((card_uv[seen][:, 0] < 0.5) == (card_uv[seen][:, 1] < 0.5)) | near_edges(card_uv[seen])).all()
 
 
+def test_voxel_shadows_have_the_masks_holes(gl_ctx):
+    """`voxel` visibility: a cut-out card marks only the voxels where it covers, so the lamp
+    lights the ground through its holes (holes of half a unit, voxels of 0.003) and not
+    through its opaque quadrants; before, the whole card shadowed."""
+    mask = Pbr(base_color=(0.8, 0.8, 0.8), base_color_texture=Texture(QUADRANTS), alpha_mode="mask")
+    image, aovs = render(gl_ctx, (ground(), card(mask)), visibility="voxel")
+    solid, holes = card_quadrant_shadows(aovs["position"])
+    on_ground = aovs["object"] == 0
+    solid, holes = solid & on_ground, holes & on_ground
+    assert solid.sum() > 20 and holes.sum() > 20
+    assert image[solid].max() == 0.0
+    np.testing.assert_allclose(image[holes], lit(aovs["position"])[holes], rtol=1e-4)
+
+
 def near_edges(uv: np.ndarray, width: float = 0.03) -> np.ndarray:
     return (np.abs(uv - 0.5) < width).any(axis=-1)
 

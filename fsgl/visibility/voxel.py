@@ -6,7 +6,10 @@ Building (once per scene, compute shaders in glsl/visibility/voxel/):
   ``resolution`` voxels along the longest side; one bit per voxel;
 - voxelize.comp marks every voxel a triangle touches (conservative: a triangle/box
   separating-axis test), so a wall of any thinness, even a single quad, leaves a layer
-  of voxels without gaps;
+  of voxels without gaps; a cut-out triangle ("mask", "blend") only the voxels where it
+  covers the point nearest their centre (the exact mode's coverage tables,
+  fsgl/visibility/bvh_alpha.py; "blend" at coverage one half), so holes wider than a voxel
+  let light through;
 - downsample.comp builds levels 1, 2, ... up to one cell: a cell is occupied when any
   of its eight children is (a max pyramid of occupancy).
 
@@ -32,6 +35,7 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_VOXEL_BITS, BINDING_VOXELIZE_JOBS, BINDING_VOXELIZE_TRIANGLES
 from fsgl.gl.uniforms import set_uniform
+from fsgl.visibility.bvh_alpha import CoverageTables
 from fsgl.visibility.interface import DEFAULT_VOXEL_RESOLUTION, VisibilityOptions
 
 MAX_LEVELS = 16          # glsl/visibility/voxel_grid.glsl: VOXEL_MAX_LEVELS
@@ -135,13 +139,27 @@ class VoxelGrid:
         # (llvmpipe: 128 MiB, 2.8M triangles): marking voxels is order-independent.
         limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0) or 2**62
         per_batch, jobs_per_batch = limit // TRIANGLE_BYTES, limit // JOB_BYTES
-        program = loader.compute("visibility/voxel/voxelize.comp")  # the context's: not released here
+        coverage = CoverageTables.of(geometry, int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 16384))
+        # The context's program: not released here.
+        program = loader.compute("visibility/voxel/voxelize.comp", {"VOXEL_ALPHA": int(coverage is not None)})
         self.bind(program, VOXELIZE_UNIFORMS)
-        world = geometry.triangles
+        tables = coverage.upload(ctx) if coverage is not None else None
+        try:
+            if tables is not None:
+                tables.bind()
+            self._voxelize_batches(ctx, program, geometry.triangles, coverage, per_batch, jobs_per_batch)
+        finally:
+            if tables is not None:
+                tables.release()
+
+    def _voxelize_batches(self, ctx: moderngl.Context, program: moderngl.ComputeShader, world: np.ndarray,
+                          coverage: CoverageTables | None, per_batch: int, jobs_per_batch: int) -> None:
         for first in range(0, len(world), per_batch):
             batch = world[first:first + per_batch]
             triangles = np.zeros((len(batch), 3, 4), np.float32)
             triangles[:, :, :3] = batch
+            if coverage is not None:  # 1 + the cut-out record, 0 opaque (voxelize.comp)
+                triangles[:, 0, 3] = coverage.triangle_records[first:first + len(batch)]
             jobs = self._jobs(batch)
             for job_first in range(0, len(jobs), jobs_per_batch):
                 buffers = [ctx.buffer(triangles), ctx.buffer(jobs[job_first:job_first + jobs_per_batch])]

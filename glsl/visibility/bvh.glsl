@@ -94,11 +94,7 @@ float bvh_triangle_t(int j, vec3 origin, vec3 dir, out vec2 uv, out float covera
 // triangle with a coverage record counts where its surface covers the hit point ("mask":
 // coverage >= cutoff; "blend": with probability = coverage, the ray's own random number).
 #if defined(BVH_ALPHA) && BVH_ALPHA
-#define ALPHA_TRIANGLE_RECORD 3
-#define ALPHA_MATERIAL_RECORD 5
-layout(std430, binding = BINDING_ALPHA_TRIANGLES) readonly buffer AlphaTriangles { vec4 alpha_triangles[]; };
-layout(std430, binding = BINDING_ALPHA_MATERIALS) readonly buffer AlphaMaterials { vec4 alpha_materials[]; };
-layout(binding = UNIT_ALPHA_ATLAS) uniform sampler2D alpha_atlas;  // R8, texels of every alpha texture
+#include "cut_out.glsl"
 
 uint bvh_alpha_state = 0u;  // this ray's stream: bvh_rays_begin(), then one step per query
 uint bvh_alpha_query = 0u;
@@ -109,21 +105,10 @@ void bvh_rays_begin(uint key) {
 
 // The coverage at barycentric weights uv of cut-out triangle record `record`.
 bool bvh_covers(int record, vec2 uv) {
-    vec4 t0 = alpha_triangles[ALPHA_TRIANGLE_RECORD * record];
-    vec4 t1 = alpha_triangles[ALPHA_TRIANGLE_RECORD * record + 1];
-    vec3 corner_alpha = alpha_triangles[ALPHA_TRIANGLE_RECORD * record + 2].xyz;
-    vec3 w = vec3(1.0 - uv.x - uv.y, uv);
-    int m = ALPHA_MATERIAL_RECORD * int(t1.z);
-    vec4 mode = alpha_materials[m];  // mode, cutoff, base alpha, has a texture
-    float a = mode.z * dot(w, corner_alpha);
-    if (mode.w != 0.0) {
-        vec2 st = w.x * t0.xy + w.y * t0.zw + w.z * t1.xy;
-        a *= atlas_lookup(alpha_atlas, alpha_materials[m + 1], alpha_materials[m + 2], alpha_materials[m + 3],
-                          alpha_materials[m + 4], st).r;
-    }
-    if (mode.x == float(ALPHA_MASK)) return a >= mode.y;
+    CutOut c = cut_out_at(record, uv);
+    if (c.mask) return c.coverage >= c.cutoff;
     uint state = bvh_alpha_query ^ uint(record) * GOLDEN_RATIO_32;
-    return rand01(state) < a;
+    return rand01(state) < c.coverage;
 }
 
 // Whether a hit at barycentric weights uv on a triangle of coverage word `coverage` (1 +

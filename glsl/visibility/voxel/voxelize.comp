@@ -7,13 +7,16 @@
 // Akenine-Möller ("Fast 3D triangle-box overlap testing", 2001). One invocation per job:
 // job (t, k) takes columns [k * VOXEL_JOB_COLUMNS, (k + 1) * VOXEL_JOB_COLUMNS) of
 // triangle t (first axis fastest), since llvmpipe ends any loop after 65535 iterations.
+// With VOXEL_ALPHA (a scene with cut-out surfaces), a cut-out triangle marks a voxel only
+// where it covers the point nearest the voxel's centre (voxel_covers).
 layout(local_size_x = 64) in;
 
 #define VOXEL_JOB_COLUMNS 1024  // keep in sync with fsgl/visibility/voxel.py
 
 #include "../voxel_grid.glsl"
 
-layout(std430, binding = BINDING_VOXELIZE_TRIANGLES) readonly buffer Triangles { vec4 triangles[]; };  // 3 per triangle
+// 3 per triangle, the corners; w of the first: 1 + its cut-out record, 0 opaque (fsgl/visibility/voxel.py).
+layout(std430, binding = BINDING_VOXELIZE_TRIANGLES) readonly buffer Triangles { vec4 triangles[]; };
 layout(std430, binding = BINDING_VOXELIZE_JOBS) readonly buffer Jobs { uvec2 jobs[]; };  // (triangle, k)
 uniform uint first_job;
 uniform uint job_count;
@@ -21,6 +24,25 @@ uniform uint job_count;
 // The box grows by this many voxels on every side: float rounding never drops a voxel
 // that a triangle touches (marking a neighbour too is harmless).
 const float VOXEL_SLACK = 1e-3;
+
+#if VOXEL_ALPHA
+#include "../../common/atlas.glsl"
+#include "../cut_out.glsl"
+
+// Does cut-out triangle `record` (corners v0, v0 + e1, v0 + e2) cover the voxel centred at
+// `centre`? Its coverage where the centre projects onto it (the weights clamped into the
+// triangle), against the cutoff for "mask" and one half for "blend": a voxel is all or nothing.
+bool voxel_covers(int record, vec3 v0, vec3 e1, vec3 e2, vec3 centre) {
+    vec3 d = centre - v0;
+    float d00 = dot(e1, e1), d01 = dot(e1, e2), d11 = dot(e2, e2);
+    vec2 w = vec2(d11 * dot(d, e1) - d01 * dot(d, e2), d00 * dot(d, e2) - d01 * dot(d, e1))
+             / (d00 * d11 - d01 * d01);  // the plane's point nearest the centre
+    w = max(w, vec2(0.0));
+    w /= max(1.0, w.x + w.y);
+    CutOut c = cut_out_at(record, w);
+    return c.coverage >= (c.mask ? c.cutoff : 0.5);
+}
+#endif
 
 bool axis_separates(vec3 axis, vec3 v0, vec3 v1, vec3 v2, vec3 half_size) {
     float p0 = dot(axis, v0), p1 = dot(axis, v1), p2 = dot(axis, v2);
@@ -47,6 +69,9 @@ void main() {
     vec3 v0 = (triangles[3u * job.x].xyz - voxel_origin) / voxel_size;
     vec3 v1 = (triangles[3u * job.x + 1u].xyz - voxel_origin) / voxel_size;
     vec3 v2 = (triangles[3u * job.x + 2u].xyz - voxel_origin) / voxel_size;
+#if VOXEL_ALPHA
+    int record = int(triangles[3u * job.x].w) - 1;  // -1: opaque
+#endif
     vec3 n = cross(v1 - v0, v2 - v0);
     vec3 an = abs(n);
     if (max(an.x, max(an.y, an.z)) == 0.0) return;  // degenerate: blocks no ray (as in the BVH)
@@ -72,7 +97,11 @@ void main() {
         for (int w = w0; w <= w1; ++w) {
             voxel[a] = w;
             vec3 centre = vec3(voxel) + 0.5;
-            if (triangle_overlaps_box(v0 - centre, v1 - centre, v2 - centre, h)) voxel_mark(0, voxel);
+            if (!triangle_overlaps_box(v0 - centre, v1 - centre, v2 - centre, h)) continue;
+#if VOXEL_ALPHA
+            if (record >= 0 && !voxel_covers(record, v0, v1 - v0, v2 - v0, centre)) continue;
+#endif
+            voxel_mark(0, voxel);
         }
     }
 }
