@@ -98,12 +98,14 @@ def test_a_masks_holes_show_what_is_behind_and_its_shadow_has_them_too(gl_ctx):
     assert (((card_uv[seen][:, 0] < 0.5) == (card_uv[seen][:, 1] < 0.5)) | near_edges(card_uv[seen])).all()
 
 
-def test_voxel_shadows_have_the_masks_holes(gl_ctx):
-    """`voxel` visibility: a cut-out card marks only the voxels where it covers, so the lamp
-    lights the ground through its holes (holes of half a unit, voxels of 0.003) and not
-    through its opaque quadrants; before, the whole card shadowed."""
+@pytest.mark.parametrize("visibility", ["voxel", "cube"])
+def test_approximate_shadows_have_the_masks_holes(gl_ctx, visibility):
+    """`voxel` and `cube` visibility: a cut-out card marks only the voxels, and draws only
+    the cube-map texels, where it covers, so the lamp lights the ground through its holes
+    (half a unit wide; voxels of 0.003) and not through its opaque quadrants; before, the
+    whole card shadowed."""
     mask = Pbr(base_color=(0.8, 0.8, 0.8), base_color_texture=Texture(QUADRANTS), alpha_mode="mask")
-    image, aovs = render(gl_ctx, (ground(), card(mask)), visibility="voxel")
+    image, aovs = render(gl_ctx, (ground(), card(mask)), visibility=visibility)
     solid, holes = card_quadrant_shadows(aovs["position"])
     on_ground = aovs["object"] == 0
     solid, holes = solid & on_ground, holes & on_ground

@@ -44,6 +44,7 @@ class CoverageTables:
     arrays, and the atlas (fsgl.texture_atlas) of the alpha channels, 8 bits."""
 
     triangle_records: np.ndarray   # (F,) float32
+    object_materials: tuple[int, ...]  # each scene object's record in ``materials``, -1 opaque
     triangles: np.ndarray          # (T, ALPHA_TRIANGLE_RECORD, 4) float32
     materials: np.ndarray          # (M, ALPHA_MATERIAL_RECORD, 4) float32
     atlas: np.ndarray              # (H, W, 1) uint8
@@ -82,7 +83,8 @@ class CoverageTables:
             records[geometry.object_faces[k]] = np.arange(first, first + len(faces)) + 1
             triangle_blocks.append(block)
             material_rows.append(_material_record(material, places.get(id(coverage_texture(material)))))
-        return CoverageTables(records, np.concatenate(triangle_blocks), np.stack(material_rows), atlas)
+        object_materials = tuple(cut_out.index(k) if k in cut_out else -1 for k in range(len(geometry.materials)))
+        return CoverageTables(records, object_materials, np.concatenate(triangle_blocks), np.stack(material_rows), atlas)
 
     def upload(self, ctx: moderngl.Context) -> AtlasBuffers:
         return AtlasBuffers.upload(ctx, self.triangles, self.materials, self.atlas,

@@ -17,7 +17,8 @@ Build (once per scene, glsl/visibility/cube/):
 - six 90° faces of ``face_size`` texels plus a one-texel guard band (rendered with the
   same projection, so bilinear lookups never need a neighbouring face) go into one
   atlas, object k's 3 × 2 tiles in a block; each texel holds |x − c| of the nearest
-  surface, or ``NO_SURFACE``;
+  surface, or ``NO_SURFACE`` (a cut-out surface counts where it covers: face.frag tests
+  its coverage with the exact mode's tables, fsgl/visibility/bvh_alpha.py);
 - depth peeling gives the first ``LAYERS`` = 4 surfaces along each direction from c,
   one per channel of an RGBA32F atlas (layer ℓ keeps the nearest fragment farther than
   layer ℓ − 1's), so one texture fetch serves four impostor surfaces: objects that are
@@ -73,6 +74,7 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_CUBE_OBJECTS, CUBE_LAYER_UNITS, UNIT_CUBE_ATLAS
 from fsgl.gl.uniforms import set_uniform
+from fsgl.visibility.bvh_alpha import CoverageTables
 from fsgl.visibility.interface import DEFAULT_CUBE_FACE_SIZE, VisibilityOptions
 
 RECORD_VEC4S = 6          # glsl/visibility/cube.glsl: CUBE_RECORD, vec4s per object
@@ -316,11 +318,19 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
                   layout: AtlasLayout) -> moderngl.Texture:
     """Depth-peel LAYERS distance layers of every object's six faces, then pack them
     into one RGBA32F texture. Restores the framebuffer, viewport and depth test."""
-    faces_program = loader.program("visibility/cube/face.vert", "visibility/cube/face.frag")
+    coverage = CoverageTables.of(geometry, int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 16384))
+    faces_program = loader.program("visibility/cube/face.vert", "visibility/cube/face.frag",
+                                   {"CUBE_ALPHA": int(coverage is not None)})
     pack_program = loader.program("lighting/fullscreen.vert", "visibility/cube/pack.frag")
-    vbo = ctx.buffer(geometry.mesh.vertices.astype(np.float32).tobytes())
-    ibo = ctx.buffer(geometry.mesh.faces.astype(np.uint32).tobytes())
-    vao = ctx.vertex_array(faces_program, [(vbo, "3f", "in_position")], index_buffer=ibo)
+    mesh = geometry.mesh
+    uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.vertices), 2), np.float32)
+    alphas = mesh.colors[:, 3:] if mesh.colors is not None else np.ones((len(mesh.vertices), 1), np.float32)
+    vbo = ctx.buffer(np.hstack([mesh.vertices, uvs, alphas]).astype(np.float32).tobytes())
+    ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
+    attributes = ("in_position", "in_uv", "in_alpha") if coverage is not None else ("in_position",)
+    vao = ctx.vertex_array(faces_program, [(vbo, "3f 2f 1f" if coverage is not None else "3f 12x", *attributes)],
+                           index_buffer=ibo)
+    tables = coverage.upload(ctx) if coverage is not None else None
     pack_vao = ctx.vertex_array(pack_program, [])
     layers = [ctx.texture(layout.size, 1, dtype="f4") for _ in range(LAYERS)]
     depth = ctx.depth_renderbuffer(layout.size)
@@ -340,7 +350,12 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
                 set_uniform(faces_program, "previous_layer", CUBE_LAYER_UNITS[layer - 1])
             set_uniform(faces_program, "peel", layer > 0)
             ctx.enable_only(moderngl.DEPTH_TEST)  # and no blending or culling: surfaces are two-sided
+            if tables is not None:
+                tables.bind()
             for k, (faces, placement) in enumerate(zip(objects, placements)):
+                if coverage is not None:
+                    material = coverage.object_materials[geometry.object_faces.index(faces)]
+                    set_uniform(faces_program, "cut_out_material", material)
                 faces_program["cube_centre"].value = tuple(float(x) for x in placement.centre)
                 faces_program["cube_rotation"].write(placement.rotation.T.astype("f4").tobytes())
                 faces_program["depth_scale"].value = 1.0 / placement.far
@@ -372,4 +387,6 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
         ctx.viewport = previous_viewport
         for obj in (pack_target, *framebuffers, depth, *layers, pack_vao, vao, ibo, vbo):  # programs: the context's
             obj.release()
+        if tables is not None:
+            tables.release()
     return atlas

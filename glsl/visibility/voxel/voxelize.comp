@@ -39,8 +39,7 @@ bool voxel_covers(int record, vec3 v0, vec3 e1, vec3 e2, vec3 centre) {
              / (d00 * d11 - d01 * d01);  // the plane's point nearest the centre
     w = max(w, vec2(0.0));
     w /= max(1.0, w.x + w.y);
-    CutOut c = cut_out_at(record, w);
-    return c.coverage >= (c.mask ? c.cutoff : 0.5);
+    return cut_out_covers(cut_out_at(record, w));
 }
 #endif
 
