@@ -80,17 +80,26 @@ def card_quadrant_shadows(position: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return solid, clear & ~solid
 
 
-def test_a_masks_holes_show_what_is_behind_and_its_shadow_has_them_too(gl_ctx):
-    """The camera sees the ground through the card's cut-out quadrants and the card in the
-    others; the lamp lights the ground through the holes exactly and not through the card."""
-    mask = Pbr(base_color=(0.8, 0.8, 0.8), base_color_texture=Texture(QUADRANTS), alpha_mode="mask")
-    image, aovs = render(gl_ctx, (ground(), card(mask)))
+MASKED = Pbr(base_color=(0.8, 0.8, 0.8), base_color_texture=Texture(QUADRANTS), alpha_mode="mask")
+
+
+def masked_card_under_the_lamp(gl_ctx, visibility: str) -> dict[str, np.ndarray]:
+    """The MASKED card over the ground: asserts that the lamp lights the ground through its
+    cut-out quadrants exactly and not through its opaque ones; the AOVs of the render."""
+    image, aovs = render(gl_ctx, (ground(), card(MASKED)), visibility=visibility)
     solid, holes = card_quadrant_shadows(aovs["position"])
     on_ground = aovs["object"] == 0
     solid, holes = solid & on_ground, holes & on_ground
     assert solid.sum() > 20 and holes.sum() > 20
     assert image[solid].max() == 0.0
     np.testing.assert_allclose(image[holes], lit(aovs["position"])[holes], rtol=1e-4)
+    return aovs
+
+
+def test_a_masks_holes_show_what_is_behind_and_its_shadow_has_them_too(gl_ctx):
+    """The camera sees the ground through the card's cut-out quadrants and the card in the
+    others; the lamp lights the ground through the holes exactly and not through the card."""
+    aovs = masked_card_under_the_lamp(gl_ctx, "exact")
     # The camera: the card's own pixels are its opaque quadrants' only.
     seen = aovs["object"] == 1
     card_uv = aovs["position"][..., [0, 2]] + 0.5
@@ -104,14 +113,7 @@ def test_approximate_shadows_have_the_masks_holes(gl_ctx, visibility):
     the cube-map texels, where it covers, so the lamp lights the ground through its holes
     (half a unit wide; voxels of 0.003) and not through its opaque quadrants; before, the
     whole card shadowed."""
-    mask = Pbr(base_color=(0.8, 0.8, 0.8), base_color_texture=Texture(QUADRANTS), alpha_mode="mask")
-    image, aovs = render(gl_ctx, (ground(), card(mask)), visibility=visibility)
-    solid, holes = card_quadrant_shadows(aovs["position"])
-    on_ground = aovs["object"] == 0
-    solid, holes = solid & on_ground, holes & on_ground
-    assert solid.sum() > 20 and holes.sum() > 20
-    assert image[solid].max() == 0.0
-    np.testing.assert_allclose(image[holes], lit(aovs["position"])[holes], rtol=1e-4)
+    masked_card_under_the_lamp(gl_ctx, visibility)
 
 
 def near_edges(uv: np.ndarray, width: float = 0.03) -> np.ndarray:
