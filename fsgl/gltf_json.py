@@ -42,6 +42,11 @@ TEXTURE_INFOS = {"base_color_texture": ("pbrMetallicRoughness", "baseColorTextur
                  "emissive_texture": (None, "emissiveTexture")}
 
 
+# trimesh's PBRMaterial attribute of each Pbr texture field (TEXTURE_INFOS' keys).
+TRIMESH_TEXTURES = {"base_color_texture": "baseColorTexture", "metallic_roughness_texture": "metallicRoughnessTexture",
+                    "normal_texture": "normalTexture", "emissive_texture": "emissiveTexture"}
+
+
 @dataclass(frozen=True)
 class GltfMaterial:
     """One glTF material as its JSON says it; a factor is None where the file gives none.
@@ -74,6 +79,12 @@ class GltfMaterial:
         except Exception:  # a shape or type trimesh and numpy disagree on: no match
             return False
 
+    def has_textures_of(self, material: Any) -> bool:
+        """Whether it has a texture in exactly the slots where trimesh's PBRMaterial has one:
+        telling apart materials of equal factors by their maps."""
+        return all((key in self.wraps) == (getattr(material, attribute, None) is not None)
+                   for key, attribute in TRIMESH_TEXTURES.items())
+
 
 @dataclass(frozen=True)
 class GltfMaterials:
@@ -83,17 +94,22 @@ class GltfMaterials:
     materials: tuple[GltfMaterial | None, ...]
 
     def matching(self, material: Any) -> GltfMaterial | None:
-        """The glTF material trimesh's PBRMaterial ``material`` was read from: the file's only
-        material, or the one material of its name, and only where the factors agree; None
-        where that is ambiguous (unnamed materials, a shared name) or unreadable."""
+        """The glTF material trimesh's PBRMaterial ``material`` was read from, and only where
+        the factors agree: the file's only material, else the one material of its name, else
+        (unnamed materials, a shared name: trimesh keeps no material index) the one whose
+        factors and textures trimesh's hold -- or several that are all the same. None where
+        that is still ambiguous or unreadable."""
         if len(self.materials) == 1:
             found = self.materials[0]
-        else:
-            name = getattr(material, "name", None)
-            # trimesh keeps no material index: the name is the only key it keeps.
-            indices = [i for i, n in enumerate(self.names) if name is not None and n == name]
-            found = self.materials[indices[0]] if len(indices) == 1 else None
-        return found if found is not None and found.agrees_with(material) else None
+            return found if found is not None and found.agrees_with(material) else None
+        name = getattr(material, "name", None)
+        indices = [i for i, n in enumerate(self.names) if name is not None and n == name]
+        if len(indices) == 1:
+            found = self.materials[indices[0]]
+            return found if found is not None and found.agrees_with(material) else None
+        candidates = [m for m in self.materials if m is not None and m.agrees_with(material)
+                      and m.has_textures_of(material)]
+        return candidates[0] if candidates and all(m == candidates[0] for m in candidates) else None
 
 
 def read_materials(path: str | Path) -> GltfMaterials | None:

@@ -15,6 +15,7 @@ whose cells are several texels wide is flat away from the cells' borders (``insi
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ from fsgl.model import model_objects
 from fsgl.renderer import Renderer
 from fsgl.scene import Camera, Environment, Scene, SceneObject
 from fsgl.shared_constants import GGX_ALPHA_MIN
-from gltf_files import QUAD_POSITIONS, QUAD_UVS, quad_gltf, quad_obj
+from gltf_files import QUAD_POSITIONS, QUAD_UVS, quad_gltf, quad_obj, quads_gltf
 
 SIZE = 64
 # Straight on at the quad's centre: it spans 0.5 / (1.6 tan 19 deg) = 91% of the frame.
@@ -397,8 +398,6 @@ def test_a_16_bit_colour_texture_keeps_its_precision(renderer_of):
 # -- extensions and sidedness ----------------------------------------------------------------
 
 def test_required_extensions_fsgl_does_not_read_are_refused_and_used_ones_named(tmp_path):
-    import json
-
     from fsgl.errors import FsglError
 
     path = quad_gltf(tmp_path / "q.gltf", pbr())
@@ -419,6 +418,23 @@ def test_emissive_strength_multiplies_the_emissive_factor(tmp_path):
                 "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 6.0}}}
     (obj,) = model_objects(quad_gltf(tmp_path / "bright.gltf", material))
     assert obj.material.emissive == (6.0, 3.0, 1.5)
+
+
+def test_unnamed_materials_are_refined_by_what_they_hold(tmp_path):
+    """Two unnamed materials (trimesh's own exports name none, nor do many tools): each
+    quad's glTF-only values -- emissive strength, doubleSided -- reach its own material,
+    matched by factors and textures since no name can tell them apart."""
+    strong = {**pbr(), "emissiveFactor": [1.0, 0.5, 0.25], "doubleSided": True,
+              "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 6.0}}}
+    weak = {**pbr(), "emissiveFactor": [0.2, 0.2, 0.2],
+            "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 2.0}}}
+    path = quads_gltf(tmp_path / "two.gltf", [strong, weak])
+    header = json.loads(path.read_text())
+    header["extensionsUsed"] = ["KHR_materials_emissive_strength"]
+    path.write_text(json.dumps(header))
+    by_name = {obj.name: obj for obj in model_objects(path)}
+    assert by_name["quad0"].material.emissive == (6.0, 3.0, 1.5) and by_name["quad0"].double_sided
+    assert by_name["quad1"].material.emissive == pytest.approx((0.4, 0.4, 0.4)) and not by_name["quad1"].double_sided
 
 
 @pytest.mark.parametrize("double_sided", [True, False])

@@ -58,6 +58,7 @@ from fsgl.image_io import read_image, write_image
 from fsgl.metrics import interior_mask, mean_ratio, relative_mse
 from fsgl.model import DEFAULT_UP, UP_ROTATIONS, load_scene
 from fsgl.renderer import Renderer
+from fsgl.resources import ASSETS_DIR
 from fsgl.scene import Camera, Environment, Scene
 from fsgl.settings import RenderSettings
 
@@ -101,6 +102,48 @@ def check_blender_python(python: str) -> None:
     probe = subprocess.run([python, "-c", "import bpy"], capture_output=True, text=True)
     if probe.returncode != 0:
         fail(f"{python} cannot import bpy: pip install bpy into its venv")
+
+
+def card_check_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of the card checks against Cycles (check_cycles_alpha, _features)."""
+    parser.add_argument("--blender-python", required=True, help="a Python that imports bpy (Blender 4.2+)")
+    parser.add_argument("--env", type=Path, default=ASSETS_DIR / "env" / "clear_sky.exr")
+    parser.add_argument("--env-scale", type=float, default=0.3, help="the default scene's: the sunlit ground below 1")
+    parser.add_argument("--spp", type=int, default=1024)
+    parser.add_argument("--size", type=int, default=192)
+    parser.add_argument("--out", type=Path, default=None, help="a folder for the images (default: a temporary one)")
+
+
+def card_scene(args: argparse.Namespace, name: str, write: Callable[[Path], None]) -> tuple[Path, Path, Scene]:
+    """A card check's output folder, its model (``write`` makes OUT/cards.glb) and the scene
+    of it as `fsgl render` frames it (ground last), size x 3/4 size, under --env at
+    --env-scale; first a one-line exit where --blender-python cannot run Blender."""
+    check_blender_python(args.blender_python)
+    folder = output_folder(args.out, f"fsgl-{name}-")
+    model = folder / "cards.glb"
+    write(model)
+    scene = load_scene(model, width=args.size, height=int(args.size * 0.75))
+    return folder, model, scene.with_overrides(environment=Environment(path=args.env, scale=args.env_scale))
+
+
+def cycles_card_render(args: argparse.Namespace, scene: Scene, folder: Path, model: Path, name: str,
+                       ours: np.ndarray, **options: Any) -> np.ndarray:
+    """Cycles' render of a card check's scene at --spp (CyclesJob ``options``), written
+    beside fsgl's ``ours`` as OUT/NAME.png."""
+    job = CyclesJob(scene, [scene.camera], cycles_map(scene.environment, folder), folder / "cycles", model, **options)
+    job.add(0, args.spp, 1, name)
+    _, images = run_cycles(args.blender_python, job)
+    write_side_by_side(folder / f"{name}.png", [ours, images[name]])
+    return images[name]
+
+
+def print_regions(ours: np.ndarray, theirs: np.ndarray, regions: dict[str, np.ndarray]) -> None:
+    """One line per non-empty region: relative MSE and mean ratio of fsgl over Cycles."""
+    width = max(len(name) for name in regions) + 2
+    for name, region in regions.items():
+        if region.sum():
+            print(f"  {name:<{width}} relMSE {relative_mse(ours, theirs, region):.2e}   mean ratio "
+                  f"{mean_ratio(ours, theirs, region):.4f}   ({int(region.sum())} pixels)")
 
 
 def output_folder(out: Path | None, prefix: str) -> Path:

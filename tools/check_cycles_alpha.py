@@ -23,15 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from fsgl.materials import Pbr
-from fsgl.metrics import mean_ratio, relative_mse
-from fsgl.model import load_scene
 from fsgl.renderer import Renderer
-from fsgl.resources import ASSETS_DIR
-from fsgl.scene import Environment
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_cycles import (CyclesJob, check_blender_python, cycles_map, interior, output_folder,  # noqa: E402
-                          run_cycles, write_side_by_side)
+from bench_cycles import card_check_arguments, card_scene, cycles_card_render, interior, print_regions  # noqa: E402
 
 CHECKER_CELLS = 4
 
@@ -63,20 +58,10 @@ def write_cards(path: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--blender-python", required=True, help="a Python that imports bpy (Blender 4.2+)")
-    parser.add_argument("--env", type=Path, default=ASSETS_DIR / "env" / "clear_sky.exr")
-    parser.add_argument("--env-scale", type=float, default=0.3, help="the default scene's: the sunlit ground below 1")
-    parser.add_argument("--spp", type=int, default=1024)
-    parser.add_argument("--size", type=int, default=192)
+    card_check_arguments(parser)
     parser.add_argument("--transparent-bounces", type=int, default=8)
-    parser.add_argument("--out", type=Path, default=None, help="a folder for the images (default: a temporary one)")
     args = parser.parse_args()
-    check_blender_python(args.blender_python)
-    folder = output_folder(args.out, "fsgl-alpha-")
-    model = folder / "cards.glb"
-    write_cards(model)
-    scene = load_scene(model, width=args.size, height=int(args.size * 0.75))
-    scene = scene.with_overrides(environment=Environment(path=args.env, scale=args.env_scale))
+    folder, model, scene = card_scene(args, "alpha", write_cards)
     renderer = Renderer(scene)
     ours = renderer.render("reference", args.spp, pixel_filter="box")
     renderer.release()
@@ -88,21 +73,13 @@ def main() -> None:
     mask = interior(renderer, scene.camera)
     objects = renderer.aovs(["object"])["object"]
     renderer.release()
-    job = CyclesJob(scene, [scene.camera], cycles_map(scene.environment, folder), folder / "cycles", model,
-                    transparent_bounces=args.transparent_bounces)
-    job.add(0, args.spp, 1, "alpha")
-    _, images = run_cycles(args.blender_python, job)
-    theirs = images["alpha"]
-    write_side_by_side(folder / "alpha.png", [ours, theirs])
+    theirs = cycles_card_render(args, scene, folder, model, "alpha", ours, transparent_bounces=args.transparent_bounces)
     print(f"alpha cards {args.size}x{int(args.size * 0.75)}, {args.spp} spp each, {args.env.name}:")
     index = {obj.name: k for k, obj in enumerate(scene.objects)}
     regions = {"interior": mask, "mask card": mask & (objects == index["mask"]),
                "blend card": mask & (objects == index["blend"]),
                "ground (and the shadows)": mask & (objects == index["ground"])}
-    for name, region in regions.items():
-        if region.sum():
-            print(f"  {name:<26} relMSE {relative_mse(ours, theirs, region):.2e}   mean ratio "
-                  f"{mean_ratio(ours, theirs, region):.4f}   ({int(region.sum())} pixels)")
+    print_regions(ours, theirs, regions)
     print(f"images: {folder / 'alpha.png'} (fsgl | Cycles)")
 
 
