@@ -1,15 +1,16 @@
-"""glTF features against Blender's Cycles: vertex colours (COLOR_0), KHR_texture_transform and
-KHR_materials_emissive_strength, each renderer converged (Cycles runs in its own Python,
+"""glTF features against Blender's Cycles: vertex colours (COLOR_0), KHR_texture_transform,
+KHR_materials_emissive_strength and KHR_materials_unlit, each renderer converged (Cycles runs in its own Python,
 tools/cycles_render.py, through Blender's glTF importer).
 
 The model, written here as a .glb (trimesh writes the cards, this script adds what trimesh
-cannot to its JSON): three upright 1 x 1 cards on fsgl's ground, left to right
+cannot to its JSON): four upright 1 x 1 cards on fsgl's ground, left to right
 
 - "vertex colours": a white pbr card whose corners' COLOR_0 are red, green, blue and white
   (linear, multiplying the base colour);
 - "transform": a 4 x 4 checker base colour texture through KHR_texture_transform (offset
   (0.25, 0.1), rotation 0.4 rad, scale (1.5, 2));
-- "emissive": a dark card emitting (1, 0.5, 0.2) x KHR_materials_emissive_strength 4,
+- "emissive": a dark card emitting (1, 0.5, 0.2) x KHR_materials_emissive_strength 4;
+- "unlit": KHR_materials_unlit of base colour (0.3, 0.6, 0.9), shown as it is,
 
 under --env (default assets/env/clear_sky.exr at the default scene's scale 0.3). fsgl:
 `reference`, box pixel filter; Cycles: direct light, box filter. Printed: relative MSE and
@@ -36,7 +37,7 @@ from bench_cycles import card_check_arguments, card_scene, cycles_card_render, i
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from gltf_files import glb_bytes  # noqa: E402
 
-CARDS = ("vertex colours", "transform", "emissive")
+CARDS = ("vertex colours", "transform", "emissive", "unlit")
 CORNER_COLOURS = np.array([[1.0, 0.1, 0.1, 1.0], [0.1, 1.0, 0.1, 1.0], [0.1, 0.1, 1.0, 1.0], [1.0, 1.0, 1.0, 1.0]],
                           np.float32)
 TEXTURE_TRANSFORM = {"offset": [0.25, 0.1], "rotation": 0.4, "scale": [1.5, 2.0]}
@@ -58,10 +59,12 @@ def write_cards(path: Path) -> None:
         "transform": PBRMaterial(baseColorTexture=Image.fromarray(checker.astype(np.uint8), "RGB"), metallicFactor=0.0,
                                  roughnessFactor=0.8, doubleSided=True),
         "emissive": PBRMaterial(baseColorFactor=[20, 20, 20, 255], metallicFactor=0.0, roughnessFactor=0.8,
-                                emissiveFactor=EMISSIVE_FACTOR, doubleSided=True)}
+                                emissiveFactor=EMISSIVE_FACTOR, doubleSided=True),
+        "unlit": PBRMaterial(baseColorFactor=[77, 153, 230, 255], metallicFactor=0.0, roughnessFactor=0.8,
+                             doubleSided=True)}
     scene = trimesh.Scene()
     for k, name in enumerate(CARDS):
-        x = 1.3 * (k - 1)
+        x = 1.3 * (k - 1.5)
         vertices = np.array([[x - 0.5, 0.0, 0.0], [x + 0.5, 0.0, 0.0], [x + 0.5, 1.0, 0.0], [x - 0.5, 1.0, 0.0]])
         uvs = np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])  # trimesh's: v up
         card = trimesh.Trimesh(vertices, [[0, 1, 2], [0, 2, 3]], process=False,
@@ -74,7 +77,7 @@ def write_cards(path: Path) -> None:
 
 def _add_features(header: dict, binary: bytearray) -> None:
     """COLOR_0 on the vertex-coloured card (a new accessor at the binary's end), the transform
-    on the checker's texture info and the strength on the emissive material."""
+    on the checker's texture info, the strength on the emissive material, unlit on the last."""
     mesh_of = {node["name"]: node["mesh"] for node in header["nodes"] if "mesh" in node}
     primitive = header["meshes"][mesh_of["vertex colours"]]["primitives"][0]
     offset = (len(binary) + 3) // 4 * 4
@@ -89,8 +92,9 @@ def _add_features(header: dict, binary: bytearray) -> None:
     texture_info.setdefault("extensions", {})["KHR_texture_transform"] = TEXTURE_TRANSFORM
     material_of("emissive").setdefault("extensions", {})["KHR_materials_emissive_strength"] = {
         "emissiveStrength": EMISSIVE_STRENGTH}
+    material_of("unlit").setdefault("extensions", {})["KHR_materials_unlit"] = {}
     header["extensionsUsed"] = sorted(set(header.get("extensionsUsed", []))
-                                      | {"KHR_texture_transform", "KHR_materials_emissive_strength"})
+                                      | {"KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_materials_unlit"})
 
 
 def _glb_parts(data: bytes) -> tuple[dict, bytearray]:
