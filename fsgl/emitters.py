@@ -42,6 +42,7 @@ from fsgl.envmap import luminance
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_EMITTER_MATERIALS, BINDING_EMITTER_TRIANGLES, UNIT_EMITTER_ATLAS
 from fsgl.materials import ALPHA_MODES, Pbr, Texture, coverage_texture, is_cut_out, lights_others
+from fsgl.mesh import vertex_alphas, vertex_uvs
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
 EMITTER_TRIANGLE_RECORD = 6
@@ -86,8 +87,8 @@ class EmitterTables:
         atlas, place_list = pack_atlas([reduced(image) for image in linear.values()], max_side,
                                        "the emissive surfaces' textures")
         places = dict(zip(textures, place_list))
-        uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.vertices), 2), np.float32)
-        alphas = mesh.colors[:, 3] if mesh.colors is not None else np.ones(len(mesh.vertices), np.float32)
+        uvs = vertex_uvs(mesh)
+        alphas = vertex_alphas(mesh)
         blocks, weights, material_rows = [], [], []
         for number, k in enumerate(emitting):
             material = geometry.materials[k]

@@ -99,13 +99,10 @@ class GltfMaterials:
         (unnamed materials, a shared name: trimesh keeps no material index) the one whose
         factors and textures trimesh's hold -- or several that are all the same. None where
         that is still ambiguous or unreadable."""
-        if len(self.materials) == 1:
-            found = self.materials[0]
-            return found if found is not None and found.agrees_with(material) else None
         name = getattr(material, "name", None)
-        indices = [i for i, n in enumerate(self.names) if name is not None and n == name]
-        if len(indices) == 1:
-            found = self.materials[indices[0]]
+        named = [m for m, n in zip(self.materials, self.names) if name is not None and n == name]
+        if len(self.materials) == 1 or len(named) == 1:
+            found = self.materials[0] if len(self.materials) == 1 else named[0]
             return found if found is not None and found.agrees_with(material) else None
         candidates = [m for m in self.materials if m is not None and m.agrees_with(material)
                       and m.has_textures_of(material)]

@@ -345,6 +345,21 @@ def scene_parts(scene: trimesh.Scene, source: str = "mesh") -> list[ScenePart]:
     return parts
 
 
+def vertex_uvs(mesh: Mesh) -> np.ndarray:
+    """(V, 2) texture coordinates, zeros where the mesh has none."""
+    return np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs is None else mesh.uvs
+
+
+def vertex_tangents(mesh: Mesh) -> np.ndarray:
+    """(V, 4) tangents with handedness, zeros (no normal mapping) where the mesh has none."""
+    return np.zeros((len(mesh.vertices), 4), np.float32) if mesh.tangents is None else mesh.tangents
+
+
+def vertex_alphas(mesh: Mesh) -> np.ndarray:
+    """(V,) the vertex colours' alpha, ones where the mesh has no vertex colours."""
+    return np.ones(len(mesh.vertices), np.float32) if mesh.colors is None else mesh.colors[:, 3]
+
+
 def concatenate(parts: list[Mesh]) -> Mesh:
     """One mesh of ``parts``; it has uvs (tangents) if any part has, zeros for the others'."""
     offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])

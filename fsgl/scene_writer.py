@@ -47,12 +47,7 @@ def save_scene(scene: Scene, path: str | Path) -> list[Path]:
     folder = Path(os.path.abspath(check_writable_folder(path)))
     lines = ["# A fsgl scene (docs/conventions.md 5): edit it and render it with `fsgl render`.", "",
              "[camera]"]
-    camera = scene.camera
-    lines += [f"eye = {_numbers(camera.eye)}", f"target = {_numbers(camera.target)}",
-              f"up = {_numbers(camera.up)}", f"fov_y = {_number(camera.fov_y)}",
-              f"width = {int(camera.width)}", f"height = {int(camera.height)}"]
-    if camera.orthographic:
-        lines += [f"projection = {_string(camera.projection)}", f"ortho_height = {_number(camera.ortho_height)}"]
+    lines += [f"{key} = {_value(value)}" for key, value in scene.camera.as_dict().items()]
     lines += ["", "[environment]"]
     env = scene.environment
     if env.path is not None:
@@ -262,6 +257,16 @@ def _number(value: float) -> str:
     if not math.isfinite(number):
         raise FsglError(f"cannot save the scene: {value} is not a finite number")
     return repr(number)  # the shortest text that reads back as the same float
+
+
+def _value(value: list[float] | str | int | float) -> str:
+    """One of Camera.as_dict's values as TOML: a list of numbers, a string, an integer (pixels)
+    or a number."""
+    if isinstance(value, list):
+        return _numbers(value)
+    if isinstance(value, str):
+        return _string(value)
+    return str(value) if isinstance(value, int) and not isinstance(value, bool) else _number(value)
 
 
 def _numbers(values: Sequence[float] | None) -> str:

@@ -13,7 +13,7 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
-from fsgl.mesh import Mesh
+from fsgl.mesh import vertex_tangents, vertex_uvs
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_FACE_NORMALS, BINDING_FACE_OFFSETS
 from fsgl.gl.texel_textures import texel_size, texel_texture
@@ -72,16 +72,6 @@ def check_face_count(ctx: moderngl.Context, count: int) -> None:
     if limit and count * FACE_NORMAL_BYTES > limit:
         raise FsglError(f"the scene has {count} triangles; this OpenGL driver's storage blocks hold the "
                         f"face normals of at most {limit // FACE_NORMAL_BYTES}; use fewer triangles")
-
-
-def vertex_uvs(mesh: Mesh) -> np.ndarray:
-    """(V, 2) texture coordinates, zeros where the mesh has none."""
-    return np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs is None else mesh.uvs
-
-
-def vertex_tangents(mesh: Mesh) -> np.ndarray:
-    """(V, 4) tangents with handedness, zeros (no normal mapping) where the mesh has none."""
-    return np.zeros((len(mesh.vertices), 4), np.float32) if mesh.tangents is None else mesh.tangents
 
 
 def coverage_seed(jitter: tuple[float, float]) -> int:

@@ -60,6 +60,7 @@ class OrbitCamera:
 
     def __init__(self, home: Camera) -> None:
         self.home = home
+        self.home_distance = float(np.linalg.norm(np.subtract(home.eye, home.target)))  # the orbit's at home
         self.reset()
 
     def reset(self) -> None:
@@ -107,8 +108,7 @@ class OrbitCamera:
     def zoom(self, steps: float) -> None:
         if steps == 0:
             return
-        home_distance = float(np.linalg.norm(np.subtract(self.home.eye, self.home.target)))
-        distance = max(self.distance * ZOOM_PER_STEP ** steps, MIN_DISTANCE * home_distance)
+        distance = max(self.distance * ZOOM_PER_STEP ** steps, MIN_DISTANCE * self.home_distance)
         self.offset = _unit(self.offset) * distance
         self.touched = True
 
@@ -116,8 +116,7 @@ class OrbitCamera:
         """The height the view spans at the target, world units: an orthographic camera's
         grows and shrinks with the orbit's distance, so that zooming zooms it too."""
         if self.home.orthographic:
-            home_distance = float(np.linalg.norm(np.subtract(self.home.eye, self.home.target)))
-            return self.home.ortho_height * self.distance / home_distance
+            return self.home.ortho_height * self.distance / self.home_distance
         return 2.0 * self.distance * math.tan(math.radians(self.home.fov_y) / 2.0)
 
     def camera(self, width: int, height: int) -> Camera:

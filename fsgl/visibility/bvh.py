@@ -210,7 +210,7 @@ def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
           options: VisibilityOptions) -> BvhTextures:
     """The mode's structure (fsgl.visibility): the scene's BVH, uploaded to ``ctx``."""
     check_triangle_count(ctx, len(geometry.mesh.faces))
-    coverage = CoverageTables.of(geometry, int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 16384))
+    coverage = CoverageTables.for_context(ctx, geometry)
     records = coverage.triangle_records if coverage is not None else None
     return build_bvh(geometry.triangles, records).upload(ctx, coverage)
 

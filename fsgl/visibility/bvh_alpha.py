@@ -32,6 +32,7 @@ import numpy as np
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_ALPHA_MATERIALS, BINDING_ALPHA_TRIANGLES, UNIT_ALPHA_ATLAS
 from fsgl.materials import ALPHA_MODES, Pbr, Texture, Unlit, coverage_texture, is_cut_out
+from fsgl.mesh import vertex_alphas, vertex_uvs
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
 ALPHA_TRIANGLE_RECORD = 3
@@ -65,8 +66,8 @@ class CoverageTables:
         atlas, place_list = pack_atlas([t.rgba8()[..., 3:] for t in textures.values()], max_side,
                                        "the cut-out materials' alpha")
         places = dict(zip(textures, place_list))
-        uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.vertices), 2), np.float32)
-        alphas = mesh.colors[:, 3] if mesh.colors is not None else np.ones(len(mesh.vertices), np.float32)
+        uvs = vertex_uvs(mesh)
+        alphas = vertex_alphas(mesh)
         records = np.zeros(len(mesh.faces), np.float32)
         triangle_blocks, material_rows = [], []
         for number, k in enumerate(cut_out):
@@ -85,6 +86,11 @@ class CoverageTables:
             material_rows.append(_material_record(material, places.get(id(coverage_texture(material)))))
         object_materials = tuple(cut_out.index(k) if k in cut_out else -1 for k in range(len(geometry.materials)))
         return CoverageTables(records, object_materials, np.concatenate(triangle_blocks), np.stack(material_rows), atlas)
+
+    @staticmethod
+    def for_context(ctx: moderngl.Context, geometry: SceneGeometry) -> "CoverageTables | None":
+        """``of`` with the atlas side the context's driver allows (GL_MAX_TEXTURE_SIZE)."""
+        return CoverageTables.of(geometry, int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 16384))
 
     def upload(self, ctx: moderngl.Context) -> AtlasBuffers:
         return AtlasBuffers.upload(ctx, self.triangles, self.materials, self.atlas,

@@ -74,6 +74,7 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_CUBE_OBJECTS, CUBE_LAYER_UNITS, UNIT_CUBE_ATLAS
 from fsgl.gl.uniforms import set_uniform
+from fsgl.mesh import vertex_alphas, vertex_uvs
 from fsgl.visibility.bvh_alpha import CoverageTables
 from fsgl.visibility.interface import DEFAULT_CUBE_FACE_SIZE, VisibilityOptions
 
@@ -318,19 +319,21 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
                   layout: AtlasLayout) -> moderngl.Texture:
     """Depth-peel LAYERS distance layers of every object's six faces, then pack them
     into one RGBA32F texture. Restores the framebuffer, viewport and depth test."""
-    coverage = CoverageTables.of(geometry, int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 16384))
+    coverage = CoverageTables.for_context(ctx, geometry)
     faces_program = loader.program("visibility/cube/face.vert", "visibility/cube/face.frag",
                                    {"CUBE_ALPHA": int(coverage is not None)})
     pack_program = loader.program("lighting/fullscreen.vert", "visibility/cube/pack.frag")
     mesh = geometry.mesh
-    uvs = mesh.uvs if mesh.uvs is not None else np.zeros((len(mesh.vertices), 2), np.float32)
-    alphas = mesh.colors[:, 3:] if mesh.colors is not None else np.ones((len(mesh.vertices), 1), np.float32)
-    vbo = ctx.buffer(np.hstack([mesh.vertices, uvs, alphas]).astype(np.float32).tobytes())
+    uvs = vertex_uvs(mesh)
+    vbo = ctx.buffer(np.column_stack([mesh.vertices, uvs, vertex_alphas(mesh)]).astype(np.float32).tobytes())
     ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
     attributes = ("in_position", "in_uv", "in_alpha") if coverage is not None else ("in_position",)
     vao = ctx.vertex_array(faces_program, [(vbo, "3f 2f 1f" if coverage is not None else "3f 12x", *attributes)],
                            index_buffer=ibo)
     tables = coverage.upload(ctx) if coverage is not None else None
+    # Each object's cut-out material record (-1: opaque), for its draws.
+    cut_out = [-1 if coverage is None else coverage.object_materials[geometry.object_faces.index(faces)]
+               for faces in objects]
     pack_vao = ctx.vertex_array(pack_program, [])
     layers = [ctx.texture(layout.size, 1, dtype="f4") for _ in range(LAYERS)]
     depth = ctx.depth_renderbuffer(layout.size)
@@ -353,9 +356,7 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
             if tables is not None:
                 tables.bind()
             for k, (faces, placement) in enumerate(zip(objects, placements)):
-                if coverage is not None:
-                    material = coverage.object_materials[geometry.object_faces.index(faces)]
-                    set_uniform(faces_program, "cut_out_material", material)
+                set_uniform(faces_program, "cut_out_material", cut_out[k], optional=coverage is None)
                 faces_program["cube_centre"].value = tuple(float(x) for x in placement.centre)
                 faces_program["cube_rotation"].write(placement.rotation.T.astype("f4").tobytes())
                 faces_program["depth_scale"].value = 1.0 / placement.far

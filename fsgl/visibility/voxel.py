@@ -139,7 +139,7 @@ class VoxelGrid:
         # (llvmpipe: 128 MiB, 2.8M triangles): marking voxels is order-independent.
         limit = int(ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE") or 0) or 2**62
         per_batch, jobs_per_batch = limit // TRIANGLE_BYTES, limit // JOB_BYTES
-        coverage = CoverageTables.of(geometry, int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 16384))
+        coverage = CoverageTables.for_context(ctx, geometry)
         # The context's program: not released here.
         program = loader.compute("visibility/voxel/voxelize.comp", {"VOXEL_ALPHA": int(coverage is not None)})
         self.bind(program, VOXELIZE_UNIFORMS)

@@ -23,17 +23,27 @@ void shadow_rays_begin(uint key) {
     bvh_rays_begin(key);  // a "blend" surface's decisions (exact mode)
 }
 
-uniform float shadow_offset;  // the cube mode's, along the normal: 1e-4 x the scene diagonal (fsgl/geometry.py)
+uniform float shadow_offset;  // the cube mode's, along the normal (fsgl/geometry.py: CUBE_SHADOW_OFFSET_RELATIVE)
 
 const float UNLIMITED = 1e30;  // a shadow ray's t_max toward the environment
 
+// Where the exact and cube modes' rays start: off the surface along its normal, by its
+// triangle's own offset (exact) or by the cube mode's.
+vec3 moved_origin(vec3 position, vec3 normal, float offset) {
+#if VISIBILITY == VISIBILITY_CUBE
+    return position + normal * shadow_offset;
+#else
+    return position + normal * offset;
+#endif
+}
+
 bool occluded_within(vec3 position, vec3 normal, float offset, vec3 w, float t_max) {
 #if VISIBILITY == VISIBILITY_EXACT
-    return bvh_occluded(position + normal * offset, w, t_max);
+    return bvh_occluded(moved_origin(position, normal, offset), w, t_max);
 #elif VISIBILITY == VISIBILITY_VOXEL
     return voxel_occluded(position, normal, w, t_max);
 #elif VISIBILITY == VISIBILITY_CUBE
-    return cube_occluded(position + normal * shadow_offset, w, t_max);
+    return cube_occluded(moved_origin(position, normal, offset), w, t_max);
 #elif VISIBILITY == VISIBILITY_NONE
     return false;  // no shadows: tools/bench_visibility.py times the pass without visibility
 #else
@@ -52,11 +62,7 @@ bool occluded(vec3 position, vec3 normal, float offset, vec3 w) {
 // target's own voxels lie.
 bool occluded_to_point(vec3 position, vec3 normal, float offset, vec3 target) {
 #if VISIBILITY == VISIBILITY_EXACT || VISIBILITY == VISIBILITY_CUBE
-#if VISIBILITY == VISIBILITY_EXACT
-    vec3 origin = position + normal * offset;
-#else
-    vec3 origin = position + normal * shadow_offset;
-#endif
+    vec3 origin = moved_origin(position, normal, offset);
     vec3 to_target = target - origin;
     float distance = length(to_target);
     if (!(distance > 0.0)) return false;
