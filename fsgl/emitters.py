@@ -19,9 +19,11 @@ makes it (its emission is seen by camera rays only).
 Layout (storage buffers of vec4, fsgl/gl/bindings.py):
 
 - ``triangles``: EMITTER_TRIANGLE_RECORD vec4s each, [v0, cdf], [v1 - v0, area],
-  [v2 - v0, material], [uv0, uv1], [uv2, front only, 0], [a0, a1, a2, 0]: the world-space
-  corners, the cumulative probability up to and including this triangle, its texture
-  coordinates and its corners' vertex alphas (1 without vertex colours);
+  [v2 - v0, material], [uv0, uv1], [uv2, front only, 0], [a0, a1, a2, 0], [cuv0, cuv1],
+  [cuv2, 0, 0]: the world-space corners, the cumulative probability up to and including
+  this triangle, its texture coordinates in the set the emission texture reads, its
+  corners' vertex alphas (1 without vertex colours), and the coordinates in the set the
+  coverage texture reads (Texture.uv_set; the two differ only where the file says so);
 - ``materials``: EMITTER_MATERIAL_RECORD vec4s each, [emission factor, has a texture],
   [atlas place], [wrap s, wrap t, 0, 0], the two rows of the texture transform; then
   [alpha mode, cutoff, base alpha, has a coverage texture] and that texture's four rows
@@ -41,11 +43,11 @@ import numpy as np
 from fsgl.envmap import luminance
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_EMITTER_MATERIALS, BINDING_EMITTER_TRIANGLES, UNIT_EMITTER_ATLAS
-from fsgl.materials import ALPHA_MODES, Pbr, Texture, coverage_texture, is_cut_out, lights_others
-from fsgl.mesh import vertex_alphas, vertex_uvs
+from fsgl.materials import ALPHA_MODES, Material, Pbr, Texture, cut_out_texture, lights_others
+from fsgl.mesh import vertex_alphas
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
-EMITTER_TRIANGLE_RECORD = 6
+EMITTER_TRIANGLE_RECORD = 8
 EMITTER_MATERIAL_RECORD = 10
 EMITTER_SAMPLE_SHARE = 4  # a pass's emitter samples: ceil(M / this), at least 1
 WEIGHT_IMAGE_SIDE = 64     # a texture's mean over a triangle is read from one this small
@@ -80,14 +82,15 @@ class EmitterTables:
         for k in emitting:
             material = geometry.materials[k]
             for texture in (material.gpu_textures().get("emission"),
-                            coverage_texture(material) if is_cut_out(material) else None):  # type: ignore[arg-type]
+                            cut_out_texture(material)):
                 if texture is not None:
                     textures.setdefault(id(texture), texture)
         linear = {key: t.linear(srgb=True).astype(np.float32) for key, t in textures.items()}  # decoded once
         atlas, place_list = pack_atlas([reduced(image) for image in linear.values()], max_side,
                                        "the emissive surfaces' textures")
         places = dict(zip(textures, place_list))
-        uvs = vertex_uvs(mesh)
+        uvs = geometry.texture_uvs(emissive_texture)  # each object's in the set its textures read
+        coverage_uvs = geometry.texture_uvs(cut_out_texture)
         alphas = vertex_alphas(mesh)
         blocks, weights, material_rows = [], [], []
         for number, k in enumerate(emitting):
@@ -104,6 +107,8 @@ class EmitterTables:
             block[:, 4, :2] = uvs[faces][:, 2]
             block[:, 4, 2] = not geometry.double_sided[k]
             block[:, 5, :3] = alphas[faces]
+            block[:, 6] = coverage_uvs[faces][:, :2].reshape(-1, 4)
+            block[:, 7, :2] = coverage_uvs[faces][:, 2]
             blocks.append(block)
             texture = material.emissive_texture
             brightness = 1.0 if texture is None else texture_brightness(texture, linear[id(texture)], uvs[faces])
@@ -124,6 +129,10 @@ class EmitterTables:
                                    (BINDING_EMITTER_TRIANGLES, BINDING_EMITTER_MATERIALS, UNIT_EMITTER_ATLAS))
 
 
+def emissive_texture(material: Material) -> Texture | None:
+    return material.emissive_texture if isinstance(material, Pbr) else None
+
+
 def _material_record(material: Pbr, places: dict[int, Place]) -> np.ndarray:
     """[emission factor, has a texture], its sampler rows; then [alpha mode, cutoff, base
     alpha, has a coverage texture] and the coverage texture's sampler rows (a cut-out
@@ -132,7 +141,7 @@ def _material_record(material: Pbr, places: dict[int, Place]) -> np.ndarray:
     texture = material.emissive_texture
     record[0] = (*material.emissive, texture is not None)
     record[1:5] = sampler_rows(texture, places.get(id(texture)))
-    coverage = coverage_texture(material) if is_cut_out(material) else None
+    coverage = cut_out_texture(material)
     if coverage is not None and not coverage.has_alpha:
         coverage = None  # base_alpha alone
     record[5] = (ALPHA_MODES.index(material.alpha_mode), material.alpha_cutoff, material.base_alpha,

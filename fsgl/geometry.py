@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Callable
 
 import numpy as np
 
-from fsgl.materials import Material, lights_others
+from fsgl.materials import Material, Texture, lights_others
 from fsgl.materials.material import DIFFUSE
-from fsgl.mesh import Mesh, concatenate
+from fsgl.mesh import Mesh, concatenate, texture_uvs, vertex_uvs
 from fsgl.scene import Scene
 
 # `exact` shadow rays start this many float32 ulps of their triangle's largest |coordinate| off
@@ -102,6 +103,19 @@ class SceneGeometry:
         """(F,) float32: each face's `exact` shadow-ray offset (``shadow_offsets``), written
         by the G-buffer pass to material.w of its pixels."""
         return shadow_offsets(self.triangles)
+
+    def texture_uvs(self, texture_of: Callable[[Material], Texture | None]) -> np.ndarray:
+        """(V, 2) each vertex's texture coordinates in the set that its object's texture
+        ``texture_of(material)`` reads (Texture.uv_set; set 0 where it has none): the
+        objects' vertices are their own in the concatenated mesh."""
+        uvs = vertex_uvs(self.mesh)
+        for material, faces in zip(self.materials, self.object_faces):
+            texture = texture_of(material)
+            if texture is not None and texture.uv_set != 0:
+                uvs = uvs.copy() if uvs is self.mesh.uvs else uvs
+                corners = self.mesh.faces[faces].ravel()
+                uvs[corners] = texture_uvs(self.mesh, texture)[corners]
+        return uvs
 
     def cube_shadow_offset(self) -> float:
         """The `cube` mode's origin offset: CUBE_SHADOW_OFFSET_RELATIVE of the diagonal."""

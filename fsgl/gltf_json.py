@@ -35,6 +35,8 @@ READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM, UNLIT, LIGHTS_PUNCTUAL)
 # Read by trimesh's importer, which converts it to metallic-roughness: an approximation.
 APPROXIMATED_EXTENSIONS = ("KHR_materials_pbrSpecularGlossiness",)
 GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"
+SECOND_UV_SET = "TEXCOORD_1"
+KEPT_SECOND_UV_SET = "_TEXCOORD_1"  # what with_second_uv_set_kept renames it
 # Pbr's texture fields and where a glTF material keeps each texture's info.
 TEXTURE_INFOS = {"base_color_texture": ("pbrMetallicRoughness", "baseColorTexture"),
                  "metallic_roughness_texture": ("pbrMetallicRoughness", "metallicRoughnessTexture"),
@@ -65,6 +67,8 @@ class GltfMaterial:
     # KHR_texture_transform of each texture that has one, by Pbr texture field (Texture.transform).
     transforms: dict[str, tuple[float, float, float, float, float]] = field(default_factory=dict)
     unlit: bool = False  # KHR_materials_unlit
+    # The texture coordinate set (texCoord: 0 or 1) of each texture it has, by Pbr texture field.
+    uv_sets: dict[str, int] = field(default_factory=dict)
 
     def agrees_with(self, material: Any) -> bool:
         """Whether trimesh's PBRMaterial holds this material's factors (the base colour as
@@ -141,6 +145,47 @@ def check_extensions(header: dict | None, what: str) -> None:
                       f"conversion)", stacklevel=3)
 
 
+@dataclass(frozen=True)
+class RenamedGltf:
+    """A glTF file with its JSON changed, for trimesh to read from memory (file_type, and
+    the folder its external buffers and images are resolved from)."""
+
+    data: bytes
+    file_type: str  # "glb" or "gltf"
+    folder: Path
+
+
+def with_second_uv_set_kept(path: str | Path) -> RenamedGltf | None:
+    """The file with each primitive's TEXCOORD_1 renamed KEPT_SECOND_UV_SET: trimesh's
+    reader drops TEXCOORD_1 but keeps application-specific attributes ("_" names), in the
+    order of the primitive's vertices (fsgl.mesh reads it as Mesh.uvs1). None where no
+    primitive has a TEXCOORD_1 or the file is not readable as glTF (trimesh reads it as it is)."""
+    header = read_json(path)
+    if header is None or not any(SECOND_UV_SET in p.get("attributes", {})
+                                 for m in _list(header.get("meshes")) for p in _list(m.get("primitives"))
+                                 if isinstance(p, dict) and isinstance(p.get("attributes"), dict)):
+        return None
+    for mesh in header["meshes"]:
+        for primitive in _list(mesh.get("primitives")):
+            attributes = primitive.get("attributes") if isinstance(primitive, dict) else None
+            if isinstance(attributes, dict) and SECOND_UV_SET in attributes:
+                attributes[KEPT_SECOND_UV_SET] = attributes.pop(SECOND_UV_SET)
+    text = json.dumps(header).encode("utf-8")
+    path = Path(path)
+    raw = path.read_bytes()
+    if raw[:4] != GLB_MAGIC:
+        return RenamedGltf(text, "gltf", path.parent)
+    length = struct.unpack("<I", raw[12:16])[0]
+    text += b" " * ((4 - len(text) % 4) % 4)  # chunks are 4-byte aligned, JSON padded with spaces
+    rest = raw[20 + length:]  # the BIN chunk and any others, as they were
+    body = struct.pack("<II", len(text), GLB_JSON_CHUNK) + text + rest
+    return RenamedGltf(raw[:8] + struct.pack("<I", 12 + len(body)) + body, "glb", path.parent)
+
+
+def _list(value: Any) -> list:
+    return value if isinstance(value, list) else []
+
+
 def read_json(path: str | Path) -> dict | None:
     """A glTF's JSON: a .gltf's text, or a .glb's first chunk (12-byte header, then the
     chunk's length and type, u32 little-endian); None where it is not readable as such."""
@@ -169,7 +214,7 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
     guess)."""
     try:
         pbr = material.get("pbrMetallicRoughness", {})
-        wraps, transforms = {}, {}
+        wraps, transforms, uv_sets = {}, {}, {}
         for key, (parent, info_key) in TEXTURE_INFOS.items():
             info = (material if parent is None else pbr).get(info_key)
             if info is not None:
@@ -177,9 +222,12 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
                 transform = info.get("extensions", {}).get(TEXTURE_TRANSFORM)
                 if transform is not None:
                     transforms[key] = _transform(transform)
-                if info.get("texCoord", 0) != 0 or (transform or {}).get("texCoord", 0) != 0:
+                # KHR_texture_transform's texCoord, where it has one, overrides the texture's.
+                uv_set = _index((transform or {}).get("texCoord", info.get("texCoord", 0)))
+                if uv_set > 1:
                     warnings.warn(f"{material.get('name', 'a material')}: {info_key} uses texture coordinate "
-                                  f"set 1, which fsgl does not read; set 0 is used", stacklevel=4)
+                                  f"set {uv_set}; fsgl reads sets 0 and 1, set 0 is used", stacklevel=4)
+                uv_sets[key] = uv_set if uv_set <= 1 else 0
         normal = material.get("normalTexture") or {}
         strength = material.get("extensions", {}).get(EMISSIVE_STRENGTH, {}).get("emissiveStrength", 1.0)
         double_sided = material.get("doubleSided", False)
@@ -193,7 +241,7 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
             emissive=_numbers(material.get("emissiveFactor"), (3,)),
             normal_scale=1.0 if normal.get("scale") is None else _number(normal["scale"]),
             wraps=wraps, emissive_strength=float(strength), double_sided=double_sided, transforms=transforms,
-            unlit=UNLIT in material.get("extensions", {}))
+            unlit=UNLIT in material.get("extensions", {}), uv_sets=uv_sets)
     except (AttributeError, KeyError, IndexError, TypeError, ValueError):
         return None
 

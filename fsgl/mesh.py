@@ -8,20 +8,29 @@ glTF's on load and keeps an OBJ's ``vt``), so they are flipped once, here, on th
 
 from __future__ import annotations
 
+import io
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from fsgl.errors import FsglError
+from fsgl.gltf_json import KEPT_SECOND_UV_SET, with_second_uv_set_kept
 from fsgl.image_io import srgb_decode
 from fsgl.ply import read_ply_triangles
 
 if TYPE_CHECKING:  # trimesh is imported where a file needs it: it takes a second
     import trimesh
+
+    from fsgl.materials import Texture
+
+
+# A PLY's texture coordinate sets' vertex properties (trimesh's convention, t = 1 - v): set 0
+# what trimesh reads as uv, set 1 fsgl's own (PLY has no standard name for a second set).
+PLY_UV_NAMES = (("s", "t"), ("s1", "t1"))
 
 
 @dataclass(frozen=True)
@@ -37,6 +46,10 @@ class Mesh:
     ``colors`` (V, 4): linear RGBA that multiplies the material's colour (glTF's COLOR_0; a
     PLY's, OBJ's or OFF's vertex colours, sRGB-decoded as those files mean them); a part
     without them is white in a concatenated mesh.
+
+    ``uvs1`` (V, 2): a second texture coordinate set (glTF's TEXCOORD_1), which a Texture of
+    ``uv_set`` 1 reads (texture_uvs). The tangents follow set 0 unless ``with_tangents_of``
+    made them follow set 1 (where the normal map reads that one).
     """
 
     vertices: np.ndarray  # (V, 3) float32
@@ -45,11 +58,13 @@ class Mesh:
     uvs: np.ndarray | None = None       # (V, 2) float32
     tangents: np.ndarray | None = None  # (V, 4) float32
     colors: np.ndarray | None = None    # (V, 4) float32, linear
+    uvs1: np.ndarray | None = None      # (V, 2) float32
 
     @staticmethod
     def create(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray | None = None,
                source: str = "mesh", uvs: np.ndarray | None = None,
-               tangents: np.ndarray | None = None, colors: np.ndarray | None = None) -> "Mesh":
+               tangents: np.ndarray | None = None, colors: np.ndarray | None = None,
+               uvs1: np.ndarray | None = None) -> "Mesh":
         """Validate arrays; compute smooth area-weighted normals where none are given, and
         tangents from the texture coordinates where there are some and no tangents.
 
@@ -101,7 +116,22 @@ class Mesh:
             if tangents is None:
                 tangents = tangents_from_uvs(vertices, normals, uvs, faces)
             tangents = tangents.astype(np.float32)
-        return Mesh(vertices, normals, faces.astype(np.int32), uvs, tangents, _usable_colors(colors, len(vertices), source))
+        uvs1 = _usable_uvs(uvs1, len(vertices), f"{source} (set 1)")
+        return Mesh(vertices, normals, faces.astype(np.int32), uvs, tangents, _usable_colors(colors, len(vertices), source),
+                    None if uvs1 is None else uvs1.astype(np.float32))
+
+    def with_tangents_of(self, uv_set: int) -> "Mesh":
+        """This mesh with its tangents along texture coordinate set ``uv_set``'s +u (the set
+        a normal map reads); itself where they already are, or it has no such set."""
+        if uv_set == 0 or self.uvs1 is None:
+            return self
+        return replace(self, tangents=tangents_from_uvs(self.vertices, self.normals, self.uvs1,
+                                                        self.faces).astype(np.float32))
+
+    @property
+    def uv_sets(self) -> tuple[int, ...]:
+        """The texture coordinate sets it has (Texture.uv_set): (0,), (0, 1), (1,) or ()."""
+        return tuple(k for k, uvs in enumerate((self.uvs, self.uvs1)) if uvs is not None)
 
     def transformed(self, matrix: np.ndarray) -> "Mesh":
         """This mesh under a 4×4 object-to-world matrix (normals by the inverse transpose,
@@ -121,7 +151,7 @@ class Mesh:
             w = self.tangents[:, 3:].astype(np.float64) * np.sign(det)
             tangents = np.hstack([_orthonormal_tangents(t, n), w]).astype(np.float32)
         return Mesh(v.astype(np.float32), n.astype(np.float32), np.ascontiguousarray(faces),
-                    self.uvs, tangents, self.colors)
+                    self.uvs, tangents, self.colors, self.uvs1)
 
     @property
     def bounds(self) -> np.ndarray:
@@ -247,7 +277,30 @@ def _file_uvs(geometry: trimesh.Trimesh) -> np.ndarray | None:
 
 def _from_trimesh(geometry: trimesh.Trimesh, source: str) -> Mesh:
     return Mesh.create(geometry.vertices, geometry.faces, _file_normals(geometry), source,
-                       uvs=_file_uvs(geometry), colors=_file_colors(geometry, source))
+                       uvs=_file_uvs(geometry), colors=_file_colors(geometry, source), uvs1=_file_uvs1(geometry))
+
+
+def _file_uvs1(geometry: trimesh.Trimesh) -> np.ndarray | None:
+    """A second texture coordinate set, glTF's (v down): a glTF's TEXCOORD_1 (kept by
+    read_geometry under another name, glTF's already) or a PLY's s1, t1 (trimesh's
+    convention, as fsgl.scene_writer writes them)."""
+    kept = (getattr(geometry, "vertex_attributes", None) or {}).get(KEPT_SECOND_UV_SET)
+    if kept is not None:
+        return np.asarray(kept, dtype=np.float64)
+    raw, names = _ply_vertex_names(geometry) or (None, set())
+    s, t = PLY_UV_NAMES[1]
+    if not {s, t} <= names:
+        return None
+    return np.column_stack([np.asarray(raw[s], np.float64).reshape(-1), 1.0 - np.asarray(raw[t], np.float64).reshape(-1)])
+
+
+def _ply_vertex_names(geometry: trimesh.Trimesh) -> tuple[Any, set[str]] | None:
+    """A PLY's raw vertex data as trimesh keeps it, and its column names; None for other files."""
+    raw = geometry.metadata.get("_ply_raw", {}).get("vertex", {}).get("data") if geometry.metadata else None
+    if raw is None:
+        return None
+    # trimesh keeps a binary PLY's vertices as one structured array, an ASCII one's as a dict of columns.
+    return raw, set(raw) if isinstance(raw, dict) else set(getattr(getattr(raw, "dtype", None), "names", None) or ())
 
 
 def _file_colors(geometry: trimesh.Trimesh, source: str) -> np.ndarray | None:
@@ -262,9 +315,7 @@ def _file_colors(geometry: trimesh.Trimesh, source: str) -> np.ndarray | None:
         return _decoded(np.asarray(visual.vertex_colors), linear)
     if isinstance(visual, trimesh.visual.TextureVisuals) and "color" in visual.vertex_attributes:
         return _decoded(np.asarray(visual.vertex_attributes["color"]), linear)
-    raw = geometry.metadata.get("_ply_raw", {}).get("vertex", {}).get("data") if geometry.metadata else None
-    # trimesh keeps a binary PLY's vertices as one structured array, an ASCII one's as a dict of columns.
-    names = set(raw) if isinstance(raw, dict) else set(getattr(getattr(raw, "dtype", None), "names", None) or ())
+    raw, names = _ply_vertex_names(geometry) or (None, set())
     if {"red", "green", "blue"} <= names:
         channels = [np.asarray(raw[name]).reshape(-1) for name in ("red", "green", "blue", "alpha") if name in names]
         return _decoded(np.column_stack(channels), linear)
@@ -350,6 +401,14 @@ def vertex_uvs(mesh: Mesh) -> np.ndarray:
     return np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs is None else mesh.uvs
 
 
+def texture_uvs(mesh: Mesh, texture: "Texture | None") -> np.ndarray:
+    """(V, 2) the texture coordinates ``texture`` reads (its ``uv_set``); set 0's
+    (vertex_uvs) where there is no texture."""
+    if texture is not None and texture.uv_set == 1:
+        return np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs1 is None else mesh.uvs1
+    return vertex_uvs(mesh)
+
+
 def vertex_tangents(mesh: Mesh) -> np.ndarray:
     """(V, 4) tangents with handedness, zeros (no normal mapping) where the mesh has none."""
     return np.zeros((len(mesh.vertices), 4), np.float32) if mesh.tangents is None else mesh.tangents
@@ -361,14 +420,15 @@ def vertex_alphas(mesh: Mesh) -> np.ndarray:
 
 
 def concatenate(parts: list[Mesh]) -> Mesh:
-    """One mesh of ``parts``; it has uvs (tangents) if any part has, zeros for the others'."""
+    """One mesh of ``parts``; it has uvs (uvs1, tangents) if any part has, zeros for the others'."""
     offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
     return Mesh(np.concatenate([p.vertices for p in parts]),
                 np.concatenate([p.normals for p in parts]),
                 np.concatenate([p.faces + o for p, o in zip(parts, offsets)]).astype(np.int32),
                 _concatenate_optional([p.uvs for p in parts], [len(p.vertices) for p in parts], 2),
                 _concatenate_optional([p.tangents for p in parts], [len(p.vertices) for p in parts], 4),
-                _concatenate_optional([p.colors for p in parts], [len(p.vertices) for p in parts], 4, 1.0))
+                _concatenate_optional([p.colors for p in parts], [len(p.vertices) for p in parts], 4, 1.0),
+                _concatenate_optional([p.uvs1 for p in parts], [len(p.vertices) for p in parts], 2))
 
 
 def _concatenate_optional(arrays: list[np.ndarray | None], counts: list[int], width: int,
@@ -410,8 +470,13 @@ def read_geometry(path: Path) -> trimesh.parent.Geometry:
     empty or unreadable file."""
     import trimesh
     _check_mesh_file(path)
+    renamed = with_second_uv_set_kept(path) if path.suffix.lower() in (".glb", ".gltf") else None
     try:
-        geometry = trimesh.load(str(path), process=False)
+        if renamed is None:
+            geometry = trimesh.load(str(path), process=False)
+        else:  # from memory, the TEXCOORD_1 kept; external files resolved beside the original
+            geometry = trimesh.load(io.BytesIO(renamed.data), file_type=renamed.file_type, process=False,
+                                    resolver=trimesh.resolvers.FilePathResolver(str(renamed.folder / path.name)))
     except ImportError as exc:  # trimesh guesses the text encoding of non-UTF-8 files with it
         raise FsglError(f"cannot read mesh {path}: not UTF-8 text, and reading it needs the "
                         f"package {exc.name}") from None

@@ -16,7 +16,7 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.materials import MATERIALS, Diffuse, Material, Pbr, Texture
-from fsgl.materials.material import IDENTITY_TRANSFORM, WRAP_MODES
+from fsgl.materials.material import IDENTITY_TRANSFORM, UV_SETS, WRAP_MODES
 from fsgl.image_io import srgb_decode
 from fsgl.lights import LIGHT_KINDS, Light
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
@@ -249,6 +249,9 @@ class SceneObject:
         m = np.asarray(self.matrix, dtype=np.float64)
         if m.shape != (4, 4) or not np.isfinite(m).all() or abs(np.linalg.det(m[:3, :3])) < 1e-300:
             raise FsglError(f"{_quoted(self.name)}: the object matrix must be finite and invertible (4x4)")
+        normal_map = getattr(self.material, "normal_texture", None)
+        if normal_map is not None and normal_map.uv_set != 0:  # its tangent frame is that set's
+            object.__setattr__(self, "mesh", self.mesh.with_tangents_of(normal_map.uv_set))
         # The world-space box of the mesh bounds every world-space vertex (affine map).
         lo, hi = self.mesh.bounds.astype(np.float64)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
@@ -333,7 +336,7 @@ class Scene:
                                    uvs=uvs, colors=colors)
                 material = pyrender_material(prim.material, f"pyrender mesh {name}")
                 if material is not None:
-                    material = without_unusable_textures(material, mesh.uvs is not None, f"pyrender mesh {name}")
+                    material = without_unusable_textures(material, mesh.uv_sets, f"pyrender mesh {name}")
                 objects.append(SceneObject(mesh, pose, material.gpu().color if material else DEFAULT_ALBEDO,
                                            name=name, material=material,
                                            double_sided=bool(getattr(prim.material, "doubleSided", True))))
@@ -648,7 +651,7 @@ def load_scene(source: str | Path | Mapping[str, Any], base_dir: Path | None = N
         if material is None:  # vertex colours alone are the albedo, as a model file's
             albedo = _vec3(table, "albedo", "object", DEFAULT_ALBEDO if mesh.colors is None else (1.0, 1.0, 1.0))
         else:
-            material = without_unusable_textures(material, mesh.uvs is not None, f"{where}: object {_quoted(name)}")
+            material = without_unusable_textures(material, mesh.uv_sets, f"{where}: object {_quoted(name)}")
             albedo = material.gpu().color  # the surface's colour, for the code that reads only it
         objects.append(SceneObject(mesh, matrix, albedo, name=name, source=mesh_path, material=material,
                                    backdrop=table.get("backdrop", False),
@@ -713,14 +716,14 @@ def _material(table: dict[str, Any], base: Path, textures: dict[tuple[Path, tupl
         raise FsglError(f"{what}: {exc}") from None
 
 
-_TEXTURE_KEYS = ("path", "wrap", "transform")
+_TEXTURE_KEYS = ("path", "wrap", "transform", "uv_set")
 _TRANSFORM_KEYS = ("offset", "rotation", "scale")  # KHR_texture_transform's, rotation in radians
 
 
 def _texture(value: str | dict[str, Any], key: str, base: Path,
              textures: dict[tuple[Path, tuple[str, str]], Texture]) -> Texture:
-    """A texture key: a file name (relative to the scene file, wrap repeat) or a table
-    {path = "...", wrap = [s, t]}."""
+    """A texture key: a file name (relative to the scene file, wrap repeat, set 0) or a table
+    {path = "...", wrap = [s, t], transform = {...}, uv_set = 0 | 1}."""
     if isinstance(value, dict):
         unknown = sorted(_quoted(k) for k in set(value) - set(_TEXTURE_KEYS))
         if unknown or not isinstance(value.get("path"), str):
@@ -732,13 +735,19 @@ def _texture(value: str | dict[str, Any], key: str, base: Path,
             raise FsglError(f"[object] {key}: wrap must be two of {', '.join(WRAP_MODES)}, got {wrap!r}")
         path_text, wrap_modes = value["path"], (wrap[0], wrap[1])
         transform = _texture_transform(value.get("transform", {}), key)
+        uv_set = value.get("uv_set", 0)
+        if isinstance(uv_set, bool) or uv_set not in UV_SETS:
+            raise FsglError(f"[object] {key}: uv_set must be 0 or 1 (the mesh's texture coordinate set), "
+                            f"got {uv_set!r}")
     else:
-        path_text, wrap_modes, transform = value, ("repeat", "repeat"), IDENTITY_TRANSFORM
+        path_text, wrap_modes, transform, uv_set = value, ("repeat", "repeat"), IDENTITY_TRANSFORM, 0
     path = _scene_path(base, path_text, key, "object")
     if (path, wrap_modes) not in textures:
         textures[(path, wrap_modes)] = read_texture(path, wrap_modes)
     texture = textures[(path, wrap_modes)]
-    return texture if transform == IDENTITY_TRANSFORM else replace(texture, transform=transform)
+    if (transform, uv_set) == (IDENTITY_TRANSFORM, 0):
+        return texture
+    return replace(texture, transform=transform, uv_set=uv_set)
 
 
 def _texture_transform(table: Any, key: str) -> tuple[float, float, float, float, float]:

@@ -28,7 +28,7 @@ from fsgl.lights import Light
 from fsgl.materials import Material, Texture
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.materials.textures import texture_suffix, write_texture
-from fsgl.mesh import Mesh
+from fsgl.mesh import PLY_UV_NAMES, Mesh
 from fsgl.scene import MATERIAL_KEYS, SCENE_SUFFIX, Scene, SceneObject, object_matrix
 
 Placement = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
@@ -139,13 +139,15 @@ def _texture_value(texture: Texture, folder: Path, stem: str, meshes: dict[Path,
             file = _free_name(folder, stem, texture_suffix(texture), _taken(meshes, textures))
             textures[id(texture)] = (file, texture)
     file_text = _string(_path_text(textures[id(texture)][0], folder))
-    if tuple(texture.wrap) == ("repeat", "repeat") and texture.transform == IDENTITY_TRANSFORM:
+    if tuple(texture.wrap) == ("repeat", "repeat") and texture.transform == IDENTITY_TRANSFORM and texture.uv_set == 0:
         return file_text
     parts = [f"path = {file_text}", f"wrap = [{', '.join(_string(mode) for mode in texture.wrap)}]"]
     if texture.transform != IDENTITY_TRANSFORM:
         offset_u, offset_v, rotation, scale_u, scale_v = texture.transform
         parts.append(f"transform = {{offset = {_numbers((offset_u, offset_v))}, rotation = {_number(rotation)}, "
                      f"scale = {_numbers((scale_u, scale_v))}}}")
+    if texture.uv_set != 0:
+        parts.append(f"uv_set = {texture.uv_set}")
     return f"{{{', '.join(parts)}}}"
 
 
@@ -184,8 +186,8 @@ def _ply_bytes(mesh: Mesh) -> bytes:
     """Binary PLY with the mesh's own normals (the loader keeps a file's normals) and its
     texture coordinates as float64 s, t in trimesh's convention (t = 1 - v: fsgl.mesh
     flips them back exactly; float64 holds 1 - v of a float32 v exactly)."""
-    if mesh.colors is not None:
-        return _coloured_ply_bytes(mesh)
+    if mesh.colors is not None or mesh.uvs1 is not None:
+        return _columns_ply_bytes(mesh)
     import trimesh  # here, not at the top: it takes a second to import
     geometry = trimesh.Trimesh(mesh.vertices, mesh.faces, vertex_normals=mesh.normals, process=False)
     if mesh.uvs is not None:
@@ -198,19 +200,21 @@ def _trimesh_uvs(uvs: np.ndarray) -> np.ndarray:
     return np.column_stack([uv[:, 0], 1.0 - uv[:, 1]])
 
 
-def _coloured_ply_bytes(mesh: Mesh) -> bytes:
+def _columns_ply_bytes(mesh: Mesh) -> bytes:
     """_ply_bytes with vertex colours, as 8-bit sRGB red, green, blue, alpha (what PLY
-    readers take; fsgl.mesh reads them back sRGB-decoded, to within 8 bits)."""
+    readers take; fsgl.mesh reads them back sRGB-decoded, to within 8 bits), and a second
+    texture coordinate set as s1, t1 (PLY has no name for one; fsgl.mesh reads these)."""
     columns: list[tuple[str, str, np.ndarray]] = [
         *((name, "<f4", mesh.vertices[:, k]) for k, name in enumerate("xyz")),
         *((name, "<f4", mesh.normals[:, k]) for k, name in enumerate(("nx", "ny", "nz")))]
-    if mesh.uvs is not None:
-        uv = _trimesh_uvs(mesh.uvs)
-        columns += [("s", "<f8", uv[:, 0]), ("t", "<f8", uv[:, 1])]
-    assert mesh.colors is not None
-    encoded = np.column_stack([srgb_encode(mesh.colors[:, :3]), np.clip(mesh.colors[:, 3], 0, 1)])
-    codes = np.round(encoded * 255).astype(np.uint8)
-    columns += [(name, "u1", codes[:, k]) for k, name in enumerate(("red", "green", "blue", "alpha"))]
+    for uvs, (s, t) in ((mesh.uvs, PLY_UV_NAMES[0]), (mesh.uvs1, PLY_UV_NAMES[1])):
+        if uvs is not None:
+            uv = _trimesh_uvs(uvs)
+            columns += [(s, "<f8", uv[:, 0]), (t, "<f8", uv[:, 1])]
+    if mesh.colors is not None:
+        encoded = np.column_stack([srgb_encode(mesh.colors[:, :3]), np.clip(mesh.colors[:, 3], 0, 1)])
+        codes = np.round(encoded * 255).astype(np.uint8)
+        columns += [(name, "u1", codes[:, k]) for k, name in enumerate(("red", "green", "blue", "alpha"))]
     vertices = np.empty(len(mesh.vertices), dtype=[(name, kind) for name, kind, _ in columns])
     for name, _, values in columns:
         vertices[name] = values

@@ -33,7 +33,7 @@ def surface_of(mesh: Mesh, geometry: Any, what: str, folder: Path,
     material = model_material(geometry, what, folder, gltf)
     if material is None:
         return {"albedo": (1.0, 1.0, 1.0) if mesh.colors is not None else DEFAULT_ALBEDO}
-    material = without_unusable_textures(material, mesh.uvs is not None, what)
+    material = without_unusable_textures(material, mesh.uv_sets, what)
     own = gltf.matching(getattr(geometry.visual, "material", None)) if gltf is not None else None
     # A material not matched for sure stays two-sided: culling a face the file meant to show is worse.
     sided = {"double_sided": own.double_sided} if own is not None else {}
@@ -79,20 +79,21 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
     # textures that share one with the same sampler and transform share one on the GPU.
     textures: dict[str, Texture] = {}
     decoded: dict[int, Texture] = {}
-    placed: dict[tuple[int, tuple[str, str], tuple[float, ...]], Texture] = {}
+    placed: dict[tuple[int, tuple[str, str], tuple[float, ...], int], Texture] = {}
     for key, attribute in GLTF_TEXTURE_ATTRIBUTES.items():
         image = getattr(material, attribute, None)
         if image is not None:
             wrap = own.wraps.get(key, REPEAT) if own is not None else REPEAT
             transform = own.transforms.get(key, IDENTITY_TRANSFORM) if own is not None else IDENTITY_TRANSFORM
+            uv_set = own.uv_sets.get(key, 0) if own is not None else 0
             if id(image) not in decoded:
                 decoded[id(image)] = texture_from_pil(image, f"{what}: {attribute}")
-            if (id(image), wrap, transform) not in placed:
+            how = (id(image), wrap, transform, uv_set)
+            if how not in placed:
                 texture = decoded[id(image)]
-                same = texture.wrap == wrap and texture.transform == transform
-                placed[(id(image), wrap, transform)] = texture if same else replace(texture, wrap=wrap,
-                                                                                    transform=transform)
-            textures[key] = placed[(id(image), wrap, transform)]
+                same = (texture.wrap, texture.transform, texture.uv_set) == how[1:]
+                placed[how] = texture if same else replace(texture, wrap=wrap, transform=transform, uv_set=uv_set)
+            textures[key] = placed[how]
     alpha = {"alpha_mode": (material.alphaMode or "OPAQUE").lower(), "base_alpha": base_alpha,
              "alpha_cutoff": 0.5 if material.alphaCutoff is None else float(np.clip(material.alphaCutoff, 0, 1))}
     if own is not None and own.unlit:  # the base colour, shown as it is (KHR_materials_unlit)

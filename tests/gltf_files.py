@@ -34,20 +34,21 @@ def _data_uri(data: bytes, mime: str) -> str:
 
 def quad_gltf(path: Path, material: dict | None, images: list[np.ndarray] = (),
               uvs: np.ndarray | None = QUAD_UVS, samplers: list[dict] = (),
-              texture_samplers: list[int | None] = ()) -> Path:
-    """A .gltf of the quad (with TEXCOORD_0 ``uvs`` unless None) and ``material`` (glTF
-    JSON; its textures' "index" i is image i, whose sampler is ``texture_samplers[i]``
-    where given), all in data URIs."""
-    return quads_gltf(path, [material], images, uvs, samplers, texture_samplers)
+              texture_samplers: list[int | None] = (), uvs1: np.ndarray | None = None) -> Path:
+    """A .gltf of the quad (with TEXCOORD_0 ``uvs`` unless None, TEXCOORD_1 ``uvs1`` where
+    given) and ``material`` (glTF JSON; its textures' "index" i is image i, whose sampler is
+    ``texture_samplers[i]`` where given), all in data URIs."""
+    return quads_gltf(path, [material], images, uvs, samplers, texture_samplers, uvs1)
 
 
 def quads_gltf(path: Path, materials: list[dict | None], images: list[np.ndarray] = (),
                uvs: np.ndarray | None = QUAD_UVS, samplers: list[dict] = (),
-               texture_samplers: list[int | None] = ()) -> Path:
+               texture_samplers: list[int | None] = (), uvs1: np.ndarray | None = None) -> Path:
     """quad_gltf with one node and mesh of the quad per material (node i "quad" for one,
     "quad<i>" for several; mesh i has material i, none where it is None). A .glb where
     ``path``'s suffix says so: the buffer in its BIN chunk, images in data URIs."""
-    blobs = [QUAD_POSITIONS.tobytes(), QUAD_FACES.tobytes()] + ([] if uvs is None else [uvs.astype(np.float32).tobytes()])
+    sets = [(name, a) for name, a in (("TEXCOORD_0", uvs), ("TEXCOORD_1", uvs1)) if a is not None]
+    blobs = [QUAD_POSITIONS.tobytes(), QUAD_FACES.tobytes()] + [a.astype(np.float32).tobytes() for _, a in sets]
     views, offset = [], 0
     for blob in blobs:
         views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(blob)})
@@ -57,9 +58,9 @@ def quads_gltf(path: Path, materials: list[dict | None], images: list[np.ndarray
                   "min": [0, 0, 0], "max": [1, 1, 0]},
                  {"bufferView": 1, "componentType": 5123, "count": 6, "type": "SCALAR"}]
     attributes = {"POSITION": 0}
-    if uvs is not None:
-        accessors.append({"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"})
-        attributes["TEXCOORD_0"] = 2
+    for name, _ in sets:
+        accessors.append({"bufferView": len(accessors), "componentType": 5126, "count": 4, "type": "VEC2"})
+        attributes[name] = len(accessors) - 1
     glb = path.suffix.lower() == ".glb"
     buffer = {"byteLength": len(data)} if glb else {"uri": _data_uri(data, "application/octet-stream"),
                                                       "byteLength": len(data)}

@@ -83,7 +83,7 @@ from fsgl.lights import Light
 from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit, coverage_texture, is_cut_out
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
-from fsgl.scene import Camera, Scene
+from fsgl.scene import Camera, Scene, SceneObject
 
 XML_VERSION = "3.0.0"
 DEFAULT_SPP = 1024
@@ -200,10 +200,25 @@ def _describe(scene: Scene, spp: int) -> dict[str, _Plugin | _Geometry]:
         surface_bsdf = _Plugin("bsdf", "twosided", {"material": bsdf})
         if is_cut_out(material):
             surface_bsdf = _Plugin("bsdf", "mask", {"opacity": _opacity(material, key), "bsdf": surface_bsdf})
-        tree[key] = _Geometry(obj.world_mesh(), surface_bsdf, emitter)
+        tree[key] = _Geometry(_mesh_of_its_textures(obj), surface_bsdf, emitter)
     for i, light in enumerate(scene.lights):
         tree[f"light{i:02d}"] = _light(light)
     return tree
+
+
+def _mesh_of_its_textures(obj: SceneObject) -> Mesh:
+    """The object's world mesh with the texture coordinates its textures read: a Mitsuba
+    mesh has one set, so an object whose textures all read set 1 gets that one as its set;
+    one whose textures read both keeps set 0, with a warning."""
+    mesh = obj.world_mesh()
+    sets = {texture.uv_set for texture in obj.bsdf.gpu_textures().values()}
+    if 1 not in sets:
+        return mesh
+    if 0 in sets:
+        warnings.warn(f"{obj.name}: its textures read two texture coordinate sets; Mitsuba's mesh has one, "
+                      f"set 0 is exported (the textures of set 1 are misplaced)", stacklevel=4)
+        return mesh
+    return replace(mesh, uvs=mesh.uvs1, uvs1=None)
 
 
 def _sensor(camera: Camera, film: _Plugin, spp: int) -> _Plugin:

@@ -33,8 +33,9 @@ DEFAULT_ALBEDO: RGB = (0.8, 0.8, 0.8)
 DEFAULT_CONDUCTOR_ALPHA = 0.2
 DEFAULT_SPECULAR: RGB = (0.9, 0.9, 0.9)
 WRAP_MODES = ("repeat", "clamp_to_edge", "mirrored_repeat")  # glTF's sampler wrapS/wrapT
-HALF_MAX = 65504.0
-IDENTITY_TRANSFORM = (0.0, 0.0, 0.0, 1.0, 1.0)  # Texture.transform: offset, rotation, scale  # the largest float16: a float texture beyond it is uploaded as float32
+HALF_MAX = 65504.0  # the largest float16: a float texture beyond it is uploaded as float32
+IDENTITY_TRANSFORM = (0.0, 0.0, 0.0, 1.0, 1.0)  # Texture.transform: offset, rotation, scale
+UV_SETS = (0, 1)  # Texture.uv_set: the texture coordinate sets a mesh may have (glTF's TEXCOORD_0, _1)
 
 
 def _rgb(value: object, what: str, low: float = 0.0, high: float | None = 1.0) -> RGB:
@@ -74,8 +75,8 @@ class BsdfParams:
 
 @dataclass(frozen=True, eq=False)
 class Texture:
-    """An image a material samples with texture coordinate set 0 (glTF: u right, v down
-    from the image's top row).
+    """An image a material samples with one of a mesh's texture coordinate sets (glTF: u
+    right, v down from the image's top row).
 
     Attributes:
         pixels: (H, W, C) uint8, uint16 or float32 (linear), C of 1 to 4, row 0 the image's top.
@@ -83,12 +84,15 @@ class Texture:
         wrap: the (s, t) wrap modes, each one of WRAP_MODES.
         transform: (offset u, offset v, rotation (radians), scale u, scale v) applied to the
             texture coordinates before the lookup, glTF's KHR_texture_transform (uv_matrix).
+        uv_set: which texture coordinates it reads: 0 (Mesh.uvs) or 1 (Mesh.uvs1), glTF's
+            ``texCoord`` (fsgl.mesh.texture_uvs).
     """
 
     pixels: np.ndarray
     source: Path | None = None
     wrap: tuple[str, str] = ("repeat", "repeat")
     transform: tuple[float, float, float, float, float] = IDENTITY_TRANSFORM
+    uv_set: int = 0
 
     def __post_init__(self) -> None:
         p = self.pixels
@@ -107,6 +111,8 @@ class Texture:
             raise FsglError(f"texture {self.source or ''}: its transform must be 5 finite numbers, "
                             f"got {self.transform!r}".replace(" :", ":"))
         object.__setattr__(self, "transform", transform)
+        if isinstance(self.uv_set, bool) or self.uv_set not in UV_SETS:
+            raise FsglError(f"texture {self.source or ''}: uv_set must be 0 or 1, got {self.uv_set!r}".replace(" :", ":"))
 
     def uv_matrix(self) -> np.ndarray:
         """3x3, for (u, v, 1) columns: T(offset) · R(rotation) · S(scale), as KHR_texture_transform
@@ -321,6 +327,14 @@ def is_cut_out(material: Material) -> bool:
 def coverage_texture(material: "Pbr | Unlit") -> Texture | None:
     """The texture whose alpha is the material's coverage: the base colour's, an unlit colour's."""
     return material.base_color_texture if isinstance(material, Pbr) else material.color_texture
+
+
+def cut_out_texture(material: Material) -> Texture | None:
+    """The coverage texture of a cut-out material (is_cut_out), which shadow rays test; None
+    for any other."""
+    return coverage_texture(material) if is_cut_out(material) else None  # type: ignore[arg-type]
+
+
 MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr, "unlit": Unlit}
 # The G-buffer pass's texture slots (glsl/gbuffer/material.glsl) and whether each is
 # sRGB-encoded (glTF 2.0, section 3.9): colour multiplies the albedo / base colour,

@@ -13,7 +13,7 @@ import os
 import warnings
 from dataclasses import fields, replace
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Collection, Iterable
 
 import numpy as np
 import OpenImageIO as oiio
@@ -102,17 +102,17 @@ def texture_suffix(texture: Texture) -> str:
     return ".png" if texture.pixels.dtype in (np.uint8, np.uint16) else ".exr"
 
 
-def without_unusable_textures(material: Material, has_uvs: bool, what: str) -> Material:
-    """``material`` as it can be drawn on a mesh: its textures dropped, with a warning,
-    where the mesh has no texture coordinates."""
-    if has_uvs:
+def without_unusable_textures(material: Material, uv_sets: Collection[int], what: str) -> Material:
+    """``material`` as it can be drawn on a mesh of texture coordinate sets ``uv_sets``
+    (Mesh.uv_sets): a texture that reads a set the mesh lacks is dropped, with a warning."""
+    unusable = [f.name for f in fields(material)
+                if isinstance(getattr(material, f.name), Texture) and getattr(material, f.name).uv_set not in uv_sets]
+    if not unusable:
         return material
-    textured = [f.name for f in fields(material) if isinstance(getattr(material, f.name), Texture)]
-    if not textured:
-        return material
-    warnings.warn(f"{what}: the mesh has no texture coordinates; {', '.join(textured)} dropped",
-                  stacklevel=2)
-    return replace(material, **{name: None for name in textured})
+    sets = {getattr(material, name).uv_set for name in unusable}
+    lacking = "texture coordinates" if not uv_sets else f"texture coordinate set {' or '.join(map(str, sorted(sets)))}"
+    warnings.warn(f"{what}: the mesh has no {lacking}; {', '.join(unusable)} dropped", stacklevel=2)
+    return replace(material, **{name: None for name in unusable})
 
 
 def distinct_textures(objects: Iterable[Any]) -> list[Texture]:

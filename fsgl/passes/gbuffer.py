@@ -99,7 +99,8 @@ class GBufferPass:
             mesh = geometry.mesh
             tangents = vertex_tangents(mesh)
             colors = mesh.colors if mesh.colors is not None else np.ones((len(mesh.vertices), 4), np.float32)
-            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), tangents, colors])
+            uvs1 = np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs1 is None else mesh.uvs1
+            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), uvs1, tangents, colors])
             vbo = ctx.buffer(vertices.astype(np.float32).tobytes())
             ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
             normals = np.zeros((len(geometry.face_normals), 4), np.float32)
@@ -108,8 +109,9 @@ class GBufferPass:
             self.face_normals = ctx.buffer(normals.tobytes())
             self.face_offsets = ctx.buffer(geometry.face_shadow_offsets.tobytes())
             self._buffers = [vbo, ibo, self.face_normals, self.face_offsets]
-            self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f 4f 4f", "in_position", "in_normal",
-                                                        "in_uv", "in_tangent", "in_color")], index_buffer=ibo)
+            self.vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 2f 2f 4f 4f", "in_position", "in_normal",
+                                                        "in_uv", "in_uv1", "in_tangent", "in_color")],
+                                        index_buffer=ibo)
             self.has_tangents = [bool(np.any(tangents[mesh.faces[faces].ravel(), 3] != 0))
                                  for faces in geometry.object_faces]
 

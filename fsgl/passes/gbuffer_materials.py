@@ -98,18 +98,20 @@ class MaterialDraws:
             set_uniform(program, "material_alpha_mode", ALPHA_MODES.index(material.alpha_mode) if cut_out else 0)
             set_uniform(program, "material_alpha_cutoff", material.alpha_cutoff if cut_out else 0.5)
             set_uniform(program, "material_base_alpha", material.base_alpha if cut_out else 1.0)
-        mirrored = 0
+        mirrored = uv_sets = 0
         uv_matrices = np.tile(np.eye(3), (len(TEXTURE_SLOTS), 1, 1))
         for k, (slot, srgb) in enumerate(TEXTURE_SLOTS.items()):
             texture = textures.get(slot)
             if texture is not None:
                 mirrored |= sum(1 << (2 * k + axis) for axis in (0, 1) if texture.wrap[axis] == "mirrored_repeat")
                 uv_matrices[k] = texture.uv_matrix()
+                uv_sets |= texture.uv_set << k
             gl_texture = self._white[srgb] if texture is None else self._upload(texture, srgb)
             unit = slot_unit(slot)
             gl_texture.use(unit)
             set_uniform(program, f"material_{slot}_texture", unit)
         set_uniform(program, "material_mirrored", mirrored)
+        set_uniform(program, "material_uv_sets", uv_sets)
         # GLSL's mat3 is column-major: each matrix written transposed.
         program["material_uv_transform"].write(np.ascontiguousarray(uv_matrices.transpose(0, 2, 1), "f4").tobytes())
 

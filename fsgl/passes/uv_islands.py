@@ -19,18 +19,19 @@ from fsgl.gl import ShaderLoader
 from fsgl.gl.uniforms import set_uniform
 from fsgl.materials import Texture
 from fsgl.materials.gutters import MAX_FILLED_TEXELS, GutterFill, wrapped_triangles
+from fsgl.mesh import texture_uvs
 
 
 def filled_textures(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry) -> dict[int, Texture]:
     """Per texture of the scene (by id) that has gutters, its copy with them filled; a texture
     that tiles, or whose every texel a lookup can read, is left out (uploaded as it is)."""
     mesh = geometry.mesh
-    if mesh.uvs is None:  # no object has texture coordinates, so none keeps a texture
+    if not mesh.uv_sets:  # no object has texture coordinates, so none keeps a texture
         return {}
     uses: dict[int, tuple[Texture, list[np.ndarray]]] = {}
     for material, faces in zip(geometry.materials, geometry.object_faces):
         for texture in {id(t): t for t in material.gpu_textures().values()}.values():
-            uvs = mesh.uvs[mesh.faces[faces]].astype(np.float64)  # (N, 3, 2)
+            uvs = texture_uvs(mesh, texture)[mesh.faces[faces]].astype(np.float64)  # (N, 3, 2), its set's
             matrix = texture.uv_matrix()
             uses.setdefault(id(texture), (texture, []))[1].append(uvs @ matrix[:2, :2].T + matrix[:2, 2])
     filled = {}

@@ -13,8 +13,8 @@ fsgl.texture_atlas.AtlasBuffers):
 
 - a stored BVH triangle's word 1 .w (fsgl/visibility/bvh.py) holds 1 + its record's index
   in ``triangles``, 0 for an opaque triangle: ``ALPHA_TRIANGLE_RECORD`` vec4s a record,
-  [u0, v0, u1, v1], [u2, v2, material, 0], [a0, a1, a2, 0] (texture coordinates and vertex
-  alphas of its corners, ``material`` an index into ``materials``);
+  [u0, v0, u1, v1], [u2, v2, material, 0], [a0, a1, a2, 0] (texture coordinates, in the set
+  the coverage texture reads, and vertex alphas of its corners, ``material`` an index into ``materials``);
 - ``materials``: ``ALPHA_MATERIAL_RECORD`` vec4s each, [mode, cutoff, base_alpha, has alpha
   texture], [atlas x, y, width, height], [wrap s, wrap t, 0, 0] (WRAP_CODES), then the two
   rows of the texture transform (Texture.uv_matrix);
@@ -31,8 +31,8 @@ import numpy as np
 
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_ALPHA_MATERIALS, BINDING_ALPHA_TRIANGLES, UNIT_ALPHA_ATLAS
-from fsgl.materials import ALPHA_MODES, Pbr, Texture, Unlit, coverage_texture, is_cut_out
-from fsgl.mesh import vertex_alphas, vertex_uvs
+from fsgl.materials import ALPHA_MODES, Pbr, Texture, Unlit, coverage_texture, cut_out_texture, is_cut_out
+from fsgl.mesh import vertex_alphas
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
 ALPHA_TRIANGLE_RECORD = 3
@@ -66,7 +66,7 @@ class CoverageTables:
         atlas, place_list = pack_atlas([t.rgba8()[..., 3:] for t in textures.values()], max_side,
                                        "the cut-out materials' alpha")
         places = dict(zip(textures, place_list))
-        uvs = vertex_uvs(mesh)
+        uvs = geometry.texture_uvs(cut_out_texture)
         alphas = vertex_alphas(mesh)
         records = np.zeros(len(mesh.faces), np.float32)
         triangle_blocks, material_rows = [], []

@@ -74,7 +74,8 @@ from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import BINDING_CUBE_OBJECTS, CUBE_LAYER_UNITS, UNIT_CUBE_ATLAS
 from fsgl.gl.uniforms import set_uniform
-from fsgl.mesh import vertex_alphas, vertex_uvs
+from fsgl.materials import cut_out_texture
+from fsgl.mesh import vertex_alphas
 from fsgl.visibility.bvh_alpha import CoverageTables
 from fsgl.visibility.interface import DEFAULT_CUBE_FACE_SIZE, VisibilityOptions
 
@@ -324,7 +325,7 @@ def _render_atlas(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGe
                                    {"CUBE_ALPHA": int(coverage is not None)})
     pack_program = loader.program("lighting/fullscreen.vert", "visibility/cube/pack.frag")
     mesh = geometry.mesh
-    uvs = vertex_uvs(mesh)
+    uvs = geometry.texture_uvs(cut_out_texture)  # what cut-outs test (cut_out.glsl)
     vbo = ctx.buffer(np.column_stack([mesh.vertices, uvs, vertex_alphas(mesh)]).astype(np.float32).tobytes())
     ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
     attributes = ("in_position", "in_uv", "in_alpha") if coverage is not None else ("in_position",)

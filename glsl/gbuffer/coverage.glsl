@@ -11,7 +11,7 @@ uniform float material_base_alpha;
 uniform uint coverage_seed;         // per G-buffer pass (fsgl/passes/gbuffer.py)
 
 // Whether the surface covers this fragment; `vertex_alpha` the vertex colour's alpha.
-bool covered(TexturePoint at, float vertex_alpha, int primitive) {
+bool covered(TexturePoints at, float vertex_alpha, int primitive) {
     if (material_alpha_mode == ALPHA_OPAQUE) return true;
     float a = material_base_alpha * vertex_alpha * material_texture(material_color_texture, TEXTURE_SLOT_COLOR, at).a;
     if (material_alpha_mode == ALPHA_MASK) return a >= material_alpha_cutoff;

@@ -26,6 +26,12 @@ struct TexturePoint {
     vec2 dy;
 };
 
+// The fragment's lookup in each texture coordinate set (a texture reads one: material.glsl).
+struct TexturePoints {
+    TexturePoint set0;
+    TexturePoint set1;
+};
+
 // The step on the plane (point p, normal n) from p to where the ray eye + t (d + step)
 // meets it; d = (p - eye) / its forward component, so that d + step is the neighbour's ray.
 vec3 plane_step(vec3 p, vec3 n, vec3 d, vec3 step) {

@@ -21,6 +21,7 @@ layout(std430, binding = BINDING_FACE_OFFSETS) readonly buffer FaceOffsets { flo
 in vec3 v_position;
 in vec3 v_normal;
 in vec2 v_uv;
+in vec2 v_uv1;
 in vec4 v_tangent;
 in vec4 v_color;
 in float v_view_depth;
@@ -35,7 +36,8 @@ layout(location = GBUFFER_LOCATION_EMISSION) out vec4 out_emission;    // rgb em
 
 void main() {
     vec4 face = face_normals[primitive_base + gl_PrimitiveID];
-    TexturePoint at = footprint(v_uv, v_position, face.xyz);  // before any discard or branch
+    // Before any discard or branch: footprints take derivatives.
+    TexturePoints at = TexturePoints(footprint(v_uv, v_position, face.xyz), footprint(v_uv1, v_position, face.xyz));
 #if ALPHA_MATERIALS
     if (!covered(at, vertex_colored ? v_color.a : 1.0, primitive_base + gl_PrimitiveID)) discard;
 #endif

@@ -13,6 +13,7 @@ uniform bool material_has_roughness_texture;
 uniform bool material_has_normal_texture;
 uniform bool material_unlit;        // KHR_materials_unlit: the colour is emitted (vertex colours too)
 uniform uint material_mirrored;     // bit 2 slot + axis: that axis wraps mirrored
+uniform uint material_uv_sets;      // bit slot: it reads texture coordinate set 1 (Texture.uv_set)
 uniform mat3 material_uv_transform[TEXTURE_SLOT_COUNT];  // per slot: KHR_texture_transform's T·R·S (identity where none)
 // The slots of fsgl.materials.TEXTURE_SLOTS, whose indices are the TEXTURE_SLOT_<NAME> defines
 // (TEXTURE_SLOT_DEFINES); sRGB ones are decoded by the driver.
@@ -44,10 +45,11 @@ vec4 anisotropic_texture(sampler2D image, vec2 st, vec2 dx, vec2 dy, bvec2 mirro
     return sum / float(probes);
 }
 
-// A slot's texel at the point, its transform applied, mirrored where its wrap mode says (the
-// texture itself clamps there), filtered over the footprint (footprint.glsl), which goes
-// through the transform too: anisotropic_texture.
-vec4 material_texture(sampler2D image, int slot, TexturePoint at) {
+// A slot's texel at the point, in the coordinate set it reads, its transform applied,
+// mirrored where its wrap mode says (the texture itself clamps there), filtered over the
+// footprint (footprint.glsl), which goes through the transform too: anisotropic_texture.
+vec4 material_texture(sampler2D image, int slot, TexturePoints points) {
+    TexturePoint at = ((material_uv_sets >> uint(slot)) & 1u) != 0u ? points.set1 : points.set0;
     mat3 transform = material_uv_transform[slot];
     mat2 linear = mat2(transform);
     bvec2 mirror = bvec2((material_mirrored >> uint(2 * slot)) & 1u, (material_mirrored >> uint(2 * slot + 1)) & 1u);
@@ -61,7 +63,7 @@ struct MaterialSample {
     vec3 emission;
 };
 
-MaterialSample material_at(TexturePoint at) {
+MaterialSample material_at(TexturePoints at) {
     MaterialSample m;
     m.color = material_color * material_texture(material_color_texture, TEXTURE_SLOT_COLOR, at).rgb;
     m.metallic = material_metallic;
@@ -78,7 +80,7 @@ MaterialSample material_at(TexturePoint at) {
 
 // The interpolated vertex normal n turned by the normal map (tangent space, glTF's: +y
 // along the bitangent w·cross(n, t)); n itself without a map or a usable tangent.
-vec3 mapped_normal(vec3 n, vec4 tangent, TexturePoint at) {
+vec3 mapped_normal(vec3 n, vec4 tangent, TexturePoints at) {
     if (!material_has_normal_texture) return n;
     vec3 t = tangent.xyz - dot(n, tangent.xyz) * n;
     if (dot(t, t) < 1e-12 || dot(n, n) < 1e-12) return n;

@@ -4,7 +4,7 @@
 // Needs surface.glsl, materials/bsdf.glsl, visibility/visibility.glsl, common/random.glsl,
 // common/atlas.glsl and pixel_sampling.glsl (pass_rng).
 #if EMITTERS
-#define EMITTER_TRIANGLE_RECORD 6
+#define EMITTER_TRIANGLE_RECORD 8
 #define EMITTER_MATERIAL_RECORD 10
 layout(std430, binding = BINDING_EMITTER_TRIANGLES) readonly buffer EmitterTriangles { vec4 emitter_triangles[]; };
 layout(std430, binding = BINDING_EMITTER_MATERIALS) readonly buffer EmitterMaterials { vec4 emitter_materials[]; };
@@ -71,9 +71,11 @@ vec3 emitted_light(Surface s, uvec2 pixel) {
         vec4 coverage = emitter_materials[m + 5];  // alpha mode, cutoff, base alpha, has a texture
         if (coverage.x != float(ALPHA_OPAQUE)) {  // a cut-out emitter emits where it covers
             vec3 corner_alpha = emitter_triangles[base + 5].xyz;  // vertex colours' alpha
+            vec4 r6 = emitter_triangles[base + 6], r7 = emitter_triangles[base + 7];
+            vec2 coverage_uv = (1.0 - b.x - b.y) * r6.xy + b.x * r6.zw + b.y * r7.xy;  // its own set's
             float a = coverage.z * dot(vec3(1.0 - b.x - b.y, b.x, b.y), corner_alpha) * (coverage.w != 0.0
                 ? atlas_lookup(emitter_atlas, emitter_materials[m + 6], emitter_materials[m + 7],
-                               emitter_materials[m + 8], emitter_materials[m + 9], uv).a : 1.0);
+                               emitter_materials[m + 8], emitter_materials[m + 9], coverage_uv).a : 1.0);
             le *= coverage.x == float(ALPHA_MASK) ? step(coverage.y, a) : a;
         }
         if (all(equal(le, vec3(0.0))) || occluded_to_point(s.position, s.geometric, s.shadow_offset, y)) continue;
