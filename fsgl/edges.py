@@ -27,8 +27,9 @@ EDGE_DEPTH_RATIO = 0.05
 # Shading detail: a textured or normal-mapped surface varies inside a pixel with no edge of
 # its geometry, and its centre is one point of it. So a pixel is an edge too where a sample's
 # colour or emission differs from sample 0's by more than EDGE_COLOR_CONTRAST of the brighter
-# (in some channel, above EDGE_COLOR_FLOOR), its metallic by more than EDGE_METALLIC, its GGX
-# alpha by more than a factor EDGE_ALPHA_RATIO, its material kind; or, on a glossy surface
+# (in some channel, above EDGE_COLOR_FLOOR; a specular-glossiness specular colour too), its
+# metallic by more than EDGE_METALLIC, its GGX alpha by more than a factor EDGE_ALPHA_RATIO,
+# its material kind; or, on a glossy surface
 # (alpha below EDGE_GLOSSY_ALPHA, where a bump moves a sharp reflection), its shading normal
 # turns beyond EDGE_GLOSSY_NORMAL_DEGREES.
 EDGE_COLOR_CONTRAST = 0.2
@@ -41,7 +42,7 @@ EDGE_GLOSSY_NORMAL_DEGREES = 5.0
 # of one pixel's samples; where the centre samples of two neighbouring pixels of one object
 # differ in shading (the test above), both are edges. Geometry, and the boundary between two
 # objects, are not compared across pixels: they cross the pixels whose samples they separate.
-EDGE_TARGETS = ("position", "normal", "geometric", "albedo", "material", "emission")  # what edge_mask reads
+EDGE_TARGETS = ("position", "normal", "geometric", "albedo", "material", "emission", "specular")  # what edge_mask reads
 _COS_NORMAL = float(np.cos(np.radians(EDGE_NORMAL_DEGREES)))
 # Each pixel and the pixel below it, then each pixel and the one to its right, as slices.
 _ALL, _HEAD, _TAIL = slice(None), slice(None, -1), slice(1, None)
@@ -83,6 +84,7 @@ def _shading_differs(a: Reads, b: Reads) -> np.ndarray:
     alpha_a, alpha_b = material_a[..., 1], material_b[..., 1]
     glossy = np.minimum(alpha_a, alpha_b) < EDGE_GLOSSY_ALPHA
     return both & (_contrast(a["albedo"], b["albedo"]) | _contrast(a["emission"], b["emission"])
+                   | _contrast(a["specular"], b["specular"])
                    | (np.abs(material_a[..., 0] - material_b[..., 0]) > EDGE_METALLIC)
                    | (np.maximum(alpha_a, alpha_b) > EDGE_ALPHA_RATIO * np.minimum(alpha_a, alpha_b))
                    | (material_a[..., 2] != material_b[..., 2])

@@ -43,7 +43,8 @@ import numpy as np
 from fsgl.envmap import luminance
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_EMITTER_MATERIALS, BINDING_EMITTER_TRIANGLES, UNIT_EMITTER_ATLAS
-from fsgl.materials import ALPHA_MODES, Material, Pbr, Texture, cut_out_texture, lights_others
+from fsgl.materials import ALPHA_MODES, Material, Pbr, SpecularGlossiness, Texture, cut_out_texture, lights_others
+from fsgl.materials.material import PBR_LIKE
 from fsgl.mesh import vertex_alphas
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
@@ -95,7 +96,7 @@ class EmitterTables:
         blocks, weights, material_rows = [], [], []
         for number, k in enumerate(emitting):
             material = geometry.materials[k]
-            assert isinstance(material, Pbr)  # lights_others
+            assert isinstance(material, PBR_LIKE)  # lights_others
             faces = mesh.faces[geometry.object_faces[k]]
             corners = mesh.vertices[faces].astype(np.float64)  # (T, 3, 3)
             e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
@@ -130,10 +131,10 @@ class EmitterTables:
 
 
 def emissive_texture(material: Material) -> Texture | None:
-    return material.emissive_texture if isinstance(material, Pbr) else None
+    return material.emissive_texture if isinstance(material, PBR_LIKE) else None
 
 
-def _material_record(material: Pbr, places: dict[int, Place]) -> np.ndarray:
+def _material_record(material: Pbr | SpecularGlossiness, places: dict[int, Place]) -> np.ndarray:
     """[emission factor, has a texture], its sampler rows; then [alpha mode, cutoff, base
     alpha, has a coverage texture] and the coverage texture's sampler rows (a cut-out
     surface emits where it covers: "mask" at coverage >= cutoff, "blend" x coverage)."""

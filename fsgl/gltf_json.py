@@ -31,12 +31,16 @@ EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
 TEXTURE_TRANSFORM = "KHR_texture_transform"
 UNLIT = "KHR_materials_unlit"
 LIGHTS_PUNCTUAL = "KHR_lights_punctual"  # fsgl.gltf_lights
-READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM, UNLIT, LIGHTS_PUNCTUAL)
-# Read by trimesh's importer, which converts it to metallic-roughness: an approximation.
-APPROXIMATED_EXTENSIONS = ("KHR_materials_pbrSpecularGlossiness",)
+SPECULAR_GLOSSINESS = "KHR_materials_pbrSpecularGlossiness"  # fsgl.materials.SpecularGlossiness
+READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM, UNLIT, LIGHTS_PUNCTUAL, SPECULAR_GLOSSINESS)
+# Where for_trimesh puts a specular-glossiness material's values for trimesh to read them.
+AS_METALLIC_ROUGHNESS = {"diffuseFactor": "baseColorFactor", "diffuseTexture": "baseColorTexture",
+                         "specularGlossinessTexture": "metallicRoughnessTexture"}
+# A specular-glossiness material's name in the JSON trimesh reads (for_trimesh), then its index.
+SPECULAR_GLOSSINESS_MARKER = "\x00fsgl specular-glossiness "
 GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"
 SECOND_UV_SET = "TEXCOORD_1"
-KEPT_SECOND_UV_SET = "_TEXCOORD_1"  # what with_second_uv_set_kept renames it
+KEPT_SECOND_UV_SET = "_TEXCOORD_1"  # what for_trimesh renames it
 # Pbr's texture fields and where a glTF material keeps each texture's info.
 TEXTURE_INFOS = {"base_color_texture": ("pbrMetallicRoughness", "baseColorTexture"),
                  "metallic_roughness_texture": ("pbrMetallicRoughness", "metallicRoughnessTexture"),
@@ -67,6 +71,10 @@ class GltfMaterial:
     # KHR_texture_transform of each texture that has one, by Pbr texture field (Texture.transform).
     transforms: dict[str, tuple[float, float, float, float, float]] = field(default_factory=dict)
     unlit: bool = False  # KHR_materials_unlit
+    # KHR_materials_pbrSpecularGlossiness' (specular factor, glossiness factor); its diffuse
+    # factor is base_color, its textures those of base_color_texture (diffuseTexture) and
+    # metallic_roughness_texture (specularGlossinessTexture). None: metallic-roughness.
+    specular_glossiness: tuple[tuple[float, float, float], float] | None = None
     # The texture coordinate set (texCoord: 0 or 1) of each texture it has, by Pbr texture field.
     uv_sets: dict[str, int] = field(default_factory=dict)
 
@@ -104,6 +112,9 @@ class GltfMaterials:
         factors and textures trimesh's hold -- or several that are all the same. None where
         that is still ambiguous or unreadable."""
         name = getattr(material, "name", None)
+        if isinstance(name, str) and name.startswith(SPECULAR_GLOSSINESS_MARKER):  # for_trimesh named it
+            index = int(name[len(SPECULAR_GLOSSINESS_MARKER):])
+            return self.materials[index] if index < len(self.materials) else None
         named = [m for m, n in zip(self.materials, self.names) if name is not None and n == name]
         if len(self.materials) == 1 or len(named) == 1:
             found = self.materials[0] if len(self.materials) == 1 else named[0]
@@ -130,7 +141,7 @@ def check_extensions(header: dict | None, what: str) -> None:
     read, a warning naming those only in ``extensionsUsed``."""
     if header is None:
         return
-    known = (*READ_EXTENSIONS, *APPROXIMATED_EXTENSIONS)
+    known = READ_EXTENSIONS
     required = [e for e in header.get("extensionsRequired", []) if e not in known]
     if required:
         raise FsglError(f"{what}: the file requires {', '.join(map(str, required))}, which fsgl does not read "
@@ -139,10 +150,6 @@ def check_extensions(header: dict | None, what: str) -> None:
     if unread:
         warnings.warn(f"{what}: uses {', '.join(map(str, unread))}, which fsgl does not read; rendered without",
                       stacklevel=3)
-    approximated = [e for e in header.get("extensionsUsed", []) if e in APPROXIMATED_EXTENSIONS]
-    if approximated:
-        warnings.warn(f"{what}: {', '.join(approximated)} is approximated as metallic-roughness (trimesh's "
-                      f"conversion)", stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -155,21 +162,46 @@ class RenamedGltf:
     folder: Path
 
 
-def with_second_uv_set_kept(path: str | Path) -> RenamedGltf | None:
-    """The file with each primitive's TEXCOORD_1 renamed KEPT_SECOND_UV_SET: trimesh's
-    reader drops TEXCOORD_1 but keeps application-specific attributes ("_" names), in the
-    order of the primitive's vertices (fsgl.mesh reads it as Mesh.uvs1). None where no
-    primitive has a TEXCOORD_1 or the file is not readable as glTF (trimesh reads it as it is)."""
+def for_trimesh(path: str | Path) -> RenamedGltf | None:
+    """The file as trimesh's reader should see it, where it drops what fsgl reads; None
+    where nothing needs changing or the file is not readable as glTF (trimesh reads it as
+    it is):
+
+    - each primitive's TEXCOORD_1 renamed KEPT_SECOND_UV_SET: trimesh drops TEXCOORD_1 but
+      keeps application-specific attributes ("_" names), in the order of the primitive's
+      vertices (fsgl.mesh reads it as Mesh.uvs1);
+    - each KHR_materials_pbrSpecularGlossiness material made a plain one whose base colour
+      factor and texture are its diffuse ones and whose metallic-roughness texture is its
+      specular-glossiness texture, named SPECULAR_GLOSSINESS_MARKER + its index: trimesh
+      would convert it to metallic-roughness (approximately, through 8-bit images); so it
+      keeps the images as they are, and fsgl.trimesh_materials makes the material of them.
+    """
     header = read_json(path)
-    if header is None or not any(SECOND_UV_SET in p.get("attributes", {})
-                                 for m in _list(header.get("meshes")) for p in _list(m.get("primitives"))
-                                 if isinstance(p, dict) and isinstance(p.get("attributes"), dict)):
+    if header is None:
         return None
-    for mesh in header["meshes"]:
-        for primitive in _list(mesh.get("primitives")):
+    changed = False
+    for mesh in _list(header.get("meshes")):
+        for primitive in _list(mesh.get("primitives") if isinstance(mesh, dict) else None):
             attributes = primitive.get("attributes") if isinstance(primitive, dict) else None
             if isinstance(attributes, dict) and SECOND_UV_SET in attributes:
                 attributes[KEPT_SECOND_UV_SET] = attributes.pop(SECOND_UV_SET)
+                draco = primitive.get("extensions", {}).get("KHR_draco_mesh_compression", {}).get("attributes", {})
+                if SECOND_UV_SET in draco:  # a compressed primitive names it there too
+                    draco[KEPT_SECOND_UV_SET] = draco.pop(SECOND_UV_SET)
+                changed = True
+    for index, material in enumerate(_list(header.get("materials"))):
+        extension = material.get("extensions", {}).get(SPECULAR_GLOSSINESS) if isinstance(material, dict) else None
+        if isinstance(extension, dict):
+            material["pbrMetallicRoughness"] = {plain: extension[key] for key, plain in AS_METALLIC_ROUGHNESS.items()
+                                                if key in extension}
+            del material["extensions"][SPECULAR_GLOSSINESS]
+            material["name"] = f"{SPECULAR_GLOSSINESS_MARKER}{index}"
+            changed = True
+    if not changed:
+        return None
+    for key in ("extensionsUsed", "extensionsRequired"):
+        if isinstance(header.get(key), list):
+            header[key] = [e for e in header[key] if e != SPECULAR_GLOSSINESS]
     text = json.dumps(header).encode("utf-8")
     path = Path(path)
     raw = path.read_bytes()
@@ -213,7 +245,11 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
     """One material's values; None where any of them is malformed (a refinement must not
     guess)."""
     try:
-        pbr = material.get("pbrMetallicRoughness", {})
+        extension = material.get("extensions", {}).get(SPECULAR_GLOSSINESS)
+        # A specular-glossiness material's diffuse factor and textures stand where a
+        # metallic-roughness one keeps its base colour and metallic-roughness ones.
+        pbr = ({plain: extension[key] for key, plain in AS_METALLIC_ROUGHNESS.items() if key in extension}
+               if extension is not None else material.get("pbrMetallicRoughness", {}))
         wraps, transforms, uv_sets = {}, {}, {}
         for key, (parent, info_key) in TEXTURE_INFOS.items():
             info = (material if parent is None else pbr).get(info_key)
@@ -241,9 +277,17 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
             emissive=_numbers(material.get("emissiveFactor"), (3,)),
             normal_scale=1.0 if normal.get("scale") is None else _number(normal["scale"]),
             wraps=wraps, emissive_strength=float(strength), double_sided=double_sided, transforms=transforms,
-            unlit=UNLIT in material.get("extensions", {}), uv_sets=uv_sets)
+            unlit=UNLIT in material.get("extensions", {}), uv_sets=uv_sets,
+            specular_glossiness=None if extension is None else _specular_glossiness(extension))
     except (AttributeError, KeyError, IndexError, TypeError, ValueError):
         return None
+
+
+def _specular_glossiness(extension: dict) -> tuple[tuple[float, float, float], float]:
+    """KHR_materials_pbrSpecularGlossiness' specular and glossiness factors (its defaults 1)."""
+    specular = _numbers(extension.get("specularFactor"), (3,)) or (1.0, 1.0, 1.0)
+    glossiness = _number(extension.get("glossinessFactor"))
+    return (specular[0], specular[1], specular[2]), 1.0 if glossiness is None else glossiness
 
 
 def _transform(extension: Any) -> tuple[float, float, float, float, float]:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.gltf_json import KEPT_SECOND_UV_SET, with_second_uv_set_kept
+from fsgl.gltf_json import KEPT_SECOND_UV_SET, for_trimesh
 from fsgl.image_io import srgb_decode
 from fsgl.ply import read_ply_triangles
 
@@ -470,11 +470,11 @@ def read_geometry(path: Path) -> trimesh.parent.Geometry:
     empty or unreadable file."""
     import trimesh
     _check_mesh_file(path)
-    renamed = with_second_uv_set_kept(path) if path.suffix.lower() in (".glb", ".gltf") else None
+    renamed = for_trimesh(path) if path.suffix.lower() in (".glb", ".gltf") else None
     try:
         if renamed is None:
             geometry = trimesh.load(str(path), process=False)
-        else:  # from memory, the TEXCOORD_1 kept; external files resolved beside the original
+        else:  # from memory, as fsgl.gltf_json.for_trimesh made it; external files resolved beside the original
             geometry = trimesh.load(io.BytesIO(renamed.data), file_type=renamed.file_type, process=False,
                                     resolver=trimesh.resolvers.FilePathResolver(str(renamed.folder / path.name)))
     except ImportError as exc:  # trimesh guesses the text encoding of non-UTF-8 files with it

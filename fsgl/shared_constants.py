@@ -63,6 +63,7 @@ PRODUCT_LIGHT_BLOCKS = 48           # the map's most probable blocks, weighted p
 MATERIAL_DIFFUSE = 0
 MATERIAL_CONDUCTOR = 1
 MATERIAL_PBR = 2
+MATERIAL_SPECULAR_GLOSSINESS = 3
 
 # -- alpha modes, the coverage tests' codes (fsgl.materials.ALPHA_MODES, in that order) -----------
 ALPHA_OPAQUE = 0

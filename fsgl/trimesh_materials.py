@@ -16,7 +16,7 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.gltf_json import GltfMaterials
-from fsgl.materials import Diffuse, Material, Pbr, Texture, Unlit
+from fsgl.materials import Diffuse, Material, Pbr, SpecularGlossiness, Texture, Unlit
 from fsgl.materials.material import DEFAULT_ALBEDO, IDENTITY_TRANSFORM
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
 from fsgl.mesh import Mesh
@@ -56,7 +56,7 @@ def model_material(geometry: Any, what: str, folder: Path, gltf: GltfMaterials |
     return None
 
 
-def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) -> Pbr | Unlit:
+def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) -> Pbr | Unlit | SpecularGlossiness:
     """glTF's defaults where a factor is absent (trimesh gives None): base colour 1,
     metallic 1, roughness 1, emissive 0, alpha mode opaque, cutoff 0.5. Where the glTF's
     own material matches trimesh's (GltfMaterials.matching), its factors are the file's
@@ -98,6 +98,15 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
              "alpha_cutoff": 0.5 if material.alphaCutoff is None else float(np.clip(material.alphaCutoff, 0, 1))}
     if own is not None and own.unlit:  # the base colour, shown as it is (KHR_materials_unlit)
         return Unlit(base_color, textures.get("base_color_texture"), **alpha)
+    if own is not None and own.specular_glossiness is not None:  # fsgl.gltf_json.for_trimesh's
+        specular, glossiness = own.specular_glossiness
+        return SpecularGlossiness(
+            diffuse=base_color, specular=_clipped_rgb(np.asarray(specular, np.float64)),
+            glossiness=float(np.clip(glossiness, 0.0, 1.0)), emissive=tuple(float(e) for e in emissive),
+            diffuse_texture=textures.get("base_color_texture"),
+            specular_glossiness_texture=textures.get("metallic_roughness_texture"),
+            normal_texture=textures.get("normal_texture"), emissive_texture=textures.get("emissive_texture"),
+            normal_scale=own.normal_scale, **alpha)
     return Pbr(base_color=base_color,
                metallic=1.0 if material.metallicFactor is None else float(np.clip(material.metallicFactor, 0, 1)),
                roughness=1.0 if material.roughnessFactor is None else float(np.clip(material.roughnessFactor, 0, 1)),

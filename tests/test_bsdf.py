@@ -16,7 +16,7 @@ import pytest
 from scipy import stats
 
 from fsgl.hemisphere import hemisphere_directions, orthonormal_frame
-from fsgl.materials import Conductor, Diffuse, Pbr
+from fsgl.materials import Conductor, Diffuse, Pbr, SpecularGlossiness
 from fsgl.materials.albedo import directional_albedo
 from fsgl.materials.bsdf import Bsdf, primary_preimages
 from fsgl.materials.material import Material
@@ -99,10 +99,12 @@ def test_conductor_eval_and_pdf_equal_mitsuba(mi, alpha: float) -> None:
 # -- sample draws what pdf says ---------------------------------------------------------------
 CASES = [(Diffuse((0.7, 0.5, 0.3)), 1.0)] + \
         [(Conductor(a, (0.9, 0.9, 0.9)), a) for a in (0.05, 0.3, 0.8)] + \
-        [(Pbr((0.8, 0.6, 0.4), m, 0.5), 0.5) for m in (0.0, 0.5, 1.0)]
+        [(Pbr((0.8, 0.6, 0.4), m, 0.5), 0.5) for m in (0.0, 0.5, 1.0)] + \
+        [(SpecularGlossiness((0.8, 0.6, 0.4), (0.5, 0.3, 0.1), 0.3), 0.7)]
 # The second number: the alpha of the GGX distribution whose (ξ, η) coordinates bin the
 # half vectors (for the pbr mixture √alpha, between its lobes' scales).
-CASE_IDS = ["diffuse"] + [f"conductor{a}" for a in (0.05, 0.3, 0.8)] + [f"pbr_m{m}" for m in (0.0, 0.5, 1.0)]
+CASE_IDS = ["diffuse"] + [f"conductor{a}" for a in (0.05, 0.3, 0.8)] + [f"pbr_m{m}" for m in (0.0, 0.5, 1.0)] + \
+    ["specular_glossiness"]
 BINS, SUBDIVISIONS, SAMPLES = 24, 8, 400_000
 SIGNIFICANCE = 0.01 / (len(CASES) * len(VIEWS))  # over all cases together
 
@@ -188,8 +190,9 @@ def test_sample_histogram_matches_pdf(material: Material, alpha_b: float, cos_o:
 
 
 # -- sample weights ---------------------------------------------------------------------------
-@pytest.mark.parametrize("material", [Conductor(0.2, (0.9, 0.5, 0.3)), Pbr((0.8, 0.6, 0.4), 0.5, 0.4)],
-                         ids=["conductor", "pbr"])
+@pytest.mark.parametrize("material", [Conductor(0.2, (0.9, 0.5, 0.3)), Pbr((0.8, 0.6, 0.4), 0.5, 0.4),
+                                      SpecularGlossiness((0.8, 0.6, 0.4), (0.5, 0.3, 0.1), 0.6)],
+                         ids=["conductor", "pbr", "specular_glossiness"])
 @pytest.mark.parametrize("cos_o", VIEWS)
 def test_sample_weight_is_eval_over_pdf(material: Material, cos_o: float) -> None:
     b = bsdf_of(material, cos_o)
@@ -235,8 +238,9 @@ def test_diffuse_sample_is_the_cosine_warp_with_weight_the_albedo() -> None:
 
 # -- reciprocity ------------------------------------------------------------------------------
 @pytest.mark.parametrize("material", [Diffuse((0.7, 0.5, 0.3)), Conductor(0.05, (0.9, 0.5, 0.3)),
-                                      Conductor(0.6, (0.9, 0.5, 0.3)), Pbr((0.8, 0.6, 0.4), 0.3, 0.4)],
-                         ids=["diffuse", "conductor0.05", "conductor0.6", "pbr"])
+                                      Conductor(0.6, (0.9, 0.5, 0.3)), Pbr((0.8, 0.6, 0.4), 0.3, 0.4),
+                                      SpecularGlossiness((0.8, 0.6, 0.4), (0.5, 0.3, 0.1), 0.6)],
+                         ids=["diffuse", "conductor0.05", "conductor0.6", "pbr", "specular_glossiness"])
 def test_reciprocity(material: Material) -> None:
     """f(wo, wi) = f(wi, wo): eval / cos_i one way equals eval / cos_o the other. (pbr too:
     its Fresnel and diffuse weight depend on wo·h = wi·h only.)"""

@@ -62,7 +62,7 @@ def test_texture_keys_are_files_beside_the_scene_or_tables_with_wrap_modes(tmp_p
 
 
 @pytest.mark.parametrize("keys, message", [
-    ('material = "gold"\n', r"unknown material gold \(known: diffuse, conductor, pbr, unlit\)"),
+    ('material = "gold"\n', r"unknown material gold \(known: diffuse, conductor, pbr, unlit, specular_glossiness\)"),
     ('material = "diffuse"\nalpha = 0.3\n', 'alpha is not a key of material "diffuse"; its keys: albedo, albedo_texture'),
     ("metallic = 0.5\nroughness = 0.5\n", r'metallic, roughness are not keys of material "diffuse" \(the default\)'),
     ('material = "pbr"\nalbedo = [1, 1, 1]\n', "albedo is not a key of material \"pbr\"; its keys: base_color, metallic"),

@@ -56,6 +56,8 @@ Materials (``SceneObject.bsdf``), one entry of ``_SURFACES`` each, inside ``twos
   emissive radiance (× the emissive texture, as a linear EXR); Mitsuba's area lights emit
   on the front side only. A cut-out pbr (alpha mode "mask" or "blend") is wrapped in a
   ``mask`` of its coverage (``_opacity``).
+- specular-glossiness: as the pbr nearest its factors (specular_glossiness_as_pbr), with a
+  warning: exact only where its specular is 0.04 or its diffuse black.
 
 Lights (fsgl.lights) become ``directional``, ``point`` and ``spot`` emitters of the same
 irradiance or intensity (``_light``); a black environment is left out.
@@ -80,10 +82,11 @@ from fsgl.envmap import EnvironmentMap
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_decode, write_image
 from fsgl.lights import Light
-from fsgl.materials import Conductor, Diffuse, Pbr, Texture, Unlit, coverage_texture, is_cut_out
+from fsgl.materials import Conductor, Diffuse, Pbr, SpecularGlossiness, Texture, Unlit, coverage_texture, is_cut_out
 from fsgl.materials.material import IDENTITY_TRANSFORM
 from fsgl.mesh import Mesh
 from fsgl.scene import Camera, Scene, SceneObject
+from fsgl.shared_constants import DIELECTRIC_F0
 
 XML_VERSION = "3.0.0"
 DEFAULT_SPP = 1024
@@ -325,8 +328,45 @@ def _unlit(material: Unlit, key: str) -> _Surface:
             _Plugin("emitter", "area", {"radiance": radiance}))
 
 
+def _specular_glossiness(material: SpecularGlossiness, key: str) -> _Surface:
+    """Mitsuba has no specular-glossiness BSDF: exported as the ``principled`` of the
+    metallic-roughness material nearest its factors (specular_glossiness_as_pbr), with a
+    warning; its specular-glossiness texture is left out."""
+    warnings.warn(f"{key}: a specular-glossiness material is exported approximately, as metallic-roughness "
+                  f"of its factors" + (" (its specular-glossiness texture left out)"
+                                       if material.specular_glossiness_texture is not None else ""), stacklevel=4)
+    return _pbr(specular_glossiness_as_pbr(material), key)
+
+
+def specular_glossiness_as_pbr(material: SpecularGlossiness) -> Pbr:
+    """The Pbr nearest ``material``'s factors, exact where the specular colour is the
+    dielectric 0.04 or the diffuse colour is black: metallic m solves, for the factors'
+    perceived brightness (C of c_diff, S of the specular), S = 0.04 (1 - m) + m base and
+    C = (1 - m) base, i.e. 0.04 m² + (C + S - 0.08) m + 0.04 - S = 0 (the glTF sample
+    converter's equation, for fsgl's pbr, whose diffuse has no extra 0.96); the base colour
+    blends the diffuse and specular readings of it by m² (as that converter does)."""
+    c_diff = np.asarray(material.gpu().color, np.float64)
+    specular = np.asarray(material.specular, np.float64)
+    brightness = lambda rgb: float(np.sqrt(rgb ** 2 @ np.array([0.299, 0.587, 0.114])))  # noqa: E731
+    c, s = brightness(c_diff), brightness(specular)
+    if s <= DIELECTRIC_F0:
+        metallic = 0.0
+    else:
+        b = c + s - 2.0 * DIELECTRIC_F0
+        metallic = float(np.clip((-b + np.sqrt(b * b - 4.0 * DIELECTRIC_F0 * (DIELECTRIC_F0 - s))) / (2.0 * DIELECTRIC_F0),
+                                 0.0, 1.0))
+    from_diffuse = c_diff / max(1.0 - metallic, 1e-6)
+    from_specular = (specular - DIELECTRIC_F0 * (1.0 - metallic)) / max(metallic, 1e-6)
+    base = np.clip(from_diffuse + (from_specular - from_diffuse) * metallic ** 2, 0.0, 1.0)
+    return Pbr(base_color=tuple(float(v) for v in base), metallic=metallic,  # type: ignore[arg-type]
+               roughness=1.0 - material.glossiness, emissive=material.emissive,
+               base_color_texture=material.diffuse_texture, normal_texture=material.normal_texture,
+               emissive_texture=material.emissive_texture, normal_scale=material.normal_scale,
+               alpha_mode=material.alpha_mode, alpha_cutoff=material.alpha_cutoff, base_alpha=material.base_alpha)
+
+
 _SURFACES: dict[str, Callable[[Any, str], _Surface]] = {"diffuse": _diffuse, "conductor": _conductor, "pbr": _pbr,
-                                                        "unlit": _unlit}
+                                                        "unlit": _unlit, "specular_glossiness": _specular_glossiness}
 
 
 def _bitmap(texture: Texture, name: str, linear: np.ndarray, encoding: str) -> _Plugin:

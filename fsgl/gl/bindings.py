@@ -53,6 +53,7 @@ UNIT_BVH_NODES = 18               # glsl/visibility/bvh.glsl: the BVH (fsgl/visi
 UNIT_BVH_TRIANGLES = 19
 UNIT_ALPHA_ATLAS = 20             # glsl/visibility/bvh.glsl: cut-out materials' alpha (fsgl/visibility/bvh_alpha.py)
 UNIT_EMITTER_ATLAS = 21           # glsl/lighting/emitters.glsl: emission textures (fsgl/emitters.py)
+UNIT_GBUFFER_SPECULAR = 22        # glsl/lighting/surface.glsl: gbuffer_specular (after the others were taken)
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free

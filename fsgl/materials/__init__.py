@@ -2,8 +2,8 @@
 mirrored in glsl/materials/."""
 
 from fsgl.materials.material import (ALPHA_MODES, MATERIALS, TEXTURE_SLOT_DEFINES, TEXTURE_SLOTS, BsdfParams, Conductor,
-                                     Diffuse, Material, Pbr, Texture, Unlit, coverage_texture, cut_out_texture,
-                                     is_cut_out, lights_others)
+                                     Diffuse, Material, Pbr, SpecularGlossiness, Texture, Unlit, coverage_texture,
+                                     cut_out_texture, is_cut_out, lights_others, slot_is_srgb)
 
 __all__ = ["ALPHA_MODES", "MATERIALS", "TEXTURE_SLOT_DEFINES", "TEXTURE_SLOTS", "BsdfParams", "Conductor", "Diffuse",
-           "Material", "Pbr", "Texture", "Unlit", "coverage_texture", "cut_out_texture", "is_cut_out", "lights_others"]
+           "Material", "Pbr", "SpecularGlossiness", "Texture", "Unlit", "coverage_texture", "cut_out_texture", "is_cut_out", "lights_others", "slot_is_srgb"]

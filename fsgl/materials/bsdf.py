@@ -3,7 +3,7 @@ material kind (fsgl/materials/material.py); twin of glsl/materials/bsdf.glsl.
 
 Every kind is a mixture of at most two lobes: a Lambertian one of colour ``diffuse_color``
 and a GGX one (fsgl/materials/ggx.py) whose Fresnel is 1 times ``specular`` (conductor) or
-Schlick's of F0 (pbr). Sampling chooses a lobe with u1 -- the Lambertian with probability
+Schlick's of F0 (pbr, specular-glossiness). Sampling chooses a lobe with u1 -- the Lambertian with probability
 ``diffuse_probability``, u1 rescaled to [0, 1) -- so that one primary square [0, 1)² maps to
 all directions; the pdf of a direction is the mixture's, p_d cos/pi + (1 - p_d) p_ggx,
 which keeps every estimator that divides by it unbiased whichever lobe drew it.
@@ -21,7 +21,7 @@ import numpy as np
 from fsgl.envmap import luminance
 from fsgl.hemisphere import cosine_warp, orthonormal_frame
 from fsgl.materials import ggx
-from fsgl.materials.material import CONDUCTOR, DIFFUSE, PBR, BsdfParams
+from fsgl.materials.material import CONDUCTOR, DIFFUSE, SPECULAR_GLOSSINESS, BsdfParams
 from fsgl.shared_constants import DIELECTRIC_F0, VIEW_MIN_COS
 
 
@@ -74,7 +74,10 @@ class Bsdf:
 
     @property
     def f0(self) -> np.ndarray:
-        """The specular lobe's Fresnel at normal incidence (pbr: mix(0.04, base, metallic))."""
+        """The specular lobe's Fresnel at normal incidence (pbr: mix(0.04, base, metallic);
+        specular-glossiness: its specular colour)."""
+        if self.params.kind == SPECULAR_GLOSSINESS:
+            return np.asarray(self.params.specular, np.float64)
         return DIELECTRIC_F0 + (self.color - DIELECTRIC_F0) * self.params.metallic
 
     def fresnel(self, cos_d: np.ndarray) -> np.ndarray:
@@ -86,12 +89,15 @@ class Bsdf:
 
     def diffuse_color(self, cos_d: np.ndarray) -> np.ndarray:
         """(K, 3) the Lambertian lobe's colour (f = it / pi): the albedo; pbr:
-        (1 - metallic) (1 - F_dielectric(wo·h)) base; conductor: 0."""
+        (1 - metallic) (1 - F_dielectric(wo·h)) base; specular-glossiness: (1 - F(wo·h))
+        c_diff; conductor: 0."""
         kind = self.params.kind
         if kind == DIFFUSE:
             return np.broadcast_to(self.color, (len(cos_d), 3))
         if kind == CONDUCTOR:
             return np.zeros((len(cos_d), 3))
+        if kind == SPECULAR_GLOSSINESS:
+            return (1.0 - self.fresnel(cos_d)) * self.color
         dielectric = DIELECTRIC_F0 + (1.0 - DIELECTRIC_F0) * schlick_weight(cos_d)
         return (1.0 - self.params.metallic) * (1.0 - dielectric)[:, None] * self.color
 
@@ -100,7 +106,7 @@ class Bsdf:
         """p_d: the share of samples the Lambertian lobe draws: 1 diffuse, 0 conductor,
         pbr: its weight at h = n over both weights, by luminance."""
         kind = self.params.kind
-        if kind != PBR:
+        if kind in (DIFFUSE, CONDUCTOR):
             return 1.0 if kind == DIFFUSE else 0.0
         cos_o = np.array([self.cos_o])
         diffuse = float(luminance(self.diffuse_color(cos_o)[0]))

@@ -1,6 +1,6 @@
 """What a surface is made of: the materials of docs/conventions.md 5, as data.
 
-Three kinds, each a frozen dataclass with the same small interface (``kind``, ``gpu``): the
+Five kinds, each a frozen dataclass with the same small interface (``kind``, ``gpu``): the
 lighting pass and the numpy twins see only the BSDF parameters that ``gpu`` reduces a material
 to (:class:`BsdfParams`), never the kind's own fields, and fsgl/materials/bsdf.py (numpy) and
 glsl/materials/bsdf.glsl evaluate and sample them.
@@ -10,6 +10,9 @@ glsl/materials/bsdf.glsl evaluate and sample them.
   ``specular`` reflectance and GGX ``alpha`` (Mitsuba 3's ``roughconductor``).
 - :class:`Pbr`: glTF 2.0 metallic-roughness (the specification's Appendix B BRDF) with
   its textures.
+- :class:`Unlit`: glTF's KHR_materials_unlit, its colour emitted.
+- :class:`SpecularGlossiness`: glTF's KHR_materials_pbrSpecularGlossiness, diffuse and RGB
+  specular F0 with glossiness.
 """
 
 from __future__ import annotations
@@ -22,12 +25,14 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.image_io import srgb_decode
-from fsgl.shared_constants import GGX_ALPHA_MIN, MATERIAL_CONDUCTOR, MATERIAL_DIFFUSE, MATERIAL_PBR
+from fsgl.shared_constants import (GGX_ALPHA_MIN, MATERIAL_CONDUCTOR, MATERIAL_DIFFUSE, MATERIAL_PBR,
+                                   MATERIAL_SPECULAR_GLOSSINESS)
 
 RGB = tuple[float, float, float]
 
 # The kinds' codes in the G-buffer (MATERIAL_<KIND> in GLSL).
-DIFFUSE, CONDUCTOR, PBR = MATERIAL_DIFFUSE, MATERIAL_CONDUCTOR, MATERIAL_PBR
+DIFFUSE, CONDUCTOR, PBR, SPECULAR_GLOSSINESS = (MATERIAL_DIFFUSE, MATERIAL_CONDUCTOR, MATERIAL_PBR,
+                                                MATERIAL_SPECULAR_GLOSSINESS)
 ALPHA_MIN, ALPHA_MAX = GGX_ALPHA_MIN, 1.0  # GGX alpha
 DEFAULT_ALBEDO: RGB = (0.8, 0.8, 0.8)
 DEFAULT_CONDUCTOR_ALPHA = 0.2
@@ -64,6 +69,7 @@ class BsdfParams:
     - diffuse: ``color`` the albedo; metallic, alpha unused.
     - conductor: ``color`` the specular reflectance, Fresnel 1; ``alpha``.
     - pbr: ``color`` the base colour, ``metallic``, ``alpha`` = roughness².
+    - specular-glossiness: ``color`` c_diff, ``specular`` F0, ``alpha`` = (1 − glossiness)².
     """
 
     kind: int
@@ -71,6 +77,7 @@ class BsdfParams:
     metallic: float = 0.0
     alpha: float = 1.0
     emission: RGB = (0.0, 0.0, 0.0)
+    specular: RGB = (0.0, 0.0, 0.0)  # specular-glossiness: F0 (the G-buffer's specular target)
 
 
 @dataclass(frozen=True, eq=False)
@@ -309,24 +316,95 @@ class Unlit:
         return {} if self.color_texture is None else {"emission": self.color_texture, "color": self.color_texture}
 
 
-Material = Union[Diffuse, Conductor, Pbr, Unlit]
+@dataclass(frozen=True)
+class SpecularGlossiness:
+    """glTF's KHR_materials_pbrSpecularGlossiness as its own model: a Lambertian lobe of
+    colour c_diff = ``diffuse`` × (1 − max(specular)), weighted by 1 − F, under a GGX lobe
+    of Schlick Fresnel F (RGB F0 = ``specular``); GGX alpha = (1 − ``glossiness``)².
+
+    Textures multiply their factors as the extension says: ``diffuse_texture`` sRGB (its
+    alpha the coverage, as a pbr's base colour texture's), ``specular_glossiness_texture``
+    RGB the specular colour (sRGB) and A the glossiness (linear), ``emissive_texture`` sRGB,
+    ``normal_texture`` a tangent-space normal map. Emission, normal map and coverage as
+    :class:`Pbr`'s (``base_alpha``: the diffuse factor's alpha). Where the specular colour
+    is the dielectric 0.04 or the diffuse colour is black, it is exactly a Pbr (base colour
+    0.96·diffuse, metallic 0; or base colour the specular, metallic 1).
+    """
+
+    diffuse: RGB = (1.0, 1.0, 1.0)
+    specular: RGB = (1.0, 1.0, 1.0)
+    glossiness: float = 1.0
+    emissive: RGB = (0.0, 0.0, 0.0)
+    diffuse_texture: Texture | None = None
+    specular_glossiness_texture: Texture | None = None
+    normal_texture: Texture | None = None
+    emissive_texture: Texture | None = None
+    normal_scale: float = 1.0
+    alpha_mode: str = "opaque"
+    alpha_cutoff: float = 0.5
+    base_alpha: float = 1.0
+    kind: str = field(default="specular_glossiness", init=False)
+
+    def __post_init__(self) -> None:
+        _check_alpha(self)
+        object.__setattr__(self, "diffuse", _rgb(self.diffuse, "diffuse"))
+        object.__setattr__(self, "specular", _rgb(self.specular, "specular"))
+        object.__setattr__(self, "glossiness", _unit(self.glossiness, "glossiness"))
+        object.__setattr__(self, "emissive", _rgb(self.emissive, "emissive", high=None))
+        scale = float(self.normal_scale)
+        if not np.isfinite(scale):
+            raise FsglError(f"normal_scale must be a finite number, got {self.normal_scale!r}")
+        object.__setattr__(self, "normal_scale", scale)
+
+    @property
+    def alpha(self) -> float:
+        """The GGX alpha (not coverage: that is ``alpha_mode``'s)."""
+        return max(ALPHA_MIN, (1.0 - self.glossiness) ** 2)
+
+    def gpu(self) -> BsdfParams:
+        # c_diff: the diffuse colour less what the specular layer takes (the extension's).
+        c_diff = tuple(d * (1.0 - max(self.specular)) for d in self.diffuse)
+        return BsdfParams(SPECULAR_GLOSSINESS, c_diff, 0.0, self.alpha, self.emissive, self.specular)  # type: ignore[arg-type]
+
+    def gpu_textures(self) -> dict[str, Texture]:
+        """By G-buffer slot: the specular-glossiness texture in the metallic-roughness slot
+        (sRGB there: slot_is_srgb)."""
+        slots = {"color": self.diffuse_texture, "metallic_roughness": self.specular_glossiness_texture,
+                 "normal": self.normal_texture, "emission": self.emissive_texture}
+        return {slot: texture for slot, texture in slots.items() if texture is not None}
+
+
+Material = Union[Diffuse, Conductor, Pbr, Unlit, SpecularGlossiness]
+# The kinds that have pbr's emission, normal map and coverage fields (emissive, alpha_mode, ...).
+PBR_LIKE = (Pbr, SpecularGlossiness)
 
 
 def lights_others(material: Material) -> bool:
-    """Whether the material's emission lights other surfaces (fsgl/emitters.py): a pbr's
-    non-zero emissive factor. An unlit surface is shown as it is and lights nothing."""
-    return isinstance(material, Pbr) and max(material.emissive) > 0.0
+    """Whether the material's emission lights other surfaces (fsgl/emitters.py): a pbr's (or
+    specular-glossiness') non-zero emissive factor. An unlit surface is shown as it is and
+    lights nothing."""
+    return isinstance(material, PBR_LIKE) and max(material.emissive) > 0.0
 
 
 def is_cut_out(material: Material) -> bool:
-    """Whether the material's coverage matters (a Pbr or Unlit of alpha mode "mask" or
-    "blend"): the G-buffer and the shadow rays then test it."""
-    return isinstance(material, (Pbr, Unlit)) and material.alpha_mode != "opaque"
+    """Whether the material's coverage matters (a Pbr, SpecularGlossiness or Unlit of alpha
+    mode "mask" or "blend"): the G-buffer and the shadow rays then test it."""
+    return isinstance(material, (*PBR_LIKE, Unlit)) and material.alpha_mode != "opaque"
 
 
-def coverage_texture(material: "Pbr | Unlit") -> Texture | None:
-    """The texture whose alpha is the material's coverage: the base colour's, an unlit colour's."""
+def coverage_texture(material: "Pbr | SpecularGlossiness | Unlit") -> Texture | None:
+    """The texture whose alpha is the material's coverage: the base colour's, the diffuse
+    one's, an unlit colour's."""
+    if isinstance(material, SpecularGlossiness):
+        return material.diffuse_texture
     return material.base_color_texture if isinstance(material, Pbr) else material.color_texture
+
+
+def slot_is_srgb(material: Material, slot: str) -> bool:
+    """Whether ``material``'s texture in G-buffer ``slot`` is sRGB-encoded: the slot's own
+    encoding (TEXTURE_SLOTS), and the specular-glossiness texture's RGB in the
+    metallic-roughness slot (GL decodes an sRGB texture's RGB and keeps its alpha linear)."""
+    return TEXTURE_SLOTS[slot] or (slot == "metallic_roughness" and isinstance(material, SpecularGlossiness))
 
 
 def cut_out_texture(material: Material) -> Texture | None:
@@ -335,7 +413,8 @@ def cut_out_texture(material: Material) -> Texture | None:
     return coverage_texture(material) if is_cut_out(material) else None  # type: ignore[arg-type]
 
 
-MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr, "unlit": Unlit}
+MATERIALS: dict[str, type] = {"diffuse": Diffuse, "conductor": Conductor, "pbr": Pbr, "unlit": Unlit,
+                              "specular_glossiness": SpecularGlossiness}
 # The G-buffer pass's texture slots (glsl/gbuffer/material.glsl) and whether each is
 # sRGB-encoded (glTF 2.0, section 3.9): colour multiplies the albedo / base colour,
 # metallic_roughness (B metallic, G roughness) their factors, emission the emissive factor;

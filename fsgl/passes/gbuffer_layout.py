@@ -36,13 +36,15 @@ LAYOUT: tuple[Target, ...] = (
     Target("position", 0, "world position", "coverage: 1 where a triangle was rasterised, 0 cleared"),
     Target("normal", 1, "shading normal, in the geometric normal's hemisphere",
            "view depth: distance along the camera's view axis"),
-    Target("albedo", 2, "the material's colour: albedo, conductor specular or pbr base colour (rgb)",
+    Target("albedo", 2, "the material's colour: albedo, conductor specular, pbr base colour or "
+           "specular-glossiness c_diff (rgb)",
            "1 where covered"),
     Target("geometric", 3, "geometric normal, toward the viewer",
            "object index: the [[object]] index (exact in float32 below 2^24 objects)"),
     Target("material", 4, "metallic, GGX alpha, the kind's code (MATERIAL_<KIND>)",
            "shadow offset: how far an exact shadow ray starts off the triangle (fsgl.geometry)"),
     Target("emission", 5, "emitted radiance (rgb)", "unused"),
+    Target("specular", 6, "specular-glossiness: the specular colour F0 (rgb); 0 for other kinds", "unused"),
 )
 TARGETS: tuple[str, ...] = tuple(target.name for target in LAYOUT)  # in location order
 BY_NAME: dict[str, Target] = {target.name: target for target in LAYOUT}

@@ -18,7 +18,9 @@ import numpy as np
 
 from fsgl.gl.bindings import TEXTURE_UNITS
 from fsgl.gl.uniforms import set_uniform
-from fsgl.materials import ALPHA_MODES, TEXTURE_SLOTS, Material, Pbr, Texture, Unlit, is_cut_out
+from fsgl.materials import (ALPHA_MODES, TEXTURE_SLOTS, Material, Pbr, SpecularGlossiness, Texture, Unlit, is_cut_out,
+                            slot_is_srgb)
+from fsgl.materials.material import PBR_LIKE
 
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_RGBA8 = 0x8058
@@ -74,21 +76,25 @@ class MaterialDraws:
         upload is paid (and a texture the driver refuses is refused) when its pass is built."""
         for material in self.materials:
             textures = material.gpu_textures()
-            for slot, srgb in TEXTURE_SLOTS.items():
+            for slot in TEXTURE_SLOTS:
                 if slot in textures:
-                    self._upload(textures[slot], srgb)
+                    self._upload(textures[slot], slot_is_srgb(material, slot))
 
     def bind(self, program: moderngl.Program, index: int, has_tangents: bool) -> None:
         material = self.materials[index]
         params = material.gpu()
         textures = material.gpu_textures()
         set_uniform(program, "material_kind", params.kind)
-        set_uniform(program, "material_color", params.color)
+        specular_glossiness = isinstance(material, SpecularGlossiness)
+        # A specular-glossiness material's c_diff is made in the shader, of its textures too.
+        set_uniform(program, "material_color", material.diffuse if specular_glossiness else params.color)
         set_uniform(program, "material_metallic", params.metallic)
         set_uniform(program, "material_alpha", params.alpha)
         set_uniform(program, "material_emission", params.emission)
-        pbr = isinstance(material, Pbr)
-        set_uniform(program, "material_roughness", material.roughness if pbr else 1.0)
+        set_uniform(program, "material_specular", params.specular)
+        set_uniform(program, "material_glossiness", material.glossiness if specular_glossiness else 1.0)
+        pbr = isinstance(material, PBR_LIKE)
+        set_uniform(program, "material_roughness", material.roughness if isinstance(material, Pbr) else 1.0)
         set_uniform(program, "material_normal_scale", material.normal_scale if pbr else 1.0)
         set_uniform(program, "material_has_roughness_texture", pbr and "metallic_roughness" in textures)
         set_uniform(program, "material_has_normal_texture", has_tangents and "normal" in textures)
@@ -100,7 +106,8 @@ class MaterialDraws:
             set_uniform(program, "material_base_alpha", material.base_alpha if cut_out else 1.0)
         mirrored = uv_sets = 0
         uv_matrices = np.tile(np.eye(3), (len(TEXTURE_SLOTS), 1, 1))
-        for k, (slot, srgb) in enumerate(TEXTURE_SLOTS.items()):
+        for k, slot in enumerate(TEXTURE_SLOTS):
+            srgb = slot_is_srgb(material, slot)
             texture = textures.get(slot)
             if texture is not None:
                 mirrored |= sum(1 << (2 * k + axis) for axis in (0, 1) if texture.wrap[axis] == "mirrored_repeat")

@@ -170,7 +170,7 @@ class LightingPass:
             unit = TEXTURE_UNITS[gtarget.unit_name]
             gbuffer.textures[gtarget.name].use(unit)
             # A diffuse-only program (GLOSSY_MATERIALS 0) reads no material parameters.
-            set_uniform(program, f"gbuffer_{gtarget.name}", unit, optional=gtarget.name == "material" and not self.glossy)
+            set_uniform(program, f"gbuffer_{gtarget.name}", unit, optional=gtarget.name in ("material", "specular") and not self.glossy)
         self.environment.bind(program)
         if self._lights is not None:
             self._lights.bind_to_storage_buffer(BINDING_LIGHTS)

@@ -31,7 +31,8 @@ import numpy as np
 
 from fsgl.geometry import SceneGeometry
 from fsgl.gl.bindings import BINDING_ALPHA_MATERIALS, BINDING_ALPHA_TRIANGLES, UNIT_ALPHA_ATLAS
-from fsgl.materials import ALPHA_MODES, Pbr, Texture, Unlit, coverage_texture, cut_out_texture, is_cut_out
+from fsgl.materials import ALPHA_MODES, Pbr, SpecularGlossiness, Texture, Unlit, coverage_texture, cut_out_texture, is_cut_out
+from fsgl.materials.material import PBR_LIKE
 from fsgl.mesh import vertex_alphas
 from fsgl.texture_atlas import AtlasBuffers, Place, pack_atlas, sampler_rows
 
@@ -72,7 +73,7 @@ class CoverageTables:
         triangle_blocks, material_rows = [], []
         for number, k in enumerate(cut_out):
             material = geometry.materials[k]
-            assert isinstance(material, (Pbr, Unlit))
+            assert isinstance(material, (*PBR_LIKE, Unlit))
             faces = mesh.faces[geometry.object_faces[k]]
             block = np.zeros((len(faces), ALPHA_TRIANGLE_RECORD, 4), np.float32)
             corner_uvs = uvs[faces]  # (T, 3, 2)
@@ -97,7 +98,7 @@ class CoverageTables:
                                    (BINDING_ALPHA_TRIANGLES, BINDING_ALPHA_MATERIALS, UNIT_ALPHA_ATLAS))
 
 
-def _material_record(material: Pbr | Unlit, place: Place | None) -> np.ndarray:
+def _material_record(material: Pbr | SpecularGlossiness | Unlit, place: Place | None) -> np.ndarray:
     record = np.zeros((ALPHA_MATERIAL_RECORD, 4), np.float32)
     record[0] = (ALPHA_MODES.index(material.alpha_mode), material.alpha_cutoff, material.base_alpha, place is not None)
     record[1:] = sampler_rows(coverage_texture(material), place)

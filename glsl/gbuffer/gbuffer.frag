@@ -33,6 +33,7 @@ layout(location = GBUFFER_LOCATION_ALBEDO) out vec4 out_albedo;        // rgb th
 layout(location = GBUFFER_LOCATION_GEOMETRIC) out vec4 out_geometric;  // xyz geometric normal, w = object index
 layout(location = GBUFFER_LOCATION_MATERIAL) out vec4 out_material;    // metallic, alpha, kind, shadow offset
 layout(location = GBUFFER_LOCATION_EMISSION) out vec4 out_emission;    // rgb emitted radiance
+layout(location = GBUFFER_LOCATION_SPECULAR) out vec4 out_specular;    // rgb specular-glossiness F0
 
 void main() {
     vec4 face = face_normals[primitive_base + gl_PrimitiveID];
@@ -52,4 +53,5 @@ void main() {
     out_geometric = vec4(ng, face.w);
     out_material = vec4(m.metallic, m.alpha, float(material_kind), face_offsets[primitive_base + gl_PrimitiveID]);
     out_emission = vec4(material_unlit ? m.emission * tint : m.emission, 0.0);
+    out_specular = vec4(m.specular, 0.0);
 }

@@ -7,6 +7,8 @@ uniform vec3 material_color;
 uniform float material_metallic;
 uniform float material_alpha;       // GGX alpha where no texture changes the roughness
 uniform float material_roughness;   // pbr: the factor a metallic-roughness texture multiplies
+uniform vec3 material_specular;     // specular-glossiness: the factors its texture (in the
+uniform float material_glossiness;  // metallic-roughness slot, sRGB there) multiplies
 uniform vec3 material_emission;
 uniform float material_normal_scale;
 uniform bool material_has_roughness_texture;
@@ -61,6 +63,7 @@ struct MaterialSample {
     float metallic;
     float alpha;
     vec3 emission;
+    vec3 specular;  // specular-glossiness F0, 0 for the other kinds
 };
 
 MaterialSample material_at(TexturePoints at) {
@@ -68,7 +71,16 @@ MaterialSample material_at(TexturePoints at) {
     m.color = material_color * material_texture(material_color_texture, TEXTURE_SLOT_COLOR, at).rgb;
     m.metallic = material_metallic;
     m.alpha = material_alpha;
-    if (material_has_roughness_texture) {
+    m.specular = vec3(0.0);
+    if (material_kind == MATERIAL_SPECULAR_GLOSSINESS) {
+        // material_color is the diffuse factor here: c_diff = diffuse (1 - max(specular)).
+        vec4 sg = material_has_roughness_texture
+            ? material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, at) : vec4(1.0);
+        m.specular = material_specular * sg.rgb;
+        float rough = 1.0 - material_glossiness * sg.a;
+        m.alpha = max(GGX_ALPHA_MIN, rough * rough);
+        m.color *= 1.0 - max(m.specular.r, max(m.specular.g, m.specular.b));
+    } else if (material_has_roughness_texture) {
         vec4 mr = material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, at);
         float roughness = material_roughness * mr.g;
         m.metallic = material_metallic * mr.b;

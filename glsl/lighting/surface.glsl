@@ -7,6 +7,7 @@ uniform sampler2D gbuffer_albedo;     // rgb the material's colour
 uniform sampler2D gbuffer_geometric;  // xyz geometric normal, w = object index
 uniform sampler2D gbuffer_material;   // metallic, GGX alpha, kind, shadow offset
 uniform sampler2D gbuffer_emission;   // rgb emitted radiance
+uniform sampler2D gbuffer_specular;   // rgb specular-glossiness F0
 
 struct Surface {
     vec3 position;
@@ -16,9 +17,10 @@ struct Surface {
     vec3 tangent, bitangent;
     vec3 wo;          // to the eye, at least VIEW_MIN_COS with the shading normal
     // The material (fsgl.materials.BsdfParams), evaluated by materials/bsdf.glsl.
-    int kind;         // MATERIAL_DIFFUSE, _CONDUCTOR or _PBR
-    vec3 color;       // albedo, conductor specular or pbr base colour
+    int kind;         // MATERIAL_DIFFUSE, _CONDUCTOR, _PBR or _SPECULAR_GLOSSINESS
+    vec3 color;       // albedo, conductor specular, pbr base colour or specular-glossiness c_diff
     float metallic;
+    vec3 specular;    // specular-glossiness F0
     float alpha;      // GGX alpha
     vec3 emission;
     float diffuse_probability;  // of the Lambertian lobe in BSDF sampling
@@ -52,6 +54,7 @@ bool read_surface(ivec2 texel, out Surface s) {
     s.kind = int(m.z);
     s.shadow_offset = m.w;
     s.emission = texelFetch(gbuffer_emission, texel, 0).rgb;
+    s.specular = s.kind == MATERIAL_SPECULAR_GLOSSINESS ? texelFetch(gbuffer_specular, texel, 0).rgb : vec3(0.0);
 #if GLOSSY_MATERIALS
     s.diffuse_probability = bsdf_diffuse_probability(s);
 #else

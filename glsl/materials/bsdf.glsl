@@ -1,6 +1,6 @@
 // The BSDF of a shading point (numpy twin: fsgl/materials/bsdf.py, which says why it is
 // shaped so): f·cos, sampling with its weight f·cos/pdf, and the pdf, for every material
-// kind (MATERIAL_DIFFUSE, _CONDUCTOR, _PBR). Every kind is a Lambertian lobe of colour
+// kind (MATERIAL_DIFFUSE, _CONDUCTOR, _PBR, _SPECULAR_GLOSSINESS). Every kind is a Lambertian lobe of colour
 // bsdf_diffuse_color and a GGX lobe of Fresnel bsdf_fresnel; u.x chooses the lobe with
 // probability s.diffuse_probability, and the pdf is the mixture's. Estimators see only
 // these three functions. GLOSSY_MATERIALS = 0 (a scene of diffuse objects only) compiles
@@ -15,21 +15,23 @@ float schlick_weight(float cos_d) {
 #if GLOSSY_MATERIALS
 vec3 bsdf_fresnel(Surface s, float cos_d) {
     if (s.kind == MATERIAL_CONDUCTOR) return s.color;
-    vec3 f0 = DIELECTRIC_F0 + (s.color - DIELECTRIC_F0) * s.metallic;
+    vec3 f0 = s.kind == MATERIAL_SPECULAR_GLOSSINESS ? s.specular : DIELECTRIC_F0 + (s.color - DIELECTRIC_F0) * s.metallic;
     return f0 + (1.0 - f0) * schlick_weight(cos_d);
 }
 
-// f = this / pi: the albedo; pbr: (1 - metallic)(1 - F_dielectric(wo·h)) base; conductor: 0.
+// f = this / pi: the albedo; pbr: (1 - metallic)(1 - F_dielectric(wo·h)) base;
+// specular-glossiness: (1 - F(wo·h)) c_diff; conductor: 0.
 vec3 bsdf_diffuse_color(Surface s, float cos_d) {
     if (s.kind == MATERIAL_DIFFUSE) return s.color;
     if (s.kind == MATERIAL_CONDUCTOR) return vec3(0.0);
+    if (s.kind == MATERIAL_SPECULAR_GLOSSINESS) return (1.0 - bsdf_fresnel(s, cos_d)) * s.color;
     float dielectric = DIELECTRIC_F0 + (1.0 - DIELECTRIC_F0) * schlick_weight(cos_d);
     return (1.0 - s.metallic) * (1.0 - dielectric) * s.color;
 }
 
 // p_d: 1 diffuse, 0 conductor; pbr: the lobes' weights at h = n, by luminance.
 float bsdf_diffuse_probability(Surface s) {
-    if (s.kind != MATERIAL_PBR) return s.kind == MATERIAL_DIFFUSE ? 1.0 : 0.0;
+    if (s.kind == MATERIAL_DIFFUSE || s.kind == MATERIAL_CONDUCTOR) return s.kind == MATERIAL_DIFFUSE ? 1.0 : 0.0;
     float cos_o = dot(s.normal, s.wo);
     float diffuse = luminance(bsdf_diffuse_color(s, cos_o));
     float specular = luminance(bsdf_fresnel(s, cos_o));
