@@ -33,6 +33,10 @@ UNLIT = "KHR_materials_unlit"
 LIGHTS_PUNCTUAL = "KHR_lights_punctual"  # fsgl.gltf_lights
 SPECULAR_GLOSSINESS = "KHR_materials_pbrSpecularGlossiness"  # fsgl.materials.SpecularGlossiness
 READ_EXTENSIONS = (EMISSIVE_STRENGTH, TEXTURE_TRANSFORM, UNLIT, LIGHTS_PUNCTUAL, SPECULAR_GLOSSINESS)
+# Decoded by trimesh's reader where a package it needs is there (read_extensions): Draco
+# meshes by DracoPy (a dependency of fsgl), WebP images by Pillow built with WebP.
+DRACO = "KHR_draco_mesh_compression"
+WEBP = "EXT_texture_webp"
 # Where for_trimesh puts a specular-glossiness material's values for trimesh to read them.
 AS_METALLIC_ROUGHNESS = {"diffuseFactor": "baseColorFactor", "diffuseTexture": "baseColorTexture",
                          "specularGlossinessTexture": "metallicRoughnessTexture"}
@@ -141,11 +145,13 @@ def check_extensions(header: dict | None, what: str) -> None:
     read, a warning naming those only in ``extensionsUsed``."""
     if header is None:
         return
-    known = READ_EXTENSIONS
+    known = read_extensions()
     required = [e for e in header.get("extensionsRequired", []) if e not in known]
     if required:
+        missing = {DRACO: "DracoPy", WEBP: "Pillow with WebP"}
+        hints = [f"{e} needs {missing[e]}" for e in required if e in missing]
         raise FsglError(f"{what}: the file requires {', '.join(map(str, required))}, which fsgl does not read "
-                        f"(it reads {', '.join(READ_EXTENSIONS)})")
+                        f"(it reads {', '.join(known)}" + (f"; {', '.join(hints)}" if hints else "") + ")")
     unread = [e for e in header.get("extensionsUsed", []) if e not in known]
     if unread:
         warnings.warn(f"{what}: uses {', '.join(map(str, unread))}, which fsgl does not read; rendered without",
@@ -216,6 +222,16 @@ def for_trimesh(path: str | Path) -> RenamedGltf | None:
 
 def _list(value: Any) -> list:
     return value if isinstance(value, list) else []
+
+
+def read_extensions() -> tuple[str, ...]:
+    """The extensions fsgl reads: its own (READ_EXTENSIONS), and Draco and WebP where the
+    package that decodes them for trimesh is installed."""
+    from importlib.util import find_spec
+
+    from PIL import features
+    decoded = [DRACO] if find_spec("DracoPy") is not None else []
+    return (*READ_EXTENSIONS, *decoded, *([WEBP] if features.check("webp") else []))
 
 
 def read_json(path: str | Path) -> dict | None:

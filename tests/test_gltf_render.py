@@ -403,8 +403,8 @@ def test_required_extensions_fsgl_does_not_read_are_refused_and_used_ones_named(
     path = quad_gltf(tmp_path / "q.gltf", pbr())
     header = json.loads(path.read_text())
     path.write_text(json.dumps({**header, "extensionsUsed": ["KHR_materials_clearcoat", "KHR_materials_emissive_strength"],
-                                "extensionsRequired": ["KHR_draco_mesh_compression"]}))
-    with pytest.raises(FsglError, match=r"requires KHR_draco_mesh_compression, which fsgl does not read") as caught:
+                                "extensionsRequired": ["KHR_texture_basisu"]}))
+    with pytest.raises(FsglError, match=r"requires KHR_texture_basisu, which fsgl does not read") as caught:
         model_objects(path)
     assert "\n" not in str(caught.value)
     path.write_text(json.dumps({**header, "extensionsUsed": ["KHR_materials_clearcoat",
