@@ -43,8 +43,9 @@ AS_METALLIC_ROUGHNESS = {"diffuseFactor": "baseColorFactor", "diffuseTexture": "
 # A specular-glossiness material's name in the JSON trimesh reads (for_trimesh), then its index.
 SPECULAR_GLOSSINESS_MARKER = "\x00fsgl specular-glossiness "
 GLB_JSON_CHUNK = 0x4E4F534A  # "JSON"
-SECOND_UV_SET = "TEXCOORD_1"
-KEPT_SECOND_UV_SET = "_TEXCOORD_1"  # what for_trimesh renames it
+FIRST_UV_SET, SECOND_UV_SET = "TEXCOORD_0", "TEXCOORD_1"
+# What for_trimesh renames them (set 0 only on a primitive without a material).
+KEPT_FIRST_UV_SET, KEPT_SECOND_UV_SET = "_TEXCOORD_0", "_TEXCOORD_1"
 # Pbr's texture fields and where a glTF material keeps each texture's info.
 TEXTURE_INFOS = {"base_color_texture": ("pbrMetallicRoughness", "baseColorTexture"),
                  "metallic_roughness_texture": ("pbrMetallicRoughness", "metallicRoughnessTexture"),
@@ -173,9 +174,10 @@ def for_trimesh(path: str | Path) -> RenamedGltf | None:
     where nothing needs changing or the file is not readable as glTF (trimesh reads it as
     it is):
 
-    - each primitive's TEXCOORD_1 renamed KEPT_SECOND_UV_SET: trimesh drops TEXCOORD_1 but
-      keeps application-specific attributes ("_" names), in the order of the primitive's
-      vertices (fsgl.mesh reads it as Mesh.uvs1);
+    - each primitive's TEXCOORD_1 renamed KEPT_SECOND_UV_SET (and the TEXCOORD_0 of one
+      without a material KEPT_FIRST_UV_SET): trimesh drops them but keeps
+      application-specific attributes ("_" names), in the order of the primitive's vertices
+      (fsgl.mesh reads them as Mesh.uvs1 and Mesh.uvs);
     - each KHR_materials_pbrSpecularGlossiness material made a plain one whose base colour
       factor and texture are its diffuse ones and whose metallic-roughness texture is its
       specular-glossiness texture, named SPECULAR_GLOSSINESS_MARKER + its index: trimesh
@@ -189,12 +191,18 @@ def for_trimesh(path: str | Path) -> RenamedGltf | None:
     for mesh in _list(header.get("meshes")):
         for primitive in _list(mesh.get("primitives") if isinstance(mesh, dict) else None):
             attributes = primitive.get("attributes") if isinstance(primitive, dict) else None
-            if isinstance(attributes, dict) and SECOND_UV_SET in attributes:
-                attributes[KEPT_SECOND_UV_SET] = attributes.pop(SECOND_UV_SET)
-                draco = primitive.get("extensions", {}).get("KHR_draco_mesh_compression", {}).get("attributes", {})
-                if SECOND_UV_SET in draco:  # a compressed primitive names it there too
-                    draco[KEPT_SECOND_UV_SET] = draco.pop(SECOND_UV_SET)
-                changed = True
+            if not isinstance(attributes, dict):
+                continue
+            # trimesh keeps a primitive's TEXCOORD_0 only where it has a material (a scene
+            # file may give it a textured one), and never a TEXCOORD_1.
+            kept = [(SECOND_UV_SET, KEPT_SECOND_UV_SET)] + ([] if "material" in primitive else [(FIRST_UV_SET, KEPT_FIRST_UV_SET)])
+            for name, new_name in kept:
+                if name in attributes:
+                    attributes[new_name] = attributes.pop(name)
+                    draco = primitive.get("extensions", {}).get(DRACO, {}).get("attributes", {})
+                    if name in draco:  # a compressed primitive names it there too
+                        draco[new_name] = draco.pop(name)
+                    changed = True
     for index, material in enumerate(_list(header.get("materials"))):
         extension = material.get("extensions", {}).get(SPECULAR_GLOSSINESS) if isinstance(material, dict) else None
         if isinstance(extension, dict):

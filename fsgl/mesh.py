@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.gltf_json import KEPT_SECOND_UV_SET, for_trimesh
+from fsgl.gltf_json import KEPT_FIRST_UV_SET, KEPT_SECOND_UV_SET, for_trimesh
 from fsgl.image_io import srgb_decode
 from fsgl.ply import read_ply_triangles
 
@@ -263,8 +263,13 @@ def _usable_tangents(tangents: np.ndarray | None, normals: np.ndarray, source: s
 
 def _file_uvs(geometry: trimesh.Trimesh) -> np.ndarray | None:
     """The texture coordinates trimesh read, made glTF's (v down from the image's top row):
-    trimesh's have v up from the bottom row (it flips a glTF's; an OBJ's are so)."""
+    trimesh's have v up from the bottom row (it flips a glTF's; an OBJ's are so). Those of
+    a glTF primitive without a material, which read_geometry kept under another name, are
+    glTF's already."""
     import trimesh
+    kept = (getattr(geometry, "vertex_attributes", None) or {}).get(KEPT_FIRST_UV_SET)
+    if kept is not None:
+        return np.asarray(kept, dtype=np.float64)
     visual = getattr(geometry, "visual", None)
     uv = getattr(visual, "uv", None) if isinstance(visual, trimesh.visual.TextureVisuals) else None
     if uv is None:

@@ -127,8 +127,7 @@ def test_scene_files_save_and_export_keep_it(tmp_path):
     read again the same; exported to Mitsuba approximately, with a warning."""
     from PIL import Image
     Image.fromarray(SPECULAR_GLOSSINESS).save(tmp_path / "sg.png")
-    # (a material of its own: trimesh keeps a glTF primitive's texture coordinates only with one)
-    quad_gltf(tmp_path / "quad.glb", {"pbrMetallicRoughness": {}})
+    quad_gltf(tmp_path / "quad.glb", None)
     (tmp_path / "s.toml").write_text(
         '[environment]\nconstant = [1, 1, 1]\n[[object]]\nmesh = "quad.glb"\nmaterial = "specular_glossiness"\n'
         'diffuse = [0.8, 0.5, 0.3]\nspecular = [0.5, 1.0, 0.75]\nglossiness = 0.8\n'

@@ -210,3 +210,20 @@ def test_texture_uvs_picks_the_set(tmp_path):
     np.testing.assert_array_equal(texture_uvs(mesh, Texture(image, uv_set=1)), QUAD_UVS)
     np.testing.assert_array_equal(texture_uvs(mesh, Texture(image)), MIRRORED_UVS)
     np.testing.assert_array_equal(texture_uvs(mesh, None), MIRRORED_UVS)
+
+
+def test_a_primitive_without_a_material_keeps_its_texture_coordinates(tmp_path):
+    """trimesh drops a glTF primitive's TEXCOORD_0 where it has no material; a scene file
+    that gives the mesh a textured one needs them (before: the texture was dropped)."""
+    quad_gltf(tmp_path / "plain.glb", None, uvs=MIRRORED_UVS, uvs1=QUAD_UVS)
+    (obj,) = model_objects(tmp_path / "plain.glb")
+    np.testing.assert_array_equal(obj.mesh.uvs, MIRRORED_UVS)
+    np.testing.assert_array_equal(obj.mesh.uvs1, QUAD_UVS)
+    from PIL import Image
+    Image.fromarray(blocks(CHECKER_CELLS)).save(tmp_path / "checker.png")
+    (tmp_path / "s.toml").write_text('[environment]\nconstant = [1, 1, 1]\n[[object]]\nmesh = "plain.glb"\n'
+                                     'material = "pbr"\nbase_color_texture = {path = "checker.png", uv_set = 1}\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "texture dropped"
+        texture = load_scene(tmp_path / "s.toml").objects[0].material.base_color_texture
+    assert texture.uv_set == 1
