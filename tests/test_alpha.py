@@ -87,13 +87,19 @@ def masked_card_under_the_lamp(gl_ctx, visibility: str) -> dict[str, np.ndarray]
     """The MASKED card over the ground: asserts that the lamp lights the ground through its
     cut-out quadrants exactly and not through its opaque ones; the AOVs of the render."""
     image, aovs = render(gl_ctx, (ground(), card(MASKED)), visibility=visibility)
+    assert_lit_through_the_holes(image, aovs)
+    return aovs
+
+
+def assert_lit_through_the_holes(image: np.ndarray, aovs: dict[str, np.ndarray]) -> None:
+    """The lamp lights the ground exactly through the card's cut-out quadrants, and not at
+    all through its opaque ones (a render of the card over the ground, with its AOVs)."""
     solid, holes = card_quadrant_shadows(aovs["position"])
     on_ground = aovs["object"] == 0
     solid, holes = solid & on_ground, holes & on_ground
     assert solid.sum() > 20 and holes.sum() > 20
     assert image[solid].max() == 0.0
     np.testing.assert_allclose(image[holes], lit(aovs["position"])[holes], rtol=1e-4)
-    return aovs
 
 
 def test_a_masks_holes_show_what_is_behind_and_its_shadow_has_them_too(gl_ctx):

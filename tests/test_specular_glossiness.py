@@ -148,7 +148,7 @@ def test_scene_files_save_and_export_keep_it(tmp_path):
 def test_a_cut_out_specular_glossiness_surface_has_holes_for_shadows(gl_ctx):
     """Its coverage is its diffuse texture's alpha, as a pbr's is its base colour's: the
     mask card of test_alpha, made specular-glossiness, lights the ground through its holes."""
-    from test_alpha import (CAMERA as CARD_CAMERA, LAMP, NIGHT, QUADRANTS, card, card_quadrant_shadows, ground, lit)
+    from test_alpha import CAMERA as CARD_CAMERA, LAMP, NIGHT, QUADRANTS, assert_lit_through_the_holes, card, ground
     masked = SpecularGlossiness(diffuse=(0.8, 0.8, 0.8), specular=(0.04, 0.04, 0.04), glossiness=0.2,
                                 diffuse_texture=Texture(QUADRANTS), alpha_mode="mask")
     renderer = Renderer(Scene(CARD_CAMERA, NIGHT, (ground(), card(masked)), (LAMP,)), gl_ctx)
@@ -157,8 +157,4 @@ def test_a_cut_out_specular_glossiness_surface_has_holes_for_shadows(gl_ctx):
         aovs = renderer.aovs(["position", "object"])
     finally:
         renderer.release()
-    solid, holes = card_quadrant_shadows(aovs["position"])
-    on_ground = aovs["object"] == 0
-    solid, holes = solid & on_ground, holes & on_ground
-    assert solid.sum() > 20 and holes.sum() > 20 and image[solid].max() == 0.0
-    np.testing.assert_allclose(image[holes], lit(aovs["position"])[holes], rtol=1e-4)
+    assert_lit_through_the_holes(image, aovs)

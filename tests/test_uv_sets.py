@@ -22,7 +22,7 @@ from fsgl.model import model_objects
 from fsgl.scene import Scene, SceneObject, load_scene
 from fsgl.scene_writer import save_scene
 from gltf_files import QUAD_FACES, QUAD_POSITIONS, QUAD_UVS, quad_gltf, quads_gltf
-from test_alpha import CAMERA as CARD_CAMERA, LAMP, NIGHT, QUADRANTS, card_quadrant_shadows, ground, lit
+from test_alpha import CAMERA as CARD_CAMERA, LAMP, NIGHT, QUADRANTS, assert_lit_through_the_holes, ground
 from test_gltf_render import (BLACK, CAMERA, CHECKER_CELLS, WHITE, blocks, gbuffer_target, inside, pbr, pixel_uvs,
                               save, srgb_decode)
 from fsgl.renderer import Renderer
@@ -142,12 +142,7 @@ def test_a_masks_shadow_has_the_holes_of_its_own_set(gl_ctx, visibility):
         aovs = renderer.aovs(["position", "object"])
     finally:
         renderer.release()
-    solid, holes = card_quadrant_shadows(aovs["position"])
-    on_ground = aovs["object"] == 0
-    solid, holes = solid & on_ground, holes & on_ground
-    assert solid.sum() > 20 and holes.sum() > 20
-    assert image[solid].max() == 0.0
-    np.testing.assert_allclose(image[holes], lit(aovs["position"])[holes], rtol=1e-4)
+    assert_lit_through_the_holes(image, aovs)
 
 
 def test_an_emitters_coverage_reads_its_own_set():

@@ -224,7 +224,18 @@ class Conductor:
 ALPHA_MODES = ("opaque", "mask", "blend")  # glTF's alphaMode, lower case; ALPHA_<MODE> its index
 
 
-def _check_alpha(material: "Pbr | Unlit") -> None:
+def _check_surface(material: "Pbr | SpecularGlossiness") -> None:
+    """Check (and make floats of) the fields a pbr and a specular-glossiness material share:
+    alpha mode and coverage, emission, normal scale."""
+    _check_alpha(material)
+    object.__setattr__(material, "emissive", _rgb(material.emissive, "emissive", high=None))
+    scale = float(material.normal_scale)
+    if not np.isfinite(scale):
+        raise FsglError(f"normal_scale must be a finite number, got {material.normal_scale!r}")
+    object.__setattr__(material, "normal_scale", scale)
+
+
+def _check_alpha(material: "Pbr | SpecularGlossiness | Unlit") -> None:
     """Check (and make floats of) a material's alpha_mode, alpha_cutoff and base_alpha."""
     if material.alpha_mode not in ALPHA_MODES:
         raise FsglError(f"alpha_mode must be one of {', '.join(ALPHA_MODES)}, got {material.alpha_mode!r}")
@@ -263,15 +274,10 @@ class Pbr:
     kind: str = field(default="pbr", init=False)
 
     def __post_init__(self) -> None:
-        _check_alpha(self)
+        _check_surface(self)
         object.__setattr__(self, "base_color", _rgb(self.base_color, "base_color"))
         object.__setattr__(self, "metallic", _unit(self.metallic, "metallic"))
         object.__setattr__(self, "roughness", _unit(self.roughness, "roughness"))
-        object.__setattr__(self, "emissive", _rgb(self.emissive, "emissive", high=None))
-        scale = float(self.normal_scale)
-        if not np.isfinite(scale):
-            raise FsglError(f"normal_scale must be a finite number, got {self.normal_scale!r}")
-        object.__setattr__(self, "normal_scale", scale)
 
     @property
     def alpha(self) -> float:
@@ -346,15 +352,10 @@ class SpecularGlossiness:
     kind: str = field(default="specular_glossiness", init=False)
 
     def __post_init__(self) -> None:
-        _check_alpha(self)
+        _check_surface(self)
         object.__setattr__(self, "diffuse", _rgb(self.diffuse, "diffuse"))
         object.__setattr__(self, "specular", _rgb(self.specular, "specular"))
         object.__setattr__(self, "glossiness", _unit(self.glossiness, "glossiness"))
-        object.__setattr__(self, "emissive", _rgb(self.emissive, "emissive", high=None))
-        scale = float(self.normal_scale)
-        if not np.isfinite(scale):
-            raise FsglError(f"normal_scale must be a finite number, got {self.normal_scale!r}")
-        object.__setattr__(self, "normal_scale", scale)
 
     @property
     def alpha(self) -> float:
