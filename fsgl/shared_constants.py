@@ -65,6 +65,9 @@ MATERIAL_CONDUCTOR = 1
 MATERIAL_PBR = 2
 MATERIAL_SPECULAR_GLOSSINESS = 3
 
+# -- the sampling tables as textures (fsgl/passes/lighting.py: table_texture) ---------------------
+TABLE_WIDTH_BITS = 12  # texels a row, 4096: entry i at texel (i mod 4096, i div 4096)
+
 # -- alpha modes, the coverage tests' codes (fsgl.materials.ALPHA_MODES, in that order) -----------
 ALPHA_OPAQUE = 0
 ALPHA_MASK = 1

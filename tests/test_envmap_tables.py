@@ -18,6 +18,7 @@ from fsgl.envmap import EnvironmentMap, SamplingTables, luminance
 from fsgl.passes.lighting import EnvironmentTextures, rgba_texture
 from fsgl.resources import ASSETS_DIR
 from fsgl.scene import Environment
+from fsgl.shared_constants import TABLE_WIDTH_BITS
 
 BAND_ROWS = (1, 2, 3, 7, None)  # None: the default, about TABLE_BAND_TEXELS texels a band
 
@@ -91,7 +92,7 @@ def test_sampling_weights_of_a_band_are_the_whole_maps_rows():
         assert np.array_equal(envmap.sampling_weights(first, last), whole[first:last])
 
 
-def test_texture_and_buffers_hold_the_tables_when_uploaded_in_bands(gl_ctx):
+def test_the_textures_hold_the_map_and_its_tables(gl_ctx):
     rng = np.random.default_rng(6)
     rgb, alpha = rng.random((7, 14, 3), dtype=np.float32), rng.random((7, 14), dtype=np.float32)
     for band_rows in (1, 3, 7, None):  # 3: bands of 3, 3 and 1 rows
@@ -103,8 +104,11 @@ def test_texture_and_buffers_hold_the_tables_when_uploaded_in_bands(gl_ctx):
     textures = EnvironmentTextures(gl_ctx, envmap)
     tables = SamplingTables.of(envmap)
     try:
-        for buffer, table in zip(textures.buffers.values(), (tables.marginal_cdf, tables.conditional_cdf)):
-            assert buffer.read() == table.tobytes()
+        width = 1 << TABLE_WIDTH_BITS
+        for texture, table in zip(textures.tables.values(), (tables.marginal_cdf, tables.conditional_cdf)):
+            # entry i at texel (i mod width, i div width) of the padded (texel_size) texture
+            texels = np.frombuffer(texture.read(), np.float32).reshape(texture.height, texture.width)
+            assert np.array_equal(texels[:, :width].ravel()[:table.size], table.ravel())
         texels = np.frombuffer(textures.texture.read(), np.float32).reshape(8, 16, 4)
         assert np.array_equal(texels[..., 3], tables.node_pdf) and np.array_equal(texels[..., :3], envmap.radiance)
     finally:

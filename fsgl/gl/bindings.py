@@ -15,9 +15,6 @@ theirs from ``BINDING_FREE`` on: ``BINDING_FREE_0``, ``BINDING_FREE_1``, ... in 
 from __future__ import annotations
 
 # -- storage buffers: layout(std430, binding = BINDING_<NAME>) --------------------------------
-BINDING_ENV_MARGINAL = 2         # glsl/lighting/env_sampling.glsl (fsgl/passes/lighting.py)
-BINDING_ENV_CONDITIONAL = 3      # glsl/lighting/env_sampling.glsl
-BINDING_ENV_PRODUCT = 4          # glsl/sampling/fs_product.glsl (fsgl/product_tables.py)
 BINDING_FACE_NORMALS = 5         # glsl/gbuffer/gbuffer.frag (fsgl/passes/gbuffer.py)
 BINDING_VOXEL_BITS = 6           # glsl/visibility/voxel_grid.glsl (fsgl/visibility/voxel.py)
 BINDING_CUBE_OBJECTS = 7         # glsl/visibility/cube.glsl (fsgl/visibility/cube.py)
@@ -54,6 +51,9 @@ UNIT_BVH_TRIANGLES = 19
 UNIT_ALPHA_ATLAS = 20             # glsl/visibility/bvh.glsl: cut-out materials' alpha (fsgl/visibility/bvh_alpha.py)
 UNIT_EMITTER_ATLAS = 21           # glsl/lighting/emitters.glsl: emission textures (fsgl/emitters.py)
 UNIT_GBUFFER_SPECULAR = 22        # glsl/lighting/surface.glsl: gbuffer_specular (after the others were taken)
+UNIT_ENV_MARGINAL = 23            # glsl/lighting/env_sampling.glsl: the sampling tables (fsgl/passes/lighting.py)
+UNIT_ENV_CONDITIONAL = 24
+UNIT_ENV_PRODUCT = 25             # glsl/sampling/fs_product.glsl (fsgl/product_tables.py)
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free

@@ -10,14 +10,15 @@ import numpy as np
 from fsgl.emitters import emitter_samples
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import (BINDING_ENV_CONDITIONAL, BINDING_ENV_MARGINAL, BINDING_ENV_PRODUCT, BINDING_LIGHTS, TEXTURE_UNITS,
-                              UNIT_EDGE_MASK, UNIT_ENV_IMPORTANCE, UNIT_ENV_TEXELS)
+from fsgl.gl.bindings import (BINDING_LIGHTS, TEXTURE_UNITS, UNIT_EDGE_MASK, UNIT_ENV_CONDITIONAL, UNIT_ENV_IMPORTANCE,
+                              UNIT_ENV_MARGINAL, UNIT_ENV_PRODUCT, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.texel_textures import texel_texture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.lights import Light, light_records
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
 from fsgl.passes.camera_uniforms import set_camera_uniforms
+from fsgl.shared_constants import TABLE_WIDTH_BITS
 from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
 from fsgl.scene import Camera
@@ -29,8 +30,26 @@ from fsgl.visibility import VisibilityStructure, visibility_defines
 UPLOAD_BAND_TEXELS = 1 << 20  # the RGBA texture is written in bands of this many texels (16 MiB)
 
 
+def table_texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
+    """A float32 table as an R32F texture of 2^TABLE_WIDTH_BITS texels a row, entry i at
+    texel (i mod width, i div width), read with texelFetch (glsl/lighting/env_sampling.glsl:
+    table_entry): llvmpipe fetches a texel for all SIMD lanes of a shader at once and loads
+    a storage buffer's entries lane by lane."""
+    width = 1 << TABLE_WIDTH_BITS
+    values = np.ascontiguousarray(array, np.float32).ravel()
+    full, rest = divmod(len(values), width)
+    texture = texel_texture(ctx, width, full + (rest > 0), 1, "f4")
+    if full:  # the whole rows from the table itself: no host copy of a large map's tables
+        texture.write(values[:full * width], viewport=(0, 0, width, full))
+    if rest or not full:
+        last = np.zeros(width, np.float32)
+        last[:rest] = values[full * width:]
+        texture.write(last, viewport=(0, full, width, 1))
+    return texture
+
+
 class EnvironmentTextures:
-    """The map as an RGBA32F texture plus its importance-sampling tables as storage buffers.
+    """The map as an RGBA32F texture plus its importance-sampling tables as R32F textures.
 
     Beyond the radiance, the host holds the float32 tables and one band of RGBA texels at a
     time (SamplingTables.of, rgba_texture): the GL calls read the numpy arrays in place.
@@ -45,9 +64,9 @@ class EnvironmentTextures:
         # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
         self.importance = _rgb_texture(ctx, envmap.importance_map())
-        self.buffers = {binding: ctx.buffer(np.ascontiguousarray(array))
-                        for binding, array in ((BINDING_ENV_MARGINAL, tables.marginal_cdf),
-                                               (BINDING_ENV_CONDITIONAL, tables.conditional_cdf))}
+        self.tables = {unit: table_texture(ctx, array)
+                       for unit, array in ((UNIT_ENV_MARGINAL, tables.marginal_cdf),
+                                           (UNIT_ENV_CONDITIONAL, tables.conditional_cdf))}
         self.turn(envmap)
 
     def turn(self, envmap: EnvironmentMap) -> None:
@@ -62,14 +81,14 @@ class EnvironmentTextures:
         set_uniform(program, "env_importance", UNIT_ENV_IMPORTANCE, optional=True)  # only fs-mis reads it
         if "env_world_to_local" in program:
             program["env_world_to_local"].write(self.world_to_local)
-        for binding, buffer in self.buffers.items():
-            buffer.bind_to_storage_buffer(binding)
+        for unit, table in self.tables.items():
+            table.use(unit)
         if "product_bins" in program:
             if self._product is None:
                 product = cached_product_tables(self.block_summary, self.radiance)
-                self._product = product, self.ctx.buffer(product.packed()), product.offsets()
-            product, buffer, offsets = self._product
-            buffer.bind_to_storage_buffer(BINDING_ENV_PRODUCT)
+                self._product = product, table_texture(self.ctx, product.packed()), product.offsets()
+            product, table, offsets = self._product
+            table.use(UNIT_ENV_PRODUCT)
             set_uniform(program, "product_blocks", product.blocks)
             set_uniform(program, "product_bins", product.bins)
             set_uniform(program, "product_row_stride", product.row_stride)
@@ -79,8 +98,8 @@ class EnvironmentTextures:
     def release(self) -> None:
         self.texture.release()
         self.importance.release()
-        for buffer in self.buffers.values():
-            buffer.release()
+        for table in self.tables.values():
+            table.release()
         if self._product is not None:
             self._product[1].release()
 

@@ -3,15 +3,24 @@
 // same); numpy twin: SamplingTables in fsgl/envmap.py. The density at the texels is the
 // alpha of env_texels (common/envmap.glsl). A cell between four texels is chosen by the
 // tables, then the point inside it from the cell's bilinear density. Needs common/envmap.glsl.
-layout(std430, binding = BINDING_ENV_MARGINAL) readonly buffer EnvMarginal { float env_marginal_cdf[]; };
-layout(std430, binding = BINDING_ENV_CONDITIONAL) readonly buffer EnvConditional { float env_conditional_cdf[]; };
+// The tables are R32F textures of 2^TABLE_WIDTH_BITS texels a row, entry i at texel
+// (i mod width, i div width) (fsgl/passes/lighting.py: table_texture): llvmpipe fetches a
+// texel for all SIMD lanes at once, where it loads a storage buffer's entries lane by lane.
+layout(binding = UNIT_ENV_MARGINAL) uniform sampler2D env_marginal_table;
+layout(binding = UNIT_ENV_CONDITIONAL) uniform sampler2D env_conditional_table;
 
-// Largest i in [0, n) with cdf[offset + i] <= xi, for a cdf of n+1 entries from 0 to 1.
+float table_entry(sampler2D table, int i) {
+    return texelFetch(table, ivec2(i & ((1 << TABLE_WIDTH_BITS) - 1), i >> TABLE_WIDTH_BITS), 0).r;
+}
+float env_marginal_cdf(int i) { return table_entry(env_marginal_table, i); }
+float env_conditional_cdf(int i) { return table_entry(env_conditional_table, i); }
+
+// Largest i in [0, n) with CDF(offset + i) <= xi, for a cdf of n+1 entries from 0 to 1.
 #define ENV_SEARCH(CDF, OFFSET, N, XI, RESULT) {                        \
     int lo_ = 0, hi_ = (N);                                             \
     while (hi_ - lo_ > 1) {                                             \
         int mid_ = (lo_ + hi_) >> 1;                                    \
-        if (CDF[(OFFSET) + mid_] <= (XI)) lo_ = mid_; else hi_ = mid_;  \
+        if (CDF((OFFSET) + mid_) <= (XI)) lo_ = mid_; else hi_ = mid_;  \
     }                                                                   \
     RESULT = lo_; }
 
@@ -59,8 +68,8 @@ vec3 env_sample(vec2 xi, out float pdf) {
     ENV_SEARCH(env_marginal_cdf, 0, rows, xi.y, row)
     int offset = row * (size.x + 1);
     ENV_SEARCH(env_conditional_cdf, offset, size.x, xi.x, col)
-    float r0 = env_marginal_cdf[row], r1 = env_marginal_cdf[row + 1];
-    float c0 = env_conditional_cdf[offset + col], c1 = env_conditional_cdf[offset + col + 1];
+    float r0 = env_marginal_cdf(row), r1 = env_marginal_cdf(row + 1);
+    float c0 = env_conditional_cdf(offset + col), c1 = env_conditional_cdf(offset + col + 1);
     return env_cell_point(row, col, env_remainder(xi.y, r0, r1), env_remainder(xi.x, c0, c1), pdf);
 }
 

@@ -26,14 +26,14 @@ int fs_mis_light_begin(Surface s, float grid_total) {
     mat3 map_to_world = transpose(env_world_to_local);
     precise float total = 0.0;
     for (int i = 0; i < count; ++i) {
-        int block = int(env_product[base + i]);
+        int block = int(env_product(base + i));
         int d = product_light_directions + 3 * i;
-        vec3 w = map_to_world * vec3(env_product[d], env_product[d + 1], env_product[d + 2]);
-        fs_mis_light_weight[i] = env_product[block] * luminance(bsdf_eval(s, w));
+        vec3 w = map_to_world * vec3(env_product(d), env_product(d + 1), env_product(d + 2));
+        fs_mis_light_weight[i] = env_product(block) * luminance(bsdf_eval(s, w));
         total = total + fs_mis_light_weight[i];
     }
     fs_mis_light_total = total;
-    float power = env_product[product_power];
+    float power = env_product(product_power);
     precise float share = grid_total > 0.0 ? power * fs_mis_light_total / (grid_total / float(FS_MIS_CELLS)) : 0.0;
     precise float half_share = 0.5 * float(FS_MIS_ENV) * clamp(share, 0.0, 1.0);
     return min(int(floor(half_share + 0.5)), FS_MIS_ENV - 1);
@@ -62,10 +62,10 @@ float fs_mis_light_density(vec3 w, float pe) {
     int base = product_lights, lo = 0, hi = fs_mis_light_blocks();
     while (hi - lo > 1) {
         int mid = (lo + hi) >> 1;
-        if (int(env_product[base + mid]) <= block) lo = mid; else hi = mid;
+        if (int(env_product(base + mid)) <= block) lo = mid; else hi = mid;
     }
-    if (int(env_product[base + lo]) != block) return 0.0;
-    return fs_mis_light_weight[lo] / fs_mis_light_total * pe / env_product[block];
+    if (int(env_product(base + lo)) != block) return 0.0;
+    return fs_mis_light_weight[lo] / fs_mis_light_total * pe / env_product(block);
 }
 
 // The light samples of a glossy pixel: systematic sampling of the light blocks by their
@@ -99,7 +99,7 @@ vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total) {
     vec3 sum = vec3(0.0);
     for (int i = 0; i < fs_mis_lights; ++i) {
         float pe;
-        vec3 w = product_block_point(int(env_product[base + chosen[i]]), remainder[i], rand01(rng), pe);
+        vec3 w = product_block_point(int(env_product(base + chosen[i])), remainder[i], rand01(rng), pe);
         sum += fs_mis_glossy_term(s, w, total, pe);
     }
     return sum;

@@ -7,7 +7,8 @@
 
 // ProductTables.packed: block probabilities (from 0), then the tables at ProductTables.offsets:
 // the blocks' row CDFs, the bins' block CDFs, the light blocks, their directions, the power.
-layout(std430, binding = BINDING_ENV_PRODUCT) readonly buffer EnvProduct { float env_product[]; };
+layout(binding = UNIT_ENV_PRODUCT) uniform sampler2D env_product_table;  // as env_sampling.glsl's tables
+float env_product(int i) { return table_entry(env_product_table, i); }
 uniform ivec2 product_blocks;   // (rows, columns) of blocks
 uniform int product_bins;       // normal bins a side of the octahedral square
 uniform int product_row_stride; // entries of a block's row CDF
@@ -36,15 +37,15 @@ vec3 product_block_point(int block, float remainder, float column_xi, out float 
     int c0 = j * size.x / product_blocks.y, c1 = (j + 1) * size.x / product_blocks.y;
     int row_offset = product_row_cdfs + block * product_row_stride, r;
     ENV_SEARCH(env_product, row_offset, k1 - k0, remainder, r)
-    float dv = env_remainder(remainder, env_product[row_offset + r], env_product[row_offset + r + 1]);
+    float dv = env_remainder(remainder, env_product(row_offset + r), env_product(row_offset + r + 1));
     int row = k0 + r;
     int offset = row * (size.x + 1);
-    float a = env_conditional_cdf[offset + c0], b = env_conditional_cdf[offset + c1];
+    float a = env_conditional_cdf(offset + c0), b = env_conditional_cdf(offset + c1);
     precise float x = a + column_xi * (b - a);
     int col;
     ENV_SEARCH(env_conditional_cdf, offset + c0, c1 - c0, x, col)
     col += c0;
-    float du = env_remainder(x, env_conditional_cdf[offset + col], env_conditional_cdf[offset + col + 1]);
+    float du = env_remainder(x, env_conditional_cdf(offset + col), env_conditional_cdf(offset + col + 1));
     return env_cell_point(row, col, dv, du, pe);
 }
 
@@ -59,7 +60,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
 #endif
     int blocks = product_blocks.x * product_blocks.y;
     int cdf_base = product_block_cdfs + product_normal_bin(env_world_to_local * s.normal) * (blocks + 1);
-    if (!(env_product[cdf_base + blocks] > 0.0)) return vec3(0.0);  // the bin sees no light
+    if (!(env_product(cdf_base + blocks) > 0.0)) return vec3(0.0);  // the bin sees no light
     uint rng = pass_rng(pixel, STREAM_FS_PRODUCT);
     float start = rand01(rng);
     vec3 sum = vec3(0.0);
@@ -68,7 +69,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         precise float threshold = (float(m) + start) / float(pass_spp);
         int step;
         ENV_SEARCH(env_product, cdf_base, blocks, threshold, step)
-        float b0 = env_product[cdf_base + step], b1 = env_product[cdf_base + step + 1];
+        float b0 = env_product(cdf_base + step), b1 = env_product(cdf_base + step + 1);
         float remainder = env_remainder(threshold, b0, b1);
         int i = step / product_blocks.y, jj = step - i * product_blocks.y;
         int j = (i & 1) == 1 ? product_blocks.y - 1 - jj : jj;
@@ -76,7 +77,7 @@ vec3 estimate(Surface s, uvec2 pixel) {
         // Cell row from the threshold's remainder, column from a fresh number (env's tables).
         float pe;
         vec3 w = product_block_point(block, remainder, rand01(rng), pe);
-        float pdf = pe * (b1 - b0) / env_product[block];
+        float pdf = pe * (b1 - b0) / env_product(block);
         float cos_w = dot(s.normal, w);
         if (cos_w > 0.0 && pdf > 0.0) {
             sum += env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / pdf);
