@@ -1,9 +1,9 @@
 """Every storage-buffer binding and texture unit that fsgl's programs use, in one table.
 
-Python binds by these names (``buffer.bind_to_storage_buffer(BINDING_ENV_MARGINAL)``,
+Python binds by these names (``buffer.bind_to_storage_buffer(BINDING_LIGHTS)``,
 ``texture.use(UNIT_CUBE_ATLAS)``), and ShaderLoader (fsgl/gl/shaders.py) hands every
 program it builds the same names as #defines (``GLSL_DEFINES``), so that no GLSL file
-writes a number: ``layout(std430, binding = BINDING_ENV_MARGINAL)``.
+writes a number: ``layout(std430, binding = BINDING_LIGHTS)``.
 
 A number names one thing: no two storage buffers share a binding and no two textures
 share a unit, not even those of programs that never run together (tests/test_bindings.py),

@@ -229,7 +229,7 @@ class ShaderLoader:
 
 def with_bindings(defines: Mapping[str, DefineValue] | None) -> dict[str, DefineValue]:
     """The caller's defines, then the names of ``TABLES`` that every program gets
-    (``BINDING_ENV_MARGINAL``, ``GBUFFER_LOCATION_NORMAL``, ``STREAM_ENV``, ...); those names
+    (``BINDING_LIGHTS``, ``GBUFFER_LOCATION_NORMAL``, ``STREAM_ENV``, ...); those names
     are the tables' alone."""
     given = dict(defines or {})
     for source, table in TABLES.items():
