@@ -53,7 +53,8 @@ TEXTURE_INFOS = {"base_color_texture": ("pbrMetallicRoughness", "baseColorTextur
                  "emissive_texture": (None, "emissiveTexture")}
 
 
-# trimesh's PBRMaterial attribute of each Pbr texture field (TEXTURE_INFOS' keys).
+# The attribute of trimesh's PBRMaterial (and pyrender's MetallicRoughnessMaterial) that keeps
+# each Pbr texture field (TEXTURE_INFOS' keys).
 TRIMESH_TEXTURES = {"base_color_texture": "baseColorTexture", "metallic_roughness_texture": "metallicRoughnessTexture",
                     "normal_texture": "normalTexture", "emissive_texture": "emissiveTexture"}
 
@@ -206,8 +207,7 @@ def for_trimesh(path: str | Path) -> RenamedGltf | None:
     for index, material in enumerate(_list(header.get("materials"))):
         extension = material.get("extensions", {}).get(SPECULAR_GLOSSINESS) if isinstance(material, dict) else None
         if isinstance(extension, dict):
-            material["pbrMetallicRoughness"] = {plain: extension[key] for key, plain in AS_METALLIC_ROUGHNESS.items()
-                                                if key in extension}
+            material["pbrMetallicRoughness"] = _as_metallic_roughness(extension)
             del material["extensions"][SPECULAR_GLOSSINESS]
             material["name"] = f"{SPECULAR_GLOSSINESS_MARKER}{index}"
             changed = True
@@ -226,6 +226,12 @@ def for_trimesh(path: str | Path) -> RenamedGltf | None:
     rest = raw[20 + length:]  # the BIN chunk and any others, as they were
     body = struct.pack("<II", len(text), GLB_JSON_CHUNK) + text + rest
     return RenamedGltf(raw[:8] + struct.pack("<I", 12 + len(body)) + body, "glb", path.parent)
+
+
+def _as_metallic_roughness(extension: dict) -> dict:
+    """A specular-glossiness extension's diffuse factor and textures under the keys of a
+    pbrMetallicRoughness object (AS_METALLIC_ROUGHNESS)."""
+    return {plain: extension[key] for key, plain in AS_METALLIC_ROUGHNESS.items() if key in extension}
 
 
 def _list(value: Any) -> list:
@@ -272,8 +278,7 @@ def _material(material: Any, header: dict) -> GltfMaterial | None:
         extension = material.get("extensions", {}).get(SPECULAR_GLOSSINESS)
         # A specular-glossiness material's diffuse factor and textures stand where a
         # metallic-roughness one keeps its base colour and metallic-roughness ones.
-        pbr = ({plain: extension[key] for key, plain in AS_METALLIC_ROUGHNESS.items() if key in extension}
-               if extension is not None else material.get("pbrMetallicRoughness", {}))
+        pbr = _as_metallic_roughness(extension) if extension is not None else material.get("pbrMetallicRoughness", {})
         wraps, transforms, uv_sets = {}, {}, {}
         for key, (parent, info_key) in TEXTURE_INFOS.items():
             info = (material if parent is None else pbr).get(info_key)

@@ -401,17 +401,16 @@ def scene_parts(scene: trimesh.Scene, source: str = "mesh") -> list[ScenePart]:
     return parts
 
 
-def vertex_uvs(mesh: Mesh) -> np.ndarray:
-    """(V, 2) texture coordinates, zeros where the mesh has none."""
-    return np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs is None else mesh.uvs
+def vertex_uvs(mesh: Mesh, uv_set: int = 0) -> np.ndarray:
+    """(V, 2) texture coordinates of set ``uv_set``, zeros where the mesh has none."""
+    uvs = mesh.uvs1 if uv_set == 1 else mesh.uvs
+    return np.zeros((len(mesh.vertices), 2), np.float32) if uvs is None else uvs
 
 
 def texture_uvs(mesh: Mesh, texture: "Texture | None") -> np.ndarray:
-    """(V, 2) the texture coordinates ``texture`` reads (its ``uv_set``); set 0's
-    (vertex_uvs) where there is no texture."""
-    if texture is not None and texture.uv_set == 1:
-        return np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs1 is None else mesh.uvs1
-    return vertex_uvs(mesh)
+    """(V, 2) the texture coordinates ``texture`` reads (its ``uv_set``); set 0's where
+    there is no texture."""
+    return vertex_uvs(mesh, 0 if texture is None else texture.uv_set)
 
 
 def vertex_tangents(mesh: Mesh) -> np.ndarray:

@@ -21,7 +21,8 @@ from fsgl.image_io import srgb_decode
 from fsgl.lights import LIGHT_KINDS, Light
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
 from fsgl.mesh import Mesh, from_trimesh_geometry, load_mesh, scene_parts
-from fsgl.trimesh_materials import GLTF_TEXTURE_ATTRIBUTES, surface_of
+from fsgl.gltf_json import TRIMESH_TEXTURES
+from fsgl.trimesh_materials import surface_of
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -398,7 +399,7 @@ def pyrender_material(material: Any, what: str) -> Pbr | None:
     if material is None or not hasattr(material, "metallicFactor"):
         return None
     textures = {}
-    for field_name, attribute in GLTF_TEXTURE_ATTRIBUTES.items():
+    for field_name, attribute in TRIMESH_TEXTURES.items():
         texture = getattr(material, attribute, None)
         source = getattr(texture, "source", None)
         if source is not None:

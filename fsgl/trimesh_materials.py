@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from fsgl.errors import FsglError
-from fsgl.gltf_json import GltfMaterials
+from fsgl.gltf_json import TRIMESH_TEXTURES, GltfMaterials
 from fsgl.materials import Diffuse, Material, Pbr, SpecularGlossiness, Texture, Unlit
 from fsgl.materials.material import DEFAULT_ALBEDO, IDENTITY_TRANSFORM
 from fsgl.materials.textures import read_texture, texture_from_pil, without_unusable_textures
@@ -80,7 +80,7 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
     textures: dict[str, Texture] = {}
     decoded: dict[int, Texture] = {}
     placed: dict[tuple[int, tuple[str, str], tuple[float, ...], int], Texture] = {}
-    for key, attribute in GLTF_TEXTURE_ATTRIBUTES.items():
+    for key, attribute in TRIMESH_TEXTURES.items():
         image = getattr(material, attribute, None)
         if image is not None:
             wrap = own.wraps.get(key, REPEAT) if own is not None else REPEAT
@@ -115,10 +115,6 @@ def _pbr(material: PBRMaterial, what: str, gltf: GltfMaterials | None = None) ->
 
 
 REPEAT = ("repeat", "repeat")  # glTF's wrap where no sampler says otherwise
-# Pbr's texture fields and the attributes trimesh's PBRMaterial (and pyrender's
-# MetallicRoughnessMaterial) keep them in.
-GLTF_TEXTURE_ATTRIBUTES = {"base_color_texture": "baseColorTexture", "metallic_roughness_texture": "metallicRoughnessTexture",
-                  "normal_texture": "normalTexture", "emissive_texture": "emissiveTexture"}
 
 
 def _diffuse(material: SimpleMaterial, what: str, folder: Path) -> Diffuse | None:

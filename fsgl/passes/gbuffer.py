@@ -99,8 +99,7 @@ class GBufferPass:
             mesh = geometry.mesh
             tangents = vertex_tangents(mesh)
             colors = mesh.colors if mesh.colors is not None else np.ones((len(mesh.vertices), 4), np.float32)
-            uvs1 = np.zeros((len(mesh.vertices), 2), np.float32) if mesh.uvs1 is None else mesh.uvs1
-            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), uvs1, tangents, colors])
+            vertices = np.hstack([mesh.vertices, mesh.normals, vertex_uvs(mesh), vertex_uvs(mesh, 1), tangents, colors])
             vbo = ctx.buffer(vertices.astype(np.float32).tobytes())
             ibo = ctx.buffer(mesh.faces.astype(np.uint32).tobytes())
             normals = np.zeros((len(geometry.face_normals), 4), np.float32)
