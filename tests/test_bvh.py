@@ -25,8 +25,9 @@ from fsgl.gl.bindings import BINDING_FREE
 from fsgl.resources import GLSL_DIR
 from fsgl.visibility import bvh as bvh_module, bvh_build
 from fsgl.gl.texel_textures import never_power_of_two
-from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_DEPTH, TEXTURE_WIDTH,
-                                 TEXTURE_WIDTH_BITS, Bvh, build_bvh, check_triangle_count, degenerate_triangles)
+from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_DEPTH, NODE_BYTES, TEXTURE_WIDTH,
+                                 TEXTURE_WIDTH_BITS, BoxGrid, Bvh, build_bvh, check_triangle_count, degenerate_triangles,
+                                 texture_rows)
 from conftest import KERNELS
 
 RAY_BINDING, RESULT_BINDING = BINDING_FREE, BINDING_FREE + 1  # tests/glsl/bvh_rays.comp
@@ -92,9 +93,15 @@ def identical(rng: np.random.Generator) -> np.ndarray:
     return np.repeat(soup(rng, 1), 100, axis=0)
 
 
+def far_away(rng: np.random.Generator) -> np.ndarray:
+    """A unit soup 5e4 from the origin: 8 float32 ulps there (0.03) are coarser than the
+    grid's span would make its steps (fsgl/visibility/bvh.py BoxGrid)."""
+    return (soup(rng, 500) + np.float32([3e4, -2e4, 5e4])).astype(np.float32)
+
+
 SCENES: dict[str, Callable[[np.random.Generator], np.ndarray]] = {
     "soup": soup, "icosphere": icosphere, "torus": torus, "big_and_small": big_and_small,
-    "axis_aligned": axis_aligned, "skewed": skewed, "identical": identical,
+    "axis_aligned": axis_aligned, "skewed": skewed, "identical": identical, "far_away": far_away,
 }
 
 
@@ -157,7 +164,7 @@ def trace_gpu(ctx: moderngl.Context, kernel: moderngl.ComputeShader | None, bvh:
     try:
         if kernel is None:
             kernel = ShaderLoader(ctx).compute(str(KERNELS / "bvh_rays.comp"), buffers.defines)
-        buffers.bind()
+        buffers.bind(kernel)
         ray_buffer.bind_to_storage_buffer(RAY_BINDING)
         results.bind_to_storage_buffer(RESULT_BINDING)
         kernel["ray_count"] = len(packed)
@@ -238,7 +245,7 @@ def assert_agree(hits: Hits, ref: Reference, max_ambiguous: float = 0.03) -> Non
 def check_invariants(bvh: Bvh, triangles: np.ndarray) -> None:
     refs = bvh.refs.astype(np.int64)
     lo, hi = bvh.child_boxes
-    assert np.isfinite(bvh.nodes[..., :3]).all() and np.isfinite(bvh.triangles[..., :3]).all()  # w: int bits
+    assert np.isfinite(lo).all() and np.isfinite(hi).all() and np.isfinite(bvh.triangles[..., :3]).all()  # w: int bits
     assert (lo <= hi).all()
     interior = refs >= 0
     # A tree: every node but the root is the child of exactly one node.
@@ -259,12 +266,15 @@ def check_invariants(bvh: Bvh, triangles: np.ndarray) -> None:
     if len(triangles):
         np.testing.assert_array_equal(bvh.triangles[:, 0, :3], triangles[ids, 0])
 
-    # Leaf boxes are exactly their triangles' bounds; interior child boxes exactly the union
+    # Leaf boxes hold their triangles' bounds, and are at most 2 grid steps (the rounding
+    # outward, fsgl/visibility/bvh.py) wider a side; interior child boxes exactly the union
     # of that child's own two boxes (so each child lies inside its parent).
+    step = bvh.grid.step
     for (row, slot), f, c in zip(np.argwhere(~interior), first, count):
         corners = triangles[ids[f:f + c]].reshape(-1, 3) if len(triangles) else np.zeros((1, 3))
-        np.testing.assert_array_equal(lo[row, slot], corners.min(0))
-        np.testing.assert_array_equal(hi[row, slot], corners.max(0))
+        assert (lo[row, slot] < corners.min(0)).all() and (hi[row, slot] > corners.max(0)).all()
+        assert (lo[row, slot] >= corners.min(0) - 2.01 * step).all()
+        assert (hi[row, slot] <= corners.max(0) + 2.01 * step).all()
     child = refs[interior]
     np.testing.assert_array_equal(lo[interior], lo[child].min(axis=1))
     np.testing.assert_array_equal(hi[interior], hi[child].max(axis=1))
@@ -285,6 +295,21 @@ def test_glsl_constants_match_python() -> None:
     defines = dict(re.findall(r"^#define (BVH_\w+) (\d+)$", text, flags=re.MULTILINE))
     assert defines == {"BVH_STACK_SIZE": str(BVH_STACK_SIZE), "BVH_LEAF_COUNT_BITS": str(LEAF_COUNT_BITS),
                        "BVH_TEXTURE_WIDTH_BITS": str(TEXTURE_WIDTH_BITS)}
+
+
+@pytest.mark.parametrize("offset", [0.0, 1.0, -7e3, 3e6])
+def test_the_box_grid_rounds_outward_in_float32(offset: float, rng: np.random.Generator) -> None:
+    # Boxes of any size in a scene box, as the shader rebuilds them (origin + q * step in
+    # float32): never inside the true corner, at most 2 steps (and a rounding) outside it.
+    lo, hi = np.float32([offset - 5, offset, offset]), np.float32([offset + 5, offset + 1e-3, offset])
+    grid = BoxGrid.spanning(lo, hi)
+    assert (grid.step > 0).all()
+    corners = (lo + rng.random((10000, 3)) * (hi - lo)).astype(np.float32)
+    corners[:4] = [lo, hi, lo, hi]
+    below, above = grid.corners(grid.below(corners)), grid.corners(grid.above(corners))
+    assert (below <= corners).all() and (above >= corners).all()
+    assert (below >= corners - 2.5 * grid.step).all() and (above <= corners + 2.5 * grid.step).all()
+    assert grid.above(hi).max() < 0xFFFF and grid.below(lo).min() > 0  # neither was clipped
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -418,18 +443,21 @@ def test_the_arrays_are_the_textures_texels(gl_ctx: moderngl.Context, rng: np.ra
 
 def test_a_bvh_beyond_the_drivers_textures_is_refused(gl_ctx: moderngl.Context, rng: np.random.Generator,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(bvh_module, "LEAF_SIZE", 1)  # a node per triangle: the nodes overflow first
-    bvh = build_bvh(soup(rng))  # 1999 nodes: 7996 texels, 2 rows; 2000 triangles: 6000 texels
-    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 2)
-    with pytest.raises(FsglError, match=r"^the scene's BVH node array needs 2 texture rows of 4096 texels, more "
-                                        r"than this OpenGL driver's 2; use fewer triangles$"):
-        bvh.upload(gl_ctx)  # 2 rows are padded to 3: a power of two never is a texture's side
+    # 5000 triangles: 15000 texels, 4 rows (padded to 5: a power of two never is a texture's
+    # side); their nodes, 2 texels each, fill 2 rows (padded to 3).
+    bvh = build_bvh(soup(rng, 5000))
+    assert texture_rows(bvh.node_count, NODE_BYTES) <= 3
     monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 3)
+    with pytest.raises(FsglError, match=r"^the scene's BVH triangle array needs 4 texture rows of 4096 texels, more "
+                                        r"than this OpenGL driver's 3; use fewer triangles$"):
+        bvh.upload(gl_ctx)
+    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 5)
     bvh.upload(gl_ctx).release()
-    check_triangle_count(gl_ctx, 3 * TEXTURE_WIDTH // 4)  # 3 rows of nodes at most
-    with pytest.raises(FsglError, match=r"^the scene has 3073 triangles; this OpenGL driver's textures of 3 rows "
-                                        r"hold the BVH of at most 3072 triangles; use fewer triangles"):
-        check_triangle_count(gl_ctx, 3 * TEXTURE_WIDTH // 4 + 1)
+    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 3)
+    check_triangle_count(gl_ctx, TEXTURE_WIDTH)  # 3 rows of triangles at most
+    with pytest.raises(FsglError, match=r"^the scene has 4097 triangles; this OpenGL driver's textures of 3 rows "
+                                        r"hold the BVH of at most 4096 triangles; use fewer triangles"):
+        check_triangle_count(gl_ctx, TEXTURE_WIDTH + 1)
 
 
 def test_the_cluster_tree_visits_fewer_nodes_on_shadow_rays(gl_ctx: moderngl.Context, rng: np.random.Generator,

@@ -126,7 +126,8 @@ def trace_rate(loader: ShaderLoader, bvh: Bvh, rays: np.ndarray, repeats: int) -
     results = ctx.buffer(reserve=len(rays) * 16)
     groups = (len(rays) + 63) // 64
     try:
-        textures.bind()
+        textures.bind(timed)
+        textures.bind(counting)
         ray_buffer.bind_to_storage_buffer(RAY_BINDING)
         results.bind_to_storage_buffer(RESULT_BINDING)
         counting["ray_count"] = timed["ray_count"] = len(rays)

@@ -9,22 +9,31 @@ bvh_build.py says how). The traversal pushes at most one sibling per level, so i
 of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never overflows (the shader writes one slot
 past the top unconditionally).
 
-GPU layout: two RGBA32F textures, read with texelFetch, of ``TEXTURE_WIDTH`` texels a row
-(item texel t at (t mod width, t div width)); integers are stored bit for bit
-(``intBitsToFloat``). Textures, not storage buffers: llvmpipe fetches a storage buffer lane
-by lane, a texel with one gather for all 8 lanes, and shadow rays run 1.3-1.8x as fast
-(tools/bench_bvh.py, docs/guide/benchmarks.md).
+GPU layout: two textures read with texelFetch, of ``TEXTURE_WIDTH`` texels a row (item
+texel t at (t mod width, t div width)): the nodes RGBA32UI, the triangles RGBA32F (integers
+stored bit for bit, ``intBitsToFloat``). Textures, not storage buffers: llvmpipe fetches a
+storage buffer lane by lane, a texel with one gather for all 8 lanes, and shadow rays run
+1.3-1.8x as fast (tools/bench_bvh.py, docs/guide/benchmarks.md).
 
-``nodes`` (unit ``UNIT_BVH_NODES``): 16 words (4 texels) per interior node, node 0 the root.
-A node holds both children's boxes, so that one node visit serves two box tests::
+``nodes`` (unit ``UNIT_BVH_NODES``): 2 texels per interior node, node 0 the root, one per
+child: its box quantised to 16 bits a plane on the scene's grid, and its reference::
 
-    [16i + 0:4]  = child0.lo.xyz, ref0       [16i + 8:12]  = child1.lo.xyz, ref1
-    [16i + 4:8]  = child0.hi.xyz, 0          [16i + 12:16] = child1.hi.xyz, 0
+    texel 2i + k = (lo.x | lo.y << 16, lo.z | hi.x << 16, hi.y | hi.z << 16, ref_k)
 
-``ref >= 0`` is an interior node; ``ref < 0`` is a leaf: ``~ref = first << LEAF_COUNT_BITS |
-(count - 1)``, triangles ``first .. first + count - 1``. Every node has two children: a
-one-triangle scene has that triangle's leaf twice; the empty scene is that of one dummy
-triangle with three equal vertices (moderngl refuses zero-sized buffers), which no ray hits.
+A grid coordinate q stands for ``grid_origin + q * grid_step`` (per axis, float32; the
+shader's uniforms ``bvh_grid_origin``, ``bvh_grid_step``). The grid spans the scene's box
+in ``GRID_SPAN`` steps, or in fewer where 8 float32 ulps of its coordinates exceed a step,
+and a box is rounded outward by one more step: the shader's float32 reconstruction of
+every plane lies outside the child's true box, so no ray misses a box it touches. Half the
+fetches of float boxes (4 texels a node): a node visit's texel fetches were most of a
+shadow ray's time on llvmpipe. The boxes grow by 1 to 2 steps a side (of the default
+scene's 48 m ground: 0.7 to 1.5 mm).
+
+``ref >= 0`` is an interior node; ``ref < 0`` (as int32) is a leaf: ``~ref = first <<
+LEAF_COUNT_BITS | (count - 1)``, triangles ``first .. first + count - 1``. Every node has two
+children: a one-triangle scene has that triangle's leaf twice; the empty scene is that of
+one dummy triangle with three equal vertices (moderngl refuses zero-sized buffers), which no
+ray hits.
 
 ``triangles`` (unit ``UNIT_BVH_TRIANGLES``): 12 words (3 texels) per triangle, in leaf order,
 ready for Möller–Trumbore::
@@ -39,8 +48,8 @@ exactly 0 for every ray, and the shader rejects them.
 
 Size: a texture has at most GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16384), and its rows are
 padded so that their count is never a power of two (fsgl/gl/texel_textures.py: one shader
-variant for every scene). llvmpipe's textures thus hold the BVH of 16M triangles (the node
-texture, at most 4 texels per triangle, fills first); a scene above that is refused with a
+variant for every scene). llvmpipe's textures thus hold the BVH of 16M triangles (the
+triangle texture, 3 texels per triangle, fills first); a scene above that is refused with a
 one-line error before its BVH is built (``check_triangle_count``). (The Renderer stops a
 scene at 8.4M first: the G-buffer's face normals, 16 bytes each, must fit one storage
 block, fsgl/passes/gbuffer.py.)
@@ -61,6 +70,7 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import UNIT_BVH_NODES, UNIT_BVH_TRIANGLES
+from fsgl.gl.uniforms import set_uniform
 from fsgl.texture_atlas import AtlasBuffers
 from fsgl.visibility.bvh_alpha import CoverageTables
 from fsgl.gl.texel_textures import never_power_of_two
@@ -81,8 +91,10 @@ assert LEAF_SIZE <= 1 << LEAF_COUNT_BITS
 # is rounding noise.
 DEGENERATE_SINE = 1e-7
 TRIANGLE_BYTES = 48       # 12 float32 words per stored triangle (the module docstring; tested)
-NODE_BYTES = 64           # 16 float32 words per interior node
-TEXEL_BYTES = 16          # RGBA32F
+NODE_BYTES = 32           # 8 uint32 words per interior node
+TEXEL_BYTES = 16          # RGBA32F, RGBA32UI
+GRID_SPAN = 65530         # grid steps across the scene's box (a plane is 16 bits, with margins)
+GRID_MIN_STEP = 1e-30     # a flat axis' step: a normal float32, so that no driver flushes it
 TEXTURE_WIDTH_BITS = 12   # glsl/visibility/bvh.glsl: texels a row, 4096 (a node never spans two)
 TEXTURE_WIDTH = 1 << TEXTURE_WIDTH_BITS
 # The most texture rows even where the driver allows more; None: the driver's limit alone.
@@ -108,6 +120,8 @@ class BvhTextures:
 
     nodes: moderngl.Texture
     triangles: moderngl.Texture
+    grid_origin: tuple[float, float, float]  # the nodes' box grid (module docstring)
+    grid_step: tuple[float, float, float]
     coverage: AtlasBuffers | None = None
     uses_shadow_offset = False  # rays start their triangle's own offset off it (G-buffer material.w)
 
@@ -116,11 +130,13 @@ class BvhTextures:
         """BVH_ALPHA: whether hits test their coverage (a scene with cut-out materials)."""
         return {"BVH_ALPHA": int(self.coverage is not None)}
 
-    def bind(self, program: moderngl.Program | None = None) -> None:
-        """Bind at the fixed texture units that glsl/visibility/bvh.glsl declares (for any
-        program: the BVH has no uniforms)."""
+    def bind(self, program: moderngl.Program | moderngl.ComputeShader) -> None:
+        """Bind at the fixed texture units that glsl/visibility/bvh.glsl declares, and set
+        ``program``'s grid uniforms."""
         self.nodes.use(UNIT_BVH_NODES)
         self.triangles.use(UNIT_BVH_TRIANGLES)
+        set_uniform(program, "bvh_grid_origin", self.grid_origin)
+        set_uniform(program, "bvh_grid_step", self.grid_step)
         if self.coverage is not None:
             self.coverage.bind()
 
@@ -132,12 +148,13 @@ class BvhTextures:
 
 
 def _texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
-    """``array`` (float32, a multiple of 4 words an item) as the texels of a TEXTURE_WIDTH-wide
-    texture, written in place (whole rows, then the last row's part): no padded copy."""
+    """``array`` (float32 or uint32, a multiple of 4 words an item) as the texels of a
+    TEXTURE_WIDTH-wide texture of its type, written in place (whole rows, then the last
+    row's part): no padded copy."""
     texels = array.reshape(-1, 4)
     full, rest = divmod(len(texels), TEXTURE_WIDTH)
     rows = never_power_of_two(texture_rows(len(texels), TEXEL_BYTES))
-    texture = ctx.texture((TEXTURE_WIDTH, rows), 4, dtype="f4")
+    texture = ctx.texture((TEXTURE_WIDTH, rows), 4, dtype={np.float32: "f4", np.uint32: "u4"}[array.dtype.type])
     texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
     if full:
         texture.write(texels[:full * TEXTURE_WIDTH], viewport=(0, 0, TEXTURE_WIDTH, full))
@@ -150,10 +167,11 @@ def _texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
 class Bvh:
     """GPU-ready arrays (layout in the module docstring) and a few statistics."""
 
-    nodes: np.ndarray      # (max(1, I), 4, 4) float32, I interior nodes
+    nodes: np.ndarray      # (max(1, I), 2, 4) uint32, I interior nodes
     triangles: np.ndarray  # (max(1, F), 3, 4) float32, in leaf order
     triangle_count: int    # F; 0 for the empty scene (whose buffer holds a dummy)
     depth: int             # of the deepest interior node (root = 0), <= MAX_DEPTH
+    grid: BoxGrid          # of the nodes' quantised boxes
 
     @property
     def node_count(self) -> int:
@@ -166,12 +184,15 @@ class Bvh:
     @property
     def refs(self) -> np.ndarray:
         """(I, 2) int32 packed child references (see the module docstring)."""
-        return self.nodes[:, 0::2, 3].view(np.int32)
+        return self.nodes[:, :, 3].view(np.int32)
 
     @property
     def child_boxes(self) -> tuple[np.ndarray, np.ndarray]:
-        """(I, 2, 3) float32 lower and upper corners of each node's two children."""
-        return self.nodes[:, 0::2, :3], self.nodes[:, 1::2, :3]
+        """(I, 2, 3) float32 lower and upper corners of each node's two children, as the
+        shader reconstructs them from the grid."""
+        words = self.nodes[:, :, :3]
+        planes = np.stack([words & 0xFFFF, words >> 16], axis=-1).reshape(len(words), 2, 6)
+        return self.grid.corners(planes[..., :3]), self.grid.corners(planes[..., 3:])
 
     def sah_cost(self) -> float:
         """The surface area heuristic with unit costs: the expected number of node visits
@@ -203,7 +224,8 @@ class Bvh:
         except BaseException:
             nodes.release()
             raise
-        return BvhTextures(nodes, triangles, coverage.upload(ctx) if coverage is not None else None)
+        return BvhTextures(nodes, triangles, tuple(map(float, self.grid.origin)), tuple(map(float, self.grid.step)),
+                           coverage.upload(ctx) if coverage is not None else None)
 
 
 def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
@@ -217,12 +239,12 @@ def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
 
 def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
     """Refuse a scene whose BVH would not fit the driver's textures, before spending the time
-    and memory to build it: its node texture (at most one interior node per triangle, the
-    larger array) must fit GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16M triangles)."""
+    and memory to build it: its triangle texture (3 texels a triangle; the nodes, fewer than
+    one a triangle, take 2 each) must fit GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16M triangles)."""
     limit = max_texture_rows(ctx)
-    if never_power_of_two(texture_rows(count, NODE_BYTES)) > limit:
+    if never_power_of_two(texture_rows(count, TRIANGLE_BYTES)) > limit:
         usable = limit if limit & (limit - 1) else limit - 1  # rows whose padded count fits
-        most = usable * TEXTURE_WIDTH // (NODE_BYTES // TEXEL_BYTES)
+        most = usable * TEXTURE_WIDTH // (TRIANGLE_BYTES // TEXEL_BYTES)
         raise FsglError(f"the scene has {count} triangles; this OpenGL driver's textures of {limit} rows "
                         f"hold the BVH of at most {most} triangles; use fewer triangles (or a GPU driver)")
 
@@ -254,7 +276,8 @@ def build_bvh(triangles: np.ndarray, coverage_records: np.ndarray | None = None)
     packed = _pack_triangles(tris[order], order)
     if coverage_records is not None and count:
         packed[:, 1, 3] = coverage_records[order]
-    return Bvh(_pack_nodes(refs, child_lo, child_hi), packed, count, depth)
+    grid = BoxGrid.spanning(lo.min(axis=0), hi.max(axis=0))
+    return Bvh(_pack_nodes(refs, grid.below(child_lo), grid.above(child_hi)), packed, count, depth, grid)
 
 
 # -- boxes and node order ----------------------------------------------------------------
@@ -314,11 +337,51 @@ def _scatter_back(values: np.ndarray, rank: np.ndarray) -> np.ndarray:
 
 
 # -- packing ---------------------------------------------------------------------------------
-def _pack_nodes(refs: np.ndarray, child_lo: np.ndarray, child_hi: np.ndarray) -> np.ndarray:
-    nodes = np.zeros((len(refs), 4, 4), np.float32)
-    nodes[:, 0::2, :3] = child_lo
-    nodes[:, 1::2, :3] = child_hi
-    nodes.view(np.int32)[:, 0::2, 3] = refs
+@dataclass(frozen=True)
+class BoxGrid:
+    """The grid of the nodes' 16-bit box planes: coordinate q (0 <= q < 2^16) of axis a
+    stands for origin[a] + q * step[a], computed in float32 (module docstring)."""
+
+    origin: np.ndarray  # (3,) float32
+    step: np.ndarray    # (3,) float32, > 0
+
+    @staticmethod
+    def spanning(lo: np.ndarray, hi: np.ndarray) -> "BoxGrid":
+        """The grid over the box [lo, hi] (float32 corners), from 2.5 steps below it: no
+        corner rounded outward (below, above) leaves the 16 bits."""
+        lo64, hi64 = lo.astype(np.float64), hi.astype(np.float64)
+        magnitude = np.maximum(np.abs(lo64), np.abs(hi64)).astype(np.float32)
+        # A step at least 8 float32 ulps of the coordinates: the float32 reconstruction
+        # origin + q * step is then within a fraction of a step of its exact value.
+        step = np.maximum((hi64 - lo64) / GRID_SPAN, np.maximum(8.0 * np.spacing(magnitude), GRID_MIN_STEP))
+        step32 = step.astype(np.float32)
+        origin32 = (lo64 - 2.5 * step32).astype(np.float32)
+        if not (np.isfinite(origin32).all() and np.isfinite(step32).all()):
+            raise FsglError("the scene's coordinates are too large for float32 bounding boxes")
+        return BoxGrid(origin32, step32)
+
+    def _steps(self, corner: np.ndarray) -> np.ndarray:
+        return (corner.astype(np.float64) - self.origin.astype(np.float64)) / self.step.astype(np.float64)
+
+    def below(self, corner: np.ndarray) -> np.ndarray:
+        """(..., 3) uint32 grid coordinates a step under float32 corners of the grid's box."""
+        return np.clip(np.floor(self._steps(corner)) - 1, 0, 0xFFFF).astype(np.uint32)
+
+    def above(self, corner: np.ndarray) -> np.ndarray:
+        """(..., 3) uint32 grid coordinates a step over float32 corners of the grid's box."""
+        return np.clip(np.ceil(self._steps(corner)) + 1, 0, 0xFFFF).astype(np.uint32)
+
+    def corners(self, q: np.ndarray) -> np.ndarray:
+        """(..., 3) float32 corners at grid coordinates ``q``, as the shader computes them."""
+        return self.origin + q.astype(np.float32) * self.step
+
+
+def _pack_nodes(refs: np.ndarray, q_lo: np.ndarray, q_hi: np.ndarray) -> np.ndarray:
+    """(I, 2, 4) uint32 texels: each child's 16-bit planes in pairs, and its reference."""
+    planes = np.concatenate([q_lo, q_hi], axis=-1)  # (I, 2, 6)
+    nodes = np.zeros((len(refs), 2, 4), np.uint32)
+    nodes[..., :3] = planes[..., 0::2] | (planes[..., 1::2] << 16)
+    nodes[..., 3] = refs.astype(np.int32).view(np.uint32)
     return nodes
 
 

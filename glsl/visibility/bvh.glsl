@@ -30,25 +30,29 @@ int bvh_visited_nodes, bvh_tested_triangles;
 #define BVH_COUNT(counter)
 #endif
 
-// Both arrays are RGBA32F textures of 2^BVH_TEXTURE_WIDTH_BITS texels a row, item texel t
-// at (t mod width, t div width): llvmpipe gathers a texel for all SIMD lanes at once, where
+// Both arrays are textures of 2^BVH_TEXTURE_WIDTH_BITS texels a row, item texel t at
+// (t mod width, t div width): llvmpipe gathers a texel for all SIMD lanes at once, where
 // it would fetch a storage buffer lane by lane (1.3-1.8x the rays per second).
-layout(binding = UNIT_BVH_NODES) uniform sampler2D bvh_nodes;          // 4 texels a node
+layout(binding = UNIT_BVH_NODES) uniform usampler2D bvh_nodes;         // 2 texels a node
 layout(binding = UNIT_BVH_TRIANGLES) uniform sampler2D bvh_triangles;  // 3 texels a triangle
+uniform vec3 bvh_grid_origin, bvh_grid_step;  // of the nodes' 16-bit box planes
 
-vec4 bvh_texel(sampler2D array, int t) {
-    return texelFetch(array, ivec2(t & ((1 << BVH_TEXTURE_WIDTH_BITS) - 1), t >> BVH_TEXTURE_WIDTH_BITS), 0);
+ivec2 bvh_texel_position(int t) {
+    return ivec2(t & ((1 << BVH_TEXTURE_WIDTH_BITS) - 1), t >> BVH_TEXTURE_WIDTH_BITS);
 }
 
-// Child k (0 or 1) of interior node `node`: its box.
-void bvh_child_box(int node, int k, out vec4 lo, out vec4 hi) {
-    lo = bvh_texel(bvh_nodes, 4 * node + 2 * k);
-    hi = bvh_texel(bvh_nodes, 4 * node + 2 * k + 1);
+// Child k (0 or 1) of interior node `node`: its box, rounded outward to the grid, and its
+// reference. One texel a child: a node visit's fetches were most of a shadow ray's time.
+void bvh_child(int node, int k, out vec3 lo, out vec3 hi, out int ref) {
+    uvec4 t = texelFetch(bvh_nodes, bvh_texel_position(2 * node + k), 0);
+    lo = bvh_grid_origin + vec3(uvec3(t.x, t.x >> 16, t.y) & 0xffffu) * bvh_grid_step;
+    hi = bvh_grid_origin + vec3(uvec3(t.y >> 16, t.z, t.z >> 16) & 0xffffu) * bvh_grid_step;
+    ref = int(t.w);
 }
 
 // Word k (0, 1, 2) of stored triangle j: (v0, id), (e1, 0), (e2, 0).
 vec4 bvh_triangle_word(int j, int k) {
-    return bvh_texel(bvh_triangles, 3 * j + k);
+    return texelFetch(bvh_triangles, bvh_texel_position(3 * j + k), 0);
 }
 
 // Slab distances are rounded three times; widening the far end by 2*gamma(3) keeps a box
@@ -151,12 +155,12 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
     while (true) {
         while (uint(node) < uint(BVH_DONE)) {
             BVH_COUNT(bvh_visited_nodes);
-            vec4 lo0, hi0, lo1, hi1;
-            bvh_child_box(node, 0, lo0, hi0);
-            bvh_child_box(node, 1, lo1, hi1);
-            float near0 = bvh_box_entry(lo0.xyz, hi0.xyz, origin, inv_dir, best);
-            float near1 = bvh_box_entry(lo1.xyz, hi1.xyz, origin, inv_dir, best);
-            int ref0 = floatBitsToInt(lo0.w), ref1 = floatBitsToInt(lo1.w);
+            vec3 lo0, hi0, lo1, hi1;
+            int ref0, ref1;
+            bvh_child(node, 0, lo0, hi0, ref0);
+            bvh_child(node, 1, lo1, hi1, ref1);
+            float near0 = bvh_box_entry(lo0, hi0, origin, inv_dir, best);
+            float near1 = bvh_box_entry(lo1, hi1, origin, inv_dir, best);
             // Nearer child first (for closest hits it shrinks best sooner), the other later.
             bool both = near0 >= 0.0 && near1 >= 0.0;
             bool swap = near1 < near0;
