@@ -15,11 +15,13 @@ from fsgl.envmap import EnvironmentMap
 from fsgl.materials import Conductor, Material, Pbr, SpecularGlossiness
 from fsgl.materials.albedo import directional_albedo
 from fsgl.materials.bsdf import Bsdf
+from fsgl.metrics import relative_mse
 from fsgl.pass_plan import grid_shift
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR
 from fsgl.sampling import SAMPLERS
 from fsgl.sampling.fs_mis import cell_importance, environment_samples, scan_grid
+from fsgl.sampling.fs_product import takes_product
 from fsgl.sampling.light_blocks import LightBlocks
 from fsgl.sampling.pixel import PixelEstimator, ShadingPoint
 from fsgl.sampling.shading import PixelPass
@@ -40,7 +42,13 @@ GLOSSY: dict[str, Material] = {
     # (0.5, 0.5, 0.5), (0.4, 0.2, 0.1), 0.6; every other sampler agrees for all of them, and
     # at specular 0.04 or diffuse 0 the renders equal the matching pbr's bit for bit.
     "specular-glossiness": SpecularGlossiness(diffuse=(0.7, 0.4, 0.2), specular=(0.3, 0.5, 0.1), glossiness=0.4),
+    # Lobes broad and weak enough that fs-product keeps its own samples (takes_product):
+    # a half metal, so that both lobes weigh, and a metal alone.
+    "rough-pbr": Pbr(base_color=(0.7, 0.4, 0.2), metallic=0.5, roughness=1.0),
+    "rough-conductor": Conductor(alpha=0.8, specular=(0.9, 0.6, 0.4)),
 }
+# Those on which fs-product takes fs-mis's estimate with its light blocks.
+NARROW = ["conductor", "pbr", "specular-glossiness"]
 
 
 def with_material(scene: Scene, material: Material) -> Scene:
@@ -88,7 +96,13 @@ def test_glossy_pixels_match_their_numpy_twin(gl_ctx, sampler, material):
     assert_twin_errors_small(glossy_twin_errors(gl_ctx, sampler, material, "overcast")[0])
 
 
-@pytest.mark.parametrize("material", list(GLOSSY))
+def test_fs_product_keeps_its_samples_on_broad_lobes_only() -> None:
+    up, view = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.8, 0.6])
+    takes = {name: takes_product(Bsdf.at(material.gpu(), up, view)) for name, material in GLOSSY.items()}
+    assert takes == {name: name not in NARROW for name in GLOSSY}
+
+
+@pytest.mark.parametrize("material", NARROW)
 def test_light_block_samples_match_their_numpy_twin(gl_ctx, material):
     """fs-product's light-block samples (fsgl/sampling/light_blocks.py) under the night
     map's small lights, where most of the pixels take some: GLSL against the numpy twin."""
@@ -174,3 +188,18 @@ def test_white_furnace_equals_the_directional_albedo(gl_ctx, material):
     assert error.max() < 1e-2, np.percentile(error, [50, 99, 100])  # measured: at most 3.6e-3
     if material.startswith("conductor"):
         assert image[covered].max() <= 1.0 + 1e-3  # Fresnel 1, specular 1: energy can only be lost
+
+
+@pytest.mark.parametrize("map_name", ["interior", "clear_sky"])
+def test_fs_product_is_less_noisy_than_fs_mis_on_a_broad_lobe(gl_ctx, map_name):
+    """Why fs-product keeps its own samples on a broad lobe: a rough pbr quad, M = 32, 4
+    seeds, against `reference`: relative MSE 0.15-0.19x fs-mis's when measured (its BSDF
+    samples ignore the map); fs-mis's estimate there would fail this."""
+    scene = with_material(ground_scene(ASSETS_DIR / "env" / f"{map_name}.exr", 32, 24), GLOSSY["rough-pbr"])
+    renderer = Renderer(scene, gl_ctx)
+    reference = renderer.render("reference", spp=8192, pixel_filter="center", aa=1)
+    errors = {sampler: np.mean([relative_mse(renderer.render(sampler, spp=32, seed=seed, pixel_filter="center", aa=1),
+                                             reference) for seed in range(4)])
+              for sampler in ("fs-product", "fs-mis")}
+    renderer.release()
+    assert errors["fs-product"] < 0.4 * errors["fs-mis"], errors

@@ -10,7 +10,7 @@ temporary folder and read back through ``fsgl.mesh.load_mesh`` as a scene file w
 Each stage prints its wall time and the process's resident memory after it and at its
 peak (VmRSS / VmHWM of /proc/self/status; Linux only). The BVH goes into two textures
 of 4096 texels a row (their sizes are printed); beyond the driver's GL_MAX_TEXTURE_SIZE
-rows (llvmpipe: 16384, 16M triangles) uploading fails with fsgl's one-line error, and the
+rows (llvmpipe: 16384, 22M triangles) uploading fails with fsgl's one-line error, and the
 Renderer refuses the scene before building the BVH (it stops at 8.4M triangles first, for
 the G-buffer's face normals in one storage block); the script reports both as the result
 of their stage. Then a Renderer renders 64x48 with brdf, M = 4 (--png: the image,

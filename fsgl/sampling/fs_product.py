@@ -19,9 +19,19 @@ pixel's normal bin (fsgl.product_tables, which says how and why). Per pixel and 
   the cosine from above, L·cos/p is bounded: no sample can be a firefly.
 
 No visibility or BRDF samples are mixed in: on a diffuse surface the product is the whole
-integrand but for visibility. A glossy pixel takes fs-mis's estimate (its grid in BSDF
-sampling's primary square) with the tables' light blocks as a third kind of sample
-(fsgl.sampling.light_blocks).
+integrand but for visibility. A glossy pixel whose lobe is narrow or strong takes fs-mis's
+estimate (its grid in BSDF sampling's primary square) with the tables' light blocks as a
+third kind of sample (fsgl.sampling.light_blocks). One whose lobe is broad and weak
+(``takes_product``: GGX alpha >= PRODUCT_GLOSSY_MIN_ALPHA and specular share 1 - p_d <=
+PRODUCT_GLOSSY_MAX_PEAK alpha^2 cos_o^2: the lobe's peak f·cos, about F / (4 pi alpha^2
+cos_o) at the mirror direction, over the Lambertian's c_d cos_o / pi, bounded) keeps the
+product's samples, each weighted by the whole f·cos / p: still unbiased (p > 0 wherever
+cos > 0 and L > 0), and less noisy there than fs-mis, whose grid lies in BSDF sampling's
+square and whose other samples ignore the lobe. Rough plastics (glTF's default roughness
+is 1) and rough metals: relative MSE 1.2-5x lower under the interior, night and clear-sky
+maps; the thresholds are where spheres of metal and plastic of roughness 0.15-1 under those
+maps, and the glossy scene's grazing ground under all four, stopped gaining
+(tools/bench_broad_lobes.py, docs/guide/samplers.md).
 
 Random numbers: stream STREAM_FS_PRODUCT gives U, then one number per sample, in order of m,
 for its cell column.
@@ -34,11 +44,14 @@ import math
 import numpy as np
 
 from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, solid_angle_pdf, uv_to_direction
+from fsgl.materials.bsdf import Bsdf
+from fsgl.materials.material import DIFFUSE
 from fsgl.product_tables import ProductTables, normal_bin, serpentine_blocks
 from fsgl.sampling.random import STREAM_FS_PRODUCT, rand01_many
 from fsgl.sampling import fs_mis
 from fsgl.sampling.light_blocks import LightBlocks
 from fsgl.sampling.shading import PixelPass
+from fsgl.shared_constants import PRODUCT_GLOSSY_MAX_PEAK, PRODUCT_GLOSSY_MIN_ALPHA
 
 def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, start: np.float32,
               column_xi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -59,8 +72,18 @@ def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, st
     return uv, (pdf_uv * ratio).astype(np.float32)
 
 
+def takes_product(bsdf: Bsdf) -> bool:
+    """Whether a point's lobe is broad and weak enough for the product's samples (diffuse:
+    always; glsl/sampling/fs_product.glsl product_suits)."""
+    if bsdf.params.kind == DIFFUSE:
+        return True
+    alpha = np.float32(bsdf.params.alpha)
+    return bool(alpha >= np.float32(PRODUCT_GLOSSY_MIN_ALPHA)
+                and 1.0 - bsdf.diffuse_probability <= PRODUCT_GLOSSY_MAX_PEAK * alpha * alpha * bsdf.cos_o ** 2)
+
+
 def estimate(p: PixelPass) -> np.ndarray:
-    if p.glossy:  # its tables bound the cosine lobe: fs-mis's estimate, with the light blocks
+    if not takes_product(p.bsdf):  # a narrow lobe: fs-mis's estimate, with the light blocks
         return fs_mis.estimate(p, LightBlocks.at(p, p.environment.product))
     environment = p.environment
     draws = rand01_many(p.stream(STREAM_FS_PRODUCT), 1 + p.spp)[0]
@@ -74,5 +97,8 @@ def estimate(p: PixelPass) -> np.ndarray:
     pdf = solid_angle_pdf(pdf_uv, uv[:, 1])
     cos = w @ p.normal
     ok = (cos > 0) & (pdf > 0)
+    if p.glossy:  # the whole f·cos: the albedo is not a factor
+        terms = p.lookup(w[ok]) * p.bsdf.eval(w[ok]) * (p.visibility(w[ok]) / pdf[ok])[:, None]
+        return terms.sum(axis=0) / p.spp
     terms = p.lookup(w[ok]) * (p.visibility(w[ok]) * cos[ok] / math.pi / pdf[ok])[:, None]
     return p.albedo * terms.sum(axis=0) / p.spp

@@ -25,9 +25,9 @@ shader's uniforms ``bvh_grid_origin``, ``bvh_grid_step``). The grid spans the sc
 in ``GRID_SPAN`` steps, or in fewer where 8 float32 ulps of its coordinates exceed a step,
 and a box is rounded outward by one more step: the shader's float32 reconstruction of
 every plane lies outside the child's true box, so no ray misses a box it touches. Half the
-fetches of float boxes (4 texels a node): a node visit's texel fetches were most of a
-shadow ray's time on llvmpipe. The boxes grow by 1 to 2 steps a side (of the default
-scene's 48 m ground: 0.7 to 1.5 mm).
+fetches and the memory of float boxes (4 texels a node): 1.1x the shadow rays per second
+(tools/bench_bvh.py). The boxes grow by 1 to 2 steps a side (of the default scene's 48 m
+ground: 0.7 to 1.5 mm).
 
 ``ref >= 0`` is an interior node; ``ref < 0`` (as int32) is a leaf: ``~ref = first <<
 LEAF_COUNT_BITS | (count - 1)``, triangles ``first .. first + count - 1``. Every node has two
@@ -48,7 +48,7 @@ exactly 0 for every ray, and the shader rejects them.
 
 Size: a texture has at most GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16384), and its rows are
 padded so that their count is never a power of two (fsgl/gl/texel_textures.py: one shader
-variant for every scene). llvmpipe's textures thus hold the BVH of 16M triangles (the
+variant for every scene). llvmpipe's textures thus hold the BVH of 22M triangles (the
 triangle texture, 3 texels per triangle, fills first); a scene above that is refused with a
 one-line error before its BVH is built (``check_triangle_count``). (The Renderer stops a
 scene at 8.4M first: the G-buffer's face normals, 16 bytes each, must fit one storage
@@ -240,7 +240,7 @@ def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
 def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
     """Refuse a scene whose BVH would not fit the driver's textures, before spending the time
     and memory to build it: its triangle texture (3 texels a triangle; the nodes, fewer than
-    one a triangle, take 2 each) must fit GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16M triangles)."""
+    one a triangle, take 2 each) must fit GL_MAX_TEXTURE_SIZE rows (llvmpipe: 22M triangles)."""
     limit = max_texture_rows(ctx)
     if never_power_of_two(texture_rows(count, TRIANGLE_BYTES)) > limit:
         usable = limit if limit & (limit - 1) else limit - 1  # rows whose padded count fits
@@ -305,7 +305,7 @@ def _child_slots(levels: list[Level], lo: np.ndarray, hi: np.ndarray) -> tuple[n
         child_lo[rows][inner] = np.minimum(child_lo[ids, 0], child_lo[ids, 1])
         child_hi[rows][inner] = np.maximum(child_hi[ids, 0], child_hi[ids, 1])
 
-    # Store the nodes depth first, the left child (one 64-byte line) right after its
+    # Store the nodes depth first, the left child (32 bytes) right after its
     # parent: fewer cache misses than level order, a few percent on 1M triangles.
     position = _depth_first_positions(levels, refs, interior)
     order = np.argsort(position)

@@ -2,8 +2,9 @@
 // serpentine of the map's blocks weighted by L times a bound of the cosine for the pixel's
 // normal bin, then env's density inside the block (numpy twin: fsgl/sampling/fs_product.py,
 // tables: fsgl/product_tables.py, both of which say why). The tables bound the cosine
-// lobe only: a glossy pixel takes fs-mis's estimate instead, with the tables' light blocks
-// as a third kind of sample (docs/conventions.md 6).
+// lobe only: a glossy pixel whose lobe is narrow or strong (product_suits) takes fs-mis's
+// estimate instead, with the tables' light blocks as a third kind of sample
+// (docs/conventions.md 6); a broad one keeps the product's samples, weighted by its f·cos.
 
 // ProductTables.packed: block probabilities (from 0), then the tables at ProductTables.offsets:
 // the blocks' row CDFs, the bins' block CDFs, the light blocks, their directions, the power.
@@ -54,9 +55,24 @@ vec3 product_block_point(int block, float remainder, float column_xi, out float 
 #include "fs_mis_light_blocks.glsl"
 #endif
 
-vec3 estimate(Surface s, uvec2 pixel) {
 #if GLOSSY_MATERIALS
-    if (s.kind != MATERIAL_DIFFUSE) return fs_mis_estimate(s, pixel);
+// Whether a glossy pixel's lobe is broad and weak enough for the tables' L·cos: its GGX
+// alpha at least PRODUCT_GLOSSY_MIN_ALPHA, and its specular share of samples, 1 - p_d,
+// at most PRODUCT_GLOSSY_MAX_PEAK alpha^2 cos_o^2 (the lobe's peak f·cos, about
+// F / (4 pi alpha^2 cos_o) at the mirror direction, over the Lambertian's c_d cos_o / pi,
+// bounded). fsgl.sampling.fs_product.takes_product.
+bool product_suits(Surface s) {
+    float cos_o = dot(s.normal, s.wo);
+    return s.alpha >= PRODUCT_GLOSSY_MIN_ALPHA
+        && 1.0 - s.diffuse_probability <= PRODUCT_GLOSSY_MAX_PEAK * s.alpha * s.alpha * cos_o * cos_o;
+}
+#endif
+
+vec3 estimate(Surface s, uvec2 pixel) {
+    bool lambertian = true;
+#if GLOSSY_MATERIALS
+    if (s.kind != MATERIAL_DIFFUSE && !product_suits(s)) return fs_mis_estimate(s, pixel);
+    lambertian = s.kind == MATERIAL_DIFFUSE;
 #endif
     int blocks = product_blocks.x * product_blocks.y;
     int cdf_base = product_block_cdfs + product_normal_bin(env_world_to_local * s.normal) * (blocks + 1);
@@ -80,8 +96,11 @@ vec3 estimate(Surface s, uvec2 pixel) {
         float pdf = pe * (b1 - b0) / env_product(block);
         float cos_w = dot(s.normal, w);
         if (cos_w > 0.0 && pdf > 0.0) {
-            sum += env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / pdf);
+            // The whole f·cos where the pixel is not Lambertian (the tables still bound its
+            // diffuse part, and its lobe is broad); the albedo is factored out where it is.
+            vec3 incoming = env_radiance(w) * visibility(s, w);
+            sum += lambertian ? incoming * (cos_w * INV_PI / pdf) : incoming * bsdf_eval(s, w) / pdf;
         }
     }
-    return s.color * sum / float(pass_spp);
+    return (lambertian ? s.color : vec3(1.0)) * sum / float(pass_spp);
 }
