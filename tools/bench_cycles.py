@@ -546,7 +546,9 @@ def main() -> None:
     parser.add_argument("--error-views", type=int, default=4, help="views on which the errors are measured")
     parser.add_argument("--fsgl-reference-spp", type=int, default=1024)
     parser.add_argument("--cycles-reference-spp", type=int, default=512)
-    parser.add_argument("--ladder-spp", type=int, default=64, help="Cycles' highest rung: 1, 2, 4 ... this")
+    # 128: on the Duck, 1/samples beyond a ladder that ended at 64 said 96 spp where a rung
+    # of 128 then interpolated 74 (Cycles' Sobol samples converge faster than 1/samples).
+    parser.add_argument("--ladder-spp", type=int, default=128, help="Cycles' highest rung: 1, 2, 4 ... this")
     parser.add_argument("--timed-spp", type=int, default=32,
                         help="Cycles renders every view at the matched count or this many samples if fewer, "
                              "and its time is scaled to the matched count")
