@@ -131,7 +131,7 @@ PLANTS = (
           "candidate = np.argmin(cost, axis=1)", "candidate = np.argmax(cost, axis=1)",
           ("tests/test_bvh.py::test_the_cluster_tree_isolates_large_triangles",)),
     Plant("bvh-texel-rows-twice-as-long", "glsl/visibility/bvh.glsl",
-          "t >> BVH_TEXTURE_WIDTH_BITS), 0);", "t >> (BVH_TEXTURE_WIDTH_BITS + 1)), 0);",
+          "t >> BVH_TEXTURE_WIDTH_BITS);", "t >> (BVH_TEXTURE_WIDTH_BITS + 1));",
           ("tests/test_bvh.py::test_rays_match_brute_force",)),
     Plant("image-textures-padded-to-powers-of-two", "fsgl/gl/texel_textures.py",
           "while n & (n - 1) == 0:  # 1, 2, 4, 8, ...", "while n & (n - 1) != 0:  # the next power of two",
