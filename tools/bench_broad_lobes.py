@@ -36,6 +36,9 @@ VARIANTS: dict[str, tuple[float | None, float | None]] = {"fs-mis": (2.0, None),
                                                           "product": (0.0, 1e30)}
 
 
+BASE_COLOR = (0.9, 0.6, 0.3)  # every sphere's
+
+
 def spheres_scene(map_name: str, roughness: list[float], size: tuple[int, int]) -> Scene:
     """Plastic spheres in the back row, metal in the front, on a grey diffuse ground."""
     objects: list[dict[str, Any]] = [{"name": "ground", "mesh": str(ASSETS_DIR / "meshes" / "ground.ply"),
@@ -46,7 +49,7 @@ def spheres_scene(map_name: str, roughness: list[float], size: tuple[int, int]) 
             objects.append({"name": f"{'metal' if metallic else 'plastic'} {r:g}",
                             "mesh": str(ASSETS_DIR / "meshes" / "sphere.ply"),
                             "translate": [-1.6 + k * spread, 0.32, -0.5 + row], "scale": 0.3,
-                            "material": "pbr", "base_color": [0.9, 0.6, 0.3], "metallic": metallic, "roughness": r})
+                            "material": "pbr", "base_color": list(BASE_COLOR), "metallic": metallic, "roughness": r})
     return load_scene({"camera": {"eye": [0.0, 2.2, 4.2], "target": [0.0, 0.3, 0.0], "up": [0.0, 1.0, 0.0],
                                   "fov_y": 38.0, "width": size[0], "height": size[1]},
                        "environment": {"path": str(ASSETS_DIR / "env" / f"{map_name}.exr")},
@@ -113,7 +116,7 @@ def main() -> None:
         if name == "ground":
             continue
         metallic, r = name.startswith("metal"), float(name.split()[-1])
-        bsdf = Bsdf.at(Pbr(base_color=(0.9, 0.6, 0.3), metallic=float(metallic), roughness=r).gpu(), up, up)
+        bsdf = Bsdf.at(Pbr(base_color=BASE_COLOR, metallic=float(metallic), roughness=r).gpu(), up, up)
         alpha = bsdf.params.alpha
         peak = (1.0 - bsdf.diffuse_probability) / alpha ** 2
         row = f"{name:12} {alpha:6.3f} {peak:7.2f}"

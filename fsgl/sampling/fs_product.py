@@ -28,7 +28,7 @@ cos_o) at the mirror direction, over the Lambertian's c_d cos_o / pi, bounded) k
 product's samples, each weighted by the whole f·cos / p: still unbiased (p > 0 wherever
 cos > 0 and L > 0), and less noisy there than fs-mis, whose grid lies in BSDF sampling's
 square and whose other samples ignore the lobe. Rough plastics (glTF's default roughness
-is 1) and rough metals: relative MSE 1.2-5x lower under the interior, night and clear-sky
+is 1) and rough metals: relative MSE 1.1-5.8x lower under the interior, night and clear-sky
 maps; the thresholds are where spheres of metal and plastic of roughness 0.15-1 under those
 maps, and the glossy scene's grazing ground under all four, stopped gaining
 (tools/bench_broad_lobes.py, docs/guide/samplers.md).
@@ -45,7 +45,6 @@ import numpy as np
 
 from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, solid_angle_pdf, uv_to_direction
 from fsgl.materials.bsdf import Bsdf
-from fsgl.materials.material import DIFFUSE
 from fsgl.product_tables import ProductTables, normal_bin, serpentine_blocks
 from fsgl.sampling.random import STREAM_FS_PRODUCT, rand01_many
 from fsgl.sampling import fs_mis
@@ -75,7 +74,7 @@ def sample_uv(tables: SamplingTables, product: ProductTables, bin_index: int, st
 def takes_product(bsdf: Bsdf) -> bool:
     """Whether a point's lobe is broad and weak enough for the product's samples (diffuse:
     always; glsl/sampling/fs_product.glsl product_suits)."""
-    if bsdf.params.kind == DIFFUSE:
+    if not bsdf.has_specular:
         return True
     alpha = np.float32(bsdf.params.alpha)
     return bool(alpha >= np.float32(PRODUCT_GLOSSY_MIN_ALPHA)

@@ -120,8 +120,7 @@ class BvhTextures:
 
     nodes: moderngl.Texture
     triangles: moderngl.Texture
-    grid_origin: tuple[float, float, float]  # the nodes' box grid (module docstring)
-    grid_step: tuple[float, float, float]
+    grid: BoxGrid  # of the nodes' box planes (module docstring)
     coverage: AtlasBuffers | None = None
     uses_shadow_offset = False  # rays start their triangle's own offset off it (G-buffer material.w)
 
@@ -135,8 +134,8 @@ class BvhTextures:
         ``program``'s grid uniforms."""
         self.nodes.use(UNIT_BVH_NODES)
         self.triangles.use(UNIT_BVH_TRIANGLES)
-        set_uniform(program, "bvh_grid_origin", self.grid_origin)
-        set_uniform(program, "bvh_grid_step", self.grid_step)
+        set_uniform(program, "bvh_grid_origin", tuple(map(float, self.grid.origin)))
+        set_uniform(program, "bvh_grid_step", tuple(map(float, self.grid.step)))
         if self.coverage is not None:
             self.coverage.bind()
 
@@ -224,8 +223,7 @@ class Bvh:
         except BaseException:
             nodes.release()
             raise
-        return BvhTextures(nodes, triangles, tuple(map(float, self.grid.origin)), tuple(map(float, self.grid.step)),
-                           coverage.upload(ctx) if coverage is not None else None)
+        return BvhTextures(nodes, triangles, self.grid, coverage.upload(ctx) if coverage is not None else None)
 
 
 def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
