@@ -43,11 +43,11 @@ EDGE_GLOSSY_NORMAL_DEGREES = 5.0
 # differ in shading (the test above), both are edges. Geometry, and the boundary between two
 # objects, are not compared across pixels: they cross the pixels whose samples they separate.
 EDGE_TARGETS = ("position", "normal", "geometric", "albedo", "material", "emission", "specular")  # what edge_mask reads
-_COS_NORMAL = float(np.cos(np.radians(EDGE_NORMAL_DEGREES)))
+COS_NORMAL = float(np.cos(np.radians(EDGE_NORMAL_DEGREES)))
 # Each pixel and the pixel below it, then each pixel and the one to its right, as slices.
 _ALL, _HEAD, _TAIL = slice(None), slice(None, -1), slice(1, None)
 _NEIGHBOURS = (((_HEAD, _ALL), (_TAIL, _ALL)), ((_ALL, _HEAD), (_ALL, _TAIL)))
-_COS_GLOSSY_NORMAL = float(np.cos(np.radians(EDGE_GLOSSY_NORMAL_DEGREES)))
+COS_GLOSSY_NORMAL = float(np.cos(np.radians(EDGE_GLOSSY_NORMAL_DEGREES)))
 
 
 def edge_mask(samples: Sequence[Reads], shading: bool = True) -> np.ndarray:
@@ -72,7 +72,7 @@ def edge_mask(samples: Sequence[Reads], shading: bool = True) -> np.ndarray:
 def _geometry_differs(a: Reads, b: Reads) -> np.ndarray:
     covered_a, covered_b = coverage(a) > 0, coverage(b) > 0
     depth_a, depth_b = view_depth(a), view_depth(b)
-    turned = _cos(a, b) < _COS_NORMAL
+    turned = _cos(a, b) < COS_NORMAL
     jumped = np.abs(depth_b - depth_a) > EDGE_DEPTH_RATIO * np.minimum(depth_a, depth_b)
     return (covered_a != covered_b) | (covered_a & covered_b & ((object_index(a) != object_index(b)) | turned | jumped))
 
@@ -88,7 +88,7 @@ def _shading_differs(a: Reads, b: Reads) -> np.ndarray:
                    | (np.abs(material_a[..., 0] - material_b[..., 0]) > EDGE_METALLIC)
                    | (np.maximum(alpha_a, alpha_b) > EDGE_ALPHA_RATIO * np.minimum(alpha_a, alpha_b))
                    | (material_a[..., 2] != material_b[..., 2])
-                   | (glossy & (_cos(a, b) < _COS_GLOSSY_NORMAL)))
+                   | (glossy & (_cos(a, b) < COS_GLOSSY_NORMAL)))
 
 
 def _contrast(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -25,7 +25,6 @@ from fsgl.aovs import CENTRE, AovSum, check_aovs, render_aovs
 from fsgl.defaults import DEFAULT_SAMPLER
 from fsgl.emitters import EmitterTables
 from fsgl.envmap import EnvironmentMap, MapLimits
-from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
 from fsgl.gbuffer_cache import GBufferCache
 from fsgl.geometry import SceneGeometry
@@ -33,6 +32,7 @@ from fsgl.materials.textures import MAX_TEXTURE_BYTES, check_texture_memory
 from fsgl.gl import ShaderLoader, create_headless_context, make_current
 from fsgl.gl.texel_textures import texel_texture
 from fsgl.passes import gbuffer_layout
+from fsgl.passes.edge_pass import EdgePass
 from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
 from fsgl.pass_plan import LightingPassPlan, PassPlan
 from fsgl.pass_timer import PassTimer, Untimed
@@ -51,11 +51,11 @@ _NO_HOOKS = RenderHooks()
 # (plus a float64 temporary); the passes hold the G-buffer's RGBA32F targets and depth
 # buffer (fsgl/passes/gbuffer_layout.py) and the RGBA32F lighting target, in system
 # memory on a software renderer;
-# anti-aliasing keeps aa - 1 more G-buffers and reads back EDGE_TARGETS of each.
+# anti-aliasing keeps aa - 1 more G-buffers and reads back a byte of edge mask.
 HOST_BYTES_PER_PIXEL = 24 + 16 + 12 + 24
 GBUFFER_BYTES_PER_PIXEL = gbuffer_layout.BYTES_PER_PIXEL
 DEVICE_BYTES_PER_PIXEL = GBUFFER_BYTES_PER_PIXEL + 16
-EDGE_READ_BYTES_PER_PIXEL = len(EDGE_TARGETS) * gbuffer_layout.BYTES_PER_TARGET
+EDGE_MASK_BYTES_PER_PIXEL = 1
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swiftshader")
 
 
@@ -138,6 +138,7 @@ class Renderer:
         self.gbuffer_pass = GBufferPass(self.ctx, self.loader, self.geometry)
         # Renders of one view shade the same G-buffers; max_bytes = 0 draws them every time.
         self.gbuffer_cache = GBufferCache(self.gbuffer_pass.render)
+        self.edge_pass = EdgePass(self.ctx, self.loader)
         emitters = EmitterTables.of(self.geometry, limits[1])  # the atlas's side: the device's
         self.lighting = LightingPass(self.ctx, self.loader, self.environment, self.geometry.cube_shadow_offset(),
                                      glossy=self.geometry.glossy, lights=scene.lights,
@@ -255,8 +256,7 @@ class Renderer:
                 assert gbuffer is not None
                 jitters = (used, *(passes[0].jitter for passes in plan.edges))
                 gbuffers = [gbuffer] + [run.gbuffer(jitter, aovs) for jitter in jitters[1:]]
-                edges = self.gbuffer_cache.edges(camera, jitters, lambda: edge_mask(
-                    [{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers]), run.drawn)
+                edges = self.gbuffer_cache.edges(camera, jitters, lambda: self.edge_pass.mask(gbuffers), run.drawn)
                 mask = run.mask(edges)
                 edge_sum = np.zeros((int(edges.sum()), 4), np.float64)
                 done = len(plan.centre)
@@ -287,7 +287,7 @@ class Renderer:
         software = is_software(self.ctx)
         kept = (aa - 1) * GBUFFER_BYTES_PER_PIXEL if software else 0
         need = w * h * (HOST_BYTES_PER_PIXEL + (DEVICE_BYTES_PER_PIXEL if software else 0) + kept
-                        + (aa * EDGE_READ_BYTES_PER_PIXEL if aa > 1 else 0))
+                        + (EDGE_MASK_BYTES_PER_PIXEL if aa > 1 else 0))
         available = available_memory()
         if available is not None and need > available:
             raise FsglError(f"a {w}x{h} image needs about {need / 2**30:.1f} GiB of memory and "
@@ -299,6 +299,7 @@ class Renderer:
         self.lighting.release()
         self.gbuffer_cache.clear()
         self.gbuffer_pass.release()
+        self.edge_pass.release()
         self.environment.release()
         for structure in self._visibility.values():
             structure.release()

@@ -7,11 +7,12 @@ import pytest
 
 from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.errors import FsglError
+from fsgl.gl.context import make_current
 from fsgl.metrics import relative_mse
 from fsgl.model import load_scene
 from fsgl.pass_plan import aa_positions
 from fsgl.renderer import Renderer
-from fsgl.resources import DEFAULT_SCENE
+from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.materials import Diffuse, Texture
 from fsgl.mesh import Mesh
 from fsgl.scene import Camera, Environment, Scene, SceneObject
@@ -42,6 +43,34 @@ def test_mask_flags_silhouettes_not_a_flat_interior(renderer):
     assert change.any()
     assert (edges[:, 1:] | edges[:, :-1])[change].mean() > 0.9
     assert not _mask(renderer, 1).any()
+
+
+def glossy_scene() -> Scene:
+    return load_scene(ASSETS_DIR / "scenes" / "glossy.toml", width=64, height=48)
+
+
+@pytest.mark.parametrize("make_scene, shading", [
+    (None, True), (None, False), (glossy_scene, True), (glossy_scene, False),
+    # No geometric edge inside the quad: shading alone, across a column and across a row.
+    (lambda: boundary_scene(), True), (lambda: boundary_scene(up=(1.0, 0.1, 0.0)), True),
+], ids=["default", "default-geometry", "glossy", "glossy-geometry", "texture-column", "texture-row"])
+def test_gpu_edge_pass_is_the_numpy_mask(renderer, gl_ctx, make_scene, shading):
+    # EdgePass (glsl/edges/edges.frag) against its twin fsgl.edges.edge_mask, pixel for pixel:
+    # silhouettes, creases, metal beside plastic, a texture's colour boundary inside a surface.
+    r = renderer if make_scene is None else Renderer(make_scene(), gl_ctx)
+    make_current(r.ctx)  # the passes draw on the current context (a Renderer's methods make theirs so)
+    gbuffers = [r.gbuffer_pass.render(r.scene.camera, jitter) for jitter in aa_positions(4)]
+    try:
+        expected = edge_mask([{target: g.read(target) for target in EDGE_TARGETS} for g in gbuffers], shading)
+        got = r.edge_pass.mask(gbuffers, shading)
+        assert not r.edge_pass.mask(gbuffers[:1]).any()
+    finally:
+        for g in gbuffers:
+            g.release()
+        if r is not renderer:
+            r.release()
+    assert expected.any() and not expected.all()
+    assert np.array_equal(got, expected), f"{int((got != expected).sum())} of {int(expected.sum())} edge pixels differ"
 
 
 def test_interior_pixels_equal_aa1_and_edges_converge(renderer):
@@ -139,16 +168,17 @@ def test_a_normal_maps_bump_is_an_edge_on_a_glossy_surface_only():
     assert not edge_mask([rough, varied(rough, (1, 1), "normal", bump)]).any()
 
 
-def boundary_scene() -> Scene:
+def boundary_scene(up: tuple[float, float, float] = (0.1, 1.0, 0.0)) -> Scene:
     """A diffuse quad, straight ahead, whose texture changes colour sharply down a line that
-    crosses a column of pixels off their centres, under a constant white sky."""
+    crosses a column of pixels off their centres (a row, with ``up`` along +x), under a
+    constant white sky."""
     texture = np.zeros((4, 270, 3), np.uint8)  # ten texels a pixel: a sharp boundary
     texture[:, :100] = (240, 200, 60)
     texture[:, 100:] = (30, 60, 200)  # at u = 10/27
     quad = Mesh.create(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], np.float32),
                        np.array([[0, 1, 2], [0, 2, 3]], np.int32),
                        uvs=np.array([[0, 1], [1, 1], [1, 0], [0, 0]], np.float32))
-    camera = Camera(eye=(0.5, 0.5, 1.2), target=(0.5, 0.5, 0.0), up=(0.1, 1.0, 0.0), fov_y=40.0, width=40, height=40)
+    camera = Camera(eye=(0.5, 0.5, 1.2), target=(0.5, 0.5, 0.0), up=up, fov_y=40.0, width=40, height=40)
     return Scene(camera, Environment(constant=(1.0, 1.0, 1.0)),
                  (SceneObject(quad, material=Diffuse((1.0, 1.0, 1.0), Texture(texture)), name="quad"),))
 

@@ -27,36 +27,38 @@ import argparse
 import statistics
 import time
 from contextlib import contextmanager, nullcontext
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-import fsgl.renderer
 from fsgl.arguments import parse_grid
 from fsgl.defaults import DEFAULT_AA
 from fsgl.edges import EDGE_TARGETS, edge_mask
 from fsgl.metrics import relative_mse
 from fsgl.model import load_scene
+from fsgl.passes.edge_pass import EdgePass
+from fsgl.passes.gbuffer import GBuffer
 from fsgl.renderer import Renderer
 from fsgl.resources import DEFAULT_SCENE
 
+EDGE_MASK = EdgePass.mask  # the renderer's own test
 GRID_4X4 = [((i + 0.5) / 4 - 0.5, (j + 0.5) / 4 - 0.5) for j in range(4) for i in range(4)]
 
 
 @contextmanager
-def edge_test(test: Callable[[list], np.ndarray]) -> Iterator[None]:
-    """Renders whose edge pixels ``test`` picks from the positions' G-buffer samples."""
-    original = fsgl.renderer.edge_mask
-    fsgl.renderer.edge_mask = test
+def edge_test(test: Callable[[EdgePass, Sequence[GBuffer]], np.ndarray]) -> Iterator[None]:
+    """Renders whose edge pixels ``test`` picks from the positions' G-buffers."""
+    original = EdgePass.mask
+    EdgePass.mask = test  # type: ignore[method-assign]
     try:
         yield
     finally:
-        fsgl.renderer.edge_mask = original
+        EdgePass.mask = original  # type: ignore[method-assign]
 
 
-EDGE_TESTS: dict[str, Callable[[list], np.ndarray]] = {
-    "geometry": lambda samples: edge_mask(samples, shading=False),
-    "split": lambda samples: np.ones(samples[0]["position"].shape[:2], bool),  # every pixel an edge
+EDGE_TESTS: dict[str, Callable[[EdgePass, Sequence[GBuffer]], np.ndarray]] = {
+    "geometry": lambda edge_pass, gbuffers: EDGE_MASK(edge_pass, gbuffers, shading=False),
+    "split": lambda edge_pass, gbuffers: np.ones(gbuffers[0].size[::-1], bool),  # every pixel an edge
 }
 
 
