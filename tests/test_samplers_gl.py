@@ -88,9 +88,21 @@ def test_pixels_match_their_numpy_twin(gl_ctx, sampler, frame):
     assert_twin_agrees(gl_ctx, sampler, (16, 64), frame)
 
 
-def assert_twin_agrees(gl_ctx, sampler: str, grid: tuple[int, int], frame: int) -> None:
-    """60 pixels of a lit quad: the GLSL render against the numpy twin, M = 32."""
-    scene = ground_scene(ASSETS_DIR / "env" / "overcast.exr")
+@pytest.mark.parametrize("env", ["clear_sky", "interior"])
+@pytest.mark.parametrize("sampler", ["env", "fs-product"])
+def test_a_sampled_points_radiance_is_read_where_its_density_was(gl_ctx, env, sampler):
+    # On maps with a sun or lamps (a texel to the next: 1e4), samples that env's tables
+    # choose take their radiance from the texels whose density chose them (EnvPoint in
+    # glsl/lighting/env_sampling.glsl). Read again from the direction through float32
+    # atan/acos it landed up to a fraction of a texel away: 4e-4 to 2e-3 off the twin.
+    assert_twin_agrees(gl_ctx, sampler, (16, 64), 0, env, max_error=3e-5)
+
+
+def assert_twin_agrees(gl_ctx, sampler: str, grid: tuple[int, int], frame: int, env: str = "overcast",
+                       max_error: float | None = None) -> None:
+    """60 pixels of a lit quad: the GLSL render against the numpy twin, M = 32; with
+    ``max_error``, every pixel within it."""
+    scene = ground_scene(ASSETS_DIR / "env" / f"{env}.exr")
     renderer = Renderer(scene, gl_ctx)
     covered = renderer.gbuffer().read("position")[..., 3] > 0
     image = renderer.render(sampler, spp=32, grid=grid, seed=11, frame=frame, pixel_filter="center", aa=1)
@@ -103,6 +115,8 @@ def assert_twin_agrees(gl_ctx, sampler: str, grid: tuple[int, int], frame: int) 
     # equal to float precision; a near-tie in a grid decision may flip a rare pixel.
     assert np.median(errors) < 2e-5
     assert np.mean(errors < 1e-4) >= 0.95
+    if max_error is not None:
+        assert errors.max() < max_error, f"largest relative difference {errors.max():.2e}"
 
 
 def twin_errors(scene: Scene, image: np.ndarray, sampler: str, pixels: list[tuple[int, int]],

@@ -61,7 +61,7 @@ class EnvironmentTextures:
         self.radiance = envmap.radiance
         self.block_summary = BlockSummary.of(tables)  # all fs-product's tables need of these
         self._product: tuple[ProductTables, moderngl.Buffer, dict[str, int]] | None = None
-        # alpha: the sampling density at the texel, interpolated with the radiance (env_pdf).
+        # alpha: the sampling density at the texel, interpolated with the radiance (glsl/lighting/env_sampling.glsl).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
         self.importance = _rgb_texture(ctx, envmap.importance_map())
         self.tables = {unit: table_texture(ctx, array)

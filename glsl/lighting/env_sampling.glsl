@@ -41,27 +41,36 @@ float env_sample_linear(float xi, float a, float b) {
     return min(a == b ? xi : x, BELOW_ONE);
 }
 
-float env_density(ivec2 texel) {
-    return texelFetch(env_texels, texel, 0).a;
-}
+// A direction and what the map says there: env's solid-angle density and the radiance.
+// Samples that the tables choose get both from the texels that chose them; any other
+// direction from one lookup (env_at).
+struct EnvPoint {
+    vec3 w;         // world direction
+    vec2 uv;        // its map coordinates
+    float pdf;      // env's solid-angle density at w
+    vec3 radiance;  // the map's (bilinear) radiance at w
+};
 
 // The point of cell (row, col) at uniforms (dv, du) that follows the cell's bilinear
-// density, as a world direction; pdf is env's solid-angle density there.
-vec3 env_cell_point(int row, int col, float dv, float du, out float pdf) {
+// density. Its radiance is interpolated from the four texels whose density chose it, at
+// the point itself: a lookup from the direction would pay atan and acos again, and float32
+// trigonometry would move it by up to a fraction of a texel from where the density was.
+EnvPoint env_cell_point(int row, int col, float dv, float du) {
     ivec2 size = textureSize(env_texels, 0);
     int right = col + 1 == size.x ? 0 : col + 1;
-    float p00 = env_density(ivec2(col, row)), p01 = env_density(ivec2(right, row));
-    float p10 = env_density(ivec2(col, row + 1)), p11 = env_density(ivec2(right, row + 1));
-    float t = env_sample_linear(dv, p00 + p01, p10 + p11);
-    float left_edge = p00 + t * (p10 - p00), right_edge = p01 + t * (p11 - p01);
+    vec4 q00 = texelFetch(env_texels, ivec2(col, row), 0), q01 = texelFetch(env_texels, ivec2(right, row), 0);
+    vec4 q10 = texelFetch(env_texels, ivec2(col, row + 1), 0), q11 = texelFetch(env_texels, ivec2(right, row + 1), 0);
+    float t = env_sample_linear(dv, q00.a + q01.a, q10.a + q11.a);
+    float left_edge = q00.a + t * (q10.a - q00.a), right_edge = q01.a + t * (q11.a - q01.a);
     float s = env_sample_linear(du, left_edge, right_edge);
     vec2 uv = vec2(fract((float(col) + 0.5 + s) / float(size.x)), (float(row) + t) / float(size.y - 1));
-    pdf = env_pdf_uv_to_solid_angle(left_edge + s * (right_edge - left_edge), uv.y);
-    return transpose(env_world_to_local) * env_uv_to_direction(uv);
+    vec3 radiance = mix(mix(q00.rgb, q01.rgb, s), mix(q10.rgb, q11.rgb, s), t);
+    return EnvPoint(transpose(env_world_to_local) * env_uv_to_direction(uv), uv,
+                    env_pdf_uv_to_solid_angle(left_edge + s * (right_edge - left_edge), uv.y), radiance);
 }
 
-// Returns a world direction; pdf is its solid-angle density.
-vec3 env_sample(vec2 xi, out float pdf) {
+// An env sample at primary sample xi.
+EnvPoint env_sample(vec2 xi) {
     ivec2 size = textureSize(env_texels, 0);
     int rows = size.y - 1;
     int row, col;
@@ -70,10 +79,12 @@ vec3 env_sample(vec2 xi, out float pdf) {
     ENV_SEARCH(env_conditional_cdf, offset, size.x, xi.x, col)
     float r0 = env_marginal_cdf(row), r1 = env_marginal_cdf(row + 1);
     float c0 = env_conditional_cdf(offset + col), c1 = env_conditional_cdf(offset + col + 1);
-    return env_cell_point(row, col, env_remainder(xi.y, r0, r1), env_remainder(xi.x, c0, c1), pdf);
+    return env_cell_point(row, col, env_remainder(xi.y, r0, r1), env_remainder(xi.x, c0, c1));
 }
 
-float env_pdf(vec3 dir_world) {
-    vec2 uv = env_direction_to_uv(normalize(env_world_to_local * dir_world));
-    return env_pdf_uv_to_solid_angle(env_lookup_uv4(uv).a, uv.y);
+// The density and radiance at world direction w (a BSDF's sample): one (u, v), one lookup.
+EnvPoint env_at(vec3 w) {
+    vec2 uv = env_direction_to_uv(normalize(env_world_to_local * w));
+    vec4 texel = env_lookup_uv4(uv);
+    return EnvPoint(w, uv, env_pdf_uv_to_solid_angle(texel.a, uv.y), texel.rgb);
 }

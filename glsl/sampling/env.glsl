@@ -6,9 +6,8 @@ vec3 estimate(Surface s, uvec2 pixel) {
     vec3 sum = vec3(0.0);
     for (int k = 0; k < pass_spp; ++k) {
         vec2 u = vec2(rand01(rng), rand01(rng));
-        float pe;
-        vec3 w = env_sample(u, pe);
-        if (pe > 0.0) sum += bsdf_eval(s, w) * env_radiance(w) * (visibility(s, w) / pe);
+        EnvPoint e = env_sample(u);
+        if (e.pdf > 0.0) sum += bsdf_eval(s, e.w) * e.radiance * (visibility(s, e.w) / e.pdf);
     }
     return sum / float(pass_spp);
 }

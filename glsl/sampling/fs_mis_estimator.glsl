@@ -22,10 +22,10 @@ const int FS_MIS_GRID = pass_spp - FS_MIS_ENV;  // 0 at M = 1
 int fs_mis_lights, fs_mis_map;
 
 // The light samples of a glossy pixel, from the includer: how many of the k environment
-// samples they take (called once per pixel, first), their density at w (pe: env's there),
+// samples they take (called once per pixel, first), their density at an EnvPoint,
 // and the sum of their terms (fs_mis_glossy_term).
 int fs_mis_light_begin(Surface s, float grid_total);
-float fs_mis_light_density(vec3 w, float pe);
+float fs_mis_light_density(EnvPoint e);
 vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total);
 
 // The scan's cells: FS_MIS_SCAN_CELL x FS_MIS_SCAN_CELL cells of the paper's grid each (fs_mis.scan_grid).
@@ -45,15 +45,16 @@ vec2 fs_mis_cell_corner(int cell) {
     return vec2(float(i1), float(cell - i1 * FS_MIS_R2)) * FS_MIS_CELL;
 }
 
-// Lenv v cos/pi / (N_g p_g + k p_e) for direction w, p_g the grid's density there: that
-// of w's cell with a uniform point in it.
-vec3 fs_mis_term(Surface s, vec3 w, float importance, float total, float pe) {
+// Lenv v cos/pi / (N_g p_g + k p_e) for direction e.w, p_g the grid's density there: that
+// of its cell with a uniform point in it.
+vec3 fs_mis_term(Surface s, EnvPoint e, float importance, float total) {
+    vec3 w = e.w;
     float cos_w = dot(s.normal, w);
     if (cos_w <= 0.0) return vec3(0.0);
     float pg = total > 0.0 ? float(FS_MIS_CELLS) * importance / total * cos_w * INV_PI : 0.0;
-    float denominator = float(FS_MIS_GRID) * pg + float(fs_mis_map) * pe;
+    float denominator = float(FS_MIS_GRID) * pg + float(fs_mis_map) * e.pdf;
     if (!(denominator > 0.0)) return vec3(0.0);
-    return env_radiance(w) * visibility(s, w) * (cos_w * INV_PI / denominator);
+    return e.radiance * visibility(s, w) * (cos_w * INV_PI / denominator);
 }
 
 // Primary sample-space coordinates of direction w (the cosine warp inverted).
@@ -71,8 +72,8 @@ int fs_mis_cell_of(vec2 u) {
 vec3 fs_mis_grid_sample(Surface s, int cell, float total, inout uint rng) {
     float xi1 = rand01(rng);
     float xi2 = rand01(rng);
-    vec3 w = brdf_direction(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2));
-    return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, env_pdf(w));
+    EnvPoint e = env_at(brdf_direction(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2)));
+    return fs_mis_term(s, e, fs_mis_cell_importance[cell], total);
 }
 
 int fs_mis_scan_cell(int step) {
@@ -123,8 +124,10 @@ float fs_mis_glossy_scan_importance(Surface s) {
 }
 
 // f·cos·Lenv·v / (N_g p_g + k p_e) on a glossy pixel: p_g sums the grid's density at each
-// lobe's preimage of w (bsdf_preimages).
-vec3 fs_mis_glossy_term(Surface s, vec3 w, float total, float pe) {
+// lobe's preimage of e.w (bsdf_preimages).
+vec3 fs_mis_glossy_term(Surface s, EnvPoint e, float total) {
+    vec3 w = e.w;
+    float pe = e.pdf;
     vec3 f = bsdf_eval(s, w);
     if (max(f.r, max(f.g, f.b)) <= 0.0) return vec3(0.0);
     vec2 u_diffuse, u_glossy;
@@ -134,9 +137,9 @@ vec3 fs_mis_glossy_term(Surface s, vec3 w, float total, float pe) {
         * (fs_mis_cell_importance[fs_mis_cell_of(u_diffuse)] * diffuse_density
            + fs_mis_cell_importance[fs_mis_cell_of(u_glossy)] * glossy_density) : 0.0;
     float denominator = float(FS_MIS_GRID) * pg + float(fs_mis_map) * pe
-                      + float(fs_mis_lights) * fs_mis_light_density(w, pe);
+                      + float(fs_mis_lights) * fs_mis_light_density(e);
     if (!(denominator > 0.0)) return vec3(0.0);
-    return f * env_radiance(w) * (visibility(s, w) / denominator);
+    return f * e.radiance * (visibility(s, w) / denominator);
 }
 #endif
 
@@ -149,7 +152,7 @@ vec3 fs_mis_sample_term(Surface s, int cell, float total, inout uint rng) {
         vec3 w;
         float pdf;
         bsdf_sample(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2), w, pdf);
-        return pdf > 0.0 ? fs_mis_glossy_term(s, w, total, env_pdf(w)) : vec3(0.0);
+        return pdf > 0.0 ? fs_mis_glossy_term(s, env_at(w), total) : vec3(0.0);
     }
 #endif
     return fs_mis_grid_sample(s, cell, total, rng);
@@ -157,12 +160,12 @@ vec3 fs_mis_sample_term(Surface s, int cell, float total, inout uint rng) {
 
 // An environment sample's term, whichever kind the pixel is (a diffuse pixel's without its
 // albedo, as fs_mis_sample_term's: fs_mis_estimate multiplies the sum by it).
-vec3 fs_mis_env_term(Surface s, vec3 w, float total, float pe) {
+vec3 fs_mis_env_term(Surface s, EnvPoint e, float total) {
 #if GLOSSY_MATERIALS
-    if (s.kind != MATERIAL_DIFFUSE) return fs_mis_glossy_term(s, w, total, pe);
+    if (s.kind != MATERIAL_DIFFUSE) return fs_mis_glossy_term(s, e, total);
 #endif
-    int cell = fs_mis_cell_of(fs_mis_primary(s, w));
-    return fs_mis_term(s, w, fs_mis_cell_importance[cell], total, pe);
+    int cell = fs_mis_cell_of(fs_mis_primary(s, e.w));
+    return fs_mis_term(s, e, fs_mis_cell_importance[cell], total);
 }
 
 // fs-mis's estimate for any pixel (also fs-product's on glossy pixels).
@@ -218,9 +221,7 @@ vec3 fs_mis_estimate(Surface s, uvec2 pixel) {
         // uniform, so unbiased, and together they stratify the map's rows: a sun gets its
         // share of the k samples, give or take one, not a binomial count.
         vec2 xi = fract(vec2(float(bitfieldReverse(uint(k))) * INV_2_32, float(k) / float(fs_mis_map)) + shift);
-        float pe;
-        vec3 w = env_sample(xi, pe);
-        sum += fs_mis_env_term(s, w, total, pe);
+        sum += fs_mis_env_term(s, env_sample(xi), total);
     }
 #if GLOSSY_MATERIALS
     sum += fs_mis_light_samples(s, pixel, total);

@@ -39,10 +39,9 @@ int fs_mis_light_begin(Surface s, float grid_total) {
     return min(int(floor(half_share + 0.5)), FS_MIS_ENV - 1);
 }
 
-// The block (row-major) of world direction w: its interpolation cell's, as env_cell_point
+// The block (row-major) of map coordinates uv: its interpolation cell's, as env_cell_point
 // places points (x = u·W − 0.5, y = v·(H − 1)).
-int fs_mis_block_of(vec3 w) {
-    vec2 uv = env_direction_to_uv(normalize(env_world_to_local * w));
+int fs_mis_block_of(vec2 uv) {
     ivec2 size = textureSize(env_texels, 0);
     int cell_rows = size.y - 1;
     int row = clamp(int(uv.y * float(cell_rows)), 0, cell_rows - 1);
@@ -54,18 +53,18 @@ int fs_mis_block_of(vec3 w) {
     return i * product_blocks.y + j;
 }
 
-// The light samples' density at w (pe: env's there): the block's weight over the total,
-// times env's density within the block; 0 outside the light blocks.
-float fs_mis_light_density(vec3 w, float pe) {
+// The light samples' density at e: the block's weight over the total, times env's density
+// (e.pdf) within the block; 0 outside the light blocks.
+float fs_mis_light_density(EnvPoint e) {
     if (fs_mis_lights == 0 || !(fs_mis_light_total > 0.0)) return 0.0;
-    int block = fs_mis_block_of(w);
+    int block = fs_mis_block_of(e.uv);
     int base = product_lights, lo = 0, hi = fs_mis_light_blocks();
     while (hi - lo > 1) {
         int mid = (lo + hi) >> 1;
         if (int(env_product(base + mid)) <= block) lo = mid; else hi = mid;
     }
     if (int(env_product(base + lo)) != block) return 0.0;
-    return fs_mis_light_weight[lo] / fs_mis_light_total * pe / env_product(block);
+    return fs_mis_light_weight[lo] / fs_mis_light_total * e.pdf / env_product(block);
 }
 
 // The light samples of a glossy pixel: systematic sampling of the light blocks by their
@@ -98,9 +97,8 @@ vec3 fs_mis_light_samples(Surface s, uvec2 pixel, float total) {
     }
     vec3 sum = vec3(0.0);
     for (int i = 0; i < fs_mis_lights; ++i) {
-        float pe;
-        vec3 w = product_block_point(int(env_product(base + chosen[i])), remainder[i], rand01(rng), pe);
-        sum += fs_mis_glossy_term(s, w, total, pe);
+        sum += fs_mis_glossy_term(s, product_block_point(int(env_product(base + chosen[i])), remainder[i], rand01(rng)),
+                                  total);
     }
     return sum;
 }

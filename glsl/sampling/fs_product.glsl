@@ -29,8 +29,8 @@ int product_normal_bin(vec3 n) {
 // A point of `block` (row-major) by env's density restricted to it: its cell row from the
 // block's row CDF at `remainder`, its column from env's conditional CDF of that row
 // restricted to the block's columns at `column_xi`, the point in the cell as env places it.
-// pe: env's solid-angle density at the point.
-vec3 product_block_point(int block, float remainder, float column_xi, out float pe) {
+// Its pdf: env's solid-angle density at the point.
+EnvPoint product_block_point(int block, float remainder, float column_xi) {
     ivec2 size = textureSize(env_texels, 0);
     int cell_rows = size.y - 1;
     int i = block / product_blocks.y, j = block - i * product_blocks.y;
@@ -47,7 +47,7 @@ vec3 product_block_point(int block, float remainder, float column_xi, out float 
     ENV_SEARCH(env_conditional_cdf, offset + c0, c1 - c0, x, col)
     col += c0;
     float du = env_remainder(x, env_conditional_cdf(offset + col), env_conditional_cdf(offset + col + 1));
-    return env_cell_point(row, col, dv, du, pe);
+    return env_cell_point(row, col, dv, du);
 }
 
 #if GLOSSY_MATERIALS  // a glossy pixel: fs-mis's estimate with the light blocks' samples
@@ -91,14 +91,14 @@ vec3 estimate(Surface s, uvec2 pixel) {
         int j = (i & 1) == 1 ? product_blocks.y - 1 - jj : jj;
         int block = i * product_blocks.y + j;
         // Cell row from the threshold's remainder, column from a fresh number (env's tables).
-        float pe;
-        vec3 w = product_block_point(block, remainder, rand01(rng), pe);
-        float pdf = pe * (b1 - b0) / env_product(block);
+        EnvPoint e = product_block_point(block, remainder, rand01(rng));
+        vec3 w = e.w;
+        float pdf = e.pdf * (b1 - b0) / env_product(block);
         float cos_w = dot(s.normal, w);
         if (cos_w > 0.0 && pdf > 0.0) {
             // The whole f·cos where the pixel is not Lambertian (the tables still bound its
             // diffuse part, and its lobe is broad); the albedo is factored out where it is.
-            vec3 incoming = env_radiance(w) * visibility(s, w);
+            vec3 incoming = e.radiance * visibility(s, w);
             sum += lambertian ? incoming * (cos_w * INV_PI / pdf) : incoming * bsdf_eval(s, w) / pdf;
         }
     }

@@ -8,15 +8,15 @@ vec3 mis_brdf_term(Surface s, vec2 u, float nb, float ne) {
     float pb;
     vec3 weight = bsdf_sample(s, u, w, pb);
     if (pb <= 0.0) return vec3(0.0);
-    return weight * env_radiance(w) * (visibility(s, w) * pb / (nb * pb + ne * env_pdf(w)));
+    EnvPoint e = env_at(w);
+    return weight * e.radiance * (visibility(s, w) * pb / (nb * pb + ne * e.pdf));
 }
 
 vec3 mis_env_term(Surface s, vec2 u, float nb, float ne) {
-    float pe;
-    vec3 w = env_sample(u, pe);
-    float pb = bsdf_pdf(s, w);
-    if (pb <= 0.0 || pe <= 0.0) return vec3(0.0);
-    return bsdf_eval(s, w) * env_radiance(w) * (visibility(s, w) / (nb * pb + ne * pe));
+    EnvPoint e = env_sample(u);
+    float pb = bsdf_pdf(s, e.w);
+    if (pb <= 0.0 || e.pdf <= 0.0) return vec3(0.0);
+    return bsdf_eval(s, e.w) * e.radiance * (visibility(s, e.w) / (nb * pb + ne * e.pdf));
 }
 
 // `mis`'s estimate: ceil(M/2) BSDF and floor(M/2) environment samples.
