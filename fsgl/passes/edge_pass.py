@@ -1,8 +1,9 @@
 """The edge mask of anti-aliasing, drawn on the GPU from the positions' G-buffers (glsl/edges/edges.frag).
 
 fsgl.edges.edge_mask is its numpy twin and says what makes a pixel an edge; this pass gives
-the same mask without reading the G-buffers back: at 256 x 256 and aa = 4 the 28 targets'
-read-back and the numpy tests took 70 ms a view (12% of a model's render), the draws a few.
+the same mask without reading the G-buffers back: with aa = 4 at 256 x 192 to 256 x 256,
+reading the 28 targets back and testing them in numpy took 80-150 ms, the draws take 16-28
+ms (docs/guide/benchmarks.md, "Anti-aliasing").
 """
 
 from __future__ import annotations
