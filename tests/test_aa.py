@@ -52,6 +52,7 @@ def glossy_scene() -> Scene:
 @pytest.mark.parametrize("make_scene, shading", [
     (None, True), (None, False), (glossy_scene, True), (glossy_scene, False),
     # No geometric edge inside the quad: shading alone, across a column and across a row.
+    # (Lambdas: boundary_scene is defined further down this module.)
     (lambda: boundary_scene(), True), (lambda: boundary_scene(up=(1.0, 0.1, 0.0)), True),
 ], ids=["default", "default-geometry", "glossy", "glossy-geometry", "texture-column", "texture-row"])
 def test_gpu_edge_pass_is_the_numpy_mask(renderer, gl_ctx, make_scene, shading):
