@@ -30,10 +30,10 @@ from fsgl.gbuffer_cache import GBufferCache
 from fsgl.geometry import SceneGeometry
 from fsgl.materials.textures import MAX_TEXTURE_BYTES, check_texture_memory
 from fsgl.gl import ShaderLoader, create_headless_context, make_current
-from fsgl.gl.texel_textures import texel_texture
 from fsgl.passes import gbuffer_layout
 from fsgl.passes.edge_pass import EdgePass
 from fsgl.passes.gbuffer import GBuffer, GBufferPass, check_face_count
+from fsgl.passes.pixel_mask import PixelMask
 from fsgl.pass_plan import LightingPassPlan, PassPlan
 from fsgl.pass_timer import PassTimer, Untimed
 from fsgl.passes.lighting import EnvironmentTextures, LightingPass
@@ -358,15 +358,14 @@ class _LightingRun:
         self.kept.remove(gbuffer)
         self.renderer.gbuffer_cache.release(gbuffer)
 
-    def mask(self, edges: np.ndarray) -> moderngl.Texture:
-        """The edge mask as a one-channel texture (GL rows), released at the end."""
-        mask = texel_texture(self.renderer.ctx, self.camera.width, self.camera.height, 1, "f1",
-                             edges[::-1].astype(np.uint8).tobytes())
+    def mask(self, edges: np.ndarray) -> PixelMask:
+        """The edge mask for the edge passes (fsgl/passes/pixel_mask.py), released at the end."""
+        mask = PixelMask.of(self.renderer.ctx, edges)
         self.owned.callback(mask.release)
         return mask
 
     def shade(self, gbuffer: GBuffer, settings: RenderSettings, lighting: LightingPassPlan,
-              mask: moderngl.Texture | None = None) -> np.ndarray:
+              mask: PixelMask | None = None) -> np.ndarray:
         """One lighting pass, in bands, read back: (H, W, 4) float32 RGBA, row 0 = top."""
         camera, hooks = self.camera, self.hooks
         for rows in _bands(camera.height, hooks.rows_per_draw):

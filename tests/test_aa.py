@@ -10,12 +10,14 @@ from fsgl.errors import FsglError
 from fsgl.gl.context import make_current
 from fsgl.metrics import relative_mse
 from fsgl.model import load_scene
-from fsgl.pass_plan import aa_positions
+from fsgl.pass_plan import PassPlan, aa_positions
+from fsgl.passes.pixel_mask import TILE, PixelMask, tile_corners
 from fsgl.renderer import Renderer
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.materials import Diffuse, Texture
 from fsgl.mesh import Mesh
 from fsgl.scene import Camera, Environment, Scene, SceneObject
+from fsgl.settings import RenderSettings
 
 
 @pytest.fixture(scope="module")
@@ -72,6 +74,60 @@ def test_gpu_edge_pass_is_the_numpy_mask(renderer, gl_ctx, make_scene, shading):
             r.release()
     assert expected.any() and not expected.all()
     assert np.array_equal(got, expected), f"{int((got != expected).sum())} of {int(expected.sum())} edge pixels differ"
+
+
+def _covered_by_tiles(corners: np.ndarray, height: int, width: int) -> np.ndarray:
+    """(H, W) bool, row 0 = top: the pixel centres inside the triangles of ``corners``."""
+    covered = np.zeros((height, width), bool)
+    window = (corners.astype(np.float64) + 1.0) / 2.0 * np.array([width, height])
+    for quad in window.reshape(-1, 6, 2):  # two triangles a tile: its box
+        (x0, y0), (x1, y1) = quad.min(axis=0), quad.max(axis=0)
+        columns = (np.arange(width) + 0.5 > x0) & (np.arange(width) + 0.5 < x1)
+        gl_rows = (np.arange(height) + 0.5 > y0) & (np.arange(height) + 0.5 < y1)
+        covered |= gl_rows[::-1, None] & columns[None, :]
+    return covered
+
+
+@pytest.mark.parametrize("height, width", [(31, 45), (16, 16)])
+def test_the_tiles_of_a_pixel_mask_hold_its_pixels_and_no_empty_tile(height, width):
+    rows, columns = np.mgrid[:height, :width]
+    pixels = ((rows * 7 + columns * 3) % 29 == 0) | ((rows == height - 1) & (columns == width - 1))
+    corners = tile_corners(pixels)
+    covered = _covered_by_tiles(corners, height, width)
+    assert covered[pixels].all()
+    tiles = -(-height // TILE) * -(-width // TILE)
+    assert len(corners) // 6 < tiles  # some tiles are left out...
+    for quad in corners.reshape(-1, 6, 2):  # ...and each drawn one holds a masked pixel
+        assert (_covered_by_tiles(quad, height, width) & pixels).any()
+    assert len(tile_corners(np.zeros((height, width), bool))) == 0
+
+
+def test_a_masked_pass_shades_exactly_its_pixels_as_the_whole_pass_does(renderer):
+    # The edge passes draw the mask's tiles alone (fsgl/passes/pixel_mask.py): every masked
+    # pixel is shaded, as the unmasked pass shades it, and no other pixel is written.
+    r, camera = renderer, renderer.scene.camera
+    make_current(r.ctx)
+    settings = RenderSettings(aa=1)
+    lighting = PassPlan.of(settings).centre[0]
+    structure = r.visibility_structure(settings.visibility)
+    rows, columns = np.mgrid[:camera.height, :camera.width]
+    pixels = ((rows * 5 + columns * 3) % 17 == 0) | ((rows == camera.height - 1) & (columns == camera.width - 1))
+    gbuffer = r.gbuffer_pass.render(camera, lighting.jitter)
+    mask = PixelMask.of(r.ctx, pixels)
+    texture = r.ctx.texture((camera.width, camera.height), 4, dtype="f4")
+    target = r.ctx.framebuffer([texture])
+    try:
+        images = []
+        for used in (None, mask):
+            target.clear(0.0, 0.0, 0.0, 0.0)
+            r.lighting.render(gbuffer, camera, settings, lighting, structure, target, mask=used)
+            images.append(np.frombuffer(texture.read(), np.float32).reshape(camera.height, camera.width, 4)[::-1])
+    finally:
+        for thing in (gbuffer, mask, target, texture):
+            thing.release()
+    whole, masked = images
+    assert np.array_equal(masked[pixels], whole[pixels]) and (masked[pixels][:, 3] == 1.0).all()
+    assert not masked[~pixels].any()
 
 
 def test_interior_pixels_equal_aa1_and_edges_converge(renderer):

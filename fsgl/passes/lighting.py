@@ -21,6 +21,7 @@ from fsgl.passes.camera_uniforms import set_camera_uniforms
 from fsgl.shared_constants import TABLE_WIDTH_BITS
 from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
+from fsgl.passes.pixel_mask import FULLSCREEN_CORNERS, PixelMask
 from fsgl.scene import Camera
 from fsgl.settings import RenderSettings
 from fsgl.texture_atlas import AtlasBuffers
@@ -147,6 +148,7 @@ class LightingPass:
         self.extra_defines: dict[str, int] = {}
         self._programs: dict[tuple, tuple[moderngl.Program, moderngl.VertexArray]] = {}
         self._no_mask = texel_texture(ctx, 1, 1, 1, "f1", b"\x01")  # the mask's format and kind of size
+        self._fullscreen = ctx.buffer(FULLSCREEN_CORNERS.tobytes())
         # LIGHT_COUNT is compiled in: a scene without lights runs no light code at all.
         self.light_count = len(lights)
         self._lights = ctx.buffer(light_records(lights)) if lights else None
@@ -167,21 +169,20 @@ class LightingPass:
                        "GRID_STREAM": f"{sampler.stream or 0}u", **compiled, "GLOSSY_MATERIALS": int(self.glossy),
                        "LIGHT_COUNT": self.light_count, "EMITTERS": int(self.emitters is not None),
                        **visibility_defines(settings.visibility), **visibility.defines, **self.extra_defines}
-            program = self.loader.program("lighting/fullscreen.vert", "lighting/lighting.frag", defines)
-            self._programs[key] = (program, self.ctx.vertex_array(program, []))
+            program = self.loader.program("lighting/lighting.vert", "lighting/lighting.frag", defines)
+            self._programs[key] = (program, self.ctx.vertex_array(program, [(self._fullscreen, "2f", "corner")]))
         return self._programs[key]
 
     def render(self, gbuffer: GBuffer, camera: Camera, settings: RenderSettings, lighting: LightingPassPlan,
                visibility: VisibilityStructure, target: moderngl.Framebuffer, rows: tuple[int, int] | None = None,
-               mask: moderngl.Texture | None = None) -> None:
+               mask: PixelMask | None = None) -> None:
         """Shade ``target`` by pass ``lighting`` of a render with ``settings``, or only its GL
-        window rows ``rows`` = (first, count) (a scissor); with ``mask`` (one channel, GL
-        rows), only the pixels where it is non-zero."""
+        window rows ``rows`` = (first, count) (a scissor); with ``mask``, only its pixels."""
         sampler = settings.spec
         program, vao = self._program(settings, lighting.spp, visibility)
         # The edge mask is a uniform, not a define: the centre and the edge passes of a
         # render share one program. Unmasked, the unit holds a 1x1 texture it never reads.
-        (mask if mask is not None else self._no_mask).use(UNIT_EDGE_MASK)
+        (mask.texture if mask is not None else self._no_mask).use(UNIT_EDGE_MASK)
         set_uniform(program, "edge_mask", UNIT_EDGE_MASK)
         set_uniform(program, "edge_masked", mask is not None)
         set_uniform(program, "transparent_background", settings.background == "transparent")
@@ -214,12 +215,20 @@ class LightingPass:
         target.use()
         self.ctx.enable_only(moderngl.NOTHING)  # no blending, depth test or culling, whoever set them
         try:
-            vao.render(moderngl.TRIANGLES, vertices=3)
+            if mask is None:
+                vao.render(moderngl.TRIANGLES, vertices=3)
+            elif mask.corners is not None:  # its tiles alone: the pixels outside them cost nothing
+                tiles = self.ctx.vertex_array(program, [(mask.corners, "2f", "corner")])
+                try:
+                    tiles.render(moderngl.TRIANGLES, vertices=mask.vertices)
+                finally:
+                    tiles.release()
         finally:
             target.scissor = None  # the scissor test is global GL state: off for whoever draws next
 
     def release(self) -> None:
         self._no_mask.release()
+        self._fullscreen.release()
         if self._lights is not None:
             self._lights.release()
         if self.emitters is not None:
