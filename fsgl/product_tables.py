@@ -11,14 +11,21 @@ tables do that once per map, for every normal at once, on a coarse grid:
   ``block_probability`` is each block's probability under the map's own density (env's).
 - Normal bins: the octahedral map of the unit sphere in the map's frame (y up at the
   square's centre), NORMAL_BINS a side (odd, so that straight up is a bin's centre).
-- Product weight of block b for normal bin n: ½(P(b) + B(b)) · ĉ(n, b). B(b) is the
+- Product weight of block b for normal bin n: ½(P(b) + B(b)) · c(n, b). B(b) is the
   block's share of the map's power averaged over the red, green and blue channels: with
   P alone (luminance) a warm sun would take nearly every sample, and the blue of the sky,
-  which comes from the sky alone, would get few. ĉ is an upper bound of
-  max(0, n'·ω) over every normal n' of the bin and every direction ω of the block, from
-  bounding cones: cos(max(0, ∠(centres) − r_bin − r_block)), 0 past 90°. An upper bound
-  makes the density positive wherever any normal of the bin sees light, so a sample's
-  weight L·cos/p is bounded (no fireflies), and the estimate is unbiased.
+  which comes from the sky alone, would get few. c is the block's mean cosine for the
+  bin's centre normal n_c, max(0, n_c·ω̄(b)) with ω̄(b) the mean direction of the block
+  under env's density (exact where the block lies above the normal's horizon: the mean
+  of a dot product), plus COSINE_MARGIN times ĉ(n, b), an upper bound of max(0, n'·ω)
+  over every normal n' of the bin and every direction ω of the block, from bounding
+  cones: cos(max(0, ∠(centres) − r_bin − r_block)), 0 past 90°. The bound makes the
+  density positive wherever any normal of the bin sees light, so the estimate is unbiased
+  and a sample's weight L·cos/p is at most 1/COSINE_MARGIN times the block's mean (no
+  fireflies); the mean makes that weight nearly constant over the blocks, where the bound
+  alone gave a block near the horizon up to twice the samples its light deserved (the
+  twin's mean error on 11 random normals: interior map 0.53x, night 0.69x; straight up,
+  a ground's normal, 0.63x and 1.07x).
 - The sampled weights: a defensive mixture (_defensive_cdf) of those and of those clamped at
   CLAMP times their mean, so that the sky that lights a sun's shadows keeps samples.
 - ``block_cdf``: per normal bin, the CDF of those weights over the blocks in serpentine
@@ -50,7 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, luminance, uv_to_direction
+from fsgl.envmap import LUMINANCE, SamplingTables, cdf_remainder, cdf_search, luminance, uv_to_direction
 from fsgl.shared_constants import PRODUCT_LIGHT_BLOCKS
 
 BLOCK_ROWS = 32
@@ -59,6 +66,7 @@ NORMAL_BINS = 65      # 3° bins: 33 (6°) loosened the cosine bound enough to d
 BOUNDARY_POINTS = 16  # per edge of a block or bin, for its bounding cone
 DEFENSIVE = 0.7       # the share of a bin's samples that follow the product unclamped
 CLAMP = 4.0           # the rest follow the product clamped at this many times its mean
+COSINE_MARGIN = 0.1   # of the cosine's bound in a block's weight, beside its mean (0.02 and 0.3: noisier)
 
 
 def octahedral_encode(n: np.ndarray) -> np.ndarray:
@@ -188,14 +196,15 @@ class ProductTables:
             row_cdf[i, :, 1:k1 - k0 + 1] = cdf.T
             row_cdf[i, :, k1 - k0 + 1:] = 1.0
         probability = sums.reshape(-1)
-        share = 0.5 * (probability + _channel_shares(radiance, row_edges, col_edges))
-        weights = _cosine_bounds(row_edges / cell_rows, (col_edges + 0.5) / w, bins)
-        weights *= share.astype(np.float32)[None, :]
+        shares, means = _block_moments(radiance, row_edges, col_edges)
+        v_edges, u_edges = row_edges / cell_rows, (col_edges + 0.5) / w
+        weights = _cosine_weights(means, v_edges, u_edges, bins)
+        weights *= (0.5 * (probability + shares)).astype(np.float32)[None, :]
         cdf = _defensive_cdf(weights[:, serpentine_blocks(br, bc)])
         probability = probability.astype(np.float32)
         lights = np.sort(np.argsort(-probability, kind="stable")[:min(PRODUCT_LIGHT_BLOCKS, br * bc)])
         return ProductTables(probability, row_cdf.reshape(br * bc, stride).astype(np.float32), cdf, (br, bc), bins,
-                             lights, _light_directions(radiance, lights, row_edges, col_edges, bc),
+                             lights, _light_directions(means[lights], lights, v_edges, u_edges, bc),
                              _power(radiance))
 
     def block_points(self, tables: SamplingTables, block: np.ndarray, remainder: np.ndarray,
@@ -314,38 +323,52 @@ def _power(radiance: np.ndarray) -> float:
     return float(rows @ sin_theta * (2 * math.pi / w) * (math.pi / (h - 1)))
 
 
-def _light_directions(radiance: np.ndarray, blocks: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray,
+def _light_directions(means: np.ndarray, blocks: np.ndarray, v_edges: np.ndarray, u_edges: np.ndarray,
                       columns: int) -> np.ndarray:
-    """(K, 3) float32: for each block, the mean direction of the texels its cells start at,
-    weighted by luminance times sin θ (the block's centre where it holds no light)."""
-    h, w = radiance.shape[:2]
+    """(K, 3) float32: the blocks' mean directions (``means``, _block_moments) made unit,
+    or the block's centre where it holds no light."""
     out = np.empty((len(blocks), 3))
-    for n, block in enumerate(blocks):
-        i, j = divmod(int(block), columns)
-        rows, cols = np.arange(row_edges[i], row_edges[i + 1]), np.arange(col_edges[j], col_edges[j + 1])
-        uv = np.stack(np.meshgrid((cols + 0.5) / w, rows / (h - 1), indexing="xy"), -1)
-        power = luminance(radiance[rows][:, cols]) * np.sin(math.pi * uv[..., 1])
-        mean = np.einsum("rc,rcd->d", power.astype(np.float64), uv_to_direction(uv))
+    for n, (block, mean) in enumerate(zip(blocks, means)):
         if not np.linalg.norm(mean) > 1e-12:
-            centre = np.array([(col_edges[j] + col_edges[j + 1]) / 2 / w, (row_edges[i] + row_edges[i + 1]) / 2 / (h - 1)])
-            mean = uv_to_direction(centre)
+            i, j = divmod(int(block), columns)
+            mean = uv_to_direction(np.array([(u_edges[j] + u_edges[j + 1]) / 2, (v_edges[i] + v_edges[i + 1]) / 2]))
         out[n] = mean / np.linalg.norm(mean)
     return out.astype(np.float32)
 
 
-def _channel_shares(radiance: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray) -> np.ndarray:
-    """(BR·BC,) each block's share of the map's power, the mean over the three channels: texel
-    radiance times sin θ summed over the texel rows and columns that its cells start at."""
-    h = radiance.shape[0]
-    sin_theta = np.sin(np.arange(h) * (math.pi / (h - 1)))
+def _block_moments(radiance: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Over the texel rows and columns that each block's cells start at, weighted by sin θ:
+    (BR·BC,) the block's share of the map's power, the mean over the three channels, and
+    (BR·BC, 3) its mean direction under luminance (env's density, as texels see it; zero
+    where the block holds no light). A block row at a time: little memory."""
+    h, w = radiance.shape[:2]
+    theta = np.arange(h) * (math.pi / (h - 1))
+    phi = 2 * math.pi * (np.arange(w) + 0.5) / w
     power = np.empty((len(row_edges) - 1, len(col_edges) - 1, 3))
-    for i, (k0, k1) in enumerate(zip(row_edges[:-1], row_edges[1:])):  # a block row at a time: little memory
-        rows = np.einsum("rwc,r->wc", radiance[k0:k1].astype(np.float64), sin_theta[k0:k1])
-        power[i] = np.add.reduceat(rows, col_edges[:-1], axis=0)
+    means = np.zeros((len(row_edges) - 1, len(col_edges) - 1, 3))
+    for i, (k0, k1) in enumerate(zip(row_edges[:-1], row_edges[1:])):
+        rows = radiance[k0:k1].astype(np.float64)
+        power[i] = np.add.reduceat(np.einsum("rwc,r->wc", rows, np.sin(theta[k0:k1])), col_edges[:-1], axis=0)
+        light = (rows @ LUMINANCE.astype(np.float64)) * np.sin(theta[k0:k1])[:, None]  # (rows, W)
+        # uv_to_direction is (sin φ sin θ, cos θ, −cos φ sin θ): sums over the rows first.
+        across, up = np.sin(theta[k0:k1]) @ light, np.cos(theta[k0:k1]) @ light
+        moments = np.add.reduceat(np.stack([np.sin(phi) * across, up, -np.cos(phi) * across], -1), col_edges[:-1], axis=0)
+        totals = np.add.reduceat(light.sum(axis=0), col_edges[:-1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            means[i] = np.where(totals[:, None] > 0, moments / totals[:, None], 0.0)
     totals = power.sum(axis=(0, 1))
     with np.errstate(divide="ignore", invalid="ignore"):
         shares = np.where(totals > 0, power / totals, 0.0)
-    return shares.mean(axis=-1).reshape(-1)
+    return shares.mean(axis=-1).reshape(-1), means.reshape(-1, 3)
+
+
+def _cosine_weights(means: np.ndarray, v_edges: np.ndarray, u_edges: np.ndarray, bins: int) -> np.ndarray:
+    """(bins², BR·BC) float32: the cosine factor c of each bin's weight for each block, the
+    mean cosine max(0, n_c·ω̄) of its centre normal plus COSINE_MARGIN times the bound ĉ."""
+    normals, _ = bin_cones(bins)
+    weights = np.maximum(normals.astype(np.float32) @ means.T.astype(np.float32), np.float32(0.0))
+    weights += np.float32(COSINE_MARGIN) * _cosine_bounds(v_edges, u_edges, bins)
+    return weights
 
 
 def _cosine_bounds(v_edges: np.ndarray, u_edges: np.ndarray, bins: int) -> np.ndarray:

@@ -59,7 +59,7 @@ FS_MIS_GLOSSY_FLOOR = 0.5           # a glossy pixel's cells get this many times
 # -- fs-product's light blocks (fsgl/product_tables.py) -----------------------------------------
 PRODUCT_LIGHT_BLOCKS = 48           # the map's most probable blocks, weighted per glossy pixel by its lobe
 # A glossy pixel keeps the product's samples where its lobe is broad and weak: GGX alpha >= the
-# first, specular share 1 - p_d <= the second times alpha^2 cos_o^2 (fsgl.sampling.fs_product.takes_product;
+# first, specular share 1 - p_d times G1(cos_o)^2 <= the second times alpha^2 cos_o^2 (fsgl.sampling.fs_product.takes_product;
 # tools/bench_broad_lobes.py measured them).
 PRODUCT_GLOSSY_MIN_ALPHA = 0.17
 PRODUCT_GLOSSY_MAX_PEAK = 8.0

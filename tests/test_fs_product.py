@@ -11,9 +11,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fsgl.envmap import EnvironmentMap, SamplingTables, uv_to_direction
-from fsgl.product_tables import (ProductTables, _cosine_bounds, block_edges, normal_bin, octahedral_decode,
-                                 octahedral_encode)
+from fsgl.envmap import EnvironmentMap, SamplingTables, luminance, uv_to_direction
+from fsgl.product_tables import (COSINE_MARGIN, ProductTables, _block_moments, _cosine_bounds, _cosine_weights,
+                                 bin_cones, block_edges, normal_bin, octahedral_decode, octahedral_encode)
 from fsgl.resources import ASSETS_DIR, DEFAULT_SCENE
 from fsgl.sampling import fs_product
 from fsgl.sampling.shading import EnvironmentSampling, PixelPass, ShadingPoint
@@ -52,6 +52,36 @@ def test_cosine_bound_is_above_every_normal_and_direction_of_its_bin_and_block()
     assert np.all(np.maximum(cos, 0.0) <= bound + 1e-6)
     # and no trivial bound: 1 everywhere would be 0.75 above on average (measured: 0.31)
     assert np.mean(bound - np.maximum(cos, 0.0)) < 0.4
+
+
+def test_cosine_weight_is_the_blocks_mean_cosine_and_positive_wherever_the_bin_sees_it():
+    # c(n, b) = max(0, n_c·ω̄(b)) + COSINE_MARGIN·ĉ: the mean is E[n_c·ω] over the block's
+    # texels under luminance × sin θ, exactly where the block lies above the normal's horizon.
+    h, w, bins = 33, 64, 9
+    rng = np.random.default_rng(5)
+    radiance = rng.random((h, w, 3)).astype(np.float32) ** 4  # uneven, so the mean is not the centre
+    rows, cols = block_edges(h - 1, 8), block_edges(w, 16)
+    v_edges, u_edges = rows / (h - 1), (cols + 0.5) / w
+    _, means = _block_moments(radiance, rows, cols)
+    weights = _cosine_weights(means, v_edges, u_edges, bins)
+    normals, _ = bin_cones(bins)
+    margin = COSINE_MARGIN * _cosine_bounds(v_edges, u_edges, bins)
+    texel_v, texel_u = np.meshgrid(np.arange(h) / (h - 1), (np.arange(w) + 0.5) / w, indexing="ij")
+    directions = uv_to_direction(np.stack([texel_u, texel_v], -1))
+    density = luminance(radiance) * np.sin(math.pi * texel_v)
+    checked = 0
+    for block in range(8 * 16):
+        i, j = divmod(block, 16)
+        d = directions[rows[i]:rows[i + 1], cols[j]:cols[j + 1]].reshape(-1, 3)
+        p = density[rows[i]:rows[i + 1], cols[j]:cols[j + 1]].reshape(-1)
+        cos = d @ normals.T  # (texels, bins)
+        above = (cos > 0).all(axis=0)
+        mean_cos = (p @ cos) / p.sum()
+        np.testing.assert_allclose(weights[above, block] - margin[above, block], mean_cos[above], rtol=1e-5, atol=1e-6)
+        checked += int(above.sum())
+    assert checked > 100
+    # Unbiased: every pair where some normal of the bin may see the block keeps a weight.
+    assert np.all(weights[margin > 0] > 0)
 
 
 def test_tables_are_distributions(clear_sky):

@@ -3,8 +3,8 @@
 
 The paper halftones, per pixel, a grid filled with L·cos in the BRDF's primary sample
 space. `fs-product` halftones the same product, but on a grid that is the same for every
-pixel of a normal: the map's blocks weighted by L times a bound of the cosine for the
-pixel's normal bin (fsgl.product_tables, which says how and why). Per pixel and pass:
+pixel of a normal: the map's blocks weighted by L times the cosine for the pixel's normal
+bin (fsgl.product_tables, which says how and why). Per pixel and pass:
 
 - Blocks: one-dimensional error diffusion with a random start U along the blocks'
   serpentine, i.e. systematic sampling: sample m takes the block where the bin's CDF
@@ -15,16 +15,17 @@ pixel's normal bin (fsgl.product_tables, which says how and why). Per pixel and 
   block's threshold (so stratified too), the cell column from a fresh random number, the
   point in the cell as env places it (SamplingTables.cell_point).
 - Density: p(ω) = P_n(block) / P(block) · p_env(ω); each sample contributes
-  L·v·(cos θ/π) / p(ω), times the albedo, averaged over the M samples. Since P_n bounds
-  the cosine from above, L·cos/p is bounded: no sample can be a firefly.
+  L·v·(cos θ/π) / p(ω), times the albedo, averaged over the M samples. Since P_n holds
+  a share of a bound of the cosine, L·cos/p is bounded: no sample can be a firefly.
 
 No visibility or BRDF samples are mixed in: on a diffuse surface the product is the whole
 integrand but for visibility. A glossy pixel whose lobe is narrow or strong takes fs-mis's
 estimate (its grid in BSDF sampling's primary square) with the tables' light blocks as a
 third kind of sample (fsgl.sampling.light_blocks). One whose lobe is broad and weak
-(``takes_product``: GGX alpha >= PRODUCT_GLOSSY_MIN_ALPHA and specular share 1 - p_d <=
-PRODUCT_GLOSSY_MAX_PEAK alpha^2 cos_o^2: the lobe's peak f·cos, about F / (4 pi alpha^2
-cos_o) at the mirror direction, over the Lambertian's c_d cos_o / pi, bounded) keeps the
+(``takes_product``: GGX alpha >= PRODUCT_GLOSSY_MIN_ALPHA and specular share 1 - p_d times
+Smith's G1(cos_o)^2 <= PRODUCT_GLOSSY_MAX_PEAK alpha^2 cos_o^2: the lobe's peak f·cos, about
+F G1(cos_o)^2 / (4 pi alpha^2 cos_o) at the mirror direction, over the Lambertian's c_d
+cos_o / pi, bounded) keeps the
 product's samples, each weighted by the whole f·cos / p: still unbiased (p > 0 wherever
 cos > 0 and L > 0), and less noisy there than fs-mis, whose grid lies in BSDF sampling's
 square and whose other samples ignore the lobe. Rough plastics (glTF's default roughness
@@ -45,6 +46,7 @@ import numpy as np
 
 from fsgl.envmap import SamplingTables, cdf_remainder, cdf_search, solid_angle_pdf, uv_to_direction
 from fsgl.materials.bsdf import Bsdf
+from fsgl.materials.ggx import smith_g1
 from fsgl.product_tables import ProductTables, normal_bin, serpentine_blocks
 from fsgl.sampling.random import STREAM_FS_PRODUCT, rand01_many
 from fsgl.sampling import fs_mis
@@ -77,8 +79,10 @@ def takes_product(bsdf: Bsdf) -> bool:
     if not bsdf.has_specular:
         return True
     alpha = np.float32(bsdf.params.alpha)
+    masking = float(smith_g1(np.array([bsdf.cos_o]), float(alpha))[0])
     return bool(alpha >= np.float32(PRODUCT_GLOSSY_MIN_ALPHA)
-                and 1.0 - bsdf.diffuse_probability <= PRODUCT_GLOSSY_MAX_PEAK * alpha * alpha * bsdf.cos_o ** 2)
+                and (1.0 - bsdf.diffuse_probability) * masking ** 2
+                <= PRODUCT_GLOSSY_MAX_PEAK * alpha * alpha * bsdf.cos_o ** 2)
 
 
 def estimate(p: PixelPass) -> np.ndarray:

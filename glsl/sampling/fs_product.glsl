@@ -58,13 +58,16 @@ EnvPoint product_block_point(int block, float remainder, float column_xi) {
 #if GLOSSY_MATERIALS
 // Whether a glossy pixel's lobe is broad and weak enough for the tables' L·cos: its GGX
 // alpha at least PRODUCT_GLOSSY_MIN_ALPHA, and its specular share of samples, 1 - p_d,
-// at most PRODUCT_GLOSSY_MAX_PEAK alpha^2 cos_o^2 (the lobe's peak f·cos, about
-// F / (4 pi alpha^2 cos_o) at the mirror direction, over the Lambertian's c_d cos_o / pi,
-// bounded). fsgl.sampling.fs_product.takes_product.
+// times G1(cos_o)^2 at most PRODUCT_GLOSSY_MAX_PEAK alpha^2 cos_o^2 (the lobe's peak f·cos,
+// about F G1(cos_o)^2 / (4 pi alpha^2 cos_o) at the mirror direction, over the Lambertian's
+// c_d cos_o / pi, bounded). The masking keeps a rough lobe seen edge-on (a silhouette of
+// glTF's default roughness 1), which without it failed as cos_o went to 0.
+// fsgl.sampling.fs_product.takes_product.
 bool product_suits(Surface s) {
     float cos_o = dot(s.normal, s.wo);
+    float masking = ggx_g1(cos_o, s.alpha);
     return s.alpha >= PRODUCT_GLOSSY_MIN_ALPHA
-        && 1.0 - s.diffuse_probability <= PRODUCT_GLOSSY_MAX_PEAK * s.alpha * s.alpha * cos_o * cos_o;
+        && (1.0 - s.diffuse_probability) * masking * masking <= PRODUCT_GLOSSY_MAX_PEAK * s.alpha * s.alpha * cos_o * cos_o;
 }
 #endif
 
