@@ -14,18 +14,19 @@ tables do that once per map, for every normal at once, on a coarse grid:
 - Product weight of block b for normal bin n: ½(P(b) + B(b)) · c(n, b). B(b) is the
   block's share of the map's power averaged over the red, green and blue channels: with
   P alone (luminance) a warm sun would take nearly every sample, and the blue of the sky,
-  which comes from the sky alone, would get few. c is the block's mean cosine for the
-  bin's centre normal n_c, max(0, n_c·ω̄(b)) with ω̄(b) the mean direction of the block
-  under env's density (exact where the block lies above the normal's horizon: the mean
-  of a dot product), plus COSINE_MARGIN times ĉ(n, b), an upper bound of max(0, n'·ω)
-  over every normal n' of the bin and every direction ω of the block, from bounding
-  cones: cos(max(0, ∠(centres) − r_bin − r_block)), 0 past 90°. The bound makes the
-  density positive wherever any normal of the bin sees light, so the estimate is unbiased
-  and a sample's weight L·cos/p is at most 1/COSINE_MARGIN times the block's mean (no
-  fireflies); the mean makes that weight nearly constant over the blocks, where the bound
-  alone gave a block near the horizon up to twice the samples its light deserved (the
-  twin's mean error on 11 random normals: interior map 0.53x, night 0.69x; straight up,
-  a ground's normal, 0.63x and 1.07x).
+  which comes from the sky alone, would get few. c is the block's root mean square cosine
+  for the bin's centre normal n_c, sqrt(n_cᵀ E[ωωᵀ] n_c) under env's density in the block
+  (0 where its mean direction is below the normal's horizon), plus COSINE_MARGIN times
+  ĉ(n, b), an upper bound of max(0, n'·ω) over every normal n' of the bin and every
+  direction ω of the block, from bounding cones: cos(max(0, ∠(centres) − r_bin −
+  r_block)), 0 past 90°. The bound makes the density positive wherever any normal of the
+  bin sees light, so the estimate is unbiased, and a sample's weight L·cos/p is bounded
+  (at most 1/COSINE_MARGIN times what the bound alone would give it: no fireflies). The
+  root mean square is the share of samples that minimises the estimate's second moment
+  when samples follow env inside their block: the mean alone would starve a block near the
+  horizon, whose cosine varies most, and the bound alone gave such a block up to twice its
+  light's share. The twin's mean error on 11 random normals, against the bound alone:
+  interior map 0.52x, night 0.71x; straight up, a ground's normal, 0.60x and 0.98x.
 - The sampled weights: a defensive mixture (_defensive_cdf) of those and of those clamped at
   CLAMP times their mean, so that the sky that lights a sun's shadows keeps samples.
 - ``block_cdf``: per normal bin, the CDF of those weights over the blocks in serpentine
@@ -196,9 +197,9 @@ class ProductTables:
             row_cdf[i, :, 1:k1 - k0 + 1] = cdf.T
             row_cdf[i, :, k1 - k0 + 1:] = 1.0
         probability = sums.reshape(-1)
-        shares, means = _block_moments(radiance, row_edges, col_edges)
+        shares, means, squares = _block_moments(radiance, row_edges, col_edges)
         v_edges, u_edges = row_edges / cell_rows, (col_edges + 0.5) / w
-        weights = _cosine_weights(means, v_edges, u_edges, bins)
+        weights = _cosine_weights(means, squares, v_edges, u_edges, bins)
         weights *= (0.5 * (probability + shares)).astype(np.float32)[None, :]
         cdf = _defensive_cdf(weights[:, serpentine_blocks(br, bc)])
         probability = probability.astype(np.float32)
@@ -336,37 +337,51 @@ def _light_directions(means: np.ndarray, blocks: np.ndarray, v_edges: np.ndarray
     return out.astype(np.float32)
 
 
-def _block_moments(radiance: np.ndarray, row_edges: np.ndarray, col_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _block_moments(radiance: np.ndarray, row_edges: np.ndarray,
+                   col_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Over the texel rows and columns that each block's cells start at, weighted by sin θ:
     (BR·BC,) the block's share of the map's power, the mean over the three channels, and
-    (BR·BC, 3) its mean direction under luminance (env's density, as texels see it; zero
-    where the block holds no light). A block row at a time: little memory."""
+    under luminance (env's density, as texels see it) its directions' mean ω̄ (BR·BC, 3)
+    and mean of ωωᵀ (BR·BC, 3, 3), zero where the block holds no light. A block row at a
+    time: little memory."""
     h, w = radiance.shape[:2]
     theta = np.arange(h) * (math.pi / (h - 1))
     phi = 2 * math.pi * (np.arange(w) + 0.5) / w
+    # uv_to_direction is (sin φ sin θ, cos θ, −cos φ sin θ): each component a function of φ
+    # times one of θ, so a column's sums over its rows come first.
+    of_phi = np.stack([np.sin(phi), np.ones(w), -np.cos(phi)], -1)  # (W, 3)
     power = np.empty((len(row_edges) - 1, len(col_edges) - 1, 3))
-    means = np.zeros((len(row_edges) - 1, len(col_edges) - 1, 3))
+    first = np.zeros((len(row_edges) - 1, len(col_edges) - 1, 3))
+    second = np.zeros((len(row_edges) - 1, len(col_edges) - 1, 3, 3))
     for i, (k0, k1) in enumerate(zip(row_edges[:-1], row_edges[1:])):
         rows = radiance[k0:k1].astype(np.float64)
-        power[i] = np.add.reduceat(np.einsum("rwc,r->wc", rows, np.sin(theta[k0:k1])), col_edges[:-1], axis=0)
-        light = (rows @ LUMINANCE.astype(np.float64)) * np.sin(theta[k0:k1])[:, None]  # (rows, W)
-        # uv_to_direction is (sin φ sin θ, cos θ, −cos φ sin θ): sums over the rows first.
-        across, up = np.sin(theta[k0:k1]) @ light, np.cos(theta[k0:k1]) @ light
-        moments = np.add.reduceat(np.stack([np.sin(phi) * across, up, -np.cos(phi) * across], -1), col_edges[:-1], axis=0)
-        totals = np.add.reduceat(light.sum(axis=0), col_edges[:-1])
+        sin_t, cos_t = np.sin(theta[k0:k1]), np.cos(theta[k0:k1])
+        power[i] = np.add.reduceat(np.einsum("rwc,r->wc", rows, sin_t), col_edges[:-1], axis=0)
+        light = (rows @ LUMINANCE.astype(np.float64)) * sin_t[:, None]  # (rows, W)
+        of_theta = np.stack([sin_t, cos_t, sin_t], -1)  # (rows, 3)
+        sums = np.einsum("rw,ri->wi", light, of_theta) * of_phi  # Σ light·ω per column
+        pairs = np.einsum("rw,ri,rj->wij", light, of_theta, of_theta) * of_phi[:, :, None] * of_phi[:, None, :]
+        totals = np.add.reduceat(light.sum(axis=0), col_edges[:-1])[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
-            means[i] = np.where(totals[:, None] > 0, moments / totals[:, None], 0.0)
+            first[i] = np.where(totals > 0, np.add.reduceat(sums, col_edges[:-1], axis=0) / totals, 0.0)
+            second[i] = np.where(totals[:, :, None] > 0,
+                                 np.add.reduceat(pairs, col_edges[:-1], axis=0) / totals[:, :, None], 0.0)
     totals = power.sum(axis=(0, 1))
     with np.errstate(divide="ignore", invalid="ignore"):
         shares = np.where(totals > 0, power / totals, 0.0)
-    return shares.mean(axis=-1).reshape(-1), means.reshape(-1, 3)
+    return shares.mean(axis=-1).reshape(-1), first.reshape(-1, 3), second.reshape(-1, 3, 3)
 
 
-def _cosine_weights(means: np.ndarray, v_edges: np.ndarray, u_edges: np.ndarray, bins: int) -> np.ndarray:
-    """(bins², BR·BC) float32: the cosine factor c of each bin's weight for each block, the
-    mean cosine max(0, n_c·ω̄) of its centre normal plus COSINE_MARGIN times the bound ĉ."""
+def _cosine_weights(means: np.ndarray, squares: np.ndarray, v_edges: np.ndarray, u_edges: np.ndarray,
+                    bins: int) -> np.ndarray:
+    """(bins², BR·BC) float32: the cosine factor c of each bin's weight for each block: for
+    its centre normal n_c, the root mean square cosine sqrt(n_cᵀ E[ωωᵀ] n_c) where the mean
+    direction is above the horizon (n_c·ω̄ > 0), else 0, plus COSINE_MARGIN times the bound ĉ."""
     normals, _ = bin_cones(bins)
-    weights = np.maximum(normals.astype(np.float32) @ means.T.astype(np.float32), np.float32(0.0))
+    above = normals @ means.T > 0.0
+    pairs = (normals[:, :, None] * normals[:, None, :]).reshape(-1, 9)
+    weights = np.sqrt(np.maximum(pairs @ squares.reshape(-1, 9).T, 0.0), where=above, out=np.zeros(above.shape))
+    weights = weights.astype(np.float32)
     weights += np.float32(COSINE_MARGIN) * _cosine_bounds(v_edges, u_edges, bins)
     return weights
 

@@ -54,32 +54,32 @@ def test_cosine_bound_is_above_every_normal_and_direction_of_its_bin_and_block()
     assert np.mean(bound - np.maximum(cos, 0.0)) < 0.4
 
 
-def test_cosine_weight_is_the_blocks_mean_cosine_and_positive_wherever_the_bin_sees_it():
-    # c(n, b) = max(0, n_c·ω̄(b)) + COSINE_MARGIN·ĉ: the mean is E[n_c·ω] over the block's
-    # texels under luminance × sin θ, exactly where the block lies above the normal's horizon.
+def test_cosine_weight_is_the_blocks_rms_cosine_and_positive_wherever_the_bin_sees_it():
+    # c(n, b) = sqrt(E[(n_c·ω)²]) + COSINE_MARGIN·ĉ over the block's texels under luminance ×
+    # sin θ where its mean direction is above n_c's horizon, else the margin alone.
     h, w, bins = 33, 64, 9
     rng = np.random.default_rng(5)
     radiance = rng.random((h, w, 3)).astype(np.float32) ** 4  # uneven, so the mean is not the centre
     rows, cols = block_edges(h - 1, 8), block_edges(w, 16)
     v_edges, u_edges = rows / (h - 1), (cols + 0.5) / w
-    _, means = _block_moments(radiance, rows, cols)
-    weights = _cosine_weights(means, v_edges, u_edges, bins)
+    _, means, squares = _block_moments(radiance, rows, cols)
+    weights = _cosine_weights(means, squares, v_edges, u_edges, bins)
     normals, _ = bin_cones(bins)
     margin = COSINE_MARGIN * _cosine_bounds(v_edges, u_edges, bins)
     texel_v, texel_u = np.meshgrid(np.arange(h) / (h - 1), (np.arange(w) + 0.5) / w, indexing="ij")
     directions = uv_to_direction(np.stack([texel_u, texel_v], -1))
     density = luminance(radiance) * np.sin(math.pi * texel_v)
-    checked = 0
+    seen = 0
     for block in range(8 * 16):
         i, j = divmod(block, 16)
         d = directions[rows[i]:rows[i + 1], cols[j]:cols[j + 1]].reshape(-1, 3)
         p = density[rows[i]:rows[i + 1], cols[j]:cols[j + 1]].reshape(-1)
         cos = d @ normals.T  # (texels, bins)
-        above = (cos > 0).all(axis=0)
-        mean_cos = (p @ cos) / p.sum()
-        np.testing.assert_allclose(weights[above, block] - margin[above, block], mean_cos[above], rtol=1e-5, atol=1e-6)
-        checked += int(above.sum())
-    assert checked > 100
+        above = (p @ cos) / p.sum() > 0
+        expected = np.where(above, np.sqrt((p @ cos ** 2) / p.sum()), 0.0)
+        np.testing.assert_allclose(weights[:, block] - margin[:, block], expected, rtol=1e-5, atol=1e-6)
+        seen += int(above.sum())
+    assert 100 < seen < 8 * 16 * bins * bins
     # Unbiased: every pair where some normal of the bin may see the block keeps a weight.
     assert np.all(weights[margin > 0] > 0)
 
