@@ -67,7 +67,7 @@ NORMAL_BINS = 65      # 3° bins: 33 (6°) loosened the cosine bound enough to d
 BOUNDARY_POINTS = 16  # per edge of a block or bin, for its bounding cone
 DEFENSIVE = 0.7       # the share of a bin's samples that follow the product unclamped
 CLAMP = 4.0           # the rest follow the product clamped at this many times its mean
-COSINE_MARGIN = 0.1   # of the cosine's bound in a block's weight, beside its RMS (0.02 and 0.3: noisier)
+COSINE_MARGIN = 0.1   # of the cosine's bound in a block's weight, beside its mean (0.02 and 0.3: noisier)
 
 
 def octahedral_encode(n: np.ndarray) -> np.ndarray:
@@ -337,11 +337,6 @@ def _light_directions(means: np.ndarray, blocks: np.ndarray, v_edges: np.ndarray
     return out.astype(np.float32)
 
 
-# The θ factors of ω's components are (sin θ, cos θ, sin θ): those of ω_i ω_j, as indices
-# into (sin² θ, sin θ cos θ, cos² θ).
-_THETA_PAIRS = np.array([[0, 1, 0], [1, 2, 1], [0, 1, 0]])
-
-
 def _block_moments(radiance: np.ndarray, row_edges: np.ndarray,
                    col_edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Over the texel rows and columns that each block's cells start at, weighted by sin θ:
@@ -363,11 +358,9 @@ def _block_moments(radiance: np.ndarray, row_edges: np.ndarray,
         sin_t, cos_t = np.sin(theta[k0:k1]), np.cos(theta[k0:k1])
         power[i] = np.add.reduceat(np.einsum("rwc,r->wc", rows, sin_t), col_edges[:-1], axis=0)
         light = (rows @ LUMINANCE.astype(np.float64)) * sin_t[:, None]  # (rows, W)
-        # Per column: Σ light·(sin θ, cos θ) and Σ light·(sin² θ, sin θ cos θ, cos² θ), matrix products.
-        singles = light.T @ np.stack([sin_t, cos_t], -1)
-        products = light.T @ np.stack([sin_t * sin_t, sin_t * cos_t, cos_t * cos_t], -1)
-        sums = singles[:, [0, 1, 0]] * of_phi  # Σ light·ω
-        pairs = products[:, _THETA_PAIRS] * of_phi[:, :, None] * of_phi[:, None, :]  # Σ light·ωωᵀ
+        of_theta = np.stack([sin_t, cos_t, sin_t], -1)  # (rows, 3)
+        sums = np.einsum("rw,ri->wi", light, of_theta) * of_phi  # Σ light·ω per column
+        pairs = np.einsum("rw,ri,rj->wij", light, of_theta, of_theta) * of_phi[:, :, None] * of_phi[:, None, :]
         totals = np.add.reduceat(light.sum(axis=0), col_edges[:-1])[:, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             first[i] = np.where(totals > 0, np.add.reduceat(sums, col_edges[:-1], axis=0) / totals, 0.0)
@@ -384,12 +377,11 @@ def _cosine_weights(means: np.ndarray, squares: np.ndarray, v_edges: np.ndarray,
     """(bins², BR·BC) float32: the cosine factor c of each bin's weight for each block: for
     its centre normal n_c, the root mean square cosine sqrt(n_cᵀ E[ωωᵀ] n_c) where the mean
     direction is above the horizon (n_c·ω̄ > 0), else 0, plus COSINE_MARGIN times the bound ĉ."""
-    normals = bin_cones(bins)[0].astype(np.float32)
+    normals, _ = bin_cones(bins)
+    above = normals @ means.T > 0.0
     pairs = (normals[:, :, None] * normals[:, None, :]).reshape(-1, 9)
-    weights = pairs @ squares.reshape(-1, 9).T.astype(np.float32)  # float32, in place: bins² × blocks
-    np.maximum(weights, 0.0, out=weights)
-    np.sqrt(weights, out=weights)
-    weights[normals @ means.T.astype(np.float32) <= 0.0] = 0.0
+    weights = np.sqrt(np.maximum(pairs @ squares.reshape(-1, 9).T, 0.0), where=above, out=np.zeros(above.shape))
+    weights = weights.astype(np.float32)
     weights += np.float32(COSINE_MARGIN) * _cosine_bounds(v_edges, u_edges, bins)
     return weights
 
