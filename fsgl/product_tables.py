@@ -357,7 +357,9 @@ def _block_moments(radiance: np.ndarray, row_edges: np.ndarray,
         rows = radiance[k0:k1].astype(np.float64)
         sin_t, cos_t = np.sin(theta[k0:k1]), np.cos(theta[k0:k1])
         power[i] = np.add.reduceat(np.einsum("rwc,r->wc", rows, sin_t), col_edges[:-1], axis=0)
-        light = (rows @ LUMINANCE.astype(np.float64)) * sin_t[:, None]  # (rows, W)
+        # np.einsum's own loops, not BLAS, here and in _cosine_weights: BLAS's kernels differ
+        # with the thread count, and the tables must be the same in every process (fsgl batch).
+        light = np.einsum("rwc,c->rw", rows, LUMINANCE.astype(np.float64)) * sin_t[:, None]  # (rows, W)
         of_theta = np.stack([sin_t, cos_t, sin_t], -1)  # (rows, 3)
         sums = np.einsum("rw,ri->wi", light, of_theta) * of_phi  # Σ light·ω per column
         pairs = np.einsum("rw,ri,rj->wij", light, of_theta, of_theta) * of_phi[:, :, None] * of_phi[:, None, :]
@@ -378,9 +380,10 @@ def _cosine_weights(means: np.ndarray, squares: np.ndarray, v_edges: np.ndarray,
     its centre normal n_c, the root mean square cosine sqrt(n_cᵀ E[ωωᵀ] n_c) where the mean
     direction is above the horizon (n_c·ω̄ > 0), else 0, plus COSINE_MARGIN times the bound ĉ."""
     normals, _ = bin_cones(bins)
-    above = normals @ means.T > 0.0
+    above = np.einsum("nk,bk->nb", normals, means) > 0.0
     pairs = (normals[:, :, None] * normals[:, None, :]).reshape(-1, 9)
-    weights = np.sqrt(np.maximum(pairs @ squares.reshape(-1, 9).T, 0.0), where=above, out=np.zeros(above.shape))
+    mean_squares = np.einsum("nk,bk->nb", pairs, squares.reshape(-1, 9))
+    weights = np.sqrt(np.maximum(mean_squares, 0.0), where=above, out=np.zeros(above.shape))
     weights = weights.astype(np.float32)
     weights += np.float32(COSINE_MARGIN) * _cosine_bounds(v_edges, u_edges, bins)
     return weights
