@@ -67,7 +67,7 @@ NORMAL_BINS = 65      # 3° bins: 33 (6°) loosened the cosine bound enough to d
 BOUNDARY_POINTS = 16  # per edge of a block or bin, for its bounding cone
 DEFENSIVE = 0.7       # the share of a bin's samples that follow the product unclamped
 CLAMP = 4.0           # the rest follow the product clamped at this many times its mean
-COSINE_MARGIN = 0.1   # of the cosine's bound in a block's weight, beside its mean (0.02 and 0.3: noisier)
+COSINE_MARGIN = 0.1   # of the cosine's bound in a block's weight, beside its RMS (0.03 with the RMS, 0.02 and 0.3 with the mean: noisier)
 
 
 def octahedral_encode(n: np.ndarray) -> np.ndarray:
