@@ -33,8 +33,13 @@ tables do that once per map, for every normal at once, on a coarse grid:
   order (block rows top to bottom, even rows left to right, odd rows back), so that
   systematic sampling along it is stratified over the sphere as error diffusion along the
   paper's serpentine is. A bin that sees no light has an all-zero CDF.
+- ``block_guide``: per normal bin, its block_cdf's guide table (fsgl/cdf_guide.py), so
+  that the GLSL finds a sample's block in a few steps of the CDF instead of a binary
+  search over all of them.
 - ``row_cdf``: per block, the CDF over its cell rows of their probability within the block,
-  ``row_stride`` entries each (the most rows a block has, plus one).
+  ``row_stride`` entries each (the most rows a block has, plus one); ``row_guide`` its
+  guides, and ``column_guide`` (BlockSummary's, from the whole map's conditional CDFs)
+  those of the column search inside a block, per cell row and block column.
 
 A sample's density is P_n(b)/P(b) times env's density at it: within its block it follows
 the map's own density.
@@ -46,7 +51,8 @@ the map's own density.
   lobe there, which the cosine bound of a normal bin cannot do.
 
 The GLSL twin reads the tables packed into one buffer (``packed``: block_probability,
-row_cdf, block_cdf, light_blocks, light_directions and the map's power, in that order).
+row_cdf and the guides of rows and columns, block_cdf and its guides, light_blocks,
+light_directions and the map's power, in that order).
 """
 
 from __future__ import annotations
@@ -58,8 +64,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fsgl.cdf_guide import cdf_guides, segment_guides
 from fsgl.envmap import LUMINANCE, SamplingTables, cdf_remainder, cdf_search, luminance, uv_to_direction
-from fsgl.shared_constants import PRODUCT_LIGHT_BLOCKS
+from fsgl.shared_constants import BLOCK_GUIDE_CELLS, PRODUCT_LIGHT_BLOCKS
 
 BLOCK_ROWS = 32
 BLOCK_COLUMNS = 64
@@ -144,6 +151,7 @@ class BlockSummary:
 
     marginal_cdf: np.ndarray          # (H,) float32
     conditional_at_edges: np.ndarray  # (H − 1, BC + 1) float32
+    column_guide: np.ndarray          # (H − 1, BC, BLOCK_GUIDE_CELLS + 1) uint16, segment_guides
     width: int                        # W, the map's cell columns
     blocks: tuple[int, int]           # (BR, BC)
 
@@ -152,14 +160,18 @@ class BlockSummary:
         h, w = tables.node_pdf.shape
         blocks = min(BLOCK_ROWS, h - 1), min(BLOCK_COLUMNS, w)
         edges = block_edges(w, blocks[1])
-        return BlockSummary(tables.marginal_cdf, np.ascontiguousarray(tables.conditional_cdf[:, edges]), w, blocks)
+        return BlockSummary(tables.marginal_cdf, np.ascontiguousarray(tables.conditional_cdf[:, edges]),
+                            segment_guides(tables.conditional_cdf, edges), w, blocks)
 
 
 @dataclass(frozen=True)
 class ProductTables:
     block_probability: np.ndarray  # (BR·BC,) float32, row-major blocks
     row_cdf: np.ndarray            # (BR·BC, row_stride) float32
+    row_guide: np.ndarray          # (BR·BC, BLOCK_GUIDE_CELLS + 1) float32, row_cdf's guides
+    column_guide: np.ndarray       # (H − 1, BC, BLOCK_GUIDE_CELLS + 1) uint16 (BlockSummary's)
     block_cdf: np.ndarray          # (bins², BR·BC + 1) float32, serpentine order
+    block_guide: np.ndarray        # (bins², CDF_GUIDE_CELLS + 1) float32, block_cdf's guides (fsgl/cdf_guide.py)
     blocks: tuple[int, int]        # (BR, BC)
     bins: int
     light_blocks: np.ndarray       # (K,) int64, the most probable blocks, ascending
@@ -204,7 +216,10 @@ class ProductTables:
         cdf = _defensive_cdf(weights[:, serpentine_blocks(br, bc)])
         probability = probability.astype(np.float32)
         lights = np.sort(np.argsort(-probability, kind="stable")[:min(PRODUCT_LIGHT_BLOCKS, br * bc)])
-        return ProductTables(probability, row_cdf.reshape(br * bc, stride).astype(np.float32), cdf, (br, bc), bins,
+        row_cdf = row_cdf.reshape(br * bc, stride).astype(np.float32)
+        row_counts = np.repeat(np.diff(row_edges), bc)
+        return ProductTables(probability, row_cdf, cdf_guides(row_cdf, row_counts, BLOCK_GUIDE_CELLS),
+                             summary.column_guide, cdf, cdf_guides(cdf), (br, bc), bins,
                              lights, _light_directions(means[lights], lights, v_edges, u_edges, bc),
                              _power(radiance))
 
@@ -250,7 +265,9 @@ class ProductTables:
     def _parts(self) -> dict[str, np.ndarray]:
         """The tables in the order ``packed`` lays them out, each flat float32."""
         return {"block_probability": self.block_probability, "row_cdfs": self.row_cdf.reshape(-1),
-                "block_cdfs": self.block_cdf.reshape(-1), "lights": self.light_blocks.astype(np.float32),
+                "row_guides": self.row_guide.reshape(-1), "column_guides": self.column_guide.reshape(-1).astype(np.float32),
+                "block_cdfs": self.block_cdf.reshape(-1), "block_guides": self.block_guide.reshape(-1),
+                "lights": self.light_blocks.astype(np.float32),
                 "light_directions": self.light_directions.reshape(-1), "power": np.array([self.power], np.float32)}
 
     def offsets(self) -> dict[str, int]:
@@ -265,8 +282,8 @@ class ProductTables:
         return starts
 
     def packed(self) -> np.ndarray:
-        """One float32 buffer: block_probability, row_cdf, block_cdf, light_blocks (exact as
-        float32), light_directions, power, at ``offsets`` (glsl/sampling/fs_product.glsl)."""
+        """One float32 buffer: block_probability, row_cdf, row_guide, column_guide, block_cdf,
+        block_guide (the guides exact as float32), light_blocks (likewise), light_directions, power, at ``offsets`` (glsl/sampling/fs_product.glsl)."""
         return np.concatenate(list(self._parts().values()))
 
 

@@ -54,6 +54,7 @@ UNIT_GBUFFER_SPECULAR = 22        # glsl/lighting/surface.glsl: gbuffer_specular
 UNIT_ENV_MARGINAL = 23            # glsl/lighting/env_sampling.glsl: the sampling tables (fsgl/passes/lighting.py)
 UNIT_ENV_CONDITIONAL = 24
 UNIT_ENV_PRODUCT = 25             # glsl/sampling/fs_product.glsl (fsgl/product_tables.py)
+UNIT_ENV_GUIDES = 26              # glsl/lighting/env_sampling.glsl: the tables' guides (fsgl/cdf_guide.py)
 
 # -- the rest, for test and tool kernels (tests/glsl/) ------------------------------------------
 BINDING_FREE = 16                # the first storage binding that fsgl itself leaves free

@@ -7,10 +7,12 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
+from fsgl.cdf_guide import cdf_guides
 from fsgl.emitters import emitter_samples
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
-from fsgl.gl.bindings import (BINDING_LIGHTS, TEXTURE_UNITS, UNIT_EDGE_MASK, UNIT_ENV_CONDITIONAL, UNIT_ENV_IMPORTANCE,
+from fsgl.gl.bindings import (BINDING_LIGHTS, TEXTURE_UNITS, UNIT_EDGE_MASK, UNIT_ENV_CONDITIONAL, UNIT_ENV_GUIDES,
+                            UNIT_ENV_IMPORTANCE,
                               UNIT_ENV_MARGINAL, UNIT_ENV_PRODUCT, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.texel_textures import texel_texture
@@ -18,7 +20,7 @@ from fsgl.gl.uniforms import set_uniform
 from fsgl.lights import Light, light_records
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
 from fsgl.passes.camera_uniforms import set_camera_uniforms
-from fsgl.shared_constants import TABLE_WIDTH_BITS
+from fsgl.shared_constants import CDF_GUIDE_CELLS, TABLE_WIDTH_BITS
 from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
 from fsgl.passes.pixel_mask import FULLSCREEN_CORNERS, PixelMask
@@ -28,6 +30,8 @@ from fsgl.texture_atlas import AtlasBuffers
 from fsgl.pass_plan import LightingPassPlan, grid_shift
 from fsgl.visibility import VisibilityStructure, visibility_defines
 
+# fs-product's tables that every program of it reads; a diffuse-only one reads no light blocks.
+DIFFUSE_TABLES = ("row_cdfs", "row_guides", "column_guides", "block_cdfs", "block_guides")
 UPLOAD_BAND_TEXELS = 1 << 20  # the RGBA texture is written in bands of this many texels (16 MiB)
 
 
@@ -65,9 +69,14 @@ class EnvironmentTextures:
         # alpha: the sampling density at the texel, interpolated with the radiance (glsl/lighting/env_sampling.glsl).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
         self.importance = _rgb_texture(ctx, envmap.importance_map())
+        # The guides of env's searches (fsgl/cdf_guide.py): the marginal's, then each row's.
+        guides = np.empty((len(tables.marginal_cdf), CDF_GUIDE_CELLS + 1), np.float32)
+        cdf_guides(tables.marginal_cdf, out=guides[:1])
+        cdf_guides(tables.conditional_cdf, out=guides[1:])
         self.tables = {unit: table_texture(ctx, array)
                        for unit, array in ((UNIT_ENV_MARGINAL, tables.marginal_cdf),
-                                           (UNIT_ENV_CONDITIONAL, tables.conditional_cdf))}
+                                           (UNIT_ENV_CONDITIONAL, tables.conditional_cdf),
+                                           (UNIT_ENV_GUIDES, guides))}
         self.turn(envmap)
 
     def turn(self, envmap: EnvironmentMap) -> None:
@@ -93,8 +102,8 @@ class EnvironmentTextures:
             set_uniform(program, "product_blocks", product.blocks)
             set_uniform(program, "product_bins", product.bins)
             set_uniform(program, "product_row_stride", product.row_stride)
-            for name, offset in offsets.items():  # a diffuse-only program reads no light blocks
-                set_uniform(program, f"product_{name}", offset, optional=name not in ("row_cdfs", "block_cdfs"))
+            for name, offset in offsets.items():
+                set_uniform(program, f"product_{name}", offset, optional=name not in DIFFUSE_TABLES)
 
     def release(self) -> None:
         self.texture.release()

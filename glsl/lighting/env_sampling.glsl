@@ -6,23 +6,20 @@
 // The tables are R32F textures of 2^TABLE_WIDTH_BITS texels a row, entry i at texel
 // (i mod width, i div width) (fsgl/passes/lighting.py: table_texture): llvmpipe fetches a
 // texel for all SIMD lanes at once, where it loads a storage buffer's entries lane by lane.
+#include "../common/cdf_search.glsl"
+
 layout(binding = UNIT_ENV_MARGINAL) uniform sampler2D env_marginal_table;
 layout(binding = UNIT_ENV_CONDITIONAL) uniform sampler2D env_conditional_table;
+// The searches' guides (fsgl/cdf_guide.py), CDF_GUIDE_CELLS + 1 entries each: the marginal
+// CDF's, then each row's conditional's.
+layout(binding = UNIT_ENV_GUIDES) uniform sampler2D env_guide_table;
 
 float table_entry(sampler2D table, int i) {
     return texelFetch(table, ivec2(i & ((1 << TABLE_WIDTH_BITS) - 1), i >> TABLE_WIDTH_BITS), 0).r;
 }
 float env_marginal_cdf(int i) { return table_entry(env_marginal_table, i); }
 float env_conditional_cdf(int i) { return table_entry(env_conditional_table, i); }
-
-// Largest i in [0, n) with CDF(offset + i) <= xi, for a cdf of n+1 entries from 0 to 1.
-#define ENV_SEARCH(CDF, OFFSET, N, XI, RESULT) {                        \
-    int lo_ = 0, hi_ = (N);                                             \
-    while (hi_ - lo_ > 1) {                                             \
-        int mid_ = (lo_ + hi_) >> 1;                                    \
-        if (CDF((OFFSET) + mid_) <= (XI)) lo_ = mid_; else hi_ = mid_;  \
-    }                                                                   \
-    RESULT = lo_; }
+float env_guide(int i) { return table_entry(env_guide_table, i); }
 
 // Where xi lies in the CDF step lo..hi it fell in, in [0, 1); 0.5 for a step of no width.
 float env_remainder(float xi, float lo, float hi) {
@@ -74,9 +71,10 @@ EnvPoint env_sample(vec2 xi) {
     ivec2 size = textureSize(env_texels, 0);
     int rows = size.y - 1;
     int row, col;
-    ENV_SEARCH(env_marginal_cdf, 0, rows, xi.y, row)
+    int cells = int(CDF_GUIDE_CELLS);
+    ENV_GUIDED_SEARCH(env_marginal_cdf, 0, env_guide, 0, cells, xi.y, xi.y, row)
     int offset = row * (size.x + 1);
-    ENV_SEARCH(env_conditional_cdf, offset, size.x, xi.x, col)
+    ENV_GUIDED_SEARCH(env_conditional_cdf, offset, env_guide, (row + 1) * (cells + 1), cells, xi.x, xi.x, col)
     float r0 = env_marginal_cdf(row), r1 = env_marginal_cdf(row + 1);
     float c0 = env_conditional_cdf(offset + col), c1 = env_conditional_cdf(offset + col + 1);
     return env_cell_point(row, col, env_remainder(xi.y, r0, r1), env_remainder(xi.x, c0, c1));

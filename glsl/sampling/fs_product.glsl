@@ -7,13 +7,15 @@
 // (docs/conventions.md 6); a broad one keeps the product's samples, weighted by its f·cos.
 
 // ProductTables.packed: block probabilities (from 0), then the tables at ProductTables.offsets:
-// the blocks' row CDFs, the bins' block CDFs, the light blocks, their directions, the power.
+// the blocks' row CDFs, their guides and the column searches', the bins' block CDFs and
+// their guides (fsgl/cdf_guide.py), the light blocks, their directions, the power.
 layout(binding = UNIT_ENV_PRODUCT) uniform sampler2D env_product_table;  // as env_sampling.glsl's tables
 float env_product(int i) { return table_entry(env_product_table, i); }
 uniform ivec2 product_blocks;   // (rows, columns) of blocks
 uniform int product_bins;       // normal bins a side of the octahedral square
 uniform int product_row_stride; // entries of a block's row CDF
-uniform int product_row_cdfs, product_block_cdfs;  // where the tables start in env_product
+uniform int product_row_cdfs, product_row_guides, product_column_guides;  // where the tables start in env_product
+uniform int product_block_cdfs, product_block_guides;
 uniform int product_lights, product_light_directions, product_power;
 
 // Flat normal bin of a map-frame unit normal (fsgl.product_tables.normal_bin).
@@ -26,6 +28,13 @@ int product_normal_bin(vec3 n) {
     return cell.x * product_bins + cell.y;
 }
 
+// ⌊a / b⌋ for 0 <= a < 2^22, 0 < b: through float32, exact there (the quotient's distance
+// from an integer, at least 0.5/b, exceeds its rounding), where an integer division is
+// a scalar instruction per SIMD lane on llvmpipe (11% of fs-product's sampling time).
+int floor_div(int a, int b) {
+    return int((float(a) + 0.5) / float(b));
+}
+
 // A point of `block` (row-major) by env's density restricted to it: its cell row from the
 // block's row CDF at `remainder`, its column from env's conditional CDF of that row
 // restricted to the block's columns at `column_xi`, the point in the cell as env places it.
@@ -33,18 +42,22 @@ int product_normal_bin(vec3 n) {
 EnvPoint product_block_point(int block, float remainder, float column_xi) {
     ivec2 size = textureSize(env_texels, 0);
     int cell_rows = size.y - 1;
-    int i = block / product_blocks.y, j = block - i * product_blocks.y;
-    int k0 = i * cell_rows / product_blocks.x, k1 = (i + 1) * cell_rows / product_blocks.x;
-    int c0 = j * size.x / product_blocks.y, c1 = (j + 1) * size.x / product_blocks.y;
+    int i = floor_div(block, product_blocks.y), j = block - i * product_blocks.y;
+    int k0 = floor_div(i * cell_rows, product_blocks.x), k1 = floor_div((i + 1) * cell_rows, product_blocks.x);
+    int c0 = floor_div(j * size.x, product_blocks.y), c1 = floor_div((j + 1) * size.x, product_blocks.y);
     int row_offset = product_row_cdfs + block * product_row_stride, r;
-    ENV_SEARCH(env_product, row_offset, k1 - k0, remainder, r)
+    int guide_cells = int(BLOCK_GUIDE_CELLS);
+    ENV_GUIDED_SEARCH(env_product, row_offset, env_product, product_row_guides + block * (guide_cells + 1),
+                      guide_cells, remainder, remainder, r)
     float dv = env_remainder(remainder, env_product(row_offset + r), env_product(row_offset + r + 1));
     int row = k0 + r;
     int offset = row * (size.x + 1);
     float a = env_conditional_cdf(offset + c0), b = env_conditional_cdf(offset + c1);
     precise float x = a + column_xi * (b - a);
     int col;
-    ENV_SEARCH(env_conditional_cdf, offset + c0, c1 - c0, x, col)
+    ENV_GUIDED_SEARCH(env_conditional_cdf, offset + c0, env_product,
+                      product_column_guides + (row * product_blocks.y + j) * (guide_cells + 1),
+                      guide_cells, column_xi, x, col)
     col += c0;
     float du = env_remainder(x, env_conditional_cdf(offset + col), env_conditional_cdf(offset + col + 1));
     return env_cell_point(row, col, dv, du);
@@ -78,7 +91,9 @@ vec3 estimate(Surface s, uvec2 pixel) {
     lambertian = s.kind == MATERIAL_DIFFUSE;
 #endif
     int blocks = product_blocks.x * product_blocks.y;
-    int cdf_base = product_block_cdfs + product_normal_bin(env_world_to_local * s.normal) * (blocks + 1);
+    int bin = product_normal_bin(env_world_to_local * s.normal);
+    int cdf_base = product_block_cdfs + bin * (blocks + 1);
+    int guide_base = product_block_guides + bin * (int(CDF_GUIDE_CELLS) + 1);
     if (!(env_product(cdf_base + blocks) > 0.0)) return vec3(0.0);  // the bin sees no light
     uint rng = pass_rng(pixel, STREAM_FS_PRODUCT);
     float start = rand01(rng);
@@ -87,10 +102,10 @@ vec3 estimate(Surface s, uvec2 pixel) {
         // Block: where the bin's CDF along the serpentine first passes (m + U)/M.
         precise float threshold = (float(m) + start) / float(pass_spp);
         int step;
-        ENV_SEARCH(env_product, cdf_base, blocks, threshold, step)
+        ENV_GUIDED_SEARCH(env_product, cdf_base, env_product, guide_base, int(CDF_GUIDE_CELLS), threshold, threshold, step)
         float b0 = env_product(cdf_base + step), b1 = env_product(cdf_base + step + 1);
         float remainder = env_remainder(threshold, b0, b1);
-        int i = step / product_blocks.y, jj = step - i * product_blocks.y;
+        int i = floor_div(step, product_blocks.y), jj = step - i * product_blocks.y;
         int j = (i & 1) == 1 ? product_blocks.y - 1 - jj : jj;
         int block = i * product_blocks.y + j;
         // Cell row from the threshold's remainder, column from a fresh number (env's tables).
