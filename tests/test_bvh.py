@@ -10,6 +10,8 @@ comparison, and counted so that they stay few.
 
 from __future__ import annotations
 
+import math
+
 import re
 from dataclasses import dataclass
 from typing import Callable
@@ -354,6 +356,63 @@ def test_rays_match_brute_force(scene: str, gl_ctx: moderngl.Context, kernel: mo
     triangles = SCENES[scene](rng)
     rays = random_rays(rng, triangles, axis_aligned=scene == "axis_aligned")
     assert_agree(trace_gpu(gl_ctx, kernel, build_bvh(triangles), rays), trace_numpy(triangles, rays))
+
+
+@pytest.mark.parametrize("distance", [0.0, 1e-3, 1.0, 1e2, 1e4])
+@pytest.mark.parametrize("scene_box", [(-1.0, 1.0), (1000.0, 1000.5)])
+def test_a_box_test_never_misses_a_box_that_the_ray_touches(distance: float, scene_box: tuple[float, float],
+                                                             gl_ctx: moderngl.Context, rng: np.random.Generator) -> None:
+    """The shader's slab distances (bvh_slabs, one multiply-add a plane) against the exact
+    ones in float64: every float32 ray that touches a child's true box (its grid planes a
+    step inside, fsgl/visibility/bvh.py) is reported as entering it, from origins on the box
+    up to ``distance`` scene sizes away, grazing faces and corners, along axes too."""
+    count = 4000
+    grid = BoxGrid.spanning(np.full(3, scene_box[0], np.float32), np.full(3, scene_box[1], np.float32))
+    q_lo = rng.integers(0, 65000, size=(count, 3))
+    q_hi = np.minimum(q_lo + rng.integers(2, 3000, size=(count, 3)) ** rng.integers(1, 3, size=(count, 1)), 65535)
+    origin64, step64 = grid.origin.astype(np.float64), grid.step.astype(np.float64)
+    lo, hi = origin64 + (q_lo + 1) * step64, origin64 + (q_hi - 1) * step64  # the true box
+    # A point of the true box's surface: one axis pinned to a face, the rest anywhere on it
+    # (a fifth of the points at a corner).
+    target = lo + rng.random((count, 3)) * (hi - lo)
+    face = rng.integers(0, 3, count)
+    target[np.arange(count), face] = np.where(rng.random((count, 1)) < 0.5, lo, hi)[np.arange(count), face]
+    corner = rng.random(count) < 0.2
+    target[corner] = np.where(rng.random((corner.sum(), 3)) < 0.5, lo[corner], hi[corner])
+    dirs = rng.normal(size=(count, 3))
+    dirs[rng.random((count, 3)) < 0.1] = 0.0  # along axes and planes too
+    dirs[~dirs.any(axis=1), 0] = 1.0
+    dirs = (dirs / np.linalg.norm(dirs, axis=1, keepdims=True)).astype(np.float32)
+    size = (scene_box[1] - scene_box[0]) * math.sqrt(3)
+    origins = (target - dirs * distance * size).astype(np.float32)
+    tmax = np.where(np.arange(count) % 2 == 0, 1e30, 2.0 * (distance + 1.0) * size).astype(np.float32)
+    packed = np.zeros((count, 4, 4), np.float32)
+    packed[:, 0, :3], packed[:, 0, 3], packed[:, 1, :3] = origins, tmax, dirs
+    packed[:, 2, :3], packed[:, 3, :3] = q_lo, q_hi
+    kernel = ShaderLoader(gl_ctx).compute(str(KERNELS / "bvh_slabs.comp"))
+    rays, entries = gl_ctx.buffer(packed.tobytes()), gl_ctx.buffer(reserve=4 * count)
+    try:
+        kernel["bvh_grid_origin"], kernel["bvh_grid_step"] = tuple(map(float, grid.origin)), tuple(map(float, grid.step))
+        kernel["ray_count"] = count
+        rays.bind_to_storage_buffer(RAY_BINDING)
+        entries.bind_to_storage_buffer(RESULT_BINDING)
+        kernel.run(-(-count // 64))
+        entry = np.frombuffer(entries.read(), np.float32)
+    finally:
+        rays.release()
+        entries.release()
+    # The exact slab test of the float32 rays against the true boxes.
+    o, d = origins.astype(np.float64), dirs.astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0, t1 = (lo - o) / d, (hi - o) / d
+    along = d == 0  # an axis the ray does not move along: inside its slab or never
+    inside = (lo <= o) & (o <= hi)
+    t_near = np.where(along, np.where(inside, -np.inf, np.inf), np.minimum(t0, t1)).max(axis=1)
+    t_far = np.where(along, np.where(inside, np.inf, -np.inf), np.maximum(t0, t1)).min(axis=1)
+    touches = (t_near <= t_far) & (t_far >= 0) & (np.maximum(t_near, 0) <= tmax)
+    assert touches.mean() > 0.5
+    missed = touches & (entry < 0)
+    assert not missed.any(), f"{missed.sum()} of {touches.sum()} rays that touch their box missed it"
 
 
 def test_empty_scene(gl_ctx: moderngl.Context, kernel: moderngl.ComputeShader, rng: np.random.Generator) -> None:

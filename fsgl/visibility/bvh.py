@@ -23,8 +23,10 @@ child: its box quantised to 16 bits a plane on the scene's grid, and its referen
 A grid coordinate q stands for ``grid_origin + q * grid_step`` (per axis, float32; the
 shader's uniforms ``bvh_grid_origin``, ``bvh_grid_step``). The grid spans the scene's box
 in ``GRID_SPAN`` steps, or in fewer where 8 float32 ulps of its coordinates exceed a step,
-and a box is rounded outward by one more step: the shader's float32 reconstruction of
-every plane lies outside the child's true box, so no ray misses a box it touches. Half the
+and a box is rounded outward by one more step: every plane origin + q * step (exact)
+lies a step outside the child's true box, and the shader's distances to the planes
+(glsl/visibility/bvh.glsl: bvh_slabs, one multiply-add a plane) are widened by a bound
+of their rounding, so no ray misses a box it touches. Half the
 fetches and the memory of float boxes (4 texels a node): 1.1x the shadow rays per second
 (tools/bench_bvh.py). The boxes grow by 1 to 2 steps a side (of the default scene's 48 m
 ground: 0.7 to 1.5 mm).

@@ -41,12 +41,13 @@ ivec2 bvh_texel_position(int t) {
     return ivec2(t & ((1 << BVH_TEXTURE_WIDTH_BITS) - 1), t >> BVH_TEXTURE_WIDTH_BITS);
 }
 
-// Child k (0 or 1) of interior node `node`: its box, rounded outward to the grid, and its
-// reference. One texel a child, half the fetches of float boxes (1.1x the rays a second).
-void bvh_child(int node, int k, out vec3 lo, out vec3 hi, out int ref) {
+// Child k (0 or 1) of interior node `node`: the grid coordinates of its box's planes,
+// rounded outward, and its reference. One texel a child, half the fetches of float boxes
+// (1.1x the rays a second).
+void bvh_child(int node, int k, out vec3 q_lo, out vec3 q_hi, out int ref) {
     uvec4 t = texelFetch(bvh_nodes, bvh_texel_position(2 * node + k), 0);
-    lo = bvh_grid_origin + vec3(uvec3(t.x, t.x >> 16, t.y) & 0xffffu) * bvh_grid_step;
-    hi = bvh_grid_origin + vec3(uvec3(t.y >> 16, t.z, t.z >> 16) & 0xffffu) * bvh_grid_step;
+    q_lo = vec3(uvec3(t.x, t.x >> 16, t.y) & 0xffffu);
+    q_hi = vec3(uvec3(t.y >> 16, t.z, t.z >> 16) & 0xffffu);
     ref = int(t.w);
 }
 
@@ -55,20 +56,49 @@ vec4 bvh_triangle_word(int j, int k) {
     return texelFetch(bvh_triangles, bvh_texel_position(3 * j + k), 0);
 }
 
-// Slab distances are rounded three times; widening the far end by 2*gamma(3) keeps a box
-// that the ray touches from being missed (pbrt-v4, "Robust ray-bounds intersection").
-const float BVH_FAR_SCALE = 1.0 + 2.0 * 3.6e-7;
 // |dir| components below this are replaced by it (with their sign): 1/dir stays finite
-// and (lo - origin) * inv_dir is never 0 * inf = NaN.
+// and (grid_origin - origin) * inv_dir is never 0 * inf = NaN.
 const float BVH_MIN_DIR = 1e-20;
 
-// Entry distance of the ray into box [lo, hi] if it overlaps [0, tmax], else -1.
-float bvh_box_entry(vec3 lo, vec3 hi, vec3 origin, vec3 inv_dir, float tmax) {
-    vec3 t0 = (lo - origin) * inv_dir;
-    vec3 t1 = (hi - origin) * inv_dir;
+// A ray's distances to the grid's planes, t = a + q b per axis with a = (grid_origin -
+// origin) / dir and b = grid_step / dir: one multiply-add a plane, where the plane itself
+// and then its distance took three operations (1.06x the lighting pass with rays, Duck).
+// Each t is rounded at most 7 times, so it is within 7 ulps of (|a| + |q b|), less than
+// BVH_SLAB_SLACK (|a| + 65535 |b|), of the exact plane's distance: a_lo and a_hi move a
+// by that much outward (a lower plane's t toward the ray's start, an upper one's away,
+// whichever comes first along the ray), and the box's distances contain the exact
+// planes'. Those planes lie a grid step outside the child's true box
+// (fsgl/visibility/bvh.py), so no ray misses a box that it touches (pbrt-v4 makes the
+// same guarantee, "Robust ray-bounds intersection", with a widened far end).
+const float BVH_SLAB_SLACK = 1e-6;
+const float BVH_GRID_MAX = 65535.0;  // the largest 16-bit grid coordinate
+
+struct BvhSlabs {
+    vec3 a_lo, a_hi, b;
+};
+
+// 1 / dir, each component at least BVH_MIN_DIR in magnitude first.
+vec3 bvh_inverse_direction(vec3 dir) {
+    vec3 safe_dir = mix(dir, mix(vec3(BVH_MIN_DIR), vec3(-BVH_MIN_DIR), lessThan(dir, vec3(0.0))),
+                        lessThan(abs(dir), vec3(BVH_MIN_DIR)));
+    return 1.0 / safe_dir;
+}
+
+BvhSlabs bvh_slabs(vec3 origin, vec3 inv_dir) {
+    vec3 a = (bvh_grid_origin - origin) * inv_dir;
+    vec3 b = bvh_grid_step * inv_dir;
+    vec3 slack = (abs(a) + BVH_GRID_MAX * abs(b)) * BVH_SLAB_SLACK * sign(inv_dir);
+    return BvhSlabs(a - slack, a + slack, b);
+}
+
+// Entry distance of the ray into the box of grid planes [q_lo, q_hi] if it overlaps
+// [0, tmax], else -1.
+float bvh_box_entry(vec3 q_lo, vec3 q_hi, BvhSlabs r, float tmax) {
+    vec3 t0 = r.a_lo + q_lo * r.b;
+    vec3 t1 = r.a_hi + q_hi * r.b;
     vec3 tn = min(t0, t1), tf = max(t0, t1);
     float t_near = max(max(tn.x, tn.y), max(tn.z, 0.0));
-    float t_far = min(min(tf.x, tf.y), min(tf.z, tmax)) * BVH_FAR_SCALE;
+    float t_far = min(min(tf.x, tf.y), min(tf.z, tmax));
     return t_near <= t_far ? t_near : -1.0;
 }
 
@@ -135,9 +165,7 @@ void bvh_rays_begin(uint key) {}
 // loop together instead of each paying for the others' leaves at every node; and each
 // inner step writes the stack once, unconditionally, instead of in a branch.
 int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) {
-    vec3 safe_dir = mix(dir, mix(vec3(BVH_MIN_DIR), vec3(-BVH_MIN_DIR), lessThan(dir, vec3(0.0))),
-                        lessThan(abs(dir), vec3(BVH_MIN_DIR)));
-    vec3 inv_dir = 1.0 / safe_dir;
+    BvhSlabs slabs = bvh_slabs(origin, bvh_inverse_direction(dir));
     float best = tmax;
     int hit = -1;
     // Postponed siblings: at an interior node of depth d at most d wait here, and the
@@ -155,12 +183,12 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
     while (true) {
         while (uint(node) < uint(BVH_DONE)) {
             BVH_COUNT(bvh_visited_nodes);
-            vec3 lo0, hi0, lo1, hi1;
+            vec3 lo0, hi0, lo1, hi1;  // grid coordinates
             int ref0, ref1;
             bvh_child(node, 0, lo0, hi0, ref0);
             bvh_child(node, 1, lo1, hi1, ref1);
-            float near0 = bvh_box_entry(lo0, hi0, origin, inv_dir, best);
-            float near1 = bvh_box_entry(lo1, hi1, origin, inv_dir, best);
+            float near0 = bvh_box_entry(lo0, hi0, slabs, best);
+            float near1 = bvh_box_entry(lo1, hi1, slabs, best);
             // Nearer child first (for closest hits it shrinks best sooner), the other later.
             bool both = near0 >= 0.0 && near1 >= 0.0;
             bool swap = near1 < near0;
