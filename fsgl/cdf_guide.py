@@ -1,7 +1,7 @@
 """Guide tables for the CDF searches of the samplers (Chen and Asau's cutpoint method).
 
 A sample's place in a CDF of n steps is "the largest i in [0, n) with cdf[i] <= x"
-(fsgl.envmap.cdf_search; ENV_SEARCH in glsl/lighting/env_sampling.glsl), a binary search
+(fsgl.envmap.cdf_search; ENV_SEARCH in glsl/common/cdf_search.glsl), a binary search
 of log2(n) dependent texel fetches: 11 for fs-product's 2048 blocks, 12 for a 4096-column
 map row. When x is a monotone function x(t) of a uniform t (t itself, or a + t(b − a)),
 the guide of the search holds its answers at the G + 1 points t = k/G, k = 0 … G: for t in
@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from fsgl.shared_constants import BLOCK_GUIDE_CELLS, CDF_GUIDE_CELLS
+
+CHUNK_ENTRIES = 1 << 18  # CDF entries a step of cdf_guides: a MiB of temporaries, so a map's tables stay below its size
 
 
 def guide_points(cells: int) -> np.ndarray:
@@ -43,8 +45,6 @@ def cdf_guides(cdfs: np.ndarray, counts: int | np.ndarray | None = None, cells: 
         out[part] = _guides(np.asarray(cdfs[part], np.float32), counts[part], cells)
     return out
 
-
-CHUNK_ENTRIES = 1 << 18  # a MiB of temporaries each: the tables of a map stay below its size
 
 
 def _guides(cdfs: np.ndarray, counts: np.ndarray, cells: int) -> np.ndarray:

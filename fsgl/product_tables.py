@@ -265,7 +265,8 @@ class ProductTables:
     def _parts(self) -> dict[str, np.ndarray]:
         """The tables in the order ``packed`` lays them out, each flat float32."""
         return {"block_probability": self.block_probability, "row_cdfs": self.row_cdf.reshape(-1),
-                "row_guides": self.row_guide.reshape(-1), "column_guides": self.column_guide.reshape(-1).astype(np.float32),
+                "row_guides": self.row_guide.reshape(-1),
+                "column_guides": self.column_guide.reshape(-1).astype(np.float32),
                 "block_cdfs": self.block_cdf.reshape(-1), "block_guides": self.block_guide.reshape(-1),
                 "lights": self.light_blocks.astype(np.float32),
                 "light_directions": self.light_directions.reshape(-1), "power": np.array([self.power], np.float32)}
@@ -283,7 +284,8 @@ class ProductTables:
 
     def packed(self) -> np.ndarray:
         """One float32 buffer: block_probability, row_cdf, row_guide, column_guide, block_cdf,
-        block_guide (the guides exact as float32), light_blocks (likewise), light_directions, power, at ``offsets`` (glsl/sampling/fs_product.glsl)."""
+        block_guide (the guides exact as float32), light_blocks (likewise), light_directions,
+        power, at ``offsets`` (glsl/sampling/fs_product.glsl)."""
         return np.concatenate(list(self._parts().values()))
 
 

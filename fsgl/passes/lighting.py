@@ -12,8 +12,7 @@ from fsgl.emitters import emitter_samples
 from fsgl.envmap import EnvironmentMap, SamplingTables
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import (BINDING_LIGHTS, TEXTURE_UNITS, UNIT_EDGE_MASK, UNIT_ENV_CONDITIONAL, UNIT_ENV_GUIDES,
-                            UNIT_ENV_IMPORTANCE,
-                              UNIT_ENV_MARGINAL, UNIT_ENV_PRODUCT, UNIT_ENV_TEXELS)
+                              UNIT_ENV_IMPORTANCE, UNIT_ENV_MARGINAL, UNIT_ENV_PRODUCT, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
 from fsgl.gl.texel_textures import texel_texture
 from fsgl.gl.uniforms import set_uniform

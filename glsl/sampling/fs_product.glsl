@@ -28,9 +28,10 @@ int product_normal_bin(vec3 n) {
     return cell.x * product_bins + cell.y;
 }
 
-// ⌊a / b⌋ for 0 <= a < 2^22, 0 < b: through float32, exact there (the quotient's distance
-// from an integer, at least 0.5/b, exceeds its rounding), where an integer division is
-// a scalar instruction per SIMD lane on llvmpipe (11% of fs-product's sampling time).
+// ⌊a / b⌋ for 0 <= a < 2^22, 0 < b: through float32, exact there (a + 0.5 is exact, and
+// the quotient's distance from an integer, at least 0.5/b, exceeds its rounding while
+// a < 8e6; a block's cell edges stay below 64 · 32768), where an integer division is a
+// scalar instruction per SIMD lane on llvmpipe (without them, 0.90x the sampling time).
 int floor_div(int a, int b) {
     return int((float(a) + 0.5) / float(b));
 }
