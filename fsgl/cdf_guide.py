@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fsgl.envmap import cdf_search
 from fsgl.shared_constants import BLOCK_GUIDE_CELLS, CDF_GUIDE_CELLS
 
 CHUNK_ENTRIES = 1 << 18  # CDF entries a step of cdf_guides: a MiB of temporaries, so a map's tables stay below its size
@@ -44,7 +45,6 @@ def cdf_guides(cdfs: np.ndarray, counts: int | np.ndarray | None = None, cells: 
         part = slice(first, first + chunk)
         out[part] = _guides(np.asarray(cdfs[part], np.float32), counts[part], cells)
     return out
-
 
 
 def _guides(cdfs: np.ndarray, counts: np.ndarray, cells: int) -> np.ndarray:
@@ -76,6 +76,6 @@ def segment_guides(cdfs: np.ndarray, edges: np.ndarray, cells: int = BLOCK_GUIDE
         x = (a[:, None] + t[None, :] * (b - a)[:, None]).astype(np.float32)  # float32 throughout, as the GLSL
         # The whole row's answer is at least the segment's first step (cdf[first] = a <= x);
         # the segment's is that answer, at most its last step.
-        found = np.searchsorted(cdf[1:len(cdf) - 1], x.reshape(-1), side="right").reshape(x.shape)
+        found = cdf_search(cdf, len(cdf) - 1, x.reshape(-1)).reshape(x.shape)
         out[r] = np.minimum(found, end[:, None] - 1) - first[:, None]
     return out

@@ -358,10 +358,16 @@ def test_rays_match_brute_force(scene: str, gl_ctx: moderngl.Context, kernel: mo
     assert_agree(trace_gpu(gl_ctx, kernel, build_bvh(triangles), rays), trace_numpy(triangles, rays))
 
 
+@pytest.fixture(scope="module")
+def slab_kernel(gl_ctx: moderngl.Context) -> moderngl.ComputeShader:
+    return ShaderLoader(gl_ctx).compute(str(KERNELS / "bvh_slabs.comp"))
+
+
 @pytest.mark.parametrize("distance", [0.0, 1e-3, 1.0, 1e2, 1e4])
 @pytest.mark.parametrize("scene_box", [(-1.0, 1.0), (1000.0, 1000.5)])
 def test_a_box_test_never_misses_a_box_that_the_ray_touches(distance: float, scene_box: tuple[float, float],
-                                                             gl_ctx: moderngl.Context, rng: np.random.Generator) -> None:
+                                                             gl_ctx: moderngl.Context, slab_kernel: moderngl.ComputeShader,
+                                                             rng: np.random.Generator) -> None:
     """The shader's slab distances (bvh_slabs, one multiply-add a plane) against the exact
     ones in float64: every float32 ray that touches a child's true box (its grid planes a
     step inside, fsgl/visibility/bvh.py) is reported as entering it, from origins on the box
@@ -389,7 +395,7 @@ def test_a_box_test_never_misses_a_box_that_the_ray_touches(distance: float, sce
     packed = np.zeros((count, 4, 4), np.float32)
     packed[:, 0, :3], packed[:, 0, 3], packed[:, 1, :3] = origins, tmax, dirs
     packed[:, 2, :3], packed[:, 3, :3] = q_lo, q_hi
-    kernel = ShaderLoader(gl_ctx).compute(str(KERNELS / "bvh_slabs.comp"))
+    kernel = slab_kernel
     rays, entries = gl_ctx.buffer(packed.tobytes()), gl_ctx.buffer(reserve=4 * count)
     try:
         kernel["bvh_grid_origin"], kernel["bvh_grid_step"] = tuple(map(float, grid.origin)), tuple(map(float, grid.step))
