@@ -70,8 +70,7 @@ MATERIAL_CONDUCTOR = 1
 MATERIAL_PBR = 2
 MATERIAL_SPECULAR_GLOSSINESS = 3
 
-# -- the sampling tables as textures (fsgl/passes/lighting.py: table_texture) ---------------------
-TABLE_WIDTH_BITS = 12  # texels a row, 4096: entry i at texel (i mod 4096, i div 4096)
+# -- the sampling tables' guides (fsgl/cdf_guide.py) -----------------------------------------------
 CDF_GUIDE_CELLS = 256  # a CDF's guide table has this many cells, plus one entry (fsgl/cdf_guide.py)
 BLOCK_GUIDE_CELLS = 16  # the same for the searches inside one of fs-product's blocks (its rows, columns)
 

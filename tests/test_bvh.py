@@ -27,9 +27,8 @@ from fsgl.gl.bindings import BINDING_FREE
 from fsgl.resources import GLSL_DIR
 from fsgl.visibility import bvh as bvh_module, bvh_build
 from fsgl.gl.texel_textures import never_power_of_two
-from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_DEPTH, NODE_BYTES, TEXTURE_WIDTH,
-                                 TEXTURE_WIDTH_BITS, BoxGrid, Bvh, build_bvh, check_triangle_count, degenerate_triangles,
-                                 texture_rows)
+from fsgl.visibility.bvh import (BVH_STACK_SIZE, LEAF_COUNT_BITS, LEAF_SIZE, MAX_DEPTH, BoxGrid, Bvh, build_bvh,
+                                 check_triangle_count, degenerate_triangles)
 from conftest import KERNELS
 
 RAY_BINDING, RESULT_BINDING = BINDING_FREE, BINDING_FREE + 1  # tests/glsl/bvh_rays.comp
@@ -295,8 +294,7 @@ def check_invariants(bvh: Bvh, triangles: np.ndarray) -> None:
 def test_glsl_constants_match_python() -> None:
     text = (GLSL_DIR / "visibility" / "bvh.glsl").read_text()
     defines = dict(re.findall(r"^#define (BVH_\w+) (\d+)$", text, flags=re.MULTILINE))
-    assert defines == {"BVH_STACK_SIZE": str(BVH_STACK_SIZE), "BVH_LEAF_COUNT_BITS": str(LEAF_COUNT_BITS),
-                       "BVH_TEXTURE_WIDTH_BITS": str(TEXTURE_WIDTH_BITS)}
+    assert defines == {"BVH_STACK_SIZE": str(BVH_STACK_SIZE), "BVH_LEAF_COUNT_BITS": str(LEAF_COUNT_BITS)}
 
 
 @pytest.mark.parametrize("offset", [0.0, 1.0, -7e3, 3e6])
@@ -491,16 +489,15 @@ def test_rejects_bad_input() -> None:
 
 # -- textures -------------------------------------------------------------------------------
 def test_the_arrays_are_the_textures_texels(gl_ctx: moderngl.Context, rng: np.random.Generator) -> None:
-    # 2000 triangles: 6000 texels, one full row of 4096 and a part of the next; the rows'
-    # count padded past a power of two (fsgl/gl/texel_textures.py).
+    # 2000 triangles: 6000 texels (item texel t at texel t); the count padded past a power
+    # of two (fsgl/gl/texel_textures.py), as the nodes' 2 texels each may need.
     bvh = build_bvh(soup(rng))
     textures = bvh.upload(gl_ctx)
     try:
         for texture, array in ((textures.nodes, bvh.nodes), (textures.triangles, bvh.triangles)):
             texels = array.reshape(-1, 4)
-            rows = -(-len(texels) // TEXTURE_WIDTH)
-            assert texture.size == (TEXTURE_WIDTH, never_power_of_two(rows))
-            stored = np.frombuffer(texture.read(), np.float32).reshape(-1, 4)
+            assert texture.texels == never_power_of_two(len(texels))
+            stored = np.frombuffer(texture.buffer.read(), np.float32).reshape(-1, 4)
             assert stored[:len(texels)].tobytes() == texels.tobytes()
     finally:
         textures.release()
@@ -508,21 +505,23 @@ def test_the_arrays_are_the_textures_texels(gl_ctx: moderngl.Context, rng: np.ra
 
 def test_a_bvh_beyond_the_drivers_textures_is_refused(gl_ctx: moderngl.Context, rng: np.random.Generator,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    # 5000 triangles: 15000 texels, 4 rows (padded to 5: a power of two never is a texture's
-    # side); their nodes, 2 texels each, fill 2 rows (padded to 3).
+    # 5000 triangles: 15000 texels; their nodes (fewer than 5000), 2 texels each, fewer.
     bvh = build_bvh(soup(rng, 5000))
-    assert texture_rows(bvh.node_count, NODE_BYTES) <= 3
-    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 3)
-    with pytest.raises(FsglError, match=r"^the scene's BVH triangle array needs 4 texture rows of 4096 texels, more "
-                                        r"than this OpenGL driver's 3; use fewer triangles$"):
+    assert 2 * bvh.node_count < 14999
+    monkeypatch.setattr(bvh_module, "TEXELS_CAP", 14999)
+    with pytest.raises(FsglError, match=r"^the scene's BVH triangles needs 15000 texels; this OpenGL driver's "
+                                        r"buffer textures hold at most 14999 \(GL_MAX_TEXTURE_BUFFER_SIZE\)$"):
         bvh.upload(gl_ctx)
-    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 5)
+    monkeypatch.setattr(bvh_module, "TEXELS_CAP", 15000)
     bvh.upload(gl_ctx).release()
-    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 3)
-    check_triangle_count(gl_ctx, TEXTURE_WIDTH)  # 3 rows of triangles at most
-    with pytest.raises(FsglError, match=r"^the scene has 4097 triangles; this OpenGL driver's textures of 3 rows "
-                                        r"hold the BVH of at most 4096 triangles; use fewer triangles"):
-        check_triangle_count(gl_ctx, TEXTURE_WIDTH + 1)
+    check_triangle_count(gl_ctx, 5000)
+    with pytest.raises(FsglError, match=r"^the scene has 5001 triangles; this OpenGL driver's buffer textures of "
+                                        r"15000 texels hold the BVH of at most 5000 triangles; use fewer triangles"):
+        check_triangle_count(gl_ctx, 5001)
+    monkeypatch.setattr(bvh_module, "TEXELS_CAP", 1 << 12)  # a power of two, as llvmpipe's 2^27
+    check_triangle_count(gl_ctx, 1365)
+    with pytest.raises(FsglError, match=r"at most 1365 triangles"):
+        check_triangle_count(gl_ctx, 1366)
 
 
 def test_the_cluster_tree_visits_fewer_nodes_on_shadow_rays(gl_ctx: moderngl.Context, rng: np.random.Generator,

@@ -18,7 +18,7 @@ from fsgl.envmap import EnvironmentMap, SamplingTables, luminance
 from fsgl.passes.lighting import EnvironmentTextures, rgba_texture
 from fsgl.resources import ASSETS_DIR
 from fsgl.scene import Environment
-from fsgl.shared_constants import TABLE_WIDTH_BITS
+from fsgl.gl.texel_textures import never_power_of_two
 
 BAND_ROWS = (1, 2, 3, 7, None)  # None: the default, about TABLE_BAND_TEXELS texels a band
 
@@ -104,11 +104,11 @@ def test_the_textures_hold_the_map_and_its_tables(gl_ctx):
     textures = EnvironmentTextures(gl_ctx, envmap)
     tables = SamplingTables.of(envmap)
     try:
-        width = 1 << TABLE_WIDTH_BITS
         for texture, table in zip(textures.tables.values(), (tables.marginal_cdf, tables.conditional_cdf)):
-            # entry i at texel (i mod width, i div width) of the padded (texel_size) texture
-            texels = np.frombuffer(texture.read(), np.float32).reshape(texture.height, texture.width)
-            assert np.array_equal(texels[:, :width].ravel()[:table.size], table.ravel())
+            # entry i at texel i of the buffer texture (its count padded past a power of two)
+            texels = np.frombuffer(texture.buffer.read(), np.float32)
+            assert texture.texels == never_power_of_two(table.size) == texels.size
+            assert np.array_equal(texels[:table.size], table.ravel())
         texels = np.frombuffer(textures.texture.read(), np.float32).reshape(8, 16, 4)
         assert np.array_equal(texels[..., 3], tables.node_pdf) and np.array_equal(texels[..., :3], envmap.radiance)
     finally:

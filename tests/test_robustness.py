@@ -335,17 +335,16 @@ def test_bvh_bytes_per_triangle_match_the_renderers_check():
 
 
 def test_too_many_triangles_for_the_driver_fail_before_the_bvh_is_built(gl_ctx, monkeypatch):
-    # The 17M-triangle case at small scale: the limit is llvmpipe's 16384 texture rows in
-    # reality (22M triangles; tools/bench_big_mesh.py measures 5M, which fit). Lowered for
+    # The 50M-triangle case at small scale: the limit is llvmpipe's 2^27 buffer texels in
+    # reality (44M triangles; tools/bench_big_mesh.py measures 5M, which fit). Lowered for
     # the BVH alone: a driver's lower limit would stop the face normals first.
     sphere = trimesh.creation.icosphere(subdivisions=2)  # 320 triangles
-    monkeypatch.setattr(bvh_module, "TEXTURE_WIDTH", 256)  # 85 triangles (3 texels each) a row
-    monkeypatch.setattr(bvh_module, "TEXTURE_ROWS_CAP", 4)  # 3 usable rows: 256 triangles
+    monkeypatch.setattr(bvh_module, "TEXELS_CAP", 768)  # 3 texels a triangle: 256 triangles
 
     def no_build(triangles: np.ndarray) -> None:
         raise AssertionError("the BVH was built before the size check")
     monkeypatch.setattr(bvh_module, "build_bvh", no_build)
-    with pytest.raises(FsglError, match="has 320 triangles; .* textures of 4 rows hold the BVH of at most 256 "
+    with pytest.raises(FsglError, match="has 320 triangles; .* textures of 768 texels hold the BVH of at most 256 "
                                         "triangles; use fewer") as info:
         Renderer(scene_of(sphere), gl_ctx)
     one_line(str(info.value))

@@ -8,9 +8,9 @@
 The mesh is a procedural height field (a smooth wavy grid), written as binary PLY into a
 temporary folder and read back through ``fsgl.mesh.load_mesh`` as a scene file would.
 Each stage prints its wall time and the process's resident memory after it and at its
-peak (VmRSS / VmHWM of /proc/self/status; Linux only). The BVH goes into two textures
-of 4096 texels a row (their sizes are printed); beyond the driver's GL_MAX_TEXTURE_SIZE
-rows (llvmpipe: 16384, 22M triangles) uploading fails with fsgl's one-line error, and the
+peak (VmRSS / VmHWM of /proc/self/status; Linux only). The BVH goes into two buffer
+textures (their sizes in texels are printed); beyond the driver's GL_MAX_TEXTURE_BUFFER_SIZE
+texels (llvmpipe: 2^27, 44M triangles) uploading fails with fsgl's one-line error, and the
 Renderer refuses the scene before building the BVH (it stops at 8.4M triangles first, for
 the G-buffer's face normals in one storage block); the script reports both as the result
 of their stage. Then a Renderer renders 64x48 with brdf, M = 4 (--png: the image,
@@ -76,7 +76,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from fsgl.geometry import SceneGeometry
-    from fsgl.gl import create_headless_context
+    from fsgl.gl import buffer_textures, create_headless_context
     from fsgl.mesh import load_mesh
     from fsgl.scene import Environment, Scene, SceneObject, framing_camera
     from fsgl.visibility.bvh import build_bvh
@@ -100,10 +100,10 @@ def main() -> None:
         print(f"BVH: {bvh.node_count} nodes ({bvh.nodes.nbytes / 2**20:.0f} MiB), "
               f"triangles {bvh.triangles.nbytes / 2**20:.0f} MiB, depth {bvh.depth}")
         ctx = create_headless_context()
-        print(f"{ctx.info['GL_RENDERER']}: textures of at most {ctx.info['GL_MAX_TEXTURE_SIZE']} rows")
+        print(f"{ctx.info['GL_RENDERER']}: buffer textures of at most {buffer_textures.max_texels(ctx)} texels")
         textures = stage("BVH upload", lambda: bvh.upload(ctx))
         if textures is not None:
-            print(f"BVH textures: nodes {textures.nodes.size}, triangles {textures.triangles.size} texels")
+            print(f"BVH textures: nodes {textures.nodes.texels}, triangles {textures.triangles.texels} texels")
             textures.release()
         bvh = geometry = None  # freed before the Renderer stage
 

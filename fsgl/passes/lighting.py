@@ -14,12 +14,13 @@ from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import (BINDING_LIGHTS, TEXTURE_UNITS, UNIT_EDGE_MASK, UNIT_ENV_CONDITIONAL, UNIT_ENV_GUIDES,
                               UNIT_ENV_IMPORTANCE, UNIT_ENV_MARGINAL, UNIT_ENV_PRODUCT, UNIT_ENV_TEXELS)
 from fsgl.gl.shaders import IncludeFile
+from fsgl.gl.buffer_textures import BufferTexture
 from fsgl.gl.texel_textures import texel_texture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.lights import Light, light_records
 from fsgl.product_tables import BlockSummary, ProductTables, cached_product_tables
 from fsgl.passes.camera_uniforms import set_camera_uniforms
-from fsgl.shared_constants import CDF_GUIDE_CELLS, TABLE_WIDTH_BITS
+from fsgl.shared_constants import CDF_GUIDE_CELLS
 from fsgl.passes.gbuffer import GBuffer
 from fsgl.passes.gbuffer_layout import LAYOUT
 from fsgl.passes.pixel_mask import FULLSCREEN_CORNERS, PixelMask
@@ -34,22 +35,10 @@ DIFFUSE_TABLES = ("row_cdfs", "row_guides", "column_guides", "block_cdfs", "bloc
 UPLOAD_BAND_TEXELS = 1 << 20  # the RGBA texture is written in bands of this many texels (16 MiB)
 
 
-def table_texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
-    """A float32 table as an R32F texture of 2^TABLE_WIDTH_BITS texels a row, entry i at
-    texel (i mod width, i div width), read with texelFetch (glsl/lighting/env_sampling.glsl:
-    table_entry): llvmpipe fetches a texel for all SIMD lanes of a shader at once and loads
-    a storage buffer's entries lane by lane."""
-    width = 1 << TABLE_WIDTH_BITS
-    values = np.ascontiguousarray(array, np.float32).ravel()
-    full, rest = divmod(len(values), width)
-    texture = texel_texture(ctx, width, full + (rest > 0), 1, "f4")
-    if full:  # the whole rows from the table itself: no host copy of a large map's tables
-        texture.write(values[:full * width], viewport=(0, 0, width, full))
-    if rest or not full:
-        last = np.zeros(width, np.float32)
-        last[:rest] = values[full * width:]
-        texture.write(last, viewport=(0, full, width, 1))
-    return texture
+def table_texture(ctx: moderngl.Context, array: np.ndarray) -> BufferTexture:
+    """A float32 table as an R32F buffer texture, entry i at texel i, read with texelFetch
+    (glsl/lighting/env_sampling.glsl: table_entry; fsgl/gl/buffer_textures.py says why)."""
+    return BufferTexture(ctx, np.asarray(array, np.float32).ravel(), 1, "an environment sampling table")
 
 
 class EnvironmentTextures:

@@ -9,11 +9,12 @@ bvh_build.py says how). The traversal pushes at most one sibling per level, so i
 of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never overflows (the shader writes one slot
 past the top unconditionally).
 
-GPU layout: two textures read with texelFetch, of ``TEXTURE_WIDTH`` texels a row (item
-texel t at (t mod width, t div width)): the nodes RGBA32UI, the triangles RGBA32F (integers
-stored bit for bit, ``intBitsToFloat``). Textures, not storage buffers: llvmpipe fetches a
-storage buffer lane by lane, a texel with one gather for all 8 lanes, and shadow rays run
-1.3-1.8x as fast (tools/bench_bvh.py, docs/guide/benchmarks.md).
+GPU layout: two buffer textures read with texelFetch (fsgl/gl/buffer_textures.py), an
+item's texels one after another: the nodes RGBA32UI, the triangles RGBA32F (integers bit for bit,
+``intBitsToFloat``). Textures, not storage buffers: llvmpipe fetches a storage buffer lane
+by lane, a texel with one gather for all 8 lanes, and shadow rays run 1.3-1.8x as fast
+(tools/bench_bvh.py, docs/guide/benchmarks.md); buffer textures, not 2D ones of 4096 texels
+a row (with the sampling tables: 0.82-0.87x the lighting pass's time, docs/guide/benchmarks.md).
 
 ``nodes`` (unit ``UNIT_BVH_NODES``): 2 texels per interior node, node 0 the root, one per
 child: its box quantised to 16 bits a plane on the scene's grid, and its reference::
@@ -48,17 +49,15 @@ ready for Möller–Trumbore::
 Degenerate triangles (``degenerate_triangles``) get zero edges: their determinant is then
 exactly 0 for every ray, and the shader rejects them.
 
-Size: a texture has at most GL_MAX_TEXTURE_SIZE rows (llvmpipe: 16384), and its rows are
-padded so that their count is never a power of two (fsgl/gl/texel_textures.py: one shader
-variant for every scene). llvmpipe's textures thus hold the BVH of 22M triangles (the
-triangle texture, 3 texels per triangle, fills first); a scene above that is refused with a
-one-line error before its BVH is built (``check_triangle_count``). (The Renderer stops a
-scene at 8.4M first: the G-buffer's face normals, 16 bytes each, must fit one storage
-block, fsgl/passes/gbuffer.py.)
+Size: a buffer texture has at most GL_MAX_TEXTURE_BUFFER_SIZE texels (llvmpipe: 2^27), and
+its texel count is never a power of two (one shader variant for every scene). llvmpipe's
+buffer textures thus hold the BVH of 44M triangles (the triangle texture, 3 texels per
+triangle, fills first); a scene above that is refused with a one-line error before its BVH
+is built (``check_triangle_count``). (The Renderer stops a scene at 8.4M first: the
+G-buffer's face normals, 16 bytes each, must fit one storage block, fsgl/passes/gbuffer.py.)
 
-GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_STACK_SIZE``, ``BVH_LEAF_COUNT_BITS`` and
-``BVH_TEXTURE_WIDTH_BITS`` must equal the constants here (a test checks); the texture units
-are fsgl/gl/bindings.py's.
+GLSL side: ``glsl/visibility/bvh.glsl``. Its ``BVH_STACK_SIZE`` and ``BVH_LEAF_COUNT_BITS``
+must equal the constants here (a test checks); the texture units are fsgl/gl/bindings.py's.
 """
 
 from __future__ import annotations
@@ -72,10 +71,11 @@ from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
 from fsgl.gl import ShaderLoader
 from fsgl.gl.bindings import UNIT_BVH_NODES, UNIT_BVH_TRIANGLES
+from fsgl.gl import buffer_textures
+from fsgl.gl.buffer_textures import BufferTexture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.texture_atlas import AtlasBuffers
 from fsgl.visibility.bvh_alpha import CoverageTables
-from fsgl.gl.texel_textures import never_power_of_two
 from fsgl.visibility.bvh_build import Level, half_area, split_levels
 from fsgl.visibility.interface import VisibilityOptions
 
@@ -97,22 +97,15 @@ NODE_BYTES = 32           # 8 uint32 words per interior node
 TEXEL_BYTES = 16          # RGBA32F, RGBA32UI
 GRID_SPAN = 65530         # grid steps across the scene's box (a plane is 16 bits, with margins)
 GRID_MIN_STEP = 1e-30     # a flat axis' step: a normal float32, so that no driver flushes it
-TEXTURE_WIDTH_BITS = 12   # glsl/visibility/bvh.glsl: texels a row, 4096 (a node never spans two)
-TEXTURE_WIDTH = 1 << TEXTURE_WIDTH_BITS
-# The most texture rows even where the driver allows more; None: the driver's limit alone.
-# Tests lower it to refuse a small scene.
-TEXTURE_ROWS_CAP: int | None = None
+TEXELS_PER_TRIANGLE = TRIANGLE_BYTES // TEXEL_BYTES
+# The most texels of one BVH texture even where the driver allows more; None: the driver's
+# limit alone. Tests lower it to refuse a small scene.
+TEXELS_CAP: int | None = None
 
 
-def max_texture_rows(ctx: moderngl.Context) -> int:
-    """The most rows of one BVH texture on ``ctx``."""
-    limits = [r for r in (int(ctx.info.get("GL_MAX_TEXTURE_SIZE") or 0), TEXTURE_ROWS_CAP) if r]
-    return min(limits) if limits else 1 << 30
-
-
-def texture_rows(item_count: int, item_bytes: int) -> int:
-    """Rows of TEXTURE_WIDTH texels that ``item_count`` items of ``item_bytes`` fill."""
-    return max(1, -(-item_count * (item_bytes // TEXEL_BYTES) // TEXTURE_WIDTH))
+def max_texels(ctx: moderngl.Context) -> int:
+    """The most texels of one BVH texture on ``ctx``."""
+    return min(limit for limit in (buffer_textures.max_texels(ctx), TEXELS_CAP) if limit)
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,8 +113,8 @@ class BvhTextures:
     """The BVH's two textures on one GL context, and its cut-out surfaces' coverage tables
     where the scene has any (fsgl/visibility/bvh_alpha.py)."""
 
-    nodes: moderngl.Texture
-    triangles: moderngl.Texture
+    nodes: BufferTexture
+    triangles: BufferTexture
     grid: BoxGrid  # of the nodes' box planes (module docstring)
     coverage: AtlasBuffers | None = None
     uses_shadow_offset = False  # rays start their triangle's own offset off it (G-buffer material.w)
@@ -146,22 +139,6 @@ class BvhTextures:
         self.triangles.release()
         if self.coverage is not None:
             self.coverage.release()
-
-
-def _texture(ctx: moderngl.Context, array: np.ndarray) -> moderngl.Texture:
-    """``array`` (float32 or uint32, a multiple of 4 words an item) as the texels of a
-    TEXTURE_WIDTH-wide texture of its type, written in place (whole rows, then the last
-    row's part): no padded copy."""
-    texels = array.reshape(-1, 4)
-    full, rest = divmod(len(texels), TEXTURE_WIDTH)
-    rows = never_power_of_two(texture_rows(len(texels), TEXEL_BYTES))
-    texture = ctx.texture((TEXTURE_WIDTH, rows), 4, dtype={np.float32: "f4", np.uint32: "u4"}[array.dtype.type])
-    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    if full:
-        texture.write(texels[:full * TEXTURE_WIDTH], viewport=(0, 0, TEXTURE_WIDTH, full))
-    if rest:
-        texture.write(texels[full * TEXTURE_WIDTH:], viewport=(0, full, rest, 1))
-    return texture
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,17 +188,11 @@ class Bvh:
         return self.triangles[:, 0, 3].view(np.int32)
 
     def upload(self, ctx: moderngl.Context, coverage: CoverageTables | None = None) -> BvhTextures:
-        """Copy both arrays into textures on ``ctx`` (and ``coverage``'s tables, whose
+        """Copy both arrays into buffer textures on ``ctx`` (and ``coverage``'s tables, whose
         records this BVH was built with); bind them with ``bind()``."""
-        limit = max_texture_rows(ctx)
-        for name, array, item_bytes in (("node", self.nodes, NODE_BYTES), ("triangle", self.triangles, TRIANGLE_BYTES)):
-            rows = texture_rows(len(array), item_bytes)
-            if never_power_of_two(rows) > limit:
-                raise FsglError(f"the scene's BVH {name} array needs {rows} texture rows of {TEXTURE_WIDTH} texels, "
-                                f"more than this OpenGL driver's {limit}; use fewer triangles")
-        nodes = _texture(ctx, self.nodes)
+        nodes = BufferTexture(ctx, self.nodes.reshape(-1), 4, "the scene's BVH nodes", max_texels(ctx))
         try:
-            triangles = _texture(ctx, self.triangles)
+            triangles = BufferTexture(ctx, self.triangles.reshape(-1), 4, "the scene's BVH triangles", max_texels(ctx))
         except BaseException:
             nodes.release()
             raise
@@ -238,15 +209,14 @@ def build(ctx: moderngl.Context, loader: ShaderLoader, geometry: SceneGeometry,
 
 
 def check_triangle_count(ctx: moderngl.Context, count: int) -> None:
-    """Refuse a scene whose BVH would not fit the driver's textures, before spending the time
-    and memory to build it: its triangle texture (3 texels a triangle; the nodes, fewer than
-    one a triangle, take 2 each) must fit GL_MAX_TEXTURE_SIZE rows (llvmpipe: 22M triangles)."""
-    limit = max_texture_rows(ctx)
-    if never_power_of_two(texture_rows(count, TRIANGLE_BYTES)) > limit:
-        usable = limit if limit & (limit - 1) else limit - 1  # rows whose padded count fits
-        most = usable * TEXTURE_WIDTH // (TRIANGLE_BYTES // TEXEL_BYTES)
-        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's textures of {limit} rows "
-                        f"hold the BVH of at most {most} triangles; use fewer triangles (or a GPU driver)")
+    """Refuse a scene whose BVH would not fit the driver's buffer textures, before spending
+    the time and memory to build it: its triangle texture (3 texels a triangle; the nodes,
+    fewer than one a triangle, take 2 each) must fit (llvmpipe: 44M triangles)."""
+    limit = max_texels(ctx)
+    if count * TEXELS_PER_TRIANGLE > limit:  # 3 count is never a power of two: it is not padded
+        raise FsglError(f"the scene has {count} triangles; this OpenGL driver's buffer textures of {limit} texels "
+                        f"hold the BVH of at most {limit // TEXELS_PER_TRIANGLE} triangles; use fewer triangles "
+                        f"(or a GPU driver)")
 
 
 def build_bvh(triangles: np.ndarray, coverage_records: np.ndarray | None = None) -> Bvh:

@@ -3,19 +3,18 @@
 // same); numpy twin: SamplingTables in fsgl/envmap.py. The density at the texels is the
 // alpha of env_texels (common/envmap.glsl). A cell between four texels is chosen by the
 // tables, then the point inside it from the cell's bilinear density. Needs common/envmap.glsl.
-// The tables are R32F textures of 2^TABLE_WIDTH_BITS texels a row, entry i at texel
-// (i mod width, i div width) (fsgl/passes/lighting.py: table_texture): llvmpipe fetches a
-// texel for all SIMD lanes at once, where it loads a storage buffer's entries lane by lane.
+// The tables are R32F buffer textures, entry i at texel i (fsgl/passes/lighting.py:
+// table_texture; fsgl/gl/buffer_textures.py says why not 2D textures or storage buffers).
 #include "../common/cdf_search.glsl"
 
-layout(binding = UNIT_ENV_MARGINAL) uniform sampler2D env_marginal_table;
-layout(binding = UNIT_ENV_CONDITIONAL) uniform sampler2D env_conditional_table;
+layout(binding = UNIT_ENV_MARGINAL) uniform samplerBuffer env_marginal_table;
+layout(binding = UNIT_ENV_CONDITIONAL) uniform samplerBuffer env_conditional_table;
 // The searches' guides (fsgl/cdf_guide.py), CDF_GUIDE_CELLS + 1 entries each: the marginal
 // CDF's, then each row's conditional's.
-layout(binding = UNIT_ENV_GUIDES) uniform sampler2D env_guide_table;
+layout(binding = UNIT_ENV_GUIDES) uniform samplerBuffer env_guide_table;
 
-float table_entry(sampler2D table, int i) {
-    return texelFetch(table, ivec2(i & ((1 << TABLE_WIDTH_BITS) - 1), i >> TABLE_WIDTH_BITS), 0).r;
+float table_entry(samplerBuffer table, int i) {
+    return texelFetch(table, i).r;
 }
 float env_marginal_cdf(int i) { return table_entry(env_marginal_table, i); }
 float env_conditional_cdf(int i) { return table_entry(env_conditional_table, i); }

@@ -9,7 +9,7 @@
 // ProductTables.packed: block probabilities (from 0), then the tables at ProductTables.offsets:
 // the blocks' row CDFs, their guides and the column searches', the bins' block CDFs and
 // their guides (fsgl/cdf_guide.py), the light blocks, their directions, the power.
-layout(binding = UNIT_ENV_PRODUCT) uniform sampler2D env_product_table;  // as env_sampling.glsl's tables
+layout(binding = UNIT_ENV_PRODUCT) uniform samplerBuffer env_product_table;  // as env_sampling.glsl's tables
 float env_product(int i) { return table_entry(env_product_table, i); }
 uniform ivec2 product_blocks;   // (rows, columns) of blocks
 uniform int product_bins;       // normal bins a side of the octahedral square

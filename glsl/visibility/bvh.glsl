@@ -12,12 +12,11 @@
 #include "../common/random.glsl"
 #include "../common/atlas.glsl"
 
-// Keep these three in sync with fsgl/visibility/bvh.py (tests/test_bvh.py checks them).
+// Keep these two in sync with fsgl/visibility/bvh.py (tests/test_bvh.py checks them).
 // The texture units are fsgl/gl/bindings.py's (defined in every program).
 #define BVH_STACK_SIZE 32
 #define BVH_LEAF_COUNT_BITS 3
 #define BVH_LEAF_COUNT_MASK ((1 << BVH_LEAF_COUNT_BITS) - 1)
-#define BVH_TEXTURE_WIDTH_BITS 12
 
 const int BVH_DONE = 0x7fffffff;  // "node" after the last pop: the traversal is over
 
@@ -30,22 +29,18 @@ int bvh_visited_nodes, bvh_tested_triangles;
 #define BVH_COUNT(counter)
 #endif
 
-// Both arrays are textures of 2^BVH_TEXTURE_WIDTH_BITS texels a row, item texel t at
-// (t mod width, t div width): llvmpipe gathers a texel for all SIMD lanes at once, where
-// it would fetch a storage buffer lane by lane (1.3-1.8x the rays per second).
-layout(binding = UNIT_BVH_NODES) uniform usampler2D bvh_nodes;         // 2 texels a node
-layout(binding = UNIT_BVH_TRIANGLES) uniform sampler2D bvh_triangles;  // 3 texels a triangle
+// Both arrays are buffer textures, item texel t at texel t: llvmpipe gathers a texel for
+// all SIMD lanes at once, where it would fetch a storage buffer lane by lane (1.3-1.8x the
+// rays per second), and a buffer texture's texel without a 2D texture's per-lane strides.
+layout(binding = UNIT_BVH_NODES) uniform usamplerBuffer bvh_nodes;         // 2 texels a node
+layout(binding = UNIT_BVH_TRIANGLES) uniform samplerBuffer bvh_triangles;  // 3 texels a triangle
 uniform vec3 bvh_grid_origin, bvh_grid_step;  // of the nodes' 16-bit box planes
-
-ivec2 bvh_texel_position(int t) {
-    return ivec2(t & ((1 << BVH_TEXTURE_WIDTH_BITS) - 1), t >> BVH_TEXTURE_WIDTH_BITS);
-}
 
 // Child k (0 or 1) of interior node `node`: the grid coordinates of its box's planes,
 // rounded outward, and its reference. One texel a child, half the fetches of float boxes
 // (1.1x the rays a second).
 void bvh_child(int node, int k, out vec3 q_lo, out vec3 q_hi, out int ref) {
-    uvec4 t = texelFetch(bvh_nodes, bvh_texel_position(2 * node + k), 0);
+    uvec4 t = texelFetch(bvh_nodes, 2 * node + k);
     q_lo = vec3(uvec3(t.x, t.x >> 16, t.y) & 0xffffu);
     q_hi = vec3(uvec3(t.y >> 16, t.z, t.z >> 16) & 0xffffu);
     ref = int(t.w);
@@ -53,7 +48,7 @@ void bvh_child(int node, int k, out vec3 q_lo, out vec3 q_hi, out int ref) {
 
 // Word k (0, 1, 2) of stored triangle j: (v0, id), (e1, 0), (e2, 0).
 vec4 bvh_triangle_word(int j, int k) {
-    return texelFetch(bvh_triangles, bvh_texel_position(3 * j + k), 0);
+    return texelFetch(bvh_triangles, 3 * j + k);
 }
 
 // |dir| components below this are replaced by it (with their sign): 1/dir stays finite
