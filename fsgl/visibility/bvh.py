@@ -6,8 +6,8 @@ Python loops over tree levels only; ranges of at most ``LEAF_SIZE`` triangles be
 leaves. Here the boxes are computed bottom-up, level by level, and the nodes are stored in
 depth-first order. Depth bound: no interior node is deeper than ``MAX_DEPTH`` (root = 0;
 bvh_build.py says how). The traversal pushes at most one sibling per level, so its stack
-of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never overflows (the shader writes one slot
-past the top unconditionally).
+of ``BVH_STACK_SIZE = MAX_DEPTH + 1`` entries never overflows (its top 4 entries live in
+variables, the rest in an array: glsl/visibility/bvh.glsl, BvhStack).
 
 GPU layout: two buffer textures read with texelFetch (fsgl/gl/buffer_textures.py), an
 item's texels one after another: the nodes RGBA32UI, the triangles RGBA32F (integers bit for bit,

@@ -149,6 +149,54 @@ bool bvh_blocks(float coverage, vec2 uv) {
 void bvh_rays_begin(uint key) {}
 #endif
 
+// The traversal's stack of postponed siblings: the top BVH_STACK_REGISTERS entries in
+// variables (r0 the top), the deeper ones in an array. llvmpipe stores to and loads from a
+// dynamically indexed array lane by lane; the variables shift with one select per entry
+// for all lanes, and the array is touched only in loops that no lane enters unless one
+// of them holds more than BVH_STACK_REGISTERS entries (rare: the nodes' depth is bounded
+// but a ray postpones few siblings at a time). 0.90-0.95x the lighting pass's time with
+// 4 variables, against the array alone; 2 and 8 were slower than 4 (docs/guide/benchmarks.md).
+const int BVH_STACK_REGISTERS = 4;  // the shader's own: Python does not need it
+struct BvhStack {
+    int size;            // entries, registers and array together
+    int r0, r1, r2, r3;  // entries size-1, size-2, size-3, size-4 (where they exist)
+};
+int bvh_stack_deep[BVH_STACK_SIZE - BVH_STACK_REGISTERS];  // entry i < size - 4 at index i
+
+// Push `ref` where `push` holds (branch-free: every lane runs it, masked by `push`).
+void bvh_stack_push(inout BvhStack s, bool push, int ref) {
+    bool spill = push && s.size >= BVH_STACK_REGISTERS;
+    while (spill) {  // skipped unless a lane spills
+        bvh_stack_deep[s.size - BVH_STACK_REGISTERS] = s.r3;
+        break;
+    }
+    if (push) {
+        s.r3 = s.r2;
+        s.r2 = s.r1;
+        s.r1 = s.r0;
+        s.r0 = ref;
+        s.size += 1;
+    }
+}
+
+// The top entry, removed, where `pop` holds; BVH_DONE for an empty stack.
+int bvh_stack_pop(inout BvhStack s, bool pop) {
+    int top = s.size > 0 ? s.r0 : BVH_DONE;
+    pop = pop && s.size > 0;
+    if (pop) {
+        s.r0 = s.r1;
+        s.r1 = s.r2;
+        s.r2 = s.r3;
+    }
+    bool refill = pop && s.size > BVH_STACK_REGISTERS;
+    while (refill) {  // skipped unless a lane's array holds an entry
+        s.r3 = bvh_stack_deep[s.size - BVH_STACK_REGISTERS - 1];
+        break;
+    }
+    s.size -= pop ? 1 : 0;
+    return top;
+}
+
 // The one traversal behind both queries. Callers pass a constant any_hit, so after
 // inlining the compiler drops the branches of the other mode. Returns the stored index
 // of the hit triangle (or -1); t_hit is its distance (tmax when nothing was hit).
@@ -157,16 +205,16 @@ void bvh_rays_begin(uint key) {}
 // if for all lanes (masked); only loops are left early, once no lane remains in them.
 // Hence (Aila & Laine 2009, "while-while") an inner loop walks interior nodes until the
 // ray reaches a leaf, and only then are triangles tested, so the lanes enter the leaf
-// loop together instead of each paying for the others' leaves at every node; and each
-// inner step writes the stack once, unconditionally, instead of in a branch.
+// loop together instead of each paying for the others' leaves at every node; and the
+// stack's top lives in variables (BvhStack).
 int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) {
     BvhSlabs slabs = bvh_slabs(origin, bvh_inverse_direction(dir));
     float best = tmax;
     int hit = -1;
     // Postponed siblings: at an interior node of depth d at most d wait here, and the
-    // builder keeps d <= BVH_STACK_SIZE - 1, so even the unconditional write is in bounds.
-    int stack[BVH_STACK_SIZE];
-    int sp = 0;
+    // builder keeps d <= BVH_STACK_SIZE - 1, so a spill's index, size - 4 <= d - 4, is in
+    // bounds.
+    BvhStack stack = BvhStack(0, BVH_DONE, BVH_DONE, BVH_DONE, BVH_DONE);
     int node = 0;  // interior: 0 <= node < BVH_DONE; a leaf: node < 0
 #if defined(BVH_ALPHA) && BVH_ALPHA
     bvh_alpha_query = pcg_next(bvh_alpha_state);  // a "blend" surface's decisions, for this query
@@ -187,13 +235,11 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
             // Nearer child first (for closest hits it shrinks best sooner), the other later.
             bool both = near0 >= 0.0 && near1 >= 0.0;
             bool swap = near1 < near0;
-            stack[sp] = swap ? ref0 : ref1;  // kept only if both were hit
-            sp += both ? 1 : 0;
-            if (near0 < 0.0 && near1 < 0.0) {
-                node = sp > 0 ? stack[--sp] : BVH_DONE;
-            } else {
-                node = both ? (swap ? ref1 : ref0) : (near0 >= 0.0 ? ref0 : ref1);
-            }
+            bvh_stack_push(stack, both, swap ? ref0 : ref1);
+            bool neither = near0 < 0.0 && near1 < 0.0;
+            int next = both ? (swap ? ref1 : ref0) : (near0 >= 0.0 ? ref0 : ref1);
+            int popped = bvh_stack_pop(stack, neither);
+            node = neither ? popped : next;
         }
         if (node == BVH_DONE) break;
         int code = ~node;
@@ -237,7 +283,7 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
         }
 #endif
         if (any_hit && hit >= 0) break;
-        node = sp > 0 ? stack[--sp] : BVH_DONE;
+        node = bvh_stack_pop(stack, true);
     }
     t_hit = best;
     return hit;
