@@ -130,25 +130,32 @@ class EnvironmentMap:
 class MapLimits:
     """The largest environment map a GL context takes.
 
-    The map is an RGBA32F texture (at most ``max_width`` texels wide), and its conditional
-    CDF, (H − 1) × (W + 1) float32 (counted as H × (W + 1)), one storage block
-    (fsgl/passes/lighting.py). Beyond either, drivers fail or read zeros (llvmpipe: 16384
-    wide, 128 MiB, so at most 4096 × 2048 after halving: 8192 × 4096 misses the block by
-    16 KiB). These are the only limits on a map's size: on the host, beyond the radiance
-    itself, a map kept whole needs its float32 tables (conditional CDF and node pdf, 8
-    bytes a texel) plus bands of about TABLE_BAND_TEXELS texels (SamplingTables.of, the
-    upload in bands): 1040 MiB for 16384 × 8192 (tools/bench_envmap_memory.py).
+    The map's W × H texels and its conditional CDF ((H − 1) × (W + 1) float32, fewer) are
+    buffer textures (fsgl/passes/lighting.py) of at most ``max_texels`` texels each
+    (GL_MAX_TEXTURE_BUFFER_SIZE; llvmpipe 2^27: 16384 × 8192 exactly). ``max_width`` and
+    ``max_block_bytes`` are the limits of the map when it was a 2D texture and its CDF a
+    storage block (llvmpipe: 16384 wide, 128 MiB, so at most 4096 × 2048 after halving);
+    kept, so that llvmpipe still averages a larger map down rather than upload 2 GiB for it.
+    These are the only limits on a map's size: on the host, beyond the radiance itself, a
+    map kept whole needs its float32 tables (conditional CDF and node pdf, 8 bytes a texel)
+    plus bands of about TABLE_BAND_TEXELS texels (SamplingTables.of, the upload in bands):
+    1040 MiB for 16384 × 8192 (tools/bench_envmap_memory.py).
     """
 
     max_width: int
     max_block_bytes: int
+    max_texels: int = 1 << 62  # no buffer-texture limit unless given
 
     @staticmethod
     def of(ctx: Any) -> "MapLimits":
-        return MapLimits(int(ctx.info["GL_MAX_TEXTURE_SIZE"]), int(ctx.info["GL_MAX_SHADER_STORAGE_BLOCK_SIZE"]))
+        from fsgl.gl.buffer_textures import max_texels  # GL only where a context is at hand
+        return MapLimits(int(ctx.info["GL_MAX_TEXTURE_SIZE"]), int(ctx.info["GL_MAX_SHADER_STORAGE_BLOCK_SIZE"]),
+                         max_texels(ctx))
 
     def fits(self, height: int) -> bool:
-        return 2 * height <= self.max_width and height * (2 * height + 1) * 4 <= self.max_block_bytes
+        width = 2 * height
+        return (width <= self.max_width and height * (width + 1) * 4 <= self.max_block_bytes
+                and width * height <= self.max_texels)  # (H - 1)(W + 1) < W H: the CDF fits too
 
     def fitting_height(self, height: int) -> int:
         """``height`` halved (rounding up) until a map of that height fits."""
@@ -189,7 +196,8 @@ def read_radiance(path: Path, limits: MapLimits | None = None) -> np.ndarray:
         assert limits is not None
         warnings.warn(f"{path}: a {image.width}x{image.height} map exceeds this OpenGL driver's limits "
                       f"(textures {limits.max_width} wide, storage blocks of "
-                      f"{limits.max_block_bytes / 2**20:.0f} MiB); averaged down to {2 * height}x{height}",
+                      f"{limits.max_block_bytes / 2**20:.0f} MiB, buffer textures of {limits.max_texels} texels); "
+                      f"averaged down to {2 * height}x{height}",
                       stacklevel=3)
     return radiance
 

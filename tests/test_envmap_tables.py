@@ -96,8 +96,8 @@ def test_the_textures_hold_the_map_and_its_tables(gl_ctx):
     rng = np.random.default_rng(6)
     rgb, alpha = rng.random((7, 14, 3), dtype=np.float32), rng.random((7, 14), dtype=np.float32)
     for band_rows in (1, 3, 7, None):  # 3: bands of 3, 3 and 1 rows
-        texture = rgba_texture(gl_ctx, rgb, alpha, band_rows)
-        texels = np.frombuffer(texture.read(), np.float32).reshape(7, 14, 4)
+        texture = rgba_texture(gl_ctx, rgb, alpha, band_rows)  # texel (r, c) at r W + c, not padded
+        texels = np.frombuffer(texture.buffer.read(), np.float32).reshape(7, 14, 4)
         texture.release()
         assert np.array_equal(texels, np.concatenate([rgb, alpha[..., None]], axis=2)), band_rows
     envmap = EnvironmentMap(rng.random((8, 16, 3), dtype=np.float32))
@@ -109,7 +109,7 @@ def test_the_textures_hold_the_map_and_its_tables(gl_ctx):
             texels = np.frombuffer(texture.buffer.read(), np.float32)
             assert texture.texels == never_power_of_two(table.size) == texels.size
             assert np.array_equal(texels[:table.size], table.ravel())
-        texels = np.frombuffer(textures.texture.read(), np.float32).reshape(8, 16, 4)
+        texels = np.frombuffer(textures.texture.buffer.read(), np.float32).reshape(8, 16, 4)
         assert np.array_equal(texels[..., 3], tables.node_pdf) and np.array_equal(texels[..., :3], envmap.radiance)
     finally:
         textures.release()

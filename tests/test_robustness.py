@@ -235,6 +235,9 @@ def test_map_too_big_for_the_driver_is_averaged_down(tmp_path):
     # The storage block of the conditional CDF, H x (W + 1) float32, limits too; a height
     # that halves unevenly gets blocks of unequal size, each averaged.
     assert MapLimits(1 << 14, 128 << 20).fitting_height(4096) == 2048  # 8192x4096 misses by 16 KiB
+    # The map's buffer texture of W x H texels within the driver's limit (16384 x 8192 = 2^27).
+    assert MapLimits(1 << 16, 1 << 40, 1 << 27).fits(8192)
+    assert MapLimits(1 << 16, 1 << 40, (1 << 27) - 1).fitting_height(8192) == 4096
     odd = write_oiio(tmp_path / "odd.exr", np.ones((10, 20, 3), np.float32))
     with pytest.warns(UserWarning, match="averaged down to 10x5"):
         np.testing.assert_allclose(read_radiance(odd, MapLimits(10, 1 << 30)), 1.0)

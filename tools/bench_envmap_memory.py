@@ -8,10 +8,9 @@ and of fs-product's tables (ProductTables).
 PYTHONPATH pointing at an older checkout measures that one.)
 
 The map is synthetic float32 radiance already in memory: a smooth sky with a small sun.
-llvmpipe takes neither a 2 GiB RGBA32F texture nor a 512 MiB storage block, so the
-textures are made on a stand-in context that reports a driver keeping any map whole
-(MapLimits.of it fits) and receives the texture and buffer data as a driver does: it
-reads them where they lie and keeps nothing. What this measures is thus the host side:
+llvmpipe does not take a map of 2 GiB (MapLimits), so the buffer textures are made on a
+stand-in context that reports a driver keeping any map whole (MapLimits.of it fits) and
+receives their data as a driver does: it reads them where they lie and keeps nothing. What this measures is thus the host side:
 building the tables and the arrays the upload passes. Printed: the wall time, the peak of
 tracemalloc (numpy's and Python's allocations) and the growth of the resident peak
 (VmHWM of /proc/self/status, reset once the map is made; Linux), both beyond the map.
@@ -34,26 +33,29 @@ T = TypeVar("T")
 BAND_ROWS = 256  # the synthetic map is made in bands of rows: no whole-map temporaries
 
 
-class StandInTexture:
-    def __init__(self, size: tuple[int, int], components: int, data: Any = None) -> None:
-        self.size, self.components, self.bytes_written = size, components, 0
-        self.filter: tuple[int, int] | None = None
-        if data is not None:
-            self.write(data)
+class StandInBuffer:
+    def __init__(self, reserve: int) -> None:
+        self.nbytes, self.bytes_written, self.glo = reserve, 0, 0
 
-    def write(self, data: Any, viewport: tuple[int, ...] | None = None) -> None:
+    def write(self, data: Any, offset: int = 0) -> None:
         self.bytes_written += memoryview(data).nbytes
 
     def release(self) -> None:
         pass
 
 
-class StandInBuffer:
-    def __init__(self, data: Any) -> None:
-        self.nbytes = memoryview(data).nbytes
+class StandInGlCalls:
+    """fsgl.gl.buffer_textures' GL functions, doing nothing (a texture name of 1)."""
 
-    def release(self) -> None:
-        pass
+    @staticmethod
+    def create(target: int, count: int, name: Any) -> None:
+        name._obj.value = 1  # ctypes.byref(c_uint)
+
+    @staticmethod
+    def get_integer(what: int, value: Any) -> None:
+        value._obj.value = (1 << 31) - 1  # GL_MAX_TEXTURE_BUFFER_SIZE: no limit
+
+    attach = bind_unit = delete = staticmethod(lambda *args: None)
 
 
 class StandInContext:
@@ -61,11 +63,12 @@ class StandInContext:
 
     info = {"GL_MAX_TEXTURE_SIZE": 1 << 16, "GL_MAX_SHADER_STORAGE_BLOCK_SIZE": 1 << 34}
 
-    def texture(self, size: tuple[int, int], components: int, data: Any = None, dtype: str = "f1") -> StandInTexture:
-        return StandInTexture(size, components, data)
+    def __init__(self) -> None:
+        from fsgl.gl import buffer_textures
+        buffer_textures._calls[self] = StandInGlCalls()  # type: ignore[index]
 
-    def buffer(self, data: Any) -> StandInBuffer:
-        return StandInBuffer(data)
+    def buffer(self, reserve: int) -> StandInBuffer:
+        return StandInBuffer(reserve)
 
 
 def sky_with_sun(height: int) -> np.ndarray:
@@ -114,9 +117,8 @@ def main() -> None:
     print(f"map {envmap.width}x{envmap.height}: {gib:.2f} GiB of radiance", flush=True)
     exact_peak = reset_peak_memory()
     textures, seconds, traced_peak, rss_growth = measured(lambda: EnvironmentTextures(ctx, envmap))  # type: ignore[arg-type]
-    texture = textures.texture
-    assert texture.bytes_written == envmap.width * envmap.height * 16, "the texture was not written whole"
-    buffers = sum(buffer.nbytes for buffer in textures.buffers.values()) / 2**20
+    assert textures.texture.buffer.bytes_written == envmap.width * envmap.height * 16, "the map was not written whole"
+    buffers = sum(table.buffer.nbytes for table in textures.tables.values()) / 2**20
     note = "" if exact_peak else " (VmHWM not reset: includes making the map)"
     print(f"EnvironmentTextures {seconds:6.2f} s   tracemalloc peak {traced_peak / 2**20:7.0f} MiB "
           f"({traced_peak / envmap.radiance.nbytes:.2f}x the map)   resident peak +{rss_growth:.0f} MiB{note}"

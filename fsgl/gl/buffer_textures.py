@@ -76,34 +76,45 @@ def max_texels(ctx: moderngl.Context) -> int:
 
 
 class BufferTexture:
-    """``array``'s items (float32 or uint32, ``components`` words an item: 1 or 4) as the
-    texels of a buffer texture, texel i = item i. Its texel count is never a power of two
-    (one spare texel where it would be; llvmpipe keys a shader variant on it, see
-    fsgl/gl/texel_textures.py). ``what`` names the array in the error of one larger than
-    ``limit`` texels (default: the driver's ``max_texels``)."""
+    """Items of float32 or uint32 words (``components`` an item: 1 or 4) as the texels of a
+    buffer texture, texel i = item i: ``array``'s, or with ``array=None`` ``items`` items
+    that ``write`` fills (a large array in bands, never all on the host at once). With
+    ``pad`` its texel count is never a power of two (one spare texel where it would be;
+    llvmpipe keys a shader variant on it, see fsgl/gl/texel_textures.py); without, it is
+    exactly the item count (for an array whose size the shader is told: the environment
+    map's). ``what`` names the array in the error of one larger than ``limit`` texels
+    (default: the driver's ``max_texels``)."""
 
-    def __init__(self, ctx: moderngl.Context, array: np.ndarray, components: int, what: str,
-                 limit: int | None = None) -> None:
-        values = np.ascontiguousarray(array)
-        dtype = {np.dtype(np.float32): "f4", np.dtype(np.uint32): "u4"}.get(values.dtype)
-        if dtype is None or (dtype, components) not in _FORMATS:
-            raise FsglError(f"internal error: no buffer texture of {components} x {values.dtype}")
-        items = max(1, values.size // components)
-        texels = never_power_of_two(items)
+    def __init__(self, ctx: moderngl.Context, array: np.ndarray | None, components: int, what: str,
+                 limit: int | None = None, *, pad: bool = True, items: int = 0,
+                 dtype: np.dtype | type = np.float32) -> None:
+        values = None if array is None else np.ascontiguousarray(array)
+        if values is not None:
+            dtype, items = values.dtype, values.size // components
+        kind = {np.dtype(np.float32): "f4", np.dtype(np.uint32): "u4"}.get(np.dtype(dtype))
+        if kind is None or (kind, components) not in _FORMATS:
+            raise FsglError(f"internal error: no buffer texture of {components} x {np.dtype(dtype)}")
+        items = max(1, items)
+        texels = never_power_of_two(items) if pad else items
         limit = limit or max_texels(ctx)
         if texels > limit:
             raise FsglError(f"{what} needs {texels} texels; this OpenGL driver's buffer textures hold at "
                             f"most {limit} (GL_MAX_TEXTURE_BUFFER_SIZE)")
         self._ctx = ctx
-        self.buffer = ctx.buffer(reserve=texels * components * 4)
-        if values.size:
-            self.buffer.write(values.reshape(-1))  # in place: no padded host copy
+        self._item_bytes = components * 4
+        self.buffer = ctx.buffer(reserve=texels * self._item_bytes)
         self.texels = texels
+        if values is not None and values.size:
+            self.write(values)
         name = _uint(0)
         gl = _gl(ctx)
         gl.create(_GL_TEXTURE_BUFFER, 1, ctypes.byref(name))
-        gl.attach(name.value, _FORMATS[dtype, components], self.buffer.glo)
+        gl.attach(name.value, _FORMATS[kind, components], self.buffer.glo)
         self.glo = name.value
+
+    def write(self, values: np.ndarray, first: int = 0) -> None:
+        """Items ``first``, ``first + 1``, ... from ``values`` (read in place, no copy)."""
+        self.buffer.write(np.ascontiguousarray(values).reshape(-1), offset=first * self._item_bytes)
 
     def use(self, unit: int) -> None:
         """Bind to texture unit ``unit`` (a samplerBuffer / usamplerBuffer there reads it)."""

@@ -42,7 +42,7 @@ def table_texture(ctx: moderngl.Context, array: np.ndarray) -> BufferTexture:
 
 
 class EnvironmentTextures:
-    """The map as an RGBA32F texture plus its importance-sampling tables as R32F textures.
+    """The map as an RGBA32F buffer texture plus its importance-sampling tables as R32F ones.
 
     Beyond the radiance, the host holds the float32 tables and one band of RGBA texels at a
     time (SamplingTables.of, rgba_texture): the GL calls read the numpy arrays in place.
@@ -56,7 +56,9 @@ class EnvironmentTextures:
         self._product: tuple[ProductTables, moderngl.Buffer, dict[str, int]] | None = None
         # alpha: the sampling density at the texel, interpolated with the radiance (glsl/lighting/env_sampling.glsl).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
-        self.importance = _rgb_texture(ctx, envmap.importance_map())
+        importance = envmap.importance_map()
+        self.importance = _rgb_texture(ctx, importance)
+        self.importance_size = (int(importance.shape[1]), int(importance.shape[0]))
         # The guides of env's searches (fsgl/cdf_guide.py): the marginal's, then each row's.
         guides = np.empty((len(tables.marginal_cdf), CDF_GUIDE_CELLS + 1), np.float32)
         cdf_guides(tables.marginal_cdf, out=guides[:1])
@@ -74,9 +76,9 @@ class EnvironmentTextures:
 
     def bind(self, program: moderngl.Program) -> None:
         self.texture.use(UNIT_ENV_TEXELS)
-        set_uniform(program, "env_texels", UNIT_ENV_TEXELS)
+        set_uniform(program, "env_size", (int(self.radiance.shape[1]), int(self.radiance.shape[0])))
         self.importance.use(UNIT_ENV_IMPORTANCE)
-        set_uniform(program, "env_importance", UNIT_ENV_IMPORTANCE, optional=True)  # only fs-mis reads it
+        set_uniform(program, "env_importance_size", self.importance_size, optional=True)  # only fs-mis reads it
         if "env_world_to_local" in program:
             program["env_world_to_local"].write(self.world_to_local)
         for unit, table in self.tables.items():
@@ -103,30 +105,31 @@ class EnvironmentTextures:
 
 
 def rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray,
-                 band_rows: int | None = None) -> moderngl.Texture:
-    """An RGBA32F texture of (H, W, 3) ``rgb`` and (H, W) ``alpha``, read with texelFetch.
+                 band_rows: int | None = None) -> BufferTexture:
+    """An RGBA32F buffer texture of (H, W, 3) ``rgb`` and (H, W) ``alpha``, texel (row r,
+    column c) at r W + c (glsl/common/envmap.glsl: env_texel), not padded: the shader is
+    told the map's size.
 
     Written ``band_rows`` rows at a time (about UPLOAD_BAND_TEXELS texels by default) from
     one reused RGBA band, so that the RGBA texels (16 bytes each, 2 GiB for 16384 × 8192)
     are never all in host memory."""
     h, w = alpha.shape
     band = band_rows or max(1, UPLOAD_BAND_TEXELS // w)
-    texture = ctx.texture((w, h), 4, dtype="f4")
+    texture = BufferTexture(ctx, None, 4, "the environment map", pad=False, items=h * w)
     rgba = np.empty((min(band, h), w, 4), np.float32)
     for first in range(0, h, band):
         rows = rgba[:min(band, h - first)]
         rows[..., :3] = rgb[first:first + band]
         rows[..., 3] = alpha[first:first + band]
-        texture.write(rows, viewport=(0, first, w, len(rows)))  # texture row y = array row y
-    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        texture.write(rows, first * w)
     return texture
 
 
-def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> moderngl.Texture:
-    """An RGB32F texture of (H, W, 3) ``rgb``, read with texelFetch."""
-    texture = ctx.texture((rgb.shape[1], rgb.shape[0]), 3, np.ascontiguousarray(rgb, np.float32).tobytes(), dtype="f4")
-    texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-    return texture
+def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> BufferTexture:
+    """An RGBA32F buffer texture of (H, W, 3) ``rgb`` (alpha 0), texel (r, c) at r W + c."""
+    rgba = np.zeros(rgb.shape[:2] + (4,), np.float32)
+    rgba[..., :3] = rgb
+    return BufferTexture(ctx, rgba, 4, "the environment's importance map", pad=False)
 
 
 class LightingPass:

@@ -52,10 +52,10 @@ struct EnvPoint {
 // the point itself: a lookup from the direction would pay atan and acos again, and float32
 // trigonometry would move it by up to a fraction of a texel from where the density was.
 EnvPoint env_cell_point(int row, int col, float dv, float du) {
-    ivec2 size = textureSize(env_texels, 0);
+    ivec2 size = env_size;
     int right = col + 1 == size.x ? 0 : col + 1;
-    vec4 q00 = texelFetch(env_texels, ivec2(col, row), 0), q01 = texelFetch(env_texels, ivec2(right, row), 0);
-    vec4 q10 = texelFetch(env_texels, ivec2(col, row + 1), 0), q11 = texelFetch(env_texels, ivec2(right, row + 1), 0);
+    vec4 q00 = env_texel(col, row), q01 = env_texel(right, row);
+    vec4 q10 = env_texel(col, row + 1), q11 = env_texel(right, row + 1);
     float t = env_sample_linear(dv, q00.a + q01.a, q10.a + q11.a);
     float left_edge = q00.a + t * (q10.a - q00.a), right_edge = q01.a + t * (q11.a - q01.a);
     float s = env_sample_linear(du, left_edge, right_edge);
@@ -67,7 +67,7 @@ EnvPoint env_cell_point(int row, int col, float dv, float du) {
 
 // An env sample at primary sample xi.
 EnvPoint env_sample(vec2 xi) {
-    ivec2 size = textureSize(env_texels, 0);
+    ivec2 size = env_size;
     int rows = size.y - 1;
     int row, col;
     int cells = int(CDF_GUIDE_CELLS);

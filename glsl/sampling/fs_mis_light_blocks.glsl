@@ -42,7 +42,7 @@ int fs_mis_light_begin(Surface s, float grid_total) {
 // The block (row-major) of map coordinates uv: its interpolation cell's, as env_cell_point
 // places points (x = u·W − 0.5, y = v·(H − 1)).
 int fs_mis_block_of(vec2 uv) {
-    ivec2 size = textureSize(env_texels, 0);
+    ivec2 size = env_size;
     int cell_rows = size.y - 1;
     int row = clamp(int(uv.y * float(cell_rows)), 0, cell_rows - 1);
     int col = int(floor(uv.x * float(size.x) - 0.5));

@@ -41,7 +41,7 @@ int floor_div(int a, int b) {
 // restricted to the block's columns at `column_xi`, the point in the cell as env places it.
 // Its pdf: env's solid-angle density at the point.
 EnvPoint product_block_point(int block, float remainder, float column_xi) {
-    ivec2 size = textureSize(env_texels, 0);
+    ivec2 size = env_size;
     int cell_rows = size.y - 1;
     int i = floor_div(block, product_blocks.y), j = block - i * product_blocks.y;
     int k0 = floor_div(i * cell_rows, product_blocks.x), k1 = floor_div((i + 1) * cell_rows, product_blocks.x);
