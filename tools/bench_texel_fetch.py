@@ -56,7 +56,7 @@ def time_case(loader: ShaderLoader, fmt: str, fetches: int, values: np.ndarray, 
     sums.bind_to_storage_buffer(BINDING_FREE)
     kernels = {}
     for name in layouts:
-        kernel = loader.compute("texel_fetch.comp", defines={
+        kernel = loader.compute(str(KERNELS / "texel_fetch.comp"), defines={
             "BUFFER_TEXTURE": int(name == "buffer"), "UINT4": int(fmt == "rgba32ui"), "FETCHES": fetches})
         kernel["items"] = items
         kernel["rounds"] = rounds
@@ -92,7 +92,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=128, help="rounds of FETCHES reads an invocation")
     parser.add_argument("--repeats", type=int, default=9, help="timed dispatches per layout (median)")
     args = parser.parse_args()
-    loader = ShaderLoader(create_headless_context(), KERNELS)
+    loader = ShaderLoader(create_headless_context())  # the kernel by path, its #includes from glsl/
     rng = np.random.default_rng(1)
     print(f"{args.items} texels, {args.invocations} invocations x {args.rounds} rounds; "
           f"median of {args.repeats} dispatches")

@@ -6,6 +6,8 @@
 // UINT4 1: RGBA32UI texels (the BVH's nodes); 0: R32F (the sampling tables).
 layout(local_size_x = 64) in;
 
+#include "common/random.glsl"
+
 #if UINT4
 #define TEXEL uvec4
 #else
@@ -39,14 +41,13 @@ TEXEL fetch(uint i) {
 }
 
 void main() {
-    uint state = gl_GlobalInvocationID.x * 747796405u + 2891336453u;
+    uint state = gl_GlobalInvocationID.x;
     vec4 sum = vec4(0.0);
     for (int r = 0; r < rounds; ++r) {
         // FETCHES independent reads per round (as a BVH node's two texels, or a table
         // walk's neighbours): the compiler may overlap them.
         for (int k = 0; k < FETCHES; ++k) {
-            state = state * 1664525u + 1013904223u;
-            TEXEL t = fetch(state % items);
+            TEXEL t = fetch(pcg_next(state) % items);
 #if UINT4
             sum += vec4(t & 0xFFu);
 #else
