@@ -16,6 +16,7 @@ import moderngl
 
 from fsgl.arguments import EXAMPLES, add_gl_options
 from fsgl.errors import FsglError
+from fsgl.gl import buffer_textures
 from fsgl.gl.bindings import BINDING_FREE, FREE_BINDINGS, TEXTURE_UNITS
 from fsgl.gl.context import DEVICE_VARIABLE, GL_VARIABLE, create_headless_context, headless_of
 from fsgl.gl.egl_devices import EglDevices, list_egl_devices
@@ -36,10 +37,11 @@ class Limit:
 
 # Every limit that fsgl's code reads from ctx.info (tests/test_info.py keeps this in step).
 LIMITS = (
-    Limit("GL_MAX_TEXTURE_SIZE", "image side, environment map width, cube atlas side, BVH texture rows"),
+    Limit("GL_MAX_TEXTURE_SIZE", "image side, environment map width, cube atlas side"),
+    Limit("GL_MAX_TEXTURE_BUFFER_SIZE", "buffer texture texels: environment map (W x H), its tables, BVH (3 a triangle)"),
     Limit("GL_MAX_VIEWPORT_DIMS", "image size, cube atlas"),
     Limit("GL_MAX_SHADER_STORAGE_BLOCK_SIZE",
-          "G-buffer face normals (16 bytes a triangle), environment CDF, voxel bits"),
+          "bytes: G-buffer face normals (16 a triangle), voxel bits, environment map (H x (W + 1) x 4, an older limit)"),
     Limit("GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS", f"storage bindings 0..{BINDING_FREE + FREE_BINDINGS - 1}",
           lambda value: value >= BINDING_FREE + FREE_BINDINGS),
     Limit("GL_MAX_COMBINED_TEXTURE_IMAGE_UNITS", f"texture units 0..{max(TEXTURE_UNITS.values())}",
@@ -125,7 +127,8 @@ def report(devices: EglDevices, ctx: moderngl.Context | None) -> str:
     lines += [f"  {'*' if d.index == in_use else ' '} {d.describe()}" for d in devices.devices]
     if ctx is None:
         return "\n".join(lines)
-    info = ctx.info
+    # moderngl's info lacks the buffer textures' limit (fsgl/gl/buffer_textures.py asks GL).
+    info = {**ctx.info, "GL_MAX_TEXTURE_BUFFER_SIZE": buffer_textures.max_texels(ctx)}
     lines += [f"GL vendor    {info.get('GL_VENDOR')}", f"GL renderer  {info.get('GL_RENDERER')}",
               f"GL version   {info.get('GL_VERSION')}", "limits fsgl checks:"]
     width = max(len(limit.name) for limit in LIMITS)
@@ -142,5 +145,5 @@ def _value(value: Any) -> str:
     if isinstance(value, tuple):
         return " x ".join(str(v) for v in value)
     if isinstance(value, int) and value >= 2**20 and value % 2**20 == 0:
-        return f"{value} ({value // 2**20} MiB)"
+        return f"{value} ({value // 2**20} Mi)"  # bytes or texels: the column says which
     return str(value)
