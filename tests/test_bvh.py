@@ -11,7 +11,6 @@ comparison, and counted so that they stay few.
 from __future__ import annotations
 
 import math
-
 import re
 from dataclasses import dataclass
 from typing import Callable
@@ -489,8 +488,8 @@ def test_rejects_bad_input() -> None:
 
 # -- textures -------------------------------------------------------------------------------
 def test_the_arrays_are_the_textures_texels(gl_ctx: moderngl.Context, rng: np.random.Generator) -> None:
-    # 2000 triangles: 6000 texels (item texel t at texel t); the count padded past a power
-    # of two (fsgl/gl/texel_textures.py), as the nodes' 2 texels each may need.
+    # 2000 triangles: 6000 texels (an item's texels one after another); the count padded
+    # past a power of two (fsgl/gl/texel_textures.py), as the nodes' 2 texels each may need.
     bvh = build_bvh(soup(rng))
     textures = bvh.upload(gl_ctx)
     try:

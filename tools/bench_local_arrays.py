@@ -18,12 +18,11 @@ in sins: (array - one sin) / (two sins - one sin).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from pathlib import Path
 
 from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.gl.bindings import BINDING_FREE
+from kernel_timing import Dispatch, median_dispatch_seconds  # tools/, the script's folder
 
 KERNEL = Path(__file__).resolve().parent.parent / "tests" / "glsl" / "local_array.comp"
 VARIANTS = {"one sin": 0, "two sins": 1, "one sin + array": 2}
@@ -40,16 +39,11 @@ def main() -> None:
     sums = ctx.buffer(reserve=args.invocations * 4)
     sums.bind_to_storage_buffer(BINDING_FREE)
     kernels = {name: loader.compute(str(KERNEL), defines={"VARIANT": variant}) for name, variant in VARIANTS.items()}
-    times: dict[str, list[float]] = {name: [] for name in kernels}
-    for repeat in range(args.repeats + 1):
-        for name, kernel in kernels.items():  # in turn: a shared machine's load drifts
-            kernel["rounds"] = args.rounds
-            start = time.perf_counter()
-            kernel.run(args.invocations // 64)
-            ctx.finish()
-            if repeat:  # the first dispatch compiles the kernel (llvmpipe): untimed
-                times[name].append(time.perf_counter() - start)
-    medians = {name: statistics.median(values) for name, values in times.items()}
+    for kernel in kernels.values():
+        kernel["rounds"] = args.rounds
+    medians = median_dispatch_seconds(
+        ctx, {name: Dispatch(lambda: None, kernel, args.invocations // 64) for name, kernel in kernels.items()},
+        args.repeats)
     print(f"{ctx.info['GL_RENDERER']}: {args.invocations} invocations x {args.rounds} x 64 steps, "
           f"median of {args.repeats}")
     for name, seconds in medians.items():

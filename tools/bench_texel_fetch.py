@@ -11,15 +11,13 @@ same items from either layout, FETCHES at a time (independent reads, as a BVH no
 texels or a table walk's neighbours), in the formats fsgl reads: R32F (the tables) and
 RGBA32UI (the BVH's nodes). The table is ``--items`` texels (default 1M: larger than the
 L2 cache, as a real map's tables and a big scene's BVH are). Each case prints the median
-of ``--repeats`` timed dispatches per layout and their ratio buffer / 2D (below 1: the
+of ``--repeats`` timed dispatches per layout (taken in turns) and their ratio buffer / 2D (below 1: the
 buffer texture is faster). Both layouts must sum to the same values (checked).
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +26,7 @@ from fsgl.gl import ShaderLoader, create_headless_context
 from fsgl.gl.bindings import BINDING_FREE
 from fsgl.gl.buffer_textures import BufferTexture
 from fsgl.gl.texel_textures import texel_texture
+from kernel_timing import Dispatch, median_dispatch_seconds  # tools/, the script's folder
 
 KERNELS = Path(__file__).resolve().parent.parent / "tests" / "glsl"  # the test and benchmark kernels
 ROW = 4096  # texels a row of the 2D layout
@@ -52,37 +51,27 @@ def time_case(loader: ShaderLoader, fmt: str, fetches: int, values: np.ndarray, 
     padded[:values.size] = values
     layouts = {"buffer": BufferTexture(ctx, values, components, "the benchmark table"),
                "2d": texel_texture(ctx, ROW, rows, components, dtype, padded.tobytes())}
-    sums = ctx.buffer(reserve=invocations * 16)
-    sums.bind_to_storage_buffer(BINDING_FREE)
-    kernels = {}
-    for name in layouts:
+    sums = {name: ctx.buffer(reserve=invocations * 16) for name in layouts}  # one each: compared after
+
+    def dispatch(name: str) -> Dispatch:
         kernel = loader.compute(str(KERNELS / "texel_fetch.comp"), defines={
             "BUFFER_TEXTURE": int(name == "buffer"), "UINT4": int(fmt == "rgba32ui"), "FETCHES": fetches})
         kernel["items"] = items
         kernel["rounds"] = rounds
         kernel["table"] = 0
-        kernels[name] = kernel
-    times: dict[str, list[float]] = {name: [] for name in layouts}
-    sums_read: dict[str, np.ndarray] = {}
-    # The layouts take turns, dispatch by dispatch: a shared machine's load drifts over seconds.
-    for repeat in range(repeats + 1):
-        for name, kernel in kernels.items():
+
+        def bind() -> None:
             layouts[name].use(0)
-            start = time.perf_counter()
-            kernel.run(invocations // 64)
-            ctx.finish()
-            if repeat:  # the first dispatch compiles the kernel (llvmpipe): untimed
-                times[name].append(time.perf_counter() - start)
-            else:
-                sums_read[name] = np.frombuffer(sums.read(), np.float32).copy()
-    for kernel in kernels.values():
-        kernel.release()
-    for texture in layouts.values():
-        texture.release()
-    sums.release()
-    if not np.array_equal(sums_read["buffer"], sums_read["2d"]):
+            sums[name].bind_to_storage_buffer(BINDING_FREE)
+        return Dispatch(bind, kernel, invocations // 64)
+
+    medians = median_dispatch_seconds(ctx, {name: dispatch(name) for name in layouts}, repeats)
+    same = sums["buffer"].read() == sums["2d"].read()
+    for resource in (*layouts.values(), *sums.values()):
+        resource.release()
+    if not same:
         raise SystemExit(f"{fmt} x {fetches}: the two layouts read different texels")
-    return statistics.median(times["buffer"]), statistics.median(times["2d"])
+    return medians["buffer"], medians["2d"]
 
 
 def main() -> None:

@@ -1,13 +1,14 @@
 """Buffer textures (GL_TEXTURE_BUFFER): an array read in GLSL as ``texelFetch(table, i)``.
 
-fsgl's shaders read their large linear arrays (the environment's sampling tables and the
+fsgl's shaders read their large arrays (the environment map, its sampling tables and the
 BVH) one item at a time with texelFetch. As a 2D texture, an array's item i sat at texel
 (i mod 4096, i div 4096), and llvmpipe fetched it through a function per texture that
 looks up the mip level's strides lane by lane before its gather; a buffer texture's fetch
 is one gather, inlined, that the compiler overlaps with the shader's other work
-(tools/bench_texel_fetch.py, random reads of a 1M-texel table: 0.7-0.85x the time of the
-2D texture's in R32F, 0.5-0.9x in RGBA32UI; on a GPU the two are the same hardware path). A buffer texture also has no rows
-to pad or to run out of: GL_MAX_TEXTURE_BUFFER_SIZE texels (2^27 on llvmpipe).
+(tools/bench_texel_fetch.py, random reads of a 1M-texel table: 0.6-0.85x the time of the
+2D texture's in R32F, 0.5-1.0x in RGBA32UI; on a GPU the two are the same hardware path).
+A buffer texture also has no rows to pad or to run out of: GL_MAX_TEXTURE_BUFFER_SIZE
+texels (2^27 on llvmpipe).
 
 moderngl makes no buffer textures: this module makes them with GL 4.5's direct-state
 calls, loaded through the context's own loader (EGL, OSMesa or a window's), around a

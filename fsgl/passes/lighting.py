@@ -53,11 +53,12 @@ class EnvironmentTextures:
         tables = SamplingTables.of(envmap)
         self.radiance = envmap.radiance
         self.block_summary = BlockSummary.of(tables)  # all fs-product's tables need of these
-        self._product: tuple[ProductTables, moderngl.Buffer, dict[str, int]] | None = None
+        self._product: tuple[ProductTables, BufferTexture, dict[str, int]] | None = None
         # alpha: the sampling density at the texel, interpolated with the radiance (glsl/lighting/env_sampling.glsl).
         self.texture = rgba_texture(ctx, envmap.radiance, tables.node_pdf)
-        importance = envmap.importance_map()
-        self.importance = _rgb_texture(ctx, importance)
+        importance = envmap.importance_map()  # alpha unused
+        self.importance = rgba_texture(ctx, importance, np.zeros(importance.shape[:2], np.float32))
+        self.size = (envmap.width, envmap.height)
         self.importance_size = (int(importance.shape[1]), int(importance.shape[0]))
         # The guides of env's searches (fsgl/cdf_guide.py): the marginal's, then each row's.
         guides = np.empty((len(tables.marginal_cdf), CDF_GUIDE_CELLS + 1), np.float32)
@@ -76,7 +77,7 @@ class EnvironmentTextures:
 
     def bind(self, program: moderngl.Program) -> None:
         self.texture.use(UNIT_ENV_TEXELS)
-        set_uniform(program, "env_size", (int(self.radiance.shape[1]), int(self.radiance.shape[0])))
+        set_uniform(program, "env_size", self.size)
         self.importance.use(UNIT_ENV_IMPORTANCE)
         set_uniform(program, "env_importance_size", self.importance_size, optional=True)  # only fs-mis reads it
         if "env_world_to_local" in program:
@@ -123,13 +124,6 @@ def rgba_texture(ctx: moderngl.Context, rgb: np.ndarray, alpha: np.ndarray,
         rows[..., 3] = alpha[first:first + band]
         texture.write(rows, first * w)
     return texture
-
-
-def _rgb_texture(ctx: moderngl.Context, rgb: np.ndarray) -> BufferTexture:
-    """An RGBA32F buffer texture of (H, W, 3) ``rgb`` (alpha 0), texel (r, c) at r W + c."""
-    rgba = np.zeros(rgb.shape[:2] + (4,), np.float32)
-    rgba[..., :3] = rgb
-    return BufferTexture(ctx, rgba, 4, "the environment's importance map", pad=False)
 
 
 class LightingPass:

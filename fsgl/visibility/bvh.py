@@ -69,9 +69,8 @@ import numpy as np
 
 from fsgl.errors import FsglError
 from fsgl.geometry import SceneGeometry
-from fsgl.gl import ShaderLoader
+from fsgl.gl import ShaderLoader, buffer_textures
 from fsgl.gl.bindings import UNIT_BVH_NODES, UNIT_BVH_TRIANGLES
-from fsgl.gl import buffer_textures
 from fsgl.gl.buffer_textures import BufferTexture
 from fsgl.gl.uniforms import set_uniform
 from fsgl.texture_atlas import AtlasBuffers
@@ -190,9 +189,10 @@ class Bvh:
     def upload(self, ctx: moderngl.Context, coverage: CoverageTables | None = None) -> BvhTextures:
         """Copy both arrays into buffer textures on ``ctx`` (and ``coverage``'s tables, whose
         records this BVH was built with); bind them with ``bind()``."""
-        nodes = BufferTexture(ctx, self.nodes.reshape(-1), 4, "the scene's BVH nodes", max_texels(ctx))
+        limit = max_texels(ctx)
+        nodes = BufferTexture(ctx, self.nodes.reshape(-1), 4, "the scene's BVH nodes", limit)
         try:
-            triangles = BufferTexture(ctx, self.triangles.reshape(-1), 4, "the scene's BVH triangles", max_texels(ctx))
+            triangles = BufferTexture(ctx, self.triangles.reshape(-1), 4, "the scene's BVH triangles", limit)
         except BaseException:
             nodes.release()
             raise

@@ -29,7 +29,7 @@ int bvh_visited_nodes, bvh_tested_triangles;
 #define BVH_COUNT(counter)
 #endif
 
-// Both arrays are buffer textures, item texel t at texel t: llvmpipe gathers a texel for
+// Both arrays are buffer textures, an item's texels one after another: llvmpipe gathers a texel for
 // all SIMD lanes at once, where it would fetch a storage buffer lane by lane (1.3-1.8x the
 // rays per second), and a buffer texture's texel without a 2D texture's per-lane strides.
 layout(binding = UNIT_BVH_NODES) uniform usamplerBuffer bvh_nodes;         // 2 texels a node
