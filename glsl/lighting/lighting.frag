@@ -9,8 +9,9 @@
 #include "../common/camera.glsl"
 #include "../visibility/visibility.glsl"
 #include "env_sampling.glsl"
-#include "surface.glsl"
+// ggx.glsl before surface.glsl: a Surface keeps its VisibleFrame.
 #include "../materials/ggx.glsl"
+#include "surface.glsl"
 #include "../materials/bsdf.glsl"
 #include "punctual.glsl"
 

@@ -24,6 +24,12 @@ struct Surface {
     float alpha;      // GGX alpha
     vec3 emission;
     float diffuse_probability;  // of the Lambertian lobe in BSDF sampling
+    // What the GGX lobe's every evaluation needs of wo, once a pixel (bsdf_prepare; glossy
+    // kinds only): wo in the shading frame, Smith's G1 there, visible-normal sampling's frame.
+    vec3 wo_local;
+    float view_masking;
+    vec3 visible_vh, visible_t1, visible_t2;  // a VisibleFrame's (ggx_visible_frame), flat: a
+                                              // struct in a struct slowed llvmpipe down
 };
 
 // The view direction bent toward n to a cosine of at least VIEW_MIN_COS: an interpolated or
@@ -34,9 +40,7 @@ vec3 view_direction(vec3 to_eye, vec3 n) {
     return c < VIEW_MIN_COS ? normalize(wo + (VIEW_MIN_COS - c) * n) : wo;
 }
 
-#if GLOSSY_MATERIALS
-float bsdf_diffuse_probability(Surface s);  // materials/bsdf.glsl
-#endif
+void bsdf_prepare(inout Surface s);  // materials/bsdf.glsl
 
 bool read_surface(ivec2 texel, out Surface s) {
     vec4 p = texelFetch(gbuffer_position, texel, 0);
@@ -55,11 +59,7 @@ bool read_surface(ivec2 texel, out Surface s) {
     s.shadow_offset = m.w;
     s.emission = texelFetch(gbuffer_emission, texel, 0).rgb;
     s.specular = s.kind == MATERIAL_SPECULAR_GLOSSINESS ? texelFetch(gbuffer_specular, texel, 0).rgb : vec3(0.0);
-#if GLOSSY_MATERIALS
-    s.diffuse_probability = bsdf_diffuse_probability(s);
-#else
-    s.diffuse_probability = 1.0;
-#endif
+    bsdf_prepare(s);
     return true;
 }
 

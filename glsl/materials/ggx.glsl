@@ -16,40 +16,43 @@ float ggx_g1(float cos_w, float alpha) {
     return 2.0 * cos_w / (cos_w + sqrt(a2 + (1.0 - a2) * cos_w * cos_w));
 }
 
-// A microfacet normal with the density of those visible from wo (local, wo.z > 0).
-// The view direction in the stretched (alpha = 1) configuration and a frame across it.
-void ggx_visible_frame(vec3 wo, float alpha, out vec3 vh, out vec3 t1, out vec3 t2) {
-    vh = normalize(vec3(alpha * wo.x, alpha * wo.y, wo.z));
-    float length2 = vh.x * vh.x + vh.y * vh.y;
-    t1 = length2 > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(length2) : vec3(1.0, 0.0, 0.0);
-    t2 = cross(vh, t1);
+// The view direction in the stretched (alpha = 1) configuration and a frame across it:
+// what visible-normal sampling and its inverse need of wo (local, wo.z > 0), once a pixel.
+struct VisibleFrame {
+    vec3 vh, t1, t2;
+};
+
+VisibleFrame ggx_visible_frame(vec3 wo, float alpha) {
+    VisibleFrame f;
+    f.vh = normalize(vec3(alpha * wo.x, alpha * wo.y, wo.z));
+    float length2 = f.vh.x * f.vh.x + f.vh.y * f.vh.y;
+    f.t1 = length2 > 0.0 ? vec3(-f.vh.y, f.vh.x, 0.0) * inversesqrt(length2) : vec3(1.0, 0.0, 0.0);
+    f.t2 = cross(f.vh, f.t1);
+    return f;
 }
 
-vec3 ggx_sample_visible_normal(vec3 wo, vec2 u, float alpha) {
-    vec3 vh, t1, t2;
-    ggx_visible_frame(wo, alpha, vh, t1, t2);
-    float r = sqrt(u.x), phi = TWO_PI * u.y;
-    float p1 = r * cos(phi), p2 = r * sin(phi);
-    float s = 0.5 * (1.0 + vh.z);
+// The microfacet normal of the point (p1, p2) of the unit disc (ggx_sample_visible_normal's
+// polar warp done by the caller: fs-mis's scan reuses a column's cosine and sine).
+vec3 ggx_visible_normal_at(VisibleFrame f, float p1, float p2, float alpha) {
+    float s = 0.5 * (1.0 + f.vh.z);
     p2 = (1.0 - s) * sqrt(max(0.0, 1.0 - p1 * p1)) + s * p2;
-    vec3 nh = p1 * t1 + p2 * t2 + sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2)) * vh;
+    vec3 nh = p1 * f.t1 + p2 * f.t2 + sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2)) * f.vh;
     return normalize(vec3(alpha * nh.x, alpha * nh.y, max(0.0, nh.z)));
 }
 
-// The solid-angle density of a reflection drawn through the visible normals.
-float ggx_reflection_pdf(float cos_o, float cos_h, float alpha) {
-    return ggx_g1(cos_o, alpha) * ggx_ndf(cos_h, alpha) / (4.0 * cos_o);
+// A microfacet normal with the density of those visible from wo (through its frame).
+vec3 ggx_sample_visible_normal(VisibleFrame f, vec2 u, float alpha) {
+    float r = sqrt(u.x), phi = TWO_PI * u.y;
+    return ggx_visible_normal_at(f, r * cos(phi), r * sin(phi), alpha);
 }
 
 // ggx_sample_visible_normal inverted: the primary sample that gives microfacet normal h
-// (local, visible from wo); numpy twin: fsgl.materials.ggx.visible_normal_primary.
-vec2 ggx_visible_normal_primary(vec3 wo, vec3 h, float alpha) {
-    vec3 vh, t1, t2;
-    ggx_visible_frame(wo, alpha, vh, t1, t2);
+// (local, visible from the frame's wo); numpy twin: fsgl.materials.ggx.visible_normal_primary.
+vec2 ggx_visible_normal_primary(VisibleFrame f, vec3 h, float alpha) {
     vec3 nh = normalize(vec3(h.x / alpha, h.y / alpha, h.z));  // the stretch undone
-    float p1 = dot(nh, t1);
-    float s = 0.5 * (1.0 + vh.z);
-    float p2 = (dot(nh, t2) - (1.0 - s) * sqrt(max(0.0, 1.0 - p1 * p1))) / s;
+    float p1 = dot(nh, f.t1);
+    float s = 0.5 * (1.0 + f.vh.z);
+    float p2 = (dot(nh, f.t2) - (1.0 - s) * sqrt(max(0.0, 1.0 - p1 * p1))) / s;
     float u2 = atan(p2, p1) / TWO_PI;
     return vec2(clamp(p1 * p1 + p2 * p2, 0.0, 1.0), u2 < 0.0 ? u2 + 1.0 : u2);
 }

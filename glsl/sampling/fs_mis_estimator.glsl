@@ -108,17 +108,34 @@ float fs_mis_scan_importance(Surface s) {
 #if GLOSSY_MATERIALS
 
 // A glossy pixel's I per cell: the map at its centre's direction of BSDF sampling, times its
-// weight. The map itself, not the box-averaged importance map of a diffuse pixel: a glossy
-// lobe is narrower than the box (docs/tried/glossy.md: 0.34x mis's error against 0.43x on
-// the night map).
+// weight f·cos/pdf (bsdf_sample's at the centre). The map itself, not the box-averaged
+// importance map of a diffuse pixel: a glossy lobe is narrower than the box
+// (docs/tried/glossy.md: 0.34x mis's error against 0.43x on the night map). Row by row: a
+// row's cells share their lobe and radius, and a column's azimuth is the same in every row
+// and for both lobes, turned by one column's angle from the last rather than recomputed.
 float fs_mis_glossy_scan_importance(Surface s) {
+    mat3 frame_in_map = env_world_to_local * mat3(s.tangent, s.bitangent, s.normal);
+    VisibleFrame visible = bsdf_visible_frame(s);
+    const float turn = TWO_PI * FS_MIS_CELL.y;
+    const vec2 first = vec2(cos(0.5 * turn), sin(0.5 * turn));  // the first column's centre
+    const mat2 next_column = mat2(cos(turn), sin(turn), -sin(turn), cos(turn));
     precise float total = 0.0;
-    for (int cell = 0; cell < FS_MIS_CELLS; ++cell) {
-        vec3 w;
-        float pdf;
-        vec3 weight = bsdf_sample(s, fs_mis_cell_corner(cell) + 0.5 * FS_MIS_CELL, w, pdf);
-        fs_mis_cell_importance[cell] = pdf > 0.0 ? luminance(env_radiance(w) * weight) : 0.0;
-        total = total + fs_mis_cell_importance[cell];
+    for (int i1 = 0; i1 < FS_MIS_R1; ++i1) {
+        float v1;
+        bool diffuse = bsdf_lobe_of(s, (float(i1) + 0.5) * FS_MIS_CELL.x, v1);
+        float r = sqrt(v1), z = sqrt(max(0.0, 1.0 - v1));
+        vec2 azimuth = first;
+        for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
+            vec2 p = r * azimuth;
+            vec3 local = diffuse ? vec3(p, z)  // cosine_warp's
+                                 : reflect(-s.wo_local, ggx_visible_normal_at(visible, p.x, p.y, s.alpha));
+            float pdf;
+            vec3 f = bsdf_glossy_eval_local(s, local, pdf);
+            float importance = pdf > 0.0 ? luminance(env_lookup_uv(env_direction_to_uv(normalize(frame_in_map * local))) * f) / pdf : 0.0;
+            fs_mis_cell_importance[i1 * FS_MIS_R2 + i2] = importance;
+            total = total + importance;
+            azimuth = next_column * azimuth;
+        }
     }
     return total;
 }

@@ -78,8 +78,8 @@ EnvPoint product_block_point(int block, float remainder, float column_xi) {
 // glTF's default roughness 1), which without it failed as cos_o went to 0.
 // fsgl.sampling.fs_product.takes_product.
 bool product_suits(Surface s) {
-    float cos_o = dot(s.normal, s.wo);
-    float masking = ggx_g1(cos_o, s.alpha);
+    float cos_o = s.wo_local.z;
+    float masking = s.view_masking;
     return s.alpha >= PRODUCT_GLOSSY_MIN_ALPHA
         && (1.0 - s.diffuse_probability) * masking * masking <= PRODUCT_GLOSSY_MAX_PEAK * s.alpha * s.alpha * cos_o * cos_o;
 }
