@@ -48,11 +48,13 @@ the map's own density.
   blocks of the largest P(b) (a sun, lamps, windows), in block order, and each one's
   direction (``light_directions``, the map's frame): the mean of its texels' directions
   weighted by their power, i.e. where its light is. A glossy pixel weighs each by its
-  lobe there, which the cosine bound of a normal bin cannot do.
+  lobe there, which the cosine bound of a normal bin cannot do. ``light_slots`` maps a
+  block to its place among them (−1 for the others): a sample's light density looks its
+  block up in one read, not in a binary search over the light blocks.
 
 The GLSL twin reads the tables packed into one buffer (``packed``: block_probability,
 row_cdf and the guides of rows and columns, block_cdf and its guides, light_blocks,
-light_directions and the map's power, in that order).
+light_directions, the map's power and light_slots, in that order).
 """
 
 from __future__ import annotations
@@ -182,6 +184,13 @@ class ProductTables:
     def row_stride(self) -> int:
         return self.row_cdf.shape[1]
 
+    @property
+    def light_slots(self) -> np.ndarray:
+        """(BR·BC,) int64: each block's index in ``light_blocks``, −1 if it is not one."""
+        slots = np.full(self.blocks[0] * self.blocks[1], -1, np.int64)
+        slots[self.light_blocks] = np.arange(len(self.light_blocks))
+        return slots
+
     @staticmethod
     def of(tables: SamplingTables, radiance: np.ndarray, bins: int = NORMAL_BINS) -> "ProductTables":
         """The tables of a map's radiance (H, W, 3) and its SamplingTables."""
@@ -269,7 +278,8 @@ class ProductTables:
                 "column_guides": self.column_guide.reshape(-1).astype(np.float32),
                 "block_cdfs": self.block_cdf.reshape(-1), "block_guides": self.block_guide.reshape(-1),
                 "lights": self.light_blocks.astype(np.float32),
-                "light_directions": self.light_directions.reshape(-1), "power": np.array([self.power], np.float32)}
+                "light_directions": self.light_directions.reshape(-1), "power": np.array([self.power], np.float32),
+                "light_slots": self.light_slots.astype(np.float32)}
 
     def offsets(self) -> dict[str, int]:
         """Where each table starts in ``packed``, in entries: the GLSL reads them as the
@@ -285,7 +295,7 @@ class ProductTables:
     def packed(self) -> np.ndarray:
         """One float32 buffer: block_probability, row_cdf, row_guide, column_guide, block_cdf,
         block_guide (the guides exact as float32), light_blocks (likewise), light_directions,
-        power, at ``offsets`` (glsl/sampling/fs_product.glsl)."""
+        power, light_slots (likewise), at ``offsets`` (glsl/sampling/fs_product.glsl)."""
         return np.concatenate(list(self._parts().values()))
 
 

@@ -88,8 +88,6 @@ class LightBlocks:
             return np.zeros(len(w))
         uv = direction_to_uv(p.environment.env.to_local(w))
         block = self.product.block_of(p.environment.tables, uv)
-        lights = self.product.light_blocks
-        slot = np.clip(np.searchsorted(lights, block, side="right") - 1, 0, len(lights) - 1)
-        inside = lights[slot] == block
+        slot = self.product.light_slots[block]
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(inside, self.weights[slot] / self.total * pe / self.product.block_probability[block], 0.0)
+            return np.where(slot >= 0, self.weights[slot] / self.total * pe / self.product.block_probability[block], 0.0)

@@ -54,17 +54,13 @@ int fs_mis_block_of(vec2 uv) {
 }
 
 // The light samples' density at e: the block's weight over the total, times env's density
-// (e.pdf) within the block; 0 outside the light blocks.
+// (e.pdf) within the block; 0 outside the light blocks (product_light_slots: -1).
 float fs_mis_light_density(EnvPoint e) {
     if (fs_mis_lights == 0 || !(fs_mis_light_total > 0.0)) return 0.0;
     int block = fs_mis_block_of(e.uv);
-    int base = product_lights, lo = 0, hi = fs_mis_light_blocks();
-    while (hi - lo > 1) {
-        int mid = (lo + hi) >> 1;
-        if (int(env_product(base + mid)) <= block) lo = mid; else hi = mid;
-    }
-    if (int(env_product(base + lo)) != block) return 0.0;
-    return fs_mis_light_weight[lo] / fs_mis_light_total * e.pdf / env_product(block);
+    int slot = int(env_product(product_light_slots + block));
+    if (slot < 0) return 0.0;
+    return fs_mis_light_weight[slot] / fs_mis_light_total * e.pdf / env_product(block);
 }
 
 // The light samples of a glossy pixel: systematic sampling of the light blocks by their

@@ -8,7 +8,8 @@
 
 // ProductTables.packed: block probabilities (from 0), then the tables at ProductTables.offsets:
 // the blocks' row CDFs, their guides and the column searches', the bins' block CDFs and
-// their guides (fsgl/cdf_guide.py), the light blocks, their directions, the power.
+// their guides (fsgl/cdf_guide.py), the light blocks, their directions, the power, each
+// block's light slot.
 layout(binding = UNIT_ENV_PRODUCT) uniform samplerBuffer env_product_table;  // as env_sampling.glsl's tables
 float env_product(int i) { return table_entry(env_product_table, i); }
 uniform ivec2 product_blocks;   // (rows, columns) of blocks
@@ -16,7 +17,7 @@ uniform int product_bins;       // normal bins a side of the octahedral square
 uniform int product_row_stride; // entries of a block's row CDF
 uniform int product_row_cdfs, product_row_guides, product_column_guides;  // where the tables start in env_product
 uniform int product_block_cdfs, product_block_guides;
-uniform int product_lights, product_light_directions, product_power;
+uniform int product_lights, product_light_directions, product_power, product_light_slots;
 
 // Flat normal bin of a map-frame unit normal (fsgl.product_tables.normal_bin).
 int product_normal_bin(vec3 n) {
