@@ -45,16 +45,21 @@ vec2 fs_mis_cell_corner(int cell) {
     return vec2(float(i1), float(cell - i1 * FS_MIS_R2)) * FS_MIS_CELL;
 }
 
-// Lenv v cos/pi / (N_g p_g + k p_e) for direction e.w, p_g the grid's density there: that
-// of its cell with a uniform point in it.
-vec3 fs_mis_term(Surface s, EnvPoint e, float importance, float total) {
-    vec3 w = e.w;
-    float cos_w = dot(s.normal, w);
-    if (cos_w <= 0.0) return vec3(0.0);
+// A sample's term: Lenv v times its weight, the shadow ray traced only where the weight is
+// not 0. The one ray of either material kind's term: llvmpipe runs both sides of an if for
+// every SIMD lane, so a ray of each kind's own would cost every pixel two traversals' setup.
+vec3 fs_mis_shadowed(Surface s, EnvPoint e, vec3 weight) {
+    return max(weight.r, max(weight.g, weight.b)) > 0.0 ? e.radiance * visibility(s, e.w) * weight : vec3(0.0);
+}
+
+// A diffuse pixel's weight for direction e.w: cos/pi / (N_g p_g + k p_e), p_g the grid's
+// density there, that of its cell (of `importance`) with a uniform point in it.
+float fs_mis_diffuse_weight(Surface s, EnvPoint e, float importance, float total) {
+    float cos_w = dot(s.normal, e.w);
+    if (cos_w <= 0.0) return 0.0;
     float pg = total > 0.0 ? float(FS_MIS_CELLS) * importance / total * cos_w * INV_PI : 0.0;
     float denominator = float(FS_MIS_GRID) * pg + float(fs_mis_map) * e.pdf;
-    if (!(denominator > 0.0)) return vec3(0.0);
-    return e.radiance * visibility(s, w) * (cos_w * INV_PI / denominator);
+    return denominator > 0.0 ? cos_w * INV_PI / denominator : 0.0;
 }
 
 // Primary sample-space coordinates of direction w (the cosine warp inverted).
@@ -66,14 +71,6 @@ vec2 fs_mis_primary(Surface s, vec3 w) {
 
 int fs_mis_cell_of(vec2 u) {
     return min(int(u.x * float(FS_MIS_R1)), FS_MIS_R1 - 1) * FS_MIS_R2 + min(int(u.y * float(FS_MIS_R2)), FS_MIS_R2 - 1);
-}
-
-// A grid sample: a uniform point of `cell`; two rand01 of rng.
-vec3 fs_mis_grid_sample(Surface s, int cell, float total, inout uint rng) {
-    float xi1 = rand01(rng);
-    float xi2 = rand01(rng);
-    EnvPoint e = env_at(brdf_direction(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2)));
-    return fs_mis_term(s, e, fs_mis_cell_importance[cell], total);
 }
 
 int fs_mis_scan_cell(int step) {
@@ -141,9 +138,9 @@ float fs_mis_glossy_scan_importance(Surface s) {
     return total;
 }
 
-// f·cos·Lenv·v / (N_g p_g + k p_e) on a glossy pixel: p_g sums the grid's density at each
-// lobe's preimage of e.w (bsdf_preimages).
-vec3 fs_mis_glossy_term(Surface s, EnvPoint e, float total) {
+// A glossy pixel's weight for direction e.w: f·cos / (N_g p_g + k p_e + n p_l), p_g the
+// sum of the grid's density at each lobe's preimage of e.w (bsdf_preimages).
+vec3 fs_mis_glossy_weight(Surface s, EnvPoint e, float total) {
     vec3 w = e.w;
     float pe = e.pdf;
     vec3 f = bsdf_eval(s, w);
@@ -156,34 +153,41 @@ vec3 fs_mis_glossy_term(Surface s, EnvPoint e, float total) {
            + fs_mis_cell_importance[fs_mis_cell_of(u_glossy)] * glossy_density) : 0.0;
     float denominator = float(FS_MIS_GRID) * pg + float(fs_mis_map) * pe
                       + float(fs_mis_lights) * fs_mis_light_density(e);
-    if (!(denominator > 0.0)) return vec3(0.0);
-    return f * e.radiance * (visibility(s, w) / denominator);
+    return denominator > 0.0 ? f / denominator : vec3(0.0);
+}
+
+// A light sample's term (fs_mis_light_blocks.glsl).
+vec3 fs_mis_glossy_term(Surface s, EnvPoint e, float total) {
+    return fs_mis_shadowed(s, e, fs_mis_glossy_weight(s, e, total));
 }
 #endif
 
-// A grid sample of a glossy pixel: a uniform point of `cell` through BSDF sampling.
+// A grid or environment sample's weight at e, whichever kind the pixel is (a diffuse
+// pixel's without its albedo: fs_mis_estimate multiplies the sum by it); `cell`: e's cell
+// of the grid (diffuse pixels).
+vec3 fs_mis_weight(Surface s, EnvPoint e, int cell, float total) {
+#if GLOSSY_MATERIALS
+    if (s.kind != MATERIAL_DIFFUSE) return fs_mis_glossy_weight(s, e, total);
+#endif
+    return vec3(fs_mis_diffuse_weight(s, e, fs_mis_cell_importance[cell], total));
+}
+
+// A grid sample: a uniform point of `cell` (two rand01 of rng) through BSDF sampling (the
+// cosine warp on a diffuse pixel); one lookup and one shadow ray for either kind.
 vec3 fs_mis_sample_term(Surface s, int cell, float total, inout uint rng) {
-#if GLOSSY_MATERIALS
-    if (s.kind != MATERIAL_DIFFUSE) {
-        float xi1 = rand01(rng);
-        float xi2 = rand01(rng);
-        vec3 w;
-        float pdf;
-        bsdf_sample(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2), w, pdf);
-        return pdf > 0.0 ? fs_mis_glossy_term(s, env_at(w), total) : vec3(0.0);
-    }
-#endif
-    return fs_mis_grid_sample(s, cell, total, rng);
+    float xi1 = rand01(rng);
+    float xi2 = rand01(rng);
+    vec3 w;
+    float pdf;
+    bsdf_sample(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2), w, pdf);
+    if (!(pdf > 0.0)) return vec3(0.0);
+    EnvPoint e = env_at(w);
+    return fs_mis_shadowed(s, e, fs_mis_weight(s, e, cell, total));
 }
 
-// An environment sample's term, whichever kind the pixel is (a diffuse pixel's without its
-// albedo, as fs_mis_sample_term's: fs_mis_estimate multiplies the sum by it).
+// An environment sample's term.
 vec3 fs_mis_env_term(Surface s, EnvPoint e, float total) {
-#if GLOSSY_MATERIALS
-    if (s.kind != MATERIAL_DIFFUSE) return fs_mis_glossy_term(s, e, total);
-#endif
-    int cell = fs_mis_cell_of(fs_mis_primary(s, e.w));
-    return fs_mis_term(s, e, fs_mis_cell_importance[cell], total);
+    return fs_mis_shadowed(s, e, fs_mis_weight(s, e, fs_mis_cell_of(fs_mis_primary(s, e.w)), total));
 }
 
 // fs-mis's estimate for any pixel (also fs-product's on glossy pixels).
