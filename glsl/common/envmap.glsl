@@ -19,9 +19,12 @@ vec2 env_direction_to_uv(vec3 d_local) {
     return vec2(u, v);
 }
 
-vec3 env_uv_to_direction(vec2 uv) {
+// The map-frame direction of uv, and sin(theta) there (the solid-angle density's Jacobian:
+// env_pdf_uv_to_solid_angle), computed once for both.
+vec3 env_uv_to_direction(vec2 uv, out float sin_theta) {
     float phi = TWO_PI * uv.x, theta = PI * uv.y;
-    return vec3(sin(phi) * sin(theta), cos(theta), -cos(phi) * sin(theta));
+    sin_theta = sin(theta);
+    return vec3(sin(phi) * sin_theta, cos(theta), -cos(phi) * sin_theta);
 }
 
 // Texels interpolated at uv; the rgb of env_texels is the radiance, its

@@ -25,8 +25,8 @@ float env_remainder(float xi, float lo, float hi) {
     return hi > lo ? clamp((xi - lo) / (hi - lo), 0.0, BELOW_ONE) : 0.5;
 }
 
-float env_pdf_uv_to_solid_angle(float pdf_uv, float v) {
-    float sin_theta = sin(PI * v);
+// A density over the map's (u, v) as one over solid angle, at a direction of sin(theta).
+float env_pdf_uv_to_solid_angle(float pdf_uv, float sin_theta) {
     return sin_theta > 0.0 ? pdf_uv / (2.0 * PI * PI * sin_theta) : 0.0;
 }
 
@@ -61,8 +61,10 @@ EnvPoint env_cell_point(int row, int col, float dv, float du) {
     float s = env_sample_linear(du, left_edge, right_edge);
     vec2 uv = vec2(fract((float(col) + 0.5 + s) / float(size.x)), (float(row) + t) / float(size.y - 1));
     vec3 radiance = mix(mix(q00.rgb, q01.rgb, s), mix(q10.rgb, q11.rgb, s), t);
-    return EnvPoint(transpose(env_world_to_local) * env_uv_to_direction(uv), uv,
-                    env_pdf_uv_to_solid_angle(left_edge + s * (right_edge - left_edge), uv.y), radiance);
+    float sin_theta;
+    vec3 direction = env_uv_to_direction(uv, sin_theta);
+    return EnvPoint(transpose(env_world_to_local) * direction, uv,
+                    env_pdf_uv_to_solid_angle(left_edge + s * (right_edge - left_edge), sin_theta), radiance);
 }
 
 // An env sample at primary sample xi.
@@ -80,8 +82,11 @@ EnvPoint env_sample(vec2 xi) {
 }
 
 // The density and radiance at world direction w (a BSDF's sample): one (u, v), one lookup.
+// sin(theta) from the direction itself, sqrt(1 - y^2), where sin(PI v) would pay a sine.
 EnvPoint env_at(vec3 w) {
-    vec2 uv = env_direction_to_uv(normalize(env_world_to_local * w));
+    vec3 d = normalize(env_world_to_local * w);
+    vec2 uv = env_direction_to_uv(d);
     vec4 texel = env_lookup_uv4(uv);
-    return EnvPoint(w, uv, env_pdf_uv_to_solid_angle(texel.a, uv.y), texel.rgb);
+    float sin_theta = sqrt(max(0.0, (1.0 - d.y) * (1.0 + d.y)));
+    return EnvPoint(w, uv, env_pdf_uv_to_solid_angle(texel.a, sin_theta), texel.rgb);
 }
