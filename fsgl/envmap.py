@@ -90,12 +90,6 @@ class EnvironmentMap:
     def lookup_uv(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         return bilinear_uv(self.radiance, u, v)
 
-    def nearest(self, directions: np.ndarray) -> np.ndarray:
-        """The radiance of the texel nearest each world direction (..., 3): one read where
-        ``lookup`` makes four (glsl: env_nearest_uv)."""
-        uv = direction_to_uv(self.to_local(directions))
-        return nearest_uv(self.radiance, uv[..., 0], uv[..., 1])
-
     # -- importance sampling data --------------------------------------------------------------
     def blurred(self, width: int = BLURRED_WIDTH) -> np.ndarray:
         """(width / 2, width, 3): box averages of the radiance where the map is at least as
@@ -335,15 +329,6 @@ def bilinear_uv(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     top = img[r0, c0] * (1 - fx) + img[r0, c1] * fx
     bottom = img[r1, c0] * (1 - fx) + img[r1, c1] * fx
     return (top * (1 - fy) + bottom * fy).astype(np.float32)
-
-
-def nearest_uv(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The texel of ``image`` (H, W, ...) that weighs most in bilinear_uv at (u, v): x = u·W − ½
-    and y = v·(H − 1) rounded, in float32 as the GLSL (env_nearest_uv) rounds."""
-    h, w = image.shape[:2]
-    cols = np.mod((np.asarray(u, np.float32) * np.float32(w)).astype(np.int64), w)
-    rows = np.minimum((np.asarray(v, np.float32) * np.float32(h - 1) + np.float32(0.5)).astype(np.int64), h - 1)
-    return image[rows, cols].astype(np.float32)
 
 
 def cdf_search(cdf: np.ndarray, count: int, xi: np.ndarray) -> np.ndarray:

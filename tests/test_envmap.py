@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from fsgl.envmap import EnvironmentMap, SamplingTables, bilinear_uv, luminance, nearest_uv, validate_radiance
+from fsgl.envmap import EnvironmentMap, SamplingTables, bilinear_uv, luminance, validate_radiance
 from fsgl.errors import FsglError
 from fsgl.image_io import read_image, write_image
 from fsgl.scene import Environment
@@ -34,22 +34,6 @@ def test_lookup_hits_texel_centres_like_mitsuba():
         np.testing.assert_allclose(value, [c, r, 1], atol=1e-4)
     # u = 0 lies between the last and the first column: the lookup wraps.
     np.testing.assert_allclose(env.lookup(direction(0.0, 3 / 7))[0], 7.5, atol=1e-4)
-
-
-def test_nearest_texel_is_the_one_the_bilinear_lookup_weighs_most(rng):
-    """fs-mis's glossy scan reads one texel: the bilinear lookup's heaviest, wrapping in u."""
-    h, w = 8, 16
-    image = indexed_map(h, w).radiance
-    u, v = rng.random(2000), rng.random(2000)
-    u[:2], v[:2] = (1.0 - 1e-9, 0.0), (0.5, 1.0)  # past the last column's centre: wraps to 0; the last row
-    x, y = u * w - 0.5, v * (h - 1)
-    heaviest_col = np.mod(np.floor(x + 0.5), w)
-    heaviest_row = np.minimum(np.floor(y + 0.5), h - 1)
-    near_tie = (np.abs(np.mod(x, 1.0) - 0.5) < 1e-4) | (np.abs(np.mod(y, 1.0) - 0.5) < 1e-4)
-    texel = nearest_uv(image, u, v)
-    np.testing.assert_array_equal(texel[~near_tie, 0], heaviest_col[~near_tie])
-    np.testing.assert_array_equal(texel[~near_tie, 1], heaviest_row[~near_tie])
-    assert texel[0, 0] == 0 and texel[1, 0] == 0 and texel[1, 1] == h - 1
 
 
 def test_zenith_is_row_zero_and_minus_z_is_u_zero():

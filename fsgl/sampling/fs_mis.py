@@ -116,10 +116,10 @@ def cell_importance(p: PixelPass) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     grid = scan_grid(p.grid)
     n = grid[0] * grid[1]
     u = cell_centres(grid).reshape(-1, 2)
-    if p.glossy:  # the map's nearest texel at the centres' directions of BSDF sampling, times their weights
+    if p.glossy:  # the map at the centres' directions of BSDF sampling, times their weights
         centres, weight, pdf = p.bsdf.sample(u)
         weight = np.where((pdf > 0)[:, None], weight, 0.0)
-        radiance = p.environment.env.nearest(centres).astype(np.float64)
+        radiance = p.lookup(centres).astype(np.float64)
     else:
         centres, weight = hemisphere_directions(p.normal, u), p.albedo
         radiance = p.environment.importance_radiance(centres).astype(np.float64)

@@ -47,16 +47,6 @@ vec3 env_lookup_uv(vec2 uv) {
     return env_lookup_uv4(uv).rgb;
 }
 
-// The texel that weighs most in env_lookup_uv4 at uv (x = u W - 0.5 and y = v (H - 1)
-// rounded): one fetch where the lookup makes four, for fs-mis's glossy scan, whose cell
-// centres need the map's level there, not its interpolation. Twin: fsgl.envmap.nearest_uv.
-vec3 env_nearest_uv(vec2 uv) {
-    ivec2 size = env_size;
-    int col = int(uv.x * float(size.x));
-    int row = min(int(uv.y * float(size.y - 1) + 0.5), size.y - 1);
-    return env_texel(col >= size.x ? col - size.x : col, row).rgb;
-}
-
 vec3 env_radiance(vec3 dir_world) {
     return env_lookup_uv(env_direction_to_uv(normalize(env_world_to_local * dir_world)));
 }

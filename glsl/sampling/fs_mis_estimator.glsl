@@ -104,11 +104,10 @@ float fs_mis_scan_importance(Surface s) {
 
 #if GLOSSY_MATERIALS
 
-// A glossy pixel's I per cell: the map's texel nearest its centre's direction of BSDF
-// sampling, times its weight f·cos/pdf (bsdf_sample's at the centre). The map itself, not
-// the box-averaged importance map of a diffuse pixel: a glossy lobe is narrower than the box
-// (docs/tried/glossy.md: 0.34x mis's error against 0.43x on the night map); its nearest
-// texel, not the bilinear lookup: one fetch, not four (0.91x glossy fs-product's sampling). Row by row: a
+// A glossy pixel's I per cell: the map at its centre's direction of BSDF sampling, times its
+// weight f·cos/pdf (bsdf_sample's at the centre). The map itself, not the box-averaged
+// importance map of a diffuse pixel: a glossy lobe is narrower than the box
+// (docs/tried/glossy.md: 0.34x mis's error against 0.43x on the night map). Row by row: a
 // row's cells share their lobe and radius, and a column's azimuth is the same in every row
 // and for both lobes, turned by one column's angle from the last rather than recomputed.
 float fs_mis_glossy_scan_importance(Surface s) {
@@ -129,7 +128,7 @@ float fs_mis_glossy_scan_importance(Surface s) {
                                  : reflect(-s.wo_local, ggx_visible_normal_at(visible, p.x, p.y, s.alpha));
             float pdf;
             vec3 f = bsdf_glossy_eval_local(s, local, pdf);
-            float importance = pdf > 0.0 ? luminance(env_nearest_uv(env_direction_to_uv(normalize(frame_in_map * local))) * f) / pdf : 0.0;
+            float importance = pdf > 0.0 ? luminance(env_lookup_uv(env_direction_to_uv(normalize(frame_in_map * local))) * f) / pdf : 0.0;
             fs_mis_cell_importance[i1 * FS_MIS_R2 + i2] = importance;
             total = total + importance;
             azimuth = next_column * azimuth;
