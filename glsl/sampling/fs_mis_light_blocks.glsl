@@ -47,9 +47,10 @@ int fs_mis_block_of(vec2 uv) {
     int row = clamp(int(uv.y * float(cell_rows)), 0, cell_rows - 1);
     int col = int(floor(uv.x * float(size.x) - 0.5));
     col = col < 0 ? col + size.x : min(col, size.x - 1);
-    // The block whose first row (column) is the last one at or before the cell's.
-    int i = ((row + 1) * product_blocks.x - 1) / cell_rows;
-    int j = ((col + 1) * product_blocks.y - 1) / size.x;
+    // The block whose first row (column) is the last one at or before the cell's (floor_div:
+    // the dividends stay below 2^22, rows and columns times blocks).
+    int i = floor_div((row + 1) * product_blocks.x - 1, cell_rows);
+    int j = floor_div((col + 1) * product_blocks.y - 1, size.x);
     return i * product_blocks.y + j;
 }
 
