@@ -23,13 +23,16 @@ int fs_mis_light_blocks() {
 // keeps all k for the whole map.
 int fs_mis_light_begin(Surface s, float grid_total) {
     int base = product_lights, count = fs_mis_light_blocks();
-    mat3 map_to_world = transpose(env_world_to_local);
+    // The map's frame to the pixel's shading frame in one matrix (a glossy pixel's lobe).
+    mat3 map_to_local = transpose(env_world_to_local * mat3(s.tangent, s.bitangent, s.normal));
     precise float total = 0.0;
     for (int i = 0; i < count; ++i) {
         int block = int(env_product(base + i));
         int d = product_light_directions + 3 * i;
-        vec3 w = map_to_world * vec3(env_product(d), env_product(d + 1), env_product(d + 2));
-        fs_mis_light_weight[i] = env_product(block) * luminance(bsdf_eval(s, w));
+        float unused_pdf;
+        vec3 f = bsdf_glossy_eval_local(s, map_to_local * vec3(env_product(d), env_product(d + 1), env_product(d + 2)),
+                                        unused_pdf);
+        fs_mis_light_weight[i] = env_product(block) * luminance(f);
         total = total + fs_mis_light_weight[i];
     }
     fs_mis_light_total = total;
