@@ -139,9 +139,12 @@ def test_voxel_resolution_is_checked(gl_ctx):
 # -- agreement with exact ------------------------------------------------------------------------
 # Measured at 96x72 with mis, M = 32, seed 0 (the same samples in both, so the
 # difference is visibility alone; tools/bench_visibility.py, docs/guide/visibility.md and benchmarks.md):
-# voxel 1.33e-2 and 6.3% of pixels changed by more than 5%, cube 1.14e-2 and 0.8%.
+# voxel 1.33e-2 and 6.3% of pixels changed by more than 5%, cube 1.14e-2 and 0.8%. One
+# seed's cube error is a heavy-tailed draw (0.8e-2 to 1.7e-2 over seeds 0-5, the sun's
+# shadow edges): the test takes the mean over AGREEMENT_SEEDS.
 AGREEMENT = {"voxel": {"relative_mse": 0.02, "changed": 0.09},
              "cube": {"relative_mse": 0.015, "changed": 0.012}}
+AGREEMENT_SEEDS = (0, 1, 2)
 
 
 @pytest.fixture(scope="module")
@@ -149,16 +152,16 @@ def default_scene_exact(gl_ctx):
     scene = load_scene(DEFAULT_SCENE)
     scene = replace(scene, camera=replace(scene.camera, width=96, height=72))
     renderer = Renderer(scene, gl_ctx)
-    yield renderer, renderer.render("mis", 32)
+    yield renderer, [renderer.render("mis", 32, seed=seed) for seed in AGREEMENT_SEEDS]
     renderer.release()
 
 
 @pytest.mark.parametrize("mode", FAST_MODES)
 def test_fast_modes_agree_with_exact_on_the_default_scene(default_scene_exact, mode):
     renderer, exact = default_scene_exact
-    image = renderer.render("mis", 32, visibility=mode)
-    assert relative_mse(image, exact) < AGREEMENT[mode]["relative_mse"]
-    assert changed_fraction(image, exact) < AGREEMENT[mode]["changed"]
+    images = [renderer.render("mis", 32, seed=seed, visibility=mode) for seed in AGREEMENT_SEEDS]
+    assert np.mean([relative_mse(i, e) for i, e in zip(images, exact)]) < AGREEMENT[mode]["relative_mse"]
+    assert np.mean([changed_fraction(i, e) for i, e in zip(images, exact)]) < AGREEMENT[mode]["changed"]
 
 
 # -- the voxel pyramid -----------------------------------------------------------------------------
