@@ -179,9 +179,8 @@ vec3 fs_mis_sample_term(Surface s, int cell, float total, inout uint rng) {
     vec3 w;
     float pdf;
     bsdf_sample(s, fs_mis_cell_corner(cell) + FS_MIS_CELL * vec2(xi1, xi2), w, pdf);
-    if (!(pdf > 0.0)) return vec3(0.0);
     EnvPoint e = env_at(w);
-    return fs_mis_shadowed(s, e, fs_mis_weight(s, e, cell, total));
+    return fs_mis_shadowed(s, e, pdf > 0.0 ? fs_mis_weight(s, e, cell, total) : vec3(0.0));
 }
 
 // An environment sample's term.
