@@ -236,7 +236,13 @@ vec3 fs_mis_estimate(Surface s, uvec2 pixel) {
     }
     uint rng_env = pass_rng(pixel, STREAM_FS_MIS_ENV);
     vec2 shift = vec2(rand01(rng_env), rand01(rng_env));
-    for (int k = 0; k < fs_mis_map; ++k) {
+    // Taken in the order of their rows, from the point whose k/n + shift.y first passes 1:
+    // the same points, but a pixel's i-th then lies in about the rows of its neighbours' i-th,
+    // and their shadow rays run together in the SIMD lanes (as mis's sorted samples do).
+    int first = int(ceil(float(fs_mis_map) * (1.0 - shift.y)));
+    for (int i = 0; i < fs_mis_map; ++i) {
+        int k = first + i;
+        k -= k >= fs_mis_map ? fs_mis_map : 0;
         // Hammersley points shifted by one random offset (Cranley-Patterson): each point is
         // uniform, so unbiased, and together they stratify the map's rows: a sun gets its
         // share of the k samples, give or take one, not a binomial count.
