@@ -63,6 +63,7 @@ import hashlib
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -184,7 +185,7 @@ class ProductTables:
     def row_stride(self) -> int:
         return self.row_cdf.shape[1]
 
-    @property
+    @cached_property
     def light_slots(self) -> np.ndarray:
         """(BR·BC,) int64: each block's index in ``light_blocks``, −1 if it is not one."""
         slots = np.full(self.blocks[0] * self.blocks[1], -1, np.int64)

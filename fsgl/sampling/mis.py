@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from fsgl.sampling.random import STREAM_MIS_BRDF, STREAM_MIS_ENV, rand01_many
-from fsgl.shared_constants import BELOW_ONE
 from fsgl.sampling.shading import PixelPass
+from fsgl.shared_constants import BELOW_ONE
 
 
 def brdf_terms(p: PixelPass, u: np.ndarray, nb: int, ne: int) -> np.ndarray:

@@ -24,8 +24,9 @@ struct Surface {
     float alpha;      // GGX alpha
     vec3 emission;
     float diffuse_probability;  // of the Lambertian lobe in BSDF sampling
-    // What the GGX lobe's every evaluation needs of wo, once a pixel (bsdf_prepare; glossy
-    // kinds only): wo in the shading frame, Smith's G1 there, visible-normal sampling's frame.
+    // What the GGX lobe's every evaluation needs of wo, once a pixel (bsdf_prepare; in
+    // glossy programs only): wo in the shading frame, Smith's G1 there, visible-normal
+    // sampling's frame.
     vec3 wo_local;
     float view_masking;
     vec3 visible_vh, visible_t1, visible_t2;  // a VisibleFrame's (ggx_visible_frame), flat: a

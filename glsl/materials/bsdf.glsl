@@ -137,10 +137,13 @@ void bsdf_preimages(Surface s, vec3 wi, out vec2 u_diffuse, out float diffuse_de
     }
 }
 
-// The glossy kinds' primary sample v of a lobe (v.x rescaled to the chosen lobe's [0, 1))
-// to a direction in the shading frame.
-vec3 bsdf_glossy_direction_local(Surface s, bool diffuse, vec2 v) {
-    return diffuse ? cosine_warp(v) : reflect(-s.wo_local, ggx_sample_visible_normal(bsdf_visible_frame(s), v, s.alpha));
+// A glossy kind's direction in the shading frame from a lobe's primary sample v (v.x
+// rescaled to the chosen lobe's [0, 1)), given as the point p = sqrt(v.x) (cos 2 pi v.y,
+// sin 2 pi v.y) of the unit disc that both lobes start from and z = sqrt(1 - v.x): the
+// cosine warp's (p, z) for the Lambertian lobe, the reflection about the visible normal at p
+// for the GGX lobe. fs-mis's glossy scan passes its own p (a column's azimuth turned).
+vec3 bsdf_glossy_direction_local(Surface s, bool diffuse, vec2 p, float z) {
+    return diffuse ? vec3(p, z) : reflect(-s.wo_local, ggx_visible_normal_at(bsdf_visible_frame(s), p.x, p.y, s.alpha));
 }
 
 // u.x's lobe, and u.x rescaled to the lobe's [0, 1).
@@ -159,7 +162,8 @@ vec3 bsdf_sample(Surface s, vec2 u, out vec3 wi, out float pdf) {
     if (s.kind != MATERIAL_DIFFUSE) {
         float v1;
         bool diffuse = bsdf_lobe_of(s, u.x, v1);
-        vec3 local = bsdf_glossy_direction_local(s, diffuse, vec2(v1, u.y));
+        float phi = TWO_PI * u.y;
+        vec3 local = bsdf_glossy_direction_local(s, diffuse, sqrt(v1) * vec2(cos(phi), sin(phi)), sqrt(max(0.0, 1.0 - v1)));
         wi = to_world(local, s.tangent, s.bitangent, s.normal);
         vec3 f = bsdf_glossy_eval_local(s, local, pdf);
         return pdf > 0.0 ? f / pdf : vec3(0.0);

@@ -31,8 +31,9 @@ VisibleFrame ggx_visible_frame(vec3 wo, float alpha) {
     return f;
 }
 
-// The microfacet normal of the point (p1, p2) of the unit disc (ggx_sample_visible_normal's
-// polar warp done by the caller: fs-mis's scan reuses a column's cosine and sine).
+// A microfacet normal with the density of those visible from wo (through its frame), at the
+// point (p1, p2) of the unit disc: a primary sample u's (sqrt(u.x) cos 2 pi u.y, sqrt(u.x)
+// sin 2 pi u.y), the polar warp done by the caller (materials/bsdf.glsl).
 vec3 ggx_visible_normal_at(VisibleFrame f, float p1, float p2, float alpha) {
     float s = 0.5 * (1.0 + f.vh.z);
     p2 = (1.0 - s) * sqrt(max(0.0, 1.0 - p1 * p1)) + s * p2;
@@ -40,13 +41,7 @@ vec3 ggx_visible_normal_at(VisibleFrame f, float p1, float p2, float alpha) {
     return normalize(vec3(alpha * nh.x, alpha * nh.y, max(0.0, nh.z)));
 }
 
-// A microfacet normal with the density of those visible from wo (through its frame).
-vec3 ggx_sample_visible_normal(VisibleFrame f, vec2 u, float alpha) {
-    float r = sqrt(u.x), phi = TWO_PI * u.y;
-    return ggx_visible_normal_at(f, r * cos(phi), r * sin(phi), alpha);
-}
-
-// ggx_sample_visible_normal inverted: the primary sample that gives microfacet normal h
+// ggx_visible_normal_at's sampling inverted: the primary sample that gives microfacet normal h
 // (local, visible from the frame's wo); numpy twin: fsgl.materials.ggx.visible_normal_primary.
 vec2 ggx_visible_normal_primary(VisibleFrame f, vec3 h, float alpha) {
     vec3 nh = normalize(vec3(h.x / alpha, h.y / alpha, h.z));  // the stretch undone

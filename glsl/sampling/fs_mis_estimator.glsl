@@ -73,6 +73,12 @@ int fs_mis_cell_of(vec2 u) {
     return min(int(u.x * float(FS_MIS_R1)), FS_MIS_R1 - 1) * FS_MIS_R2 + min(int(u.y * float(FS_MIS_R2)), FS_MIS_R2 - 1);
 }
 
+// The pixel's shading frame (tangent, bitangent, normal) in the map's frame: turns a
+// shading-frame direction into the map's, its transpose a map direction into the shading frame.
+mat3 fs_mis_frame_in_map(Surface s) {
+    return env_world_to_local * mat3(s.tangent, s.bitangent, s.normal);
+}
+
 int fs_mis_scan_cell(int step) {
     int i1 = step / FS_MIS_R2, j = step - i1 * FS_MIS_R2;
     return i1 * FS_MIS_R2 + ((i1 & 1) == 1 ? FS_MIS_R2 - 1 - j : j);
@@ -82,7 +88,7 @@ int fs_mis_scan_cell(int step) {
 // fs_mis_cell_importance, and their sum, added row-major. The pixel's frame is turned into
 // the map's once, and the warp's trigonometry is done per row and per column, not per cell.
 float fs_mis_scan_importance(Surface s) {
-    mat3 frame_in_map = env_world_to_local * mat3(s.tangent, s.bitangent, s.normal);
+    mat3 frame_in_map = fs_mis_frame_in_map(s);
     vec2 azimuth[FS_MIS_R2];  // (cos, sin) of each column's centre
     for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
         float phi = TWO_PI * ((float(i2) + 0.5) * FS_MIS_CELL.y);
@@ -111,8 +117,7 @@ float fs_mis_scan_importance(Surface s) {
 // row's cells share their lobe and radius, and a column's azimuth is the same in every row
 // and for both lobes, turned by one column's angle from the last rather than recomputed.
 float fs_mis_glossy_scan_importance(Surface s) {
-    mat3 frame_in_map = env_world_to_local * mat3(s.tangent, s.bitangent, s.normal);
-    VisibleFrame visible = bsdf_visible_frame(s);
+    mat3 frame_in_map = fs_mis_frame_in_map(s);
     const float turn = TWO_PI * FS_MIS_CELL.y;
     const vec2 first = vec2(cos(0.5 * turn), sin(0.5 * turn));  // the first column's centre
     const mat2 next_column = mat2(cos(turn), sin(turn), -sin(turn), cos(turn));
@@ -123,9 +128,7 @@ float fs_mis_glossy_scan_importance(Surface s) {
         float r = sqrt(v1), z = sqrt(max(0.0, 1.0 - v1));
         vec2 azimuth = first;
         for (int i2 = 0; i2 < FS_MIS_R2; ++i2) {
-            vec2 p = r * azimuth;
-            vec3 local = diffuse ? vec3(p, z)  // cosine_warp's
-                                 : reflect(-s.wo_local, ggx_visible_normal_at(visible, p.x, p.y, s.alpha));
+            vec3 local = bsdf_glossy_direction_local(s, diffuse, r * azimuth, z);
             float pdf;
             vec3 f = bsdf_glossy_eval_local(s, local, pdf);
             float importance = pdf > 0.0 ? luminance(env_lookup_uv(env_direction_to_uv(normalize(frame_in_map * local))) * f) / pdf : 0.0;

@@ -23,8 +23,7 @@ int fs_mis_light_blocks() {
 // keeps all k for the whole map.
 int fs_mis_light_begin(Surface s, float grid_total) {
     int base = product_lights, count = fs_mis_light_blocks();
-    // The map's frame to the pixel's shading frame in one matrix (a glossy pixel's lobe).
-    mat3 map_to_local = transpose(env_world_to_local * mat3(s.tangent, s.bitangent, s.normal));
+    mat3 map_to_local = transpose(fs_mis_frame_in_map(s));  // to the glossy lobe's frame
     precise float total = 0.0;
     for (int i = 0; i < count; ++i) {
         int block = int(env_product(base + i));
