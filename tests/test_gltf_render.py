@@ -171,6 +171,31 @@ def checked_albedo(renderer: Renderer, cells: np.ndarray, name: str, factor: tup
     assert corner.sum() > 20 and ys.max() < SIZE // 2 and xs.max() < SIZE // 2
 
 
+# -- program variants ---------------------------------------------------------------------
+
+def test_each_object_is_drawn_by_the_variant_that_reads_its_own_textures(tmp_path, renderer_of):
+    """The G-buffer pass compiles a program per set of texture slots (MATERIAL_TEXTURES):
+    a quad with a base colour texture is drawn by one that reads that slot alone, a quad
+    without textures by one that reads none (the lookup compiled out, not skipped by a
+    uniform, which llvmpipe would run anyway), and the untextured quad's albedo is its
+    factor exactly, as the white texture that stood in for the slot gave it."""
+    factor = (0.25, 0.5, 0.75)
+    objects = model_objects(quads_gltf(tmp_path / "quads.gltf", [
+        pbr(baseColorTexture={"index": 0}), pbr(baseColorFactor=[*factor, 1.0])], [blocks(CHECKER_CELLS)]))
+    (plain,) = [obj for obj in objects if obj.material.base_color_texture is None]
+    gbuffer_pass = renderer_of(Scene(CAMERA, WHITE, objects)).gbuffer_pass
+    colour_slot = 1 << 0  # TEXTURE_SLOTS: colour, metallic_roughness, normal, emission
+    assert gbuffer_pass.variants == [0 if obj is plain else colour_slot for obj in objects]
+    programs = {variant: vao.program for variant, vao in gbuffer_pass.vaos.items()}
+    assert "material_color_texture" in programs[colour_slot] and "material_color_texture" not in programs[0]
+    assert "material_emission_texture" not in programs[colour_slot]
+    alone = renderer_of(Scene(CAMERA, WHITE, (plain,)))
+    albedo = alone.aovs(["albedo"])["albedo"]
+    covered = alone.aovs(["object"])["object"] == 0
+    assert covered.mean() > 0.5
+    np.testing.assert_array_equal(albedo[covered], np.broadcast_to(np.float32(factor), albedo[covered].shape))
+
+
 # -- base colour --------------------------------------------------------------------------
 
 def test_base_colour_texture_reaches_the_albedo_decoded_from_srgb_and_upright(tmp_path, renderer_of):

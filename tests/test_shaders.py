@@ -71,7 +71,10 @@ def test_include_cycle_is_bounded(tmp_path, gl_ctx):
 
 def test_shipped_programs_compile(gl_ctx):
     loader = ShaderLoader(gl_ctx)
-    loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag", TEXTURE_SLOT_DEFINES)
+    every_slot = (1 << TEXTURE_SLOT_DEFINES["TEXTURE_SLOT_COUNT"]) - 1
+    for slots in (0, every_slot):  # the G-buffer variants that read no texture and every one
+        loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag",
+                       {**TEXTURE_SLOT_DEFINES, "MATERIAL_TEXTURES": slots})
 
 
 def test_a_program_is_built_once_per_context_and_source(tmp_path, gl_ctx):

@@ -6,9 +6,10 @@ trilinear (the shader filters anisotropically over the triangle's footprint), at
 as RGBA8, its colour and emission slots as sRGB textures so that the driver decodes them
 before filtering (glTF's rule); a 16-bit image as RGBA16, or, in a colour slot, decoded
 here into RGBA16F (OpenGL has no 16-bit sRGB format); a float image (EXR, HDR: linear) as
-RGBA16F, or RGBA32F where a value passes half's range. A slot an object lacks reads a 1x1
-white texture: its factor alone remains. A texture's gutters are filled before its mip
-chain is built (fsgl/passes/uv_islands.py).
+RGBA16F, or RGBA32F where a value passes half's range. A slot an object lacks is left out
+of the program variant it is drawn with (``slots_read``): it reads white, and its factor
+alone remains. A texture's gutters are filled before its mip chain is built
+(fsgl/passes/uv_islands.py).
 """
 
 from __future__ import annotations
@@ -40,8 +41,6 @@ class MaterialDraws:
         self.materials = materials
         self._replacements = replacements or {}
         self._textures: dict[tuple[int, bool], moderngl.Texture] = {}
-        white = np.full((1, 1, 4), 255, np.uint8)
-        self._white = {srgb: self._upload(Texture(white), srgb) for srgb in (False, True)}
 
     def _upload(self, texture: Texture, srgb: bool) -> moderngl.Texture:
         key = (id(texture), srgb)
@@ -80,7 +79,17 @@ class MaterialDraws:
                 if slot in textures:
                     self._upload(textures[slot], slot_is_srgb(material, slot))
 
-    def bind(self, program: moderngl.Program, index: int, has_tangents: bool) -> None:
+    def slots_read(self, index: int, has_tangents: bool) -> int:
+        """The textures that object ``index``'s draw reads, bit k for TEXTURE_SLOTS' slot k:
+        the G-buffer program variant it is drawn with (MATERIAL_TEXTURES,
+        glsl/gbuffer/material.glsl). A normal map needs the mesh's tangents."""
+        textures = self.materials[index].gpu_textures()
+        return sum(1 << k for k, slot in enumerate(TEXTURE_SLOTS)
+                   if slot in textures and (slot != "normal" or has_tangents))
+
+    def bind(self, program: moderngl.Program, index: int, has_tangents: bool, slots: int) -> None:
+        """Set object ``index``'s uniforms on ``program``, the variant that reads ``slots``
+        (``slots_read``), and put those textures on their units."""
         material = self.materials[index]
         params = material.gpu()
         textures = material.gpu_textures()
@@ -94,33 +103,39 @@ class MaterialDraws:
         set_uniform(program, "material_specular", params.specular)
         set_uniform(program, "material_glossiness", material.glossiness if specular_glossiness else 1.0)
         pbr = isinstance(material, PBR_LIKE)
-        set_uniform(program, "material_roughness", material.roughness if isinstance(material, Pbr) else 1.0)
-        set_uniform(program, "material_normal_scale", material.normal_scale if pbr else 1.0)
-        set_uniform(program, "material_has_roughness_texture", pbr and "metallic_roughness" in textures)
-        set_uniform(program, "material_has_normal_texture", has_tangents and "normal" in textures)
         set_uniform(program, "material_unlit", isinstance(material, Unlit))
         if "material_alpha_mode" in program:  # a scene with cut-out materials (coverage.glsl)
             cut_out = is_cut_out(material)
             set_uniform(program, "material_alpha_mode", ALPHA_MODES.index(material.alpha_mode) if cut_out else 0)
             set_uniform(program, "material_alpha_cutoff", material.alpha_cutoff if cut_out else 0.5)
             set_uniform(program, "material_base_alpha", material.base_alpha if cut_out else 1.0)
+        if not slots:
+            return  # the variant that reads no texture has none of the uniforms below
+        # A variant without the metallic-roughness slot reads no roughness factor, one
+        # without the normal slot no normal map's uniforms.
+        set_uniform(program, "material_roughness", material.roughness if isinstance(material, Pbr) else 1.0, optional=True)
+        set_uniform(program, "material_has_roughness_texture", pbr and "metallic_roughness" in textures, optional=True)
+        set_uniform(program, "material_normal_scale", material.normal_scale if pbr else 1.0, optional=True)
+        set_uniform(program, "material_has_normal_texture", has_tangents and "normal" in textures, optional=True)
         mirrored = uv_sets = 0
         uv_matrices = np.tile(np.eye(3), (len(TEXTURE_SLOTS), 1, 1))
         for k, slot in enumerate(TEXTURE_SLOTS):
-            srgb = slot_is_srgb(material, slot)
-            texture = textures.get(slot)
-            if texture is not None:
-                mirrored |= sum(1 << (2 * k + axis) for axis in (0, 1) if texture.wrap[axis] == "mirrored_repeat")
-                uv_matrices[k] = texture.uv_matrix()
-                uv_sets |= texture.uv_set << k
-            gl_texture = self._white[srgb] if texture is None else self._upload(texture, srgb)
+            if not slots >> k & 1:
+                continue  # this variant reads white there without a lookup
+            texture = textures[slot]
+            mirrored |= sum(1 << (2 * k + axis) for axis in (0, 1) if texture.wrap[axis] == "mirrored_repeat")
+            uv_matrices[k] = texture.uv_matrix()
+            uv_sets |= texture.uv_set << k
             unit = slot_unit(slot)
-            gl_texture.use(unit)
+            self._upload(texture, slot_is_srgb(material, slot)).use(unit)
             set_uniform(program, f"material_{slot}_texture", unit)
         set_uniform(program, "material_mirrored", mirrored)
         set_uniform(program, "material_uv_sets", uv_sets)
-        # GLSL's mat3 is column-major: each matrix written transposed.
-        program["material_uv_transform"].write(np.ascontiguousarray(uv_matrices.transpose(0, 2, 1), "f4").tobytes())
+        # GLSL's mat3 is column-major: each matrix written transposed. The compiler may
+        # shorten the array to the slots the variant reads, from slot 0 on.
+        transforms = program["material_uv_transform"]
+        columns = uv_matrices[:transforms.array_length].transpose(0, 2, 1)
+        transforms.write(np.ascontiguousarray(columns, "f4").tobytes())
 
     def release(self) -> None:
         for texture in {*self._textures.values()}:

@@ -32,7 +32,7 @@ uniform sampler2D material_emission_texture;
 #define MAX_ANISOTROPY 16
 vec4 anisotropic_texture(sampler2D image, vec2 st, vec2 dx, vec2 dy, bvec2 mirror) {
     vec2 texels = vec2(textureSize(image, 0));
-    if (texels.x * texels.y == 1.0) return texelFetch(image, ivec2(0), 0);  // a slot's white stand-in
+    if (texels.x * texels.y == 1.0) return texelFetch(image, ivec2(0), 0);  // a 1x1 texture: its texel
     bool x_major = dot(dx * texels, dx * texels) >= dot(dy * texels, dy * texels);
     vec2 major = x_major ? dx : dy;
     vec2 minor = x_major ? dy : dx;
@@ -47,10 +47,20 @@ vec4 anisotropic_texture(sampler2D image, vec2 st, vec2 dx, vec2 dy, bvec2 mirro
     return sum / float(probes);
 }
 
+// Whether this program variant reads slot `slot`'s texture: MATERIAL_TEXTURES has bit k
+// for slot k where one of the objects drawn with it has that texture (fsgl/passes/gbuffer.py
+// builds a variant per set of slots). A slot that it leaves out reads as white, the 1x1
+// white texture's value, without a lookup: llvmpipe would run the lookup, masked, for every
+// fragment, however a uniform branched around it.
+bool material_reads(int slot) {
+    return ((MATERIAL_TEXTURES >> slot) & 1) != 0;
+}
+
 // A slot's texel at the point, in the coordinate set it reads, its transform applied,
 // mirrored where its wrap mode says (the texture itself clamps there), filtered over the
 // footprint (footprint.glsl), which goes through the transform too: anisotropic_texture.
 vec4 material_texture(sampler2D image, int slot, TexturePoints points) {
+    if (!material_reads(slot)) return vec4(1.0);
     TexturePoint at = ((material_uv_sets >> uint(slot)) & 1u) != 0u ? points.set1 : points.set0;
     mat3 transform = material_uv_transform[slot];
     mat2 linear = mat2(transform);
@@ -93,7 +103,7 @@ MaterialSample material_at(TexturePoints at) {
 // The interpolated vertex normal n turned by the normal map (tangent space, glTF's: +y
 // along the bitangent w·cross(n, t)); n itself without a map or a usable tangent.
 vec3 mapped_normal(vec3 n, vec4 tangent, TexturePoints at) {
-    if (!material_has_normal_texture) return n;
+    if (!material_reads(TEXTURE_SLOT_NORMAL) || !material_has_normal_texture) return n;
     vec3 t = tangent.xyz - dot(n, tangent.xyz) * n;
     if (dot(t, t) < 1e-12 || dot(n, n) < 1e-12) return n;
     n = normalize(n);
