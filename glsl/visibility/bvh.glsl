@@ -152,10 +152,12 @@ void bvh_rays_begin(uint key) {}
 // The traversal's stack of postponed siblings: the top BVH_STACK_REGISTERS entries in
 // variables (r0 the top), the deeper ones in an array. llvmpipe stores to and loads from a
 // dynamically indexed array lane by lane; the variables shift with one select per entry
-// for all lanes, and the array is touched only in loops that no lane enters unless one
-// of them holds more than BVH_STACK_REGISTERS entries (rare: the nodes' depth is bounded
-// but a ray postpones few siblings at a time). 0.90-0.95x the lighting pass's time with
-// 4 variables, against the array alone; 2 and 8 were slower than 4 (docs/guide/benchmarks.md).
+// for all lanes, and the array is touched only where a lane holds more than
+// BVH_STACK_REGISTERS entries (rare: a ray postpones few siblings at a time). llvmpipe
+// still runs those two accesses at every step, masked (it runs the body of a loop that no
+// lane enters once: docs/guide/benchmarks.md), but no longer every entry's. 0.90-0.95x the
+// lighting pass's time with 4 variables, against the array alone; 2 and 8 were slower
+// than 4; a short stack with a restart trail and no array at all, no faster.
 const int BVH_STACK_REGISTERS = 4;  // the shader's own: Python does not need it
 struct BvhStack {
     int size;            // entries, registers and array together
@@ -166,7 +168,7 @@ int bvh_stack_deep[BVH_STACK_SIZE - BVH_STACK_REGISTERS];  // entry i < size - 4
 // Push `ref` where `push` holds (branch-free: every lane runs it, masked by `push`).
 void bvh_stack_push(inout BvhStack s, bool push, int ref) {
     bool spill = push && s.size >= BVH_STACK_REGISTERS;
-    while (spill) {  // skipped unless a lane spills
+    while (spill) {  // masked: a lane that does not spill keeps the array as it was
         bvh_stack_deep[s.size - BVH_STACK_REGISTERS] = s.r3;
         break;
     }
@@ -189,7 +191,7 @@ int bvh_stack_pop(inout BvhStack s, bool pop) {
         s.r2 = s.r3;
     }
     bool refill = pop && s.size > BVH_STACK_REGISTERS;
-    while (refill) {  // skipped unless a lane's array holds an entry
+    while (refill) {  // masked, likewise
         s.r3 = bvh_stack_deep[s.size - BVH_STACK_REGISTERS - 1];
         break;
     }
@@ -266,8 +268,9 @@ int bvh_trace(vec3 origin, vec3 dir, float tmax, bool any_hit, out float t_hit) 
         }
 #if defined(BVH_ALPHA) && BVH_ALPHA
         // Then the leaf's cut-out triangles, where a ray met one: a loop that no SIMD lane
-        // enters is skipped by llvmpipe, where an if's body runs for all of them (testing
-        // coverage inside the loop above cost the default scene with a cut-out box 1.3x).
+        // enters costs one masked pass of its body a leaf (llvmpipe runs a loop's body at
+        // least once), where testing coverage inside the loop above paid for it at every
+        // triangle (the default scene with a cut-out box 1.3x).
         while (cut_out_met && !(any_hit && hit >= 0)) {
             for (int j = first; j < end; ++j) {
                 vec2 uv;
