@@ -138,11 +138,15 @@ def main() -> None:
         if shutil.which(tool) is None:
             sys.exit(f"profile_jit: needs {tool} on the PATH (apt-get install linux-perf gdb)")
     width, height = (int(v) for v in args.size.lower().split("x"))
+    errors = tempfile.TemporaryFile("w+")  # the child's warnings and errors (a pipe could fill up)
     child = subprocess.Popen([sys.executable, "-c", RENDER_LOOP, str(args.scene), args.sampler, str(width),
-                              str(height)], stdout=subprocess.PIPE, text=True)
+                              str(height)], stdout=subprocess.PIPE, stderr=errors, text=True)
     try:
         if child.stdout is None or child.stdout.readline().strip() != "ready":
-            sys.exit("profile_jit: the render loop did not start (see its error above)")
+            child.wait()
+            errors.seek(0)
+            last = (errors.read().strip().splitlines() or ["no output"])[-1]
+            sys.exit(f"profile_jit: the render loop did not start: {last}")
         time.sleep(1.0)
         with tempfile.TemporaryDirectory() as folder:
             data = Path(folder) / "perf.data"
