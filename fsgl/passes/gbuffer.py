@@ -110,9 +110,8 @@ class GBufferPass:
             self.face_normals = ctx.buffer(normals.tobytes())
             self.face_offsets = ctx.buffer(geometry.face_shadow_offsets.tobytes())
             self._buffers = [vbo, ibo, self.face_normals, self.face_offsets]
-            self.has_tangents = [bool(np.any(tangents[mesh.faces[faces].ravel(), 3] != 0))
-                                 for faces in geometry.object_faces]
-            self.variants = [self.materials.slots_read(index, has) for index, has in enumerate(self.has_tangents)]
+            has_tangents = [bool(np.any(tangents[mesh.faces[faces].ravel(), 3] != 0)) for faces in geometry.object_faces]
+            self.variants = [self.materials.slots_read(index, has) for index, has in enumerate(has_tangents)]
             for variant in dict.fromkeys(self.variants):
                 program = loader.program("gbuffer/gbuffer.vert", "gbuffer/gbuffer.frag",
                                          {**TEXTURE_SLOT_DEFINES, "ALPHA_MATERIALS": int(self.cut_out),
@@ -165,7 +164,7 @@ class GBufferPass:
                 if culled:
                     self.ctx.front_face, self.ctx.cull_face = "ccw", "back"
                 vao = self.vaos[self.variants[index]]
-                self.materials.bind(vao.program, index, self.has_tangents[index], self.variants[index])
+                self.materials.bind(vao.program, index, self.variants[index])
                 # Colours of 1 interpolate to 1 +- an ulp: an uncoloured object is not tinted at all.
                 set_uniform(vao.program, "vertex_colored", self.geometry.vertex_colored[index])
                 set_uniform(vao.program, "primitive_base", faces.start)

@@ -87,18 +87,20 @@ class MaterialDraws:
         return sum(1 << k for k, slot in enumerate(TEXTURE_SLOTS)
                    if slot in textures and (slot != "normal" or has_tangents))
 
-    def bind(self, program: moderngl.Program, index: int, has_tangents: bool, slots: int) -> None:
+    def bind(self, program: moderngl.Program, index: int, slots: int) -> None:
         """Set object ``index``'s uniforms on ``program``, the variant that reads ``slots``
         (``slots_read``), and put those textures on their units."""
         material = self.materials[index]
         params = material.gpu()
         textures = material.gpu_textures()
+        reads = {slot: bool(slots >> k & 1) for k, slot in enumerate(TEXTURE_SLOTS)}
         set_uniform(program, "material_kind", params.kind)
         specular_glossiness = isinstance(material, SpecularGlossiness)
         # A specular-glossiness material's c_diff is made in the shader, of its textures too.
         set_uniform(program, "material_color", material.diffuse if specular_glossiness else params.color)
         set_uniform(program, "material_metallic", params.metallic)
-        set_uniform(program, "material_alpha", params.alpha)
+        if not reads["metallic_roughness"]:  # that texture's roughness replaces the factor's alpha
+            set_uniform(program, "material_alpha", params.alpha)
         set_uniform(program, "material_emission", params.emission)
         set_uniform(program, "material_specular", params.specular)
         set_uniform(program, "material_glossiness", material.glossiness if specular_glossiness else 1.0)
@@ -111,16 +113,14 @@ class MaterialDraws:
             set_uniform(program, "material_base_alpha", material.base_alpha if cut_out else 1.0)
         if not slots:
             return  # the variant that reads no texture has none of the uniforms below
-        # A variant without the metallic-roughness slot reads no roughness factor, one
-        # without the normal slot no normal map's uniforms.
-        set_uniform(program, "material_roughness", material.roughness if isinstance(material, Pbr) else 1.0, optional=True)
-        set_uniform(program, "material_has_roughness_texture", pbr and "metallic_roughness" in textures, optional=True)
-        set_uniform(program, "material_normal_scale", material.normal_scale if pbr else 1.0, optional=True)
-        set_uniform(program, "material_has_normal_texture", has_tangents and "normal" in textures, optional=True)
+        if reads["metallic_roughness"]:  # the roughness factor multiplies that texture alone
+            set_uniform(program, "material_roughness", material.roughness if isinstance(material, Pbr) else 1.0)
+        if reads["normal"]:
+            set_uniform(program, "material_normal_scale", material.normal_scale if pbr else 1.0)
         mirrored = uv_sets = 0
         uv_matrices = np.tile(np.eye(3), (len(TEXTURE_SLOTS), 1, 1))
         for k, slot in enumerate(TEXTURE_SLOTS):
-            if not slots >> k & 1:
+            if not reads[slot]:
                 continue  # this variant reads white there without a lookup
             texture = textures[slot]
             mirrored |= sum(1 << (2 * k + axis) for axis in (0, 1) if texture.wrap[axis] == "mirrored_repeat")

@@ -11,8 +11,6 @@ uniform vec3 material_specular;     // specular-glossiness: the factors its text
 uniform float material_glossiness;  // metallic-roughness slot, sRGB there) multiplies
 uniform vec3 material_emission;
 uniform float material_normal_scale;
-uniform bool material_has_roughness_texture;
-uniform bool material_has_normal_texture;
 uniform bool material_unlit;        // KHR_materials_unlit: the colour is emitted (vertex colours too)
 uniform uint material_mirrored;     // bit 2 slot + axis: that axis wraps mirrored
 uniform uint material_uv_sets;      // bit slot: it reads texture coordinate set 1 (Texture.uv_set)
@@ -48,10 +46,10 @@ vec4 anisotropic_texture(sampler2D image, vec2 st, vec2 dx, vec2 dy, bvec2 mirro
 }
 
 // Whether this program variant reads slot `slot`'s texture: MATERIAL_TEXTURES has bit k
-// for slot k where one of the objects drawn with it has that texture (fsgl/passes/gbuffer.py
-// builds a variant per set of slots). A slot that it leaves out reads as white, the 1x1
-// white texture's value, without a lookup: llvmpipe would run the lookup, masked, for every
-// fragment, however a uniform branched around it.
+// for slot k where the objects drawn with it read that texture (fsgl/passes/gbuffer.py
+// builds a variant per set of slots; a normal map also needs the mesh's tangents). A slot
+// that it leaves out reads as white without a lookup: llvmpipe would run the lookup,
+// masked, for every fragment, however a uniform branched around it.
 bool material_reads(int slot) {
     return ((MATERIAL_TEXTURES >> slot) & 1) != 0;
 }
@@ -84,13 +82,12 @@ MaterialSample material_at(TexturePoints at) {
     m.specular = vec3(0.0);
     if (material_kind == MATERIAL_SPECULAR_GLOSSINESS) {
         // material_color is the diffuse factor here: c_diff = diffuse (1 - max(specular)).
-        vec4 sg = material_has_roughness_texture
-            ? material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, at) : vec4(1.0);
+        vec4 sg = material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, at);
         m.specular = material_specular * sg.rgb;
         float rough = 1.0 - material_glossiness * sg.a;
         m.alpha = max(GGX_ALPHA_MIN, rough * rough);
         m.color *= 1.0 - max(m.specular.r, max(m.specular.g, m.specular.b));
-    } else if (material_has_roughness_texture) {
+    } else if (material_reads(TEXTURE_SLOT_METALLIC_ROUGHNESS)) {
         vec4 mr = material_texture(material_metallic_roughness_texture, TEXTURE_SLOT_METALLIC_ROUGHNESS, at);
         float roughness = material_roughness * mr.g;
         m.metallic = material_metallic * mr.b;
@@ -103,7 +100,7 @@ MaterialSample material_at(TexturePoints at) {
 // The interpolated vertex normal n turned by the normal map (tangent space, glTF's: +y
 // along the bitangent w·cross(n, t)); n itself without a map or a usable tangent.
 vec3 mapped_normal(vec3 n, vec4 tangent, TexturePoints at) {
-    if (!material_reads(TEXTURE_SLOT_NORMAL) || !material_has_normal_texture) return n;
+    if (!material_reads(TEXTURE_SLOT_NORMAL)) return n;
     vec3 t = tangent.xyz - dot(n, tangent.xyz) * n;
     if (dot(t, t) < 1e-12 || dot(n, n) < 1e-12) return n;
     n = normalize(n);
