@@ -32,6 +32,9 @@ struct SortedPoints {
     float reached;          // E_0 + ... + E_k after point k
 };
 
+// Each E_i is computed twice, for the total here and in order by sorted_points_next,
+// rather than kept in an array, which llvmpipe stores and loads lane by lane (a store and
+// two loads cost about two sines: tools/bench_local_arrays.py); not timed against it.
 SortedPoints sorted_points_begin(uint rng, int n) {
     SortedPoints points = SortedPoints(rng, rng, 0.0, 0.0);
     for (int i = 0; i <= n; ++i) points.total += -log(1.0 - rand01(points.others));
