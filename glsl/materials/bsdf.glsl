@@ -162,8 +162,8 @@ vec3 bsdf_sample(Surface s, vec2 u, out vec3 wi, out float pdf) {
     if (s.kind != MATERIAL_DIFFUSE) {
         float v1;
         bool diffuse = bsdf_lobe_of(s, u.x, v1);
-        float phi = TWO_PI * u.y;
-        vec3 local = bsdf_glossy_direction_local(s, diffuse, sqrt(v1) * vec2(cos(phi), sin(phi)), sqrt(max(0.0, 1.0 - v1)));
+        vec3 disc = cosine_warp(vec2(v1, u.y));  // (p, z) as bsdf_glossy_direction_local takes them
+        vec3 local = bsdf_glossy_direction_local(s, diffuse, disc.xy, disc.z);
         wi = to_world(local, s.tangent, s.bitangent, s.normal);
         vec3 f = bsdf_glossy_eval_local(s, local, pdf);
         return pdf > 0.0 ? f / pdf : vec3(0.0);
